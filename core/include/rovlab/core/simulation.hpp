@@ -1,0 +1,129 @@
+// The nested-loop simulation (Figs. 1-2): operator -> joystick -> references -> inner digital
+// controller (10) -> allocation (3) -> truth plant (1)-(2), integrated with RK4 at sub-steps of h.
+// One Simulation per session; the VehicleModel and IntendedPath it reads are shared and const.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rovlab/core/controller.hpp"
+#include "rovlab/core/disturbance.hpp"
+#include "rovlab/core/mission.hpp"
+#include "rovlab/core/operator.hpp"
+#include "rovlab/core/vehicle.hpp"
+
+namespace rovlab {
+
+enum class MissionKind { kMarks, kRandom, kOpenLoop };
+
+struct Scenario {
+  std::string name;
+  std::shared_ptr<const VehicleModel> vehicle;  // shared, immutable
+  ControllerParams controller;                  // K_p, K_v, h (Table 1)
+  int substeps = 4;                             // RK4 sub-steps per control period
+  Camera camera = Camera::kInboard;
+  double video_delay = 0.5;                     // T_d [s]
+  MissionKind mission = MissionKind::kMarks;
+  std::shared_ptr<const IntendedPath> path;     // eta_h,r (marks and random missions)
+  std::vector<Mark> marks;                      // the marks shown and counted (marks mission)
+  double reach_radius = 0.5;                    // [m]
+  std::vector<OpenLoopStep> open_loop;          // schedule (open-loop mission)
+  bool open_loop_through_thrusters = false;     // allocate and saturate the open-loop tau
+  DisturbanceParams disturbances;
+  ModelOperatorParams model_operator;           // used when the run is driven by the model
+  double duration = 300.0;                      // [s]
+  std::optional<Vec6> eta0;                     // initial pose (default: start of the path, depth)
+  Vec6 nu0 = Vec6::Zero();                      // initial body velocity
+};
+
+// throws ModelError naming the field (controller gains, delays, duration, substeps, ...)
+void validate_scenario(const Scenario& s);
+
+// one recorded control tick
+struct Sample {
+  double t = 0;                   // [s]
+  Vec6 eta = Vec6::Zero();        // pose, NED [m, rad]
+  Vec6 nu = Vec6::Zero();         // body velocity [m/s, rad/s]
+  Vec6 eta_r = Vec6::Zero();      // inner-loop position reference [m, rad]
+  Vec6 nu_r = Vec6::Zero();       // inner-loop velocity reference, body [m/s, rad/s]
+  Vec3 eta_hr = Vec3::Zero();     // intended path x, y, psi [m, m, rad]
+  Vec3 delta = Vec3::Zero();      // joystick deflection [deg]
+  Vec3 command = Vec3::Zero();    // commanded rates Gamma delta [m/s, m/s, rad/s]
+  Vec6 tau = Vec6::Zero();        // generalized force asked [N, N m]
+  Vec6 tau_applied = Vec6::Zero();  // force the thrusters gave [N, N m]
+  std::array<double, Allocation::kMaxThrusters> f{};  // thruster forces [N]
+  unsigned saturated = 0;         // bit i: thruster i saturated
+  Vec3 v_c = Vec3::Zero();        // sea current, NED [m/s]
+  Vec6 tau_c = Vec6::Zero();      // cable tug, body [N, N m]
+  int marks_reached = 0;          // marks reached so far
+};
+
+// a plant sub-step state, for frames at display rate
+struct SubState {
+  double t = 0;
+  Vec6 eta = Vec6::Zero();
+};
+
+struct Summary {
+  double duration = 0;            // simulated time [s]
+  std::int64_t ticks = 0;
+  int marks_total = 0;
+  int marks_reached = 0;
+  Vec3 mse = Vec3::Zero();        // tracking MSE against eta_h,r: x [m^2], y [m^2], psi [deg^2]
+  double saturation_time = 0;     // time with at least one thruster saturated [s]
+  std::vector<double> thruster_saturation_time;  // per thruster [s]
+  std::int64_t clamped_sqrt = 0;  // ticks where the printed correction's sqrt was clamped
+  bool failed = false;
+  std::string error;              // the numerical failure, if any
+};
+
+class Simulation {
+ public:
+  // op may be null for an open-loop mission; the scenario is validated; pre-allocates the record
+  Simulation(const Scenario& s, Operator* op);
+  // replay recorded disturbances instead of generating them (identification)
+  void replay_disturbances(std::vector<DisturbanceSample> recorded);
+
+  // advances one control period h; false once the scenario is over (or failed). Throws
+  // SimulationError on a numerical failure (the record up to that tick stays readable).
+  bool step();
+  // runs to the end; returns the summary (a failure is reported in it, not thrown)
+  Summary run();
+
+  double time() const { return double(tick_) * s_.controller.h; }
+  std::int64_t tick() const { return tick_; }
+  std::int64_t total_ticks() const { return total_ticks_; }
+  bool finished() const { return tick_ >= total_ticks_ || failed_; }
+  const Scenario& scenario() const { return s_; }
+  const std::vector<Sample>& record() const { return record_; }
+  const std::vector<SubState>& last_substeps() const { return substeps_; }
+  const Vec6& eta() const { return eta_; }
+  const Vec6& nu() const { return nu_; }
+  int marks_reached() const { return next_mark_; }
+  Summary summary() const;
+  // records a failure that happened outside step() (a session that ends with an error)
+  void fail(const std::string& reason);
+
+ private:
+  void plant_rk4(const Vec6& tau_total, const Vec3& v_c, double dt);
+
+  Scenario s_;
+  Operator* op_;
+  InnerController controller_;
+  Disturbances disturbances_;
+  StateHistory history_;
+  std::int64_t tick_ = 0, total_ticks_ = 0;
+  Vec6 eta_, nu_;
+  Vec6 eta_r_, eta_r_hold_;  // inner-loop reference; the held modes (z, phi, theta)
+  int next_mark_ = 0;
+  bool failed_ = false;
+  std::string error_;
+  std::vector<Sample> record_;
+  std::vector<SubState> substeps_;
+};
+
+}  // namespace rovlab

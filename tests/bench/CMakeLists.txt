@@ -1,0 +1,5 @@
+find_package(benchmark REQUIRED)
+
+# core benchmarks: plant derivative, control step, a 300 s paper scenario, allocation-free steps
+add_executable(core_bench core_bench.cpp)
+target_link_libraries(core_bench PRIVATE rovlab_core rovlab_io benchmark::benchmark rovlab_options)
