@@ -1,0 +1,493 @@
+// The teleoperation page: choose (or be given) a scenario and camera, create a live session,
+// stream the joystick at INPUT_RATE_HZ, draw the delayed frames at the display rate, acknowledge
+// displayed frames, and keep the participant informed about the connection.
+//
+// URL parameters: scenario, camera, participant (set by an experimenter's link; they lock the
+// form), session + token (join an existing session, e.g. after a page reload).
+import { api, ApiError, describeError } from './api.js';
+import { LiveSession, nowMs, CLOSE_CODES } from './session.js';
+import { InputController, INPUT_RATE_HZ, connectedPads } from './input.js';
+import { FrameBuffer } from './frames.js';
+import { RovScene, webglAvailable, EXTERNAL_MODEL_SCALE } from './scene.js';
+import { Messages, $, h, fmt, fmtDuration, serverBadge, params } from './ui.js';
+import { openCalibration } from './calibrate.js';
+import { summaryTable } from './summary.js';
+
+const RECONNECT_MAX_ATTEMPTS = 12;
+const PING_EVERY_MS = 2000;
+const STALE_VIDEO_MS = 600;
+
+const msgs = new Messages($('#messages'));
+const input = new InputController();
+const el = {
+  scenario: $('#scenario'), camera: $('#camera'), participant: $('#participant'), create: $('#create'),
+  form: $('#setup-form'), desc: $('#scenario-desc'), linkNote: $('#link-note'),
+  start: $('#start'), stop: $('#stop'), conn: $('#conn'), info: $('#session-info'),
+  canvas: $('#view'), note: $('#view-note'), hud: $('#hud'),
+  source: $('#source'), padName: $('#pad-name'),
+  summaryPanel: $('#summary-panel'), summary: $('#summary'), runLink: $('#run-link'), again: $('#again'),
+};
+
+// everything about the current session; replaced by reset()
+let S = null;
+function freshState() {
+  return {
+    id: null, token: null, wsUrl: null, scenario: null, camera: null,
+    live: null, hello: null, state: 'none', // none | connecting | ready | running | stopping | ended | lost | gone
+    frames: new FrameBuffer(), scene: null,
+    seq: 0, inputsSent: 0, rateWindow: [],
+    lastAcked: -1, ended: false, endMsg: null,
+    reconnectAttempt: 0, reconnectTimer: null, pingTimer: null,
+    delayOwn: null,
+  };
+}
+S = freshState();
+
+// ---- connection state pill ----
+function setConn(text, tone) {
+  el.conn.textContent = text;
+  el.conn.dataset.tone = tone || '';
+}
+
+function setState(state) {
+  S.state = state;
+  const live = S.live && S.live.open;
+  el.start.disabled = !(live && state === 'ready');
+  el.stop.disabled = !(live && state === 'running');
+  input.setCapture(state === 'running');
+  const locked = state !== 'none';
+  for (const c of [el.scenario, el.camera, el.participant, el.create]) c.disabled = locked || c.dataset.fromLink === 'true';
+  el.create.disabled = locked;
+  const labels = {
+    none: ['not connected', ''], connecting: ['connecting…', 'busy'], ready: ['connected · ready to start', 'ok'],
+    running: ['connected · running', 'ok'], stopping: ['stopping…', 'busy'], ended: ['run ended', ''],
+    lost: ['connection lost · reconnecting', 'warn'], gone: ['session closed', 'bad'],
+  };
+  const [t, tone] = labels[state] || [state, ''];
+  setConn(t, tone);
+}
+
+function showSessionInfo() {
+  el.info.replaceChildren(
+    h('dt', {}, 'session'), h('dd', {}, S.id || '—'),
+    h('dt', {}, 'scenario'), h('dd', {}, S.hello?.scenario?.name || S.scenario || '—'),
+    h('dt', {}, 'camera'), h('dd', {}, S.hello?.scenario?.camera || S.camera || '—'),
+    h('dt', {}, 'duration'), h('dd', {}, fmtDuration(S.hello?.scenario?.duration)),
+    h('dt', {}, 'video delay'), h('dd', {}, S.hello ? `${fmt(S.hello.scenario.video_delay * 1000, 0)} ms` : '—'));
+}
+
+// ---- setup: scenarios, URL parameters ----
+async function loadScenarios() {
+  const p = params();
+  const wanted = p.get('scenario');
+  try {
+    const { scenarios } = await api.scenarios();
+    el.scenario.replaceChildren(...scenarios.map((s) => h('option', { value: s.name }, `${s.name} (${s.camera}, ${fmtDuration(s.duration)})`)));
+    el.scenario.dataset.list = JSON.stringify(scenarios);
+    if (wanted) {
+      if (!scenarios.some((s) => s.name === wanted)) {
+        msgs.show('link', { tone: 'bad', title: 'Unknown scenario in the link',
+          text: `This server has no scenario called “${wanted}”. Ask the experimenter for a new link, or choose a scenario below.` });
+      } else {
+        el.scenario.value = wanted;
+        el.scenario.dataset.fromLink = 'true';
+      }
+    }
+    describeScenario();
+  } catch (e) {
+    el.scenario.replaceChildren(h('option', { value: '' }, 'could not load scenarios'));
+    msgs.show('scenarios', { tone: 'bad', title: 'Scenarios could not be loaded', text: describeError(e),
+      actions: [{ label: 'Try again', onClick: () => { msgs.clear('scenarios'); loadScenarios(); } }] });
+  }
+  const cam = p.get('camera');
+  if (cam === 'inboard' || cam === 'external') { el.camera.value = cam; el.camera.dataset.fromLink = 'true'; }
+  if (p.get('participant')) { el.participant.value = p.get('participant'); el.participant.dataset.fromLink = 'true'; }
+  el.linkNote.hidden = !(el.scenario.dataset.fromLink || el.camera.dataset.fromLink);
+  setState(S.state);
+}
+
+function describeScenario() {
+  const list = JSON.parse(el.scenario.dataset.list || '[]');
+  const s = list.find((x) => x.name === el.scenario.value);
+  el.desc.textContent = s ? s.description : '';
+}
+
+// ---- create or join ----
+async function createSession() {
+  msgs.clear('create');
+  const body = { scenario: el.scenario.value };
+  if (el.camera.value) body.camera = el.camera.value;
+  if (el.participant.value.trim()) body.participant = el.participant.value.trim();
+  if (!body.scenario) { msgs.show('create', { tone: 'bad', title: 'Choose a scenario first', text: 'The scenario list is empty or did not load.' }); return; }
+  setState('connecting');
+  setConn('creating session…', 'busy');
+  try {
+    const r = await api.createSession(body);
+    S.id = r.id; S.token = r.token; S.wsUrl = r.ws_url; S.scenario = body.scenario; S.camera = r.scenario?.camera || body.camera;
+    // a reload of this address rejoins the same session
+    const u = new URL(location.href);
+    u.searchParams.set('session', r.id);
+    u.searchParams.set('token', r.token);
+    history.replaceState(null, '', u);
+    connect();
+  } catch (e) {
+    setState('none');
+    const retry = { label: 'Try again', primary: true, onClick: () => createSession() };
+    if (e instanceof ApiError && e.code === 'server_full') {
+      msgs.show('create', { tone: 'bad', title: 'The server is full',
+        text: 'It is hosting as many live sessions as it allows. Wait until another participant finishes, then try again.', actions: [retry] });
+    } else if (e instanceof ApiError && e.code === 'shutting_down') {
+      msgs.show('create', { tone: 'bad', title: 'The server is shutting down', text: 'Wait until it is back, then try again.', actions: [retry] });
+    } else if (e instanceof ApiError && e.code === 'network') {
+      msgs.show('create', { tone: 'bad', title: 'Server not reachable', text: describeError(e), actions: [retry] });
+    } else {
+      msgs.show('create', { tone: 'bad', title: 'The session could not be created', text: describeError(e), actions: [retry] });
+    }
+  }
+}
+
+function joinFromUrl(id, token) {
+  S.id = id; S.token = token;
+  S.wsUrl = `/ws/sessions/${encodeURIComponent(id)}?token=${encodeURIComponent(token)}`;
+  connect();
+}
+
+// ---- WebSocket life cycle ----
+function connect() {
+  clearTimeout(S.reconnectTimer);
+  if (S.live) S.live.close();
+  const live = new LiveSession({ id: S.id, wsUrl: S.wsUrl });
+  S.live = live;
+  live.addEventListener('message', (e) => onMessage(e.msg));
+  live.addEventListener('open', () => setConn('connected · waiting for the session', 'busy'));
+  live.addEventListener('close', (e) => { if (S.live === live) onClose(e); });
+  if (S.state !== 'lost') setState('connecting');
+  live.connect();
+}
+
+function onMessage(m) {
+  switch (m.type) {
+    case 'hello': return onHello(m);
+    case 'frame': return onFrame(m);
+    case 'status':
+      if (m.state === 'running' && S.state !== 'stopping') setState('running');
+      else if (m.state === 'ready') setState('ready');
+      else if (m.state === 'ended') setState('ended');
+      return;
+    case 'end': return onEnd(m);
+    case 'error': return onServerError(m);
+    default: return undefined;
+  }
+}
+
+function onHello(m) {
+  const first = !S.hello;
+  S.hello = m;
+  S.reconnectAttempt = 0;
+  msgs.clear('conn');
+  showSessionInfo();
+  if (first) buildScene(m.scenario);
+  else S.frames.reset();  // frames restart after a reconnect; the clock mapping is re-learnt
+  setState(m.state === 'running' ? 'running' : m.state === 'ended' ? 'ended' : 'ready');
+  clearInterval(S.pingTimer);
+  S.live.ping();
+  S.pingTimer = setInterval(() => S.live && S.live.ping(), PING_EVERY_MS);
+  if (m.state === 'ready') msgs.show('conn', { tone: 'ok', title: 'Connected', text: 'Press Start when you are ready. The clock starts then.' });
+}
+
+function buildScene(scn) {
+  if (!webglAvailable()) {
+    msgs.show('webgl', { tone: 'bad', title: 'This browser cannot draw the camera view',
+      text: 'WebGL is not available. Enable hardware acceleration in the browser settings, or use another computer of the lab.' });
+    return;
+  }
+  S.frames = new FrameBuffer({ playoutMs: Math.round(1500 / (scn.frame_rate || 30)) });
+  $('#d-playout').textContent = `${S.frames.playoutMs} ms`;
+  S.scene = new RovScene(el.canvas, scn);
+  el.note.hidden = true;
+  el.hud.hidden = false;
+  $('#hud-camera').textContent = scn.camera === 'external' ? `EXTERNAL CAM · model ×${EXTERNAL_MODEL_SCALE}` : 'INBOARD CAM';
+}
+
+function onFrame(f) {
+  S.frames.push(f, nowMs());
+  $('#d-frames').textContent = String(S.frames.received);
+  if (S.state === 'ready' && f.t_sim > 0) setState('running');
+}
+
+function onEnd(m) {
+  S.ended = true;
+  S.endMsg = m;
+  stopTimers();
+  setState('ended');
+  msgs.clear('conn'); msgs.clear('pad');
+  const ok = m.status === 'completed';
+  msgs.show('end', { tone: ok ? 'ok' : 'warn', title: `Run ${m.status}`, text: `The run is stored as ${m.run_id}.`, actions: [{ label: 'Open the run page', href: `run.html?id=${encodeURIComponent(m.run_id)}` }] });
+  el.summaryPanel.hidden = false;
+  el.summary.replaceChildren(summaryTable(m.summary || {}));
+  el.runLink.href = `run.html?id=${encodeURIComponent(m.run_id)}`;
+  const u = new URL(location.href);
+  u.searchParams.delete('session'); u.searchParams.delete('token');
+  history.replaceState(null, '', u);
+}
+
+function onServerError(m) {
+  const texts = {
+    input_rate_exceeded: 'The browser sent joystick samples faster than the server accepts. Close other tabs of this page.',
+    session_ended: 'This session has already ended.',
+    numerical_failure: 'The simulation failed numerically and was stopped; the record up to that point is stored.',
+    idle_timeout: 'The session was closed because nothing happened for too long.',
+    shutting_down: 'The server is shutting down for a restart.',
+  };
+  msgs.show('server-error', { tone: 'bad', title: `Server: ${m.code}`, text: texts[m.code] ? `${texts[m.code]} (${m.message})` : m.message });
+}
+
+function stopTimers() {
+  clearInterval(S.pingTimer);
+  clearTimeout(S.reconnectTimer);
+  S.pingTimer = null;
+}
+
+function onClose(e) {
+  clearInterval(S.pingTimer);
+  if (S.ended) return;
+  const why = CLOSE_CODES[e.code] || `code ${e.code}`;
+  if (e.code === 4000) return gone('The session was closed after being idle too long', 'Its run is stored. Start a new session to continue.');
+  if (e.code === 1008 && e.helloReceived) {
+    return gone('The server closed the session', `${e.lastError ? e.lastError.message : 'policy violation'} (${why}). Start a new session.`);
+  }
+  if (!e.helloReceived && S.state !== 'lost') return checkRefused(e);
+  // the connection dropped: keep trying while the session exists
+  setState('lost');
+  const restart = e.code === 1012 || e.lastError?.code === 'shutting_down';
+  scheduleReconnect(restart ? 'The server is restarting.' : `The connection to the server was lost (${why}).`);
+}
+
+// the socket never got a hello: the session is gone, or the token (or origin) was refused
+async function checkRefused(e) {
+  try {
+    const s = await api.session(S.id);
+    if (s.state === 'ended') return gone('This session has ended', 'Its run is in the runs list. Start a new session to drive again.');
+    setState('gone');
+    msgs.show('conn', { tone: 'bad', title: 'The session link was refused',
+      text: `The server did not accept this link's token for session ${S.id} (wrong or expired token, or this page is not an allowed origin; ${CLOSE_CODES[e.code] || e.code}). Ask the experimenter for a new link, or start a new session.`,
+      actions: [{ label: 'Start a new session', primary: true, onClick: reset }] });
+  } catch (err) {
+    if (err instanceof ApiError && err.code === 'not_found') return gone('This session does not exist', `There is no live session ${S.id} on the server: it ended, or the server was restarted. Start a new session.`);
+    if (err instanceof ApiError && err.code === 'network') { setState('lost'); return scheduleReconnect('The server is not reachable.'); }
+    gone('The session could not be checked', describeError(err));
+  }
+}
+
+function gone(title, text) {
+  stopTimers();
+  setState('gone');
+  msgs.show('conn', { tone: 'bad', title, text, actions: [
+    { label: 'Start a new session', primary: true, onClick: reset },
+    { label: 'See the runs', href: 'runs.html' }] });
+}
+
+function scheduleReconnect(reason) {
+  clearTimeout(S.reconnectTimer);
+  if (S.reconnectAttempt >= RECONNECT_MAX_ATTEMPTS) {
+    setConn('disconnected', 'bad');
+    msgs.show('conn', { tone: 'bad', title: 'Could not reconnect', text: `${reason} Gave up after ${RECONNECT_MAX_ATTEMPTS} attempts. Joystick input is not being sent.`,
+      actions: [{ label: 'Try again', primary: true, onClick: () => { S.reconnectAttempt = 0; attemptReconnect(reason); } }, { label: 'Start a new session', onClick: reset }] });
+    return;
+  }
+  const delay = Math.min(8000, 500 * 2 ** S.reconnectAttempt);
+  const due = Date.now() + delay;
+  const render = () => {
+    const left = Math.max(0, Math.ceil((due - Date.now()) / 1000));
+    msgs.show('conn', { tone: 'warn', title: 'Connection lost — joystick input is paused',
+      text: `${reason} Reconnecting in ${left} s (attempt ${S.reconnectAttempt + 1} of ${RECONNECT_MAX_ATTEMPTS}).`,
+      actions: [{ label: 'Reconnect now', primary: true, onClick: () => attemptReconnect(reason) }] });
+  };
+  render();
+  const tick = () => {
+    if (Date.now() >= due) return attemptReconnect(reason);
+    render();
+    S.reconnectTimer = setTimeout(tick, 1000);
+  };
+  S.reconnectTimer = setTimeout(tick, Math.min(1000, delay));
+}
+
+async function attemptReconnect(reason) {
+  clearTimeout(S.reconnectTimer);
+  S.reconnectAttempt++;
+  setConn('reconnecting…', 'busy');
+  try {
+    const s = await api.session(S.id);
+    if (s.state === 'ended') return gone('The session ended while the connection was down', 'Its run is stored. Start a new session to continue.');
+    connect();
+  } catch (err) {
+    if (err instanceof ApiError && err.code === 'not_found') {
+      return gone('The session no longer exists on the server',
+        'The server was restarted (or the session ended) while the connection was down. What was driven until then is stored as an interrupted run.');
+    }
+    setState('lost');
+    scheduleReconnect(err instanceof ApiError && err.code === 'network' ? 'The server is not reachable.' : reason);
+  }
+}
+
+function reset() {
+  stopTimers();
+  if (S.live) S.live.close();
+  if (S.scene) S.scene.dispose();
+  S = freshState();
+  msgs.clearAll();
+  el.summaryPanel.hidden = true;
+  el.hud.hidden = true;
+  el.note.hidden = false;
+  el.note.textContent = 'Choose a scenario and create a session to see the camera.';
+  // a fresh canvas: the old WebGL context belongs to the disposed renderer
+  const c = el.canvas.cloneNode(false);
+  el.canvas.replaceWith(c);
+  el.canvas = c;
+  const u = new URL(location.href);
+  u.searchParams.delete('session'); u.searchParams.delete('token');
+  history.replaceState(null, '', u);
+  showSessionInfo();
+  setState('none');
+  for (const k of ['d-frames', 'd-inputs']) $(`#${k}`).textContent = '0';
+  updatePadMessage();
+}
+
+// ---- input loop: INPUT_RATE_HZ, independent of the display ----
+function inputTick() {
+  const now = performance.now();
+  const sample = input.sample(now);
+  drawAxes(sample);
+  if (S.state !== 'running' || !S.live || !S.live.open) return;
+  const msg = { type: 'input', seq: S.seq + 1, t_client: Math.round(nowMs()), axes: sample.axes.map((v) => Math.round(v * 1e4) / 1e4) };
+  if (S.live.send(msg)) {
+    S.seq = msg.seq;
+    S.inputsSent++;
+    S.rateWindow.push(now);
+    while (S.rateWindow.length && S.rateWindow[0] < now - 2000) S.rateWindow.shift();
+    $('#d-inputs').textContent = String(S.inputsSent);
+    $('#d-rate').textContent = `${(S.rateWindow.length / 2).toFixed(0)} Hz`;
+  }
+}
+
+function drawAxes(sample) {
+  for (let i = 0; i < 3; i++) {
+    const v = sample.axes[i];
+    const bar = $(`#bar-${i}`);
+    bar.style.left = `${50 + Math.min(0, v) * 50}%`;
+    bar.style.width = `${Math.abs(v) * 50}%`;
+    $(`#val-${i}`).textContent = v.toFixed(2);
+  }
+}
+
+// ---- display loop ----
+function renderFrame() {
+  requestAnimationFrame(renderFrame);
+  if (!S.scene) return;
+  const now = nowMs();
+  const t = S.frames.playTime(now);
+  const view = S.frames.at(t);
+  if (!view) { S.scene.render(null); return; }
+  S.scene.render(view.state);
+  const shown = view.older;
+  if (shown && shown.k > S.lastAcked && S.live && S.live.open) {
+    if (S.live.send({ type: 'frame_ack', k: shown.k, t_client: Math.round(now) })) S.lastAcked = shown.k;
+    ownDelay(shown, now);
+  }
+  drawHud(shown, view, now);
+}
+
+// own estimate of the effective delay: display time (on the server's clock, via ping/pong) minus
+// the time the frame was simulated, taken as t_server - video_delay (t_server: when it was sent)
+function ownDelay(frame, now) {
+  const off = S.live?.clockOffset;
+  if (off === null || off === undefined || !Number.isFinite(frame.t_server) || !S.hello) return;
+  const simulatedAt = frame.t_server - S.hello.scenario.video_delay * 1000;
+  S.delayOwn = now + off - simulatedAt;
+}
+
+function drawHud(f, view, now) {
+  if (!f) return;
+  const hud = f.hud || {};
+  const scn = S.hello?.scenario || {};
+  $('#hud-time').textContent = `${fmt(hud.t ?? f.t_sim, 1)} / ${fmt(scn.duration, 0)} s`;
+  $('#hud-marks').textContent = hud.marks_total ? `${hud.marks_reached} / ${hud.marks_total}` : '—';
+  const next = (f.marks || []).find((m) => !m.reached);
+  $('#hud-next').textContent = next ? `next #${next.i + 1}: ${fmt(next.range, 1)} m, ${next.bearing_deg >= 0 ? '+' : ''}${fmt(next.bearing_deg, 0)}°` : '';
+  $('#hud-delay').textContent = Number.isFinite(hud.delay_ms) ? `${Math.round(hud.delay_ms)} ms` : 'measuring…';
+  $('#hud-delay-own').textContent = Number.isFinite(S.delayOwn) ? `this screen: ${Math.round(S.delayOwn)} ms` : '';
+  const p = view.state.pose;
+  $('#hud-heading').textContent = `HDG ${String(Math.round(((p.psi_deg % 360) + 360) % 360)).padStart(3, '0')}°`;
+  $('#hud-depth').textContent = `DEPTH ${fmt(p.z, 2)} m`;
+  const src = input.last.source;
+  const paused = S.state !== 'running' || !S.live?.open;
+  $('#hud-input').textContent = `INPUT ${src === 'none' ? 'NONE (pad unplugged)' : src.toUpperCase()}${paused && S.state !== 'ready' && S.state !== 'ended' ? ' · PAUSED' : ''}`;
+  $('#hud-sat').dataset.on = String(!!hud.saturated);
+  const age = S.frames.lastArrival ? now - S.frames.lastArrival : 0;
+  const v = $('#hud-video');
+  if (S.state === 'running' && age > STALE_VIDEO_MS) { v.textContent = `NO VIDEO FOR ${(age / 1000).toFixed(1)} s`; v.className = 'stale'; }
+  else if (view.held && S.state === 'running') { v.textContent = 'holding newest frame'; v.className = 'stale'; }
+  else { v.textContent = ''; v.className = ''; }
+  if (S.live?.rtt !== null && S.live?.rtt !== undefined) $('#d-rtt').textContent = `${Math.round(S.live.rtt)} ms`;
+}
+
+// ---- gamepad messages ----
+function updatePadMessage() {
+  const pads = connectedPads();
+  const src = input.source();
+  if (input.pad) {
+    const cal = input.cal;
+    el.padName.textContent = `Gamepad: ${input.pad.id}${cal?.calibrated_at ? ' (calibrated)' : ' (not calibrated: defaults)'}`;
+  } else {
+    el.padName.textContent = pads.length ? `${pads.length} gamepad(s) connected, not in use.` : 'No gamepad detected.';
+  }
+  if (input.lostPad && src === 'none') {
+    msgs.show('pad', { tone: S.state === 'running' ? 'bad' : 'warn', title: 'The gamepad was unplugged',
+      text: `“${input.lostPad.id}” is gone. The vehicle now receives zero input (it holds its course references) until you plug the gamepad back in — or drive with the keyboard.`,
+      actions: [{ label: 'Use the keyboard', primary: true, onClick: () => { el.source.value = 'keyboard'; input.setPreference('keyboard'); } }] });
+  } else if (!input.pad && src !== 'keyboard') {
+    msgs.show('pad', { tone: 'warn', title: 'No gamepad', text: 'Plug in the gamepad and press any of its buttons (browsers show a gamepad only after a button press), or choose the keyboard.',
+      actions: [{ label: 'Use the keyboard', onClick: () => { el.source.value = 'keyboard'; input.setPreference('keyboard'); } }] });
+  } else if (!input.pad && el.source.value === 'auto' && !msgs.has('pad-info')) {
+    msgs.clear('pad');
+    msgs.show('pad-info', { tone: 'info', title: 'No gamepad detected — the keyboard drives',
+      text: 'To use a gamepad, plug it in and press one of its buttons. Keyboard: W/S surge, A/D sway, Q/E yaw.' });
+  } else {
+    msgs.clear('pad');
+  }
+  if (input.pad || el.source.value === 'keyboard') msgs.clear('pad-info');
+}
+
+// ---- wiring ----
+el.form.addEventListener('submit', (e) => { e.preventDefault(); createSession(); });
+el.scenario.addEventListener('change', describeScenario);
+el.start.addEventListener('click', () => { if (S.live?.send({ type: 'start' })) { msgs.clear('conn'); el.stop.focus(); } });
+el.stop.addEventListener('click', () => { if (S.live?.send({ type: 'stop' })) setState('stopping'); });
+el.again.addEventListener('click', reset);
+el.source.addEventListener('change', () => input.setPreference(el.source.value));
+$('#calibrate').addEventListener('click', () => openCalibration(input));
+$('#fullscreen').addEventListener('click', toggleFullscreen);
+window.addEventListener('keydown', (e) => {
+  if (e.code === 'KeyF' && !e.ctrlKey && !e.metaKey && !e.altKey && !(e.target instanceof HTMLInputElement)) toggleFullscreen();
+});
+function toggleFullscreen() {
+  if (document.fullscreenElement) document.exitFullscreen();
+  else $('#viewport').requestFullscreen?.().catch(() => {});
+}
+new ResizeObserver(() => S.scene && S.scene.resize()).observe($('#viewport'));
+input.addEventListener('change', updatePadMessage);
+input.attach();
+window.addEventListener('beforeunload', (e) => { if (S.state === 'running') { e.preventDefault(); e.returnValue = ''; } });
+
+serverBadge($('#server-state'));
+setInterval(() => serverBadge($('#server-state')), 15000);
+setState('none');
+showSessionInfo();
+updatePadMessage();
+loadScenarios();
+setInterval(inputTick, 1000 / INPUT_RATE_HZ);
+requestAnimationFrame(renderFrame);
+{
+  const p = params();
+  if (p.get('session') && p.get('token')) joinFromUrl(p.get('session'), p.get('token'));
+}

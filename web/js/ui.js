@@ -1,0 +1,86 @@
+// Small DOM helpers shared by the pages: element building, the message area (each message says
+// what happened and offers actions), number formatting, and the server badge in the top bar.
+import { api } from './api.js';
+
+// h('div', {class: 'x', onclick: f}, child, 'text', ...)
+export function h(tag, attrs, ...children) {
+  const el = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs || {})) {
+    if (v === undefined || v === null || v === false) continue;
+    if (k.startsWith('on') && typeof v === 'function') el.addEventListener(k.slice(2), v);
+    else if (k === 'class') el.className = v;
+    else if (k === 'text') el.textContent = v;
+    else if (k === 'dataset') Object.assign(el.dataset, v);
+    else el.setAttribute(k, v === true ? '' : String(v));
+  }
+  for (const c of children.flat()) {
+    if (c === undefined || c === null || c === false) continue;
+    el.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  }
+  return el;
+}
+
+export const $ = (sel, root = document) => root.querySelector(sel);
+
+// The message area: keyed messages, so a later state replaces an earlier one of the same kind.
+export class Messages {
+  constructor(container) {
+    this.el = container;
+    this.byKey = new Map();
+  }
+  // tone: ok | warn | bad | info; actions: [{label, onClick, primary}] or [{label, href}]
+  show(key, { tone = 'info', title, text, actions = [] }) {
+    this.clear(key);
+    const buttons = actions.map((a) => a.href
+      ? h('a', { class: 'button', href: a.href }, a.label)
+      : h('button', { type: 'button', class: a.primary ? 'primary' : '', onclick: a.onClick }, a.label));
+    const el = h('div', { class: 'message', role: tone === 'bad' ? 'alert' : 'status', dataset: { tone, key } },
+      title ? h('strong', {}, title) : null,
+      text ? h('div', {}, text) : null,
+      buttons.length ? h('div', { class: 'buttons' }, buttons) : null);
+    this.el.append(el);
+    this.byKey.set(key, el);
+    return el;
+  }
+  clear(key) {
+    const el = this.byKey.get(key);
+    if (el) el.remove();
+    this.byKey.delete(key);
+  }
+  clearAll() { for (const k of [...this.byKey.keys()]) this.clear(k); }
+  has(key) { return this.byKey.has(key); }
+}
+
+export function fmt(v, digits = 2) {
+  if (v === null || v === undefined || (typeof v === 'number' && !Number.isFinite(v))) return '—';
+  if (typeof v === 'number') return Number.isInteger(v) ? String(v) : v.toFixed(digits);
+  return String(v);
+}
+
+export function fmtTime(ms) {
+  if (ms === null || ms === undefined || ms === '') return '—';
+  const d = typeof ms === 'number' ? new Date(ms) : new Date(String(ms));
+  if (Number.isNaN(d.getTime())) return String(ms);
+  return d.toLocaleString(undefined, { year: 'numeric', month: '2-digit', day: '2-digit', hour: '2-digit', minute: '2-digit', second: '2-digit' });
+}
+
+export function fmtDuration(s) {
+  if (typeof s !== 'number' || !Number.isFinite(s)) return '—';
+  const m = Math.floor(s / 60);
+  const r = s - 60 * m;
+  return m > 0 ? `${m}:${r.toFixed(1).padStart(4, '0')}` : `${r.toFixed(1)} s`;
+}
+
+// the badge at the right of the top bar: server reachable, version, live sessions
+export async function serverBadge(el) {
+  try {
+    const hth = await api.health();
+    el.textContent = `server ${hth.status} · v${hth.version} · ${hth.sessions} live session${hth.sessions === 1 ? '' : 's'}`;
+    el.dataset.state = 'ok';
+  } catch {
+    el.textContent = 'server not reachable';
+    el.dataset.state = 'bad';
+  }
+}
+
+export function params() { return new URLSearchParams(location.search); }
