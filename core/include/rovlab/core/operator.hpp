@@ -8,9 +8,12 @@
 //                                             the inboard camera, earth axes for the external one)
 // and deflects the joystick by
 //   delta = delta_ff + K_P e + K_I int(e) + K_D e_dot     [deg], clamped to +/- delta_max,
-// where delta_ff = eta_h,r_dot(t) / Gamma is the deflection that produces the intended cruise rate
-// (the "h,r" velocity reference of §2): Table 1's K_P Gamma is only about 0.044 1/s for x, far too
-// slow to follow a cruise by feedback alone. x and y errors are in metres, psi errors in degrees.
+// where delta_ff = eta_h,r_dot(t - T^) / Gamma is the deflection that produces the intended cruise
+// rate (the "h,r" velocity reference of §2) of the mark as the operator places it, delayed by T^:
+// Table 1's K_P Gamma is only about 0.044 1/s for x, far too slow to follow a cruise by feedback
+// alone. On a straight run the feed-forward holds the cruise and e stays null; when the intended
+// rate changes (a turn, the random path) the vehicle lags by T^ and the PID corrects: that is
+// what excites the loop and makes K_P, K_I, K_D identifiable. x and y errors are in metres, psi errors in degrees.
 // The joystick commands the rate Gamma delta: body rates nu_r for the inboard camera, earth-frame
 // rates eta_r_dot for the external one (see Simulation).
 #pragma once

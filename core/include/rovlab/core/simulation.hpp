@@ -22,6 +22,7 @@ enum class MissionKind { kMarks, kRandom, kOpenLoop };
 
 struct Scenario {
   std::string name;
+  std::string description;
   std::shared_ptr<const VehicleModel> vehicle;  // shared, immutable
   ControllerParams controller;                  // K_p, K_v, h (Table 1)
   int substeps = 4;                             // RK4 sub-steps per control period
@@ -29,6 +30,8 @@ struct Scenario {
   double video_delay = 0.5;                     // T_d [s]
   MissionKind mission = MissionKind::kMarks;
   std::shared_ptr<const IntendedPath> path;     // eta_h,r (marks and random missions)
+  MarksMissionParams marks_mission;             // what the marks path was built from
+  RandomPathParams random_mission;              // what the random path was built from
   std::vector<Mark> marks;                      // the marks shown and counted (marks mission)
   double reach_radius = 0.5;                    // [m]
   std::vector<OpenLoopStep> open_loop;          // schedule (open-loop mission)

@@ -17,9 +17,12 @@ struct RunData {
   std::string operator_kind;     // "model" or "human"
   std::vector<Sample> samples;
   Summary summary;
+  std::vector<std::string> columns;  // the columns present when imported (all, when simulated)
+  int thrusters = 8;                 // how many thruster-force columns f1..fN the run carries
 };
 
 nlohmann::json summary_to_json(const Summary& s);
+Summary summary_from_json(const nlohmann::json& j);
 nlohmann::json run_to_json(const RunData& run);
 // CSV: one header line, one row per tick (columns listed by csv_columns())
 std::string run_to_csv(const RunData& run);
