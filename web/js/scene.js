@@ -12,9 +12,10 @@ import * as THREE from 'three';
 
 export const SEABED_BELOW = 3.0;       // seabed this far below the working depth [m] (display only)
 export const BOW_OFFSET = [0.24, 0, 0.02];  // camera position in the body frame [m]
-export const EXTERNAL_MODEL_SCALE = 3;      // the vehicle drawn larger in the external view (stated in the HUD)
+export const EXTERNAL_MODEL_SCALE = 4;      // the vehicle drawn larger in the external view (stated in the HUD)
 const INBOARD_FOV = 58;   // vertical field of view [deg]
-const EXTERNAL_FOV = 40;
+const EXTERNAL_FOV = 45;
+const EXTERNAL_MARK_SCALE = 2;  // buoys and numbers drawn larger in the external view (not the reach rings)
 const DEG = Math.PI / 180;
 
 const nedToThree = (x, y, z) => new THREE.Vector3(y, -z, -x);
@@ -202,7 +203,7 @@ export class RovScene {
 
     // the intended path on the seabed
     if (this.path.length > 1) {
-      const mat = new THREE.MeshBasicMaterial({ color: '#e9f4f7', transparent: true, opacity: 0.55, depthWrite: false, fog: true });
+      const mat = new THREE.MeshBasicMaterial({ color: '#e9f4f7', transparent: true, opacity: 0.5, depthWrite: false, fog: true, side: THREE.DoubleSide });
       this.scene.add(pathRibbon(this.path, this.seabedY + 0.03, 0.25, mat));
     }
 
@@ -222,7 +223,7 @@ export class RovScene {
       const post = new THREE.Mesh(new THREE.CylinderGeometry(0.05, 0.07, postH, 10), postMat);
       post.position.y = -0.3 - postH / 2;
       grp.add(post);
-      const buoy = new THREE.Mesh(new THREE.SphereGeometry(0.28, 20, 14), this.markMats.ahead);
+      const buoy = new THREE.Mesh(new THREE.SphereGeometry(0.32, 20, 14), this.markMats.ahead);
       buoy.position.y = -0.3;
       grp.add(buoy);
       const label = labelSprite(String(m.i + 1));
@@ -242,7 +243,7 @@ export class RovScene {
     this.target = null;
     if (this.mission === 'random') {
       this.target = new THREE.Group();
-      const buoy = new THREE.Mesh(new THREE.SphereGeometry(0.28, 20, 14), this.markMats.next);
+      const buoy = new THREE.Mesh(new THREE.SphereGeometry(0.32, 20, 14), this.markMats.next);
       buoy.position.y = -0.3;
       const post = new THREE.Mesh(new THREE.CylinderGeometry(0.05, 0.07, postH, 10), postMat);
       post.position.y = -0.3 - postH / 2;
@@ -270,21 +271,30 @@ export class RovScene {
     this.resize();
   }
 
-  // fixed, above and behind the start, looking at the middle of the mission, everything in view
+  // fixed, above and behind the start, looking at the middle of the mission; the distance is
+  // the smallest that keeps the whole area (plus a margin) inside the picture at this aspect
   placeExternalCamera() {
-    const b = this.bounds;
+    const b = this.bounds, margin = 3;
     const cN = (b.x0 + b.x1) / 2, cE = (b.y0 + b.y1) / 2;
-    const r = Math.max(6, Math.hypot(b.x1 - b.x0, b.y1 - b.y0) / 2 + 3);
     const start = this.marks[0] || (this.path[0] ? { x: this.path[0][0], y: this.path[0][1] } : { x: cN - 1, y: cE });
     let dN = start.x - cN, dE = start.y - cE;
     const len = Math.hypot(dN, dE) || 1;
     dN /= len; dE /= len;
-    const dist = (r / Math.sin((EXTERNAL_FOV / 2) * DEG)) * 1.02;
-    const elev = 52 * DEG;
+    const elev = 55 * DEG;
     const target = nedToThree(cN, cE, this.depth);
-    const eye = nedToThree(cN + dN * dist * Math.cos(elev), cE + dE * dist * Math.cos(elev), this.depth - dist * Math.sin(elev));
-    this.externalCam.position.copy(eye);
-    this.externalCam.lookAt(target);
+    const corners = [[b.x0 - margin, b.y0 - margin], [b.x0 - margin, b.y1 + margin], [b.x1 + margin, b.y0 - margin], [b.x1 + margin, b.y1 + margin]]
+      .map(([n, e]) => nedToThree(n, e, this.depth));
+    const cam = this.externalCam;
+    const place = (dist) => {
+      cam.position.copy(nedToThree(cN + dN * dist * Math.cos(elev), cE + dE * dist * Math.cos(elev), this.depth - dist * Math.sin(elev)));
+      cam.lookAt(target);
+      cam.updateMatrixWorld();
+      cam.updateProjectionMatrix();
+    };
+    const fits = () => corners.every((c) => { const p = c.clone().project(cam); return Math.abs(p.x) <= 0.96 && Math.abs(p.y) <= 0.96 && p.z < 1; });
+    let lo = 2, hi = 2000;
+    for (let i = 0; i < 40; i++) { const mid = (lo + hi) / 2; place(mid); if (fits()) hi = mid; else lo = mid; }
+    place(hi);
   }
 
   setCamera(mode) {
@@ -294,12 +304,15 @@ export class RovScene {
     this.scene.fog.near = this.mode === 'external' ? 60 : 4;
     this.scene.fog.far = this.mode === 'external' ? 260 : 60;
     this.vehicle.visible = this.shadow.visible = this.plumb.visible = this.mode === 'external';
+    const k = this.mode === 'external' ? EXTERNAL_MARK_SCALE : 1;
+    for (const o of this.markObjs) { o.buoy.scale.setScalar(k); o.label.scale.setScalar(0.55 * k); o.label.position.y = -0.3 + 0.55 * k; }
   }
 
   resize() {
     const w = this.canvas.clientWidth || 640, hgt = this.canvas.clientHeight || 360;
     this.renderer.setSize(w, hgt, false);
     for (const c of [this.inboardCam, this.externalCam]) { c.aspect = w / hgt; c.updateProjectionMatrix(); }
+    this.placeExternalCamera();
   }
 
   // state: {pose: {x, y, z, phi_deg, theta_deg, psi_deg}, marks: [{i, reached}]}

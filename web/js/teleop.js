@@ -297,19 +297,19 @@ function scheduleReconnect(reason) {
   }
   const delay = Math.min(8000, 500 * 2 ** S.reconnectAttempt);
   const due = Date.now() + delay;
-  const render = () => {
-    const left = Math.max(0, Math.ceil((due - Date.now()) / 1000));
-    msgs.show('conn', { tone: 'warn', title: 'Connection lost — joystick input is paused',
-      text: `${reason} Reconnecting in ${left} s (attempt ${S.reconnectAttempt + 1} of ${RECONNECT_MAX_ATTEMPTS}).`,
-      actions: [{ label: 'Reconnect now', primary: true, onClick: () => attemptReconnect(reason) }] });
-  };
-  render();
+  // one message, whose countdown line is updated in place (buttons keep their focus)
+  const box = msgs.show('conn', { tone: 'warn', title: 'Connection lost — joystick input is paused', text: reason,
+    actions: [{ label: 'Reconnect now', primary: true, onClick: () => attemptReconnect(reason) }] });
+  const countdown = h('div', { class: 'hint' });
+  box.querySelector('.buttons').before(countdown);
   const tick = () => {
+    const left = Math.max(0, Math.ceil((due - Date.now()) / 1000));
+    countdown.textContent = `Reconnecting in ${left} s (attempt ${S.reconnectAttempt + 1} of ${RECONNECT_MAX_ATTEMPTS}).`;
     if (Date.now() >= due) return attemptReconnect(reason);
-    render();
-    S.reconnectTimer = setTimeout(tick, 1000);
+    S.reconnectTimer = setTimeout(tick, Math.min(1000, Math.max(0, due - Date.now())));
+    return undefined;
   };
-  S.reconnectTimer = setTimeout(tick, Math.min(1000, delay));
+  tick();
 }
 
 async function attemptReconnect(reason) {

@@ -1,0 +1,192 @@
+// Shared pieces of the end-to-end tests: start and stop the real `rovlab serve` on 127.0.0.1
+// with a temporary data directory, launch Debian's Chromium through playwright-core (never a
+// downloaded browser), save screenshots, and decode PNGs to compare pixels.
+import { spawn } from 'node:child_process';
+import { mkdtempSync, mkdirSync, rmSync, writeFileSync, existsSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join, resolve, dirname } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { inflateSync } from 'node:zlib';
+import { createRequire } from 'node:module';
+
+const here = dirname(fileURLToPath(import.meta.url));
+export const ROOT = resolve(here, '..', '..');
+export const WEB_ROOT = join(ROOT, 'web');
+export const ARTIFACTS = join(here, 'artifacts');
+export const BIN = resolve(ROOT, process.env.ROVLAB_BIN || 'build/server/rovlab');
+const require = createRequire(join(WEB_ROOT, 'package.json'));
+const { chromium } = require('playwright-core');
+
+export const CHROMIUM = process.env.ROVLAB_CHROMIUM || '/usr/bin/chromium';
+const CHROMIUM_ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync'];
+
+// Starts the server; resolves when it prints its address. opts: {port, dataDir, extraArgs}
+export async function startServer({ port = 0, dataDir, extraArgs = [] } = {}) {
+  if (!existsSync(BIN)) throw new Error(`the server binary ${BIN} does not exist: build it (scripts/build) or set ROVLAB_BIN`);
+  const dir = dataDir || mkdtempSync(join(tmpdir(), 'rovlab-web-'));
+  const args = ['serve', '--host', '127.0.0.1', '--port', String(port), '--data-dir', dir, '--web-root', WEB_ROOT, ...extraArgs];
+  const proc = spawn(BIN, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+  let out = '';
+  const url = await new Promise((ok, fail) => {
+    const timer = setTimeout(() => fail(new Error(`the server did not print its address within 20 s:\n${out}`)), 20000);
+    const onData = (d) => {
+      out += d.toString();
+      const m = out.match(/listening on (http:\/\/127\.0\.0\.1:(\d+))/);
+      if (m) { clearTimeout(timer); ok(m[1]); }
+    };
+    proc.stdout.on('data', onData);
+    proc.stderr.on('data', onData);
+    proc.on('exit', (code) => { clearTimeout(timer); fail(new Error(`the server exited with ${code} before listening:\n${out}`)); });
+  });
+  proc.removeAllListeners('exit');
+  const exited = new Promise((ok) => proc.on('exit', (code, signal) => ok({ code, signal })));
+  return {
+    url, port: Number(new URL(url).port), dataDir: dir, proc, exited,
+    log: () => out,
+    // SIGTERM (graceful: live runs stored as interrupted), then SIGKILL after a deadline
+    async stop({ signal = 'SIGTERM', removeData = false } = {}) {
+      if (proc.exitCode === null && proc.signalCode === null) {
+        proc.kill(signal);
+        const t = setTimeout(() => proc.kill('SIGKILL'), 10000);
+        await exited;
+        clearTimeout(t);
+      }
+      if (removeData) rmSync(dir, { recursive: true, force: true });
+    },
+  };
+}
+
+export async function launchBrowser() {
+  const userDataDir = mkdtempSync(join(tmpdir(), 'rovlab-chromium-'));
+  const context = await chromium.launchPersistentContext(userDataDir, {
+    executablePath: CHROMIUM, headless: true, args: CHROMIUM_ARGS,
+    viewport: { width: 1440, height: 900 }, deviceScaleFactor: 1,
+  });
+  return {
+    context,
+    async close() {
+      await context.close().catch(() => {});
+      rmSync(userDataDir, { recursive: true, force: true });
+    },
+  };
+}
+
+// a page that fails the test on uncaught errors and keeps the console for the report
+export async function openPage(context, url) {
+  const page = await context.newPage();
+  page.errors = [];
+  page.consoleLines = [];
+  page.on('pageerror', (e) => page.errors.push(String(e && e.stack || e)));
+  page.on('console', (m) => page.consoleLines.push(`${m.type()}: ${m.text()}`));
+  await page.goto(url);
+  return page;
+}
+
+export async function shot(pageOrLocator, name) {
+  mkdirSync(ARTIFACTS, { recursive: true });
+  const path = join(ARTIFACTS, `${name}.png`);
+  const buf = await pageOrLocator.screenshot({ path });
+  return buf;
+}
+
+export async function json(url, init) {
+  const res = await fetch(url, init);
+  const text = await res.text();
+  let body = null;
+  try { body = JSON.parse(text); } catch { body = text; }
+  return { status: res.status, body };
+}
+
+export function writeArtifact(name, text) {
+  mkdirSync(ARTIFACTS, { recursive: true });
+  writeFileSync(join(ARTIFACTS, name), text);
+}
+
+// ---- PNG decoding (8-bit RGB/RGBA, non-interlaced: what Chromium writes) ----
+export function decodePng(buf) {
+  const sig = buf.subarray(0, 8).toString('hex');
+  if (sig !== '89504e470d0a1a0a') throw new Error('not a PNG');
+  let off = 8, width = 0, height = 0, ctype = 0, depth = 0;
+  const idat = [];
+  while (off < buf.length) {
+    const len = buf.readUInt32BE(off);
+    const type = buf.subarray(off + 4, off + 8).toString('ascii');
+    const data = buf.subarray(off + 8, off + 8 + len);
+    if (type === 'IHDR') {
+      width = data.readUInt32BE(0); height = data.readUInt32BE(4); depth = data[8]; ctype = data[9];
+      if (data[12] !== 0) throw new Error('interlaced PNG not supported');
+    } else if (type === 'IDAT') idat.push(data);
+    else if (type === 'IEND') break;
+    off += 12 + len;
+  }
+  if (depth !== 8 || (ctype !== 2 && ctype !== 6)) throw new Error(`PNG type ${ctype}/${depth} not supported`);
+  const bpp = ctype === 6 ? 4 : 3;
+  const raw = inflateSync(Buffer.concat(idat));
+  const stride = width * bpp;
+  const px = Buffer.alloc(height * stride);
+  for (let y = 0; y < height; y++) {
+    const f = raw[y * (stride + 1)];
+    const line = raw.subarray(y * (stride + 1) + 1, (y + 1) * (stride + 1));
+    for (let x = 0; x < stride; x++) {
+      const a = x >= bpp ? px[y * stride + x - bpp] : 0;
+      const b = y > 0 ? px[(y - 1) * stride + x] : 0;
+      const c = x >= bpp && y > 0 ? px[(y - 1) * stride + x - bpp] : 0;
+      let v = line[x];
+      if (f === 1) v += a;
+      else if (f === 2) v += b;
+      else if (f === 3) v += (a + b) >> 1;
+      else if (f === 4) { const p = a + b - c, pa = Math.abs(p - a), pb = Math.abs(p - b), pc = Math.abs(p - c); v += pa <= pb && pa <= pc ? a : pb <= pc ? b : c; }
+      px[y * stride + x] = v & 255;
+    }
+  }
+  return { width, height, bpp, px };
+}
+
+// fraction of pixels whose RGB differs by more than `tol` in any channel
+export function pixelDiff(pngA, pngB, tol = 8) {
+  const a = decodePng(pngA), b = decodePng(pngB);
+  if (a.width !== b.width || a.height !== b.height) return 1;
+  let n = 0;
+  for (let i = 0, j = 0; i < a.px.length; i += a.bpp, j += b.bpp) {
+    if (Math.abs(a.px[i] - b.px[j]) > tol || Math.abs(a.px[i + 1] - b.px[j + 1]) > tol || Math.abs(a.px[i + 2] - b.px[j + 2]) > tol) n++;
+  }
+  return n / (a.width * a.height);
+}
+
+// standard deviation of luminance: ~0 for a blank (single-colour) image
+export function lumaStd(png) {
+  const a = decodePng(png);
+  let s = 0, s2 = 0, n = 0;
+  for (let i = 0; i < a.px.length; i += a.bpp) {
+    const l = 0.2126 * a.px[i] + 0.7152 * a.px[i + 1] + 0.0722 * a.px[i + 2];
+    s += l; s2 += l * l; n++;
+  }
+  const m = s / n;
+  return Math.sqrt(Math.max(0, s2 / n - m * m));
+}
+
+export const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+// polls fn until it returns a truthy value or the time is up (then throws with the label)
+export async function until(fn, { timeout = 10000, every = 100, label = 'condition' } = {}) {
+  const end = Date.now() + timeout;
+  let last;
+  while (Date.now() < end) {
+    last = await fn();
+    if (last) return last;
+    await sleep(every);
+  }
+  throw new Error(`timed out after ${timeout} ms waiting for ${label} (last: ${JSON.stringify(last)})`);
+}
+
+// a short marks scenario derived from a preset, posted inline in POST /api/sessions
+export async function shortScenario(base, { name = 'e2e_short', duration = 8, camera } = {}) {
+  const { status, body } = await json(`${base}/api/scenarios/paper_marks_inboard`);
+  if (status !== 200) throw new Error(`GET /api/scenarios/paper_marks_inboard answered ${status}`);
+  const doc = structuredClone(body);
+  doc.name = name;
+  doc.duration = duration;
+  if (camera) doc.camera = camera;
+  return doc;
+}

@@ -1,0 +1,44 @@
+// A short scenario document posted inline (POST /api/sessions) and joined through the session
+// link runs to its end by itself: the page shows the summary and the run page its duration.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { startServer, launchBrowser, openPage, shot, json, shortScenario } from './harness.mjs';
+
+let server, browser;
+before(async () => {
+  server = await startServer();
+  browser = await launchBrowser();
+});
+after(async () => {
+  await browser?.close();
+  await server?.stop({ removeData: true });
+});
+
+test('an inline 6 s scenario ends by itself and is stored as completed', async () => {
+  const scenario = await shortScenario(server.url, { name: 'e2e_natural_end', duration: 6 });
+  const created = await json(`${server.url}/api/sessions`, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ scenario, participant: 'P-e2e.01' }) });
+  assert.equal(created.status, 201, JSON.stringify(created.body));
+  const { id, token } = created.body;
+  const page = await openPage(browser.context, `${server.url}/teleop.html?session=${id}&token=${encodeURIComponent(token)}`);
+  await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
+  assert.match(await page.locator('#session-info').textContent(), /e2e_natural_end/);
+  await page.click('#start');
+  await page.keyboard.down('KeyW');
+  await page.locator('#summary-panel').waitFor({ state: 'visible', timeout: 20000 });
+  await page.keyboard.up('KeyW');
+  const text = await page.locator('#summary').textContent();
+  assert.match(text, /simulated time/);
+  const runId = new URL(await page.locator('#run-link').getAttribute('href'), server.url).searchParams.get('id');
+  const run = await json(`${server.url}/api/runs/${runId}`);
+  assert.equal(run.status, 200);
+  assert.equal(run.body.status, 'completed');
+  assert.equal(run.body.participant, 'P-e2e.01');
+  assert.ok(Math.abs(run.body.summary.duration - 6) < 0.11, `simulated ${run.body.summary.duration} s of 6`);
+  assert.ok(run.body.samples.x[run.body.samples.x.length - 1] > run.body.samples.x[0], 'driving forward moved the vehicle north');
+  await page.goto(`${server.url}/run.html?id=${encodeURIComponent(runId)}`);
+  await page.locator('#content').waitFor({ state: 'visible', timeout: 10000 });
+  assert.match(await page.locator('#meta').textContent(), /P-e2e\.01/);
+  assert.match(await page.locator('#live-stats').textContent(), /effective delay/);
+  await shot(page, 'run-detail-short');
+  assert.deepEqual(page.errors, []);
+});

@@ -1,0 +1,109 @@
+// End to end: a participant opens the teleop page with a preset from the link, drives with the
+// keyboard, stops the run; the run shows up in the runs list and its page has plots and a replay.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { startServer, launchBrowser, openPage, shot, json, pixelDiff, lumaStd, until, sleep } from './harness.mjs';
+
+let server, browser;
+before(async () => {
+  server = await startServer();
+  browser = await launchBrowser();
+});
+after(async () => {
+  await browser?.close();
+  await server?.stop({ removeData: true });
+});
+
+test('keyboard drive: frames, a changing view, the measured delay, stop, runs list, run page', async () => {
+  const page = await openPage(browser.context, `${server.url}/teleop.html?scenario=paper_marks_inboard&camera=inboard`);
+  await until(() => page.locator('#scenario option[value="paper_marks_inboard"]').count(), { label: 'scenario list' });
+  assert.equal(await page.locator('#scenario').inputValue(), 'paper_marks_inboard');
+  assert.equal(await page.locator('#scenario').isDisabled(), true, 'a scenario set by the link is locked');
+  await shot(page, 'teleop-setup');
+
+  await page.click('#create');
+  await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
+  await until(async () => Number(await page.locator('#d-frames').textContent()) > 0, { label: 'the first frame (k = 0)' });
+  await page.click('#start');
+  await page.locator('#conn').filter({ hasText: 'running' }).waitFor({ timeout: 5000 });
+
+  // forward and a yaw to the right, held: the view must change
+  const before = await page.locator('#view').screenshot();
+  await page.keyboard.down('KeyW');
+  await page.keyboard.down('KeyE');
+  await sleep(2500);
+  await page.keyboard.up('KeyE');
+  await sleep(1500);
+  const after1 = await page.locator('#view').screenshot();
+  await shot(page, 'teleop-inboard-driving');
+  await page.keyboard.up('KeyW');
+
+  const frames = Number(await page.locator('#d-frames').textContent());
+  assert.ok(frames >= 60, `at least 2 s of frames at 30 Hz arrived (got ${frames})`);
+  assert.ok(lumaStd(after1) > 5, 'the camera view is not a blank canvas');
+  const changed = pixelDiff(before, after1);
+  assert.ok(changed > 0.02, `the view changed while driving (${(changed * 100).toFixed(1)} % of pixels)`);
+
+  // HUD: the delay measured by the server from our frame_acks, near the scenario's 500 ms
+  const delayText = await until(async () => {
+    const t = await page.locator('#hud-delay').textContent();
+    return /^\d+ ms$/.test(t) ? t : null;
+  }, { label: 'a delay value in the HUD' });
+  const delay = Number(delayText.split(' ')[0]);
+  assert.ok(delay >= 450 && delay < 1500, `measured delay ${delay} ms is about the 500 ms video delay`);
+  assert.match(await page.locator('#hud-camera').textContent(), /INBOARD/);
+  assert.match(await page.locator('#hud-marks').textContent(), /^\d+ \/ 7$/);
+  assert.match(await page.locator('#hud-time').textContent(), /\/ 400 s$/);
+
+  // stop: the run ends, the summary and the link to its run page appear
+  await page.click('#stop');
+  await page.locator('#summary-panel').waitFor({ state: 'visible', timeout: 10000 });
+  const href = await page.locator('#run-link').getAttribute('href');
+  const runId = new URL(href, server.url).searchParams.get('id');
+  assert.ok(runId, 'the run link names the run');
+  assert.match(await page.locator('#messages').textContent(), /Run completed/);
+  assert.ok(await page.locator('#summary tr[data-key="ticks"]').count() === 1, 'the summary lists the ticks');
+  await shot(page, 'teleop-ended');
+
+  // no input was dropped: the server recorded every input the page says it sent, in order
+  const sent = Number(await page.locator('#d-inputs').textContent());
+  const { status, body } = await json(`${server.url}/api/runs/${runId}/inputs`);
+  assert.equal(status, 200);
+  const inputs = body.inputs;
+  assert.equal(inputs.length, sent, 'every input sent was recorded');
+  for (let i = 1; i < inputs.length; i++) assert.ok(inputs[i].seq > inputs[i - 1].seq, 'seq increases strictly');
+  const span = (inputs[inputs.length - 1].t_client - inputs[0].t_client) / 1000;
+  assert.ok(inputs.length / span >= 30, `input rate ${(inputs.length / span).toFixed(1)} Hz >= 30 Hz`);
+  assert.ok(inputs.some((r) => r.axes[0] === 1), 'holding W reaches full surge');
+  assert.ok(inputs.some((r) => r.axes[0] > 0 && r.axes[0] < 1), 'surge ramps up smoothly');
+  assert.ok(inputs.some((r) => r.axes[2] > 0.9), 'holding E yaws clockwise');
+
+  // the runs list shows it; the camera filter keeps it, the other camera hides it
+  await page.goto(`${server.url}/runs.html`);
+  const row = page.locator(`#runs-table tr[data-run="${runId}"]`);
+  await row.waitFor({ timeout: 5000 });
+  assert.match(await row.textContent(), /completed/);
+  assert.match(await row.textContent(), /paper_marks_inboard/);
+  await shot(page, 'runs-list');
+  await page.selectOption('#f-camera', 'external');
+  await page.click('#filters button[type="submit"]');
+  await until(async () => (await page.locator(`#runs-table tr[data-run="${runId}"]`).count()) === 0, { label: 'the filter to hide the inboard run' });
+  assert.match(page.url(), /camera=external/);
+
+  // the run page: plots of x, y, psi and the input, the path in the plane, a replay
+  await page.goto(`${server.url}/run.html?id=${encodeURIComponent(runId)}`);
+  await page.locator('#content').waitFor({ state: 'visible', timeout: 10000 });
+  await until(async () => (await page.locator('.uplot').count()) >= 4, { label: 'four uPlot charts' });
+  assert.equal(await page.locator('#plane canvas').count(), 1);
+  assert.match(await page.locator('#plot-x').textContent(), /recorded/);
+  assert.match(await page.locator('#plot-x').textContent(), /intended/);
+  assert.match(await page.locator('#ident-body').textContent(), /no identification/i);
+  await shot(page, 'run-detail');
+  const r0 = await page.locator('#replay-view').screenshot();
+  await page.locator('#r-seek').focus();
+  await page.keyboard.press('End');  // keyboard-only: jump to the end of the replay
+  await sleep(200);
+  const r1 = await page.locator('#replay-view').screenshot();
+  assert.ok(pixelDiff(r0, r1) > 0.02, 'seeking the replay changes the view');
+  assert.deepEqual(page.errors, [], 'no uncaught errors in the pages');
+});
