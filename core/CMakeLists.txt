@@ -11,3 +11,13 @@ add_library(rovlab_core STATIC
 )
 target_include_directories(rovlab_core PUBLIC include)
 target_link_libraries(rovlab_core PUBLIC Eigen3::Eigen PRIVATE rovlab_options)
+
+# identification (issue 3): output error with NLopt, spectra with Eigen's FFT module
+target_sources(rovlab_core PRIVATE
+  src/ident/run.cpp
+  src/ident/loop.cpp
+  src/ident/optimize.cpp
+  src/ident/equation_error.cpp
+  src/ident/time_domain.cpp
+)
+target_link_libraries(rovlab_core PRIVATE NLopt::nlopt)

@@ -1,0 +1,37 @@
+// The fast linear equation-error estimate that seeds the output-error fit (§3.2): with the
+// operator's perception rebuilt from the recorded poses (the same perceived_error the model
+// operator uses, at the recorded rate, with fractional delays), regress the recorded PID part of
+// the deflection on the perceived error, its integral and its rate, per mode:
+//   delta_n - delta_ff,n = K_P e_n + K_I (h sum_k<=n e_k) + K_D e_dot_n + residual
+// by linear least squares over the window. Ticks where the joystick sat at its travel limit are
+// left out (the law does not hold there). Optionally the reaction delay is scanned as well.
+#pragma once
+
+#include "rovlab/core/ident/loop.hpp"
+#include "rovlab/core/ident/run.hpp"
+
+namespace rovlab::ident {
+
+struct EquationErrorOptions {
+  unsigned modes = kAllModes;    // modes to estimate (the others keep base's gains)
+  double window_start = 0.0;     // [s] from the start of the run
+  double window_end = 250.0;     // [s]
+  PidParams base;                // delays and feed-forward used (and the gains of other modes)
+  bool estimate_delay = false;   // scan the reaction delay T_dh too
+  bool tie_prediction = true;    // with estimate_delay: T^ = T_d + T_dh (the operator predicts fully)
+  double delay_min = 0.0;        // T_dh scan range [s]
+  double delay_max = 1.5;
+};
+
+struct EquationErrorResult {
+  PidParams pid;                 // the estimate (delays as used or as found)
+  Vec3 residual_rms = Vec3::Zero();  // rms of the regression residual per mode [deg]
+  Vec3 fit = Vec3::Zero();       // share of the regressed deflection's variance explained [0..1]
+  int samples = 0;               // ticks used
+  int clamped = 0;               // ticks left out: the joystick at its travel limit
+};
+
+// throws IdentError when the window holds fewer ticks than needed or a regressor has no signal
+EquationErrorResult equation_error(const PreparedRun& run, const EquationErrorOptions& o);
+
+}  // namespace rovlab::ident

@@ -1,0 +1,86 @@
+// The closed loop that identification fits (§2.5, Fig. 2): the PID-like model operator driving a
+// plant along the run's intended path. Two plants:
+//  - LinearLoop: the controlled-ROV model (15)-(18) in its teleoperated modes, eta~ contracting as
+//    (1 - h K_p) per tick (ControlledRovModel::path_step), references integrated from Gamma delta as
+//    Simulation does; about a microsecond per tick. Optionally with the low-pass filter after the
+//    references and the compensating time lead of §3.1.
+//  - NonlinearLoop: the full nested loop, a Simulation of the run's scenario with a ModelOperator
+//    and the run's recorded current and cable tug replayed, so it differs from the run only by the
+//    operator.
+// Both perceive exactly as ModelOperator does (perceived_error, feedforward_deflection) with
+// fractional delays interpolated in a StateHistory, so a 0.1 s sample period does not quantise
+// the delay. Constant models, mutable LoopData: one LoopData per concurrent caller.
+#pragma once
+
+#include <vector>
+
+#include "rovlab/core/error_model.hpp"
+#include "rovlab/core/ident/run.hpp"
+#include "rovlab/core/operator.hpp"
+
+namespace rovlab::ident {
+
+// the PID-like operator being identified (diagonal on x, y, psi)
+struct PidParams {
+  Vec3 K_P = Vec3::Zero();  // [deg/m, deg/m, deg/deg]
+  Vec3 K_I = Vec3::Zero();  // [deg/(m s), deg/(m s), deg/(deg s)]
+  Vec3 K_D = Vec3::Zero();  // [deg s/m, deg s/m, deg s/deg]
+  double T_dh = 0.2;        // reaction delay: the pose is seen T = T_d + T_dh late [s]
+  double T_hat = 0.7;       // the operator's prediction T^ = T^_d + T^_dh [s]
+  bool feedforward = true;  // the intended-rate deflection delta_ff is added
+};
+
+// the operator of a scenario as PidParams
+PidParams pid_from_operator(const ModelOperatorParams& op, double video_delay);
+// PidParams into a ModelOperatorParams (the rest kept; remnant off; T^ split as T^_d = T_d)
+ModelOperatorParams operator_from_pid(const PidParams& p, ModelOperatorParams base, double video_delay);
+
+// the low-pass filter after the references (§3.1) and its compensating time lead
+struct ReferenceFilter {
+  double cutoff_hz = 0.0;  // first-order cut-off [Hz]; 0: no filter
+  double time_lead = -1.0; // lead of the intended path seen by the model [s]; < 0: 1/(2 pi f_c),
+                           // the filter's low-frequency group delay
+  double lead() const;     // the lead in use [s]
+};
+
+// what a closed-loop simulation produces, and its scratch (reused: no allocation once sized)
+struct LoopData {
+  std::vector<Vec3> pose;   // x, y [m], psi [rad] per tick, sample-aligned with the run
+  std::vector<Vec3> delta;  // joystick deflection [deg] per tick
+  StateHistory history{0.1, 2};
+  std::size_t history_capacity = 0;  // capacity history was built with
+};
+
+// the bit of mode i (0: x, 1: y, 2: psi) in a mode mask
+inline constexpr unsigned mode_bit(int i) { return 1u << i; }
+inline constexpr unsigned kAllModes = 0b111;
+
+class LinearLoop {
+ public:
+  LinearLoop(const PreparedRun& run, ReferenceFilter filter = {});
+  // Simulates the run's whole length. Modes in `simulated` are the model's; the others follow the
+  // recording (their pose, rate, command and reference), which decouples a per-mode fit.
+  void simulate(const PidParams& p, LoopData& d, unsigned simulated = kAllModes) const;
+  const PreparedRun& run() const { return run_; }
+
+ private:
+  const PreparedRun& run_;
+  ReferenceFilter filter_;
+  ControlledRovModel plant_;
+  std::vector<Vec6> rec_eta_dot_;  // recorded earth-frame rates J(eta) nu
+};
+
+class NonlinearLoop {
+ public:
+  // throws IdentError(kNoScenario) when the run carries no scenario
+  explicit NonlinearLoop(const PreparedRun& run);
+  // the Simulation of the run with the model operator p; throws SimulationError if it diverges
+  void simulate(const PidParams& p, LoopData& d) const;
+
+ private:
+  const PreparedRun& run_;
+  Scenario scenario_;
+  std::vector<DisturbanceSample> disturbances_;
+};
+
+}  // namespace rovlab::ident

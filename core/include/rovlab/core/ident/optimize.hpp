@@ -1,0 +1,60 @@
+// Bounded derivative-free minimisation for identification (NLopt, C API): a multi-start stage
+// (short local searches from the seed and from seeded points spread over the bounds), then a
+// local stage that polishes the best of them to convergence. Every local minimum found is kept,
+// so a caller can report which one was taken and whether the seed's own basin was a worse one.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace rovlab::ident {
+
+using VecX = Eigen::VectorXd;
+
+// the objective: parameters -> cost (finite; +inf is taken as "infeasible here")
+using Objective = std::function<double(const VecX&)>;
+
+struct OptimOptions {
+  int starts = 3;                 // multi-start points, the seed included (1: local only)
+  int start_evals = 60;           // evaluation budget of each multi-start search
+  int local_evals = 400;          // evaluation budget of the final local stage
+  double xtol = 1e-6;             // stop when a step changes every scaled coordinate by less
+  double ftol_rel = 1e-10;        // ... or the cost by less than this fraction
+  double initial_step = 0.05;     // first step of the local method, as a fraction of each bound width
+  std::uint64_t seed = 1;         // for the spread of the starting points
+  bool global_direct = false;     // use NLopt's DIRECT-L (global) instead of random starts
+};
+
+// one local search: where it started, where it ended, and how
+struct LocalMinimum {
+  VecX start;
+  VecX x;
+  double cost = 0;
+  int evaluations = 0;
+  int nlopt_status = 0;   // nlopt_result of the search
+  bool converged = false; // stopped on a tolerance, not on the budget or an error
+};
+
+struct OptimResult {
+  VecX x;                 // best point found
+  double cost = 0;        // its cost
+  bool converged = false; // the final local stage stopped on a tolerance
+  std::string message;    // how the final stage ended, in words
+  int evaluations = 0;    // objective evaluations in all stages
+  std::vector<LocalMinimum> minima;  // the multi-start searches, in order (minima[0]: from the seed)
+  int chosen = 0;         // index into minima of the basin the final stage polished
+};
+
+// minimise f over lower <= x <= upper starting from x0 (clamped into the bounds). The search runs
+// in coordinates scaled to the unit box, so parameters of very different size (K_I ~ 0.01,
+// K_P ~ 1) are treated alike. An exception thrown by f stops the search and is rethrown.
+OptimResult minimize(const Objective& f, const VecX& x0, const VecX& lower, const VecX& upper,
+                     const OptimOptions& o = {});
+
+// text for an nlopt_result code
+std::string nlopt_status_text(int status);
+
+}  // namespace rovlab::ident

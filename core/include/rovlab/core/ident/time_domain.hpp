@@ -1,0 +1,109 @@
+// Time-domain output-error identification (§3.2): the PID-like operator whose closed loop best
+// reproduces the recorded trajectory over the identification window, in the least-squares sense
+//   J(theta) = sum_modes (1/s_m^2) sum_{n in window} (y_m,n - y^_m,n(theta))^2,
+// y = x, y [m] and psi [deg], s_m^2 the variance of the recorded tracking error of mode m over the
+// window (so modes in different units weigh alike). Seeded by the equation-error estimate, a
+// multi-start stage then a local derivative-free stage (NLopt BOBYQA), bounds on every parameter,
+// per mode or jointly. Standard errors from the Jacobian of the residuals at the optimum.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "rovlab/core/ident/equation_error.hpp"
+#include "rovlab/core/ident/loop.hpp"
+#include "rovlab/core/ident/optimize.hpp"
+
+namespace rovlab::ident {
+
+enum class Plant {
+  kLinear,     // the controlled-ROV model (15)-(18): fast (the default)
+  kNonlinear,  // the full nested loop with the run's disturbances replayed: exact for model runs
+};
+enum class Coupling {
+  kJoint,    // all modes' gains at once, the modes coupled as they are in the loop (the default)
+  kPerMode,  // one mode at a time, the others following the recording (linear plant only)
+};
+
+// bounds on every identified parameter (per mode: x, y, psi)
+struct ParamBounds {
+  Vec3 K_P_lo = Vec3(0.0, 0.0, 0.0), K_P_hi = Vec3(10.0, 10.0, 10.0);       // [deg/m | deg/deg]
+  Vec3 K_I_lo = Vec3(-0.5, -0.5, -0.5), K_I_hi = Vec3(0.5, 0.5, 0.5);       // [.../s]
+  Vec3 K_D_lo = Vec3(-5.0, -5.0, -5.0), K_D_hi = Vec3(5.0, 5.0, 5.0);       // [... s]
+  double T_dh_lo = 0.0, T_dh_hi = 1.5;    // reaction delay [s]
+  double T_hat_lo = 0.0, T_hat_hi = 3.0;  // prediction [s]
+};
+
+// Which parameters are free, and their packing into the optimiser's vector: for each mode in
+// order, (K_P, K_I, K_D); then T_dh; then T^ when it is not tied to T_d + T_dh.
+struct ParamLayout {
+  unsigned modes = kAllModes;
+  bool delay = false;          // T_dh free
+  bool prediction = false;     // T^ free (else T^ = T_d + T_dh when delay is free, else fixed)
+  double video_delay = 0.5;    // T_d, for the tie
+
+  int size() const;
+  VecX pack(const PidParams& p) const;
+  PidParams unpack(const VecX& x, PidParams base) const;
+  void bounds(const ParamBounds& b, VecX& lo, VecX& hi) const;
+  std::vector<std::string> names() const;  // "K_P_x", ..., "T_dh", "T_hat"
+  std::vector<std::string> units() const;
+};
+
+struct TimeDomainOptions {
+  Plant plant = Plant::kLinear;
+  Coupling coupling = Coupling::kJoint;
+  unsigned modes = kAllModes;
+  double window_start = 0.0;   // identification window, from the start of the run [s]
+  double window_end = 250.0;
+  bool estimate_delays = false;
+  bool tie_prediction = true;  // T^ = T_d + T_dh when estimating delays
+  ParamBounds bounds;
+  OptimOptions optim;          // multi-start and local stage
+  int nonlinear_evals = 120;   // budget of the local stage on the nonlinear loop (~13 ms each, 300 s)
+  ReferenceFilter filter;      // linear plant only (§3.1)
+  PidParams base;              // fixed delays, feed-forward (and the gains of modes not identified)
+  bool hac = true;             // standard errors robust to serially correlated residuals (AR model)
+};
+
+// per-parameter uncertainty
+struct ParamEstimate {
+  std::string name;  // "K_P_x", ...
+  std::string unit;
+  double value = 0;
+  double se = 0;             // standard error
+  double lo95 = 0, hi95 = 0; // 95% interval
+  double seed = 0;           // the equation-error estimate it started from
+  bool at_bound = false;     // the optimum sits on a bound
+  bool poorly_determined = false;
+};
+
+struct TimeDomainResult {
+  PidParams pid;
+  EquationErrorResult seed;
+  std::vector<ParamEstimate> params;
+  Eigen::MatrixXd correlation;     // of the estimates
+  double cost = 0;                 // J at the optimum (weighted, see above)
+  bool converged = false;
+  std::string status;              // how the optimiser ended
+  std::vector<LocalMinimum> minima;
+  int chosen = 0;
+  int evaluations = 0;             // closed-loop simulations
+  std::vector<std::string> warnings;
+};
+
+// weighted output-error residuals of mode mask `modes` over the window (appended to r)
+void output_residuals(const PreparedRun& run, const LoopData& d, unsigned modes, int n_begin, int n_end,
+                      const Vec3& weight, std::vector<double>& r);
+
+// tick range [n_begin, n_end) of a window [s from the start]; throws IdentError(kWindow, kTooShort)
+void window_ticks(const PreparedRun& run, double start, double end, int& n_begin, int& n_end);
+
+TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOptions& o);
+
+// covariance of least-squares estimates from the residual Jacobian (rows: residuals), white or
+// robust to serial correlation (each mode's residual series modelled as AR(p), p <= 6 by BIC)
+Eigen::MatrixXd ls_covariance(const Eigen::MatrixXd& jac, const Eigen::VectorXd& r, bool correlated,
+                              int series_length);
+
+}  // namespace rovlab::ident

@@ -1,0 +1,406 @@
+// Time-domain output-error identification; see time_domain.hpp.
+#include "rovlab/core/ident/time_domain.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <sstream>
+
+namespace rovlab::ident {
+namespace {
+
+constexpr const char* kModeName[3] = {"x", "y", "psi"};
+constexpr const char* kModeUnitP[3] = {"deg/m", "deg/m", "deg/deg"};
+constexpr const char* kModeUnitI[3] = {"deg/(m s)", "deg/(m s)", "deg/(deg s)"};
+constexpr const char* kModeUnitD[3] = {"deg s/m", "deg s/m", "deg s/deg"};
+
+// output in the units of Tables 2-3: x, y [m], psi [deg]
+inline Vec3 table_units(const Vec3& pose) { return Vec3(pose(0), pose(1), pose(2) / kDeg); }
+
+// 1/s_m^2: inverse variance of the recorded tracking error over the window (floor: 1 mm, 0.1 deg)
+Vec3 mode_weights(const PreparedRun& run, int nb, int ne) {
+  Vec3 sum = Vec3::Zero(), sq = Vec3::Zero();
+  for (int n = nb; n < ne; ++n) {
+    const Sample& s = run.samples[std::size_t(n)];
+    const Vec3 e = table_units(run.pose(n)) - table_units(s.eta_hr);
+    sum += e;
+    sq += e.cwiseProduct(e);
+  }
+  const double k = double(ne - nb);
+  Vec3 var = sq / k - (sum / k).cwiseProduct(sum / k);
+  const Vec3 floor(1e-6, 1e-6, 1e-2);
+  return var.cwiseMax(floor).cwiseInverse();
+}
+
+// one closed-loop evaluation of either plant
+struct Evaluator {
+  const PreparedRun& run;
+  std::unique_ptr<LinearLoop> linear;
+  std::unique_ptr<NonlinearLoop> nonlinear;
+  LoopData data;
+  int evaluations = 0;
+
+  void simulate(const PidParams& p, Plant plant, unsigned simulated) {
+    ++evaluations;
+    if (plant == Plant::kNonlinear) nonlinear->simulate(p, data);
+    else linear->simulate(p, data, simulated);
+  }
+};
+
+// weighted output residuals of the modes over the window, mode after mode: x, y [m], psi [deg]
+void residuals(const PreparedRun& run, const LoopData& d, unsigned modes, int nb, int ne, const Vec3& w,
+               std::vector<double>& r) {
+  r.clear();
+  for (int i = 0; i < 3; ++i) {
+    if (!(modes & mode_bit(i))) continue;
+    const double sw = std::sqrt(w(i));
+    for (int n = nb; n < ne; ++n)
+      r.push_back(sw * (table_units(run.pose(n))(i) - table_units(d.pose[std::size_t(n)])(i)));
+  }
+}
+
+double sum_sq(const std::vector<double>& r) {
+  double c = 0;
+  for (double v : r) c += v * v;
+  return c;
+}
+
+}  // namespace
+
+int ParamLayout::size() const {
+  int k = 0;
+  for (int i = 0; i < 3; ++i)
+    if (modes & mode_bit(i)) k += 3;
+  return k + (delay ? 1 : 0) + (prediction ? 1 : 0);
+}
+
+VecX ParamLayout::pack(const PidParams& p) const {
+  VecX x(size());
+  int k = 0;
+  for (int i = 0; i < 3; ++i)
+    if (modes & mode_bit(i)) x(k++) = p.K_P(i), x(k++) = p.K_I(i), x(k++) = p.K_D(i);
+  if (delay) x(k++) = p.T_dh;
+  if (prediction) x(k++) = p.T_hat;
+  return x;
+}
+
+PidParams ParamLayout::unpack(const VecX& x, PidParams p) const {
+  int k = 0;
+  for (int i = 0; i < 3; ++i)
+    if (modes & mode_bit(i)) p.K_P(i) = x(k++), p.K_I(i) = x(k++), p.K_D(i) = x(k++);
+  if (delay) {
+    p.T_dh = x(k++);
+    if (!prediction) p.T_hat = video_delay + p.T_dh;
+  }
+  if (prediction) p.T_hat = x(k++);
+  return p;
+}
+
+void ParamLayout::bounds(const ParamBounds& b, VecX& lo, VecX& hi) const {
+  lo.resize(size());
+  hi.resize(size());
+  int k = 0;
+  for (int i = 0; i < 3; ++i)
+    if (modes & mode_bit(i)) {
+      lo(k) = b.K_P_lo(i), hi(k++) = b.K_P_hi(i);
+      lo(k) = b.K_I_lo(i), hi(k++) = b.K_I_hi(i);
+      lo(k) = b.K_D_lo(i), hi(k++) = b.K_D_hi(i);
+    }
+  if (delay) lo(k) = b.T_dh_lo, hi(k++) = b.T_dh_hi;
+  if (prediction) lo(k) = b.T_hat_lo, hi(k++) = b.T_hat_hi;
+}
+
+std::vector<std::string> ParamLayout::names() const {
+  std::vector<std::string> v;
+  for (int i = 0; i < 3; ++i)
+    if (modes & mode_bit(i)) {
+      v.push_back(std::string("K_P_") + kModeName[i]);
+      v.push_back(std::string("K_I_") + kModeName[i]);
+      v.push_back(std::string("K_D_") + kModeName[i]);
+    }
+  if (delay) v.push_back("T_dh");
+  if (prediction) v.push_back("T_hat");
+  return v;
+}
+
+std::vector<std::string> ParamLayout::units() const {
+  std::vector<std::string> v;
+  for (int i = 0; i < 3; ++i)
+    if (modes & mode_bit(i)) {
+      v.push_back(kModeUnitP[i]);
+      v.push_back(kModeUnitI[i]);
+      v.push_back(kModeUnitD[i]);
+    }
+  if (delay) v.push_back("s");
+  if (prediction) v.push_back("s");
+  return v;
+}
+
+void window_ticks(const PreparedRun& run, double start, double end, int& nb, int& ne) {
+  using K = IdentError::Kind;
+  const double dur = run.duration();
+  std::ostringstream o;
+  if (!std::isfinite(start) || !std::isfinite(end) || start < 0 || end <= start) {
+    o << "identification window [" << start << ", " << end << "] s is not an interval starting at or after 0";
+    throw IdentError(K::kWindow, o.str());
+  }
+  if (end > dur + 0.5 * run.h) {
+    o << "the run lasts " << dur << " s (" << run.size() << " samples), too short for the identification window ["
+      << start << ", " << end << "] s";
+    throw IdentError(start < dur ? K::kTooShort : K::kWindow, o.str());
+  }
+  nb = int(std::lround(start / run.h));
+  ne = std::min(run.size(), int(std::lround(end / run.h)) + 1);
+  if (ne - nb < 20) {
+    o << "identification window [" << start << ", " << end << "] s holds " << (ne - nb)
+      << " samples; at least 20 are needed";
+    throw IdentError(K::kTooShort, o.str());
+  }
+}
+
+void output_residuals(const PreparedRun& run, const LoopData& d, unsigned modes, int nb, int ne, const Vec3& w,
+                      std::vector<double>& r) {
+  std::vector<double> part;
+  residuals(run, d, modes, nb, ne, w, part);
+  r.insert(r.end(), part.begin(), part.end());
+}
+
+namespace {
+
+// Yule-Walker AR(p) of a series (Levinson-Durbin, so the model is stationary), order by BIC up to
+// max_order; returns the coefficients a (x_t = sum a_k x_t-k + w_t) and sets the innovation variance
+Eigen::VectorXd yule_walker(const Eigen::VectorXd& x, int max_order, double& sigma2) {
+  const Eigen::Index T = x.size();
+  const Eigen::VectorXd c = x.array() - x.mean();
+  Eigen::VectorXd acov(max_order + 1);
+  for (int l = 0; l <= max_order; ++l) acov(l) = c.head(T - l).dot(c.tail(T - l)) / double(T);
+  sigma2 = acov(0);
+  Eigen::VectorXd best = Eigen::VectorXd::Zero(0), a = Eigen::VectorXd::Zero(0);
+  if (acov(0) <= 0) return best;
+  double best_bic = double(T) * std::log(acov(0)), e = acov(0), best_sigma2 = acov(0);
+  for (int k = 1; k <= max_order; ++k) {
+    // Levinson-Durbin step
+    double num = acov(k);
+    for (int j = 1; j < k; ++j) num -= a(j - 1) * acov(k - j);
+    const double refl = num / e;
+    Eigen::VectorXd next(k);
+    for (int j = 1; j < k; ++j) next(j - 1) = a(j - 1) - refl * a(k - j - 1);
+    next(k - 1) = refl;
+    a = next;
+    e *= (1.0 - refl * refl);
+    if (e <= 0) break;
+    const double bic = double(T) * std::log(e) + double(k) * std::log(double(T));
+    if (bic < best_bic) best_bic = bic, best = a, best_sigma2 = e;
+  }
+  sigma2 = best_sigma2;
+  return best;
+}
+
+}  // namespace
+
+Eigen::MatrixXd ls_covariance(const Eigen::MatrixXd& J, const Eigen::VectorXd& r, bool correlated, int T) {
+  const Eigen::Index N = J.rows(), p = J.cols();
+  const Eigen::MatrixXd JtJ = J.transpose() * J;
+  const Eigen::MatrixXd Jinv = JtJ.completeOrthogonalDecomposition().pseudoInverse();
+  if (!correlated || T <= 0 || N % T != 0) {
+    const double s2 = r.squaredNorm() / double(std::max<Eigen::Index>(1, N - p));
+    return s2 * Jinv;
+  }
+  // serially correlated residuals: model each mode's residual series as AR(p), so that its
+  // covariance is Sigma = sigma^2 H H^T (H: the impulse response of 1/A(q) as a Toeplitz matrix),
+  // and use the sandwich (J^T J)^-1 J^T Sigma J (J^T J)^-1, with H^T J by filtering J backwards in time
+  const Eigen::Index M = N / T;
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(p, p);
+  for (Eigen::Index m = 0; m < M; ++m) {
+    double sigma2 = 0;
+    const Eigen::VectorXd a = yule_walker(r.segment(m * T, T), 6, sigma2);
+    Eigen::MatrixXd G = J.middleRows(m * T, T);
+    for (Eigen::Index t = T - 1; t >= 0; --t)
+      for (Eigen::Index k = 1; k <= a.size() && t + k < T; ++k) G.row(t) += a(k - 1) * G.row(t + k);
+    S += sigma2 * G.transpose() * G;
+  }
+  const double dof = double(N) / double(std::max<Eigen::Index>(1, N - p));
+  return dof * Jinv * S * Jinv;
+}
+
+TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOptions& o) {
+  using K = IdentError::Kind;
+  if ((o.modes & kAllModes) == 0) throw IdentError(K::kBadOption, "no mode to identify");
+  if (o.plant == Plant::kNonlinear && o.filter.cutoff_hz > 0)
+    throw IdentError(K::kBadOption, "the low-pass reference filter is available with the linear plant only");
+  int nb = 0, ne = 0;
+  window_ticks(run, o.window_start, o.window_end, nb, ne);
+  const Vec3 w = mode_weights(run, nb, ne);
+
+  TimeDomainResult out;
+  // seed: equation error on the recorded perception
+  EquationErrorOptions eo;
+  eo.modes = o.modes;
+  eo.window_start = o.window_start;
+  eo.window_end = o.window_end;
+  eo.base = o.base;
+  eo.estimate_delay = o.estimate_delays;
+  eo.tie_prediction = o.tie_prediction;
+  eo.delay_min = o.bounds.T_dh_lo;
+  eo.delay_max = o.bounds.T_dh_hi;
+  out.seed = equation_error(run, eo);
+
+  Evaluator ev{run, std::make_unique<LinearLoop>(run, o.filter), nullptr, {}, 0};
+  if (o.plant == Plant::kNonlinear) ev.nonlinear = std::make_unique<NonlinearLoop>(run);
+
+  ParamLayout layout;
+  layout.modes = o.modes & kAllModes;
+  layout.delay = o.estimate_delays;
+  layout.prediction = o.estimate_delays && !o.tie_prediction;
+  layout.video_delay = run.setup.video_delay;
+  VecX lo, hi;
+  layout.bounds(o.bounds, lo, hi);
+  // the seed inside the bounds
+  PidParams seed = out.seed.pid;
+  VecX x0 = layout.pack(seed).cwiseMax(lo).cwiseMin(hi);
+
+  std::vector<double> rbuf;
+  auto fit = [&](const ParamLayout& lay, const VecX& start, const VecX& l, const VecX& u, Plant plant,
+                 unsigned simulated, const OptimOptions& opt, const PidParams& base) {
+    Objective f = [&](const VecX& x) {
+      ev.simulate(lay.unpack(x, base), plant, simulated);
+      residuals(run, ev.data, lay.modes, nb, ne, w, rbuf);
+      return sum_sq(rbuf);
+    };
+    return minimize(f, start, l, u, opt);
+  };
+
+  OptimResult res;
+  PidParams best = seed;
+  if (o.coupling == Coupling::kPerMode && o.plant == Plant::kLinear) {
+    // one mode at a time, the others following the recording; delays then polished jointly
+    res.converged = true;
+    for (int i = 0; i < 3; ++i) {
+      if (!(layout.modes & mode_bit(i))) continue;
+      ParamLayout one;
+      one.modes = mode_bit(i);
+      one.video_delay = layout.video_delay;
+      VecX l1, u1;
+      one.bounds(o.bounds, l1, u1);
+      const OptimResult r1 = fit(one, one.pack(best).cwiseMax(l1).cwiseMin(u1), l1, u1, Plant::kLinear,
+                                 mode_bit(i), o.optim, best);
+      best = one.unpack(r1.x, best);
+      res.converged = res.converged && r1.converged;
+      res.evaluations += r1.evaluations;
+      for (const auto& m : r1.minima) res.minima.push_back(m);
+      if (!r1.converged) res.message = std::string("mode ") + kModeName[i] + ": " + r1.message;
+    }
+    if (layout.delay) {
+      OptimOptions polish = o.optim;
+      polish.starts = 1;
+      const OptimResult r2 = fit(layout, layout.pack(best), lo, hi, Plant::kLinear, kAllModes, polish, best);
+      best = layout.unpack(r2.x, best);
+      res.converged = res.converged && r2.converged;
+      res.evaluations += r2.evaluations;
+      if (!r2.converged) res.message = "delay polish: " + r2.message;
+    }
+    if (res.message.empty()) res.message = "converged";
+  } else {
+    // global stage (multi-start) on the linear plant, which is cheap
+    res = fit(layout, x0, lo, hi, Plant::kLinear, kAllModes, o.optim, seed);
+    best = layout.unpack(res.x, seed);
+  }
+  OptimOptions local = o.optim;
+  local.starts = 1;
+  local.initial_step = 0.01;
+  if (o.plant == Plant::kNonlinear) {
+    // the local stage on the full nested loop, from the better (on that loop) of the linear
+    // optimum and the equation-error seed
+    OptimOptions nl = local;
+    nl.local_evals = o.nonlinear_evals;
+    Objective f = [&](const VecX& xv) {
+      ev.simulate(layout.unpack(xv, seed), Plant::kNonlinear, kAllModes);
+      residuals(run, ev.data, layout.modes, nb, ne, w, rbuf);
+      return sum_sq(rbuf);
+    };
+    VecX start = layout.pack(best);
+    if (f(x0) < f(start)) start = x0;
+    const OptimResult r2 = minimize(f, start, lo, hi, nl);
+    best = layout.unpack(r2.x, seed);
+    res.converged = res.converged && r2.converged;
+    if (!r2.converged) res.message = "nonlinear local stage: " + r2.message;
+    res.evaluations += r2.evaluations;
+  }
+  out.pid = best;
+  out.minima = res.minima;
+  out.chosen = res.chosen;
+  out.converged = res.converged;
+  out.status = res.message;
+
+  // the residual Jacobian at the optimum, central differences on the chosen plant
+  const VecX x = layout.pack(best);
+  const int p = layout.size();
+  std::vector<double> r0;
+  ev.simulate(best, o.plant, kAllModes);
+  residuals(run, ev.data, layout.modes, nb, ne, w, r0);
+  out.cost = sum_sq(r0);
+  Eigen::MatrixXd J(Eigen::Index(r0.size()), p);
+  // central differences on the linear plant; forward ones on the (costly) nonlinear loop
+  const bool central = o.plant == Plant::kLinear;
+  for (int k = 0; k < p; ++k) {
+    const double step = (central ? 1e-4 : 1e-5) * (hi(k) - lo(k));
+    VecX xp = x, xm = x;
+    xp(k) += step;
+    xm(k) -= step;
+    std::vector<double> rp, rm;
+    ev.simulate(layout.unpack(xp, best), o.plant, kAllModes);
+    residuals(run, ev.data, layout.modes, nb, ne, w, rp);
+    if (central) {
+      ev.simulate(layout.unpack(xm, best), o.plant, kAllModes);
+      residuals(run, ev.data, layout.modes, nb, ne, w, rm);
+    }
+    for (std::size_t j = 0; j < r0.size(); ++j)
+      J(Eigen::Index(j), k) = central ? (rp[j] - rm[j]) / (2 * step) : (rp[j] - r0[j]) / step;
+  }
+  const Eigen::VectorXd rv = Eigen::Map<const Eigen::VectorXd>(r0.data(), Eigen::Index(r0.size()));
+  const Eigen::MatrixXd cov = ls_covariance(J, rv, o.hac, ne - nb);
+  const Eigen::VectorXd se = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
+  out.correlation = cov;
+  for (int a = 0; a < p; ++a)
+    for (int b = 0; b < p; ++b)
+      out.correlation(a, b) = se(a) > 0 && se(b) > 0 ? cov(a, b) / (se(a) * se(b)) : (a == b ? 1.0 : 0.0);
+
+  const auto names = layout.names();
+  const auto units = layout.units();
+  const VecX xs = layout.pack(out.seed.pid);
+  for (int k = 0; k < p; ++k) {
+    ParamEstimate e;
+    e.name = names[std::size_t(k)];
+    e.unit = units[std::size_t(k)];
+    e.value = x(k);
+    e.se = se(k);
+    e.lo95 = x(k) - 1.96 * se(k);
+    e.hi95 = x(k) + 1.96 * se(k);
+    e.seed = xs(k);
+    const double width = hi(k) - lo(k);
+    e.at_bound = x(k) - lo(k) < 1e-6 * width || hi(k) - x(k) < 1e-6 * width;
+    // poorly determined: the 95% interval is wider than the value itself (it includes zero and
+    // its opposite), or it reaches past the bounds
+    e.poorly_determined = !std::isfinite(se(k)) || 1.96 * se(k) > std::abs(x(k)) ||
+                          e.lo95 < lo(k) - 0.5 * width || e.hi95 > hi(k) + 0.5 * width;
+    if (e.poorly_determined) {
+      std::ostringstream m;
+      m << e.name << " is poorly determined by the data over the window: " << e.value << " +/- " << 1.96 * e.se
+        << " " << e.unit << " (95%)";
+      if (e.name.rfind("K_I", 0) == 0)
+        m << "; an integral gain this small acts over minutes, so a " << (o.window_end - o.window_start)
+          << " s window hardly constrains it";
+      out.warnings.push_back(m.str());
+    }
+    if (e.at_bound) out.warnings.push_back(e.name + " sits on its bound; widen the bounds or check the data");
+    out.params.push_back(e);
+  }
+  if (!out.converged)
+    out.warnings.push_back("the optimisation did not converge (" + out.status +
+                           "): the parameters are its best point, not a converged estimate");
+  out.evaluations = ev.evaluations;
+  return out;
+}
+
+}  // namespace rovlab::ident
