@@ -29,3 +29,63 @@ target_link_libraries(rovlab_cli PUBLIC rovlab_io PRIVATE rovlab_options)
 
 add_executable(rovlab src/main.cpp)
 target_link_libraries(rovlab PRIVATE rovlab_cli rovlab_options)
+
+# ---- issue 4: live sessions, HTTP/WebSocket server, SQLite storage ----------------------------
+# migrations and the API documents the server serves, embedded at build time (listed, not globbed)
+set(ROVLAB_MIGRATIONS
+  ${PROJECT_SOURCE_DIR}/migrations/0001_init.sql)
+rovlab_embed(migrations_cpp embedded_migrations ${ROVLAB_MIGRATIONS})
+set(ROVLAB_API_DOCS
+  ${PROJECT_SOURCE_DIR}/api/openapi.yaml
+  ${PROJECT_SOURCE_DIR}/api/run.schema.json)
+set(ROVLAB_WS_SCHEMAS
+  ${PROJECT_SOURCE_DIR}/api/ws/start.schema.json
+  ${PROJECT_SOURCE_DIR}/api/ws/input.schema.json
+  ${PROJECT_SOURCE_DIR}/api/ws/frame_ack.schema.json
+  ${PROJECT_SOURCE_DIR}/api/ws/stop.schema.json
+  ${PROJECT_SOURCE_DIR}/api/ws/ping.schema.json
+  ${PROJECT_SOURCE_DIR}/api/ws/hello.schema.json
+  ${PROJECT_SOURCE_DIR}/api/ws/frame.schema.json
+  ${PROJECT_SOURCE_DIR}/api/ws/status.schema.json
+  ${PROJECT_SOURCE_DIR}/api/ws/end.schema.json
+  ${PROJECT_SOURCE_DIR}/api/ws/pong.schema.json
+  ${PROJECT_SOURCE_DIR}/api/ws/error.schema.json)
+rovlab_embed(api_docs_cpp embedded_api_docs ${ROVLAB_API_DOCS})
+rovlab_embed(ws_schemas_cpp embedded_ws_schemas ${ROVLAB_WS_SCHEMAS})
+
+# rovlab_asio: Asio and Beast compiled once; everything that includes them links this
+add_library(rovlab_asio STATIC src/net/asio_beast.cpp)
+target_compile_definitions(rovlab_asio PUBLIC
+  BOOST_ASIO_SEPARATE_COMPILATION BOOST_BEAST_SEPARATE_COMPILATION BOOST_ASIO_NO_DEPRECATED)
+target_link_libraries(rovlab_asio PUBLIC Boost::headers Threads::Threads)
+
+# rovlab_storage: the only place SQL lives (runs, samples, inputs; migrations)
+add_library(rovlab_storage STATIC
+  src/storage/db.cpp
+  src/storage/migrate.cpp
+  src/storage/sample_codec.cpp
+  src/storage/storage.cpp
+  ${migrations_cpp})
+target_include_directories(rovlab_storage PUBLIC include)
+target_link_libraries(rovlab_storage PUBLIC rovlab_core SQLite::SQLite3 Threads::Threads PRIVATE rovlab_options)
+
+# rovlab_server: live sessions, the network layer and `rovlab serve`
+add_library(rovlab_server STATIC
+  src/live/token.cpp
+  src/live/frames.cpp
+  src/live/session.cpp
+  src/live/registry.cpp
+  src/net/static_files.cpp
+  src/net/router.cpp
+  src/net/listener.cpp
+  src/net/http_session.cpp
+  src/net/websocket_session.cpp
+  src/net/server.cpp
+  src/serve.cpp
+  ${api_docs_cpp}
+  ${ws_schemas_cpp})
+target_include_directories(rovlab_server PUBLIC include)
+target_link_libraries(rovlab_server PUBLIC rovlab_io rovlab_storage rovlab_asio PRIVATE rovlab_options)
+target_compile_definitions(rovlab_server PRIVATE ROVLAB_DEFAULT_WEB_ROOT="${PROJECT_SOURCE_DIR}/web")
+target_link_libraries(rovlab PRIVATE rovlab_server)
+target_compile_definitions(rovlab PRIVATE ROVLAB_HAVE_SERVE)

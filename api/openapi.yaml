@@ -1,0 +1,277 @@
+openapi: 3.0.3
+info:
+  title: rovlab
+  version: "1"
+  description: >
+    REST API of rovlab (see PROTOCOL.md for the WebSocket of a live session, ws/*.schema.json for
+    its messages). Times on the wall clock are Unix milliseconds (JSON numbers); simulated times
+    are seconds. Every error is an Error document with a stable code.
+paths:
+  /api/health:
+    get:
+      summary: The server is up
+      responses:
+        "200":
+          description: ok
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status, version, sessions]
+                properties:
+                  status: {type: string, enum: [ok]}
+                  version: {type: string}
+                  sessions: {type: integer, description: live sessions now}
+  /api/openapi.yaml:
+    get:
+      summary: This document
+      responses:
+        "200": {description: the OpenAPI document, content: {application/yaml: {}}}
+  /api/run.schema.json:
+    get:
+      summary: JSON Schema of a run document
+      responses:
+        "200": {description: the schema, content: {application/json: {}}}
+  /api/ws/{message}.schema.json:
+    get:
+      summary: JSON Schema of one WebSocket message (start, input, frame_ack, stop, ping, hello, frame, status, end, pong, error)
+      parameters:
+        - {name: message, in: path, required: true, schema: {type: string}}
+      responses:
+        "200": {description: the schema, content: {application/json: {}}}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/vehicles:
+    get:
+      summary: Vehicle presets
+      responses:
+        "200":
+          description: the list
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [vehicles]
+                properties:
+                  vehicles:
+                    type: array
+                    items: {type: object, required: [name, description], properties: {name: {type: string}, description: {type: string}}}
+  /api/vehicles/{name}:
+    get:
+      summary: One vehicle document
+      parameters:
+        - {name: name, in: path, required: true, schema: {type: string}}
+      responses:
+        "200": {description: the vehicle document, content: {application/json: {schema: {type: object}}}}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/scenarios:
+    get:
+      summary: Scenario presets
+      responses:
+        "200":
+          description: the list
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [scenarios]
+                properties:
+                  scenarios:
+                    type: array
+                    items:
+                      type: object
+                      required: [name, description, camera, mission, duration]
+                      properties:
+                        name: {type: string}
+                        description: {type: string}
+                        camera: {type: string, enum: [inboard, external]}
+                        mission: {type: string, enum: [marks, random, open_loop]}
+                        duration: {type: number}
+  /api/scenarios/{name}:
+    get:
+      summary: One scenario document
+      parameters:
+        - {name: name, in: path, required: true, schema: {type: string}}
+      responses:
+        "200": {description: the scenario document, content: {application/json: {schema: {type: object}}}}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/sessions:
+    post:
+      summary: Create a live session from a scenario
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              properties:
+                scenario:
+                  description: a preset name, or a scenario document (default the catalog's default preset)
+                  oneOf: [{type: string}, {type: object}]
+                camera: {type: string, enum: [inboard, external], description: overrides the scenario's camera}
+                participant: {type: string, pattern: "^[A-Za-z0-9._-]{1,64}$"}
+      responses:
+        "201":
+          description: created, state ready; connect to ws_url within the idle timeout
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id, token, ws_url, state, scenario]
+                properties:
+                  id: {type: string}
+                  token: {type: string, description: 64 hex digits; present it on the WebSocket and to DELETE}
+                  ws_url: {type: string, example: "/ws/sessions/3f2a9c1d0b4e5f6a?token=..."}
+                  state: {type: string, enum: [ready]}
+                  scenario: {type: object, description: "the session's view of its scenario, as in hello (ws/hello.schema.json)"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+    get:
+      summary: Live sessions
+      responses:
+        "200":
+          description: the list (never the tokens)
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [sessions]
+                properties:
+                  sessions: {type: array, items: {$ref: "#/components/schemas/Session"}}
+  /api/sessions/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    get:
+      summary: One live session
+      responses:
+        "200": {description: the session, content: {application/json: {schema: {$ref: "#/components/schemas/Session"}}}}
+        "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      summary: Abort a live session; the partial run is stored with status aborted
+      parameters:
+        - {name: Authorization, in: header, required: true, schema: {type: string, example: "Bearer <token>"}}
+      responses:
+        "200":
+          description: aborted and stored (run_id null if it had not started)
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id, run_id, status]
+                properties:
+                  id: {type: string}
+                  run_id: {type: string, nullable: true}
+                  status: {type: string, description: "aborted (or how it had already ended)"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/runs:
+    get:
+      summary: Stored runs, newest first
+      parameters:
+        - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 1000, default: 50}}
+        - {name: offset, in: query, schema: {type: integer, minimum: 0, default: 0}}
+        - {name: status, in: query, schema: {type: string, enum: [running, completed, aborted, interrupted, failed]}}
+        - {name: camera, in: query, schema: {type: string, enum: [inboard, external]}}
+        - {name: scenario, in: query, schema: {type: string}}
+      responses:
+        "200":
+          description: a page of runs and the total matching
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [runs, total]
+                properties:
+                  runs: {type: array, items: {$ref: "#/components/schemas/RunHeader"}}
+                  total: {type: integer}
+        "400": {$ref: "#/components/responses/BadRequest"}
+  /api/runs/{id}:
+    get:
+      summary: The run document with all samples and inputs
+      parameters:
+        - {name: id, in: path, required: true, schema: {type: string}}
+      responses:
+        "200": {description: "run.schema.json", content: {application/json: {schema: {type: object}}}}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/runs/{id}/samples.csv:
+    get:
+      summary: The samples as CSV (header row; columns as `rovlab simulate --out x.csv`)
+      parameters:
+        - {name: id, in: path, required: true, schema: {type: string}}
+      responses:
+        "200": {description: CSV, content: {text/csv: {}}}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/runs/{id}/inputs:
+    get:
+      summary: Every joystick input received
+      parameters:
+        - {name: id, in: path, required: true, schema: {type: string}}
+      responses:
+        "200":
+          description: the inputs in seq order
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [inputs]
+                properties:
+                  inputs:
+                    type: array
+                    items:
+                      type: object
+                      required: [seq, t_client, t_server, t_sim, axes]
+                      properties:
+                        seq: {type: integer}
+                        t_client: {type: number}
+                        t_server: {type: number}
+                        t_sim: {type: number}
+                        axes: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+        "404": {$ref: "#/components/responses/NotFound"}
+components:
+  schemas:
+    Error:
+      type: object
+      required: [error]
+      properties:
+        error:
+          type: object
+          required: [code, message]
+          properties:
+            code:
+              type: string
+              enum: [invalid_json, invalid_document, invalid_parameter, unauthorized, forbidden, not_found,
+                     method_not_allowed, conflict, payload_too_large, server_full, shutting_down, internal]
+            message: {type: string}
+            field: {type: string, description: JSON pointer into the body, or the query parameter}
+    Session:
+      type: object
+      required: [id, state, scenario_name, camera, t_sim, duration, created_at]
+      properties:
+        id: {type: string}
+        state: {type: string, enum: [ready, running, ended]}
+        scenario_name: {type: string}
+        camera: {type: string, enum: [inboard, external]}
+        t_sim: {type: number}
+        duration: {type: number}
+        created_at: {type: number}
+    RunHeader:
+      type: object
+      required: [id, status, scenario_name, camera, operator, created_at, ended_at, duration, summary]
+      properties:
+        id: {type: string}
+        status: {type: string, enum: [running, completed, aborted, interrupted, failed]}
+        scenario_name: {type: string}
+        camera: {type: string, enum: [inboard, external]}
+        operator: {type: string, enum: [human, model]}
+        participant: {type: string, nullable: true}
+        created_at: {type: number}
+        ended_at: {type: number, nullable: true}
+        duration: {type: number}
+        summary: {type: object, nullable: true}
+  responses:
+    BadRequest: {description: "invalid_json, invalid_document or invalid_parameter (field names what)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+    Unauthorized: {description: unauthorized, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+    NotFound: {description: not_found, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+    TooLarge: {description: payload_too_large, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+    Unavailable: {description: "server_full or shutting_down", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}

@@ -1,0 +1,224 @@
+// Frames at display rate from the plant sub-steps, and the messages a session sends. Frames are
+// the hot path of the server (30 per second per session): written by hand, not through a DOM.
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+
+#include "rovlab/core/kinematics.hpp"
+#include "rovlab/server/live.hpp"
+
+namespace rovlab::live {
+
+namespace {
+
+// the dofs that are angles in eta: interpolated the short way round
+bool is_angle(int i) { return i >= kRoll; }
+
+void num(std::string& out, double v, int precision) {
+  if (!std::isfinite(v)) {  // never emit NaN: it is not JSON
+    out += "null";
+    return;
+  }
+  char buf[64];
+  auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, precision);
+  // trim trailing zeros of the fraction ("1.2500" -> "1.25", "3.000" -> "3")
+  char* end = r.ptr;
+  if (precision > 0) {
+    while (end[-1] == '0') --end;
+    if (end[-1] == '.') --end;
+  }
+  if (end - buf == 2 && buf[0] == '-' && buf[1] == '0') {  // "-0"
+    out += '0';
+    return;
+  }
+  out.append(buf, end);
+}
+
+void key(std::string& out, const char* k) {
+  out += '"';
+  out += k;
+  out += "\":";
+}
+
+double deg(double rad) { return wrap_angle(rad) / kDeg; }
+
+}  // namespace
+
+const char* to_string(State s) {
+  switch (s) {
+    case State::kReady: return "ready";
+    case State::kRunning: return "running";
+    case State::kEnded: return "ended";
+  }
+  return "ended";
+}
+
+FrameSampler::FrameSampler(double rate, const Vec6& eta0) : rate_(rate) {
+  prev_.t = 0;
+  prev_.eta = eta0;
+}
+
+void FrameSampler::add(const SubState& s, std::vector<FramePose>& out) {
+  constexpr double kEps = 1e-9;
+  // frame 0 is the initial state
+  if (next_k_ == 0 && prev_.t <= kEps) {
+    out.push_back({0, 0.0, prev_.eta});
+    next_k_ = 1;
+  }
+  if (s.t <= prev_.t + kEps) return;  // a repeated state (the start of an interval)
+  for (;;) {
+    const double t_k = double(next_k_) / rate_;
+    if (t_k > s.t + kEps) break;
+    const double a = std::clamp((t_k - prev_.t) / (s.t - prev_.t), 0.0, 1.0);
+    FramePose f;
+    f.k = next_k_;
+    f.t = t_k;
+    for (int i = 0; i < 6; ++i) {
+      const double d = is_angle(i) ? wrap_angle(s.eta[i] - prev_.eta[i]) : s.eta[i] - prev_.eta[i];
+      f.eta[i] = prev_.eta[i] + a * d;
+    }
+    out.push_back(f);
+    ++next_k_;
+  }
+  prev_ = s;
+}
+
+nlohmann::json scenario_view(const Scenario& s, double frame_rate) {
+  nlohmann::json marks = nlohmann::json::array();
+  for (const Mark& m : s.marks) marks.push_back({{"x", m.x}, {"y", m.y}});
+  nlohmann::json path = nlohmann::json::array();
+  double depth = s.eta0 ? (*s.eta0)[kZ] : 0.0;
+  if (s.path && !s.path->samples().empty()) {
+    depth = s.path->depth();
+    // decimated to at most ~1000 points
+    const auto& pts = s.path->samples();
+    const std::size_t step = std::max<std::size_t>(1, pts.size() / 1000);
+    for (std::size_t i = 0; i < pts.size(); i += step) path.push_back({pts[i].pose[0], pts[i].pose[1]});
+    if ((pts.size() - 1) % step != 0) path.push_back({pts.back().pose[0], pts.back().pose[1]});
+  }
+  const char* mission = s.mission == MissionKind::kMarks    ? "marks"
+                        : s.mission == MissionKind::kRandom ? "random"
+                                                            : "open_loop";
+  return {{"name", s.name},
+          {"camera", s.camera == Camera::kInboard ? "inboard" : "external"},
+          {"mission", mission},
+          {"duration", s.duration},
+          {"h", s.controller.h},
+          {"video_delay", s.video_delay},
+          {"frame_rate", frame_rate},
+          {"depth", depth},
+          {"marks", std::move(marks)},
+          {"reach_radius", s.reach_radius},
+          {"path", std::move(path)}};
+}
+
+std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtras& x) {
+  std::string out;
+  out.reserve(256 + 120 * (s.marks.size() + 1));
+  out += "{\"type\":\"frame\",";
+  key(out, "k");
+  out += std::to_string(f.k);
+  out += ',';
+  key(out, "t_sim");
+  num(out, f.t, 4);
+  out += ',';
+  key(out, "t_server");
+  num(out, x.t_server, 3);
+  out += ",\"pose\":{";
+  key(out, "x");
+  num(out, f.eta[kX], 4);
+  out += ',';
+  key(out, "y");
+  num(out, f.eta[kY], 4);
+  out += ',';
+  key(out, "z");
+  num(out, f.eta[kZ], 4);
+  out += ',';
+  key(out, "phi_deg");
+  num(out, deg(f.eta[kRoll]), 3);
+  out += ',';
+  key(out, "theta_deg");
+  num(out, deg(f.eta[kPitch]), 3);
+  out += ',';
+  key(out, "psi_deg");
+  num(out, deg(f.eta[kYaw]), 3);
+  out += "},\"marks\":[";
+
+  // the marks in the body frame of the seen pose: rel = R_nb^T (p_mark - p)
+  const Mat3 R_nb = rotation_zyx(f.eta[kRoll], f.eta[kPitch], f.eta[kYaw]);
+  const double depth = s.path ? s.path->depth() : f.eta[kZ];
+  auto mark = [&](int i, double mx, double my, bool reached) {
+    const Vec3 d_ned(mx - f.eta[kX], my - f.eta[kY], depth - f.eta[kZ]);
+    const Vec3 rel = R_nb.transpose() * d_ned;
+    if (i > 0) out += ',';
+    out += '{';
+    key(out, "i");
+    out += std::to_string(i);
+    out += ',';
+    key(out, "x");
+    num(out, mx, 4);
+    out += ',';
+    key(out, "y");
+    num(out, my, 4);
+    out += ',';
+    key(out, "reached");
+    out += reached ? "true" : "false";
+    out += ',';
+    key(out, "rel_x");
+    num(out, rel[0], 4);
+    out += ',';
+    key(out, "rel_y");
+    num(out, rel[1], 4);
+    out += ',';
+    key(out, "rel_z");
+    num(out, rel[2], 4);
+    out += ',';
+    key(out, "bearing_deg");
+    num(out, std::atan2(rel[1], rel[0]) / kDeg, 3);
+    out += ',';
+    key(out, "range");
+    num(out, rel.norm(), 4);
+    out += '}';
+  };
+  int marks_total = 0;
+  if (s.mission == MissionKind::kMarks) {
+    marks_total = int(s.marks.size());
+    for (int i = 0; i < marks_total; ++i)
+      mark(i, s.marks[std::size_t(i)].x, s.marks[std::size_t(i)].y, i < x.marks_reached);
+  } else if (s.mission == MissionKind::kRandom && s.path) {
+    // a random mission has one moving target: the intended pose eta_h,r(t)
+    const PathPoint p = s.path->at(f.t);
+    mark(0, p.pose[0], p.pose[1], false);
+  }
+  out += "],\"hud\":{";
+  key(out, "t");
+  num(out, f.t, 2);
+  out += ',';
+  key(out, "marks_reached");
+  out += std::to_string(s.mission == MissionKind::kMarks ? x.marks_reached : 0);
+  out += ',';
+  key(out, "marks_total");
+  out += std::to_string(marks_total);
+  out += ',';
+  key(out, "camera");
+  out += s.camera == Camera::kInboard ? "\"inboard\"" : "\"external\"";
+  out += ',';
+  key(out, "delay_ms");
+  if (x.delay_ms)
+    num(out, *x.delay_ms, 1);
+  else
+    out += "null";
+  out += ',';
+  key(out, "saturated");
+  out += x.saturated ? "true" : "false";
+  out += "}}";
+  return out;
+}
+
+std::string error_message(std::string_view code, std::string_view message, std::string_view field) {
+  nlohmann::json j = {{"type", "error"}, {"code", code}, {"message", message}};
+  if (!field.empty()) j["field"] = field;
+  return j.dump();
+}
+
+}  // namespace rovlab::live

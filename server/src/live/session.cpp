@@ -1,0 +1,537 @@
+// A live session: one Simulation stepped on its own strand at h on the drift-free schedule
+// t_n = t_0 + n h (tick n at t_n samples the held joystick and steps from n h to (n+1) h), frames
+// from the plant sub-steps sent video_delay after they were simulated, every input recorded, the
+// run checkpointed every few seconds and stored when the session ends.
+//
+// Pacing follows MuJoCo's viewer loop (simulate/main.cc): step while the simulation lags the
+// clock, at most a few steps per wake; past that, re-synchronise the schedule instead of bursting.
+#include <algorithm>
+#include <boost/asio/bind_executor.hpp>
+#include <boost/asio/post.hpp>
+#include <cmath>
+
+#include "rovlab/server/documents.hpp"
+#include "rovlab/server/live.hpp"
+#include "rovlab/server/run_io.hpp"
+
+namespace rovlab::live {
+
+namespace net = boost::asio;
+
+namespace {
+
+// more than this many periods behind the schedule: re-sync instead of catching up
+constexpr int kResyncPeriods = 3;
+// ticks stepped at most per wake while catching up
+constexpr int kMaxCatchUp = 2;
+// measured delays kept per run (a 400 s run at 30 Hz has 12000)
+constexpr std::size_t kMaxDelays = 200000;
+
+std::chrono::nanoseconds seconds_ns(double s) {
+  return std::chrono::nanoseconds(std::llround(s * 1e9));
+}
+
+const char* camera_name(Camera c) { return c == Camera::kInboard ? "inboard" : "external"; }
+
+}  // namespace
+
+LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scenario scenario,
+                         std::optional<std::string> participant)
+    : svc_(svc),
+      id_(std::move(id)),
+      token_(std::move(token)),
+      scenario_(std::move(scenario)),
+      participant_(std::move(participant)),
+      view_(scenario_view(scenario_, svc.config.frame_rate)),
+      created_at_(unix_ms()),
+      strand_(net::make_strand(svc.ioc)),
+      timer_(strand_),
+      operator_(scenario_.model_operator.delta_max),
+      sampler_(svc.config.frame_rate, Vec6::Zero()),
+      input_limit_(svc.config.limits.input_rate, svc.config.limits.input_rate),
+      message_limit_(2 * svc.config.limits.input_rate, 2 * svc.config.limits.input_rate) {
+  // validates the scenario (throws ModelError) and pre-allocates the record
+  sim_ = std::make_unique<Simulation>(scenario_, &operator_);
+  sampler_ = FrameSampler(svc.config.frame_rate, sim_->eta());
+  h_ns_ = std::llround(scenario_.controller.h * 1e9);
+  last_client_msg_ = Clock::now();
+}
+
+LiveSession::~LiveSession() = default;
+
+// ---- entry points (posted onto the strand) -------------------------------------------------
+
+void LiveSession::open() {
+  net::post(strand_, [self = shared_from_this()] {
+    self->last_client_msg_ = Clock::now();
+    self->arm();
+  });
+}
+
+bool LiveSession::reserve_peer() {
+  if (state_.load() == State::kEnded) return false;
+  bool expected = false;
+  return peer_reserved_.compare_exchange_strong(expected, true);
+}
+
+void LiveSession::release_peer() { peer_reserved_.store(false); }
+
+void LiveSession::attach(std::shared_ptr<Peer> peer) {
+  net::post(strand_, [self = shared_from_this(), peer = std::move(peer)]() mutable {
+    if (self->finishing_) {
+      peer->send(std::make_shared<const std::string>(
+                     error_message("session_ended", "the session has ended")),
+                 false);
+      peer->close(kCloseNormal, "session ended");
+      return;
+    }
+    self->peer_ = std::move(peer);
+    self->last_client_msg_ = Clock::now();
+    nlohmann::json hello = {{"type", "hello"},
+                            {"v", 1},
+                            {"session", self->id_},
+                            {"state", to_string(self->state_.load())},
+                            {"scenario", self->view_}};
+    self->send(hello.dump());
+    if (self->state_.load() == State::kRunning) self->send_status();
+  });
+}
+
+void LiveSession::detach(const Peer* peer) {
+  net::post(strand_, [self = shared_from_this(), peer] {
+    if (self->peer_.get() != peer) return;
+    self->peer_.reset();
+    self->peer_reserved_.store(false);
+    // a run needs its person: a client that leaves while running ends it as aborted
+    if (self->state_.load() == State::kRunning && !self->finishing_)
+      self->finish("aborted", "the client disconnected");
+  });
+}
+
+void LiveSession::receive(std::string text, bool binary) {
+  net::post(strand_, [self = shared_from_this(), text = std::move(text), binary] {
+    self->on_message(text, binary);
+  });
+}
+
+void LiveSession::abort(EndCallback cb) {
+  net::post(strand_, [self = shared_from_this(), cb = std::move(cb)]() mutable {
+    if (self->end_sent_) return cb(self->result_);
+    self->end_callbacks_.push_back(std::move(cb));
+    self->finish("aborted", std::nullopt);
+  });
+}
+
+void LiveSession::interrupt(EndCallback cb) {
+  net::post(strand_, [self = shared_from_this(), cb = std::move(cb)]() mutable {
+    if (self->end_sent_) return cb(self->result_);
+    self->end_callbacks_.push_back(std::move(cb));
+    // a completed session still draining its last frames is stored as completed already
+    if (!self->finishing_) self->finish("interrupted", std::nullopt, kCloseRestart);
+    self->pending_.clear();
+    self->maybe_end();
+  });
+}
+
+// ---- messages from the client --------------------------------------------------------------
+
+void LiveSession::on_message(const std::string& text, bool binary) {
+  const auto now = Clock::now();
+  if (!message_limit_.allow(now)) {
+    send(error_message("input_rate_exceeded", "too many messages: the limit is " +
+                                                  std::to_string(int(2 * svc_.config.limits.input_rate)) +
+                                                  " per second"));
+    if (peer_) peer_->close(kClosePolicy, "message rate exceeded");
+    return;
+  }
+  if (text.size() > svc_.config.limits.max_message) {
+    send(error_message("message_too_large", "a message may have at most " +
+                                                std::to_string(svc_.config.limits.max_message) +
+                                                " bytes"));
+    if (peer_) peer_->close(kCloseTooBig, "message too big");
+    return;
+  }
+  if (binary) {
+    send(error_message("invalid_message", "binary messages are not accepted: send JSON text", "/"));
+    return;
+  }
+  const nlohmann::json m = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (m.is_discarded()) {
+    send(error_message("invalid_json", "the message is not valid JSON"));
+    return;
+  }
+  if (!m.is_object()) {
+    send(error_message("invalid_message", "a message is a JSON object", "/"));
+    return;
+  }
+  const auto type_it = m.find("type");
+  if (type_it == m.end() || !type_it->is_string()) {
+    send(error_message("invalid_message", "\"type\" is required and is a string", "/type"));
+    return;
+  }
+  const std::string& type = type_it->get_ref<const std::string&>();
+  if (type == "frame_ack") {  // acks of the last frames still count after the end
+    on_frame_ack(m);
+    return;
+  }
+  if (finishing_) {
+    send(error_message("session_ended", "the session has ended"));
+    return;
+  }
+  last_client_msg_ = now;
+  if (type == "input") {
+    on_input(m);
+  } else if (type == "start") {
+    if (state_.load() != State::kReady) {
+      send(error_message("invalid_message", "the session has already started", "/type"));
+      return;
+    }
+    start();
+  } else if (type == "stop") {
+    finish(state_.load() == State::kRunning ? "completed" : "aborted", std::nullopt);
+  } else if (type == "ping") {
+    const auto t = m.find("t_client");
+    if (t == m.end() || !t->is_number() || !std::isfinite(t->get<double>())) {
+      send(error_message("invalid_message", "\"t_client\" is required and is a finite number",
+                         "/t_client"));
+      return;
+    }
+    send(nlohmann::json({{"type", "pong"}, {"t_client", *t}, {"t_server", unix_ms()}}).dump());
+  } else {
+    send(error_message("unknown_type", "unknown message type \"" + type.substr(0, 64) + "\""));
+  }
+}
+
+void LiveSession::on_input(const nlohmann::json& m) {
+  const auto now = Clock::now();
+  if (!input_limit_.allow(now)) {
+    send(error_message("input_rate_exceeded",
+                       "too many inputs: the limit is " +
+                           std::to_string(int(svc_.config.limits.input_rate)) + " per second"));
+    if (peer_) peer_->close(kClosePolicy, "input rate exceeded");
+    return;
+  }
+  const auto seq = m.find("seq");
+  if (seq == m.end() || !seq->is_number_integer() || seq->get<std::int64_t>() < 0) {
+    send(error_message("invalid_message", "\"seq\" is required and is an integer >= 0", "/seq"));
+    return;
+  }
+  const std::int64_t n = seq->get<std::int64_t>();
+  if (have_seq_ && n <= last_seq_) {
+    send(error_message("invalid_message",
+                       "\"seq\" must increase strictly (last was " + std::to_string(last_seq_) + ")",
+                       "/seq"));
+    return;
+  }
+  const auto tc = m.find("t_client");
+  if (tc == m.end() || !tc->is_number() || !std::isfinite(tc->get<double>())) {
+    send(error_message("invalid_message", "\"t_client\" is required and is a finite number",
+                       "/t_client"));
+    return;
+  }
+  const auto axes = m.find("axes");
+  if (axes == m.end() || !axes->is_array() || axes->size() != 3) {
+    send(error_message("invalid_message", "\"axes\" is required: [surge, sway, yaw]", "/axes"));
+    return;
+  }
+  storage::InputRecord r;
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto& a = (*axes)[i];
+    const std::string field = "/axes/" + std::to_string(i);
+    if (!a.is_number() || !std::isfinite(a.get<double>())) {
+      send(error_message("invalid_message", "each axis is a finite number", field));
+      return;
+    }
+    const double v = a.get<double>();
+    if (v < -1.0 || v > 1.0) {
+      send(error_message("invalid_message", "each axis is in [-1, 1]", field));
+      return;
+    }
+    r.axes[i] = v;
+  }
+  // record it with its arrival time, then hold it for the next tick
+  r.seq = n;
+  r.t_client = tc->get<double>();
+  r.t_server = unix_ms();
+  r.t_sim = state_.load() == State::kRunning
+                ? std::max(0.0, std::chrono::duration<double>(now - t0_).count())
+                : 0.0;
+  inputs_.push_back(r);
+  ++inputs_total_;
+  have_seq_ = true;
+  last_seq_ = n;
+  operator_.set_axes(Vec3(r.axes[0], r.axes[1], r.axes[2]));
+}
+
+void LiveSession::on_frame_ack(const nlohmann::json& m) {
+  const auto k = m.find("k");
+  if (k == m.end() || !k->is_number_integer() || k->get<std::int64_t>() < 0) {
+    send(error_message("invalid_message", "\"k\" is required and is a frame number", "/k"));
+    return;
+  }
+  const auto tc = m.find("t_client");
+  if (tc == m.end() || !tc->is_number() || !std::isfinite(tc->get<double>())) {
+    send(error_message("invalid_message", "\"t_client\" is required and is a finite number",
+                       "/t_client"));
+    return;
+  }
+  const std::int64_t kk = k->get<std::int64_t>();
+  const SentFrame& f = sent_[std::size_t(kk) % sent_.size()];
+  if (f.k != kk) return;  // too old, or never sent: nothing to measure
+  // effective delay = simulated -> displayed: the send lateness plus half the round trip
+  // from the send to the ack's arrival (the display is taken as midway)
+  const double arrival = unix_ms();
+  const double eff = (f.sent_ms - f.sim_wall_ms) + 0.5 * (arrival - f.sent_ms);
+  last_delay_ms_ = eff;
+  if (delays_ms_.size() < kMaxDelays) delays_ms_.push_back(eff);
+}
+
+// ---- the schedule --------------------------------------------------------------------------
+
+void LiveSession::start() {
+  state_.store(State::kRunning);
+  t0_ = Clock::now();
+  t_start_ms_ = unix_ms();
+  n_ = 0;
+  next_checkpoint_ = svc_.config.checkpoint_interval;
+  run_started_ = true;
+  // inputs before the start belong to t_sim = 0
+  storage::RunStart r;
+  r.id = id_;
+  r.scenario_name = scenario_.name;
+  r.camera = camera_name(scenario_.camera);
+  r.operator_kind = "human";
+  r.participant = participant_;
+  r.scenario_json = scenario_to_json(scenario_).dump();
+  r.created_at = created_at_;
+  svc_.storage.start_run(std::move(r));
+  send_status();
+  arm();
+}
+
+void LiveSession::arm() {
+  if (end_sent_) return;
+  Clock::time_point next = Clock::time_point::max();
+  if (!finishing_) {
+    next = last_client_msg_ + seconds_ns(svc_.config.limits.idle_timeout);
+    if (state_.load() == State::kRunning) next = std::min(next, t0_ + std::chrono::nanoseconds(n_ * h_ns_));
+  }
+  if (!pending_.empty()) next = std::min(next, pending_.front().send_at);
+  if (next == Clock::time_point::max()) return;
+  timer_.expires_at(next);
+  timer_.async_wait([self = shared_from_this()](const boost::system::error_code& ec) {
+    if (ec) return;  // re-armed or cancelled
+    self->on_timer();
+  });
+}
+
+void LiveSession::on_timer() {
+  if (end_sent_) return;
+  const auto now = Clock::now();
+  if (!finishing_ && now - last_client_msg_ >= seconds_ns(svc_.config.limits.idle_timeout)) {
+    send(error_message("idle_timeout", "no message from the client for " +
+                                           std::to_string(int(svc_.config.limits.idle_timeout)) +
+                                           " s"));
+    finish("aborted", "idle timeout", kCloseIdle);
+    return;
+  }
+  if (state_.load() == State::kRunning && !finishing_) {
+    const auto due = t0_ + std::chrono::nanoseconds(n_ * h_ns_);
+    const auto late = now - due;
+    if (late > std::chrono::nanoseconds(kResyncPeriods * h_ns_)) {
+      // a stall (the machine, not the client): move the schedule instead of bursting through
+      // the missed ticks; the client learns the new t_start from a status message
+      t0_ += late;
+      t_start_ms_ += std::chrono::duration<double, std::milli>(late).count();
+      resync_ms_ += std::chrono::duration<double, std::milli>(late).count();
+      ++resyncs_;
+      send_status();
+    }
+    for (int steps = 0; steps < kMaxCatchUp && state_.load() == State::kRunning && !finishing_ &&
+                        t0_ + std::chrono::nanoseconds(n_ * h_ns_) <= now;
+         ++steps)
+      tick();
+  }
+  send_due_frames(now);
+  maybe_end();
+  arm();
+}
+
+void LiveSession::tick() {
+  bool more = false;
+  try {
+    more = sim_->step();
+  } catch (const SimulationError& e) {
+    send(error_message("numerical_failure", e.what()));
+    finish("failed", std::string(e.what()), kCloseNormal);
+    return;
+  }
+  ++n_;
+  t_sim_.store(sim_->time());
+
+  // frames: the display instants inside this step, from the plant's sub-steps
+  scratch_frames_.clear();
+  for (const SubState& s : sim_->last_substeps()) sampler_.add(s, scratch_frames_);
+  const Sample* last = sim_->record().empty() ? nullptr : &sim_->record().back();
+  const auto t_d = seconds_ns(scenario_.video_delay);
+  for (const FramePose& f : scratch_frames_) {
+    pending_.push_back({f, t0_ + seconds_ns(f.t) + t_d, sim_wall_ms(f.t),
+                        last ? last->marks_reached : 0, last && last->saturated != 0});
+  }
+
+  if (!more || sim_->finished()) {
+    const Summary s = sim_->summary();
+    if (s.failed) {
+      send(error_message("numerical_failure", s.error));
+      finish("failed", s.error);
+    } else {
+      finish("completed", std::nullopt);
+    }
+    return;
+  }
+  if (sim_->time() + 1e-9 >= next_checkpoint_) {
+    checkpoint();
+    next_checkpoint_ += svc_.config.checkpoint_interval;
+  }
+}
+
+void LiveSession::send_due_frames(Clock::time_point now) {
+  while (!pending_.empty() && pending_.front().send_at <= now) {
+    const PendingFrame& p = pending_.front();
+    FrameExtras x;
+    x.marks_reached = p.marks_reached;
+    x.saturated = p.saturated;
+    x.delay_ms = last_delay_ms_;
+    x.t_server = unix_ms();
+    if (peer_) {
+      peer_->send(std::make_shared<const std::string>(frame_message(scenario_, p.pose, x)),
+                  /*droppable=*/true);
+      ++frames_sent_;
+      sent_[std::size_t(p.pose.k) % sent_.size()] = {p.pose.k, p.sim_wall_ms, x.t_server};
+    }
+    pending_.pop_front();
+  }
+}
+
+void LiveSession::send(std::string text, bool droppable) {
+  if (peer_) peer_->send(std::make_shared<const std::string>(std::move(text)), droppable);
+}
+
+void LiveSession::send_status() {
+  nlohmann::json st = {{"type", "status"},
+                       {"state", finishing_ ? "ended" : to_string(state_.load())},
+                       {"t_sim", sim_->time()}};
+  if (run_started_) st["t_start"] = t_start_ms_;
+  send(st.dump());
+}
+
+// ---- the record ----------------------------------------------------------------------------
+
+storage::RunAppend LiveSession::take_append() {
+  storage::RunAppend a;
+  a.id = id_;
+  a.chunk = chunk_++;
+  a.first_tick = std::int64_t(samples_stored_);
+  const auto& rec = sim_->record();
+  a.samples.assign(rec.begin() + std::ptrdiff_t(samples_stored_), rec.end());
+  samples_stored_ = rec.size();
+  a.inputs = std::move(inputs_);
+  inputs_.clear();
+  a.summary_json = summary_to_json(sim_->summary()).dump();
+  a.duration = sim_->time();
+  return a;
+}
+
+void LiveSession::checkpoint() {
+  if (!run_started_) return;
+  svc_.storage.append_run(take_append());
+}
+
+std::string LiveSession::live_json() const {
+  nlohmann::json delay = nullptr;
+  if (!delays_ms_.empty()) {
+    std::vector<double> d = delays_ms_;
+    std::sort(d.begin(), d.end());
+    double sum = 0;
+    for (double v : d) sum += v;
+    auto q = [&](double p) { return d[std::min(d.size() - 1, std::size_t(p * double(d.size())))]; };
+    delay = {{"count", d.size()}, {"mean", sum / double(d.size())}, {"p50", q(0.5)},
+             {"p95", q(0.95)},    {"max", d.back()}};
+  }
+  return nlohmann::json({{"frame_rate", svc_.config.frame_rate},
+                         {"video_delay_ms", scenario_.video_delay * 1000.0},
+                         {"effective_delay_ms", delay},
+                         {"frames_sent", frames_sent_},
+                         {"frames_dropped", frames_dropped_.load()},
+                         {"resyncs", resyncs_},
+                         {"resync_ms", resync_ms_},
+                         {"inputs", inputs_total_}})
+      .dump();
+}
+
+// ---- the end -------------------------------------------------------------------------------
+
+void LiveSession::finish(const std::string& status, std::optional<std::string> error,
+                         std::uint16_t close_code) {
+  if (finishing_) return;
+  finishing_ = true;
+  close_code_ = close_code;
+  result_.status = status;
+  // a completed run still shows its last video_delay of frames; any other end drops them
+  if (status != "completed") pending_.clear();
+  state_.store(State::kEnded);
+  if (!run_started_) {
+    stored_ = true;
+    result_.stored = true;
+    send_status();
+    maybe_end();
+    arm();
+    return;
+  }
+  if (status == "failed" && error) sim_->fail(*error);
+  storage::RunAppend a = take_append();
+  end_summary_json_ = a.summary_json;
+  storage::RunEnd e;
+  e.status = status;
+  e.ended_at = unix_ms();
+  e.error = status == "failed" ? error : std::nullopt;
+  e.live_json = live_json();
+  result_.run_id = id_;
+  svc_.storage.finish_run(std::move(a), std::move(e), [self = shared_from_this()](bool ok) {
+    net::post(self->strand_, [self, ok] { self->on_stored(ok); });
+  });
+  send_status();
+  arm();
+}
+
+void LiveSession::on_stored(bool ok) {
+  stored_ = true;
+  result_.stored = ok;
+  maybe_end();
+}
+
+void LiveSession::maybe_end() {
+  if (!finishing_ || end_sent_ || !stored_ || !pending_.empty()) return;
+  end_sent_ = true;
+  timer_.cancel();
+  if (peer_) {
+    if (result_.status == "interrupted") {
+      send(error_message("shutting_down", "the server is shutting down; the run is stored as interrupted"));
+      peer_->close(kCloseRestart, "service restart");
+    } else if (!result_.stored) {
+      peer_->close(kCloseServerError, "the run could not be stored");
+    } else {
+      std::string end = "{\"type\":\"end\",\"run_id\":";
+      end += result_.run_id ? nlohmann::json(*result_.run_id).dump() : "null";
+      end += ",\"status\":" + nlohmann::json(result_.status).dump();
+      end += ",\"summary\":" + (result_.run_id ? end_summary_json_ : std::string("null")) + "}";
+      send(std::move(end));
+      peer_->close(close_code_, "");
+    }
+  }
+  for (auto& cb : end_callbacks_) cb(result_);
+  end_callbacks_.clear();
+  svc_.registry.remove(id_);
+}
+
+}  // namespace rovlab::live

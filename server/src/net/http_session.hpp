@@ -1,0 +1,39 @@
+// One HTTP connection (Beast's advanced server http_session): reads a request with a body limit
+// and a read timeout, answers it through the Router, one response in flight; an upgrade to
+// /ws/sessions/{id} is checked (Origin, session, token) and handed to websocket_session.
+#pragma once
+
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <memory>
+#include <optional>
+
+#include "server_state.hpp"
+
+namespace rovlab::net {
+
+class http_session : public Closable, public std::enable_shared_from_this<http_session> {
+ public:
+  http_session(boost::asio::ip::tcp::socket&& socket, ServerState& state);
+  void run();
+  void close_for_shutdown() override;
+
+ private:
+  using request = boost::beast::http::request<boost::beast::http::string_body>;
+  void do_read();
+  void on_read(boost::beast::error_code ec, std::size_t);
+  void upgrade(request&& req);
+  void write(HttpResponse r, bool keep_alive);
+  void on_write(bool close, boost::beast::error_code ec, std::size_t);
+  void do_close();
+
+  boost::beast::tcp_stream stream_;
+  boost::beast::flat_buffer buffer_;
+  std::optional<boost::beast::http::request_parser<boost::beast::http::string_body>> parser_;
+  ServerState& state_;
+  unsigned version_ = 11;
+  bool head_ = false;
+  std::shared_ptr<boost::beast::http::response<boost::beast::http::string_body>> res_;
+};
+
+}  // namespace rovlab::net

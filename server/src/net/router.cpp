@@ -1,0 +1,502 @@
+// The REST API of PROTOCOL.md. Cheap answers (health, catalog, live-session snapshots) are made
+// on the calling I/O thread; anything that reads the database or builds a simulation is posted
+// to the blocking pool and answered from there.
+#include <boost/asio/post.hpp>
+#include <charconv>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "rovlab/server/documents.hpp"
+#include "rovlab/server/net_errors.hpp"
+#include "rovlab/server/net_router.hpp"
+#include "rovlab/server/net_static.hpp"
+#include "rovlab/server/run_io.hpp"
+
+namespace rovlab::net {
+
+using nlohmann::json;
+
+std::string error_body(const std::string& code, const std::string& message, const std::string& field) {
+  json e = {{"code", code}, {"message", message}};
+  if (!field.empty()) e["field"] = field;
+  return json({{"error", std::move(e)}}).dump();
+}
+
+HttpResponse json_response(int status, const std::string& body) {
+  HttpResponse r;
+  r.status = status;
+  r.body = body;
+  return r;
+}
+
+HttpResponse error_response(int status, const std::string& code, const std::string& message,
+                            const std::string& field) {
+  return json_response(status, error_body(code, message, field));
+}
+
+Target parse_target(std::string_view target) {
+  Target t;
+  const auto q = target.find('?');
+  const auto path = url_decode(target.substr(0, q));
+  if (!path) throw HttpError(400, "invalid_parameter", "the path has a malformed %-escape");
+  t.path = *path;
+  if (q == std::string_view::npos) return t;
+  std::string_view rest = target.substr(q + 1);
+  while (!rest.empty()) {
+    const auto amp = rest.find('&');
+    const std::string_view pair = rest.substr(0, amp);
+    rest = amp == std::string_view::npos ? std::string_view() : rest.substr(amp + 1);
+    if (pair.empty()) continue;
+    const auto eq = pair.find('=');
+    const auto k = url_decode(pair.substr(0, eq), true);
+    const auto v = url_decode(eq == std::string_view::npos ? std::string_view() : pair.substr(eq + 1), true);
+    if (!k || !v) throw HttpError(400, "invalid_parameter", "the query has a malformed %-escape");
+    t.query.emplace_back(*k, *v);
+  }
+  return t;
+}
+
+namespace {
+
+// path segments of "/api/runs/abc" -> {"api", "runs", "abc"}
+std::vector<std::string> segments(const std::string& path) {
+  std::vector<std::string> out;
+  std::size_t pos = 0;
+  while (pos < path.size()) {
+    const std::size_t next = std::min(path.find('/', pos), path.size());
+    if (next > pos) out.push_back(path.substr(pos, next - pos));
+    pos = next + 1;
+  }
+  return out;
+}
+
+void require_method(const HttpRequest& req, std::initializer_list<const char*> allowed) {
+  for (const char* m : allowed)
+    if (req.method == m || (req.method == "HEAD" && std::string_view(m) == "GET")) return;
+  std::string allow;
+  for (const char* m : allowed) allow += (allow.empty() ? "" : ", ") + std::string(m);
+  throw HttpError(405, "method_not_allowed", req.method + " is not allowed here; allowed: " + allow);
+}
+
+void no_query(const Target& t) {
+  if (!t.query.empty())
+    throw HttpError(400, "invalid_parameter", "unknown query parameter '" + t.query[0].first + "'",
+                    t.query[0].first);
+}
+
+int int_param(const std::string& name, const std::string& v, int lo, int hi) {
+  int out = 0;
+  const auto r = std::from_chars(v.data(), v.data() + v.size(), out);
+  if (r.ec != std::errc() || r.ptr != v.data() + v.size() || out < lo || out > hi)
+    throw HttpError(400, "invalid_parameter",
+                    name + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]",
+                    name);
+  return out;
+}
+
+const char* camera_name(Camera c) { return c == Camera::kInboard ? "inboard" : "external"; }
+
+json session_snapshot(const live::LiveSession& s) {
+  return {{"id", s.id()},
+          {"state", live::to_string(s.state())},
+          {"scenario_name", s.scenario().name},
+          {"camera", camera_name(s.scenario().camera)},
+          {"t_sim", s.t_sim()},
+          {"duration", s.scenario().duration},
+          {"created_at", s.created_at()}};
+}
+
+json parsed_or_null(const std::optional<std::string>& text) {
+  if (!text) return nullptr;
+  json j = json::parse(*text, nullptr, false);
+  return j.is_discarded() ? json(nullptr) : j;
+}
+
+json header_json(const storage::RunHeader& h) {
+  return {{"id", h.id},
+          {"status", h.status},
+          {"scenario_name", h.scenario_name},
+          {"camera", h.camera},
+          {"operator", h.operator_kind},
+          {"participant", h.participant ? json(*h.participant) : json(nullptr)},
+          {"created_at", h.created_at},
+          {"ended_at", h.ended_at ? json(*h.ended_at) : json(nullptr)},
+          {"duration", h.duration},
+          {"summary", parsed_or_null(h.summary_json)}};
+}
+
+json inputs_json(const std::vector<storage::InputRecord>& inputs) {
+  json arr = json::array();
+  for (const auto& in : inputs)
+    arr.push_back({{"seq", in.seq},
+                   {"t_client", in.t_client},
+                   {"t_server", in.t_server},
+                   {"t_sim", in.t_sim},
+                   {"axes", {in.axes[0], in.axes[1], in.axes[2]}}});
+  return arr;
+}
+
+RunData run_data(const storage::StoredRun& run) {
+  RunData d;
+  d.scenario = json::parse(run.scenario_json, nullptr, false);
+  if (d.scenario.is_discarded()) d.scenario = nullptr;
+  d.operator_kind = run.header.operator_kind;
+  d.samples = run.samples;
+  return d;
+}
+
+// GET /api/runs/{id}: run_to_json of the samples, with the stored summary and the run's fields
+json run_document(const storage::StoredRun& run, const std::vector<storage::InputRecord>& inputs) {
+  json doc = run_to_json(run_data(run));
+  const json h = header_json(run.header);
+  for (const auto& [k, v] : h.items())
+    if (k != "summary") doc[k] = v;
+  if (run.header.summary_json) doc["summary"] = parsed_or_null(run.header.summary_json);
+  doc["error"] = run.header.error ? json(*run.header.error) : json(nullptr);
+  doc["live"] = parsed_or_null(run.header.live_json);
+  doc["inputs"] = inputs_json(inputs);
+  return doc;
+}
+
+std::string api_doc_type(std::string_view name) {
+  return name.ends_with(".yaml") ? "application/yaml" : "application/json";
+}
+
+}  // namespace
+
+void Router::handle(HttpRequest req, Reply reply) {
+  // runs fn, mapping every exception to its error document
+  auto guarded = [](auto&& fn, const Reply& rep) {
+    try {
+      rep(fn());
+    } catch (const HttpError& e) {
+      HttpResponse r = error_response(e.status(), e.code(), e.what(), e.field());
+      if (e.status() == 405) r.headers.emplace_back("Allow", "GET, POST, DELETE");
+      rep(std::move(r));
+    } catch (const DocumentError& e) {
+      rep(error_response(400, "invalid_document", e.what(), e.field()));
+    } catch (const ModelError& e) {
+      rep(error_response(400, "invalid_document", e.what(), e.field()));
+    } catch (const std::exception& e) {
+      // the log gets the detail; the client a stable document
+      std::cerr << "rovlab: " << "internal error: " << e.what() << std::endl;
+      rep(error_response(500, "internal", "internal server error"));
+    }
+  };
+  // the same, on the blocking pool
+  auto blocking = [this, guarded](auto fn, Reply rep) {
+    boost::asio::post(ctx_.blocking, [guarded, fn = std::move(fn), rep = std::move(rep)]() mutable {
+      guarded(fn, rep);
+    });
+  };
+
+  Target t;
+  try {
+    t = parse_target(req.target);
+  } catch (const HttpError& e) {
+    return reply(error_response(e.status(), e.code(), e.what(), e.field()));
+  }
+  const std::vector<std::string> seg = segments(t.path);
+
+  // static files: everything outside /api and /ws
+  if (seg.empty() || (seg[0] != "api" && seg[0] != "ws")) {
+    return guarded(
+        [&]() -> HttpResponse {
+          require_method(req, {"GET"});
+          const auto file = resolve_static(ctx_.web_root, req.target);
+          if (!file) throw HttpError(404, "not_found", "no such file: " + t.path);
+          std::ifstream in(*file, std::ios::binary);
+          std::ostringstream ss;
+          ss << in.rdbuf();
+          if (!in) throw HttpError(404, "not_found", "no such file: " + t.path);
+          HttpResponse r;
+          r.content_type = std::string(mime_type(*file));
+          r.body = ss.str();
+          return r;
+        },
+        reply);
+  }
+  if (seg[0] == "ws")
+    return reply(error_response(400, "invalid_parameter",
+                                "this URL takes a WebSocket upgrade (GET with Upgrade: websocket)"));
+
+  auto& svc = ctx_.services;
+  const std::size_t n = seg.size();
+
+  // GET /api/health
+  if (n == 2 && seg[1] == "health") {
+    return guarded(
+        [&] {
+          require_method(req, {"GET"});
+          no_query(t);
+          return json_response(200, json({{"status", "ok"},
+                                          {"version", ctx_.version},
+                                          {"sessions", svc.registry.size()}})
+                                        .dump());
+        },
+        reply);
+  }
+
+  // the API documents: /api/openapi.yaml, /api/run.schema.json, /api/ws/<message>.schema.json
+  if ((n == 2 && (seg[1].ends_with(".yaml") || seg[1].ends_with(".json"))) ||
+      (n == 3 && seg[1] == "ws" && seg[2].ends_with(".json"))) {
+    return guarded(
+        [&] {
+          require_method(req, {"GET"});
+          const auto files = n == 2 ? embedded_api_docs() : embedded_ws_schemas();
+          const std::string& name = seg[n - 1];
+          for (const auto& f : files) {
+            if (f.name == name) {
+              HttpResponse r;
+              r.content_type = api_doc_type(f.name);
+              r.body = std::string(f.contents);
+              return r;
+            }
+          }
+          throw HttpError(404, "not_found", "no such API document: " + t.path);
+        },
+        reply);
+  }
+
+  // GET /api/vehicles, /api/vehicles/{name}, /api/scenarios, /api/scenarios/{name}
+  if ((n == 2 || n == 3) && (seg[1] == "vehicles" || seg[1] == "scenarios")) {
+    return guarded(
+        [&] {
+          require_method(req, {"GET"});
+          no_query(t);
+          const Catalog& cat = Catalog::builtin();
+          const bool vehicles = seg[1] == "vehicles";
+          const auto names = vehicles ? cat.vehicle_names() : cat.scenario_names();
+          if (n == 3) {
+            if (std::find(names.begin(), names.end(), seg[2]) == names.end())
+              throw HttpError(404, "not_found", "no " + std::string(vehicles ? "vehicle" : "scenario") +
+                                                    " named '" + seg[2] + "'");
+            return json_response(200, (vehicles ? cat.vehicle_document(seg[2])
+                                                 : cat.scenario_document(seg[2])).dump());
+          }
+          json list = json::array();
+          for (const auto& name : names) {
+            const json& d = vehicles ? cat.vehicle_document(name) : cat.scenario_document(name);
+            json item = {{"name", name}, {"description", d.value("description", std::string())}};
+            if (!vehicles) {
+              item["camera"] = d.value("camera", std::string("inboard"));
+              item["mission"] = d.contains("mission") && d["mission"].is_object()
+                                    ? d["mission"].value("type", std::string())
+                                    : std::string();
+              item["duration"] = d.value("duration", 0.0);
+            }
+            list.push_back(std::move(item));
+          }
+          return json_response(200, json({{vehicles ? "vehicles" : "scenarios", list}}).dump());
+        },
+        reply);
+  }
+
+  // /api/sessions
+  if (n == 2 && seg[1] == "sessions") {
+    if (req.method == "POST") {
+      if (svc.registry.closed())
+        return reply(error_response(503, "shutting_down", "the server is shutting down"));
+      if (svc.registry.size() >= svc.config.limits.max_sessions)
+        return reply(error_response(503, "server_full",
+                                    "the server has its maximum of " +
+                                        std::to_string(svc.config.limits.max_sessions) +
+                                        " live sessions; try again later"));
+      return blocking(
+          [&svc, body = std::move(req.body), query = t.query]() -> HttpResponse {
+            no_query(Target{"", query});
+            const json b = json::parse(body, nullptr, false);
+            if (b.is_discarded()) throw HttpError(400, "invalid_json", "the body is not valid JSON");
+            if (!b.is_object()) throw HttpError(400, "invalid_document", "the body is a JSON object", "/");
+            for (const auto& [k, v] : b.items())
+              if (k != "scenario" && k != "camera" && k != "participant")
+                throw HttpError(400, "invalid_document", "unknown field '" + k + "'", "/" + k);
+            const Catalog& cat = Catalog::builtin();
+            json doc;
+            bool inline_doc = false;
+            const json sc = b.value("scenario", json(cat.default_scenario()));
+            if (sc.is_string()) {
+              const auto names = cat.scenario_names();
+              const std::string name = sc.get<std::string>();
+              if (std::find(names.begin(), names.end(), name) == names.end())
+                throw HttpError(400, "invalid_document", "no scenario preset named '" + name + "'",
+                                "/scenario");
+              doc = cat.scenario_document(name);
+            } else if (sc.is_object()) {
+              doc = sc;
+              inline_doc = true;
+            } else {
+              throw HttpError(400, "invalid_document",
+                              "scenario is a preset name or a scenario document", "/scenario");
+            }
+            if (b.contains("camera")) {
+              const json& c = b["camera"];
+              if (!c.is_string() || (c != "inboard" && c != "external"))
+                throw HttpError(400, "invalid_document", "camera is \"inboard\" or \"external\"", "/camera");
+              doc["camera"] = c;
+            }
+            std::optional<std::string> participant;
+            if (b.contains("participant")) {
+              const json& p = b["participant"];
+              bool ok = p.is_string() && !p.get_ref<const std::string&>().empty() &&
+                        p.get_ref<const std::string&>().size() <= 64;
+              if (ok)
+                for (char ch : p.get_ref<const std::string&>())
+                  ok = ok && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '_' || ch == '.');
+              if (!ok)
+                throw HttpError(400, "invalid_document",
+                                "participant is a code of 1 to 64 letters, digits, '-', '_' or '.'",
+                                "/participant");
+              participant = p.get<std::string>();
+            }
+            Scenario s;
+            try {
+              s = parse_scenario(doc, cat);
+            } catch (const DocumentError& e) {
+              // the pointer is into the scenario document, which is /scenario of the body
+              const std::string field =
+                  inline_doc ? "/scenario" + (e.field() == "/" ? std::string() : e.field()) : e.field();
+              throw HttpError(400, "invalid_document", e.what(), field);
+            }
+            std::shared_ptr<live::LiveSession> session;
+            try {
+              session = std::make_shared<live::LiveSession>(svc, live::make_id(), live::make_token(),
+                                                            std::move(s), participant);
+            } catch (const ModelError& e) {
+              throw HttpError(400, "invalid_document", e.what(),
+                              inline_doc ? "/scenario" + e.field() : e.field());
+            }
+            if (!svc.registry.insert(session)) {
+              if (svc.registry.closed())
+                throw HttpError(503, "shutting_down", "the server is shutting down");
+              throw HttpError(503, "server_full",
+                              "the server has its maximum of " +
+                                  std::to_string(svc.config.limits.max_sessions) +
+                                  " live sessions; try again later");
+            }
+            session->open();
+            return json_response(
+                201, json({{"id", session->id()},
+                           {"token", session->token()},
+                           {"ws_url", "/ws/sessions/" + session->id() + "?token=" + session->token()},
+                           {"state", "ready"},
+                           {"scenario", session->view()}})
+                         .dump());
+          },
+          std::move(reply));
+    }
+    return guarded(
+        [&] {
+          require_method(req, {"GET", "POST"});
+          no_query(t);
+          json list = json::array();
+          for (const auto& s : svc.registry.all()) list.push_back(session_snapshot(*s));
+          return json_response(200, json({{"sessions", list}}).dump());
+        },
+        reply);
+  }
+  if (n == 3 && seg[1] == "sessions") {
+    try {
+      require_method(req, {"GET", "DELETE"});
+      no_query(t);
+      const auto s = svc.registry.find(seg[2]);
+      if (!s) throw HttpError(404, "not_found", "no live session '" + seg[2] + "'");
+      if (req.method != "DELETE") return reply(json_response(200, session_snapshot(*s).dump()));
+      constexpr std::string_view kBearer = "Bearer ";
+      if (!req.authorization.starts_with(kBearer))
+        throw HttpError(401, "unauthorized", "DELETE needs the header Authorization: Bearer <token>");
+      if (!live::token_equal(std::string_view(req.authorization).substr(kBearer.size()), s->token()))
+        throw HttpError(401, "unauthorized", "the token does not match this session");
+      s->abort([reply, id = s->id()](const live::EndResult& r) {
+        reply(json_response(200, json({{"id", id},
+                                       {"run_id", r.run_id ? json(*r.run_id) : json(nullptr)},
+                                       {"status", r.status}})
+                                     .dump()));
+      });
+      return;
+    } catch (const HttpError& e) {
+      HttpResponse r = error_response(e.status(), e.code(), e.what(), e.field());
+      if (e.status() == 405) r.headers.emplace_back("Allow", "GET, DELETE");
+      return reply(std::move(r));
+    }
+  }
+
+  // /api/runs...
+  if (n >= 2 && seg[1] == "runs" && n <= 4) {
+    if (req.method != "GET" && req.method != "HEAD") {
+      HttpResponse r = error_response(405, "method_not_allowed", req.method + " is not allowed here; allowed: GET");
+      r.headers.emplace_back("Allow", "GET");
+      return reply(std::move(r));
+    }
+    storage::StorageReaders& readers = ctx_.readers;
+    if (n == 2) {
+      storage::RunFilter f;
+      try {
+        for (const auto& [k, v] : t.query) {
+          if (k == "limit") f.limit = int_param(k, v, 1, 1000);
+          else if (k == "offset") f.offset = int_param(k, v, 0, 1 << 30);
+          else if (k == "status") {
+            if (v != "running" && v != "completed" && v != "aborted" && v != "interrupted" && v != "failed")
+              throw HttpError(400, "invalid_parameter",
+                              "status is running, completed, aborted, interrupted or failed", k);
+            f.status = v;
+          } else if (k == "camera") {
+            if (v != "inboard" && v != "external")
+              throw HttpError(400, "invalid_parameter", "camera is inboard or external", k);
+            f.camera = v;
+          } else if (k == "scenario") {
+            f.scenario = v;
+          } else {
+            throw HttpError(400, "invalid_parameter", "unknown query parameter '" + k + "'", k);
+          }
+        }
+      } catch (const HttpError& e) {
+        return reply(error_response(e.status(), e.code(), e.what(), e.field()));
+      }
+      return blocking(
+          [&readers, f] {
+            return readers.with([&](storage::StorageReader& r) {
+              std::int64_t total = 0;
+              const auto runs = r.list_runs(f, total);
+              json list = json::array();
+              for (const auto& h : runs) list.push_back(header_json(h));
+              return json_response(200, json({{"runs", list}, {"total", total}}).dump());
+            });
+          },
+          std::move(reply));
+    }
+    const std::string id = seg[2];
+    const std::string what = n == 4 ? seg[3] : std::string();
+    if (n == 4 && what != "samples.csv" && what != "inputs")
+      return reply(error_response(404, "not_found", "no such resource: " + t.path));
+    if (!t.query.empty())
+      return reply(error_response(400, "invalid_parameter",
+                                  "unknown query parameter '" + t.query[0].first + "'", t.query[0].first));
+    return blocking(
+        [&readers, id, what]() -> HttpResponse {
+          return readers.with([&](storage::StorageReader& r) -> HttpResponse {
+            if (what == "inputs") {
+              if (!r.get_header(id)) throw HttpError(404, "not_found", "no run '" + id + "'");
+              return json_response(200, json({{"inputs", inputs_json(r.inputs(id))}}).dump());
+            }
+            const auto run = r.get_run(id);
+            if (!run) throw HttpError(404, "not_found", "no run '" + id + "'");
+            if (what == "samples.csv") {
+              HttpResponse resp;
+              resp.content_type = "text/csv; charset=utf-8";
+              resp.body = run_to_csv(run_data(*run));
+              resp.headers.emplace_back("Content-Disposition",
+                                        "attachment; filename=\"run-" + id + ".csv\"");
+              return resp;
+            }
+            return json_response(200, run_document(*run, r.inputs(id)).dump());
+          });
+        },
+        std::move(reply));
+  }
+
+  reply(error_response(404, "not_found", "no such API route: " + t.path));
+}
+
+}  // namespace rovlab::net

@@ -1,0 +1,140 @@
+// The Server: io_context and its threads, storage, the blocking pool, the listener, signals, and
+// the graceful shutdown by cancellation (boostorg/beast#1795; server-flex-awaitable): stop
+// accepting, store every live run as interrupted and close its WebSocket with service_restart
+// (1012), close the idle HTTP connections, and let the io_context run out of work, with a deadline.
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/thread_pool.hpp>
+#include <csignal>
+#include <iostream>
+#include <thread>
+
+#include "listener.hpp"
+#include "rovlab/server/net_server.hpp"
+
+namespace rovlab::net {
+
+namespace asio = boost::asio;
+
+struct Server::Impl {
+  ServerConfig cfg;
+  asio::io_context ioc;
+  std::unique_ptr<storage::Storage> storage;
+  std::unique_ptr<storage::StorageReaders> readers;
+  asio::thread_pool blocking;
+  live::Registry registry;
+  live::Services services;
+  std::unique_ptr<Router> router;
+  std::unique_ptr<ServerState> state;
+  std::shared_ptr<listener> lst;
+  asio::signal_set signals;
+  asio::steady_timer deadline;
+  int recovered = 0;
+  std::atomic<bool> forced{false};
+  std::atomic<int> pending_sessions{0};
+
+  explicit Impl(ServerConfig c)
+      : cfg(std::move(c)),
+        ioc(std::max(1, cfg.io_threads)),
+        storage(make_storage(cfg)),
+        readers(std::make_unique<storage::StorageReaders>(storage->path())),
+        blocking(std::size_t(std::max(1, cfg.blocking_threads))),
+        registry(cfg.live.limits.max_sessions),
+        services{ioc, *storage, registry, cfg.live},
+        signals(ioc, SIGINT, SIGTERM),
+        deadline(ioc) {
+    recovered = storage->recover_interrupted(live::unix_ms());
+    router = std::make_unique<Router>(
+        RouterContext{services, *readers, blocking, cfg.web_root, cfg.version});
+    state = std::make_unique<ServerState>(cfg, registry, *router);
+    const auto address = asio::ip::make_address(cfg.host);
+    lst = std::make_shared<listener>(ioc, asio::ip::tcp::endpoint(address, cfg.port), *state);
+  }
+
+  static std::unique_ptr<storage::Storage> make_storage(const ServerConfig& cfg) {
+    return std::make_unique<storage::Storage>((cfg.data_dir / "rovlab.db").string());
+  }
+
+  void wait_signal() {
+    signals.async_wait([this](const boost::system::error_code& ec, int sig) {
+      if (ec) return;
+      if (state->shutting_down.load()) {
+        // a second signal: stop now
+        std::cerr << "rovlab: second signal (" << sig << "): stopping at once" << std::endl;
+        forced = true;
+        ioc.stop();
+        return;
+      }
+      std::cerr << "rovlab: signal " << sig << ": shutting down" << std::endl;
+      begin_shutdown();
+      wait_signal();
+    });
+  }
+
+  void begin_shutdown() {
+    if (state->shutting_down.exchange(true)) return;
+    lst->stop();
+    registry.close();
+    deadline.expires_after(std::chrono::milliseconds(std::int64_t(cfg.shutdown_timeout * 1000)));
+    deadline.async_wait([this](const boost::system::error_code& ec) {
+      if (ec) return;
+      std::cerr << "rovlab: shutdown deadline passed with " << registry.size()
+                << " sessions unsaved; stopping" << std::endl;
+      forced = true;
+      ioc.stop();
+    });
+    const auto sessions = registry.all();
+    pending_sessions = int(sessions.size());
+    if (sessions.empty()) return end_shutdown();
+    for (const auto& s : sessions) {
+      s->interrupt([this](const live::EndResult&) {
+        if (--pending_sessions == 0) asio::post(ioc, [this] { end_shutdown(); });
+      });
+    }
+  }
+
+  // every live run is stored: close what is left and let the io_context run dry
+  void end_shutdown() {
+    state->connections.close_all();
+    signals.cancel();
+    deadline.cancel();
+  }
+};
+
+Server::Server(ServerConfig cfg) : impl_(std::make_unique<Impl>(std::move(cfg))) {}
+
+Server::~Server() {
+  if (impl_) impl_->blocking.join();
+}
+
+unsigned short Server::port() const { return impl_->lst->port(); }
+
+std::string Server::url() const {
+  const std::string& h = impl_->cfg.host;
+  const bool v6 = h.find(':') != std::string::npos;
+  return "http://" + (v6 ? "[" + h + "]" : h) + ":" + std::to_string(port());
+}
+
+int Server::recovered_runs() const { return impl_->recovered; }
+
+void Server::shutdown() {
+  asio::post(impl_->ioc, [impl = impl_.get()] { impl->begin_shutdown(); });
+}
+
+int Server::run() {
+  Impl& m = *impl_;
+  m.wait_signal();
+  m.lst->run();
+  std::vector<std::thread> threads;
+  for (int i = 1; i < std::max(1, m.cfg.io_threads); ++i) threads.emplace_back([&m] { m.ioc.run(); });
+  m.ioc.run();
+  for (auto& t : threads) t.join();
+  m.blocking.join();
+  // the writer drains what is queued (the interrupted runs) before the process ends
+  const bool flushed = m.storage->flush(std::chrono::milliseconds(std::int64_t(m.cfg.shutdown_timeout * 1000)));
+  if (!flushed) std::cerr << "rovlab: storage did not finish writing within the deadline" << std::endl;
+  return (m.forced.load() || !flushed) ? 1 : 0;
+}
+
+}  // namespace rovlab::net

@@ -1,0 +1,139 @@
+#include "websocket_session.hpp"
+
+#include <iostream>
+
+namespace rovlab::net {
+
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+namespace asio = boost::asio;
+
+websocket_session::websocket_session(asio::ip::tcp::socket&& socket, ServerState& state,
+                                     std::shared_ptr<live::LiveSession> session)
+    : ws_(std::move(socket)), state_(state), session_(std::move(session)),
+      write_timer_(ws_.get_executor()) {}
+
+websocket_session::~websocket_session() {
+  if (!accepted_) session_->release_peer();
+}
+
+void websocket_session::run(beast::http::request<beast::http::string_body> req) {
+  // a small kernel send buffer: a client that falls behind backs up into our queue, where old
+  // frames are dropped, instead of into seconds of stale video in the kernel
+  if (state_.config.socket_send_buffer > 0) {
+    beast::error_code ec;
+    beast::get_lowest_layer(ws_).socket().set_option(
+        asio::socket_base::send_buffer_size(state_.config.socket_send_buffer), ec);
+  }
+  beast::get_lowest_layer(ws_).socket().set_option(asio::ip::tcp::no_delay(true));
+  ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+  ws_.set_option(websocket::stream_base::decorator(
+      [](websocket::response_type& res) { res.set(beast::http::field::server, "rovlab"); }));
+  // messages up to twice the limit are read, so the session can answer message_too_large
+  // before closing with 1009; past that Beast closes with 1009 by itself
+  ws_.read_message_max(2 * state_.config.live.limits.max_message + 64);
+  ws_.async_accept(req, beast::bind_front_handler(&websocket_session::on_accept, shared_from_this()));
+}
+
+void websocket_session::on_accept(beast::error_code ec) {
+  if (ec) return;  // the destructor releases the session's connection slot
+  accepted_ = true;
+  session_->attach(shared_from_this());
+  do_read();
+}
+
+void websocket_session::do_read() {
+  ws_.async_read(buffer_, beast::bind_front_handler(&websocket_session::on_read, shared_from_this()));
+}
+
+void websocket_session::on_read(beast::error_code ec, std::size_t n) {
+  if (ec) return gone();
+  session_->receive(beast::buffers_to_string(buffer_.data()), !ws_.got_text());
+  buffer_.consume(n);
+  do_read();
+}
+
+void websocket_session::gone() {
+  if (gone_) return;
+  gone_ = true;
+  beast::error_code ec;
+  write_timer_.cancel();
+  beast::get_lowest_layer(ws_).socket().close(ec);
+  if (accepted_) session_->detach(this);
+}
+
+void websocket_session::send(std::shared_ptr<const std::string> text, bool droppable) {
+  asio::post(ws_.get_executor(), [self = shared_from_this(), item = Item{std::move(text), droppable}]() mutable {
+    self->on_send(std::move(item));
+  });
+}
+
+void websocket_session::on_send(Item item) {
+  if (closing_ || gone_ || close_pending_) return;
+  const std::size_t limit = state_.config.live.limits.send_queue;
+  if (queue_.size() >= limit) {
+    // the client is behind: drop the oldest frame that is not being written
+    auto it = queue_.begin() + (writing_ ? 1 : 0);
+    while (it != queue_.end() && !it->droppable) ++it;
+    if (it != queue_.end()) {
+      queue_.erase(it);
+      session_->note_dropped();
+    } else if (item.droppable) {
+      session_->note_dropped();
+      return;
+    } else if (queue_.size() >= 4 * limit) {
+      // only control messages, and still no progress: a client that does not read
+      return gone();
+    }
+  }
+  queue_.push_back(std::move(item));
+  if (!writing_) do_write();
+}
+
+void websocket_session::do_write() {
+  writing_ = true;
+  ws_.text(true);
+  write_timer_.expires_after(std::chrono::milliseconds(std::int64_t(state_.config.write_timeout * 1000)));
+  write_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+    if (!ec && self->writing_) self->gone();  // a write stalled: the client does not read
+  });
+  ws_.async_write(asio::buffer(*queue_.front().text),
+                  beast::bind_front_handler(&websocket_session::on_write, shared_from_this()));
+}
+
+void websocket_session::on_write(beast::error_code ec, std::size_t) {
+  writing_ = false;
+  write_timer_.cancel();
+  if (ec) return gone();
+  queue_.pop_front();
+  if (!queue_.empty()) return do_write();
+  if (close_pending_) do_close();
+}
+
+void websocket_session::close(std::uint16_t code, std::string reason) {
+  asio::post(ws_.get_executor(), [self = shared_from_this(), code, reason = std::move(reason)] {
+    if (self->closing_ || self->gone_ || self->close_pending_) return;
+    self->close_pending_ = websocket::close_reason(static_cast<websocket::close_code>(code), reason);
+    if (!self->writing_ && self->queue_.empty()) self->do_close();
+  });
+}
+
+void websocket_session::do_close() {
+  closing_ = true;
+  ws_.async_close(*close_pending_, [self = shared_from_this()](beast::error_code) {
+    // the read loop ends with `closed` once the peer answers; if it errs, close the socket
+  });
+}
+
+void websocket_session::close_for_shutdown() {
+  asio::post(ws_.get_executor(), [self = shared_from_this()] {
+    if (self->gone_) return;
+    if (!self->accepted_ || self->closing_) return self->gone();
+    // keep only the message being written (its buffer is in use)
+    self->queue_.erase(self->queue_.begin() + (self->writing_ ? 1 : 0), self->queue_.end());
+    self->close_pending_.reset();
+    self->close(live::kCloseRestart, "service restart");
+  });
+}
+
+}  // namespace rovlab::net

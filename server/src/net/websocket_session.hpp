@@ -1,0 +1,60 @@
+// One WebSocket connection of a live session (Beast's chat-multi websocket_session): reads
+// messages and posts them to the session; writes one message at a time from a bounded queue that
+// drops the oldest frames when the client does not keep up, never the other messages.
+#pragma once
+
+#include <boost/asio/steady_timer.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <deque>
+#include <memory>
+#include <optional>
+
+#include "server_state.hpp"
+
+namespace rovlab::net {
+
+class websocket_session : public live::Peer,
+                          public Closable,
+                          public std::enable_shared_from_this<websocket_session> {
+ public:
+  websocket_session(boost::asio::ip::tcp::socket&& socket, ServerState& state,
+                    std::shared_ptr<live::LiveSession> session);
+  ~websocket_session() override;
+  void run(boost::beast::http::request<boost::beast::http::string_body> req);
+
+  // live::Peer
+  void send(std::shared_ptr<const std::string> text, bool droppable) override;
+  void close(std::uint16_t code, std::string reason) override;
+  // Closable
+  void close_for_shutdown() override;
+
+ private:
+  struct Item {
+    std::shared_ptr<const std::string> text;
+    bool droppable;
+  };
+  void on_accept(boost::beast::error_code ec);
+  void do_read();
+  void on_read(boost::beast::error_code ec, std::size_t n);
+  void on_send(Item item);
+  void do_write();
+  void on_write(boost::beast::error_code ec, std::size_t);
+  void do_close();
+  void gone();
+
+  boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
+  boost::beast::flat_buffer buffer_;
+  ServerState& state_;
+  std::shared_ptr<live::LiveSession> session_;
+  boost::asio::steady_timer write_timer_;  // a write stalled this long closes the connection
+  std::deque<Item> queue_;
+  bool writing_ = false;
+  bool accepted_ = false;
+  bool closing_ = false;
+  bool gone_ = false;
+  std::optional<boost::beast::websocket::close_reason> close_pending_;
+};
+
+}  // namespace rovlab::net

@@ -1,0 +1,302 @@
+// Runs in SQLite: the writer thread and its jobs, and the read connections. All SQL of rovlab's
+// runs is here, as named, parameterised statements.
+#include "rovlab/server/storage.hpp"
+
+#include <sqlite3.h>
+
+#include <filesystem>
+#include <iostream>
+
+namespace rovlab::storage {
+
+namespace sql {
+constexpr const char* kInsertRun =
+    "INSERT INTO runs (id, status, scenario_name, camera, operator, participant, scenario_json,"
+    " created_at) VALUES (?1, 'running', ?2, ?3, ?4, ?5, ?6, ?7)";
+constexpr const char* kInsertChunk =
+    "INSERT INTO run_samples (run_id, chunk, first_tick, count, data) VALUES (?1, ?2, ?3, ?4, ?5)";
+constexpr const char* kInsertInput =
+    "INSERT INTO run_inputs (run_id, seq, t_client, t_server, t_sim, surge, sway, yaw)"
+    " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)";
+constexpr const char* kUpdateProgress =
+    "UPDATE runs SET summary_json = ?2, duration = ?3 WHERE id = ?1";
+constexpr const char* kUpdateEnd =
+    "UPDATE runs SET status = ?2, ended_at = ?3, error = ?4, live_json = ?5 WHERE id = ?1";
+constexpr const char* kRecoverInterrupted =
+    "UPDATE runs SET status = 'interrupted', ended_at = coalesce(ended_at, ?1)"
+    " WHERE status = 'running'";
+// optional filters: a NULL parameter matches everything
+constexpr const char* kListRuns =
+    "SELECT id, status, scenario_name, camera, operator, participant, created_at, ended_at,"
+    " duration, summary_json, error, live_json FROM runs"
+    " WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR camera = ?2)"
+    " AND (?3 IS NULL OR scenario_name = ?3)"
+    " ORDER BY created_at DESC, id LIMIT ?4 OFFSET ?5";
+constexpr const char* kCountRuns =
+    "SELECT count(*) FROM runs WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR camera = ?2)"
+    " AND (?3 IS NULL OR scenario_name = ?3)";
+constexpr const char* kGetRun =
+    "SELECT id, status, scenario_name, camera, operator, participant, created_at, ended_at,"
+    " duration, summary_json, error, live_json, scenario_json FROM runs WHERE id = ?1";
+constexpr const char* kGetChunks =
+    "SELECT first_tick, count, data FROM run_samples WHERE run_id = ?1 ORDER BY chunk";
+constexpr const char* kGetInputs =
+    "SELECT seq, t_client, t_server, t_sim, surge, sway, yaw FROM run_inputs WHERE run_id = ?1"
+    " ORDER BY seq";
+}  // namespace sql
+
+namespace {
+
+void write_append(Db& db, const RunAppend& a) {
+  if (!a.samples.empty()) {
+    const std::string blob = encode_samples(a.samples);
+    db.statement("insert_chunk", sql::kInsertChunk)
+        .bind(1, a.id)
+        .bind(2, a.chunk)
+        .bind(3, a.first_tick)
+        .bind(4, std::int64_t(a.samples.size()))
+        .bind_blob(5, blob.data(), blob.size())
+        .run();
+  }
+  for (const InputRecord& in : a.inputs) {
+    db.statement("insert_input", sql::kInsertInput)
+        .bind(1, a.id)
+        .bind(2, in.seq)
+        .bind(3, in.t_client)
+        .bind(4, in.t_server)
+        .bind(5, in.t_sim)
+        .bind(6, in.axes[0])
+        .bind(7, in.axes[1])
+        .bind(8, in.axes[2])
+        .run();
+  }
+  db.statement("update_progress", sql::kUpdateProgress)
+      .bind(1, a.id)
+      .bind(2, a.summary_json)
+      .bind(3, a.duration)
+      .run();
+}
+
+RunHeader read_header(const Stmt& s) {
+  RunHeader h;
+  h.id = s.text(0);
+  h.status = s.text(1);
+  h.scenario_name = s.text(2);
+  h.camera = s.text(3);
+  h.operator_kind = s.text(4);
+  h.participant = s.text_or_null(5);
+  h.created_at = s.real(6);
+  h.ended_at = s.real_or_null(7);
+  h.duration = s.real(8);
+  h.summary_json = s.text_or_null(9);
+  h.error = s.text_or_null(10);
+  h.live_json = s.text_or_null(11);
+  return h;
+}
+
+}  // namespace
+
+// ---- Storage (the writer) --------------------------------------------------------------------
+
+Storage::Storage(const std::string& path, std::span<const EmbeddedFile> migrations) : path_(path) {
+  const auto parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(parent, ec);
+    if (ec) throw Error("cannot create the data directory " + parent.string() + ": " + ec.message());
+  }
+  db_ = std::make_unique<Db>(path);
+  version_ = migrate(*db_, migrations);
+  thread_ = std::thread([this] { loop(); });
+}
+
+Storage::~Storage() {
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+int Storage::recover_interrupted(double now_ms) {
+  std::lock_guard lock(mutex_);  // no job may run meanwhile
+  Stmt& s = db_->statement("recover_interrupted", sql::kRecoverInterrupted);
+  s.bind(1, now_ms).run();
+  return sqlite3_changes(db_->handle());
+}
+
+void Storage::submit(std::function<void(Db&)> job, Done done) {
+  {
+    std::lock_guard lock(mutex_);
+    queue_.emplace_back(std::move(job), std::move(done));
+  }
+  wake_.notify_one();
+}
+
+void Storage::loop() {
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    wake_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+    if (queue_.empty()) {
+      if (stop_) return;  // drained: every job submitted before the stop has run
+      continue;
+    }
+    auto [job, done] = std::move(queue_.front());
+    queue_.pop_front();
+    running_job_ = true;
+    lock.unlock();
+    bool ok = true;
+    try {
+      job(*db_);
+    } catch (const std::exception& e) {
+      // the log gets the database's text; callers only learn that it failed
+      std::cerr << "rovlab: storage: write failed: " << e.what() << std::endl;
+      ok = false;
+    }
+    if (done) done(ok);
+    lock.lock();
+    running_job_ = false;
+    if (queue_.empty()) idle_.notify_all();
+  }
+}
+
+bool Storage::flush(std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mutex_);
+  return idle_.wait_for(lock, timeout, [&] { return queue_.empty() && !running_job_; });
+}
+
+std::size_t Storage::queued() const {
+  std::lock_guard lock(mutex_);
+  return queue_.size() + (running_job_ ? 1 : 0);
+}
+
+void Storage::start_run(RunStart r, Done done) {
+  submit(
+      [r = std::move(r)](Db& db) {
+        db.statement("insert_run", sql::kInsertRun)
+            .bind(1, r.id)
+            .bind(2, r.scenario_name)
+            .bind(3, r.camera)
+            .bind(4, r.operator_kind)
+            .bind(5, r.participant)
+            .bind(6, r.scenario_json)
+            .bind(7, r.created_at)
+            .run();
+      },
+      std::move(done));
+}
+
+void Storage::append_run(RunAppend a, Done done) {
+  submit(
+      [a = std::move(a)](Db& db) {
+        Db::Transaction tx(db);
+        write_append(db, a);
+        tx.commit();
+      },
+      std::move(done));
+}
+
+void Storage::finish_run(RunAppend a, RunEnd e, Done done) {
+  submit(
+      [a = std::move(a), e = std::move(e)](Db& db) {
+        Db::Transaction tx(db);
+        write_append(db, a);
+        db.statement("update_end", sql::kUpdateEnd)
+            .bind(1, a.id)
+            .bind(2, e.status)
+            .bind(3, e.ended_at)
+            .bind(4, e.error)
+            .bind(5, e.live_json)
+            .run();
+        tx.commit();
+      },
+      std::move(done));
+}
+
+// ---- reads -----------------------------------------------------------------------------------
+
+StorageReader::StorageReader(const std::string& path) : db_(path, /*read_only=*/true) {}
+
+std::vector<RunHeader> StorageReader::list_runs(const RunFilter& f, std::int64_t& total) {
+  Stmt& c = db_.statement("count_runs", sql::kCountRuns);
+  c.bind(1, f.status).bind(2, f.camera).bind(3, f.scenario);
+  total = c.step() ? c.int64(0) : 0;
+  Stmt& s = db_.statement("list_runs", sql::kListRuns);
+  s.bind(1, f.status).bind(2, f.camera).bind(3, f.scenario)
+      .bind(4, std::int64_t(f.limit)).bind(5, std::int64_t(f.offset));
+  std::vector<RunHeader> out;
+  while (s.step()) out.push_back(read_header(s));
+  return out;
+}
+
+std::optional<RunHeader> StorageReader::get_header(const std::string& id) {
+  Stmt& s = db_.statement("get_run", sql::kGetRun);
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  return read_header(s);
+}
+
+std::optional<StoredRun> StorageReader::get_run(const std::string& id) {
+  // one read transaction: the header and the chunks are of the same moment
+  db_.exec("BEGIN;", "begin read");
+  struct End {
+    Db& db;
+    ~End() {
+      try {
+        db.exec("COMMIT;", "end read");
+      } catch (const Error&) {
+      }
+    }
+  } end{db_};
+  Stmt& s = db_.statement("get_run", sql::kGetRun);
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  StoredRun run;
+  run.header = read_header(s);
+  run.scenario_json = s.text(12);
+  Stmt& c = db_.statement("get_chunks", sql::kGetChunks);
+  c.bind(1, id);
+  while (c.step()) {
+    std::vector<Sample> chunk = decode_samples(c.blob(2));
+    if (std::int64_t(chunk.size()) != c.int64(1)) throw Error("sample chunk count mismatch");
+    run.samples.insert(run.samples.end(), chunk.begin(), chunk.end());
+  }
+  return run;
+}
+
+std::vector<InputRecord> StorageReader::inputs(const std::string& id) {
+  Stmt& s = db_.statement("get_inputs", sql::kGetInputs);
+  s.bind(1, id);
+  std::vector<InputRecord> out;
+  while (s.step()) {
+    InputRecord r;
+    r.seq = s.int64(0);
+    r.t_client = s.real(1);
+    r.t_server = s.real(2);
+    r.t_sim = s.real(3);
+    r.axes = {s.real(4), s.real(5), s.real(6)};
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::unique_ptr<StorageReader> StorageReaders::take() {
+  {
+    std::lock_guard lock(mutex_);
+    if (!free_.empty()) {
+      auto r = std::move(free_.back());
+      free_.pop_back();
+      return r;
+    }
+  }
+  return std::make_unique<StorageReader>(path_);
+}
+
+void StorageReaders::give(std::unique_ptr<StorageReader> r) {
+  if (!r) return;
+  std::lock_guard lock(mutex_);
+  free_.push_back(std::move(r));
+}
+
+}  // namespace rovlab::storage
