@@ -98,10 +98,7 @@ void Simulation::replay_disturbances(std::vector<DisturbanceSample> recorded) {
 void Simulation::plant_rk4(const Vec6& tau_total, const Vec3& v_c, double dt) {
   const VehicleModel& m = *s_.vehicle;
   // (1)-(2): eta_dot = J(eta) nu, nu_dot from Fossen's form
-  auto f = [&](const Vec6& eta, const Vec6& nu, Vec6& deta, Vec6& dnu) {
-    deta = kinematics_J(eta) * nu;
-    dnu = m.acceleration(eta, nu, tau_total, v_c);
-  };
+  auto f = [&](const Vec6& eta, const Vec6& nu, Vec6& deta, Vec6& dnu) { m.derivative(eta, nu, tau_total, v_c, deta, dnu); };
   Vec6 k1e, k1n, k2e, k2n, k3e, k3n, k4e, k4n;
   f(eta_, nu_, k1e, k1n);
   f(eta_ + 0.5 * dt * k1e, nu_ + 0.5 * dt * k1n, k2e, k2n);

@@ -182,6 +182,38 @@ Vec6 VehicleModel::acceleration(const Vec6& eta, const Vec6& nu, const Vec6& tau
   return M_inv_ * rhs;
 }
 
+void VehicleModel::derivative(const Vec6& eta, const Vec6& nu, const Vec6& tau_total, const Vec3& v_c_ned,
+                              Vec6& eta_dot, Vec6& nu_dot) const {
+  const double sphi = std::sin(eta(kRoll)), cphi = std::cos(eta(kRoll));
+  const double sth = std::sin(eta(kPitch)), cth = std::cos(eta(kPitch));
+  const double spsi = std::sin(eta(kYaw)), cpsi = std::cos(eta(kYaw));
+  // R_zyx and T_zyx (Fossen's Rzyx, Tzyx) from the same sines and cosines
+  Mat3 R;
+  R << cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth,
+       spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi,
+       -sth, cth * sphi, cth * cphi;
+  const double tth = sth / cth;
+  // (2): eta_dot = J(eta) nu
+  eta_dot.head<3>() = R * nu.head<3>();
+  eta_dot(3) = nu(3) + sphi * tth * nu(4) + cphi * tth * nu(5);
+  eta_dot(4) = cphi * nu(4) - sphi * nu(5);
+  eta_dot(5) = (sphi * nu(4) + cphi * nu(5)) / cth;
+  // relative velocity nu_r = nu - [R^T v_c; 0]
+  Vec6 nu_r = nu;
+  nu_r.head<3>() -= R.transpose() * v_c_ned;
+  // restoring forces (gvect) from the same trigonometry
+  const Vec3& rg = p_.r_g;
+  const Vec3& rb = p_.r_b;
+  const double WB = W_ - B_;
+  Vec6 g;
+  g << WB * sth, -WB * cth * sphi, -WB * cth * cphi,
+       -(rg(1) * W_ - rb(1) * B_) * cth * cphi + (rg(2) * W_ - rb(2) * B_) * cth * sphi,
+       (rg(2) * W_ - rb(2) * B_) * sth + (rg(0) * W_ - rb(0) * B_) * cth * cphi,
+       -(rg(0) * W_ - rb(0) * B_) * cth * sphi - (rg(1) * W_ - rb(1) * B_) * sth;
+  // (1) in Fossen's form
+  nu_dot = M_inv_ * (tau_total - coriolis_forces(nu, nu_r) - damping_forces(nu_r) - g);
+}
+
 Vec6 VehicleModel::G(const Vec6& eta, const Vec6& nu) const {
   // (6): G = M^-1(-C(nu) nu - D(nu) nu + g_paper(eta)), g_paper = -g_Fossen
   return M_inv_ * (-coriolis_forces(nu, nu) - damping_forces(nu) - restoring(eta));

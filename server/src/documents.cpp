@@ -177,7 +177,7 @@ std::string model_reason(const ModelError& e) {
 json parse_json_text(const std::string& text) {
   try {
     return json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
     throw DocumentError("/", std::string("is not valid JSON (") + e.what() + ")");
   }
 }

@@ -80,6 +80,11 @@ class VehicleModel {
   // with nu_r = nu - [R^T v_c; 0] (v_c: NED current [m/s])
   Vec6 acceleration(const Vec6& eta, const Vec6& nu, const Vec6& tau_total, const Vec3& v_c_ned) const;
 
+  // both derivatives of (1)-(2) with one evaluation of the attitude's sines and cosines:
+  // eta_dot = J(eta) nu, nu_dot = acceleration(eta, nu, tau_total, v_c_ned)
+  void derivative(const Vec6& eta, const Vec6& nu, const Vec6& tau_total, const Vec3& v_c_ned, Vec6& eta_dot,
+                  Vec6& nu_dot) const;
+
   // G(eta, nu) of (6): M^-1(-C(nu) nu - D(nu) nu + g_paper(eta)), the controller's model (no current)
   Vec6 G(const Vec6& eta, const Vec6& nu) const;
 

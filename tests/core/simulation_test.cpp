@@ -1,0 +1,111 @@
+// Tests of core/src/simulation.cpp: determinism, the open-loop plant against its analytic steady
+// state, saturation and failure reporting, the recorded run.
+#include "rovlab/core/simulation.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "test_util.hpp"
+
+namespace rovlab {
+namespace {
+
+bool same(const Sample& a, const Sample& b) {
+  return a.t == b.t && a.eta == b.eta && a.nu == b.nu && a.eta_r == b.eta_r && a.nu_r == b.nu_r &&
+         a.eta_hr == b.eta_hr && a.delta == b.delta && a.tau == b.tau && a.tau_applied == b.tau_applied &&
+         a.f == b.f && a.saturated == b.saturated && a.v_c == b.v_c && a.tau_c == b.tau_c;
+}
+
+TEST(Simulation, TwoIdenticalRunsAreBitwiseEqual) {
+  Scenario s = test::preset_patched("paper_random_inboard", {{"disturbances", {{"seed", 4}}},
+                                                            {"operator", {{"remnant_std", 0.5}}}});
+  ModelOperator op1(s.model_operator, s.controller.h), op2(s.model_operator, s.controller.h);
+  Simulation a(s, &op1), b(s, &op2);
+  a.run();
+  b.run();
+  ASSERT_EQ(a.record().size(), b.record().size());
+  for (std::size_t i = 0; i < a.record().size(); ++i) ASSERT_TRUE(same(a.record()[i], b.record()[i])) << "tick " << i;
+  // and a different disturbance seed gives a different run
+  Scenario s2 = test::preset_patched("paper_random_inboard", {{"disturbances", {{"seed", 5}}},
+                                                             {"operator", {{"remnant_std", 0.5}}}});
+  ModelOperator op3(s2.model_operator, s2.controller.h);
+  Simulation c(s2, &op3);
+  c.run();
+  EXPECT_FALSE(same(a.record().back(), c.record().back()));
+}
+
+TEST(Simulation, SteadySurgeSpeedBalancesThrustAgainstDamping) {
+  // open_loop_surge: X = 20 N for 60 s; steady u solves 20 = 13.7 u + 141 u^2. The vehicle is made
+  // neutrally buoyant, so it does not sink and no Munk moment couples heave into surge.
+  nlohmann::json vehicle = Catalog::builtin().vehicle_document("bluerov2_heavy");
+  vehicle["rigid_body"]["volume"] = 13.5 / 1000.0;
+  Scenario s = test::preset_patched("open_loop_surge", {{"vehicle", vehicle}});
+  Simulation sim(s, nullptr);
+  sim.run();
+  const double u_expected = (-13.7 + std::sqrt(13.7 * 13.7 + 4 * 141 * 20)) / (2 * 141);
+  const Sample& at59 = sim.record()[590];
+  EXPECT_NEAR(at59.nu(kX), u_expected, 1e-4) << "u = " << at59.nu(kX);
+  // coasting after the force ends: the speed only decays
+  for (std::size_t i = 601; i < sim.record().size(); ++i) EXPECT_LE(sim.record()[i].nu(kX), sim.record()[i - 1].nu(kX));
+}
+
+TEST(Simulation, SaturationIsRecordedNeverSilent) {
+  Scenario s = test::preset_patched(
+      "open_loop_surge", {{"mission", {{"schedule", {{{"t", 0.0}, {"tau", {100, 0, 0, 0, 0, 0}}}}}, {"through_thrusters", true}}}});
+  Simulation sim(s, nullptr);
+  const Summary sum = sim.run();
+  EXPECT_NEAR(sum.saturation_time, sum.duration, 1e-9);
+  EXPECT_EQ(sim.record()[10].saturated & 0x0Fu, 0x0Fu);
+  EXPECT_LT(sim.record()[10].tau_applied(kX), 87.0);
+  EXPECT_NEAR(sum.thruster_saturation_time[0], sum.duration, 1e-9);
+  EXPECT_EQ(sum.thruster_saturation_time[5], 0.0);
+}
+
+TEST(Simulation, PitchTowardNinetyDegreesIsAnErrorNotANaN) {
+  Scenario s = test::preset_patched("open_loop_surge",
+                                    {{"mission", {{"schedule", {{{"t", 0.0}, {"tau", {0, 0, 0, 0, 8, 0}}}}}}}});
+  Simulation sim(s, nullptr);
+  const Summary sum = sim.run();
+  ASSERT_TRUE(sum.failed);
+  EXPECT_NE(sum.error.find("pitch"), std::string::npos) << sum.error;
+  ASSERT_FALSE(sim.record().empty());
+  for (const Sample& smp : sim.record()) ASSERT_TRUE(smp.eta.allFinite() && smp.nu.allFinite());
+  EXPECT_FALSE(sim.step());  // a failed simulation does not go on
+}
+
+TEST(Simulation, RecordsEveryTickWithItsReferencesAndReachesAllMarks) {
+  Scenario s = test::preset("paper_marks_inboard");
+  ModelOperator op(s.model_operator, s.controller.h);
+  Simulation sim(s, &op);
+  const Summary sum = sim.run();
+  ASSERT_FALSE(sum.failed) << sum.error;
+  EXPECT_EQ(sum.ticks, 4000);
+  EXPECT_EQ(sum.marks_reached, sum.marks_total);
+  EXPECT_EQ(sum.marks_total, 7);
+  const auto& rec = sim.record();
+  for (std::size_t i = 0; i < rec.size(); i += 97) {
+    EXPECT_NEAR(rec[i].t, 0.1 * double(i), 1e-9);
+    EXPECT_NEAR(rec[i].eta(kZ), 5.0, 0.05);  // depth held by the autopilot
+    EXPECT_NEAR(rec[i].eta(kRoll), 0.0, 0.02);
+  }
+  EXPECT_EQ(sim.last_substeps().size(), std::size_t(s.substeps));
+  EXPECT_GT(sum.mse(2), 0.0);
+  EXPECT_LT(sum.mse(0) + sum.mse(1), 0.05);  // tracks the path of marks to centimetres
+}
+
+TEST(Simulation, ModelOperatorTracksBothCamerasStablyOnAllPresets) {
+  for (const char* name : {"paper_marks_inboard", "paper_marks_external", "paper_random_inboard", "paper_random_external"}) {
+    Scenario s = test::preset(name);
+    ModelOperator op(s.model_operator, s.controller.h);
+    Simulation sim(s, &op);
+    const Summary sum = sim.run();
+    EXPECT_FALSE(sum.failed) << name << ": " << sum.error;
+    EXPECT_LT(sum.mse(0), 0.05) << name;
+    EXPECT_LT(sum.mse(1), 0.05) << name;
+    EXPECT_LT(sum.mse(2), 10.0) << name;
+  }
+}
+
+}  // namespace
+}  // namespace rovlab
