@@ -1,0 +1,10 @@
+# libFuzzer targets (clang only): configure a separate build with scripts/fuzz, which sets
+# CXX=clang++ and instruments every library with -fsanitize=fuzzer-no-link,address,undefined.
+function(rovlab_fuzz name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${ARGN})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+endfunction()
+
+rovlab_fuzz(fuzz_documents fuzz_documents.cpp rovlab_io)
+rovlab_fuzz(fuzz_run_import fuzz_run_import.cpp rovlab_io)

@@ -1,0 +1,18 @@
+// libFuzzer target: the run importer of `rovlab identify` (server/src/run_io.cpp), CSV and JSON.
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "rovlab/server/run_io.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  try {
+    const rovlab::RunData run = rovlab::run_from_text(text);
+    // an accepted run writes back to both forms
+    (void)rovlab::run_to_csv(run);
+    (void)rovlab::run_to_json(run);
+  } catch (const rovlab::DocumentError&) {
+  }
+  return 0;
+}
