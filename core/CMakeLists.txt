@@ -19,5 +19,7 @@ target_sources(rovlab_core PRIVATE
   src/ident/optimize.cpp
   src/ident/equation_error.cpp
   src/ident/time_domain.cpp
+  src/ident/frequency_domain.cpp
+  src/ident/identify.cpp
 )
 target_link_libraries(rovlab_core PRIVATE NLopt::nlopt)

@@ -89,3 +89,10 @@ target_link_libraries(rovlab_server PUBLIC rovlab_io rovlab_storage rovlab_asio 
 target_compile_definitions(rovlab_server PRIVATE ROVLAB_DEFAULT_WEB_ROOT="${PROJECT_SOURCE_DIR}/web")
 target_link_libraries(rovlab PRIVATE rovlab_server)
 target_compile_definitions(rovlab PRIVATE ROVLAB_HAVE_SERVE)
+
+# identification commands (issue 3): rovlab identify, rovlab reproduce, the result as JSON
+target_sources(rovlab_cli PRIVATE
+  src/cli_identify.cpp
+  src/cli_reproduce.cpp
+  src/ident_json.cpp)
+target_compile_definitions(rovlab PRIVATE ROVLAB_HAVE_IDENTIFY)

@@ -79,9 +79,10 @@ LinearLoop::LinearLoop(const PreparedRun& run, ReferenceFilter filter)
   for (const Sample& s : run.samples) rec_eta_dot_.push_back(kinematics_J(s.eta) * s.nu);
 }
 
-void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated) const {
+void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated, int ticks) const {
   const PreparedRun& r = run_;
   const std::size_t N = r.samples.size();
+  const std::size_t n_stop = ticks < 0 ? N : std::min(N, std::size_t(ticks));
   const double h = r.h;
   const Camera camera = r.setup.camera;
   const Vec3& gamma = r.setup.gamma;
@@ -110,7 +111,7 @@ void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated) c
   Vec3 eta_r = Vec3(r.samples[0].eta_r(kX), r.samples[0].eta_r(kY), r.samples[0].eta_r(kYaw));
   Vec3 eta_rf = eta_r;
   Vec3 integral = Vec3::Zero();
-  for (std::size_t n = 0; n < N; ++n) {
+  for (std::size_t n = 0; n < n_stop; ++n) {
     const Sample& s = r.samples[n];
     const double t = s.t;
     // modes not simulated follow the recording
@@ -134,7 +135,7 @@ void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated) c
     for (int i = 0; i < 3; ++i)
       if (!sim[i]) delta(i) = s.delta(i);
     d.delta[n] = delta;
-    if (n + 1 == N) break;
+    if (n + 1 == n_stop) break;
 
     // joystick -> reference rates: body rates rotated by the reference heading (inboard) or
     // earth-frame rates (external), as Simulation integrates them
@@ -179,14 +180,15 @@ NonlinearLoop::NonlinearLoop(const PreparedRun& run) : run_(run) {
   for (const Sample& s : run.samples) disturbances_.push_back({s.v_c, s.tau_c});
 }
 
-void NonlinearLoop::simulate(const PidParams& p, LoopData& d) const {
+void NonlinearLoop::simulate(const PidParams& p, LoopData& d, int ticks) const {
   const std::size_t N = run_.samples.size();
+  const std::size_t n_stop = ticks < 0 ? N : std::min(N, std::size_t(std::max(ticks, 1)));
   Scenario s = scenario_;
   s.model_operator = operator_from_pid(p, s.model_operator, s.video_delay);
   ModelOperator op(s.model_operator, s.controller.h);
   Simulation sim(s, &op);
   sim.replay_disturbances(disturbances_);
-  while (sim.record().size() < N && sim.step()) {
+  while (sim.record().size() < n_stop && sim.step()) {
   }
   const auto& rec = sim.record();
   d.pose.resize(N);

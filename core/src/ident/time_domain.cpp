@@ -41,10 +41,12 @@ struct Evaluator {
   LoopData data;
   int evaluations = 0;
 
+  int ticks = -1;  // how far the fit needs the model (the window's end)
+
   void simulate(const PidParams& p, Plant plant, unsigned simulated) {
     ++evaluations;
-    if (plant == Plant::kNonlinear) nonlinear->simulate(p, data);
-    else linear->simulate(p, data, simulated);
+    if (plant == Plant::kNonlinear) nonlinear->simulate(p, data, ticks);
+    else linear->simulate(p, data, simulated, ticks);
   }
 };
 
@@ -139,7 +141,7 @@ std::vector<std::string> ParamLayout::units() const {
 
 void window_ticks(const PreparedRun& run, double start, double end, int& nb, int& ne) {
   using K = IdentError::Kind;
-  const double dur = run.duration();
+  const double dur = run.h * double(run.size());  // the samples cover [t0, t0 + N h)
   std::ostringstream o;
   if (!std::isfinite(start) || !std::isfinite(end) || start < 0 || end <= start) {
     o << "identification window [" << start << ", " << end << "] s is not an interval starting at or after 0";
@@ -151,7 +153,8 @@ void window_ticks(const PreparedRun& run, double start, double end, int& nb, int
     throw IdentError(start < dur ? K::kTooShort : K::kWindow, o.str());
   }
   nb = int(std::lround(start / run.h));
-  ne = std::min(run.size(), int(std::lround(end / run.h)) + 1);
+  // [start, end): window / h samples (an FFT-friendly count for round windows)
+  ne = std::min(run.size(), int(std::lround(end / run.h)));
   if (ne - nb < 20) {
     o << "identification window [" << start << ", " << end << "] s holds " << (ne - nb)
       << " samples; at least 20 are needed";
@@ -246,7 +249,7 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   eo.delay_max = o.bounds.T_dh_hi;
   out.seed = equation_error(run, eo);
 
-  Evaluator ev{run, std::make_unique<LinearLoop>(run, o.filter), nullptr, {}, 0};
+  Evaluator ev{run, std::make_unique<LinearLoop>(run, o.filter), nullptr, {}, 0, ne};
   if (o.plant == Plant::kNonlinear) ev.nonlinear = std::make_unique<NonlinearLoop>(run);
 
   ParamLayout layout;

@@ -58,9 +58,10 @@ inline constexpr unsigned kAllModes = 0b111;
 class LinearLoop {
  public:
   LinearLoop(const PreparedRun& run, ReferenceFilter filter = {});
-  // Simulates the run's whole length. Modes in `simulated` are the model's; the others follow the
-  // recording (their pose, rate, command and reference), which decouples a per-mode fit.
-  void simulate(const PidParams& p, LoopData& d, unsigned simulated = kAllModes) const;
+  // Simulates the run's first `ticks` samples (all: < 0); d holds the run's length, the rest
+  // untouched. Modes in `simulated` are the model's; the others follow the recording (their pose,
+  // rate, command and reference), which decouples a per-mode fit.
+  void simulate(const PidParams& p, LoopData& d, unsigned simulated = kAllModes, int ticks = -1) const;
   const PreparedRun& run() const { return run_; }
 
  private:
@@ -74,8 +75,9 @@ class NonlinearLoop {
  public:
   // throws IdentError(kNoScenario) when the run carries no scenario
   explicit NonlinearLoop(const PreparedRun& run);
-  // the Simulation of the run with the model operator p; throws SimulationError if it diverges
-  void simulate(const PidParams& p, LoopData& d) const;
+  // the Simulation of the run's first `ticks` samples (all: < 0) with the model operator p; the
+  // pose past them holds the last one. Throws SimulationError if the simulation diverges.
+  void simulate(const PidParams& p, LoopData& d, int ticks = -1) const;
 
  private:
   const PreparedRun& run_;

@@ -1,0 +1,74 @@
+// Frequency-domain identification (§3.1): the PID-like operator whose closed loop's spectrum best
+// matches the recorded one over the band f < band_hz (0.3 Hz, the human band of the paper), by
+// least squares on the FFT (Eigen's FFT module) of each mode's trajectory over the window:
+//   complex fit:    J = sum_m w_m sum_{0 < f_k < band} |Y_m(f_k) - Y^_m(f_k; theta)|^2
+//   magnitude fit:  J = sum_m w_m sum_{0 < f_k < band} (|Y_m(f_k)| - |Y^_m(f_k; theta)|)^2   (the paper's)
+// x, y in m and psi in deg; each series has the straight line through the recorded window's end
+// points removed (the same line from both, so the complex fit stays the band-limited output
+// error); w_m = 1 / sum |Y_m|^2 over the band. Model: the linear plant (LinearLoop), optionally with
+// the low-pass reference filter and its time lead. Magnitude fits ignore phase and have wrong
+// local minima from poor starts: multi-start, every minimum kept, the chosen one named, and the
+// phase misfit at the optimum reported so a phase-wrong minimum is detected.
+#pragma once
+
+#include <complex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rovlab/core/ident/time_domain.hpp"
+
+namespace rovlab::ident {
+
+enum class SpectrumFit { kComplex, kMagnitude };
+
+struct FrequencyOptions {
+  SpectrumFit fit = SpectrumFit::kComplex;
+  unsigned modes = kAllModes;
+  double window_start = 0.0;   // [s] from the start of the run
+  double window_end = 250.0;   // [s]
+  double band_hz = 0.3;        // fit over 0 < f < band_hz [Hz]
+  double plot_hz = 1.0;        // spectra kept for plotting up to this frequency [Hz]
+  ParamBounds bounds;
+  OptimOptions optim{8, 80, 400};  // multi-start (8 starts: magnitude fits need them)
+  ReferenceFilter filter;      // §3.1 low-pass after the references, with its time lead
+  PidParams base;              // delays and feed-forward (not estimated here)
+  std::optional<PidParams> start;  // start point (default: the equation-error estimate)
+};
+
+// one-sided spectra of a mode, recorded and model, at f_k = k / window
+struct ModeSpectrum {
+  std::vector<std::complex<double>> recorded, model;  // [m s | deg s] (scaled by h)
+};
+struct Spectra {
+  std::vector<double> f_hz;     // frequencies [Hz], from 1/window up to plot_hz
+  int band_bins = 0;            // how many of them lie in the fitted band
+  ModeSpectrum mode[3];
+};
+
+struct FrequencyResult {
+  SpectrumFit fit = SpectrumFit::kComplex;
+  PidParams pid;
+  PidParams start;              // where the search started
+  double cost = 0;              // J at the optimum (normalised, dimensionless)
+  double complex_cost = 0;      // the complex-fit J at the optimum (phase misfit included)
+  double magnitude_cost = 0;    // the magnitude-fit J at the optimum
+  bool converged = false;
+  std::string status;
+  std::vector<LocalMinimum> minima;  // every multi-start search; minima[0] began at `start`
+  int chosen = 0;               // the minimum taken (the lowest cost)
+  bool start_basin_worse = false;  // the search from `start` alone ended in a worse minimum
+  bool phase_mismatch = false;  // the optimum fits the magnitudes but not the phases
+  Spectra spectra;              // at the optimum
+  int evaluations = 0;
+  std::vector<std::string> warnings;
+};
+
+// the spectra of the recorded run and of a model trajectory over the window (throws IdentError
+// kBand when the band holds no frequency of the window's grid or passes the Nyquist frequency)
+Spectra window_spectra(const PreparedRun& run, const LoopData& model, int n_begin, int n_end, double band_hz,
+                       double plot_hz);
+
+FrequencyResult identify_frequency_domain(const PreparedRun& run, const FrequencyOptions& o);
+
+}  // namespace rovlab::ident

@@ -1,0 +1,93 @@
+// Identification of a recorded run, end to end (§3): checks the request against the run, fits in
+// the time domain (output error, §3.2) and/or the frequency domain (complex and magnitude-only
+// spectrum fits, §3.1), and evaluates every fitted model over the whole run. The result is plain
+// data holding everything a results page draws: parameters with intervals, metrics, trajectories
+// and spectra.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rovlab/core/ident/frequency_domain.hpp"
+#include "rovlab/core/ident/time_domain.hpp"
+
+namespace rovlab::ident {
+
+enum class Method { kTime, kFrequency, kBoth };
+
+struct IdentifyOptions {
+  Method method = Method::kTime;
+  unsigned modes = kAllModes;      // x, y, psi
+  double window_start = 0.0;       // identification window from the start of the run [s]
+  double window = 250.0;           // its length [s] (the paper's 250 s)
+  bool estimate_delays = false;    // time domain: the reaction delay T_dh too (T^ = T_d + T_dh)
+  Plant plant = Plant::kLinear;    // time domain: the closed loop fitted (default: linear (15)-(18))
+  Coupling coupling = Coupling::kJoint;
+  double band_hz = 0.3;            // frequency domain band [Hz]
+  ReferenceFilter filter;          // frequency domain: §3.1 low-pass after the references
+  PidParams base;                  // delays assumed when not estimated, feed-forward on/off
+  OptimOptions time_optim;         // time-domain optimiser
+  OptimOptions frequency_optim{8, 80, 400};  // frequency-domain optimiser (multi-start)
+};
+
+// how well one fitted model reproduces the run (x, y in m, psi in deg; MSE in m^2 and deg^2)
+struct FitMetrics {
+  Vec3 mse_identified = Vec3::Zero();  // over the identification window (Table 2, identified)
+  Vec3 mse_validation = Vec3::Zero();  // over the rest of the run (Table 2, non-identified)
+  Vec3 mse_run = Vec3::Zero();         // over the whole run (Table 3)
+  Vec3 vaf = Vec3::Zero();             // variance accounted for, trajectory, window [%]
+  Vec3 vaf_tracking = Vec3::Zero();    // VAF of the deviation from the intended path, window [%]
+  Vec3 mse_intended = Vec3::Zero();    // the run's own tracking MSE against eta_h,r, whole run
+  bool has_validation = false;         // the run extends past the window
+};
+
+// a fitted model, evaluated over the whole run
+struct ModelFit {
+  std::string label;              // "time", "frequency_complex", "frequency_magnitude", ...
+  PidParams pid;
+  FitMetrics metrics;
+  std::vector<Vec3> pose;         // model x, y [m], psi [deg] per sample
+  std::vector<Vec3> delta;        // model deflection [deg] per sample
+};
+
+struct IdentificationResult {
+  // the request as carried out
+  Camera camera = Camera::kInboard;
+  double h = 0.1;
+  double duration = 0;            // [s]
+  double window_start = 0, window_end = 0;  // [s]
+  unsigned modes = kAllModes;
+  Method method = Method::kTime;
+  Plant plant = Plant::kLinear;
+  bool path_rebuilt = false;      // the intended path came from the recorded eta_hr
+  double video_delay = 0.5;       // T_d used [s]
+  // the recorded run, for plotting
+  std::vector<double> t;          // [s]
+  std::vector<Vec3> recorded;     // x, y [m], psi [deg]
+  std::vector<Vec3> intended;     // eta_h,r: x, y [m], psi [deg]
+  std::vector<Vec3> delta;        // recorded deflection [deg]
+  // the fits
+  std::optional<TimeDomainResult> time;
+  std::optional<FrequencyResult> frequency_complex, frequency_magnitude;
+  std::vector<ModelFit> models;   // one per fit above, evaluated over the whole run
+  std::vector<std::string> warnings;
+  bool converged = true;          // every optimisation converged
+};
+
+// Checks the request (window inside the run, enough samples, requested modes present and
+// excited, band inside the data) and runs it. Throws IdentError naming what is wrong.
+IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o);
+
+// the metrics of a model trajectory against the run (window in ticks [nb, ne))
+FitMetrics fit_metrics(const PreparedRun& run, const std::vector<Vec3>& model_pose_deg, int n_begin, int n_end);
+
+// the model fit of p over the whole run on the given plant
+ModelFit evaluate_model(const PreparedRun& run, const PidParams& p, Plant plant, const ReferenceFilter& filter,
+                        int n_begin, int n_end, std::string label);
+
+// "x,y,psi" <-> mode mask; throws IdentError(kBadOption) on an unknown name
+unsigned parse_modes(const std::string& list);
+std::string modes_text(unsigned modes);
+
+}  // namespace rovlab::ident

@@ -1,0 +1,186 @@
+// Frequency-domain identification over the human band; see frequency_domain.hpp.
+#include "rovlab/core/ident/frequency_domain.hpp"
+
+#include <unsupported/Eigen/FFT>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace rovlab::ident {
+namespace {
+
+inline double table_unit(const Vec3& pose, int i) { return i == 2 ? pose(2) / kDeg : pose(i); }
+
+// FFT of a mode's series over [nb, ne) minus the recorded window's end-point line, scaled by h
+struct Transformer {
+  Eigen::FFT<double> fft;
+  std::vector<double> in;
+  std::vector<std::complex<double>> out;
+
+  void spectrum(const PreparedRun& run, const std::vector<Vec3>* model, int i, int nb, int ne, int bins,
+                std::vector<std::complex<double>>& dst) {
+    const int T = ne - nb;
+    const double y0 = table_unit(run.pose(nb), i), y1 = table_unit(run.pose(ne - 1), i);
+    in.resize(std::size_t(T));
+    for (int n = 0; n < T; ++n) {
+      const Vec3& p = model ? (*model)[std::size_t(nb + n)] : run.pose(nb + n);
+      const double line = y0 + (y1 - y0) * double(n) / double(std::max(1, T - 1));
+      in[std::size_t(n)] = table_unit(p, i) - line;
+    }
+    fft.fwd(out, in);
+    dst.resize(std::size_t(bins));
+    for (int k = 0; k < bins; ++k) dst[std::size_t(k)] = out[std::size_t(k + 1)] * run.h;
+  }
+};
+
+struct Grid {
+  int bins = 0, band_bins = 0;
+  double df = 0;
+};
+
+Grid grid_of(const PreparedRun& run, int nb, int ne, double band_hz, double plot_hz) {
+  using K = IdentError::Kind;
+  const int T = ne - nb;
+  Grid g;
+  g.df = 1.0 / (double(T) * run.h);
+  const double nyquist = 0.5 / run.h;
+  std::ostringstream o;
+  if (!std::isfinite(band_hz) || band_hz <= 0 || band_hz > nyquist) {
+    o << "frequency band " << band_hz << " Hz lies outside the data: it must be positive and at most the Nyquist "
+      << "frequency " << nyquist << " Hz of the " << run.h << " s sampling";
+    throw IdentError(K::kBand, o.str());
+  }
+  // bins k = 1 .. with f_k = k df < band
+  g.band_bins = int(std::ceil(band_hz / g.df)) - 1;
+  if (g.band_bins < 3) {
+    o << "frequency band " << band_hz << " Hz holds " << std::max(0, g.band_bins) << " bins of the " << T * run.h
+      << " s window (resolution " << g.df << " Hz); at least 3 are needed: a longer window or a wider band";
+    throw IdentError(K::kBand, o.str());
+  }
+  g.bins = std::max(g.band_bins, std::min(T / 2 - 1, int(std::floor(std::min(plot_hz, nyquist) / g.df))));
+  return g;
+}
+
+}  // namespace
+
+Spectra window_spectra(const PreparedRun& run, const LoopData& model, int nb, int ne, double band_hz,
+                       double plot_hz) {
+  const Grid g = grid_of(run, nb, ne, band_hz, plot_hz);
+  Spectra s;
+  s.band_bins = g.band_bins;
+  for (int k = 1; k <= g.bins; ++k) s.f_hz.push_back(g.df * k);
+  Transformer tr;
+  for (int i = 0; i < 3; ++i) {
+    tr.spectrum(run, nullptr, i, nb, ne, g.bins, s.mode[i].recorded);
+    tr.spectrum(run, &model.pose, i, nb, ne, g.bins, s.mode[i].model);
+  }
+  return s;
+}
+
+FrequencyResult identify_frequency_domain(const PreparedRun& run, const FrequencyOptions& o) {
+  using K = IdentError::Kind;
+  if ((o.modes & kAllModes) == 0) throw IdentError(K::kBadOption, "no mode to identify");
+  int nb = 0, ne = 0;
+  window_ticks(run, o.window_start, o.window_end, nb, ne);
+  const Grid g = grid_of(run, nb, ne, o.band_hz, o.plot_hz);
+  const int B = g.band_bins;
+
+  // the recorded spectra over the band, and the weights 1 / sum |Y|^2
+  Transformer tr;
+  std::vector<std::complex<double>> rec[3], mod;
+  Vec3 w = Vec3::Zero();
+  for (int i = 0; i < 3; ++i) {
+    if (!(o.modes & mode_bit(i))) continue;
+    tr.spectrum(run, nullptr, i, nb, ne, B, rec[i]);
+    double e = 0;
+    for (const auto& c : rec[i]) e += std::norm(c);
+    w(i) = e > 0 ? 1.0 / e : 0.0;
+  }
+
+  FrequencyResult out;
+  out.fit = o.fit;
+  // start: the caller's, or the equation-error estimate
+  if (o.start) {
+    out.start = *o.start;
+  } else {
+    EquationErrorOptions eo;
+    eo.modes = o.modes;
+    eo.window_start = o.window_start;
+    eo.window_end = o.window_end;
+    eo.base = o.base;
+    out.start = equation_error(run, eo).pid;
+  }
+
+  LinearLoop loop(run, o.filter);
+  LoopData d;
+  ParamLayout layout;
+  layout.modes = o.modes & kAllModes;
+  layout.video_delay = run.setup.video_delay;
+  VecX lo, hi;
+  layout.bounds(o.bounds, lo, hi);
+
+  // both costs of a parameter vector (the one fitted, and the other as a diagnostic)
+  auto costs = [&](const VecX& x, double& c_complex, double& c_mag) {
+    loop.simulate(layout.unpack(x, out.start), d, kAllModes, ne);
+    ++out.evaluations;
+    c_complex = c_mag = 0;
+    for (int i = 0; i < 3; ++i) {
+      if (!(o.modes & mode_bit(i))) continue;
+      tr.spectrum(run, &d.pose, i, nb, ne, B, mod);
+      double cc = 0, cm = 0;
+      for (int k = 0; k < B; ++k) {
+        cc += std::norm(rec[i][std::size_t(k)] - mod[std::size_t(k)]);
+        const double dm = std::abs(rec[i][std::size_t(k)]) - std::abs(mod[std::size_t(k)]);
+        cm += dm * dm;
+      }
+      c_complex += w(i) * cc;
+      c_mag += w(i) * cm;
+    }
+  };
+  Objective f = [&](const VecX& x) {
+    double cc, cm;
+    costs(x, cc, cm);
+    return o.fit == SpectrumFit::kComplex ? cc : cm;
+  };
+  const VecX x0 = layout.pack(out.start).cwiseMax(lo).cwiseMin(hi);
+  const OptimResult res = minimize(f, x0, lo, hi, o.optim);
+  out.pid = layout.unpack(res.x, out.start);
+  out.cost = res.cost;
+  out.converged = res.converged;
+  out.status = res.message;
+  out.minima = res.minima;
+  out.chosen = res.chosen;
+  costs(res.x, out.complex_cost, out.magnitude_cost);
+
+  // which minimum: did the search from the start alone end in a worse one?
+  if (out.minima.size() > 1) {
+    const double c0 = out.minima.front().cost;
+    out.start_basin_worse = c0 > 1.5 * res.cost + 1e-12;
+    if (out.start_basin_worse) {
+      std::ostringstream m;
+      m << "the search from the start point ended in a worse local minimum (cost " << c0 << " against " << res.cost
+        << "); the multi-start took minimum " << out.chosen << " of " << out.minima.size();
+      out.warnings.push_back(m.str());
+    }
+  }
+  // a magnitude optimum whose phases do not fit: the complex misfit dwarfs the magnitude misfit
+  if (o.fit == SpectrumFit::kMagnitude) {
+    out.phase_mismatch = out.complex_cost > 4.0 * out.magnitude_cost + 0.05;
+    if (out.phase_mismatch) {
+      std::ostringstream m;
+      m << "the magnitude fit matches the amplitudes but not the phases (complex misfit " << out.complex_cost
+        << " against magnitude misfit " << out.magnitude_cost << "): a wrong minimum, or a delay the model lacks";
+      out.warnings.push_back(m.str());
+    }
+  }
+  if (!out.converged)
+    out.warnings.push_back("the optimisation did not converge (" + out.status +
+                           "): the parameters are its best point, not a converged estimate");
+
+  loop.simulate(out.pid, d);
+  out.spectra = window_spectra(run, d, nb, ne, o.band_hz, o.plot_hz);
+  return out;
+}
+
+}  // namespace rovlab::ident

@@ -1,0 +1,17 @@
+// The identification result as a JSON document: what `rovlab identify --out` writes and what the
+// REST API and the results pages serve. Units are in the field names or listed under "units";
+// angles in degrees (the wire convention of api/PROTOCOL.md).
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "rovlab/core/ident/identify.hpp"
+
+namespace rovlab {
+
+nlohmann::json pid_to_json(const ident::PidParams& p);
+nlohmann::json metrics_to_json(const ident::FitMetrics& m);
+// the whole result; with series = false, no per-sample trajectories or spectra (a summary)
+nlohmann::json identification_to_json(const ident::IdentificationResult& r, bool series = true);
+
+}  // namespace rovlab
