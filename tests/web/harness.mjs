@@ -78,15 +78,18 @@ export async function openPage(context, url) {
   page.errors = [];
   page.consoleLines = [];
   page.on('pageerror', (e) => page.errors.push(String(e && e.stack || e)));
+  // errors in the page's workers (the camera view draws in one)
+  page.on('worker', (w) => w.on('console', (m) => { if (m.type() === 'error') page.errors.push(`worker: ${m.text()}`); }));
+  context.on('weberror', (e) => { if (!e.page() || e.page() === page) page.errors.push(`weberror: ${e.error()}`); });
   page.on('console', (m) => page.consoleLines.push(`${m.type()}: ${m.text()}`));
   await page.goto(url);
   return page;
 }
 
-export async function shot(pageOrLocator, name) {
+export async function shot(pageOrLocator, name, opts = {}) {
   mkdirSync(ARTIFACTS, { recursive: true });
   const path = join(ARTIFACTS, `${name}.png`);
-  const buf = await pageOrLocator.screenshot({ path });
+  const buf = await pageOrLocator.screenshot({ path, ...opts });
   return buf;
 }
 

@@ -23,9 +23,12 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
 
   await page.click('#create');
   await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
-  await until(async () => Number(await page.locator('#d-frames').textContent()) > 0, { label: 'the first frame (k = 0)' });
+  assert.match(await page.locator('#view-note').textContent(), /first frame/);
+  await shot(page, 'teleop-ready');
   await page.click('#start');
   await page.locator('#conn').filter({ hasText: 'running' }).waitFor({ timeout: 5000 });
+  await until(async () => Number(await page.locator('#d-frames').textContent()) > 0, { label: 'the first frame' });
+  assert.equal(await page.locator('#view-note').isHidden(), true, 'the note gives way to the view');
 
   // forward and a yaw to the right, held: the view must change
   const before = await page.locator('#view').screenshot();
@@ -98,12 +101,17 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
   assert.match(await page.locator('#plot-x').textContent(), /recorded/);
   assert.match(await page.locator('#plot-x').textContent(), /intended/);
   assert.match(await page.locator('#ident-body').textContent(), /no identification/i);
-  await shot(page, 'run-detail');
+  await sleep(1000);
+  await shot(page, 'run-detail', { fullPage: true });
   const r0 = await page.locator('#replay-view').screenshot();
+  assert.ok(lumaStd(r0) > 5, 'the replay shows the first view');
   await page.locator('#r-seek').focus();
   await page.keyboard.press('End');  // keyboard-only: jump to the end of the replay
-  await sleep(200);
-  const r1 = await page.locator('#replay-view').screenshot();
-  assert.ok(pixelDiff(r0, r1) > 0.02, 'seeking the replay changes the view');
+  const changedBy = await until(async () => {
+    const d = pixelDiff(r0, await page.locator('#replay-view').screenshot());
+    return d > 0.02 ? d : null;
+  }, { timeout: 5000, label: 'the replay view to change after seeking' });
+  assert.ok(changedBy > 0.02);
+  assert.match(await page.locator('#r-time').textContent(), /^\d+\.\d s$/);
   assert.deepEqual(page.errors, [], 'no uncaught errors in the pages');
 });

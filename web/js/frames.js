@@ -62,6 +62,11 @@ export class FrameBuffer {
     this.offset = min;
   }
   newest() { return this.frames[this.frames.length - 1] || null; }
+  // the frame numbered k, if still held (searched from the newest: acks are for recent frames)
+  byK(k) {
+    for (let i = this.frames.length - 1; i >= 0; i--) if (this.frames[i].k === k) return this.frames[i];
+    return null;
+  }
 
   // the sim time to show at wall time nowMs
   playTime(nowMs) {

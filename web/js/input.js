@@ -3,7 +3,7 @@
 // positive, as api/PROTOCOL.md says). The gamepad is polled through navigator.getGamepads()
 // only, so a test that stubs that function drives exactly this code.
 
-export const INPUT_RATE_HZ = 40;     // input samples per second sent to the server (>= 30)
+export const INPUT_RATE_HZ = 50;     // input samples per second sent to the server (>= 30)
 export const DEFAULT_DEADZONE = 0.08;
 export const AXIS_NAMES = ['surge', 'sway', 'yaw'];
 const STORAGE_KEY = 'rovlab.gamepad.v1';

@@ -3,7 +3,8 @@
 // one delay late — the effective delay measured in the session when the run has it, else the
 // scenario's video delay. The HUD shows what the participant was pushing at that moment.
 import { FrameBuffer } from './frames.js';
-import { RovScene, webglAvailable, EXTERNAL_MODEL_SCALE } from './scene.js';
+import { webglAvailable, EXTERNAL_MODEL_SCALE } from './scene.js';
+import { CameraView } from './view.js';
 import { $, fmt } from './ui.js';
 
 const MAX_PATH_POINTS = 1000;
@@ -64,7 +65,7 @@ export class Replay {
       this.playBtn.disabled = true;
       return;
     }
-    this.scene = new RovScene(canvas, this.view);
+    this.scene = new CameraView(canvas, this.view);
     this.setCamera('');
     this.playBtn.addEventListener('click', () => this.toggle());
     this.seek.addEventListener('input', () => { this.tau = this.t0 + (Number(this.seek.value) / 1000) * (this.t1 - this.t0); this.draw(); });
@@ -114,7 +115,7 @@ export class Replay {
     if (!this.scene) return;
     const shown = this.fb.at(Math.max(this.t0, this.tau - this.delay));
     if (!shown) return;
-    this.scene.render(shown.state);
+    this.scene.show(shown.state);
     const f = shown.older;
     $('#r-time').textContent = `${fmt(this.tau, 1)} s`;
     $('#r-marks').textContent = f.hud.marks_total ? `${f.hud.marks_reached} / ${f.hud.marks_total}` : '—';

@@ -8,7 +8,17 @@
 // Z = south, so a NED vector (x, y, z) is (y, -z, -x). The same change of basis C turns the
 // body frame (x fwd, y stbd, z down) into three's camera frame (-Z fwd, +X right, +Y up), so the
 // camera's world rotation is C R_nb C^T.
-import * as THREE from 'three';
+import * as THREE from '../vendor/three/three.module.js';  // a relative path: this module also runs in a worker, where import maps do not apply
+
+// a 2D canvas for textures, on the page or in a worker
+function canvas2d(w, hgt) {
+  if (typeof document !== 'undefined') {
+    const c = document.createElement('canvas');
+    c.width = w; c.height = hgt;
+    return c;
+  }
+  return new OffscreenCanvas(w, hgt);
+}
 
 export const SEABED_BELOW = 3.0;       // seabed this far below the working depth [m] (display only)
 export const BOW_OFFSET = [0.24, 0, 0.02];  // camera position in the body frame [m]
@@ -42,8 +52,7 @@ function bodyQuaternion(phi, theta, psi) {
 
 function seabedTexture(maxAniso) {
   // one tile = 10 m: fine lines every metre, a strong line every 5 m, sandy noise between
-  const n = 512, c = document.createElement('canvas');
-  c.width = c.height = n;
+  const n = 512, c = canvas2d(n, n);
   const g = c.getContext('2d');
   g.fillStyle = '#6f6a52';
   g.fillRect(0, 0, n, n);
@@ -70,8 +79,7 @@ function seabedTexture(maxAniso) {
 }
 
 function labelSprite(text) {
-  const c = document.createElement('canvas');
-  c.width = 128; c.height = 128;
+  const c = canvas2d(128, 128);
   const g = c.getContext('2d');
   g.fillStyle = 'rgba(5,15,22,0.8)';
   g.beginPath(); g.arc(64, 64, 54, 0, 2 * Math.PI); g.fill();
@@ -154,19 +162,35 @@ function pathRibbon(path, y, width, material) {
   return new THREE.Mesh(geo, material);
 }
 
+// the GPU the browser draws with; software renderers (SwiftShader, llvmpipe) are slow
+export function rendererInfo() {
+  try {
+    const gl = canvas2d(1, 1).getContext('webgl2') || canvas2d(1, 1).getContext('webgl');
+    if (!gl) return { webgl: false, software: true, name: 'none' };
+    const ext = gl.getExtension('WEBGL_debug_renderer_info');
+    const name = String(ext ? gl.getParameter(ext.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER));
+    return { webgl: true, software: /swiftshader|llvmpipe|softpipe|software|basic render/i.test(name), name };
+  } catch { return { webgl: false, software: true, name: 'none' }; }
+}
+
 export function webglAvailable() {
   try {
-    const c = document.createElement('canvas');
+    const c = canvas2d(1, 1);
     return !!(c.getContext('webgl2') || c.getContext('webgl'));
   } catch { return false; }
 }
 
 export class RovScene {
   // scenario: the hello message's scenario (marks, path, depth, reach_radius, camera)
-  constructor(canvas, scenario) {
+  // canvas: an HTMLCanvasElement or an OffscreenCanvas; size: {width, height, dpr, software}
+  // (CSS pixels, device pixel ratio, whether the GPU is a software renderer)
+  constructor(canvas, scenario, size = { width: 640, height: 360, dpr: 1, software: false }) {
     this.canvas = canvas;
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, powerPreference: 'high-performance' });
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+    // multisampling costs too much on a software renderer
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: !size.software, powerPreference: 'high-performance' });
+    this.size = size;
+    this.scale = Math.min(size.dpr || 1, 2);  // pixel ratio in use; lowered when frames are slow
+    this.renderer.setPixelRatio(this.scale);
     this.renderer.outputColorSpace = THREE.SRGBColorSpace;
     this.scene = new THREE.Scene();
     this.fogColor = new THREE.Color('#0f4a5a');
@@ -190,15 +214,15 @@ export class RovScene {
     this.bounds = { x0: Math.min(...xs), x1: Math.max(...xs), y0: Math.min(...ys), y1: Math.max(...ys) };
 
     // seabed
-    const size = Math.max(this.bounds.x1 - this.bounds.x0, this.bounds.y1 - this.bounds.y0) + 400;
+    const bedSize = Math.max(this.bounds.x1 - this.bounds.x0, this.bounds.y1 - this.bounds.y0) + 400;
     const tex = seabedTexture(this.renderer.capabilities.getMaxAnisotropy());
-    tex.repeat.set(size / 10, size / 10);
-    const bed = new THREE.Mesh(new THREE.PlaneGeometry(size, size), new THREE.MeshStandardMaterial({ map: tex, roughness: 1 }));
+    tex.repeat.set(bedSize / 10, bedSize / 10);
+    const bed = new THREE.Mesh(new THREE.PlaneGeometry(bedSize, bedSize), new THREE.MeshBasicMaterial({ map: tex }));
     bed.rotation.x = -Math.PI / 2;
     const cN = (this.bounds.x0 + this.bounds.x1) / 2, cE = (this.bounds.y0 + this.bounds.y1) / 2;
     bed.position.copy(nedToThree(cN, cE, this.depth + SEABED_BELOW));
     // keep the grid anchored to NED metres: offset the texture by the plane's corner
-    tex.offset.set(((cE - size / 2) / 10) % 1, ((cN - size / 2) / 10) % 1);
+    tex.offset.set(((cE - bedSize / 2) / 10) % 1, ((cN - bedSize / 2) / 10) % 1);
     this.scene.add(bed);
 
     // the intended path on the seabed
@@ -268,7 +292,7 @@ export class RovScene {
     this.externalCam = new THREE.PerspectiveCamera(EXTERNAL_FOV, 16 / 9, 0.5, 2000);
     this.placeExternalCamera();
     this.setCamera(scenario.camera === 'external' ? 'external' : 'inboard');
-    this.resize();
+    this.resize(size);
   }
 
   // fixed, above and behind the start, looking at the middle of the mission; the distance is
@@ -308,8 +332,10 @@ export class RovScene {
     for (const o of this.markObjs) { o.buoy.scale.setScalar(k); o.label.scale.setScalar(0.55 * k); o.label.position.y = -0.3 + 0.55 * k; }
   }
 
-  resize() {
-    const w = this.canvas.clientWidth || 640, hgt = this.canvas.clientHeight || 360;
+  resize(size = this.size) {
+    this.size = size;
+    const w = Math.max(1, size.width), hgt = Math.max(1, size.height);
+    this.renderer.setPixelRatio(this.scale);
     this.renderer.setSize(w, hgt, false);
     for (const c of [this.inboardCam, this.externalCam]) { c.aspect = w / hgt; c.updateProjectionMatrix(); }
     this.placeExternalCamera();
@@ -343,6 +369,20 @@ export class RovScene {
       }
     }
     this.renderer.render(this.scene, this.camera);
+  }
+
+  // adaptive resolution: given the measured interval between displayed frames [ms], lower the
+  // pixel ratio while frames take longer than 40 ms and raise it back below 22 ms
+  adapt(intervalMs) {
+    this.ema = this.ema === undefined ? intervalMs : 0.9 * this.ema + 0.1 * intervalMs;
+    this.adaptCount = (this.adaptCount || 0) + 1;
+    if (this.adaptCount < 15) return;
+    this.adaptCount = 0;
+    const max = Math.min(this.size.dpr || 1, 2);
+    let next = this.scale;
+    if (this.ema > 40 && this.scale > 0.3) next = Math.max(0.3, this.scale * 0.8);
+    else if (this.ema < 22 && this.scale < max) next = Math.min(max, this.scale * 1.15);
+    if (next !== this.scale) { this.scale = next; this.resize(); }
   }
 
   dispose() {

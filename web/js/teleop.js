@@ -8,7 +8,8 @@ import { api, ApiError, describeError } from './api.js';
 import { LiveSession, nowMs, CLOSE_CODES } from './session.js';
 import { InputController, INPUT_RATE_HZ, connectedPads } from './input.js';
 import { FrameBuffer } from './frames.js';
-import { RovScene, webglAvailable, EXTERNAL_MODEL_SCALE } from './scene.js';
+import { webglAvailable, EXTERNAL_MODEL_SCALE } from './scene.js';
+import { CameraView } from './view.js';
 import { Messages, $, h, fmt, fmtDuration, serverBadge, params } from './ui.js';
 import { openCalibration } from './calibrate.js';
 import { summaryTable } from './summary.js';
@@ -34,7 +35,7 @@ function freshState() {
   return {
     id: null, token: null, wsUrl: null, scenario: null, camera: null,
     live: null, hello: null, state: 'none', // none | connecting | ready | running | stopping | ended | lost | gone
-    frames: new FrameBuffer(), scene: null,
+    frames: new FrameBuffer(), view: null,
     seq: 0, inputsSent: 0, rateWindow: [],
     lastAcked: -1, ended: false, endMsg: null,
     reconnectAttempt: 0, reconnectTimer: null, pingTimer: null,
@@ -203,14 +204,20 @@ function buildScene(scn) {
   }
   S.frames = new FrameBuffer({ playoutMs: Math.round(1500 / (scn.frame_rate || 30)) });
   $('#d-playout').textContent = `${S.frames.playoutMs} ms`;
-  S.scene = new RovScene(el.canvas, scn);
-  el.note.hidden = true;
+  S.view = new CameraView(el.canvas, scn, { onShown: acknowledge, onError: (m) => msgs.show('view', { tone: 'bad', title: 'The camera view failed', text: `${m} Reload the page; if this happens again, use another browser or computer.`, actions: [{ label: 'Reload', onClick: () => location.reload() }] }) });
+  $('#d-renderer').textContent = `${S.view.info.name}${S.view.info.software ? ' (software: reduced resolution)' : ''}`;
+  if (S.view.info.software) {
+    msgs.show('software', { tone: 'warn', title: 'No graphics acceleration',
+      text: 'This browser draws the view in software, so it is shown at a reduced resolution. Enable hardware acceleration in the browser settings for a sharper view.' });
+  }
+  el.note.textContent = `Press Start when you are ready. The camera view appears with the first frame, one video delay (${Math.round(scn.video_delay * 1000)} ms) after the start.`;
   el.hud.hidden = false;
   $('#hud-camera').textContent = scn.camera === 'external' ? `EXTERNAL CAM · model ×${EXTERNAL_MODEL_SCALE}` : 'INBOARD CAM';
 }
 
 function onFrame(f) {
   S.frames.push(f, nowMs());
+  el.note.hidden = true;
   $('#d-frames').textContent = String(S.frames.received);
   if (S.state === 'ready' && f.t_sim > 0) setState('running');
 }
@@ -333,7 +340,7 @@ async function attemptReconnect(reason) {
 function reset() {
   stopTimers();
   if (S.live) S.live.close();
-  if (S.scene) S.scene.dispose();
+  if (S.view) S.view.dispose();
   S = freshState();
   msgs.clearAll();
   el.summaryPanel.hidden = true;
@@ -383,18 +390,21 @@ function drawAxes(sample) {
 // ---- display loop ----
 function renderFrame() {
   requestAnimationFrame(renderFrame);
-  if (!S.scene) return;
+  if (!S.view) return;
   const now = nowMs();
-  const t = S.frames.playTime(now);
-  const view = S.frames.at(t);
-  if (!view) { S.scene.render(null); return; }
-  S.scene.render(view.state);
-  const shown = view.older;
-  if (shown && shown.k > S.lastAcked && S.live && S.live.open) {
-    if (S.live.send({ type: 'frame_ack', k: shown.k, t_client: Math.round(now) })) S.lastAcked = shown.k;
-    ownDelay(shown, now);
-  }
-  drawHud(shown, view, now);
+  const view = S.frames.at(S.frames.playTime(now));
+  if (!view) return;
+  S.view.show(view.state, view.older.k);
+  drawHud(view.older, view, now);
+}
+
+// frame k reached the screen at t (Unix ms): acknowledge it once, in order
+function acknowledge(k, t) {
+  if (k <= S.lastAcked || !S.live || !S.live.open) return;
+  if (S.live.send({ type: 'frame_ack', k, t_client: Math.round(t) })) S.lastAcked = k;
+  const f = S.frames.byK(k);
+  if (f) ownDelay(f, t);
+  if (S.view?.scale) $('#d-scale').textContent = `${Math.round(S.view.scale * 100)} %`;
 }
 
 // own estimate of the effective delay: display time (on the server's clock, via ping/pong) minus
@@ -474,7 +484,7 @@ function toggleFullscreen() {
   if (document.fullscreenElement) document.exitFullscreen();
   else $('#viewport').requestFullscreen?.().catch(() => {});
 }
-new ResizeObserver(() => S.scene && S.scene.resize()).observe($('#viewport'));
+new ResizeObserver(() => S.view && S.view.resize()).observe($('#viewport'));
 input.addEventListener('change', updatePadMessage);
 input.attach();
 window.addEventListener('beforeunload', (e) => { if (S.state === 'running') { e.preventDefault(); e.returnValue = ''; } });
