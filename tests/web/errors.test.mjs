@@ -30,7 +30,7 @@ test('a wrong token is refused with a message and a way to start anew', async ()
   assert.match(await msg.textContent(), /token/);
   assert.match(await page.locator('#conn').textContent(), /session closed/);
   assert.equal(await page.locator('#start').isDisabled(), true);
-  await shot(page, 'error-wrong-token');
+  await shot(page, 'error-wrong-token', { fullPage: true });
   await msg.getByRole('button', { name: 'Start a new session' }).click();
   assert.equal(await page.locator('#create').isDisabled(), false, 'the form is usable again');
   assert.doesNotMatch(page.url(), /token=/);
@@ -71,14 +71,15 @@ test('server stopped mid-run: the page says so, reconnects when it is back, and 
   const sentAtLoss = Number(await page.locator('#d-inputs').textContent());
   await sleep(1200);
   assert.equal(Number(await page.locator('#d-inputs').textContent()), sentAtLoss, 'no input is counted as sent while disconnected');
-  await shot(page, 'error-connection-lost');
+  assert.match(await page.locator('#hud-alert').textContent(), /CONNECTION LOST/, 'the view itself says so (it may be full screen)');
+  await shot(page, 'error-connection-lost', { fullPage: true });
   await page.keyboard.up('KeyW');
 
   // back on the same port and data directory: the old session is gone (stored as interrupted)
   server = await startServer({ port, dataDir });
   await msg.getByRole('button', { name: 'Reconnect now' }).click().catch(() => {});
   await until(async () => /no longer exists/.test((await msg.textContent().catch(() => '')) || ''), { timeout: 20000, label: 'the session-gone message' });
-  await shot(page, 'error-server-restarted');
+  await shot(page, 'error-server-restarted', { fullPage: true });
   const runs = await json(`${server.url}/api/runs?status=interrupted`);
   assert.ok(runs.body.runs.some((r) => r.id === sessionId || r.scenario_name === 'paper_marks_external'), 'the interrupted run is stored');
 

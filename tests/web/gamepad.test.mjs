@@ -67,8 +67,10 @@ test('scripted gamepad: the server records the scripted axes; unplugging holds z
   await msg.waitFor({ timeout: 3000 });
   assert.match(await msg.textContent(), /unplugged/);
   assert.match(await page.locator('#hud-input').textContent(), /NONE/);
+  assert.match(await page.locator('#hud-alert').textContent(), /GAMEPAD UNPLUGGED/);
+  assert.equal(await page.locator('#scenario').inputValue(), 'e2e_gamepad', 'the form shows the joined inline scenario');
   await sleep(1000);
-  await shot(page, 'teleop-gamepad-unplugged');
+  await shot(page, 'teleop-gamepad-unplugged', { fullPage: true });
   await msg.getByRole('button', { name: 'Use the keyboard' }).click();
   await until(async () => (await page.locator('.message[data-key="pad"]').count()) === 0, { label: 'the message to go once the keyboard is chosen' });
   await page.keyboard.down('KeyD');

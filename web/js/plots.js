@@ -87,8 +87,9 @@ export function planePlot(el, { paths, marks = [], reach = 0 }) {
       g.beginPath(); g.moveTo(30, Y(n)); g.lineTo(W, Y(n)); g.stroke();
       g.fillText(`${+n.toFixed(6)}`, 2, Y(n) - 2);
     }
-    g.fillText('east y [m] →', W - 90, H - 22);
-    g.save(); g.translate(14, 60); g.fillText('↑ north x [m]', 0, 0); g.restore();
+    g.fillStyle = '#e8eef3';
+    g.fillText('↑ north x [m]', 36, 16);
+    g.fillText('east y [m] →', W - 92, 16);
     // marks and reach circles
     marks.forEach((m, i) => {
       g.strokeStyle = '#e9f4f7'; g.lineWidth = 1;

@@ -95,6 +95,7 @@ async function loadScenarios() {
       }
     }
     describeScenario();
+    showJoinedScenario();
   } catch (e) {
     el.scenario.replaceChildren(h('option', { value: '' }, 'could not load scenarios'));
     msgs.show('scenarios', { tone: 'bad', title: 'Scenarios could not be loaded', text: describeError(e),
@@ -105,6 +106,16 @@ async function loadScenarios() {
   if (p.get('participant')) { el.participant.value = p.get('participant'); el.participant.dataset.fromLink = 'true'; }
   el.linkNote.hidden = !(el.scenario.dataset.fromLink || el.camera.dataset.fromLink);
   setState(S.state);
+}
+
+// a joined session: the form shows what it runs (an inline scenario is not in the list)
+function showJoinedScenario() {
+  if (!S.hello) return;
+  const sc = S.hello.scenario;
+  if (![...el.scenario.options].some((o) => o.value === sc.name)) el.scenario.append(h('option', { value: sc.name }, `${sc.name} (this session)`));
+  el.scenario.value = sc.name;
+  el.camera.value = sc.camera;
+  describeScenario();
 }
 
 function describeScenario() {
@@ -184,6 +195,7 @@ function onMessage(m) {
 function onHello(m) {
   const first = !S.hello;
   S.hello = m;
+  showJoinedScenario();
   S.reconnectAttempt = 0;
   msgs.clear('conn');
   showSessionInfo();
@@ -433,6 +445,13 @@ function drawHud(f, view, now) {
   const paused = S.state !== 'running' || !S.live?.open;
   $('#hud-input').textContent = `INPUT ${src === 'none' ? 'NONE (pad unplugged)' : src.toUpperCase()}${paused && S.state !== 'ready' && S.state !== 'ended' ? ' · PAUSED' : ''}`;
   $('#hud-sat').dataset.on = String(!!hud.saturated);
+  // the problems that matter while driving also show inside the view (it may be full screen)
+  const alert = $('#hud-alert');
+  const problem = S.state === 'lost' ? 'CONNECTION LOST — joystick input paused, reconnecting…'
+    : S.state === 'gone' ? 'SESSION CLOSED — see the message above the view'
+      : src === 'none' && S.state === 'running' ? 'GAMEPAD UNPLUGGED — zero input is sent; plug it back in or choose the keyboard' : '';
+  alert.hidden = !problem;
+  alert.textContent = problem;
   const age = S.frames.lastArrival ? now - S.frames.lastArrival : 0;
   const v = $('#hud-video');
   if (S.state === 'running' && age > STALE_VIDEO_MS) { v.textContent = `NO VIDEO FOR ${(age / 1000).toFixed(1)} s`; v.className = 'stale'; }
