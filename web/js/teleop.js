@@ -174,6 +174,7 @@ function connect() {
   live.addEventListener('open', () => setConn('connected · waiting for the session', 'busy'));
   live.addEventListener('close', (e) => { if (S.live === live) onClose(e); });
   if (S.state !== 'lost') setState('connecting');
+  showSessionInfo();
   live.connect();
 }
 
