@@ -100,17 +100,14 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
 
   FrequencyResult out;
   out.fit = o.fit;
-  // start: the caller's, or the equation-error estimate
-  if (o.start) {
-    out.start = *o.start;
-  } else {
-    EquationErrorOptions eo;
-    eo.modes = o.modes;
-    eo.window_start = o.window_start;
-    eo.window_end = o.window_end;
-    eo.base = o.base;
-    out.start = equation_error(run, eo).pid;
-  }
+  // start: the caller's, or the equation-error estimate (then also among the multi-starts)
+  EquationErrorOptions eo;
+  eo.modes = o.modes;
+  eo.window_start = o.window_start;
+  eo.window_end = o.window_end;
+  eo.base = o.base;
+  const PidParams seed = equation_error(run, eo).pid;
+  out.start = o.start ? *o.start : seed;
 
   LinearLoop loop(run, o.filter);
   LoopData d;
@@ -144,7 +141,7 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
     return o.fit == SpectrumFit::kComplex ? cc : cm;
   };
   const VecX x0 = layout.pack(out.start).cwiseMax(lo).cwiseMin(hi);
-  const OptimResult res = minimize(f, x0, lo, hi, o.optim);
+  const OptimResult res = minimize(f, x0, lo, hi, o.optim, {layout.pack(seed).cwiseMax(lo).cwiseMin(hi)});
   out.pid = layout.unpack(res.x, out.start);
   out.cost = res.cost;
   out.converged = res.converged;

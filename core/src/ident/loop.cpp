@@ -89,7 +89,7 @@ void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated, i
   const double depth = r.samples.front().eta(kZ);
   const double lead = filter_.lead();
   const double T_seen = r.setup.video_delay + p.T_dh;
-  const double T_hat = p.T_hat - lead;  // the time lead shifts the intended path earlier (§3.1)
+  const double T_hat = p.T_hat;
   // first-order low-pass on the references, exact discretisation: eta_rf += a (eta_r - eta_rf)
   const double a = filter_.cutoff_hz > 0.0 ? 1.0 - std::exp(-2.0 * kPi * filter_.cutoff_hz * h) : 1.0;
   const Vec3 K_p = r.setup.K_p;
@@ -129,8 +129,9 @@ void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated, i
     const PerceivedError pe = perceived_error(camera, *r.path, d.history, t, T_seen, T_hat);
     integral += h * pe.e;
     Vec3 delta = p.K_P.cwiseProduct(pe.e) + p.K_I.cwiseProduct(integral) + p.K_D.cwiseProduct(pe.e_dot);
-    // the cruise feed-forward of the mark as the operator places it, delayed by T^ (ModelOperator)
-    if (p.feedforward) delta += feedforward_deflection(camera, *r.path, t - T_hat, gamma);
+    // the cruise feed-forward of the mark as the operator places it, delayed by T^ (ModelOperator);
+    // the time lead of §3.1 advances it, so that the filtered references are back in time
+    if (p.feedforward) delta += feedforward_deflection(camera, *r.path, t - T_hat + lead, gamma);
     delta = delta.cwiseMax(-r.setup.delta_max).cwiseMin(r.setup.delta_max);
     for (int i = 0; i < 3; ++i)
       if (!sim[i]) delta(i) = s.delta(i);

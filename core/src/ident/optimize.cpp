@@ -81,6 +81,7 @@ LocalMinimum search(Scaled& s, nlopt_algorithm alg, const VecX& z0, int evals, c
   nlopt_set_xtol_abs1(opt.get(), o.xtol);
   nlopt_set_ftol_rel(opt.get(), o.ftol_rel);
   nlopt_set_initial_step1(opt.get(), o.initial_step);
+  if (o.stopval >= 0) nlopt_set_stopval(opt.get(), o.stopval);
   double fmin = 0.0;
   const nlopt_result r = nlopt_optimize(opt.get(), z.data(), &fmin);
   s.opt = nullptr;
@@ -116,7 +117,7 @@ std::string nlopt_status_text(int status) {
 }
 
 OptimResult minimize(const Objective& f, const VecX& x0, const VecX& lower, const VecX& upper,
-                     const OptimOptions& o) {
+                     const OptimOptions& o, const std::vector<VecX>& more) {
   const Eigen::Index n = x0.size();
   if (n == 0 || lower.size() != n || upper.size() != n)
     throw std::invalid_argument("minimize: start and bounds must have the same, non-zero size");
@@ -128,7 +129,8 @@ OptimResult minimize(const Objective& f, const VecX& x0, const VecX& lower, cons
   s.f = &f;
   s.lower = lower;
   s.width = upper - lower;
-  const VecX z_seed = ((x0 - lower).cwiseQuotient(s.width)).cwiseMax(0.0).cwiseMin(1.0);
+  auto to_unit = [&](const VecX& x) { return VecX(((x - lower).cwiseQuotient(s.width)).cwiseMax(0.0).cwiseMin(1.0)); };
+  const VecX z_seed = to_unit(x0);
 
   // multi-start stage: the seed first, then seeded uniform points in the box (or DIRECT-L)
   OptimResult out;
@@ -142,7 +144,12 @@ OptimResult minimize(const Objective& f, const VecX& x0, const VecX& lower, cons
     Rng rng(o.seed);
     for (int k = 1; k < starts; ++k) {
       VecX z(n);
-      for (Eigen::Index i = 0; i < n; ++i) z(i) = rng.uniform();
+      if (std::size_t(k - 1) < more.size()) {
+        if (more[std::size_t(k - 1)].size() != n) throw std::invalid_argument("minimize: a start of the wrong size");
+        z = to_unit(more[std::size_t(k - 1)]);
+      } else {
+        for (Eigen::Index i = 0; i < n; ++i) z(i) = rng.uniform();
+      }
       out.minima.push_back(search(s, NLOPT_LN_BOBYQA, z, o.start_evals, o));
     }
   }
@@ -153,7 +160,7 @@ OptimResult minimize(const Objective& f, const VecX& x0, const VecX& lower, cons
   // local stage: polish the best basin to convergence
   LocalMinimum fin = out.minima[out.chosen];
   if (starts > 1) {
-    const VecX z = ((fin.x - lower).cwiseQuotient(s.width)).cwiseMax(0.0).cwiseMin(1.0);
+    const VecX z = to_unit(fin.x);
     LocalMinimum polished = search(s, NLOPT_LN_BOBYQA, z, o.local_evals, o);
     if (polished.cost <= fin.cost) {
       fin.x = polished.x;

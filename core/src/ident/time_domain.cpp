@@ -264,6 +264,9 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   VecX x0 = layout.pack(seed).cwiseMax(lo).cwiseMin(hi);
 
   std::vector<double> rbuf;
+  // a misfit of 1e-6 of the tracking-error variance per sample is a perfect fit: converged
+  OptimOptions optim = o.optim;
+  if (optim.stopval < 0) optim.stopval = 1e-12 * double(ne - nb);
   auto fit = [&](const ParamLayout& lay, const VecX& start, const VecX& l, const VecX& u, Plant plant,
                  unsigned simulated, const OptimOptions& opt, const PidParams& base) {
     Objective f = [&](const VecX& x) {
@@ -287,7 +290,7 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
       VecX l1, u1;
       one.bounds(o.bounds, l1, u1);
       const OptimResult r1 = fit(one, one.pack(best).cwiseMax(l1).cwiseMin(u1), l1, u1, Plant::kLinear,
-                                 mode_bit(i), o.optim, best);
+                                 mode_bit(i), optim, best);
       best = one.unpack(r1.x, best);
       res.converged = res.converged && r1.converged;
       res.evaluations += r1.evaluations;
@@ -295,7 +298,7 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
       if (!r1.converged) res.message = std::string("mode ") + kModeName[i] + ": " + r1.message;
     }
     if (layout.delay) {
-      OptimOptions polish = o.optim;
+      OptimOptions polish = optim;
       polish.starts = 1;
       const OptimResult r2 = fit(layout, layout.pack(best), lo, hi, Plant::kLinear, kAllModes, polish, best);
       best = layout.unpack(r2.x, best);
@@ -306,10 +309,10 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
     if (res.message.empty()) res.message = "converged";
   } else {
     // global stage (multi-start) on the linear plant, which is cheap
-    res = fit(layout, x0, lo, hi, Plant::kLinear, kAllModes, o.optim, seed);
+    res = fit(layout, x0, lo, hi, Plant::kLinear, kAllModes, optim, seed);
     best = layout.unpack(res.x, seed);
   }
-  OptimOptions local = o.optim;
+  OptimOptions local = optim;
   local.starts = 1;
   local.initial_step = 0.01;
   if (o.plant == Plant::kNonlinear) {

@@ -38,8 +38,8 @@ ModelOperatorParams operator_from_pid(const PidParams& p, ModelOperatorParams ba
 // the low-pass filter after the references (§3.1) and its compensating time lead
 struct ReferenceFilter {
   double cutoff_hz = 0.0;  // first-order cut-off [Hz]; 0: no filter
-  double time_lead = -1.0; // lead of the intended path seen by the model [s]; < 0: 1/(2 pi f_c),
-                           // the filter's low-frequency group delay
+  double time_lead = -1.0; // lead of the references' feed-forward part (the intended rate) [s];
+                           // < 0: 1/(2 pi f_c), the filter's low-frequency group delay
   double lead() const;     // the lead in use [s]
 };
 

@@ -26,6 +26,7 @@ struct OptimOptions {
   double initial_step = 0.05;     // first step of the local method, as a fraction of each bound width
   std::uint64_t seed = 1;         // for the spread of the starting points
   bool global_direct = false;     // use NLopt's DIRECT-L (global) instead of random starts
+  double stopval = -1.0;          // a cost at or below this counts as converged (< 0: none)
 };
 
 // one local search: where it started, where it ended, and how
@@ -48,11 +49,12 @@ struct OptimResult {
   int chosen = 0;         // index into minima of the basin the final stage polished
 };
 
-// minimise f over lower <= x <= upper starting from x0 (clamped into the bounds). The search runs
-// in coordinates scaled to the unit box, so parameters of very different size (K_I ~ 0.01,
-// K_P ~ 1) are treated alike. An exception thrown by f stops the search and is rethrown.
+// minimise f over lower <= x <= upper starting from x0 (clamped into the bounds), then from the
+// `more` starting points, then from seeded random ones, o.starts in all. The search runs in
+// coordinates scaled to the unit box, so parameters of very different size (K_I ~ 0.01, K_P ~ 1)
+// are treated alike. An exception thrown by f stops the search and is rethrown.
 OptimResult minimize(const Objective& f, const VecX& x0, const VecX& lower, const VecX& upper,
-                     const OptimOptions& o = {});
+                     const OptimOptions& o = {}, const std::vector<VecX>& more = {});
 
 // text for an nlopt_result code
 std::string nlopt_status_text(int status);

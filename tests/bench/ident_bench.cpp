@@ -1,0 +1,100 @@
+// Identification benchmarks (issue 3): three-mode time-domain identification of a 300 s run with
+// the linear plant (goal <= 0.1 s) and with the full nonlinear loop (goal <= 2 s), and the
+// frequency-domain fits (goal <= 0.05 s). The run is made once, outside the timed loop.
+#include <benchmark/benchmark.h>
+
+#include "rovlab/core/ident/identify.hpp"
+#include "rovlab/server/documents.hpp"
+
+namespace {
+
+using namespace rovlab;
+using namespace rovlab::ident;
+
+struct Fixture {
+  std::shared_ptr<const Scenario> scenario;
+  std::unique_ptr<PreparedRun> run;
+  PidParams truth;
+};
+
+// a 300 s run of a preset with the model operator (remnant 0.2 deg, standing in for a person)
+const Fixture& fixture(const std::string& preset) {
+  static std::map<std::string, Fixture> made;
+  auto it = made.find(preset);
+  if (it != made.end()) return it->second;
+  Scenario s = parse_scenario(Catalog::builtin().scenario_document(preset));
+  s.duration = 300.0;
+  s.model_operator.remnant_std = 0.2;
+  Fixture f;
+  f.scenario = std::make_shared<const Scenario>(s);
+  ModelOperator op(f.scenario->model_operator, f.scenario->controller.h);
+  Simulation sim(*f.scenario, &op);
+  sim.run();
+  f.run = std::make_unique<PreparedRun>(prepare_run(sim.record(), setup_from_scenario(f.scenario)));
+  f.truth = pid_from_operator(f.scenario->model_operator, f.scenario->video_delay);
+  return made.emplace(preset, std::move(f)).first->second;
+}
+
+void BM_TimeDomainLinear(benchmark::State& state) {
+  const Fixture& f = fixture("paper_marks_external");
+  TimeDomainOptions o;
+  o.base = f.truth;
+  int evals = 0;
+  for (auto _ : state) {
+    const TimeDomainResult r = identify_time_domain(*f.run, o);
+    evals = r.evaluations;
+    benchmark::DoNotOptimize(r.pid.K_P);
+  }
+  state.counters["simulations"] = evals;
+}
+BENCHMARK(BM_TimeDomainLinear)->Unit(benchmark::kMillisecond);
+
+void BM_TimeDomainNonlinear(benchmark::State& state) {
+  const Fixture& f = fixture("paper_marks_external");
+  TimeDomainOptions o;
+  o.base = f.truth;
+  o.plant = Plant::kNonlinear;
+  int evals = 0;
+  for (auto _ : state) {
+    const TimeDomainResult r = identify_time_domain(*f.run, o);
+    evals = r.evaluations;
+    benchmark::DoNotOptimize(r.pid.K_P);
+  }
+  state.counters["simulations"] = evals;
+}
+BENCHMARK(BM_TimeDomainNonlinear)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+void frequency(benchmark::State& state, SpectrumFit fit, int starts) {
+  const Fixture& f = fixture("paper_random_external");
+  FrequencyOptions o;
+  o.base = f.truth;
+  o.fit = fit;
+  o.optim.starts = starts;
+  int evals = 0;
+  for (auto _ : state) {
+    const FrequencyResult r = identify_frequency_domain(*f.run, o);
+    evals = r.evaluations;
+    benchmark::DoNotOptimize(r.pid.K_P);
+  }
+  state.counters["simulations"] = evals;
+}
+void BM_FrequencyComplex(benchmark::State& state) { frequency(state, SpectrumFit::kComplex, 1); }
+void BM_FrequencyMagnitudeMultiStart(benchmark::State& state) { frequency(state, SpectrumFit::kMagnitude, 8); }
+BENCHMARK(BM_FrequencyComplex)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FrequencyMagnitudeMultiStart)->Unit(benchmark::kMillisecond);
+
+// one closed-loop simulation of each plant (the unit of cost above)
+void BM_LinearLoop300s(benchmark::State& state) {
+  const Fixture& f = fixture("paper_marks_external");
+  LinearLoop loop(*f.run);
+  LoopData d;
+  for (auto _ : state) {
+    loop.simulate(f.truth, d);
+    benchmark::DoNotOptimize(d.pose.back());
+  }
+}
+BENCHMARK(BM_LinearLoop300s)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

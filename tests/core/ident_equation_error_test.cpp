@@ -1,0 +1,58 @@
+// Tests of core/src/ident/equation_error.cpp: the linear least-squares seed.
+#include <gtest/gtest.h>
+
+#include "ident_test_util.hpp"
+
+namespace rovlab::ident {
+namespace {
+
+using test::rel;
+using test::synthetic;
+
+TEST(IdentEquationError, RecoversTheOperatorOfANoiseFreeRunExactly) {
+  // the perception rebuilt from the record is the model operator's own: the regression is exact
+  const auto syn = synthetic("paper_marks_external");
+  EquationErrorOptions o;
+  o.base = syn.truth;
+  const EquationErrorResult r = equation_error(syn.run, o);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LT(rel(r.pid.K_P(i), syn.truth.K_P(i)), 1e-6);
+    EXPECT_LT(rel(r.pid.K_I(i), syn.truth.K_I(i)), 1e-5);
+    EXPECT_LT(rel(r.pid.K_D(i), syn.truth.K_D(i)), 1e-5);
+    EXPECT_GT(r.fit(i), 0.999999);
+  }
+}
+
+TEST(IdentEquationError, FindsAFractionalReactionDelay) {
+  // T_dh = 0.23 s is not a multiple of the 0.1 s data period; fractional delays keep it unbiased
+  const auto syn = synthetic("paper_random_external", {{"operator", {{"T_dh", 0.23}, {"T_hat_dh", 0.23}}}});
+  EquationErrorOptions o;
+  o.base = syn.truth;
+  o.base.T_dh = 0.5;  // a wrong guess the scan must leave
+  o.estimate_delay = true;
+  const EquationErrorResult r = equation_error(syn.run, o);
+  EXPECT_NEAR(r.pid.T_dh, 0.23, 0.02);
+  EXPECT_NEAR(r.pid.T_hat, 0.73, 0.02);
+  EXPECT_LT(rel(r.pid.K_P(0), syn.truth.K_P(0)), 0.01);
+}
+
+TEST(IdentEquationError, LeavesOutTheTicksAtTheJoysticksLimit) {
+  // a travel of 9.5 deg: the 9.1 deg cruise plus corrections saturates now and then
+  const auto syn = synthetic("paper_marks_external", {{"operator", {{"delta_max", 9.15}}}});
+  EquationErrorOptions o;
+  o.base = syn.truth;
+  const EquationErrorResult r = equation_error(syn.run, o);
+  EXPECT_GT(r.clamped, 0);
+  EXPECT_LT(rel(r.pid.K_P(2), syn.truth.K_P(2)), 1e-6);
+}
+
+TEST(IdentEquationError, RefusesAWindowWithTooFewTicks) {
+  const auto syn = synthetic("paper_marks_external", {{"duration", 30.0}});
+  EquationErrorOptions o;
+  o.window_start = 10.0;
+  o.window_end = 10.5;
+  EXPECT_THROW(equation_error(syn.run, o), IdentError);
+}
+
+}  // namespace
+}  // namespace rovlab::ident

@@ -1,0 +1,101 @@
+// Tests of core/src/ident/loop.cpp: the closed loops identification fits.
+#include <gtest/gtest.h>
+
+#include "ident_test_util.hpp"
+
+namespace rovlab::ident {
+namespace {
+
+using test::feedback_only;
+using test::synthetic;
+
+// MSE between the run and a model trajectory: x, y [m^2], psi [deg^2]
+Vec3 mse(const PreparedRun& run, const LoopData& d) {
+  Vec3 s = Vec3::Zero();
+  for (int n = 0; n < run.size(); ++n) {
+    Vec3 e = run.pose(n) - d.pose[std::size_t(n)];
+    e(2) /= kDeg;
+    s += e.cwiseProduct(e);
+  }
+  return s / run.size();
+}
+
+TEST(IdentLoop, NonlinearLoopReplaysTheRunExactly) {
+  // same scenario, same disturbances, the same operator: the run itself
+  const auto syn = synthetic("paper_marks_external", {{"duration", 120.0}});
+  LoopData d;
+  NonlinearLoop(syn.run).simulate(syn.truth, d);
+  EXPECT_LT(mse(syn.run, d).maxCoeff(), 1e-20);
+}
+
+TEST(IdentLoop, LinearPlantIsAFaithfulSurrogateOfTheNestedLoop) {
+  // the operator carries the whole tracking (random path, no feed-forward): the tracking error is
+  // of the order of a metre, the linear loop's mismatch to the nested loop is of the order of 0.1 mm
+  const auto syn = synthetic("paper_random_external", feedback_only());
+  LoopData d;
+  LinearLoop(syn.run).simulate(syn.truth, d);
+  const Vec3 m = mse(syn.run, d);
+  EXPECT_LT(m(0), 1e-6);
+  EXPECT_LT(m(1), 1e-6);
+  EXPECT_LT(m(2), 1e-4);
+  // and the same with the inboard camera, where body rates couple the modes
+  const auto inb = synthetic("paper_random_inboard", feedback_only());
+  LinearLoop(inb.run).simulate(inb.truth, d);
+  EXPECT_LT(mse(inb.run, d).maxCoeff(), 1e-4);
+}
+
+TEST(IdentLoop, ModesNotSimulatedFollowTheRecording) {
+  const auto syn = synthetic("paper_marks_inboard", {{"duration", 60.0}});
+  PidParams wrong = syn.truth;
+  wrong.K_P *= 3.0;
+  LoopData d;
+  LinearLoop loop(syn.run);
+  loop.simulate(wrong, d, mode_bit(0));  // x simulated with a wrong gain, y and psi recorded
+  for (int n = 0; n < syn.run.size(); ++n) {
+    EXPECT_EQ(d.pose[std::size_t(n)](1), syn.run.pose(n)(1));
+    EXPECT_EQ(d.pose[std::size_t(n)](2), syn.run.pose(n)(2));
+    EXPECT_EQ(d.delta[std::size_t(n)](2), syn.run.samples[std::size_t(n)].delta(2));
+  }
+}
+
+TEST(IdentLoop, ReferenceFilterLagsAndItsLeadCompensates) {
+  // with the cruise feed-forward the vehicle follows the references: the filter delays it by
+  // about 1/(2 pi f_c) at low frequency, and the time lead in the references takes that back
+  const auto syn = synthetic("paper_random_external");
+  LoopData plain, filtered, led;
+  LinearLoop(syn.run).simulate(syn.truth, plain);
+  ReferenceFilter f{0.3, 0.0};  // no lead
+  LinearLoop(syn.run, f).simulate(syn.truth, filtered);
+  f.time_lead = -1.0;  // the default lead 1/(2 pi f_c)
+  LinearLoop(syn.run, f).simulate(syn.truth, led);
+  EXPECT_NEAR(ReferenceFilter{0.3}.lead(), 1.0 / (2 * kPi * 0.3), 1e-12);
+  // the lead brings the filtered loop back towards the unfiltered one
+  EXPECT_LT(mse(syn.run, led)(0), mse(syn.run, filtered)(0));
+  EXPECT_THROW(LinearLoop(syn.run, ReferenceFilter{6.0}), IdentError);  // above Nyquist
+}
+
+TEST(IdentLoop, NonlinearLoopNeedsTheScenario) {
+  auto syn = synthetic("paper_marks_external", {{"duration", 30.0}});
+  syn.run.setup.scenario = nullptr;
+  try {
+    NonlinearLoop loop(syn.run);
+    FAIL() << "accepted a run without scenario";
+  } catch (const IdentError& e) {
+    EXPECT_EQ(e.kind(), IdentError::Kind::kNoScenario);
+  }
+}
+
+TEST(IdentLoop, OperatorParamsRoundTrip) {
+  ModelOperatorParams op;
+  op.T_hat_d = 0.5;
+  op.T_hat_dh = 0.3;
+  const PidParams p = pid_from_operator(op, 0.5);
+  EXPECT_DOUBLE_EQ(p.T_hat, 0.8);
+  const ModelOperatorParams back = operator_from_pid(p, ModelOperatorParams{}, 0.5);
+  EXPECT_DOUBLE_EQ(back.T_hat_d + back.T_hat_dh, 0.8);
+  EXPECT_EQ(back.K_D, op.K_D);
+  EXPECT_EQ(back.remnant_std, 0.0);
+}
+
+}  // namespace
+}  // namespace rovlab::ident

@@ -1,0 +1,69 @@
+// Tests of core/src/ident/optimize.cpp: bounded multi-start + local minimisation over NLopt.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "rovlab/core/ident/optimize.hpp"
+
+namespace rovlab::ident {
+namespace {
+
+TEST(IdentOptimize, FindsABoundedMinimumOfParametersOfVerySizes) {
+  // a valley with minimum at (1.33, 0.0117, -0.18): scales of 1, 0.01 and 0.1
+  const VecX target = (VecX(3) << 1.33, 0.0117, -0.18).finished();
+  const VecX scale = (VecX(3) << 1.0, 0.01, 0.1).finished();
+  Objective f = [&](const VecX& x) { return ((x - target).cwiseQuotient(scale)).squaredNorm(); };
+  const VecX lo = (VecX(3) << 0, -0.5, -5).finished(), hi = (VecX(3) << 10, 0.5, 5).finished();
+  const OptimResult r = minimize(f, (VecX(3) << 3, 0.1, 1).finished(), lo, hi);
+  EXPECT_TRUE(r.converged) << r.message;
+  EXPECT_LT(((r.x - target).cwiseQuotient(scale)).norm(), 1e-3);
+  EXPECT_EQ(int(r.minima.size()), OptimOptions{}.starts);
+}
+
+TEST(IdentOptimize, KeepsToTheBounds) {
+  Objective f = [](const VecX& x) { return (x(0) + 3.0) * (x(0) + 3.0); };  // minimum outside
+  const OptimResult r = minimize(f, VecX::Constant(1, 1.0), VecX::Constant(1, 0.0), VecX::Constant(1, 2.0));
+  EXPECT_NEAR(r.x(0), 0.0, 1e-6);
+}
+
+TEST(IdentOptimize, MultiStartEscapesAPoorStartsBasin) {
+  // a double well: shallow minimum near x = -1 (cost 1), the true one near x = 2 (cost 0)
+  Objective f = [](const VecX& x) {
+    const double a = x(0) + 1.0, b = x(0) - 2.0;
+    return std::min(a * a + 1.0, 3.0 * b * b);
+  };
+  OptimOptions one;
+  one.starts = 1;
+  const VecX lo = VecX::Constant(1, -4.0), hi = VecX::Constant(1, 4.0), poor = VecX::Constant(1, -1.5);
+  const OptimResult stuck = minimize(f, poor, lo, hi, one);
+  EXPECT_NEAR(stuck.x(0), -1.0, 1e-3);  // the local minimum of the start's basin
+  OptimOptions many;
+  many.starts = 8;
+  const OptimResult r = minimize(f, poor, lo, hi, many);
+  EXPECT_NEAR(r.x(0), 2.0, 1e-3);
+  EXPECT_NE(r.chosen, 0);  // not the seed's basin
+  EXPECT_GT(r.minima[0].cost, r.cost + 0.5);
+}
+
+TEST(IdentOptimize, ReportsABudgetThatRunsOutWithItsBestPoint) {
+  Objective rosen = [](const VecX& x) {
+    return 100 * std::pow(x(1) - x(0) * x(0), 2) + std::pow(1 - x(0), 2);
+  };
+  OptimOptions o;
+  o.starts = 1;
+  o.local_evals = 8;
+  const OptimResult r = minimize(rosen, (VecX(2) << -1.5, 2).finished(), VecX::Constant(2, -3), VecX::Constant(2, 3), o);
+  EXPECT_FALSE(r.converged);
+  EXPECT_NE(r.message.find("did not converge"), std::string::npos) << r.message;
+  EXPECT_LE(r.cost, rosen((VecX(2) << -1.5, 2).finished()));  // its best point, no worse than the start
+}
+
+TEST(IdentOptimize, RethrowsTheObjectivesException) {
+  Objective f = [](const VecX&) -> double { throw std::runtime_error("diverged"); };
+  EXPECT_THROW(minimize(f, VecX::Zero(1), VecX::Constant(1, -1), VecX::Constant(1, 1)), std::runtime_error);
+  EXPECT_THROW(minimize(f, VecX::Zero(1), VecX::Constant(1, 1), VecX::Constant(1, -1)), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace rovlab::ident
