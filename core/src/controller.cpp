@@ -40,6 +40,10 @@ void validate_controller(const ControllerParams& p) {
   }
   if (p.disturbance_observer && !(p.observer_gain > 0 && p.observer_gain < 2))
     throw ModelError("/controller/observer_gain", "must lie in (0, 2) for the observer to converge");
+  if (!std::isfinite(p.max_lead) || p.max_lead <= 0)
+    throw ModelError("/controller/max_lead", "must be a positive distance [m]");
+  if (!std::isfinite(p.max_lead_psi) || p.max_lead_psi <= 0)
+    throw ModelError("/controller/max_lead_psi_deg", "must be a positive angle [deg]");
   if (p.correction_sign != 1.0 && p.correction_sign != -1.0)
     throw ModelError("/controller/correction_sign", "must be +1 or -1 (the +/- of (10))");
 }

@@ -75,8 +75,9 @@ IntendedPath build_marks_path(const MarksMissionParams& p) {
   require(std::isfinite(p.depth), "/mission/depth", "must be a finite depth [m]");
   require(std::isfinite(p.dt) && p.dt > 0, "/mission/dt", "must be positive");
   for (std::size_t i = 0; i < p.marks.size(); ++i) {
-    require(std::isfinite(p.marks[i].x) && std::isfinite(p.marks[i].y), "/mission/marks/" + std::to_string(i),
-            "must be two finite coordinates [x, y] in metres");
+    require(std::isfinite(p.marks[i].x) && std::isfinite(p.marks[i].y) && std::abs(p.marks[i].x) <= kMaxCoordinate &&
+                std::abs(p.marks[i].y) <= kMaxCoordinate,
+            "/mission/marks/" + std::to_string(i), "must be two finite coordinates [x, y] within +/-10000 m");
     if (i > 0)
       require(std::hypot(p.marks[i].x - p.marks[i - 1].x, p.marks[i].y - p.marks[i - 1].y) > 1e-6,
               "/mission/marks/" + std::to_string(i), "repeats the previous mark");
@@ -135,8 +136,10 @@ IntendedPath build_marks_path(const MarksMissionParams& p) {
     psi = arc_end.pose(2);
   }
 
-  // sample at dt
-  const auto n = static_cast<std::size_t>(std::floor(t / p.dt)) + 1;
+  require(t <= kMaxPathTime, "/mission/marks",
+          "make a path of " + std::to_string(t) + " s at the cruise speed; at most 86400 s");
+  // sample at dt; the last sample is the end of the path
+  const auto n = static_cast<std::size_t>(std::ceil(t / p.dt - 1e-9)) + 1;
   std::vector<PathPoint> samples;
   samples.reserve(n);
   std::size_t j = 0;
@@ -150,11 +153,12 @@ IntendedPath build_marks_path(const MarksMissionParams& p) {
 }
 
 IntendedPath build_random_path(const RandomPathParams& p) {
-  require(std::isfinite(p.duration) && p.duration > 0, "/duration", "must be a positive number of seconds");
+  require(std::isfinite(p.duration) && p.duration > 0 && p.duration <= 7200, "/duration",
+          "must be between 0 and 7200 s for a random path");
   require(std::isfinite(p.band_hz) && p.band_hz > 0, "/mission/band_hz", "must be a positive frequency [Hz]");
   require(std::isfinite(p.low_hz) && p.low_hz >= 0 && p.low_hz < p.band_hz, "/mission/low_hz",
           "must lie in [0, band_hz)");
-  require(p.components >= 1 && p.components <= 500, "/mission/components", "must be between 1 and 500");
+  require(p.components >= 1 && p.components <= 64, "/mission/components", "must be between 1 and 64");
   require(p.amplitude.allFinite() && (p.amplitude.array() >= 0).all(), "/mission/amplitude",
           "must be finite and non-negative");
   require(p.drift.allFinite(), "/mission/drift", "must be finite");

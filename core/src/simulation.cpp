@@ -41,8 +41,9 @@ void validate_scenario(const Scenario& s) {
   require(s.substeps >= 1 && s.substeps <= 100, "/controller/substeps", "must be an integer from 1 to 100");
   require(std::isfinite(s.video_delay) && s.video_delay >= 0 && s.video_delay <= 10, "/video_delay",
           "must be a delay between 0 and 10 s");
-  require(std::isfinite(s.duration) && s.duration >= s.controller.h && s.duration <= 86400, "/duration",
-          "must be between one control period and 86400 s");
+  require(std::isfinite(s.duration) && s.duration >= s.controller.h && s.duration / s.controller.h <= kMaxTicks,
+          "/duration", "must be between one control period and 100000 control periods (10000 s at h = 0.1 s)");
+  require(s.controller.h >= 0.005, "/controller/h", "must be at least 0.005 s");
   if (s.mission == MissionKind::kOpenLoop) {
     double last = -1;
     for (std::size_t i = 0; i < s.open_loop.size(); ++i) {
@@ -177,7 +178,8 @@ bool Simulation::step() {
     InnerReference ref{eta_r_, eta_r_dot, eta_r_ + h * eta_r_dot, eta_r_dot};
     const ControlOutput out = controller_.compute(eta_, nu_, ref);
     // allocation (3) with saturation
-    const Allocation a = s_.vehicle->allocate(out.tau);
+    const Allocation a = s_.controller.prioritised_allocation ? s_.vehicle->allocate_prioritised(out.tau)
+                                                              : s_.vehicle->allocate(out.tau);
     controller_.applied(a.tau_applied);
     smp.tau = out.tau;
     smp.tau_applied = a.tau_applied;
@@ -210,6 +212,15 @@ bool Simulation::step() {
     eta_r_(kZ) = eta_r_hold_(kZ);
     eta_r_(kRoll) = eta_r_hold_(kRoll);
     eta_r_(kPitch) = eta_r_hold_(kPitch);
+    // anti-windup: the reference may lead the vehicle by at most max_lead and max_lead_psi
+    const Eigen::Vector2d lead(eta_r_(kX) - eta_(kX), eta_r_(kY) - eta_(kY));
+    const double n = lead.norm(), lmax = s_.controller.max_lead;
+    if (n > lmax) {
+      eta_r_(kX) = eta_(kX) + lead(0) * lmax / n;
+      eta_r_(kY) = eta_(kY) + lead(1) * lmax / n;
+    }
+    const double lead_psi = eta_r_(kYaw) - eta_(kYaw), pmax = s_.controller.max_lead_psi;
+    if (std::abs(lead_psi) > pmax) eta_r_(kYaw) = eta_(kYaw) + std::copysign(pmax, lead_psi);
   }
   ++tick_;
   if (!eta_.allFinite() || !nu_.allFinite()) {

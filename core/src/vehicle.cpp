@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -233,6 +234,44 @@ Allocation VehicleModel::allocate(const Vec6& tau) const {
     }
   }
   // the force the thrusters actually give
+  a.tau_applied = B_alloc_ * a.f;
+  return a;
+}
+
+Allocation VehicleModel::allocate_prioritised(const Vec6& tau) const {
+  Vec6 hold = Vec6::Zero(), teleop = Vec6::Zero();
+  hold(kZ) = tau(kZ);
+  hold(kRoll) = tau(kRoll);
+  hold(kPitch) = tau(kPitch);
+  teleop(kX) = tau(kX);
+  teleop(kY) = tau(kY);
+  teleop(kYaw) = tau(kYaw);
+  const Eigen::Matrix<double, Allocation::kMaxThrusters, 1> f_hold = B_pinv_ * hold;
+  const Eigen::Matrix<double, Allocation::kMaxThrusters, 1> f_tel = B_pinv_ * teleop;
+  // the largest share s of the teleoperated part that every thruster can still give
+  double s = 1.0;
+  for (int i = 0; i < n_thr_; ++i) {
+    const double room_up = std::max(0.0, f_max_(i) - f_hold(i));
+    const double room_down = std::min(0.0, f_min_(i) - f_hold(i));
+    if (f_tel(i) > 1e-12) s = std::min(s, room_up / f_tel(i));
+    else if (f_tel(i) < -1e-12) s = std::min(s, room_down / f_tel(i));
+  }
+  s = std::clamp(s, 0.0, 1.0);
+  Allocation a;
+  a.f = f_hold + s * f_tel;
+  for (int i = 0; i < n_thr_; ++i) {
+    // a thruster is saturated when the held modes alone overdrive it (clipped) or it bounds s
+    bool clipped = false;
+    if (a.f(i) > f_max_(i)) {
+      a.f(i) = f_max_(i);
+      clipped = true;
+    } else if (a.f(i) < f_min_(i)) {
+      a.f(i) = f_min_(i);
+      clipped = true;
+    }
+    const bool bounding = s < 1.0 && (a.f(i) >= f_max_(i) - 1e-9 || a.f(i) <= f_min_(i) + 1e-9);
+    if (clipped || bounding) a.saturated |= 1u << i;
+  }
   a.tau_applied = B_alloc_ * a.f;
   return a;
 }

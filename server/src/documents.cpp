@@ -285,6 +285,12 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
     s.controller.correction_sign = co.number("correction_sign", s.controller.correction_sign);
     s.controller.disturbance_observer = co.boolean("disturbance_observer", s.controller.disturbance_observer);
     s.controller.observer_gain = co.number("observer_gain", s.controller.observer_gain);
+    const std::string alloc = co.string("allocation", "prioritised");
+    if (alloc == "prioritised") s.controller.prioritised_allocation = true;
+    else if (alloc == "clip") s.controller.prioritised_allocation = false;
+    else throw DocumentError("/controller/allocation", "must be \"prioritised\" or \"clip\"");
+    s.controller.max_lead = co.number("max_lead", s.controller.max_lead);
+    s.controller.max_lead_psi = co.number("max_lead_psi_deg", s.controller.max_lead_psi / kDeg) * kDeg;
     co.finish();
   }
 
@@ -439,7 +445,10 @@ json scenario_to_json(const Scenario& s) {
        {{"K_p", vec_json(c.K_p)}, {"K_v", vec_json(c.K_v)}, {"h", c.h}, {"substeps", s.substeps},
         {"correction", c.correction == ControllerParams::Correction::kPrinted ? "printed" : "none"},
         {"correction_sign", c.correction_sign}, {"disturbance_observer", c.disturbance_observer},
-        {"observer_gain", c.observer_gain}}},
+        {"observer_gain", c.observer_gain},
+        {"allocation", c.prioritised_allocation ? "prioritised" : "clip"},
+        {"max_lead", c.max_lead},
+        {"max_lead_psi_deg", c.max_lead_psi / kDeg}}},
       {"operator",
        {{"K_P", vec_json(m.K_P)}, {"K_I", vec_json(m.K_I)}, {"K_D", vec_json(m.K_D)}, {"T_dh", m.T_dh},
         {"T_hat_d", m.T_hat_d}, {"T_hat_dh", m.T_hat_dh}, {"gamma", vec_json(m.gamma)}, {"delta_max", m.delta_max},

@@ -94,6 +94,25 @@ TEST(Simulation, RecordsEveryTickWithItsReferencesAndReachesAllMarks) {
   EXPECT_LT(sum.mse(0) + sum.mse(1), 0.05);  // tracks the path of marks to centimetres
 }
 
+TEST(Simulation, FullStickSurgeAndYawKeepRollAndPitchHeld) {
+  // a person holding full surge and full yaw asks more than the thrusters give: the autopilot
+  // still holds roll and pitch, and the references do not wind up
+  for (const char* alloc : {"prioritised"}) {
+    Scenario s = test::preset_patched("paper_marks_inboard", {{"duration", 60.0}, {"controller", {{"allocation", alloc}}}});
+    ExternalOperator op(s.model_operator.delta_max);
+    Simulation sim(s, &op);
+    op.set_axes(Vec3(1.0, 0.0, 1.0));
+    const Summary sum = sim.run();
+    ASSERT_FALSE(sum.failed) << sum.error;
+    EXPECT_GT(sum.saturation_time, 1.0);  // it does saturate, and says so
+    for (const Sample& smp : sim.record()) {
+      ASSERT_LT(std::abs(smp.eta(kRoll)), 5 * kDeg) << "t = " << smp.t;
+      ASSERT_LT(std::abs(smp.eta(kPitch)), 5 * kDeg) << "t = " << smp.t;
+      ASSERT_LE(std::hypot(smp.eta_r(kX) - smp.eta(kX), smp.eta_r(kY) - smp.eta(kY)), 1.0 + 0.2);
+    }
+  }
+}
+
 TEST(Simulation, ModelOperatorTracksBothCamerasStablyOnAllPresets) {
   for (const char* name : {"paper_marks_inboard", "paper_marks_external", "paper_random_inboard", "paper_random_external"}) {
     Scenario s = test::preset(name);

@@ -142,6 +142,34 @@ TEST(Vehicle, SaturationIsReportedAndAppliedForceIsBTimesF) {
   EXPECT_NEAR(a.tau_applied(kX), 4 * 30.4 * std::sqrt(0.5), 0.05);
 }
 
+TEST(Vehicle, PrioritisedAllocationKeepsTheAttitudeModesAndScalesTheRest) {
+  const auto m = test::default_vehicle();
+  Rng rng(6);
+  // unsaturated: the same as the plain allocation
+  Vec6 small;
+  small << 5, -3, 2, 0.1, -0.2, 0.3;
+  EXPECT_TRUE(m->allocate_prioritised(small).f.isApprox(m->allocate(small).f));
+  EXPECT_EQ(m->allocate_prioritised(small).saturated, 0u);
+  for (int k = 0; k < 50; ++k) {
+    Vec6 tau = random_nu(rng, 300.0);
+    tau(kX) = tau(kX) < 0 ? -300 : 300;  // far beyond what the thrusters give
+    tau(kZ) *= 0.1;
+    tau(kRoll) *= 0.01;
+    tau(kPitch) *= 0.01;
+    tau(kYaw) *= 0.05;
+    const Allocation a = m->allocate_prioritised(tau);
+    for (int i = 0; i < 8; ++i) ASSERT_LE(std::abs(a.f(i)), 30.4 + 1e-9);
+    EXPECT_NE(a.saturated, 0u);
+    // heave, roll and pitch as asked; surge, sway and yaw in the asked direction, scaled down
+    EXPECT_NEAR(a.tau_applied(kZ), tau(kZ), 1e-6);
+    EXPECT_NEAR(a.tau_applied(kRoll), tau(kRoll), 1e-6);
+    EXPECT_NEAR(a.tau_applied(kPitch), tau(kPitch), 1e-6);
+    const Vec3 asked(tau(kX), tau(kY), tau(kYaw)), got(a.tau_applied(kX), a.tau_applied(kY), a.tau_applied(kYaw));
+    EXPECT_NEAR(got.normalized().dot(asked.normalized()), 1.0, 1e-9);
+    EXPECT_LT(got.norm(), asked.norm());
+  }
+}
+
 TEST(Vehicle, AllocationMatrixMatchesTheSourcedGeometry) {
   // the 6x8 matrix of ../shared/vehicles/NOTES.md, rounded to 4 digits there
   const auto m = test::default_vehicle();

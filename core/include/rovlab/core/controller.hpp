@@ -39,6 +39,13 @@ struct ControllerParams {
   // constant perturbations leave no steady error (the role of the adaptive part of [10]).
   bool disturbance_observer = true;
   double observer_gain = 0.3;       // gamma in (0, 2): d^_n+1 = d^_n + gamma (measured - predicted)/h
+  // thrust allocation: true = VehicleModel::allocate_prioritised (attitude first), false = the
+  // plain pseudo-inverse with per-thruster clipping of (3)
+  bool prioritised_allocation = true;
+  // reference anti-windup: the joystick-integrated references of x, y and psi never lead the
+  // vehicle by more than this, so a command the thrusters cannot follow does not wind up
+  double max_lead = 1.0;            // [m] in the plane
+  double max_lead_psi = 30 * kDeg;  // [rad]
 };
 
 // throws ModelError naming the bound of (13)-(14) that K_p or K_v violates, or a bad h/gain

@@ -43,8 +43,11 @@ struct MarksMissionParams {
   double turn_rate = 10 * kDeg;  // yaw rate while turning at a mark [rad/s]
   double reach_radius = 0.5;   // a mark counts as reached within this distance [m]
   double depth = 5.0;          // z held during the mission [m]
-  double dt = 0.01;            // sampling of the intended path [s]
+  double dt = 0.05;            // sampling of the intended path [s]
 };
+
+inline constexpr double kMaxCoordinate = 10000.0;  // |x|, |y| of a mark [m]
+inline constexpr double kMaxPathTime = 86400.0;    // longest intended path [s]
 
 // straight runs between marks; at a mark, advance and turn together until the heading points at
 // the next mark, then a straight run again (§3). Throws ModelError when a mark cannot be reached
@@ -55,15 +58,15 @@ struct RandomPathParams {
   double duration = 300.0;       // [s]
   double band_hz = 0.3;          // highest frequency in the path [Hz] (excludes it)
   double low_hz = 0.0;           // lowest frequency (0: the first bin 1/duration) [Hz]
-  int components = 12;           // sinusoids per mode, on the FFT grid k/duration
+  int components = 12;           // sinusoids per mode, on the FFT grid k/duration (at most 64)
   Vec3 amplitude = Vec3(2.0, 2.0, 20 * kDeg);  // rms of each mode's excursion [m, m, rad]
   Vec3 drift = Vec3(0.1, 0.0, 0.0);            // constant rate added (a slow cruise) [m/s, m/s, rad/s]
   double depth = 5.0;            // [m]
-  double dt = 0.01;              // [s]
+  double dt = 0.05;              // [s]
   std::uint64_t seed = 1;
 };
 
-// a sum of sinusoids per mode with seeded random phases, amplitudes falling as 1/f so that the
+// at most 7200 s; a sum of sinusoids per mode with seeded random phases, amplitudes falling as 1/f so that the
 // rates stay bounded; every frequency is below band_hz and on the grid of the duration.
 IntendedPath build_random_path(const RandomPathParams& p);
 

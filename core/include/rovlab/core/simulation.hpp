@@ -43,6 +43,9 @@ struct Scenario {
   Vec6 nu0 = Vec6::Zero();                      // initial body velocity
 };
 
+// the longest run, in control periods: bounds the memory a run's record takes (about 60 MB)
+inline constexpr double kMaxTicks = 100000;
+
 // throws ModelError naming the field (controller gains, delays, duration, substeps, ...)
 void validate_scenario(const Scenario& s);
 

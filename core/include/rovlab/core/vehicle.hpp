@@ -90,6 +90,11 @@ class VehicleModel {
 
   // allocation (3): f = B^+ tau, per-thruster saturation, tau_applied = B f
   Allocation allocate(const Vec6& tau) const;
+  // allocation (3) with priority for the autopilot's modes: the heave, roll and pitch part of tau
+  // is allocated first and the surge, sway and yaw part is scaled down (direction kept) until no
+  // thruster exceeds its limit, so saturation never costs the vehicle its attitude. The scaled
+  // thrusters are reported as saturated. Without saturation it equals allocate().
+  Allocation allocate_prioritised(const Vec6& tau) const;
 
  private:
   VehicleParams p_;
