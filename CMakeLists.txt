@@ -25,6 +25,10 @@ find_package(Threads REQUIRED)
 # project-wide warning and sanitizer settings, applied per target through this interface library
 add_library(rovlab_options INTERFACE)
 target_compile_options(rovlab_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # GCC 12 reports -Wrestrict inside std::string's operator+ at -O2 (GCC bug 105329): a false positive
+  target_compile_options(rovlab_options INTERFACE -Wno-restrict)
+endif()
 if(ROVLAB_WARNINGS_AS_ERRORS)
   target_compile_options(rovlab_options INTERFACE -Werror)
 endif()
