@@ -7,3 +7,9 @@ target_link_libraries(core_bench PRIVATE rovlab_core rovlab_io benchmark::benchm
 # identification benchmarks (issue 3): time domain (linear, nonlinear plant), frequency domain
 add_executable(ident_bench ident_bench.cpp)
 target_link_libraries(ident_bench PRIVATE rovlab_core rovlab_io benchmark::benchmark rovlab_options)
+
+# load benchmark of live sessions (issue 4): starts `rovlab serve` itself; see server/README.md
+add_executable(load_bench load_bench.cpp)
+target_link_libraries(load_bench PRIVATE rovlab_asio nlohmann_json::nlohmann_json rovlab_options)
+target_compile_definitions(load_bench PRIVATE ROVLAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(load_bench rovlab)

@@ -92,7 +92,7 @@ nlohmann::json scenario_view(const Scenario& s, double frame_rate) {
     depth = s.path->depth();
     // decimated to at most ~1000 points
     const auto& pts = s.path->samples();
-    const std::size_t step = std::max<std::size_t>(1, pts.size() / 1000);
+    const std::size_t step = std::max<std::size_t>(1, (pts.size() + 999) / 1000);
     for (std::size_t i = 0; i < pts.size(); i += step) path.push_back({pts[i].pose[0], pts[i].pose[1]});
     if ((pts.size() - 1) % step != 0) path.push_back({pts.back().pose[0], pts.back().pose[1]});
   }

@@ -86,6 +86,7 @@ void LiveSession::attach(std::shared_ptr<Peer> peer) {
       return;
     }
     self->peer_ = std::move(peer);
+    self->refusing_ = false;
     self->last_client_msg_ = Clock::now();
     nlohmann::json hello = {{"type", "hello"},
                             {"v", 1},
@@ -126,29 +127,33 @@ void LiveSession::interrupt(EndCallback cb) {
   net::post(strand_, [self = shared_from_this(), cb = std::move(cb)]() mutable {
     if (self->end_sent_) return cb(self->result_);
     self->end_callbacks_.push_back(std::move(cb));
-    // a completed session still draining its last frames is stored as completed already
-    if (!self->finishing_) self->finish("interrupted", std::nullopt, kCloseRestart);
-    self->pending_.clear();
-    self->maybe_end();
+    if (!self->finishing_) {
+      self->finish("interrupted", std::nullopt, kCloseRestart);
+    } else if (self->draining_) {
+      // a completed session showing its last frames: stored as completed, now
+      self->pending_.clear();
+      self->store();
+    }
   });
 }
 
 // ---- messages from the client --------------------------------------------------------------
 
 void LiveSession::on_message(const std::string& text, bool binary) {
+  if (refusing_) return;
   const auto now = Clock::now();
   if (!message_limit_.allow(now)) {
     send(error_message("input_rate_exceeded", "too many messages: the limit is " +
                                                   std::to_string(int(2 * svc_.config.limits.input_rate)) +
                                                   " per second"));
-    if (peer_) peer_->close(kClosePolicy, "message rate exceeded");
+    refuse(kClosePolicy, "message rate exceeded");
     return;
   }
   if (text.size() > svc_.config.limits.max_message) {
     send(error_message("message_too_large", "a message may have at most " +
                                                 std::to_string(svc_.config.limits.max_message) +
                                                 " bytes"));
-    if (peer_) peer_->close(kCloseTooBig, "message too big");
+    refuse(kCloseTooBig, "message too big");
     return;
   }
   if (binary) {
@@ -175,6 +180,9 @@ void LiveSession::on_message(const std::string& text, bool binary) {
     return;
   }
   if (finishing_) {
+    // while the last frames of a completed run are shown, inputs are still recorded
+    if (draining_ && type == "input") return on_input(m);
+    if (draining_ && type == "stop") return;
     send(error_message("session_ended", "the session has ended"));
     return;
   }
@@ -202,13 +210,18 @@ void LiveSession::on_message(const std::string& text, bool binary) {
   }
 }
 
+void LiveSession::refuse(std::uint16_t code, const char* reason) {
+  refusing_ = true;
+  if (peer_) peer_->close(code, reason);
+}
+
 void LiveSession::on_input(const nlohmann::json& m) {
   const auto now = Clock::now();
   if (!input_limit_.allow(now)) {
     send(error_message("input_rate_exceeded",
                        "too many inputs: the limit is " +
                            std::to_string(int(svc_.config.limits.input_rate)) + " per second"));
-    if (peer_) peer_->close(kClosePolicy, "input rate exceeded");
+    refuse(kClosePolicy, "input rate exceeded");
     return;
   }
   const auto seq = m.find("seq");
@@ -253,7 +266,7 @@ void LiveSession::on_input(const nlohmann::json& m) {
   r.seq = n;
   r.t_client = tc->get<double>();
   r.t_server = unix_ms();
-  r.t_sim = state_.load() == State::kRunning
+  r.t_sim = run_started_
                 ? std::max(0.0, std::chrono::duration<double>(now - t0_).count())
                 : 0.0;
   inputs_.push_back(r);
@@ -353,6 +366,7 @@ void LiveSession::on_timer() {
       tick();
   }
   send_due_frames(now);
+  if (draining_ && pending_.empty()) store();
   maybe_end();
   arm();
 }
@@ -477,31 +491,39 @@ void LiveSession::finish(const std::string& status, std::optional<std::string> e
   finishing_ = true;
   close_code_ = close_code;
   result_.status = status;
-  // a completed run still shows its last video_delay of frames; any other end drops them
+  end_error_ = std::move(error);
+  // a completed run still shows its last video_delay of frames (and records the inputs that
+  // come meanwhile) before it is stored; any other end drops them and stores at once
   if (status != "completed") pending_.clear();
   state_.store(State::kEnded);
+  send_status();
+  if (pending_.empty())
+    store();
+  else
+    draining_ = true;
+  arm();
+}
+
+void LiveSession::store() {
+  draining_ = false;
   if (!run_started_) {
     stored_ = true;
     result_.stored = true;
-    send_status();
     maybe_end();
-    arm();
     return;
   }
-  if (status == "failed" && error) sim_->fail(*error);
+  if (result_.status == "failed" && end_error_) sim_->fail(*end_error_);
   storage::RunAppend a = take_append();
   end_summary_json_ = a.summary_json;
   storage::RunEnd e;
-  e.status = status;
+  e.status = result_.status;
   e.ended_at = unix_ms();
-  e.error = status == "failed" ? error : std::nullopt;
+  e.error = result_.status == "failed" ? end_error_ : std::nullopt;
   e.live_json = live_json();
   result_.run_id = id_;
   svc_.storage.finish_run(std::move(a), std::move(e), [self = shared_from_this()](bool ok) {
     net::post(self->strand_, [self, ok] { self->on_stored(ok); });
   });
-  send_status();
-  arm();
 }
 
 void LiveSession::on_stored(bool ok) {

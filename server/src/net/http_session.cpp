@@ -39,7 +39,7 @@ void http_session::run() {
                  beast::bind_front_handler(&http_session::do_read, shared_from_this()));
 }
 
-void http_session::close_for_shutdown() {
+void http_session::close_for_shutdown(bool) {
   asio::post(stream_.get_executor(), [self = shared_from_this()] { self->do_close(); });
 }
 

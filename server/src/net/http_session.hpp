@@ -16,7 +16,7 @@ class http_session : public Closable, public std::enable_shared_from_this<http_s
  public:
   http_session(boost::asio::ip::tcp::socket&& socket, ServerState& state);
   void run();
-  void close_for_shutdown() override;
+  void close_for_shutdown(bool force) override;
 
  private:
   using request = boost::beast::http::request<boost::beast::http::string_body>;

@@ -29,7 +29,8 @@ struct Server::Impl {
   std::unique_ptr<ServerState> state;
   std::shared_ptr<listener> lst;
   asio::signal_set signals;
-  asio::steady_timer deadline;
+  asio::steady_timer deadline;  // the whole shutdown
+  asio::steady_timer grace;     // close handshakes, then sockets are closed
   int recovered = 0;
   std::atomic<bool> forced{false};
   std::atomic<int> pending_sessions{0};
@@ -43,7 +44,8 @@ struct Server::Impl {
         registry(cfg.live.limits.max_sessions),
         services{ioc, *storage, registry, cfg.live},
         signals(ioc, SIGINT, SIGTERM),
-        deadline(ioc) {
+        deadline(ioc),
+        grace(ioc) {
     recovered = storage->recover_interrupted(live::unix_ms());
     router = std::make_unique<Router>(
         RouterContext{services, *readers, blocking, cfg.web_root, cfg.version});
@@ -67,8 +69,8 @@ struct Server::Impl {
         return;
       }
       std::cerr << "rovlab: signal " << sig << ": shutting down" << std::endl;
+      wait_signal();  // before: begin_shutdown may end the shutdown (and cancel it) at once
       begin_shutdown();
-      wait_signal();
     });
   }
 
@@ -94,11 +96,17 @@ struct Server::Impl {
     }
   }
 
-  // every live run is stored: close what is left and let the io_context run dry
+  // every live run is stored: close what is left (a close handshake first, a short grace for
+  // it, then the sockets) and let the io_context run dry
   void end_shutdown() {
-    state->connections.close_all();
-    signals.cancel();
-    deadline.cancel();
+    state->connections.close_all(false);
+    grace.expires_after(std::chrono::milliseconds(1500));
+    grace.async_wait([this](const boost::system::error_code& ec) {
+      if (ec) return;
+      state->connections.close_all(true);
+      signals.cancel();
+      deadline.cancel();
+    });
   }
 };
 

@@ -16,7 +16,8 @@ namespace rovlab::net {
 class Closable {
  public:
   virtual ~Closable() = default;
-  virtual void close_for_shutdown() = 0;
+  // graceful (a close handshake, 1012) or forced (the socket closed at once)
+  virtual void close_for_shutdown(bool force) = 0;
 };
 
 class ConnectionSet {
@@ -30,14 +31,15 @@ class ConnectionSet {
     }
     items_.push_back(std::move(c));
   }
-  void close_all() {
+  void close_all(bool force) {
     std::vector<std::weak_ptr<Closable>> items;
     {
       std::lock_guard lock(mutex_);
-      items.swap(items_);
+      std::erase_if(items_, [](const auto& w) { return w.expired(); });
+      items = items_;
     }
     for (auto& w : items)
-      if (auto c = w.lock()) c->close_for_shutdown();
+      if (auto c = w.lock()) c->close_for_shutdown(force);
   }
 
  private:

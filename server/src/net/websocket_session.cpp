@@ -125,10 +125,11 @@ void websocket_session::do_close() {
   });
 }
 
-void websocket_session::close_for_shutdown() {
-  asio::post(ws_.get_executor(), [self = shared_from_this()] {
+void websocket_session::close_for_shutdown(bool force) {
+  asio::post(ws_.get_executor(), [self = shared_from_this(), force] {
     if (self->gone_) return;
-    if (!self->accepted_ || self->closing_) return self->gone();
+    if (force || !self->accepted_) return self->gone();
+    if (self->closing_ || self->close_pending_) return;  // already closing
     // keep only the message being written (its buffer is in use)
     self->queue_.erase(self->queue_.begin() + (self->writing_ ? 1 : 0), self->queue_.end());
     self->close_pending_.reset();

@@ -28,7 +28,7 @@ class websocket_session : public live::Peer,
   void send(std::shared_ptr<const std::string> text, bool droppable) override;
   void close(std::uint16_t code, std::string reason) override;
   // Closable
-  void close_for_shutdown() override;
+  void close_for_shutdown(bool force) override;
 
  private:
   struct Item {

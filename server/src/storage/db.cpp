@@ -80,29 +80,29 @@ void Db::Transaction::commit() {
 
 Stmt::Stmt(Db& db, const char* name, const char* sql) : db_(db), name_(name) {
   db_.check(sqlite3_prepare_v3(db_.handle(), sql, -1, SQLITE_PREPARE_PERSISTENT, &stmt_, nullptr),
-            name_);
+            name_.c_str());
 }
 
 Stmt::~Stmt() { sqlite3_finalize(stmt_); }
 
 Stmt& Stmt::bind(int i, std::int64_t v) {
-  db_.check(sqlite3_bind_int64(stmt_, i, v), name_);
+  db_.check(sqlite3_bind_int64(stmt_, i, v), name_.c_str());
   return *this;
 }
 Stmt& Stmt::bind(int i, double v) {
-  db_.check(sqlite3_bind_double(stmt_, i, v), name_);
+  db_.check(sqlite3_bind_double(stmt_, i, v), name_.c_str());
   return *this;
 }
 Stmt& Stmt::bind(int i, const std::string& v) {
-  db_.check(sqlite3_bind_text(stmt_, i, v.data(), int(v.size()), SQLITE_TRANSIENT), name_);
+  db_.check(sqlite3_bind_text(stmt_, i, v.data(), int(v.size()), SQLITE_TRANSIENT), name_.c_str());
   return *this;
 }
 Stmt& Stmt::bind_blob(int i, const void* data, std::size_t size) {
-  db_.check(sqlite3_bind_blob64(stmt_, i, data, sqlite3_uint64(size), SQLITE_TRANSIENT), name_);
+  db_.check(sqlite3_bind_blob64(stmt_, i, data, sqlite3_uint64(size), SQLITE_TRANSIENT), name_.c_str());
   return *this;
 }
 Stmt& Stmt::bind_null(int i) {
-  db_.check(sqlite3_bind_null(stmt_, i), name_);
+  db_.check(sqlite3_bind_null(stmt_, i), name_.c_str());
   return *this;
 }
 
@@ -110,7 +110,7 @@ bool Stmt::step() {
   const int rc = sqlite3_step(stmt_);
   if (rc == SQLITE_ROW) return true;
   if (rc == SQLITE_DONE) return false;
-  db_.check(rc, name_);
+  db_.check(rc, name_.c_str());
   return false;
 }
 
@@ -122,7 +122,12 @@ void Stmt::run() {
 void Stmt::reset() {
   // sqlite3_reset returns the error of the last step, already reported by step()
   sqlite3_reset(stmt_);
-  db_.check(sqlite3_clear_bindings(stmt_), name_);
+  db_.check(sqlite3_clear_bindings(stmt_), name_.c_str());
+}
+
+void Stmt::release() {
+  // the result of the last step was reported by step(); this only ends the read
+  sqlite3_reset(stmt_);
 }
 
 bool Stmt::is_null(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }

@@ -32,8 +32,10 @@ int migration_number(const EmbeddedFile& f) {
 
 int schema_version(Db& db) {
   Stmt& has = db.statement("has_version_table", sql::kHasVersionTable);
+  Released r1(has);
   if (!has.step() || has.int64(0) == 0) return 0;
   Stmt& max = db.statement("max_version", sql::kMaxVersion);
+  Released r2(max);
   return max.step() ? int(max.int64(0)) : 0;
 }
 

@@ -220,9 +220,11 @@ StorageReader::StorageReader(const std::string& path) : db_(path, /*read_only=*/
 
 std::vector<RunHeader> StorageReader::list_runs(const RunFilter& f, std::int64_t& total) {
   Stmt& c = db_.statement("count_runs", sql::kCountRuns);
+  Released rc(c);
   c.bind(1, f.status).bind(2, f.camera).bind(3, f.scenario);
   total = c.step() ? c.int64(0) : 0;
   Stmt& s = db_.statement("list_runs", sql::kListRuns);
+  Released rs(s);
   s.bind(1, f.status).bind(2, f.camera).bind(3, f.scenario)
       .bind(4, std::int64_t(f.limit)).bind(5, std::int64_t(f.offset));
   std::vector<RunHeader> out;
@@ -232,6 +234,7 @@ std::vector<RunHeader> StorageReader::list_runs(const RunFilter& f, std::int64_t
 
 std::optional<RunHeader> StorageReader::get_header(const std::string& id) {
   Stmt& s = db_.statement("get_run", sql::kGetRun);
+  Released rs(s);
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
   return read_header(s);
@@ -250,12 +253,14 @@ std::optional<StoredRun> StorageReader::get_run(const std::string& id) {
     }
   } end{db_};
   Stmt& s = db_.statement("get_run", sql::kGetRun);
+  Released rs(s);
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
   StoredRun run;
   run.header = read_header(s);
   run.scenario_json = s.text(12);
   Stmt& c = db_.statement("get_chunks", sql::kGetChunks);
+  Released rc(c);
   c.bind(1, id);
   while (c.step()) {
     std::vector<Sample> chunk = decode_samples(c.blob(2));
@@ -267,6 +272,7 @@ std::optional<StoredRun> StorageReader::get_run(const std::string& id) {
 
 std::vector<InputRecord> StorageReader::inputs(const std::string& id) {
   Stmt& s = db_.statement("get_inputs", sql::kGetInputs);
+  Released rs(s);
   s.bind(1, id);
   std::vector<InputRecord> out;
   while (s.step()) {

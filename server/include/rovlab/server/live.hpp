@@ -204,6 +204,8 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
 
   void on_message(const std::string& text, bool binary);
   void on_input(const nlohmann::json& m);
+  // closes the connection for a policy reason; the session ends when it is gone
+  void refuse(std::uint16_t code, const char* reason);
   void on_frame_ack(const nlohmann::json& m);
   void start();
   void arm();
@@ -217,6 +219,7 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   // ends the session: stores the run (status), tells the client (an error first, if any)
   void finish(const std::string& status, std::optional<std::string> error,
               std::uint16_t close_code = kCloseNormal);
+  void store();  // the final write of the run
   void on_stored(bool ok);
   void maybe_end();
   std::string live_json() const;
@@ -270,6 +273,9 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
 
   // ending
   bool finishing_ = false;
+  bool draining_ = false;  // completed: the last frames are still being sent
+  std::optional<std::string> end_error_;
+  bool refusing_ = false;  // a policy close was asked: later messages are ignored
   bool stored_ = false;
   bool end_sent_ = false;
   EndResult result_;

@@ -65,6 +65,9 @@ class Stmt {
   // step() of a statement that returns no row
   void run();
   void reset();
+  // ends the statement's read (sqlite3_reset): a SELECT left mid-way holds its read transaction,
+  // and in WAL mode an old snapshot, open
+  void release();
 
   bool is_null(int col) const;
   std::int64_t int64(int col) const;
@@ -76,8 +79,20 @@ class Stmt {
 
  private:
   Db& db_;
-  const char* name_;
+  std::string name_;
   sqlite3_stmt* stmt_ = nullptr;
+};
+
+// releases a statement when the scope ends
+class Released {
+ public:
+  explicit Released(Stmt& s) : s_(s) {}
+  ~Released() { s_.release(); }
+  Released(const Released&) = delete;
+  Released& operator=(const Released&) = delete;
+
+ private:
+  Stmt& s_;
 };
 
 // One SQLite connection (WAL, foreign keys on, busy timeout) with named, cached statements.
@@ -110,7 +125,7 @@ class Db {
 
  private:
   sqlite3* db_ = nullptr;
-  std::vector<std::pair<const char*, std::unique_ptr<Stmt>>> stmts_;
+  std::vector<std::pair<std::string, std::unique_ptr<Stmt>>> stmts_;
 };
 
 // the schema version recorded in the database (0 for a new database)

@@ -1,0 +1,396 @@
+// Load benchmark of live sessions: starts `rovlab serve` on 127.0.0.1 (port 0, a temporary data
+// folder), opens N sessions over loopback, streams joystick input at 30 Hz on each and reads every
+// frame, then reports frame lateness against the schedule (p50/p99/max), lost inputs and CPU.
+//
+//   load_bench [--sessions N] [--seconds S] [--warmup S] [--io-threads N] [--server PATH]
+//
+// Lateness of frame k of a session = when it was sent (t_server) or received minus when it was
+// due: t_start + t_sim + video_delay (t_start from the session's status message, moved by a
+// re-sync). Lost inputs = inputs sent minus inputs stored in the run (GET /api/runs/{id}/inputs).
+// Loopback only; bounded in count and time; ends by itself.
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <thread>
+#include <string>
+#include <vector>
+
+namespace {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace fs = std::filesystem;
+using tcp = asio::ip::tcp;
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+double now_ms() {
+  using namespace std::chrono;
+  return double(duration_cast<microseconds>(system_clock::now().time_since_epoch()).count()) / 1000.0;
+}
+
+// ---- the server process ------------------------------------------------------------------------
+
+struct Server {
+  pid_t pid = -1;
+  unsigned short port = 0;
+};
+
+Server start_server(const std::string& exe, const fs::path& data, int sessions, int io_threads) {
+  int out[2];
+  if (pipe(out) != 0) throw std::runtime_error("pipe");
+  Server s;
+  s.pid = fork();
+  if (s.pid == 0) {
+    dup2(out[1], 1);
+    const int err = open((data / "server.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (err >= 0) dup2(err, 2);
+    close(out[0]);
+    std::vector<std::string> a = {exe, "serve", "--host", "127.0.0.1", "--port", "0", "--data-dir", data.string(),
+                                  "--max-sessions", std::to_string(sessions + 10), "--io-threads",
+                                  std::to_string(io_threads), "--idle-timeout", "600"};
+    std::vector<char*> argv;
+    for (auto& x : a) argv.push_back(x.data());
+    argv.push_back(nullptr);
+    execv(exe.c_str(), argv.data());
+    _exit(127);
+  }
+  close(out[1]);
+  std::string buf;
+  const auto deadline = Clock::now() + 30s;
+  while (Clock::now() < deadline) {
+    pollfd p{out[0], POLLIN, 0};
+    if (::poll(&p, 1, 1000) <= 0) continue;
+    char tmp[256];
+    const ssize_t n = read(out[0], tmp, sizeof tmp);
+    if (n <= 0) break;
+    buf.append(tmp, std::size_t(n));
+    const auto at = buf.find("listening on http://");
+    if (at != std::string::npos && buf.find('\n', at) != std::string::npos) {
+      const auto colon = buf.find(':', at + 20);
+      s.port = static_cast<unsigned short>(std::stoi(buf.substr(colon + 1)));
+      break;
+    }
+  }
+  close(out[0]);
+  if (s.port == 0) throw std::runtime_error("the server did not start; see " + (data / "server.log").string());
+  return s;
+}
+
+// user+system CPU seconds of a process
+double process_cpu(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat((std::istreambuf_iterator<char>(in)), {});
+  const auto rp = stat.rfind(')');
+  std::istringstream ss(stat.substr(rp + 2));
+  std::string field;
+  long utime = 0, stime = 0;
+  for (int i = 3; i <= 15 && ss >> field; ++i) {
+    if (i == 14) utime = std::stol(field);
+    if (i == 15) stime = std::stol(field);
+  }
+  return double(utime + stime) / double(sysconf(_SC_CLK_TCK));
+}
+
+double self_cpu() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+// ---- HTTP (setup and checks, synchronous) ------------------------------------------------------
+
+json http_json(unsigned short port, http::verb verb, const std::string& target, const std::string& body, int& status) {
+  asio::io_context ioc;
+  beast::tcp_stream stream(ioc);
+  stream.expires_after(30s);
+  stream.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+  http::request<http::string_body> req(verb, target, 11);
+  req.set(http::field::host, "127.0.0.1");
+  if (!body.empty()) {
+    req.body() = body;
+    req.set(http::field::content_type, "application/json");
+  }
+  req.prepare_payload();
+  http::write(stream, req);
+  beast::flat_buffer buf;
+  http::response_parser<http::string_body> p;
+  p.body_limit(256u << 20);
+  http::read(stream, buf, p);
+  status = int(p.get().result_int());
+  return json::parse(p.get().body(), nullptr, false);
+}
+
+// ---- one session's client ----------------------------------------------------------------------
+
+// a number after "key": in a frame, without building a DOM (the client must stay cheap)
+double field(std::string_view msg, std::string_view key) {
+  const auto at = msg.find(key);
+  if (at == std::string_view::npos) return NAN;
+  const char* p = msg.data() + at + key.size();
+  double v = NAN;
+  std::from_chars(p, msg.data() + msg.size(), v);
+  return v;
+}
+
+struct Stats {
+  std::vector<float> late_send, late_recv;  // [ms], frames after the warm-up
+  std::int64_t frames = 0, gaps = 0, resyncs = 0, errors = 0;
+};
+
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  Session(asio::io_context& ioc, unsigned short port, std::string id, std::string url, double T_d, Stats& st)
+      : ws_(ioc), timer_(ioc), port_(port), id_(std::move(id)), url_(std::move(url)), T_d_(T_d), st_(st) {}
+
+  std::int64_t sent = 0;
+  bool ended = false;
+  std::string run_id;
+
+  void connect(std::function<void()> on_open) {
+    on_open_ = std::move(on_open);
+    auto self = shared_from_this();
+    beast::get_lowest_layer(ws_).async_connect(
+        tcp::endpoint(asio::ip::make_address("127.0.0.1"), port_), [self](beast::error_code ec) {
+          if (ec) return self->fail("connect", ec);
+          beast::get_lowest_layer(self->ws_).socket().set_option(tcp::no_delay(true));
+          self->ws_.async_handshake("127.0.0.1", self->url_, [self](beast::error_code ec2) {
+            if (ec2) return self->fail("handshake", ec2);
+            self->read();
+            self->write(R"({"type":"start"})");
+            self->on_open_();
+          });
+        });
+  }
+  // inputs at 30 Hz from a phase of the session's own
+  void stream(Clock::time_point first, Clock::time_point warm, Clock::time_point until) {
+    warm_ = warm;
+    until_ = until;
+    next_ = first;
+    arm();
+  }
+  void stop() {
+    stopping_ = true;
+    timer_.cancel();
+    write(R"({"type":"stop"})");
+  }
+
+ private:
+  void arm() {
+    timer_.expires_at(next_);
+    timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (ec || self->stopping_ || self->ended) return;
+      const double t = double(self->sent);
+      char msg[160];
+      std::snprintf(msg, sizeof msg, R"({"type":"input","seq":%lld,"t_client":%.3f,"axes":[%.3f,%.3f,%.3f]})",
+                    static_cast<long long>(self->sent), now_ms(), 0.6 * std::sin(0.05 * t), 0.2, -0.3 * std::cos(0.03 * t));
+      ++self->sent;
+      self->write(msg);
+      self->next_ += std::chrono::microseconds(33333);
+      if (self->next_ < self->until_) self->arm();
+    });
+  }
+  void read() {
+    ws_.async_read(buf_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) {
+        if (!self->ended) self->fail("read", ec);
+        return;
+      }
+      const std::string msg = beast::buffers_to_string(self->buf_.data());
+      self->buf_.consume(self->buf_.size());
+      self->on_message(msg);
+      self->read();
+    });
+  }
+  void on_message(const std::string& msg) {
+    const double recv = now_ms();
+    if (msg.starts_with(R"({"type":"frame")")) {
+      const double k = field(msg, "\"k\":"), t_sim = field(msg, "\"t_sim\":"), t_server = field(msg, "\"t_server\":");
+      ++st_.frames;
+      if (last_k_ >= 0 && k != last_k_ + 1) st_.gaps += std::int64_t(k - last_k_ - 1);
+      last_k_ = k;
+      const double due = t_start_ + t_sim * 1000.0 + T_d_ * 1000.0;
+      if (Clock::now() >= warm_ && t_start_ > 0) {
+        st_.late_send.push_back(float(t_server - due));
+        st_.late_recv.push_back(float(recv - due));
+      }
+      char ack[96];
+      std::snprintf(ack, sizeof ack, R"({"type":"frame_ack","k":%lld,"t_client":%.3f})", static_cast<long long>(k), recv);
+      write(ack);
+      return;
+    }
+    const json j = json::parse(msg, nullptr, false);
+    const std::string type = j.value("type", "");
+    if (type == "status" && j.contains("t_start")) {
+      if (t_start_ > 0 && j["t_start"].get<double>() != t_start_) ++st_.resyncs;
+      t_start_ = j["t_start"].get<double>();
+    } else if (type == "end") {
+      ended = true;
+      run_id = j.value("run_id", "");
+    } else if (type == "error") {
+      ++st_.errors;
+      if (st_.errors < 5) std::cerr << "session " << id_ << ": " << msg << "\n";
+    }
+  }
+  void write(std::string msg) {
+    out_.push_back(std::move(msg));
+    if (out_.size() == 1) do_write();
+  }
+  void do_write() {
+    ws_.async_write(asio::buffer(out_.front()), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return self->fail("write", ec);
+      self->out_.pop_front();
+      if (!self->out_.empty()) self->do_write();
+    });
+  }
+  void fail(const char* what, beast::error_code ec) {
+    if (failed_) return;
+    failed_ = true;
+    ++st_.errors;
+    if (st_.errors < 5) std::cerr << "session " << id_ << ": " << what << ": " << ec.message() << "\n";
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  beast::flat_buffer buf_;
+  asio::steady_timer timer_;
+  unsigned short port_;
+  std::string id_, url_;
+  double T_d_;
+  Stats& st_;
+  std::deque<std::string> out_;
+  std::function<void()> on_open_;
+  Clock::time_point warm_, until_, next_;
+  double t_start_ = 0, last_k_ = -1;
+  bool stopping_ = false, failed_ = false;
+};
+
+double quantile(std::vector<float> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, std::size_t(q * double(v.size())))];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int sessions = 100, io_threads = 2;
+  double seconds = 20, warmup = 3;
+  std::string exe = std::string(ROVLAB_BINARY_DIR) + "/server/rovlab";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i], v = argv[i + 1];
+    if (a == "--sessions") sessions = std::clamp(std::stoi(v), 1, 5000);
+    else if (a == "--seconds") seconds = std::clamp(std::stod(v), 2.0, 600.0);
+    else if (a == "--warmup") warmup = std::clamp(std::stod(v), 0.0, 60.0);
+    else if (a == "--io-threads") io_threads = std::clamp(std::stoi(v), 1, 64);
+    else if (a == "--server") exe = v;
+    else {
+      std::cerr << "usage: load_bench [--sessions N] [--seconds S] [--warmup S] [--io-threads N] [--server PATH]\n";
+      return 2;
+    }
+  }
+  std::random_device rd;
+  const fs::path data = fs::temp_directory_path() / ("rovlab-load-" + std::to_string(rd()));
+  fs::create_directories(data);
+  Server server = start_server(exe, data, sessions, io_threads);
+  std::cout << "rovlab load: " << sessions << " sessions, " << seconds << " s (" << warmup
+            << " s warm-up), server io threads " << io_threads << ", " << std::thread::hardware_concurrency()
+            << " cores\n";
+
+  // the sessions: a marks scenario long enough not to end by itself
+  int status = 0;
+  json scenario = http_json(server.port, http::verb::get, "/api/scenarios/paper_marks_inboard", "", status);
+  scenario["duration"] = seconds + warmup + 30;
+  const double T_d = scenario.value("video_delay", 0.5);
+  const std::string body = json({{"scenario", scenario}}).dump();
+  asio::io_context ioc;
+  Stats st;
+  std::vector<std::shared_ptr<Session>> all;
+  for (int i = 0; i < sessions; ++i) {
+    const json c = http_json(server.port, http::verb::post, "/api/sessions", body, status);
+    if (status != 201) {
+      std::cerr << "POST /api/sessions #" << i << ": " << status << " " << c.dump() << "\n";
+      break;
+    }
+    all.push_back(std::make_shared<Session>(ioc, server.port, c["id"], c["ws_url"], T_d, st));
+  }
+  int open = 0;
+  for (auto& s : all) s->connect([&open] { ++open; });
+  while (open < int(all.size()) && ioc.run_one_for(10s) > 0) {
+  }
+  const auto t0 = Clock::now();
+  const auto warm = t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(warmup));
+  const auto until = warm + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  for (std::size_t i = 0; i < all.size(); ++i)
+    all[i]->stream(t0 + std::chrono::microseconds(33333 * i / all.size()), warm, until);
+
+  // measure CPU over the window after the warm-up
+  ioc.run_until(warm);
+  const double srv0 = process_cpu(server.pid), cli0 = self_cpu();
+  ioc.run_until(until);
+  const double srv1 = process_cpu(server.pid), cli1 = self_cpu();
+  for (auto& s : all) s->stop();
+  const auto end_deadline = Clock::now() + 30s;
+  while (Clock::now() < end_deadline &&
+         std::any_of(all.begin(), all.end(), [](const auto& s) { return !s->ended; }))
+    ioc.run_one_for(100ms);
+
+  // every input sent must be stored
+  std::int64_t sent = 0, stored = 0, not_ended = 0;
+  for (auto& s : all) {
+    sent += s->sent;
+    if (!s->ended) {
+      ++not_ended;
+      continue;
+    }
+    const json in = http_json(server.port, http::verb::get, "/api/runs/" + s->run_id + "/inputs", "", status);
+    stored += std::int64_t(in.value("inputs", json::array()).size());
+  }
+  kill(server.pid, SIGTERM);
+  int wst = 0;
+  waitpid(server.pid, &wst, 0);
+  std::error_code ec;
+  fs::remove_all(data, ec);
+
+  std::printf("sessions connected          %zu of %d\n", all.size(), sessions);
+  std::printf("frames received             %lld (%lld missing in sequence), %lld re-syncs, %lld errors\n",
+              static_cast<long long>(st.frames), static_cast<long long>(st.gaps), static_cast<long long>(st.resyncs),
+              static_cast<long long>(st.errors));
+  std::printf("lateness at send   [ms]     p50 %.2f  p99 %.2f  max %.2f\n", quantile(st.late_send, 0.5),
+              quantile(st.late_send, 0.99), quantile(st.late_send, 1.0));
+  std::printf("lateness at client [ms]     p50 %.2f  p99 %.2f  max %.2f\n", quantile(st.late_recv, 0.5),
+              quantile(st.late_recv, 0.99), quantile(st.late_recv, 1.0));
+  std::printf("inputs sent / stored / lost %lld / %lld / %lld%s\n", static_cast<long long>(sent),
+              static_cast<long long>(stored), static_cast<long long>(sent - stored),
+              not_ended ? "  (sessions without end: counted lost)" : "");
+  std::printf("CPU, server                 %.0f %% of one core\n", 100.0 * (srv1 - srv0) / seconds);
+  std::printf("CPU, this client            %.0f %% of one core\n", 100.0 * (cli1 - cli0) / seconds);
+  const bool ok = st.gaps == 0 && sent == stored && quantile(st.late_recv, 0.99) <= 5.0 && not_ended == 0;
+  std::printf("goal (p99 <= 5 ms at the client, no lost input, no dropped frame): %s\n", ok ? "met" : "NOT met");
+  return 0;
+}
