@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/steady_timer.hpp>
@@ -290,6 +291,21 @@ class Session : public std::enable_shared_from_this<Session> {
   bool stopping_ = false, failed_ = false;
 };
 
+// the machine's own wake-up jitter: a thread sleeping to a 3 ms schedule for `seconds`; what no
+// server on this machine can do better than [ms] (p50, p99, max)
+std::array<double, 3> wake_jitter(double seconds) {
+  std::vector<double> d;
+  auto next = Clock::now();
+  const auto end = next + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  while (next < end) {
+    next += 3ms;
+    std::this_thread::sleep_until(next);
+    d.push_back(std::chrono::duration<double, std::milli>(Clock::now() - next).count());
+  }
+  std::sort(d.begin(), d.end());
+  return {d[d.size() / 2], d[std::size_t(0.99 * double(d.size()))], d.back()};
+}
+
 double quantile(std::vector<float> v, double q) {
   if (v.empty()) return NAN;
   std::sort(v.begin(), v.end());
@@ -314,6 +330,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  const auto jitter = wake_jitter(3.0);
   std::random_device rd;
   const fs::path data = fs::temp_directory_path() / ("rovlab-load-" + std::to_string(rd()));
   fs::create_directories(data);
@@ -377,6 +394,8 @@ int main(int argc, char** argv) {
   std::error_code ec;
   fs::remove_all(data, ec);
 
+  std::printf("machine wake-up jitter [ms]  p50 %.2f  p99 %.2f  max %.2f  (a 3 ms sleep loop, before the run)\n",
+              jitter[0], jitter[1], jitter[2]);
   std::printf("sessions connected          %zu of %d\n", all.size(), sessions);
   std::printf("frames received             %lld (%lld missing in sequence), %lld re-syncs, %lld errors\n",
               static_cast<long long>(st.frames), static_cast<long long>(st.gaps), static_cast<long long>(st.resyncs),
