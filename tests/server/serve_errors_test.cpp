@@ -211,18 +211,16 @@ TEST(ServeErrors, BadMessagesGetErrorsAndTheSessionGoesOn) {
   EXPECT_EQ(ws.wait_closed(5s), 1009);
 
   // only the valid input was recorded; the run was stored as aborted when the client left
-  for (int i = 0; i < 50; ++i) {
-    const HttpResult r = http(port, "GET", "/api/runs/" + s["id"].get<std::string>() + "/inputs");
-    if (r.status == 200) {
-      const json inputs = r.body_json()["inputs"];
-      ASSERT_EQ(inputs.size(), 1u);
-      EXPECT_EQ(inputs[0]["seq"], 5);
-      break;
-    }
-    ASSERT_LT(i, 49) << "the run was not stored";
-    std::this_thread::sleep_for(100ms);
+  const std::string id = s["id"];
+  json run;
+  for (int i = 0; i < 100; ++i) {
+    run = http(port, "GET", "/api/runs/" + id).body_json();
+    if (run.value("status", "running") != "running") break;
+    std::this_thread::sleep_for(50ms);
   }
-  EXPECT_EQ(http(port, "GET", "/api/runs/" + s["id"].get<std::string>()).body_json()["status"], "aborted");
+  EXPECT_EQ(run["status"], "aborted");
+  ASSERT_EQ(run["inputs"].size(), 1u) << run["inputs"].dump();
+  EXPECT_EQ(run["inputs"][0]["seq"], 5);
 
   // far too large: Beast closes with 1009 by itself
   const json s2 = create_session(port, "paper_marks_inboard");
