@@ -90,6 +90,18 @@ Vec3 commanded_rates(const Vec3& delta_deg, const Vec3& gamma) {
   return r;
 }
 
+Vec3 operator_law(const ModelOperatorParams& p, Camera camera, const IntendedPath& path, double t,
+                  const PerceivedError& pe, const Vec3& integral, double ff_lead) {
+  // PID on the perceived error
+  Vec3 delta = p.K_P.cwiseProduct(pe.e) + p.K_I.cwiseProduct(integral) + p.K_D.cwiseProduct(pe.e_dot);
+  // the cruise the operator reproduces is the intended one as he places it, delayed by T^ (Fig. 3)
+  if (p.feedforward) {
+    const double T_hat = p.T_hat_d + p.T_hat_dh;
+    delta += p.feedforward_gain * feedforward_deflection(camera, path, t - T_hat + ff_lead, p.gamma);
+  }
+  return delta;
+}
+
 void validate_operator(const ModelOperatorParams& p) {
   auto vec = [](const Vec3& v, const std::string& field, bool nonneg) {
     for (int i = 0; i < 3; ++i) {
@@ -108,6 +120,8 @@ void validate_operator(const ModelOperatorParams& p) {
   delay(p.T_dh, "/operator/T_dh");
   delay(p.T_hat_d, "/operator/T_hat_d");
   delay(p.T_hat_dh, "/operator/T_hat_dh");
+  if (!std::isfinite(p.feedforward_gain) || p.feedforward_gain < 0 || p.feedforward_gain > 2)
+    throw ModelError("/operator/feedforward_gain", "must lie in [0, 2]");
   if (!std::isfinite(p.delta_max) || p.delta_max <= 0)
     throw ModelError("/operator/delta_max", "must be a positive deflection [deg]");
   if (!std::isfinite(p.remnant_std) || p.remnant_std < 0)
@@ -132,10 +146,7 @@ Vec3 ModelOperator::deflection(const OperatorContext& ctx) {
   const double T_hat = p_.T_hat_d + p_.T_hat_dh;
   const PerceivedError pe = perceived_error(ctx.camera, *ctx.path, *ctx.history, ctx.t, T, T_hat);
   integral_ += h_ * pe.e;
-  // PID on the error, plus the cruise feed-forward
-  Vec3 delta = p_.K_P.cwiseProduct(pe.e) + p_.K_I.cwiseProduct(integral_) + p_.K_D.cwiseProduct(pe.e_dot);
-  // the cruise the operator reproduces is the intended one as he places it, delayed by T^ (Fig. 3)
-  if (p_.feedforward) delta += feedforward_deflection(ctx.camera, *ctx.path, ctx.t - T_hat, p_.gamma);
+  Vec3 delta = operator_law(p_, ctx.camera, *ctx.path, ctx.t, pe, integral_);
   // remnant: first-order Gauss-Markov noise, exact discretisation over h
   if (p_.remnant_std > 0) {
     const double a = std::exp(-h_ / p_.remnant_time_constant);

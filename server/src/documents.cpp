@@ -306,6 +306,7 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
     m.gamma = p.vec<3>("gamma", m.gamma);
     m.delta_max = p.number("delta_max", m.delta_max);
     m.feedforward = p.boolean("feedforward", m.feedforward);
+    m.feedforward_gain = p.number("feedforward_gain", m.feedforward_gain);
     m.remnant_std = p.number("remnant_std", m.remnant_std);
     m.remnant_time_constant = p.number("remnant_time_constant", m.remnant_time_constant);
     m.remnant_seed = p.seed("remnant_seed", m.remnant_seed);
@@ -452,7 +453,7 @@ json scenario_to_json(const Scenario& s) {
       {"operator",
        {{"K_P", vec_json(m.K_P)}, {"K_I", vec_json(m.K_I)}, {"K_D", vec_json(m.K_D)}, {"T_dh", m.T_dh},
         {"T_hat_d", m.T_hat_d}, {"T_hat_dh", m.T_hat_dh}, {"gamma", vec_json(m.gamma)}, {"delta_max", m.delta_max},
-        {"feedforward", m.feedforward}, {"remnant_std", m.remnant_std},
+        {"feedforward", m.feedforward}, {"feedforward_gain", m.feedforward_gain}, {"remnant_std", m.remnant_std},
         {"remnant_time_constant", m.remnant_time_constant}, {"remnant_seed", m.remnant_seed}}},
       {"disturbances",
        {{"seed", d.seed},

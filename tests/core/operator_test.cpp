@@ -112,8 +112,10 @@ TEST(PerceivedError, InboardCameraUsesTheSeenBodyAxes) {
 
 TEST(ModelOperator, PredictionWithTHatEqualTLowersTrackingError) {
   auto mse = [](double t_hat_d, double t_hat_dh) {
-    Scenario s = test::preset_patched("paper_marks_external",
-                                      {{"operator", {{"T_hat_d", t_hat_d}, {"T_hat_dh", t_hat_dh}}}});
+    // an operator who feeds the whole cruise forward (g = 1): with a partial feed-forward the bias of
+    // an unpredicted error, v T along the track, would stand in for the missing cruise instead
+    Scenario s = test::preset_patched(
+        "paper_marks_external", {{"operator", {{"T_hat_d", t_hat_d}, {"T_hat_dh", t_hat_dh}, {"feedforward_gain", 1.0}}}});
     ModelOperator op(s.model_operator, s.controller.h);
     Simulation sim(s, &op);
     const Summary sum = sim.run();

@@ -38,7 +38,8 @@ Pass accumulate(const PreparedRun& run, const StateHistory& hist, const Equation
     integral += h * pe.e;
     const double tr = s.t - t0;
     if (tr < o.window_start - 1e-9 || tr > o.window_end + 1e-9) continue;
-    const Vec3 ff = o.base.feedforward ? feedforward_deflection(run.setup.camera, *run.path, s.t - T_hat, run.setup.gamma)
+    const Vec3 ff = o.base.feedforward ? Vec3(o.base.feedforward_gain * feedforward_deflection(run.setup.camera, *run.path,
+                                                                                                s.t - T_hat, run.setup.gamma))
                                        : Vec3::Zero();
     for (int i = 0; i < 3; ++i) {
       if (std::abs(s.delta(i)) >= lim) {

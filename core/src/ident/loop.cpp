@@ -46,6 +46,7 @@ PidParams pid_from_operator(const ModelOperatorParams& op, double video_delay) {
   p.T_dh = op.T_dh;
   p.T_hat = op.T_hat_d + op.T_hat_dh;
   p.feedforward = op.feedforward;
+  p.feedforward_gain = op.feedforward_gain;
   (void)video_delay;
   return p;
 }
@@ -59,6 +60,7 @@ ModelOperatorParams operator_from_pid(const PidParams& p, ModelOperatorParams ba
   base.T_hat_d = std::min(video_delay, p.T_hat);
   base.T_hat_dh = p.T_hat - base.T_hat_d;
   base.feedforward = p.feedforward;
+  base.feedforward_gain = p.feedforward_gain;
   base.remnant_std = 0.0;
   return base;
 }
@@ -90,6 +92,16 @@ void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated, i
   const double lead = filter_.lead();
   const double T_seen = r.setup.video_delay + p.T_dh;
   const double T_hat = p.T_hat;
+  ModelOperatorParams law;  // the gains and prediction being tried, as the model operator holds them
+  law.K_P = p.K_P;
+  law.K_I = p.K_I;
+  law.K_D = p.K_D;
+  law.T_dh = p.T_dh;
+  law.T_hat_d = T_hat;
+  law.T_hat_dh = 0.0;
+  law.gamma = gamma;
+  law.feedforward = p.feedforward;
+  law.feedforward_gain = p.feedforward_gain;
   // first-order low-pass on the references, exact discretisation: eta_rf += a (eta_r - eta_rf)
   const double a = filter_.cutoff_hz > 0.0 ? 1.0 - std::exp(-2.0 * kPi * filter_.cutoff_hz * h) : 1.0;
   const Vec3 K_p = r.setup.K_p;
@@ -128,10 +140,9 @@ void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated, i
     // the PID-like operator on the delayed, predicted error (Fig. 3)
     const PerceivedError pe = perceived_error(camera, *r.path, d.history, t, T_seen, T_hat);
     integral += h * pe.e;
-    Vec3 delta = p.K_P.cwiseProduct(pe.e) + p.K_I.cwiseProduct(integral) + p.K_D.cwiseProduct(pe.e_dot);
-    // the cruise feed-forward of the mark as the operator places it, delayed by T^ (ModelOperator);
-    // the time lead of §3.1 advances it, so that the filtered references are back in time
-    if (p.feedforward) delta += feedforward_deflection(camera, *r.path, t - T_hat + lead, gamma);
+    // the model operator's own law (operator_law); the time lead of §3.1 advances the
+    // feed-forward, so that the filtered references are back in time
+    Vec3 delta = operator_law(law, camera, *r.path, t, pe, integral, lead);
     delta = delta.cwiseMax(-r.setup.delta_max).cwiseMin(r.setup.delta_max);
     for (int i = 0; i < 3; ++i)
       if (!sim[i]) delta(i) = s.delta(i);

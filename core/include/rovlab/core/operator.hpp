@@ -91,6 +91,9 @@ struct ModelOperatorParams {
   Vec3 gamma = Vec3(0.033, 0.033, 0.75);      // joystick gain [(m/s)/deg, (m/s)/deg, (deg/s)/deg]
   double delta_max = 30.0;  // joystick deflection limit [deg]
   bool feedforward = true;  // add the intended-rate deflection delta_ff
+  // the share of the intended cruise the operator puts in by feed-forward; the rest is left to
+  // the PID, which then carries a steady along-track lag of (1 - g) U / (Gamma K_P) [-]
+  double feedforward_gain = 1.0;
   // remnant: a first-order Gauss-Markov noise added to the deflection (0: none)
   double remnant_std = 0.0;            // [deg]
   double remnant_time_constant = 0.5;  // [s]
@@ -99,6 +102,12 @@ struct ModelOperatorParams {
 
 // throws ModelError naming a non-finite or negative delay, a delta_max <= 0, ...
 void validate_operator(const ModelOperatorParams& p);
+
+// The PID-like law of Fig. 2 for one tick, without remnant and before the joystick's clamp:
+//   delta = K_P e + K_I integral + K_D e_dot + g delta_ff(t - T^ + ff_lead)
+// The model operator and identification's closed loops all call this one function.
+Vec3 operator_law(const ModelOperatorParams& p, Camera camera, const IntendedPath& path, double t,
+                  const PerceivedError& pe, const Vec3& integral, double ff_lead = 0.0);
 
 class ModelOperator final : public Operator {
  public:

@@ -28,6 +28,7 @@ struct PidParams {
   double T_dh = 0.2;        // reaction delay: the pose is seen T = T_d + T_dh late [s]
   double T_hat = 0.7;       // the operator's prediction T^ = T^_d + T^_dh [s]
   bool feedforward = true;  // the intended-rate deflection delta_ff is added
+  double feedforward_gain = 1.0;  // its share g (ModelOperatorParams::feedforward_gain), known, not fitted
 };
 
 // the operator of a scenario as PidParams
