@@ -259,5 +259,40 @@ TEST(ServeLive, ACrashLosesAtMostTheLastCheckpointAndTheRunComesBackInterrupted)
   EXPECT_GT(run["inputs"].size(), 10u);
 }
 
+TEST(ServeLive, ANumericalFailureEndsTheSessionWithAnErrorAndASavedRecord) {
+  TempDir dir;
+  ServerProcess server(dir.path());
+  // open loop with a pitch moment far beyond the restoring one: pitch passes the +-89 deg
+  // singularity of the Euler-angle kinematics within a few seconds
+  json doc = short_scenario(server.port(), "open_loop_surge", 30);
+  doc["mission"]["schedule"] = json::array({{{"t", 0.0}, {"tau", {0, 0, 0, 0, 20, 0}}}});
+  const json created = create_session(server.port(), doc);
+  LiveDriver d(server.port(), created);
+  d.begin();
+  ASSERT_FALSE(HasFatalFailure());
+  stream_together({&d}, 15.0);
+  ASSERT_TRUE(d.wait_end(10s));
+  ASSERT_GE(d.errors.size(), 1u);
+  EXPECT_EQ(d.errors[0]["code"], "numerical_failure") << d.errors[0].dump();
+  // inputs in flight when it failed are answered session_ended; all others are stored
+  std::size_t refused = 0;
+  for (std::size_t i = 1; i < d.errors.size(); ++i) {
+    EXPECT_EQ(d.errors[i]["code"], "session_ended");
+    ++refused;
+  }
+  EXPECT_EQ((*d.end)["status"], "failed");
+  EXPECT_EQ((*d.end)["summary"]["failed"], true);
+
+  const json run = http(server.port(), "GET", "/api/runs/" + (*d.end)["run_id"].get<std::string>()).body_json();
+  EXPECT_EQ(run["status"], "failed");
+  EXPECT_EQ(run["error"], d.errors[0]["message"]);
+  EXPECT_GT(run["samples"]["t"].size(), 2u);  // the record up to the failure
+  EXPECT_LT(run["duration"].get<double>(), 30.0);
+  // (one more may have crossed the end message on the wire: then it is neither stored nor refused)
+  EXPECT_LE(run["inputs"].size() + refused, d.sent.size());
+  EXPECT_GE(run["inputs"].size() + refused + 1, d.sent.size());
+  EXPECT_EQ(http(server.port(), "GET", "/api/health").status, 200);
+}
+
 }  // namespace
 }  // namespace rovlab::test
