@@ -21,8 +21,8 @@ struct OptimOptions {
   int starts = 3;                 // multi-start points, the seed included (1: local only)
   int start_evals = 60;           // evaluation budget of each multi-start search
   int local_evals = 400;          // evaluation budget of the final local stage
-  double xtol = 1e-5;             // stop when a step changes every scaled coordinate by less
-  double ftol_rel = 1e-8;         // ... or the cost by less than this fraction
+  double xtol = 1e-4;             // stop when a step changes every scaled coordinate by less
+  double ftol_rel = 1e-7;         // ... or the cost by less than this fraction
   double initial_step = 0.05;     // first step of the local method, as a fraction of each bound width
   std::uint64_t seed = 1;         // for the spread of the starting points
   bool global_direct = false;     // use NLopt's DIRECT-L (global) instead of random starts
