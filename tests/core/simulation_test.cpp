@@ -123,7 +123,9 @@ TEST(Simulation, ModelOperatorTracksBothCamerasStablyOnAllPresets) {
     EXPECT_LT(sum.mse(0), 0.3) << name;
     EXPECT_LT(sum.mse(1), 0.3) << name;
     EXPECT_LT(sum.mse(2), 10.0) << name;
-    if (s.mission == MissionKind::kMarks) EXPECT_EQ(sum.marks_reached, sum.marks_total) << name;
+    if (s.mission == MissionKind::kMarks) {
+      EXPECT_EQ(sum.marks_reached, sum.marks_total) << name;
+    }
   }
 }
 
