@@ -34,6 +34,7 @@ target_link_libraries(rovlab PRIVATE rovlab_cli rovlab_options)
 # migrations and the API documents the server serves, embedded at build time (listed, not globbed)
 set(ROVLAB_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/0001_init.sql)
+list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0002_jobs.sql)  # issue 5: the job queue
 rovlab_embed(migrations_cpp embedded_migrations ${ROVLAB_MIGRATIONS})
 set(ROVLAB_API_DOCS
   ${PROJECT_SOURCE_DIR}/api/openapi.yaml
@@ -96,3 +97,13 @@ target_sources(rovlab_cli PRIVATE
   src/cli_reproduce.cpp
   src/ident_json.cpp)
 target_compile_definitions(rovlab PRIVATE ROVLAB_HAVE_IDENTIFY)
+
+# ---- issue 5: the job queue (SQL in rovlab_storage), its workers, the job routes --------------
+target_sources(rovlab_storage PRIVATE src/storage/jobs.cpp)
+add_library(rovlab_jobs STATIC
+  src/jobs/identify_job.cpp
+  src/jobs/worker_pool.cpp)
+target_include_directories(rovlab_jobs PUBLIC include)
+target_link_libraries(rovlab_jobs PUBLIC rovlab_cli rovlab_storage PRIVATE rovlab_options)
+target_sources(rovlab_server PRIVATE src/net/routes_jobs.cpp)
+target_link_libraries(rovlab_server PUBLIC rovlab_jobs)

@@ -37,6 +37,7 @@ if(ROVLAB_BUILD_TESTS)
   # server integration tests (issue 4) go here
   rovlab_test(storage_test server/storage_test.cpp rovlab_storage SQLite::SQLite3)
   rovlab_test(live_test server/live_test.cpp rovlab_server)
+  rovlab_test(jobs_store_test server/jobs_store_test.cpp rovlab_storage)
   # a Beast client and the `rovlab serve` child process, built once for the integration tests
   add_library(rovlab_test_client STATIC server/test_client.cpp)
   target_link_libraries(rovlab_test_client PUBLIC rovlab_asio nlohmann_json::nlohmann_json PRIVATE rovlab_options)
@@ -46,6 +47,9 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(serve_errors_test server/serve_errors_test.cpp rovlab_test_client)
   add_dependencies(serve_live_test rovlab)
   add_dependencies(serve_errors_test rovlab)
+  # issue 5: the job queue (integration: the real server) and its storage
+  rovlab_test(serve_jobs_test server/serve_jobs_test.cpp rovlab_test_client rovlab_storage rovlab_io)
+  add_dependencies(serve_jobs_test rovlab)
   set(ROVLAB_TEST_LABEL unit)
 endif()
 

@@ -34,6 +34,8 @@ constexpr const char* kHelp =
     "  --data-dir DIR           data folder; the database is DIR/rovlab.db (default ./data)\n"
     "                           [ROVLAB_DATA_DIR]\n"
     "  --io-threads N           threads for I/O and session ticking (default: cores) [ROVLAB_IO_THREADS]\n"
+    "  --workers N              job worker threads (identification), niced below the I/O threads;\n"
+    "                           0 runs no jobs (default 1) [ROVLAB_WORKERS]\n"
     "  --web-root DIR           static files to serve (default: the repository's web/, found next to\n"
     "                           the executable) [ROVLAB_WEB_ROOT]\n"
     "  --allowed-origin ORIGIN  a WebSocket Origin allowed besides the server's own host; repeatable;\n"
@@ -115,6 +117,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         if (v.empty()) throw UsageError("--data-dir must not be empty");
         cfg.data_dir = v;
       } else if (name == "--io-threads") cfg.io_threads = int(integer(name, v, 1, 256));
+      else if (name == "--workers") cfg.workers = int(integer(name, v, 0, 256));
       else if (name == "--web-root") web_root = fs::path(v);
       else if (name == "--allowed-origin") {
         std::size_t pos = 0;
@@ -140,6 +143,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         {"ROVLAB_PORT", "--port"},
         {"ROVLAB_DATA_DIR", "--data-dir"},
         {"ROVLAB_IO_THREADS", "--io-threads"},
+        {"ROVLAB_WORKERS", "--workers"},
         {"ROVLAB_WEB_ROOT", "--web-root"},
         {"ROVLAB_ALLOWED_ORIGINS", "--allowed-origin"},
         {"ROVLAB_MAX_SESSIONS", "--max-sessions"},

@@ -9,6 +9,7 @@
 
 #include "rovlab/server/documents.hpp"
 #include "rovlab/server/net_errors.hpp"
+#include "rovlab/server/net_jobs.hpp"
 #include "rovlab/server/net_router.hpp"
 #include "rovlab/server/net_static.hpp"
 #include "rovlab/server/run_io.hpp"
@@ -422,6 +423,9 @@ void Router::handle(HttpRequest req, Reply reply) {
     }
   }
 
+  // /api/jobs... (routes_jobs.cpp)
+  if (route_jobs(ctx_, req, t, seg, reply)) return;
+
   // /api/runs...
   if (n >= 2 && seg[1] == "runs" && n <= 4) {
     if (req.method != "GET" && req.method != "HEAD") {
@@ -474,7 +478,7 @@ void Router::handle(HttpRequest req, Reply reply) {
       return reply(error_response(400, "invalid_parameter",
                                   "unknown query parameter '" + t.query[0].first + "'", t.query[0].first));
     return blocking(
-        [&readers, id, what]() -> HttpResponse {
+        [&readers, id, what, jobs = ctx_.jobs]() -> HttpResponse {
           return readers.with([&](storage::StorageReader& r) -> HttpResponse {
             if (what == "inputs") {
               if (!r.get_header(id)) throw HttpError(404, "not_found", "no run '" + id + "'");
@@ -490,7 +494,9 @@ void Router::handle(HttpRequest req, Reply reply) {
                                         "attachment; filename=\"run-" + id + ".csv\"");
               return resp;
             }
-            return json_response(200, run_document(*run, r.inputs(id)).dump());
+            json doc = run_document(*run, r.inputs(id));
+            if (jobs) doc["identification"] = run_identification(*jobs, id);
+            return json_response(200, doc.dump());
           });
         },
         std::move(reply));

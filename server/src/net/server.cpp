@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "listener.hpp"
+#include "rovlab/server/jobs.hpp"
 #include "rovlab/server/net_server.hpp"
 
 namespace rovlab::net {
@@ -22,6 +23,9 @@ struct Server::Impl {
   asio::io_context ioc;
   std::unique_ptr<storage::Storage> storage;
   std::unique_ptr<storage::StorageReaders> readers;
+  std::unique_ptr<storage::JobStore> jobstore;
+  std::unique_ptr<jobs::WorkerPool> workers;
+  int requeued = 0;
   asio::thread_pool blocking;
   live::Registry registry;
   live::Services services;
@@ -47,8 +51,12 @@ struct Server::Impl {
         deadline(ioc),
         grace(ioc) {
     recovered = storage->recover_interrupted(live::unix_ms());
-    router = std::make_unique<Router>(
-        RouterContext{services, *readers, blocking, cfg.web_root, cfg.version});
+    jobstore = std::make_unique<storage::JobStore>(storage->path());
+    requeued = jobstore->requeue_running();
+    if (requeued > 0) std::cerr << "rovlab: " << requeued << " jobs left running are queued again" << std::endl;
+    workers = std::make_unique<jobs::WorkerPool>(*jobstore, storage->path(), jobs::PoolConfig{cfg.workers});
+    router = std::make_unique<Router>(RouterContext{services, *readers, blocking, cfg.web_root, cfg.version,
+                                                    jobstore.get(), [w = workers.get()] { w->wake(); }});
     state = std::make_unique<ServerState>(cfg, registry, *router);
     const auto address = asio::ip::make_address(cfg.host);
     lst = std::make_shared<listener>(ioc, asio::ip::tcp::endpoint(address, cfg.port), *state);
@@ -113,7 +121,10 @@ struct Server::Impl {
 Server::Server(ServerConfig cfg) : impl_(std::make_unique<Impl>(std::move(cfg))) {}
 
 Server::~Server() {
-  if (impl_) impl_->blocking.join();
+  if (impl_) {
+    impl_->blocking.join();
+    impl_->workers->stop();
+  }
 }
 
 unsigned short Server::port() const { return impl_->lst->port(); }
@@ -139,6 +150,7 @@ int Server::run() {
   m.ioc.run();
   for (auto& t : threads) t.join();
   m.blocking.join();
+  m.workers->stop();  // the jobs in hand end (a job cut short by a crash is queued again at start)
   // the writer drains what is queued (the interrupted runs) before the process ends
   const bool flushed = m.storage->flush(std::chrono::milliseconds(std::int64_t(m.cfg.shutdown_timeout * 1000)));
   if (!flushed) std::cerr << "rovlab: storage did not finish writing within the deadline" << std::endl;

@@ -22,6 +22,10 @@ std::span<const EmbeddedFile> embedded_api_docs();
 std::span<const EmbeddedFile> embedded_ws_schemas();
 }  // namespace rovlab
 
+namespace rovlab::storage {
+class JobStore;  // rovlab/server/jobs.hpp
+}  // namespace rovlab::storage
+
 namespace rovlab::net {
 
 struct HttpRequest {
@@ -48,6 +52,8 @@ struct RouterContext {
   boost::asio::thread_pool& blocking;  // database reads and scenario building run here
   std::filesystem::path web_root;      // static files; empty: none
   std::string version;                 // rovlab's version, for /api/health
+  storage::JobStore* jobs = nullptr;   // the job queue (/api/jobs, runs' identification); may be null
+  std::function<void()> wake_workers;  // tells the workers a job was queued
 };
 
 class Router {

@@ -1,0 +1,22 @@
+// The job routes (/api/jobs...) and the identification entries of a run's document; the router
+// hands them over (server/src/net/routes_jobs.cpp).
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "rovlab/server/jobs.hpp"
+#include "rovlab/server/net_router.hpp"
+
+namespace rovlab::net {
+
+// /api/jobs, /api/jobs/{id}: handles the request and returns true if the path is one of them
+bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t,
+                const std::vector<std::string>& seg, const Router::Reply& reply);
+
+// GET /api/runs/{id}'s "identification": one entry per identification job of the run
+// {job_id, domain, status, progress, attempts, error, result}
+nlohmann::json run_identification(storage::JobStore& jobs, const std::string& run_id);
+
+}  // namespace rovlab::net

@@ -1,0 +1,120 @@
+// The identification job: a stored run -> PreparedRun -> IdentificationResult -> ident_json,
+// as `rovlab identify` does for a file (server/src/cli_identify.cpp).
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "rovlab/core/ident/identify.hpp"
+#include "rovlab/server/documents.hpp"
+#include "rovlab/server/ident_json.hpp"
+#include "rovlab/server/jobs.hpp"
+
+namespace rovlab::jobs {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr double kDefaultWindow = 250.0;  // the paper's; shortened to the run when longer
+
+struct Parsed {
+  ident::IdentifyOptions o;
+  std::optional<double> window;  // unset: min(250 s, the run after window_start)
+};
+
+Parsed parse_options(const json& j) {
+  if (!j.is_object()) throw BadJobOptions("/", "the options are a JSON object");
+  Parsed p;
+  p.o.method = ident::Method::kBoth;
+  for (const auto& [k, v] : j.items()) {
+    const std::string f = "/" + k;
+    if (k == "method") {
+      if (v == "time") p.o.method = ident::Method::kTime;
+      else if (v == "frequency") p.o.method = ident::Method::kFrequency;
+      else if (v == "both") p.o.method = ident::Method::kBoth;
+      else throw BadJobOptions(f, "method is \"time\", \"frequency\" or \"both\"");
+    } else if (k == "window" || k == "window_start") {
+      if (!v.is_number() || !std::isfinite(v.get<double>()))
+        throw BadJobOptions(f, k + " is a number of seconds");
+      const double d = v.get<double>();
+      if (k == "window") {
+        if (!(d > 0) || d > 86400) throw BadJobOptions(f, "window is a length in (0, 86400] seconds");
+        p.window = d;
+      } else {
+        if (d < 0 || d > 86400) throw BadJobOptions(f, "window_start is in [0, 86400] seconds");
+        p.o.window_start = d;
+      }
+    } else if (k == "modes") {
+      std::string list;
+      if (v.is_string()) list = v.get<std::string>();
+      else if (v.is_array()) {
+        for (const auto& m : v) {
+          if (!m.is_string()) throw BadJobOptions(f, "modes are \"x\", \"y\" and \"psi\"");
+          list += (list.empty() ? "" : ",") + m.get<std::string>();
+        }
+      } else {
+        throw BadJobOptions(f, "modes is an array of \"x\", \"y\", \"psi\"");
+      }
+      try {
+        p.o.modes = ident::parse_modes(list);
+      } catch (const ident::IdentError& e) {
+        throw BadJobOptions(f, e.what());
+      }
+    } else if (k == "estimate_delays") {
+      if (!v.is_boolean()) throw BadJobOptions(f, "estimate_delays is true or false");
+      p.o.estimate_delays = v.get<bool>();
+    } else if (k == "plant") {
+      if (v == "linear") p.o.plant = ident::Plant::kLinear;
+      else if (v == "nonlinear") p.o.plant = ident::Plant::kNonlinear;
+      else throw BadJobOptions(f, "plant is \"linear\" or \"nonlinear\"");
+    } else {
+      throw BadJobOptions(f, "unknown option '" + k + "'");
+    }
+  }
+  return p;
+}
+
+const char* method_name(ident::Method m) {
+  return m == ident::Method::kTime ? "time" : m == ident::Method::kFrequency ? "frequency" : "both";
+}
+
+}  // namespace
+
+std::string normalise_identify_options(const std::string& options_json) {
+  const json j = json::parse(options_json, nullptr, false);
+  if (j.is_discarded()) throw BadJobOptions("/", "the options are not valid JSON");
+  const Parsed p = parse_options(j);
+  json out = {{"method", method_name(p.o.method)},
+              {"window_start", p.o.window_start},
+              {"modes", json::array()},
+              {"estimate_delays", p.o.estimate_delays},
+              {"plant", p.o.plant == ident::Plant::kLinear ? "linear" : "nonlinear"}};
+  static const char* names[3] = {"x", "y", "psi"};
+  for (int i = 0; i < 3; ++i)
+    if (p.o.modes & ident::mode_bit(i)) out["modes"].push_back(names[i]);
+  if (p.window) out["window"] = *p.window;
+  return out.dump();
+}
+
+std::string run_identify_job(storage::StorageReader& reader, const storage::JobRecord& job,
+                             const std::function<bool(double)>& progress) {
+  const json j = json::parse(job.options_json, nullptr, false);
+  if (j.is_discarded()) throw BadJobOptions("/", "the job's options are not valid JSON");
+  Parsed p = parse_options(j);
+  auto run = reader.get_run(job.run_id);
+  if (!run) throw BadJobOptions("/run_id", "the run '" + job.run_id + "' no longer exists");
+  if (!progress(0.1)) return {};
+  const json scenario = json::parse(run->scenario_json, nullptr, false);
+  if (!scenario.is_object()) throw BadJobOptions("/run_id", "the run's stored scenario is not readable");
+  auto sc = std::make_shared<const Scenario>(parse_scenario(scenario));
+  ident::RunSetup setup = ident::setup_from_scenario(sc);
+  p.o.base = ident::pid_from_operator(sc->model_operator, sc->video_delay);
+  const double duration = run->samples.empty() ? 0.0 : run->samples.back().t - run->samples.front().t;
+  p.o.window = p.window ? *p.window : std::min(kDefaultWindow, duration - p.o.window_start);
+  const ident::PreparedRun prepared = ident::prepare_run(std::move(run->samples), std::move(setup));
+  if (!progress(0.2)) return {};
+  const ident::IdentificationResult r = ident::identify(prepared, p.o);
+  if (!progress(0.95)) return {};
+  return identification_to_json(r).dump();
+}
+
+}  // namespace rovlab::jobs

@@ -1,0 +1,220 @@
+// POST/GET /api/jobs, GET/DELETE /api/jobs/{id}: thin handlers over JobStore. Everything that
+// touches the database runs on the blocking pool, never on an I/O thread.
+#include <boost/asio/post.hpp>
+#include <charconv>
+#include <chrono>
+#include <iostream>
+
+#include "rovlab/server/net_errors.hpp"
+#include "rovlab/server/net_jobs.hpp"
+
+namespace rovlab::net {
+
+using nlohmann::json;
+
+namespace {
+
+double now_ms() {
+  return double(std::chrono::duration_cast<std::chrono::milliseconds>(
+                    std::chrono::system_clock::now().time_since_epoch())
+                    .count());
+}
+
+json parsed_or_null(const std::optional<std::string>& text) {
+  if (!text) return nullptr;
+  json j = json::parse(*text, nullptr, false);
+  return j.is_discarded() ? json(nullptr) : j;
+}
+
+json opt_num(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+
+json job_json(const storage::JobRecord& j, bool with_result) {
+  json out = {{"id", j.id},
+              {"kind", j.kind},
+              {"run_id", j.run_id},
+              {"origin", j.origin},
+              {"status", j.status},
+              {"options", parsed_or_null(j.options_json)},
+              {"progress", j.progress},
+              {"attempts", j.attempts},
+              {"max_attempts", j.max_attempts},
+              {"error", j.error ? json(*j.error) : json(nullptr)},
+              {"created_at", j.created_at},
+              {"started_at", opt_num(j.started_at)},
+              {"ended_at", opt_num(j.ended_at)}};
+  if (with_result) out["result"] = parsed_or_null(j.result_json);
+  return out;
+}
+
+std::int64_t job_id(const std::string& s) {
+  std::int64_t v = 0;
+  const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (r.ec != std::errc() || r.ptr != s.data() + s.size() || v <= 0)
+    throw HttpError(404, "not_found", "no job '" + s + "' (job ids are positive integers)");
+  return v;
+}
+
+int int_param(const std::string& name, const std::string& v, int lo, int hi) {
+  int out = 0;
+  const auto r = std::from_chars(v.data(), v.data() + v.size(), out);
+  if (r.ec != std::errc() || r.ptr != v.data() + v.size() || out < lo || out > hi)
+    throw HttpError(400, "invalid_parameter",
+                    name + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]",
+                    name);
+  return out;
+}
+
+HttpResponse to_response(const HttpError& e) {
+  return error_response(e.status(), e.code(), e.what(), e.field());
+}
+
+// POST /api/jobs
+HttpResponse create_job(const RouterContext& ctx, const std::string& body) {
+  const json b = json::parse(body, nullptr, false);
+  if (b.is_discarded()) throw HttpError(400, "invalid_json", "the body is not valid JSON");
+  if (!b.is_object()) throw HttpError(400, "invalid_document", "the body is a JSON object", "/");
+  if (!b.contains("run_id") || !b["run_id"].is_string() || b["run_id"].get_ref<const std::string&>().empty())
+    throw HttpError(400, "invalid_document", "run_id (the id of a stored run) is required", "/run_id");
+  const std::string run_id = b["run_id"].get<std::string>();
+  json options = b;
+  options.erase("run_id");
+  std::string normalised;
+  try {
+    normalised = jobs::normalise_identify_options(options.dump());
+  } catch (const jobs::BadJobOptions& e) {
+    throw HttpError(400, "invalid_option", e.what(), e.field);
+  }
+  const auto header = ctx.readers.with([&](storage::StorageReader& r) { return r.get_header(run_id); });
+  if (!header) throw HttpError(404, "unknown_run", "no stored run '" + run_id + "'", "/run_id");
+  if (header->status == "running")
+    throw HttpError(409, "run_not_ended", "the run '" + run_id + "' is still running; identify it once it ends",
+                    "/run_id");
+  const json n = json::parse(normalised);
+  const double start = n.value("window_start", 0.0);
+  if (start >= header->duration)
+    throw HttpError(400, "invalid_option",
+                    "window_start is past the run's end (" + std::to_string(header->duration) + " s)",
+                    "/window_start");
+  if (n.contains("window") && start + n["window"].get<double>() > header->duration + 1e-6)
+    throw HttpError(400, "invalid_option",
+                    "the window (window_start + window) must fit in the run's " +
+                        std::to_string(header->duration) + " s",
+                    "/window");
+  const std::int64_t id = ctx.jobs->enqueue("identify", run_id, normalised, "api", 3, now_ms());
+  if (ctx.wake_workers) ctx.wake_workers();
+  const auto job = ctx.jobs->get(id, true);
+  if (!job) throw std::runtime_error("a queued job vanished");
+  return json_response(201, job_json(*job, true).dump());
+}
+
+}  // namespace
+
+json run_identification(storage::JobStore& jobs, const std::string& run_id) {
+  json out = json::array();
+  for (const auto& j : jobs.for_run(run_id, true)) {
+    const json opts = parsed_or_null(j.options_json);
+    json e = {{"job_id", j.id},
+              {"domain", opts.is_object() ? opts.value("method", "both") : "both"},
+              {"status", j.status},
+              {"progress", j.progress},
+              {"attempts", j.attempts},
+              {"error", j.error ? json(*j.error) : json(nullptr)},
+              {"result", parsed_or_null(j.result_json)}};
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t, const std::vector<std::string>& seg,
+                const Router::Reply& reply) {
+  if (seg.size() < 2 || seg[1] != "jobs" || seg.size() > 3) return false;
+  if (!ctx.jobs) {
+    reply(error_response(503, "jobs_unavailable", "this server runs no job queue"));
+    return true;
+  }
+  // on the blocking pool, every exception mapped to its error document
+  auto run = [&ctx, reply](auto fn) {
+    boost::asio::post(ctx.blocking, [fn = std::move(fn), reply]() mutable {
+      try {
+        reply(fn());
+      } catch (const HttpError& e) {
+        reply(to_response(e));
+      } catch (const std::exception& e) {
+        std::cerr << "rovlab: internal error: " << e.what() << std::endl;
+        reply(error_response(500, "internal", "internal server error"));
+      }
+    });
+  };
+  auto method_not_allowed = [&](const char* allow) {
+    HttpResponse r = error_response(405, "method_not_allowed", req.method + " is not allowed here; allowed: " + allow);
+    r.headers.emplace_back("Allow", allow);
+    reply(std::move(r));
+    return true;
+  };
+
+  if (seg.size() == 2) {
+    if (req.method == "POST") {
+      if (!t.query.empty()) {
+        reply(error_response(400, "invalid_parameter", "unknown query parameter '" + t.query[0].first + "'",
+                             t.query[0].first));
+        return true;
+      }
+      run([&ctx, body = std::move(req.body)] { return create_job(ctx, body); });
+      return true;
+    }
+    if (req.method != "GET" && req.method != "HEAD") return method_not_allowed("GET, POST");
+    storage::JobFilter f;
+    try {
+      for (const auto& [k, v] : t.query) {
+        if (k == "limit") f.limit = int_param(k, v, 1, 1000);
+        else if (k == "offset") f.offset = int_param(k, v, 0, 1 << 30);
+        else if (k == "status") {
+          if (v != "queued" && v != "running" && v != "done" && v != "failed" && v != "cancelled")
+            throw HttpError(400, "invalid_parameter", "status is queued, running, done, failed or cancelled", k);
+          f.status = v;
+        } else if (k == "run_id") {
+          f.run_id = v;
+        } else {
+          throw HttpError(400, "invalid_parameter", "unknown query parameter '" + k + "'", k);
+        }
+      }
+    } catch (const HttpError& e) {
+      reply(to_response(e));
+      return true;
+    }
+    run([&ctx, f] {
+      std::int64_t total = 0;
+      json list = json::array();
+      for (const auto& j : ctx.jobs->list(f, total)) list.push_back(job_json(j, false));
+      return json_response(200, json({{"jobs", list}, {"total", total}, {"limit", f.limit}, {"offset", f.offset}}).dump());
+    });
+    return true;
+  }
+
+  // /api/jobs/{id}
+  if (req.method != "GET" && req.method != "HEAD" && req.method != "DELETE") return method_not_allowed("GET, DELETE");
+  if (!t.query.empty()) {
+    reply(error_response(400, "invalid_parameter", "unknown query parameter '" + t.query[0].first + "'",
+                         t.query[0].first));
+    return true;
+  }
+  run([&ctx, id_text = seg[2], del = req.method == "DELETE"]() -> HttpResponse {
+    const std::int64_t id = job_id(id_text);
+    if (del) {
+      const auto outcome = ctx.jobs->cancel(id, now_ms());
+      if (outcome == storage::CancelOutcome::kNotFound) throw HttpError(404, "not_found", "no job " + id_text);
+      if (outcome == storage::CancelOutcome::kAlreadyEnded) {
+        const auto j = ctx.jobs->get(id, false);
+        throw HttpError(409, "job_ended",
+                        "job " + id_text + " has already ended (" + (j ? j->status : std::string("?")) +
+                            "); only queued or running jobs can be cancelled");
+      }
+    }
+    const auto j = ctx.jobs->get(id, !del);
+    if (!j) throw HttpError(404, "not_found", "no job " + id_text);
+    return json_response(200, job_json(*j, !del).dump());
+  });
+  return true;
+}
+
+}  // namespace rovlab::net
