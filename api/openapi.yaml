@@ -192,7 +192,16 @@ paths:
       parameters:
         - {name: id, in: path, required: true, schema: {type: string}}
       responses:
-        "200": {description: "run.schema.json", content: {application/json: {schema: {type: object}}}}
+        "200":
+          description: >-
+            run.schema.json, plus `identification`: one entry per identification job of the run
+            (a completed human run gets a "time" and a "frequency" job automatically)
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  identification: {type: array, items: {$ref: "#/components/schemas/IdentificationEntry"}}
         "404": {$ref: "#/components/responses/NotFound"}
   /api/runs/{id}/samples.csv:
     get:
@@ -228,8 +237,105 @@ paths:
                         t_sim: {type: number}
                         axes: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
         "404": {$ref: "#/components/responses/NotFound"}
+  /api/jobs:
+    post:
+      summary: Queue an identification of a stored run (ended; any operator)
+      description: >-
+        The options are those of `rovlab identify`. Unknown fields, wrong types and values out of
+        range are refused with 400 invalid_option naming the field; a window that does not fit in
+        the run is refused. A job that throws is retried up to max_attempts (3); bad input (the
+        identification refuses the run) fails at once with the reason in `error`.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [run_id]
+              additionalProperties: false
+              properties:
+                run_id: {type: string}
+                method: {type: string, enum: [time, frequency, both], default: both}
+                window: {type: number, exclusiveMinimum: 0, description: "identified length [s]; default min(250, the run after window_start)"}
+                window_start: {type: number, minimum: 0, default: 0}
+                modes:
+                  oneOf:
+                    - {type: array, items: {type: string, enum: [x, y, psi]}, minItems: 1}
+                    - {type: string, description: "comma-separated, e.g. \"x,psi\""}
+                estimate_delays: {type: boolean, default: false}
+                plant: {type: string, enum: [linear, nonlinear], default: linear}
+            example: {run_id: "r-123", method: both, window: 100, modes: [x, y, psi], estimate_delays: false, plant: linear}
+      responses:
+        "201": {description: the job as queued (result null), content: {application/json: {schema: {$ref: "#/components/schemas/Job"}}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {description: "unknown_run (field /run_id)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+        "409": {description: "run_not_ended: the run is still live", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+    get:
+      summary: Jobs, newest first (without their results)
+      parameters:
+        - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 1000, default: 50}}
+        - {name: offset, in: query, schema: {type: integer, minimum: 0, default: 0}}
+        - {name: status, in: query, schema: {type: string, enum: [queued, running, done, failed, cancelled]}}
+        - {name: run_id, in: query, schema: {type: string}}
+      responses:
+        "200":
+          description: a page of jobs and the total matching
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [jobs, total, limit, offset]
+                properties:
+                  jobs: {type: array, items: {$ref: "#/components/schemas/Job"}}
+                  total: {type: integer}
+                  limit: {type: integer}
+                  offset: {type: integer}
+        "400": {$ref: "#/components/responses/BadRequest"}
+  /api/jobs/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      summary: One job with its result (the ident_json document of `rovlab identify --out`) when done
+      responses:
+        "200": {description: the job, content: {application/json: {schema: {$ref: "#/components/schemas/Job"}}}}
+        "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      summary: Cancel a queued or running job (a running identification's result is discarded)
+      responses:
+        "200": {description: "the job, now cancelled (without result)", content: {application/json: {schema: {$ref: "#/components/schemas/Job"}}}}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "job_ended: done, failed or cancelled already", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
 components:
   schemas:
+    Job:
+      type: object
+      required: [id, kind, run_id, origin, status, options, progress, attempts, max_attempts, error, created_at, started_at, ended_at]
+      properties:
+        id: {type: integer}
+        kind: {type: string, enum: [identify]}
+        run_id: {type: string}
+        origin: {type: string, enum: [auto, api], description: "auto: queued by the server for a completed human run"}
+        status: {type: string, enum: [queued, running, done, failed, cancelled]}
+        options: {type: object, description: the options as normalised (defaults filled in)}
+        progress: {type: number, minimum: 0, maximum: 1, description: "0.1 run read, 0.2 run prepared, 0.95 fitted, 1 done"}
+        attempts: {type: integer}
+        max_attempts: {type: integer}
+        error: {type: string, nullable: true, description: why the last attempt failed}
+        created_at: {type: number, description: "[Unix ms]"}
+        started_at: {type: number, nullable: true, description: "the last claim [Unix ms]"}
+        ended_at: {type: number, nullable: true}
+        result: {type: object, nullable: true, description: "GET /api/jobs/{id} only: the identification result (ident_json)"}
+    IdentificationEntry:
+      type: object
+      required: [job_id, domain, status, progress, attempts, error, result]
+      properties:
+        job_id: {type: integer}
+        domain: {type: string, enum: [time, frequency, both]}
+        status: {type: string, enum: [queued, running, done, failed, cancelled]}
+        progress: {type: number}
+        attempts: {type: integer}
+        error: {type: string, nullable: true}
+        result: {type: object, nullable: true, description: "ident_json of the result when done (request, converged, warnings, time, frequency_complex, frequency_magnitude, models)"}
     Error:
       type: object
       required: [error]
@@ -241,7 +347,8 @@ components:
             code:
               type: string
               enum: [invalid_json, invalid_document, invalid_parameter, unauthorized, forbidden, not_found,
-                     method_not_allowed, conflict, payload_too_large, server_full, shutting_down, internal]
+                     method_not_allowed, conflict, payload_too_large, server_full, shutting_down, internal,
+                     invalid_option, unknown_run, run_not_ended, job_ended, jobs_unavailable]
             message: {type: string}
             field: {type: string, description: JSON pointer into the body, or the query parameter}
     Session:

@@ -118,6 +118,7 @@ TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
     p = std::regex_replace(p, std::regex(R"(/sessions/\{id\})"), "/sessions/" + live["id"].get<std::string>());
     p = std::regex_replace(p, std::regex(R"(/runs/\{id\})"), "/runs/" + run_id);
     p = std::regex_replace(p, std::regex(R"(\{message\})"), "frame");
+    p = std::regex_replace(p, std::regex(R"(/jobs/\{id\})"), "/jobs/1");  // the run's identification job
     ASSERT_EQ(p.find('{'), std::string::npos) << "a path parameter the test does not know: " << p;
     const HttpResult r = http(port, "GET", p);
     EXPECT_EQ(r.status, 200) << p << ": " << r.body.substr(0, 200);

@@ -1,0 +1,78 @@
+// Job throughput of `rovlab serve` (issue 5): stores one model-operator run, starts the server
+// with --workers N, queues M identification jobs of it over REST and reports identifications per
+// second from the first POST until the last job is done.
+//   jobs_bench [--workers N] [--jobs M] [--duration S] [--method time|frequency|both]
+//              [--plant linear|nonlinear]
+#include <chrono>
+#include <iostream>
+#include <string>
+#include <thread>
+
+#include "../server/test_client.hpp"
+#include "rovlab/core/operator.hpp"
+#include "rovlab/core/simulation.hpp"
+#include "rovlab/server/documents.hpp"
+#include "rovlab/server/run_io.hpp"
+#include "rovlab/server/storage.hpp"
+
+using namespace rovlab;
+using namespace rovlab::test;
+
+int main(int argc, char** argv) {
+  int workers = 1, jobs = 20;
+  double duration = 300;
+  std::string method = "both", plant = "linear";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i], v = argv[i + 1];
+    if (a == "--workers") workers = std::stoi(v);
+    else if (a == "--jobs") jobs = std::stoi(v);
+    else if (a == "--duration") duration = std::stod(v);
+    else if (a == "--method") method = v;
+    else if (a == "--plant") plant = v;
+    else {
+      std::cerr << "jobs_bench: unknown option " << a << "\n";
+      return 2;
+    }
+  }
+  TempDir dir;
+  {
+    const Catalog& cat = Catalog::builtin();
+    json doc = cat.scenario_document("paper_marks_inboard");
+    doc["duration"] = duration;
+    const Scenario sc = parse_scenario(doc, cat);
+    ModelOperator op(sc.model_operator, sc.controller.h);
+    Simulation sim(sc, &op);
+    const Summary sum = sim.run();
+    storage::Storage st((dir.path() / "rovlab.db").string());
+    st.start_run({"bench", sc.name, "inboard", "model", std::nullopt, scenario_to_json(sc).dump(), now_ms()});
+    storage::RunAppend a;
+    a.id = "bench";
+    a.samples = sim.record();
+    a.summary_json = summary_to_json(sum).dump();
+    a.duration = duration;
+    st.finish_run(std::move(a), {"completed", now_ms(), std::nullopt, "{}"});
+    if (!st.flush(30s)) return 1;
+  }
+  ServerProcess server(dir.path(), {"--workers", std::to_string(workers)});
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < jobs; ++i) {
+    const HttpResult r = http(server.port(), "POST", "/api/jobs",
+                              json({{"run_id", "bench"}, {"method", method}, {"plant", plant}}).dump());
+    if (r.status != 201) {
+      std::cerr << "jobs_bench: POST /api/jobs: " << r.status << " " << r.body << "\n";
+      return 1;
+    }
+  }
+  int done = 0, failed = 0;
+  for (;;) {
+    done = http(server.port(), "GET", "/api/jobs?status=done&limit=1").body_json()["total"].get<int>();
+    failed = http(server.port(), "GET", "/api/jobs?status=failed&limit=1").body_json()["total"].get<int>();
+    if (done + failed >= jobs) break;
+    std::this_thread::sleep_for(20ms);
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << "workers " << workers << ", " << jobs << " jobs (" << method << ", " << plant << " plant, "
+            << duration << " s run): " << done << " done, " << failed << " failed in " << wall << " s = "
+            << double(done) / wall << " identifications/s\n";
+  return failed == 0 ? 0 : 1;
+}
