@@ -238,7 +238,12 @@ paths:
                         axes: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
         "404": {$ref: "#/components/responses/NotFound"}
   /api/jobs:
+    description: >-
+      Every /api/jobs operation needs the admin key, `Authorization: Bearer <key>` (401
+      unauthorized without it, 403 forbidden with another): generated at the server's first
+      start, printed once and kept in DATA_DIR/admin_key, or set by --admin-key / ROVLAB_ADMIN_KEY.
     post:
+      security: [{adminKey: []}]
       summary: Queue an identification of a stored run (ended; any operator)
       description: >-
         The options are those of `rovlab identify`. Unknown fields, wrong types and values out of
@@ -270,7 +275,10 @@ paths:
         "400": {$ref: "#/components/responses/BadRequest"}
         "404": {description: "unknown_run (field /run_id)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
         "409": {description: "run_not_ended: the run is still live", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
     get:
+      security: [{adminKey: []}]
       summary: Jobs, newest first (without their results)
       parameters:
         - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 1000, default: 50}}
@@ -291,21 +299,31 @@ paths:
                   limit: {type: integer}
                   offset: {type: integer}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
   /api/jobs/{id}:
     parameters:
       - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
     get:
+      security: [{adminKey: []}]
       summary: One job with its result (the ident_json document of `rovlab identify --out`) when done
       responses:
         "200": {description: the job, content: {application/json: {schema: {$ref: "#/components/schemas/Job"}}}}
         "404": {$ref: "#/components/responses/NotFound"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
     delete:
+      security: [{adminKey: []}]
       summary: Cancel a queued or running job (a running identification's result is discarded)
       responses:
         "200": {description: "the job, now cancelled (without result)", content: {application/json: {schema: {$ref: "#/components/schemas/Job"}}}}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {description: "job_ended: done, failed or cancelled already", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
 components:
+  securitySchemes:
+    adminKey: {type: http, scheme: bearer, description: "the admin key (see /api/jobs)"}
   schemas:
     Job:
       type: object
@@ -379,6 +397,7 @@ components:
   responses:
     BadRequest: {description: "invalid_json, invalid_document or invalid_parameter (field names what)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     Unauthorized: {description: unauthorized, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+    Forbidden: {description: "forbidden: the admin key does not match", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     NotFound: {description: not_found, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     TooLarge: {description: payload_too_large, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     Unavailable: {description: "server_full or shutting_down", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}

@@ -1,9 +1,11 @@
 // rovlab serve: flags and environment variables -> ServerConfig, then the server until a signal.
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <charconv>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <optional>
 #include <thread>
@@ -36,6 +38,9 @@ constexpr const char* kHelp =
     "  --io-threads N           threads for I/O and session ticking (default: cores) [ROVLAB_IO_THREADS]\n"
     "  --workers N              job worker threads (identification), niced below the I/O threads;\n"
     "                           0 runs no jobs (default 1) [ROVLAB_WORKERS]\n"
+    "  --admin-key KEY          the key the job endpoints require (Authorization: Bearer KEY), at\n"
+    "                           least 16 characters; default: generated at the first start, printed\n"
+    "                           once and kept in DIR/admin_key (mode 0600) [ROVLAB_ADMIN_KEY]\n"
     "  --web-root DIR           static files to serve (default: the repository's web/, found next to\n"
     "                           the executable) [ROVLAB_WEB_ROOT]\n"
     "  --allowed-origin ORIGIN  a WebSocket Origin allowed besides the server's own host; repeatable;\n"
@@ -118,6 +123,11 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         cfg.data_dir = v;
       } else if (name == "--io-threads") cfg.io_threads = int(integer(name, v, 1, 256));
       else if (name == "--workers") cfg.workers = int(integer(name, v, 0, 256));
+      else if (name == "--admin-key") {
+        if (v.size() < 16 || v.find_first_of(" \t\r\n") != std::string::npos)
+          throw UsageError("--admin-key must be at least 16 characters without spaces");
+        cfg.admin_key = v;
+      }
       else if (name == "--web-root") web_root = fs::path(v);
       else if (name == "--allowed-origin") {
         std::size_t pos = 0;
@@ -144,6 +154,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         {"ROVLAB_DATA_DIR", "--data-dir"},
         {"ROVLAB_IO_THREADS", "--io-threads"},
         {"ROVLAB_WORKERS", "--workers"},
+        {"ROVLAB_ADMIN_KEY", "--admin-key"},
         {"ROVLAB_WEB_ROOT", "--web-root"},
         {"ROVLAB_ALLOWED_ORIGINS", "--allowed-origin"},
         {"ROVLAB_MAX_SESSIONS", "--max-sessions"},
@@ -196,6 +207,34 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
   if (cfg.web_root.empty() || !fs::is_directory(cfg.web_root))
     err << "rovlab serve: no web root found (" << cfg.web_root.string()
         << "); static files are not served (see --web-root)\n";
+
+  if (cfg.admin_key.empty()) {
+    // the admin key of this data folder: generated at the first start and printed once
+    const fs::path key_file = cfg.data_dir / "admin_key";
+    std::error_code ec;
+    if (fs::exists(key_file, ec)) {
+      std::ifstream in(key_file);
+      std::getline(in, cfg.admin_key);
+      if (!in || cfg.admin_key.size() < 16) {
+        err << "rovlab serve: cannot read the admin key from " << key_file.string()
+            << " (remove it to generate a new one, or pass --admin-key)\n";
+        return 1;
+      }
+    } else {
+      cfg.admin_key = live::make_token();
+      fs::create_directories(cfg.data_dir, ec);
+      const int fd = ::open(key_file.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
+      const std::string line = cfg.admin_key + "\n";
+      if (fd < 0 || ::write(fd, line.data(), line.size()) != ssize_t(line.size())) {
+        if (fd >= 0) ::close(fd);
+        err << "rovlab serve: cannot write the admin key to " << key_file.string() << "\n";
+        return 1;
+      }
+      ::close(fd);
+      err << "rovlab: admin key (shown this once; kept in " << key_file.string()
+          << "): " << cfg.admin_key << "\n";
+    }
+  }
 
   std::unique_ptr<net::Server> server;
   try {

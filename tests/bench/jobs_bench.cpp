@@ -53,11 +53,13 @@ int main(int argc, char** argv) {
     st.finish_run(std::move(a), {"completed", now_ms(), std::nullopt, "{}"});
     if (!st.flush(30s)) return 1;
   }
-  ServerProcess server(dir.path(), {"--workers", std::to_string(workers)});
+  const std::string key = "jobs-bench-admin-key-0123456789";
+  const std::vector<std::pair<std::string, std::string>> auth{{"Authorization", "Bearer " + key}};
+  ServerProcess server(dir.path(), {"--workers", std::to_string(workers), "--admin-key", key});
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < jobs; ++i) {
     const HttpResult r = http(server.port(), "POST", "/api/jobs",
-                              json({{"run_id", "bench"}, {"method", method}, {"plant", plant}}).dump());
+                              json({{"run_id", "bench"}, {"method", method}, {"plant", plant}}).dump(), auth);
     if (r.status != 201) {
       std::cerr << "jobs_bench: POST /api/jobs: " << r.status << " " << r.body << "\n";
       return 1;
@@ -65,8 +67,8 @@ int main(int argc, char** argv) {
   }
   int done = 0, failed = 0;
   for (;;) {
-    done = http(server.port(), "GET", "/api/jobs?status=done&limit=1").body_json()["total"].get<int>();
-    failed = http(server.port(), "GET", "/api/jobs?status=failed&limit=1").body_json()["total"].get<int>();
+    done = http(server.port(), "GET", "/api/jobs?status=done&limit=1", {}, auth).body_json()["total"].get<int>();
+    failed = http(server.port(), "GET", "/api/jobs?status=failed&limit=1", {}, auth).body_json()["total"].get<int>();
     if (done + failed >= jobs) break;
     std::this_thread::sleep_for(20ms);
   }

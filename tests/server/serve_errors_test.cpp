@@ -91,7 +91,7 @@ TEST(ServeErrors, HttpBadInputGetsStableErrorDocuments) {
 
 TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--checkpoint-interval", "0.5"});
+  ServerProcess server(dir.path(), {"--checkpoint-interval", "0.5", "--admin-key", "test-admin-key-0123456789"});
   const auto port = server.port();
   const HttpResult doc = http(port, "GET", "/api/openapi.yaml");
   ASSERT_EQ(doc.status, 200);
@@ -120,7 +120,7 @@ TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
     p = std::regex_replace(p, std::regex(R"(\{message\})"), "frame");
     p = std::regex_replace(p, std::regex(R"(/jobs/\{id\})"), "/jobs/1");  // the run's identification job
     ASSERT_EQ(p.find('{'), std::string::npos) << "a path parameter the test does not know: " << p;
-    const HttpResult r = http(port, "GET", p);
+    const HttpResult r = http(port, "GET", p, {}, {{"Authorization", "Bearer test-admin-key-0123456789"}});
     EXPECT_EQ(r.status, 200) << p << ": " << r.body.substr(0, 200);
     ++checked;
   }

@@ -4,6 +4,7 @@
 // the field; a kill -9 while a job runs leaves it to be queued again and finished on restart.
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <functional>
 #include <map>
 #include <set>
@@ -21,6 +22,14 @@ namespace rovlab::test {
 namespace {
 
 namespace fs = std::filesystem;
+
+const std::string kKey = "test-admin-key-0123456789abcdef";
+
+// a request with the admin key
+HttpResult api(unsigned short port, const std::string& method, const std::string& target,
+               const std::string& body = {}) {
+  return http(port, method, target, body, {{"Authorization", "Bearer " + kKey}});
+}
 
 // stores a completed model-operator run of `duration` s straight into DIR/rovlab.db (before the
 // server starts): a run to identify without waiting for a live one in real time
@@ -50,7 +59,7 @@ json poll_until(unsigned short port, const std::string& target, const std::funct
   const auto deadline = std::chrono::steady_clock::now() + bound;
   json last;
   while (std::chrono::steady_clock::now() < deadline) {
-    const HttpResult r = http(port, "GET", target);
+    const HttpResult r = api(port, "GET", target);
     if (r.status == 200) {
       last = r.body_json();
       if (pred(last)) return last;
@@ -78,7 +87,7 @@ void expect_error(const HttpResult& r, int status, const std::string& code, cons
 
 TEST(ServeJobs, HumanRunIsIdentifiedAutomatically) {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--workers", "2"});
+  ServerProcess server(dir.path(), {"--workers", "2", "--admin-key", kKey});
   const double duration = 15.0;
   const json created = create_session(server.port(), short_scenario(server.port(), "paper_marks_inboard", duration));
   LiveDriver d(server.port(), created);
@@ -117,7 +126,7 @@ TEST(ServeJobs, HumanRunIsIdentifiedAutomatically) {
     EXPECT_TRUE(s == "queued" || s == "running" || s == "done") << s;
 
   // the same jobs in the job list, marked as queued by the server
-  const json list = http(server.port(), "GET", "/api/jobs?run_id=" + run_id).body_json();
+  const json list = api(server.port(), "GET", "/api/jobs?run_id=" + run_id).body_json();
   EXPECT_EQ(list["total"], 2);
   for (const auto& j : list["jobs"]) {
     EXPECT_EQ(j["origin"], "auto");
@@ -129,12 +138,12 @@ TEST(ServeJobs, HumanRunIsIdentifiedAutomatically) {
 TEST(ServeJobs, QueueReadListAndCancel) {
   TempDir dir;
   const std::string run_id = seed_run(dir.path(), "seeded-60", 60.0);
-  ServerProcess server(dir.path(), {"--workers", "1"});
+  ServerProcess server(dir.path(), {"--workers", "1", "--admin-key", kKey});
 
   // a model-operator run is not identified without asking
-  EXPECT_EQ(http(server.port(), "GET", "/api/jobs").body_json()["total"], 0);
+  EXPECT_EQ(api(server.port(), "GET", "/api/jobs").body_json()["total"], 0);
 
-  const HttpResult r = http(server.port(), "POST", "/api/jobs",
+  const HttpResult r = api(server.port(), "POST", "/api/jobs",
                             json({{"run_id", run_id}, {"method", "both"}, {"window", 50}, {"modes", {"x", "y", "psi"}},
                                   {"estimate_delays", true}, {"plant", "linear"}})
                                 .dump());
@@ -151,29 +160,29 @@ TEST(ServeJobs, QueueReadListAndCancel) {
   EXPECT_FALSE(done["result"]["time"].is_null());
   EXPECT_EQ(done["result"]["models"].size(), 3u);  // time, frequency complex, frequency magnitude
   // and on the run
-  const json run = http(server.port(), "GET", "/api/runs/" + run_id).body_json();
+  const json run = api(server.port(), "GET", "/api/runs/" + run_id).body_json();
   ASSERT_EQ(run["identification"].size(), 1u);
   EXPECT_EQ(run["identification"][0]["domain"], "both");
   EXPECT_EQ(run["identification"][0]["status"], "done");
 
   // a done job cannot be cancelled
-  expect_error(http(server.port(), "DELETE", target), 409, "job_ended", "");
+  expect_error(api(server.port(), "DELETE", target), 409, "job_ended", "");
 
   // cancel: queue several behind the one worker and cancel the last
   std::vector<std::int64_t> ids;
   for (int i = 0; i < 4; ++i) {
-    const HttpResult q = http(server.port(), "POST", "/api/jobs",
+    const HttpResult q = api(server.port(), "POST", "/api/jobs",
                               json({{"run_id", run_id}, {"plant", "nonlinear"}, {"window", 55}}).dump());
     ASSERT_EQ(q.status, 201) << q.body;
     ids.push_back(q.body_json()["id"]);
   }
   const std::string last = "/api/jobs/" + std::to_string(ids.back());
-  const HttpResult c = http(server.port(), "DELETE", last);
+  const HttpResult c = api(server.port(), "DELETE", last);
   if (c.status == 200) {
     EXPECT_EQ(c.body_json()["status"], "cancelled");
     const json after = poll_until(server.port(), "/api/jobs/" + std::to_string(ids[2]), ended);
     EXPECT_EQ(after["status"], "done");
-    const json cancelled = http(server.port(), "GET", last).body_json();
+    const json cancelled = api(server.port(), "GET", last).body_json();
     EXPECT_EQ(cancelled["status"], "cancelled");
     EXPECT_TRUE(cancelled["result"].is_null());
   } else {
@@ -182,27 +191,27 @@ TEST(ServeJobs, QueueReadListAndCancel) {
   }
 
   // the list: filters and pages
-  const json all = http(server.port(), "GET", "/api/jobs?limit=2").body_json();
+  const json all = api(server.port(), "GET", "/api/jobs?limit=2").body_json();
   EXPECT_EQ(all["total"], 5);
   EXPECT_EQ(all["jobs"].size(), 2u);
   EXPECT_EQ(all["jobs"][0]["id"], ids.back());  // newest first
-  const json page2 = http(server.port(), "GET", "/api/jobs?limit=2&offset=4").body_json();
+  const json page2 = api(server.port(), "GET", "/api/jobs?limit=2&offset=4").body_json();
   EXPECT_EQ(page2["jobs"].size(), 1u);
   EXPECT_EQ(page2["jobs"][0]["id"], job["id"]);
   poll_until(server.port(), "/api/jobs?status=queued", [](const json& b) { return b["total"] == 0; });
   poll_until(server.port(), "/api/jobs?status=running", [](const json& b) { return b["total"] == 0; });
-  const json dn = http(server.port(), "GET", "/api/jobs?status=done").body_json();
-  const json cn = http(server.port(), "GET", "/api/jobs?status=cancelled").body_json();
+  const json dn = api(server.port(), "GET", "/api/jobs?status=done").body_json();
+  const json cn = api(server.port(), "GET", "/api/jobs?status=cancelled").body_json();
   EXPECT_EQ(dn["total"].get<int>() + cn["total"].get<int>(), 5);
-  EXPECT_EQ(http(server.port(), "GET", "/api/jobs?run_id=nope").body_json()["total"], 0);
+  EXPECT_EQ(api(server.port(), "GET", "/api/jobs?run_id=nope").body_json()["total"], 0);
 }
 
 TEST(ServeJobs, BadInputNamesTheField) {
   TempDir dir;
   const std::string run_id = seed_run(dir.path(), "seeded-30", 30.0);
-  ServerProcess server(dir.path(), {"--workers", "1"});
+  ServerProcess server(dir.path(), {"--workers", "1", "--admin-key", kKey});
   const unsigned short p = server.port();
-  auto post = [&](const std::string& body) { return http(p, "POST", "/api/jobs", body); };
+  auto post = [&](const std::string& body) { return api(p, "POST", "/api/jobs", body); };
   auto with = [&](const std::string& k, const json& v) { return json({{"run_id", run_id}, {k, v}}).dump(); };
   expect_error(post("{not json"), 400, "invalid_json", "");
   expect_error(post("[1]"), 400, "invalid_document", "/");
@@ -219,15 +228,15 @@ TEST(ServeJobs, BadInputNamesTheField) {
   expect_error(post(with("estimate_delays", "yes")), 400, "invalid_option", "/estimate_delays");
   expect_error(post(with("plant", "quadratic")), 400, "invalid_option", "/plant");
   expect_error(post(with("colour", "red")), 400, "invalid_option", "/colour");
-  expect_error(http(p, "GET", "/api/jobs?status=sleeping"), 400, "invalid_parameter", "status");
-  expect_error(http(p, "GET", "/api/jobs?limit=0"), 400, "invalid_parameter", "limit");
-  expect_error(http(p, "GET", "/api/jobs?colour=red"), 400, "invalid_parameter", "colour");
-  expect_error(http(p, "GET", "/api/jobs/999"), 404, "not_found", "");
-  expect_error(http(p, "GET", "/api/jobs/abc"), 404, "not_found", "");
-  expect_error(http(p, "DELETE", "/api/jobs/999"), 404, "not_found", "");
-  expect_error(http(p, "PUT", "/api/jobs"), 405, "method_not_allowed", "");
+  expect_error(api(p, "GET", "/api/jobs?status=sleeping"), 400, "invalid_parameter", "status");
+  expect_error(api(p, "GET", "/api/jobs?limit=0"), 400, "invalid_parameter", "limit");
+  expect_error(api(p, "GET", "/api/jobs?colour=red"), 400, "invalid_parameter", "colour");
+  expect_error(api(p, "GET", "/api/jobs/999"), 404, "not_found", "");
+  expect_error(api(p, "GET", "/api/jobs/abc"), 404, "not_found", "");
+  expect_error(api(p, "DELETE", "/api/jobs/999"), 404, "not_found", "");
+  expect_error(api(p, "PUT", "/api/jobs"), 405, "method_not_allowed", "");
   // none of them queued anything
-  EXPECT_EQ(http(p, "GET", "/api/jobs").body_json()["total"], 0);
+  EXPECT_EQ(api(p, "GET", "/api/jobs").body_json()["total"], 0);
 }
 
 // the jobs table as the database holds it (the server is not running)
@@ -245,11 +254,11 @@ TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
   const std::string run_id = seed_run(dir.path(), "seeded-300", 300.0);
   std::vector<std::int64_t> ids;
   {
-    ServerProcess server(dir.path(), {"--workers", "1"});
+    ServerProcess server(dir.path(), {"--workers", "1", "--admin-key", kKey});
     // one worker, a queue of slow jobs (nonlinear plant, both domains, delays): at almost every
     // moment one of them is running
     for (int i = 0; i < 6; ++i) {
-      const HttpResult q = http(server.port(), "POST", "/api/jobs",
+      const HttpResult q = api(server.port(), "POST", "/api/jobs",
                                 json({{"run_id", run_id}, {"method", "both"}, {"plant", "nonlinear"},
                                       {"estimate_delays", true}})
                                     .dump());
@@ -270,7 +279,7 @@ TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
     if (st.first == "running") left_running.push_back(id);
   ASSERT_EQ(left_running.size(), 1u);  // one worker: one job in hand when killed
 
-  ServerProcess server(dir.path(), {"--workers", "2"});
+  ServerProcess server(dir.path(), {"--workers", "2", "--admin-key", kKey});
   for (const auto id : ids) {
     const json j = poll_until(server.port(), "/api/jobs/" + std::to_string(id), ended);
     EXPECT_EQ(j["status"], "done") << j.dump().substr(0, 500);
@@ -281,12 +290,46 @@ TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
   }
   EXPECT_NE(server.log().find("jobs left running are queued again"), std::string::npos) << server.log();
   // the run is still there, complete, with its five identifications
-  const HttpResult run = http(server.port(), "GET", "/api/runs/" + run_id);
+  const HttpResult run = api(server.port(), "GET", "/api/runs/" + run_id);
   ASSERT_EQ(run.status, 200);
   const json doc = run.body_json();
   EXPECT_EQ(doc["status"], "completed");
   EXPECT_NEAR(double(doc["samples"]["t"].size()), 3000.0, 1.0);
   EXPECT_EQ(doc["identification"].size(), ids.size());
+}
+
+TEST(ServeJobs, TheAdminKeyIsRequiredGeneratedOnceAndKept) {
+  TempDir dir;
+  const std::string run_id = seed_run(dir.path(), "seeded-20", 20.0);
+  std::string key;
+  {
+    ServerProcess server(dir.path(), {"--workers", "0"});
+    const unsigned short p = server.port();
+    // generated at the first start, printed once, kept in DIR/admin_key
+    std::ifstream in(dir.path() / "admin_key");
+    std::getline(in, key);
+    ASSERT_GE(key.size(), 16u);
+    EXPECT_NE(server.log().find("admin key"), std::string::npos);
+    EXPECT_NE(server.log().find(key), std::string::npos);
+    EXPECT_EQ(fs::status(dir.path() / "admin_key").permissions() & fs::perms::others_read, fs::perms::none);
+    const std::string body = json({{"run_id", run_id}}).dump();
+    for (const auto& [m, target] : std::vector<std::pair<std::string, std::string>>{
+             {"POST", "/api/jobs"}, {"GET", "/api/jobs"}, {"GET", "/api/jobs/1"}, {"DELETE", "/api/jobs/1"}}) {
+      expect_error(http(p, m, target, body), 401, "unauthorized", "");
+      expect_error(http(p, m, target, body, {{"Authorization", "Bearer wrong-key-0123456789"}}), 403, "forbidden", "");
+      expect_error(http(p, m, target, body, {{"Authorization", "Basic " + key}}), 401, "unauthorized", "");
+    }
+    EXPECT_EQ(http(p, "GET", "/api/jobs", {}, {{"Authorization", "Bearer " + key}}).status, 200);
+    EXPECT_EQ(http(p, "POST", "/api/jobs", body, {{"Authorization", "Bearer " + key}}).status, 201);
+    // the runs stay public
+    EXPECT_EQ(http(p, "GET", "/api/runs/" + run_id).status, 200);
+  }
+  // the next start keeps the key and does not print it again
+  ServerProcess server(dir.path(), {"--workers", "0"});
+  EXPECT_EQ(server.log().find(key), std::string::npos);
+  const HttpResult r = http(server.port(), "GET", "/api/jobs", {}, {{"Authorization", "Bearer " + key}});
+  EXPECT_EQ(r.status, 200);
+  EXPECT_EQ(r.body_json()["total"], 1);
 }
 
 }  // namespace

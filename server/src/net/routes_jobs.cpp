@@ -132,6 +132,20 @@ bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t, con
     reply(error_response(503, "jobs_unavailable", "this server runs no job queue"));
     return true;
   }
+  // the admin key (constant-time comparison): 401 without it, 403 with another
+  if (!ctx.admin_key.empty()) {
+    constexpr std::string_view kBearer = "Bearer ";
+    if (!req.authorization.starts_with(kBearer)) {
+      reply(error_response(401, "unauthorized",
+                           "the job endpoints need the header Authorization: Bearer <admin key> (printed at the "
+                           "server's first start, or set by --admin-key / ROVLAB_ADMIN_KEY)"));
+      return true;
+    }
+    if (!live::token_equal(std::string_view(req.authorization).substr(kBearer.size()), ctx.admin_key)) {
+      reply(error_response(403, "forbidden", "the admin key does not match this server's"));
+      return true;
+    }
+  }
   // on the blocking pool, every exception mapped to its error document
   auto run = [&ctx, reply](auto fn) {
     boost::asio::post(ctx.blocking, [fn = std::move(fn), reply]() mutable {

@@ -56,7 +56,8 @@ struct Server::Impl {
     if (requeued > 0) std::cerr << "rovlab: " << requeued << " jobs left running are queued again" << std::endl;
     workers = std::make_unique<jobs::WorkerPool>(*jobstore, storage->path(), jobs::PoolConfig{cfg.workers});
     router = std::make_unique<Router>(RouterContext{services, *readers, blocking, cfg.web_root, cfg.version,
-                                                    jobstore.get(), [w = workers.get()] { w->wake(); }});
+                                                    jobstore.get(), [w = workers.get()] { w->wake(); },
+                                                    cfg.admin_key});
     state = std::make_unique<ServerState>(cfg, registry, *router);
     const auto address = asio::ip::make_address(cfg.host);
     lst = std::make_shared<listener>(ioc, asio::ip::tcp::endpoint(address, cfg.port), *state);

@@ -54,6 +54,7 @@ struct RouterContext {
   std::string version;                 // rovlab's version, for /api/health
   storage::JobStore* jobs = nullptr;   // the job queue (/api/jobs, runs' identification); may be null
   std::function<void()> wake_workers;  // tells the workers a job was queued
+  std::string admin_key;               // Authorization: Bearer <key> for /api/jobs (empty: open)
 };
 
 class Router {
