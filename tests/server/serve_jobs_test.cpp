@@ -120,6 +120,16 @@ TEST(ServeJobs, HumanRunIsIdentifiedAutomatically) {
     EXPECT_FALSE(e["result"]["models"].empty());
     // the window defaults to the whole run when it is shorter than the paper's 250 s
     EXPECT_NEAR(e["result"]["request"]["window"][1].get<double>(), duration, 0.2);
+    // and the fields the run page reads (web/README.md), from the first model
+    const json& w = e["result"];
+    EXPECT_EQ(w["model"], e["domain"] == "time" ? "time" : "frequency_complex");
+    EXPECT_EQ(w["K_P"], w["models"][0]["pid"]["K_P"]);
+    ASSERT_EQ(w["K_P"].size(), 3u);
+    for (const auto& k : w["K_P"]) EXPECT_TRUE(k.is_number()) << w["K_P"];
+    EXPECT_EQ(w["K_D"].size(), 3u);
+    EXPECT_EQ(w["mse"]["identified"].size(), 3u);
+    EXPECT_EQ(w["window"]["t1"], w["request"]["window"][1]);
+    EXPECT_EQ(w["vaf"].size(), 3u);
   }
   EXPECT_EQ(domains, (std::set<std::string>{"time", "frequency"}));
   for (const auto& s : statuses_seen)

@@ -107,19 +107,42 @@ HttpResponse create_job(const RouterContext& ctx, const std::string& body) {
   return json_response(201, job_json(*job, true).dump());
 }
 
+// the fields the run page reads (web/README.md), from the first fitted model of an ident_json
+// result (time: the output-error fit; frequency: the complex-spectrum fit), added beside it
+void add_web_summary(json& r) {
+  if (!r.is_object() || !r.contains("models") || !r["models"].is_array() || r["models"].empty()) return;
+  const json& m = r["models"][0];
+  const json pid = m.value("pid", json::object());
+  const json metrics = m.value("metrics", json::object());
+  const json req = r.value("request", json::object());
+  r["model"] = m.value("label", "");
+  r["K_P"] = pid.value("K_P", json(nullptr));
+  r["K_I"] = pid.value("K_I", json(nullptr));
+  r["K_D"] = pid.value("K_D", json(nullptr));
+  r["T_hat_d"] = req.value("video_delay", json(nullptr));
+  r["T_hat_dh"] = pid.value("T_dh", json(nullptr));
+  if (req.contains("window") && req["window"].is_array() && req["window"].size() == 2)
+    r["window"] = {{"t0", req["window"][0]}, {"t1", req["window"][1]}};
+  r["mse"] = {{"identified", metrics.value("mse_identified", json(nullptr))},
+              {"non_identified", metrics.value("mse_non_identified", json(nullptr))}};
+  r["vaf"] = metrics.value("vaf_percent", json(nullptr));
+}
+
 }  // namespace
 
 json run_identification(storage::JobStore& jobs, const std::string& run_id) {
   json out = json::array();
   for (const auto& j : jobs.for_run(run_id, true)) {
     const json opts = parsed_or_null(j.options_json);
+    json result = parsed_or_null(j.result_json);
+    add_web_summary(result);
     json e = {{"job_id", j.id},
               {"domain", opts.is_object() ? opts.value("method", "both") : "both"},
               {"status", j.status},
               {"progress", j.progress},
               {"attempts", j.attempts},
               {"error", j.error ? json(*j.error) : json(nullptr)},
-              {"result", parsed_or_null(j.result_json)}};
+              {"result", std::move(result)}};
     out.push_back(std::move(e));
   }
   return out;

@@ -16,7 +16,9 @@ bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t,
                 const std::vector<std::string>& seg, const Router::Reply& reply);
 
 // GET /api/runs/{id}'s "identification": one entry per identification job of the run
-// {job_id, domain, status, progress, attempts, error, result}
+// {job_id, domain, status, progress, attempts, error, result}; result is the ident_json document
+// plus the fields the run page reads (web/README.md: K_P, K_I, K_D, T_hat_d, T_hat_dh, window
+// {t0, t1}, mse {identified, non_identified}, vaf) of its first model ("model" names it)
 nlohmann::json run_identification(storage::JobStore& jobs, const std::string& run_id);
 
 }  // namespace rovlab::net
