@@ -123,8 +123,12 @@ TEST(ServeJobs, HumanRunIsIdentifiedAutomatically) {
     // and the fields the run page reads (web/README.md), from the first model
     const json& w = e["result"];
     EXPECT_EQ(w["model"], e["domain"] == "time" ? "time" : "frequency_complex");
-    EXPECT_EQ(w["K_P"], w["models"][0]["pid"]["K_P"]);
+    // arrays in mode order x, y, psi (the page indexes them), equal to the model's per-mode gains
+    ASSERT_TRUE(w["K_P"].is_array());
     ASSERT_EQ(w["K_P"].size(), 3u);
+    EXPECT_EQ(w["K_P"][0], w["models"][0]["pid"]["K_P"]["x"]);
+    EXPECT_EQ(w["K_P"][2], w["models"][0]["pid"]["K_P"]["psi"]);
+    EXPECT_TRUE(w["mse"]["identified"].is_array());
     for (const auto& k : w["K_P"]) EXPECT_TRUE(k.is_number()) << w["K_P"];
     EXPECT_EQ(w["K_D"].size(), 3u);
     EXPECT_EQ(w["mse"]["identified"].size(), 3u);

@@ -100,7 +100,11 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
   assert.equal(await page.locator('#plane canvas').count(), 1);
   assert.match(await page.locator('#plot-x').textContent(), /recorded/);
   assert.match(await page.locator('#plot-x').textContent(), /intended/);
-  assert.match(await page.locator('#ident-body').textContent(), /no identification/i);
+  // a completed run with a person at the joystick is queued for identification in both domains
+  await until(async () => {
+    const t = await page.locator('#ident-body').textContent();
+    return /Time domain/.test(t) && /Frequency domain/.test(t);
+  }, { timeout: 15000, label: 'the time and frequency identification entries' });
   await sleep(1000);
   await shot(page, 'run-detail', { fullPage: true });
   const r0 = await page.locator('#replay-view').screenshot();

@@ -56,7 +56,7 @@ function spectraPlots(r) {
 export function renderIdentification(el, entries) {
   if (!entries.length) {
     el.replaceChildren(h('p', {}, 'The server reports no identification for this run.'),
-      h('p', { class: 'hint' }, 'Identification jobs (time and frequency domain) are queued by the server for runs with a person at the joystick once the jobs service is in place; their parameters, error tables and model curves will appear here and on the plots above.'));
+      h('p', { class: 'hint' }, 'The server queues identification jobs (time and frequency domain) for every completed run with a person at the joystick; a model run, or a run that did not complete, has none unless one is asked for with POST /api/jobs.'));
     return;
   }
   el.replaceChildren(...entries.map((e) => {

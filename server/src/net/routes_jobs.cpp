@@ -109,6 +109,12 @@ HttpResponse create_job(const RouterContext& ctx, const std::string& body) {
 
 // the fields the run page reads (web/README.md), from the first fitted model of an ident_json
 // result (time: the output-error fit; frequency: the complex-spectrum fit), added beside it
+// {"x": a, "y": b, "psi": c} (ident_json's per-mode objects) -> [a, b, c], the run page's arrays
+json modes_array(const json& m) {
+  if (!m.is_object()) return json(nullptr);
+  return json::array({m.value("x", json(nullptr)), m.value("y", json(nullptr)), m.value("psi", json(nullptr))});
+}
+
 void add_web_summary(json& r) {
   if (!r.is_object() || !r.contains("models") || !r["models"].is_array() || r["models"].empty()) return;
   const json& m = r["models"][0];
@@ -116,16 +122,16 @@ void add_web_summary(json& r) {
   const json metrics = m.value("metrics", json::object());
   const json req = r.value("request", json::object());
   r["model"] = m.value("label", "");
-  r["K_P"] = pid.value("K_P", json(nullptr));
-  r["K_I"] = pid.value("K_I", json(nullptr));
-  r["K_D"] = pid.value("K_D", json(nullptr));
+  r["K_P"] = modes_array(pid.value("K_P", json(nullptr)));
+  r["K_I"] = modes_array(pid.value("K_I", json(nullptr)));
+  r["K_D"] = modes_array(pid.value("K_D", json(nullptr)));
   r["T_hat_d"] = req.value("video_delay", json(nullptr));
   r["T_hat_dh"] = pid.value("T_dh", json(nullptr));
   if (req.contains("window") && req["window"].is_array() && req["window"].size() == 2)
     r["window"] = {{"t0", req["window"][0]}, {"t1", req["window"][1]}};
-  r["mse"] = {{"identified", metrics.value("mse_identified", json(nullptr))},
-              {"non_identified", metrics.value("mse_non_identified", json(nullptr))}};
-  r["vaf"] = metrics.value("vaf_percent", json(nullptr));
+  r["mse"] = {{"identified", modes_array(metrics.value("mse_identified", json(nullptr)))},
+              {"non_identified", modes_array(metrics.value("mse_non_identified", json(nullptr)))}};
+  r["vaf"] = modes_array(metrics.value("vaf_percent", json(nullptr)));
 }
 
 }  // namespace
