@@ -19,20 +19,7 @@ ControllerParams table1(bool observer = false) {
 }
 
 void rk4(const VehicleModel& m, Vec6& eta, Vec6& nu, const Vec6& tau, const Vec3& v_c, double h, int sub) {
-  const double dt = h / sub;
-  auto f = [&](const Vec6& e, const Vec6& n, Vec6& de, Vec6& dn) {
-    de = kinematics_J(e) * n;
-    dn = m.acceleration(e, n, tau, v_c);
-  };
-  for (int k = 0; k < sub; ++k) {
-    Vec6 a1, b1, a2, b2, a3, b3, a4, b4;
-    f(eta, nu, a1, b1);
-    f(eta + 0.5 * dt * a1, nu + 0.5 * dt * b1, a2, b2);
-    f(eta + 0.5 * dt * a2, nu + 0.5 * dt * b2, a3, b3);
-    f(eta + dt * a3, nu + dt * b3, a4, b4);
-    eta += dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
-    nu += dt / 6 * (b1 + 2 * b2 + 2 * b3 + b4);
-  }
+  for (int k = 0; k < sub; ++k) test::rk4_step(m, eta, nu, tau, v_c, h / sub);
 }
 
 InnerReference fixed(const Vec6& eta_r) { return {eta_r, Vec6::Zero(), eta_r, Vec6::Zero()}; }

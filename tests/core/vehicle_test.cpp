@@ -23,17 +23,7 @@ std::vector<double> coast(const VehicleModel& m, Vec6 eta, Vec6 nu, int steps, d
   std::vector<double> ke;
   for (int k = 0; k < steps; ++k) {
     ke.push_back(test::kinetic_energy(m, nu));
-    auto f = [&](const Vec6& e, const Vec6& n, Vec6& de, Vec6& dn) {
-      de = kinematics_J(e) * n;
-      dn = m.acceleration(e, n, Vec6::Zero(), Vec3::Zero());
-    };
-    Vec6 a1, b1, a2, b2, a3, b3, a4, b4;
-    f(eta, nu, a1, b1);
-    f(eta + 0.5 * dt * a1, nu + 0.5 * dt * b1, a2, b2);
-    f(eta + 0.5 * dt * a2, nu + 0.5 * dt * b2, a3, b3);
-    f(eta + dt * a3, nu + dt * b3, a4, b4);
-    eta += dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
-    nu += dt / 6 * (b1 + 2 * b2 + 2 * b3 + b4);
+    test::rk4_step(m, eta, nu, Vec6::Zero(), Vec3::Zero(), dt);
   }
   return ke;
 }
