@@ -358,7 +358,7 @@ void Router::handle(HttpRequest req, Reply reply) {
               // the pointer is into the scenario document, which is /scenario of the body
               const std::string field =
                   inline_doc ? "/scenario" + (e.field() == "/" ? std::string() : e.field()) : e.field();
-              throw HttpError(400, "invalid_document", e.what(), field);
+              throw HttpError(400, "invalid_document", field + ": " + e.reason(), field);
             }
             std::shared_ptr<live::LiveSession> session;
             try {
