@@ -171,7 +171,7 @@ TEST(ServeJobs, QueueReadListAndCancel) {
   ASSERT_EQ(done["status"], "done") << done.dump().substr(0, 1000);
   EXPECT_EQ(done["result"]["request"]["method"], "both");
   EXPECT_EQ(done["result"]["request"]["window"][1], 50.0);
-  EXPECT_FALSE(done["result"]["time"].is_null());
+  EXPECT_TRUE(done["result"].contains("time_domain"));
   EXPECT_EQ(done["result"]["models"].size(), 3u);  // time, frequency complex, frequency magnitude
   // and on the run
   const json run = api(server.port(), "GET", "/api/runs/" + run_id).body_json();
