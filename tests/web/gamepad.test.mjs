@@ -66,8 +66,9 @@ test('scripted gamepad: the server records the scripted axes; unplugging holds z
   const msg = page.locator('.message[data-key="pad"]');
   await msg.waitFor({ timeout: 3000 });
   assert.match(await msg.textContent(), /unplugged/);
-  assert.match(await page.locator('#hud-input').textContent(), /NONE/);
-  assert.match(await page.locator('#hud-alert').textContent(), /GAMEPAD UNPLUGGED/);
+  // the HUD is redrawn at the display rate: give it a frame or two to catch up with the message
+  await until(async () => /NONE/.test(await page.locator('#hud-input').textContent()), { timeout: 3000, label: 'the HUD input to read NONE' });
+  await until(async () => /GAMEPAD UNPLUGGED/.test(await page.locator('#hud-alert').textContent()), { timeout: 3000, label: 'the in-view unplugged alert' });
   assert.equal(await page.locator('#scenario').inputValue(), 'e2e_gamepad', 'the form shows the joined inline scenario');
   await sleep(1000);
   await shot(page, 'teleop-gamepad-unplugged', { fullPage: true });

@@ -39,12 +39,22 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
   await sleep(1500);
   const after1 = await page.locator('#view').screenshot();
   await shot(page, 'teleop-inboard-driving');
+  let changed = pixelDiff(before, after1);
+  if (changed <= 0.02) {
+    // a slow software renderer may show less motion in 4 s: keep driving and turning until the
+    // view has clearly moved (bounded), rather than depend on the machine's speed
+    await page.keyboard.down('KeyE');
+    changed = await until(async () => {
+      const d = pixelDiff(before, await page.locator('#view').screenshot());
+      return d > 0.02 ? d : null;
+    }, { timeout: 10000, label: 'the view to change while driving' });
+    await page.keyboard.up('KeyE');
+  }
   await page.keyboard.up('KeyW');
 
   const frames = Number(await page.locator('#d-frames').textContent());
   assert.ok(frames >= 60, `at least 2 s of frames at 30 Hz arrived (got ${frames})`);
   assert.ok(lumaStd(after1) > 5, 'the camera view is not a blank canvas');
-  const changed = pixelDiff(before, after1);
   assert.ok(changed > 0.02, `the view changed while driving (${(changed * 100).toFixed(1)} % of pixels)`);
 
   // HUD: the delay measured by the server from our frame_acks, near the scenario's 500 ms
