@@ -10,24 +10,16 @@
 #include <filesystem>
 #include <random>
 
+#include "temp_db.hpp"
+
 namespace rovlab::storage {
 namespace {
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
-struct TempDb {
-  fs::path dir;
-  TempDb() {
-    std::random_device rd;
-    dir = fs::temp_directory_path() / ("rovlab-storage-test-" + std::to_string(rd()));
-    fs::create_directories(dir);
-  }
-  ~TempDb() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-  std::string path() const { return (dir / "rovlab.db").string(); }
+struct TempDb : test::TempDb {
+  TempDb() : test::TempDb("rovlab-storage-test-") {}
 };
 
 int count(Db& db, const std::string& sql) {
