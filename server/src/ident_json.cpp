@@ -57,6 +57,7 @@ json spectra_to_json(const ident::Spectra& s) {
 json pid_to_json(const ident::PidParams& p) {
   return {{"K_P", modes3(p.K_P)}, {"K_I", modes3(p.K_I)}, {"K_D", modes3(p.K_D)},
           {"T_dh", num(p.T_dh)}, {"T_hat", num(p.T_hat)}, {"feedforward", p.feedforward},
+          {"feedforward_gain", num(p.feedforward_gain)},
           {"units", {{"K_P", "deg/m (x, y), deg/deg (psi)"},
                      {"K_I", "deg/(m s) (x, y), deg/(deg s) (psi)"},
                      {"K_D", "deg s/m (x, y), deg s/deg (psi)"},
@@ -106,6 +107,9 @@ json identification_to_json(const ident::IdentificationResult& r, bool series) {
                           {"equation_error_seed", pid_to_json(t.seed.pid)},
                           {"equation_error_fit", modes3(t.seed.fit)},
                           {"cost", num(t.cost)},
+                          {"prewhitened", t.prewhitened},
+                          {"ar_order", {{"x", t.ar_order[0]}, {"y", t.ar_order[1]}, {"psi", t.ar_order[2]}}},
+                          {"whitened_cost", num(t.whitened_cost)},
                           {"converged", t.converged},
                           {"status", t.status},
                           {"evaluations", t.evaluations},

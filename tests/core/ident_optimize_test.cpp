@@ -65,5 +65,65 @@ TEST(IdentOptimize, RethrowsTheObjectivesException) {
   EXPECT_THROW(minimize(f, VecX::Zero(1), VecX::Constant(1, 1), VecX::Constant(1, -1)), std::invalid_argument);
 }
 
+// Rosenbrock as least squares: r = (10 (x1 - x0^2), 1 - x0), minimum 0 at (1, 1)
+const Residuals kRosenbrock = [](const VecX& x, VecX& r) {
+  r.resize(2);
+  r << 10.0 * (x(1) - x(0) * x(0)), 1.0 - x(0);
+};
+
+TEST(IdentOptimize, LeastSquaresConvergesInAFewEvaluations) {
+  OptimOptions o;
+  o.starts = 1;
+  const OptimResult r = minimize_least_squares(kRosenbrock, (VecX(2) << -1.2, 1).finished(), VecX::Constant(2, -3),
+                                               VecX::Constant(2, 3), o);
+  EXPECT_TRUE(r.converged) << r.message;
+  EXPECT_NEAR(r.x(0), 1.0, 1e-4);
+  EXPECT_NEAR(r.x(1), 1.0, 1e-4);
+  EXPECT_LT(r.evaluations, 150);  // a derivative-free search needs several hundred here
+}
+
+TEST(IdentOptimize, LeastSquaresKeepsToTheBounds) {
+  // the minimum (1, 1) outside the box x0 <= 0.5: the bounded optimum sits on the bound
+  OptimOptions o;
+  o.starts = 1;
+  const OptimResult r = minimize_least_squares(kRosenbrock, (VecX(2) << -1.2, 1).finished(), VecX::Constant(2, -3),
+                                               (VecX(2) << 0.5, 3).finished(), o);
+  EXPECT_TRUE(r.converged) << r.message;
+  EXPECT_NEAR(r.x(0), 0.5, 1e-4);
+  EXPECT_NEAR(r.x(1), 0.25, 1e-3);
+}
+
+TEST(IdentOptimize, LeastSquaresReportsABudgetThatRunsOut) {
+  OptimOptions o;
+  o.starts = 1;
+  o.local_evals = 7;
+  const VecX x0 = (VecX(2) << -1.2, 1).finished();
+  const OptimResult r = minimize_least_squares(kRosenbrock, x0, VecX::Constant(2, -3), VecX::Constant(2, 3), o);
+  EXPECT_FALSE(r.converged);
+  EXPECT_NE(r.message.find("did not converge"), std::string::npos) << r.message;
+  VecX r0;
+  kRosenbrock(x0, r0);
+  EXPECT_LE(r.cost, r0.squaredNorm());
+  EXPECT_LE(r.evaluations, 7);
+}
+
+TEST(IdentOptimize, LeastSquaresMultiStartKeepsEveryMinimum) {
+  // two basins: cost 1 at x = -1 (x < 1), cost 0 at x = 3 (x >= 1)
+  const Residuals f = [](const VecX& x, VecX& r) {
+    r.resize(2);
+    if (x(0) < 1.0) r << x(0) + 1.0, 1.0;
+    else r << x(0) - 3.0, 0.0;
+  };
+  OptimOptions o;
+  o.starts = 6;
+  o.seed = 5;
+  const OptimResult r = minimize_least_squares(f, VecX::Constant(1, -2.0), VecX::Constant(1, -4.0),
+                                               VecX::Constant(1, 4.0), o);
+  EXPECT_EQ(int(r.minima.size()), 6);
+  EXPECT_NEAR(r.minima[0].x(0), -1.0, 1e-3);  // the start's basin
+  EXPECT_NEAR(r.x(0), 3.0, 1e-3);            // the better one, from another start
+  EXPECT_NE(r.chosen, 0);
+}
+
 }  // namespace
 }  // namespace rovlab::ident

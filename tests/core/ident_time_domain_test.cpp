@@ -1,6 +1,8 @@
 // Tests of core/src/ident/time_domain.cpp: output-error identification in the time domain.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "ident_test_util.hpp"
 
 namespace rovlab::ident {
@@ -46,30 +48,37 @@ TEST(IdentTimeDomain, NoiseFreeLinearPlantRecoversGainsAndAFractionalDelay) {
   }
 }
 
-TEST(IdentTimeDomain, WithRemnantNoiseKPWithin5PercentAndIntervalsCoverTheTruth) {
-  // remnant of about 7% of the command variance, ten seeds. The proportional gains are determined
-  // to a few percent and their 95% intervals cover the truth; the derivative gains of x and y are
-  // not determined by such data (their D action is ~0.1 deg against a 0.4 deg remnant), and the
-  // intervals say so: they are wide and cover the truth too.
+TEST(IdentTimeDomain, WithRemnantNoiseKPWithin5PercentAndTheIntervalsCoverTheTruth) {
+  // a remnant of about 7% of the command variance (0.41 deg, first order with 0.5 s: 6%, 7.5%
+  // and 8% of the x, y, psi deflection variance), ten seeds, the random path with the PID doing
+  // the tracking. K_P of every mode comes back within 5%, and the reported 95% intervals of K_P
+  // and K_D cover the truth in at least 90% of the 60 cases (seeds 10-29 give 111 of 120).
+  // K_D is not within 5% at this remnant level and no estimator could put it there: its relative
+  // standard error is ~60% (x), ~45% (y), ~10% (psi) on this run (core/IDENTIFICATION.md); the
+  // intervals say so, and covering the truth is what they must do. The output-error fit alone
+  // covers only ~70% (its Jacobian interval ignores the coloured residual); the prediction-error
+  // stage with its least-squares AR noise model is what makes the intervals honest.
   const int seeds = 10;
-  int covered_P = 0, covered_D = 0, total = 0;
+  int covered = 0, total = 0;
   const std::string names[3] = {"x", "y", "psi"};
   for (int k = 0; k < seeds; ++k) {
     const auto syn = synthetic("paper_random_external", feedback_only(), 0.41, 100 + std::uint64_t(k));
     TimeDomainOptions o;
     o.base = syn.truth;
     const TimeDomainResult r = identify_time_domain(syn.run, o);
+    EXPECT_TRUE(r.converged) << r.status;
+    EXPECT_TRUE(r.prewhitened);
     for (int i = 0; i < 3; ++i) {
-      EXPECT_LT(rel(r.pid.K_P(i), syn.truth.K_P(i)), 0.05) << "seed " << k << " mode " << i;
-      const auto& P = param(r, "K_P_" + names[i]);
-      const auto& D = param(r, "K_D_" + names[i]);
-      covered_P += P.lo95 <= syn.truth.K_P(i) && syn.truth.K_P(i) <= P.hi95;
-      covered_D += D.lo95 <= syn.truth.K_D(i) && syn.truth.K_D(i) <= D.hi95;
-      ++total;
+      EXPECT_LT(rel(r.pid.K_P(i), syn.truth.K_P(i)), 0.05) << "seed " << k << " mode " << names[i];
+      for (const char* g : {"K_P_", "K_D_"}) {
+        const auto& e = param(r, g + names[i]);
+        const double truth = g[2] == 'P' ? syn.truth.K_P(i) : syn.truth.K_D(i);
+        covered += e.lo95 <= truth && truth <= e.hi95;
+        ++total;
+      }
     }
   }
-  EXPECT_GE(covered_P, int(0.9 * total)) << covered_P << " of " << total;
-  EXPECT_GE(covered_D, int(0.7 * total)) << covered_D << " of " << total;
+  EXPECT_GE(covered, int(std::ceil(0.9 * total))) << covered << " of " << total;
 }
 
 TEST(IdentTimeDomain, FlagsTheGainsTheDataDoNotDetermine) {

@@ -1,13 +1,18 @@
 // Holds the documents to their contract: every preset validates against api/scenario.schema.json
-// and api/vehicle.schema.json, and what the parser refuses for its shape the schema refuses too.
-// A small validator for the subset of JSON Schema the files use (type, properties, required,
-// additionalProperties, items, min/maxItems, enum, const, oneOf, $ref, numeric bounds).
+// and api/vehicle.schema.json, and what the parser refuses for its shape the schema refuses too;
+// the identification result (ident_json) validates against api/identification.schema.json.
+// A small validator for the subset of JSON Schema the files use (type, also as a list, properties,
+// required, additionalProperties, items, min/maxItems, enum, const, oneOf, $ref to another file
+// or to #/$defs, pattern, numeric bounds).
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <regex>
 #include <sstream>
 
+#include "ident_test_util.hpp"
 #include "rovlab/server/documents.hpp"
+#include "rovlab/server/ident_json.hpp"
 
 namespace rovlab {
 namespace {
@@ -23,13 +28,23 @@ json load(const std::string& name) {
 
 class Validator {
  public:
-  Validator() : scenario_(load("scenario.schema.json")), vehicle_(load("vehicle.schema.json")) {}
+  Validator()
+      : scenario_(load("scenario.schema.json")),
+        vehicle_(load("vehicle.schema.json")),
+        identification_(load("identification.schema.json")) {}
   const json& scenario() const { return scenario_; }
   const json& vehicle() const { return vehicle_; }
+  const json& identification() const { return identification_; }
 
   // empty when valid, else the first violation with its JSON pointer
   std::string check(const json& schema, const json& v, const std::string& at = "") const {
-    if (schema.contains("$ref")) return check(schema["$ref"] == "vehicle.schema.json" ? vehicle_ : scenario_, v, at);
+    // a document's root ($id) is what its local references (#/$defs/...) resolve against
+    if (schema.contains("$id")) root_ = &schema;
+    if (schema.contains("$ref")) {
+      const std::string ref = schema["$ref"];
+      if (ref.rfind("#/", 0) == 0) return check((*root_)[json::json_pointer(ref.substr(1))], v, at);
+      return check(ref == "vehicle.schema.json" ? vehicle_ : scenario_, v, at);
+    }
     if (schema.contains("oneOf")) {
       int ok = 0;
       std::string last;
@@ -48,13 +63,20 @@ class Validator {
       if (!found) return at + ": not in the enum";
     }
     if (schema.contains("type")) {
-      const std::string t = schema["type"];
-      const bool ok = (t == "object" && v.is_object()) || (t == "array" && v.is_array()) ||
-                      (t == "string" && v.is_string()) || (t == "boolean" && v.is_boolean()) ||
-                      (t == "number" && v.is_number()) ||
-                      (t == "integer" && (v.is_number_integer() || v.is_number_unsigned()));
-      if (!ok) return at + ": not of type " + t;
+      const json types = schema["type"].is_array() ? schema["type"] : json::array({schema["type"]});
+      bool ok = false;
+      for (const auto& tj : types) {
+        const std::string t = tj;
+        ok = ok || (t == "object" && v.is_object()) || (t == "array" && v.is_array()) ||
+             (t == "string" && v.is_string()) || (t == "boolean" && v.is_boolean()) ||
+             (t == "number" && v.is_number()) || (t == "null" && v.is_null()) ||
+             (t == "integer" && (v.is_number_integer() || v.is_number_unsigned()));
+      }
+      if (!ok) return at + ": not of type " + types.dump();
     }
+    if (v.is_string() && schema.contains("pattern") &&
+        !std::regex_search(v.get<std::string>(), std::regex(schema["pattern"].get<std::string>())))
+      return at + ": does not match " + schema["pattern"].get<std::string>();
     if (v.is_number()) {
       const double d = v.get<double>();
       if (schema.contains("minimum") && d < schema["minimum"].get<double>()) return at + ": below minimum";
@@ -89,7 +111,8 @@ class Validator {
   }
 
  private:
-  json scenario_, vehicle_;
+  json scenario_, vehicle_, identification_;
+  mutable const json* root_ = nullptr;
 };
 
 TEST(Schemas, EveryPresetValidates) {
@@ -125,6 +148,59 @@ TEST(Schemas, WhatTheParserRefusesForItsShapeTheSchemaRefuses) {
     EXPECT_THROW(parse_scenario(d), DocumentError) << d.dump();
     EXPECT_NE(v.check(v.scenario(), d), "") << d.dump();
   }
+}
+
+// one identification in both domains of a short model-operator run with a remnant (so every
+// field carries a real value), made once
+const ident::IdentificationResult& both_domains() {
+  static const ident::IdentificationResult r = [] {
+    const auto syn = test::synthetic("paper_random_inboard", {{"duration", 100.0}}, 0.2);
+    ident::IdentifyOptions o;
+    o.method = ident::Method::kBoth;
+    o.window = 80.0;
+    o.base = syn.truth;
+    return ident::identify(syn.run, o);
+  }();
+  return r;
+}
+
+TEST(Schemas, TheIdentificationResultValidatesInFullAndAsASummary) {
+  const Validator v;
+  const json full = identification_to_json(both_domains());
+  ASSERT_TRUE(full.contains("time_domain") && full.contains("frequency_magnitude") && full.contains("series"));
+  EXPECT_EQ(v.check(v.identification(), full), "");
+  EXPECT_EQ(v.check(v.identification(), identification_to_json(both_domains(), false)), "");
+  // the time-domain-only form of a run that the window covers (no non-identified interval)
+  const auto syn = test::synthetic("paper_marks_external", {{"duration", 60.0}});
+  ident::IdentifyOptions o;
+  o.window = 60.0;
+  o.base = syn.truth;
+  const json time_only = identification_to_json(ident::identify(syn.run, o));
+  EXPECT_TRUE(time_only["models"][0]["metrics"]["mse_non_identified"].is_null());
+  EXPECT_EQ(v.check(v.identification(), time_only), "");
+}
+
+TEST(Schemas, TheIdentificationSchemaRefusesWhatTheResultNeverHolds) {
+  // the schema is strict: a field the result does not write, or one it always writes gone, fails
+  const Validator v;
+  const json base = identification_to_json(both_domains(), false);
+  std::vector<json> bad;
+  auto with = [&](const std::function<void(json&)>& f) {
+    json d = base;
+    f(d);
+    bad.push_back(d);
+  };
+  with([](json& d) { d["unknown"] = 1; });
+  with([](json& d) { d.erase("models"); });
+  with([](json& d) { d["request"]["method"] = "spectral"; });
+  with([](json& d) { d["request"]["modes"] = "x,z"; });
+  with([](json& d) { d["time_domain"]["parameters"][0].erase("ci95"); });
+  with([](json& d) { d["time_domain"]["parameters"][0]["name"] = "K_Q_x"; });
+  with([](json& d) { d["models"][0]["pid"]["K_P"].erase("psi"); });
+  with([](json& d) { d["models"][0]["metrics"]["mse_run"]["x"] = "0.1"; });
+  with([](json& d) { d["frequency_complex"]["fit"] = "phase"; });
+  with([](json& d) { d["frequency_magnitude"]["minima"] = json::array(); });
+  for (const auto& d : bad) EXPECT_NE(v.check(v.identification(), d), "") << d.dump().substr(0, 200);
 }
 
 }  // namespace

@@ -117,38 +117,48 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
   VecX lo, hi;
   layout.bounds(o.bounds, lo, hi);
 
-  // both costs of a parameter vector (the one fitted, and the other as a diagnostic)
-  auto costs = [&](const VecX& x, double& c_complex, double& c_mag) {
+  // the residuals of both fits at a parameter vector: per mode and band bin, sqrt(w) times the
+  // real and imaginary parts of Y - Y^ (complex fit) or |Y| - |Y^| (magnitude fit)
+  auto residuals = [&](const VecX& x, VecX& rc, VecX& rm) {
     loop.simulate(layout.unpack(x, out.start), d, kAllModes, ne);
     ++out.evaluations;
-    c_complex = c_mag = 0;
+    int modes = 0;
+    for (int i = 0; i < 3; ++i) modes += (o.modes & mode_bit(i)) ? 1 : 0;
+    rc.resize(2 * B * modes);
+    rm.resize(B * modes);
+    int j = 0;
     for (int i = 0; i < 3; ++i) {
       if (!(o.modes & mode_bit(i))) continue;
       tr.spectrum(run, &d.pose, i, nb, ne, B, mod);
-      double cc = 0, cm = 0;
+      const double sw = std::sqrt(w(i));
       for (int k = 0; k < B; ++k) {
-        cc += std::norm(rec[i][std::size_t(k)] - mod[std::size_t(k)]);
-        const double dm = std::abs(rec[i][std::size_t(k)]) - std::abs(mod[std::size_t(k)]);
-        cm += dm * dm;
+        const std::complex<double> e = rec[i][std::size_t(k)] - mod[std::size_t(k)];
+        rc(2 * (j * B + k)) = sw * e.real();
+        rc(2 * (j * B + k) + 1) = sw * e.imag();
+        rm(j * B + k) = sw * (std::abs(rec[i][std::size_t(k)]) - std::abs(mod[std::size_t(k)]));
       }
-      c_complex += w(i) * cc;
-      c_mag += w(i) * cm;
+      ++j;
     }
   };
-  Objective f = [&](const VecX& x) {
-    double cc, cm;
-    costs(x, cc, cm);
-    return o.fit == SpectrumFit::kComplex ? cc : cm;
+  VecX rc_buf, rm_buf;
+  Residuals f = [&](const VecX& x, VecX& r) {
+    residuals(x, rc_buf, rm_buf);
+    r = o.fit == SpectrumFit::kComplex ? rc_buf : rm_buf;
   };
   const VecX x0 = layout.pack(out.start).cwiseMax(lo).cwiseMin(hi);
-  const OptimResult res = minimize(f, x0, lo, hi, o.optim, {layout.pack(seed).cwiseMax(lo).cwiseMin(hi)});
+  // Levenberg-Marquardt on the spectrum residuals: a handful of iterations where a
+  // derivative-free search spent its whole budget
+  const OptimResult res =
+      minimize_least_squares(f, x0, lo, hi, o.optim, {layout.pack(seed).cwiseMax(lo).cwiseMin(hi)});
   out.pid = layout.unpack(res.x, out.start);
   out.cost = res.cost;
   out.converged = res.converged;
   out.status = res.message;
   out.minima = res.minima;
   out.chosen = res.chosen;
-  costs(res.x, out.complex_cost, out.magnitude_cost);
+  residuals(res.x, rc_buf, rm_buf);
+  out.complex_cost = rc_buf.squaredNorm();
+  out.magnitude_cost = rm_buf.squaredNorm();
 
   // which minimum: did the search from the start alone end in a worse one?
   if (out.minima.size() > 1) {

@@ -3,6 +3,8 @@
 
 #include <nlopt.h>
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <cmath>
 #include <exception>
@@ -97,7 +99,170 @@ LocalMinimum search(Scaled& s, nlopt_algorithm alg, const VecX& z0, int evals, c
   return m;
 }
 
+// one Levenberg-Marquardt search in unit-box coordinates from z0 with a budget of evals
+struct Lsq {
+  const Residuals* f = nullptr;
+  VecX lower, width;
+  int evaluations = 0;
+
+  VecX unscale(const VecX& z) const { return lower + z.cwiseProduct(width); }
+  // cost of z, residuals into r; a non-finite residual makes the point infeasible (+inf)
+  double eval(const VecX& z, VecX& r) {
+    (*f)(unscale(z), r);
+    ++evaluations;
+    const double c = r.squaredNorm();
+    return std::isfinite(c) ? c : std::numeric_limits<double>::infinity();
+  }
+};
+
+LocalMinimum lm_search(Lsq& s, const VecX& z0, int evals, const OptimOptions& o) {
+  const Eigen::Index n = z0.size();
+  const int before = s.evaluations;
+  LocalMinimum m;
+  m.start = s.unscale(z0);
+  VecX z = z0, r, rt;
+  double cost = s.eval(z, r);
+  m.nlopt_status = NLOPT_MAXEVAL_REACHED;
+  double lambda = 1e-3;
+  Eigen::MatrixXd J(r.size(), n);
+  const double fd = 1e-6;  // forward-difference step in the unit box
+  bool need_jacobian = true;
+  Eigen::MatrixXd A;
+  VecX g;
+  while (std::isfinite(cost)) {
+    if (need_jacobian) {
+      if (s.evaluations - before + n > evals) break;
+      // the Jacobian by forward differences, stepping inwards at an upper bound
+      for (Eigen::Index k = 0; k < n; ++k) {
+        VecX zk = z;
+        const double step = z(k) + fd <= 1.0 ? fd : -fd;
+        zk(k) += step;
+        s.eval(zk, rt);
+        J.col(k) = (rt - r) / step;
+      }
+      if (!J.allFinite()) {
+        m.nlopt_status = NLOPT_FAILURE;
+        break;
+      }
+      A = J.transpose() * J;
+      g = J.transpose() * r;
+      need_jacobian = false;
+    }
+    // the projected gradient: a coordinate on its bound with the gradient pushing outwards is fixed
+    std::vector<bool> free(std::size_t(n), true);
+    double pg = 0;
+    for (Eigen::Index k = 0; k < n; ++k) {
+      if ((z(k) <= 0.0 && g(k) > 0) || (z(k) >= 1.0 && g(k) < 0)) free[std::size_t(k)] = false;
+      else pg = std::max(pg, std::abs(g(k)));
+    }
+    if (pg <= 1e-14 * std::max(1.0, cost)) {
+      m.nlopt_status = NLOPT_SUCCESS;
+      break;
+    }
+    if (s.evaluations - before + 1 > evals) break;
+    // the damped normal equations on the free coordinates (Marquardt's scaling by diag(A))
+    Eigen::MatrixXd Af = A;
+    VecX gf = g;
+    for (Eigen::Index k = 0; k < n; ++k) {
+      if (!free[std::size_t(k)]) {
+        Af.row(k).setZero(), Af.col(k).setZero(), Af(k, k) = 1.0, gf(k) = 0.0;
+      } else {
+        Af(k, k) += lambda * std::max(A(k, k), 1e-12 * std::max(1.0, A.diagonal().maxCoeff()));
+      }
+    }
+    const VecX dz = -Af.ldlt().solve(gf);
+    const VecX zt = (z + dz).cwiseMax(0.0).cwiseMin(1.0);
+    const double step = (zt - z).cwiseAbs().maxCoeff();
+    const double ct = s.eval(zt, rt);
+    if (ct < cost) {
+      const double drop = (cost - ct) / std::max(cost, 1e-300);
+      z = zt, r = rt, cost = ct;
+      lambda = std::max(1e-9, lambda / 3.0);
+      need_jacobian = true;
+      if (step < o.xtol) {
+        m.nlopt_status = NLOPT_XTOL_REACHED;
+        break;
+      }
+      if (drop < o.ftol_rel) {
+        m.nlopt_status = NLOPT_FTOL_REACHED;
+        break;
+      }
+    } else {
+      // a step that does not lower the cost: damp harder; a vanishing one means we are there
+      if (step < 1e-3 * o.xtol) {
+        m.nlopt_status = NLOPT_XTOL_REACHED;
+        break;
+      }
+      lambda *= 4.0;
+      if (lambda > 1e12) {
+        m.nlopt_status = NLOPT_ROUNDOFF_LIMITED;
+        break;
+      }
+    }
+    if (o.stopval >= 0 && cost <= o.stopval) {
+      m.nlopt_status = NLOPT_STOPVAL_REACHED;
+      break;
+    }
+  }
+  m.x = s.unscale(z);
+  m.cost = cost;
+  m.evaluations = s.evaluations - before;
+  m.converged = is_converged(nlopt_result(m.nlopt_status)) || m.nlopt_status == NLOPT_ROUNDOFF_LIMITED;
+  return m;
+}
+
+void check_box(const VecX& x0, const VecX& lower, const VecX& upper) {
+  const Eigen::Index n = x0.size();
+  if (n == 0 || lower.size() != n || upper.size() != n)
+    throw std::invalid_argument("minimize: start and bounds must have the same, non-zero size");
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (!(lower(i) < upper(i)) || !std::isfinite(lower(i)) || !std::isfinite(upper(i)))
+      throw std::invalid_argument("minimize: bound " + std::to_string(i) + " is empty or not finite");
+}
+
 }  // namespace
+
+OptimResult minimize_least_squares(const Residuals& f, const VecX& x0, const VecX& lower, const VecX& upper,
+                                   const OptimOptions& o, const std::vector<VecX>& more) {
+  check_box(x0, lower, upper);
+  const Eigen::Index n = x0.size();
+  Lsq s;
+  s.f = &f;
+  s.lower = lower;
+  s.width = upper - lower;
+  auto to_unit = [&](const VecX& x) { return VecX(((x - lower).cwiseQuotient(s.width)).cwiseMax(0.0).cwiseMin(1.0)); };
+  OptimResult out;
+  const int starts = std::max(1, o.starts);
+  out.minima.push_back(lm_search(s, to_unit(x0), starts > 1 ? o.start_evals : o.local_evals, o));
+  Rng rng(o.seed);
+  for (int k = 1; k < starts; ++k) {
+    VecX z(n);
+    if (std::size_t(k - 1) < more.size()) {
+      if (more[std::size_t(k - 1)].size() != n) throw std::invalid_argument("minimize: a start of the wrong size");
+      z = to_unit(more[std::size_t(k - 1)]);
+    } else {
+      for (Eigen::Index i = 0; i < n; ++i) z(i) = rng.uniform();
+    }
+    out.minima.push_back(lm_search(s, z, o.start_evals, o));
+  }
+  out.chosen = 0;
+  for (int k = 1; k < int(out.minima.size()); ++k)
+    if (out.minima[std::size_t(k)].cost < out.minima[std::size_t(out.chosen)].cost) out.chosen = k;
+  LocalMinimum fin = out.minima[std::size_t(out.chosen)];
+  // polish the best basin unless its search already converged
+  if (starts > 1 && !fin.converged) {
+    const LocalMinimum polished = lm_search(s, to_unit(fin.x), o.local_evals, o);
+    if (polished.cost <= fin.cost) fin.x = polished.x, fin.cost = polished.cost;
+    fin.converged = polished.converged;
+    fin.nlopt_status = polished.nlopt_status;
+  }
+  out.x = fin.x;
+  out.cost = fin.cost;
+  out.converged = fin.converged;
+  out.message = nlopt_status_text(fin.nlopt_status);
+  out.evaluations = s.evaluations;
+  return out;
+}
 
 std::string nlopt_status_text(int status) {
   switch (status) {

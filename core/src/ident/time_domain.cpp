@@ -200,6 +200,83 @@ Eigen::VectorXd yule_walker(const Eigen::VectorXd& x, int max_order, double& sig
   return best;
 }
 
+// the residual noise model of the prediction-error stage: per mode, x_t = sum a_k x_t-k + w_t
+constexpr int kMaxAr = 24;
+struct NoiseModel {
+  Eigen::VectorXd a[3];
+  double sigma[3] = {1, 1, 1};  // innovation standard deviation [m | deg]
+};
+
+// raw output residual of mode i over the window: x, y [m], psi [deg]
+void mode_residual(const PreparedRun& run, const LoopData& d, int i, int nb, int ne, Eigen::VectorXd& e) {
+  e.resize(ne - nb);
+  for (int n = nb; n < ne; ++n)
+    e(n - nb) = table_units(run.pose(n))(i) - table_units(d.pose[std::size_t(n)])(i);
+}
+
+// AR(p) of a series by least squares (the covariance method), order by BIC up to max_order.
+// Not Yule-Walker: an output residual is smooth, close to an integrated process, and Yule-Walker's
+// estimates are badly biased near the unit circle (its innovation variance varied five-fold
+// between remnant seeds of one run); least squares is not. A(q) is only used as a whitening FIR
+// filter, so it need not be stationary. Every order is fitted on the same samples, from the
+// lagged products computed once.
+Eigen::VectorXd ar_least_squares(const Eigen::VectorXd& x, int max_order, double& sigma2) {
+  const Eigen::Index T = x.size(), P = max_order, R = T - P;
+  Eigen::MatrixXd X(R, P + 1);  // column 0: x_t, column k: x_t-k
+  for (Eigen::Index k = 0; k <= P; ++k) X.col(k) = x.segment(P - k, R);
+  const Eigen::MatrixXd G = X.transpose() * X;
+  double best_bic = double(R) * std::log(std::max(G(0, 0) / double(R), 1e-300));
+  sigma2 = G(0, 0) / double(R);
+  Eigen::VectorXd best = Eigen::VectorXd::Zero(0);
+  for (Eigen::Index p = 1; p <= P; ++p) {
+    const Eigen::MatrixXd A = G.block(1, 1, p, p);
+    const Eigen::VectorXd b = G.block(1, 0, p, 1);
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
+    if (ldlt.info() != Eigen::Success) break;
+    const Eigen::VectorXd a = ldlt.solve(b);
+    const double s2 = (G(0, 0) - 2.0 * a.dot(b) + a.dot(A * a)) / double(R);
+    if (!(s2 > 0) || !a.allFinite()) break;
+    const double bic = double(R) * std::log(s2) + double(p) * std::log(double(R));
+    if (bic < best_bic) best_bic = bic, best = a, sigma2 = s2;
+  }
+  return best;
+}
+
+NoiseModel noise_model(const PreparedRun& run, const LoopData& d, unsigned modes, int nb, int ne) {
+  NoiseModel m;
+  Eigen::VectorXd e;
+  for (int i = 0; i < 3; ++i) {
+    if (!(modes & mode_bit(i))) continue;
+    mode_residual(run, d, i, nb, ne, e);
+    double s2 = 0;
+    m.a[i] = ar_least_squares(e, kMaxAr, s2);
+    m.sigma[i] = std::sqrt(std::max(s2, 1e-30));
+  }
+  return m;
+}
+
+// whitened residuals (A(q) e) / sigma per mode, the first kMaxAr ticks left out (every mode the
+// same length, so the series stay separable)
+void whitened_residuals(const PreparedRun& run, const LoopData& d, unsigned modes, int nb, int ne,
+                        const NoiseModel& m, Eigen::VectorXd& r) {
+  int M = 0;
+  for (int i = 0; i < 3; ++i) M += (modes & mode_bit(i)) ? 1 : 0;
+  const int T = ne - nb - kMaxAr;
+  r.resize(Eigen::Index(M) * T);
+  Eigen::VectorXd e;
+  Eigen::Index j = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (!(modes & mode_bit(i))) continue;
+    mode_residual(run, d, i, nb, ne, e);
+    const Eigen::VectorXd& a = m.a[i];
+    for (int n = kMaxAr; n < ne - nb; ++n) {
+      double v = e(n);
+      for (Eigen::Index k = 1; k <= a.size(); ++k) v -= a(k - 1) * e(n - k);
+      r(j++) = v / m.sigma[i];
+    }
+  }
+}
+
 }  // namespace
 
 Eigen::MatrixXd ls_covariance(const Eigen::MatrixXd& J, const Eigen::VectorXd& r, bool correlated, int T) {
@@ -333,6 +410,39 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
     if (!r2.converged) res.message = "nonlinear local stage: " + r2.message;
     res.evaluations += r2.evaluations;
   }
+  // the prediction-error stage (linear plant): the fit on the residuals whitened by their own AR
+  // noise model, the model re-estimated at the refined point once
+  NoiseModel noise;
+  const int T_white = ne - nb - kMaxAr;
+  if (o.prewhiten && o.plant == Plant::kLinear && T_white > 20) {
+    Eigen::VectorXd rw;
+    Residuals fw = [&](const VecX& xv, VecX& r) {
+      ev.simulate(layout.unpack(xv, seed), Plant::kLinear, kAllModes);
+      whitened_residuals(run, ev.data, layout.modes, nb, ne, noise, r);
+    };
+    OptimOptions pe = optim;
+    pe.starts = 1;
+    pe.local_evals = 30 * (layout.size() + 1);
+    pe.stopval = -1;
+    for (int pass = 0; pass < 2; ++pass) {
+      ev.simulate(best, Plant::kLinear, kAllModes);
+      residuals(run, ev.data, layout.modes, nb, ne, w, rbuf);
+      // a perfect fit leaves nothing to model: the output-error optimum stands
+      if (sum_sq(rbuf) <= optim.stopval) break;
+      noise = noise_model(run, ev.data, layout.modes, nb, ne);
+      const OptimResult r2 = minimize_least_squares(fw, layout.pack(best), lo, hi, pe);
+      best = layout.unpack(r2.x, seed);
+      res.evaluations += r2.evaluations;
+      out.prewhitened = true;
+      if (pass == 1) {
+        res.converged = res.converged && r2.converged;
+        if (!r2.converged) res.message = "prediction-error stage: " + r2.message;
+      }
+    }
+    if (out.prewhitened)
+      for (int i = 0; i < 3; ++i) out.ar_order[i] = int(noise.a[i].size());
+  }
+
   out.pid = best;
   out.minima = res.minima;
   out.chosen = res.chosen;
@@ -349,7 +459,7 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   Eigen::MatrixXd J(Eigen::Index(r0.size()), p);
   // central differences on the linear plant; forward ones on the (costly) nonlinear loop
   const bool central = o.plant == Plant::kLinear;
-  for (int k = 0; k < p; ++k) {
+  for (int k = 0; k < p && !out.prewhitened; ++k) {
     const double step = (central ? 1e-4 : 1e-5) * (hi(k) - lo(k));
     VecX xp = x, xm = x;
     xp(k) += step;
@@ -364,8 +474,34 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
     for (std::size_t j = 0; j < r0.size(); ++j)
       J(Eigen::Index(j), k) = central ? (rp[j] - rm[j]) / (2 * step) : (rp[j] - r0[j]) / step;
   }
-  const Eigen::VectorXd rv = Eigen::Map<const Eigen::VectorXd>(r0.data(), Eigen::Index(r0.size()));
-  const Eigen::MatrixXd cov = ls_covariance(J, rv, o.hac, ne - nb);
+  Eigen::VectorXd rv = Eigen::Map<const Eigen::VectorXd>(r0.data(), Eigen::Index(r0.size()));
+  int series = ne - nb;
+  if (out.prewhitened) {
+    // the Jacobian of the whitened residuals (central differences, the noise model held)
+    Eigen::VectorXd w0, wp, wm;
+    ev.simulate(best, Plant::kLinear, kAllModes);
+    // the noise model of the final point's own residual, so the innovations have unit variance
+    noise = noise_model(run, ev.data, layout.modes, nb, ne);
+    for (int i = 0; i < 3; ++i) out.ar_order[i] = int(noise.a[i].size());
+    whitened_residuals(run, ev.data, layout.modes, nb, ne, noise, w0);
+    out.whitened_cost = w0.squaredNorm();
+    Eigen::MatrixXd Jw(w0.size(), p);
+    for (int k = 0; k < p; ++k) {
+      const double step = 1e-4 * (hi(k) - lo(k));
+      VecX xp = x, xm = x;
+      xp(k) += step;
+      xm(k) -= step;
+      ev.simulate(layout.unpack(xp, best), Plant::kLinear, kAllModes);
+      whitened_residuals(run, ev.data, layout.modes, nb, ne, noise, wp);
+      ev.simulate(layout.unpack(xm, best), Plant::kLinear, kAllModes);
+      whitened_residuals(run, ev.data, layout.modes, nb, ne, noise, wm);
+      Jw.col(k) = (wp - wm) / (2 * step);
+    }
+    J = Jw;
+    rv = w0;
+    series = T_white;
+  }
+  const Eigen::MatrixXd cov = ls_covariance(J, rv, o.hac, series);
   const Eigen::VectorXd se = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
   out.correlation = cov;
   for (int a = 0; a < p; ++a)

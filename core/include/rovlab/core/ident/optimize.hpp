@@ -56,6 +56,20 @@ struct OptimResult {
 OptimResult minimize(const Objective& f, const VecX& x0, const VecX& lower, const VecX& upper,
                      const OptimOptions& o = {}, const std::vector<VecX>& more = {});
 
+// residuals of a least-squares problem: parameters -> r (cost = |r|^2; same size at every call)
+using Residuals = std::function<void(const VecX& x, VecX& r)>;
+
+// Bounded Levenberg-Marquardt on a least-squares problem, with the multi-start of minimize():
+// from x0, the `more` points and seeded random ones (o.starts in all), each search with a budget of
+// o.start_evals residual evaluations, then the best polished with o.local_evals. The Jacobian is by
+// forward differences in unit-box coordinates (p evaluations per iteration), steps are projected
+// onto the bounds (a coordinate pressed against its bound drops out of the step), and a search is
+// converged when a step changes every unit-box coordinate by less than o.xtol, or the cost by less
+// than o.ftol_rel relatively, or the projected gradient vanishes; never when its budget runs out.
+// Converges in a few iterations where derivative-free searches need hundreds of evaluations.
+OptimResult minimize_least_squares(const Residuals& f, const VecX& x0, const VecX& lower, const VecX& upper,
+                                   const OptimOptions& o = {}, const std::vector<VecX>& more = {});
+
 // text for an nlopt_result code
 std::string nlopt_status_text(int status);
 

@@ -64,6 +64,13 @@ struct TimeDomainOptions {
   ReferenceFilter filter;      // linear plant only (§3.1)
   PidParams base;              // fixed delays, feed-forward (and the gains of modes not identified)
   bool hac = true;             // standard errors robust to serially correlated residuals (AR model)
+  // linear plant: after the output-error fit, a prediction-error stage: each mode's residual is
+  // modelled as AR(p) noise (p <= 6 by BIC) and the fit refined on the whitened residuals
+  // (Levenberg-Marquardt, the noise model re-estimated once). The output-error fit weighs every
+  // frequency alike although the residual (the loop's response to the remnant) is mostly low
+  // frequency; whitening weighs each frequency by its signal-to-noise ratio, which is what fixes
+  // the derivative gains. Its residuals are white, so the plain Jacobian covariance is valid.
+  bool prewhiten = true;
 };
 
 // per-parameter uncertainty
@@ -84,6 +91,9 @@ struct TimeDomainResult {
   std::vector<ParamEstimate> params;
   Eigen::MatrixXd correlation;     // of the estimates
   double cost = 0;                 // J at the optimum (weighted, see above)
+  bool prewhitened = false;        // the prediction-error stage ran (see TimeDomainOptions)
+  int ar_order[3] = {0, 0, 0};     // the AR order of each mode's residual noise model (0: white)
+  double whitened_cost = 0;        // sum of squared whitened residuals / innovation variance
   bool converged = false;
   std::string status;              // how the optimiser ended
   std::vector<LocalMinimum> minima;
