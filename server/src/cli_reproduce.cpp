@@ -4,6 +4,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include "rovlab/core/ident/identify.hpp"
@@ -36,7 +37,8 @@ constexpr const char* kHelp =
     "  --lowpass HZ           cut-off of the §3.1 reference filter (default 0.3)\n"
     "  --help                 this text\n"
     "\n"
-    "exit codes: 0 done, 1 a simulation or an optimisation failed, 2 bad usage.\n";
+    "exit codes: 0 the study ran and every fit converged (the verdicts are reported, not exit codes),\n"
+    "1 a simulation failed or a fit did not converge (named on stderr), 2 bad usage.\n";
 
 constexpr const char* kMode[3] = {"x", "y", "psi"};
 
@@ -273,15 +275,23 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
                     {"paper_inboard", kPaperInboard.mse_table3(i)}, {"external", e}, {"inboard", b}});
     }
 
-    // verdicts
+    // verdicts: each computed from the fits above, with its evidence; a claim the data cannot
+    // decide (no gain determined well enough to compare) is reported as not evaluable
     json verdicts = json::array();
-    auto verdict = [&](const std::string& claim, bool holds, const std::string& evidence) {
-      out << "  [" << (holds ? "holds" : "does not hold") << "] " << claim << "\n      " << evidence << "\n";
-      verdicts.push_back({{"claim", claim}, {"holds", holds}, {"evidence", evidence}});
+    bool all_evaluable = true;
+    auto verdict = [&](const std::string& claim, std::optional<bool> holds, const std::string& criterion,
+                       const std::string& evidence) {
+      out << "  [" << (!holds ? "not evaluable" : *holds ? "holds" : "does not hold") << "] " << claim << "\n      "
+          << criterion << "\n      " << evidence << "\n";
+      verdicts.push_back({{"claim", claim}, {"holds", holds ? json(*holds) : json(nullptr)}, {"evaluable", bool(holds)},
+                          {"criterion", criterion}, {"evidence", evidence}});
+      all_evaluable = all_evaluable && bool(holds);
     };
     out << "\nVerdicts\n";
     {
-      bool holds = true;
+      // precision against the truth, on the gains the time-domain fit determines (a gain the data
+      // cannot fix says nothing about a method's precision)
+      std::optional<bool> holds = true;
       std::ostringstream ev;
       ev << std::fixed << std::setprecision(1);
       for (const Case& c : cases) {
@@ -290,19 +300,26 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
         const double et = gain_error(c.time.time->pid, c.truth, mask, &used);
         const double ec = gain_error(c.freq.frequency_complex->pid, c.truth, mask);
         const double em = gain_error(c.freq.frequency_magnitude->pid, c.truth, mask);
-        holds = holds && et < std::min(ec, em);
-        ev << c.camera << ": mean |error| against the truth of the gains the data determine (" << used << ") "
-           << 100 * et << "% (time), " << 100 * ec << "% (complex), " << 100 * em << "% (magnitude); ";
+        if (used.empty()) {
+          holds.reset();
+          ev << c.camera << ": no gain determined; ";
+          continue;
+        }
+        if (holds) holds = *holds && et < std::min(ec, em);
+        ev << c.camera << " (" << used << "): " << 100 * et << "% time, " << 100 * ec << "% complex, " << 100 * em
+           << "% magnitude; ";
       }
-      verdict("the PID identification is more precise in the time domain than in the frequency domain", holds, ev.str());
+      verdict("the PID identification is more precise in the time domain than in the frequency domain", holds,
+              "mean |relative error| against the truth of the K_P, K_D the time-domain fit determines (95% "
+              "half-width within 50%), lower for the time domain than for both spectrum fits, with both cameras",
+              ev.str());
     }
     {
-      bool holds = true;
       std::ostringstream ev;
-      ev << std::fixed << std::setprecision(1)
-         << "largest external/inboard difference of the K_P, K_D both fits determine (time domain): ";
+      ev << std::fixed << std::setprecision(1);
       double worst = 0;
       std::string worst_name;
+      int compared = 0;
       for (int g = 0; g < 2; ++g)
         for (int i = 0; i < 3; ++i) {
           const std::string name = std::string(g == 0 ? "K_P_" : "K_D_") + kMode[i];
@@ -311,43 +328,55 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
           const auto& pi = cases[1].time.time->pid;
           const double a = g == 0 ? pe.K_P(i) : pe.K_D(i), b = g == 0 ? pi.K_P(i) : pi.K_D(i);
           const double d = std::abs(a - b) / std::max(1e-12, 0.5 * (std::abs(a) + std::abs(b)));
-          if (d > worst) worst = d, worst_name = std::string(g == 0 ? "K_P_" : "K_D_") + kMode[i];
+          ev << name << " " << 100 * d << "%; ";
+          ++compared;
+          if (d > worst) worst = d, worst_name = name;
         }
-      holds = worst < 0.25;
-      ev << 100 * worst << "% (" << worst_name << "); the paper's own Table 1 differs by up to 13% (K_D_x)";
-      verdict("the PID parameters are very similar between the inboard and the external camera", holds, ev.str());
+      std::optional<bool> holds;
+      if (compared) holds = worst < 0.25;
+      ev << "largest " << 100 * worst << "% (" << (compared ? worst_name : "none") << "); the paper's own Table 1 "
+         << "differs by up to 13% (K_D_x)";
+      verdict("the PID parameters are very similar between the inboard and the external camera", holds,
+              "the largest external/inboard difference (relative to their mean) of the K_P, K_D both time-domain "
+              "fits determine is below 25%",
+              ev.str());
     }
     {
-      bool holds = true;
       std::ostringstream ev;
       ev << std::setprecision(2) << "non-identified / identified MSE: ";
+      double log_sum = 0;
+      int k = 0;
       for (const Case& c : cases) {
         const FitMetrics& m = model(c.time, "time").metrics;
         for (int i = 0; i < 3; ++i) {
-          const double ratio = m.mse_validation(i) / std::max(1e-300, m.mse_identified(i));
-          holds = holds && ratio > 0.5 && ratio < 2.0;
+          if (!(m.mse_identified(i) > 0) || !(m.mse_validation(i) > 0)) continue;
+          const double ratio = m.mse_validation(i) / m.mse_identified(i);
+          log_sum += std::log(ratio), ++k;
           ev << c.camera << " " << kMode[i] << " " << ratio << "; ";
         }
       }
-      ev << "the paper's ratios are 1.21";
-      verdict("the MSE is not too different between the identified and the non-identified interval", holds, ev.str());
+      std::optional<bool> holds;
+      const double gm = k ? std::exp(log_sum / k) : 0.0;
+      if (k) holds = gm > 0.5 && gm < 2.0;
+      ev << "geometric mean " << gm << "; the paper's ratios are 1.21 throughout";
+      verdict("the MSE is not too different between the identified and the non-identified interval", holds,
+              "the geometric mean over modes and cameras of the non-identified / identified MSE ratio lies within "
+              "0.5-2 (each ratio alone varies widely: with a model operator the MSE is the loop's response to the "
+              "remnant, a slow random process, over 150 s against 250 s)",
+              ev.str());
     }
     {
-      double e = 0, b = 0;
-      for (int i = 0; i < 3; ++i)
-        e += model(cases[0].time, "time").metrics.mse_run(i) / kPaperExternal.mse_table3(i),
-            b += model(cases[1].time, "time").metrics.mse_run(i) / kPaperInboard.mse_table3(i);
-      const bool holds = [&] {
-        for (int i = 0; i < 3; ++i)
-          if (model(cases[1].time, "time").metrics.mse_run(i) >= model(cases[0].time, "time").metrics.mse_run(i))
-            return false;
-        return true;
-      }();
-      (void)e, (void)b;
-      verdict("the inboard camera gives the tighter model (Table 3)", holds,
-              "every mode's whole-run MSE lower with the inboard camera than with the external one: " +
-                  std::string(holds ? "yes" : "no") +
-                  " (with a model operator the difference reflects the run, not a person's skill)");
+      std::ostringstream ev;
+      ev << std::scientific << std::setprecision(3);
+      int lower = 0;
+      for (int i = 0; i < 3; ++i) {
+        const double e = model(cases[0].time, "time").metrics.mse_run(i), b = model(cases[1].time, "time").metrics.mse_run(i);
+        lower += b < e;
+        ev << kMode[i] << " " << b << " inboard vs " << e << " external; ";
+      }
+      ev << "(with a model operator the difference reflects the run, not a person's skill with each view)";
+      verdict("the inboard camera gives the tighter model (Table 3)", std::optional<bool>(lower == 3),
+              "every mode's whole-run MSE of the time-domain model lower with the inboard camera", ev.str());
     }
 
     // the series behind Figs. 5-10
@@ -379,12 +408,21 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
     }
     json doc = {{"remnant_deg", remnant}, {"seed", seed}, {"plant", plant == Plant::kLinear ? "linear" : "nonlinear"},
                 {"lowpass_hz", lowpass}, {"table1", t1}, {"table2", t2}, {"table3", t3}, {"verdicts", verdicts},
-                {"figures", figs}, {"converged", converged}};
+                {"figures", figs}, {"converged", converged}, {"verdicts_evaluable", all_evaluable}};
     write_text(d / "reproduce.json", doc.dump() + "\n");
     out << "\nseries written to " << dir << "/: fig5_6_{external,inboard}_{time,spectra}.csv (Figs. 5-6), "
         << "fig7_8_9_{external,inboard}.csv (Figs. 7-9), fig10_paths.csv (Fig. 10), reproduce.json (all)\n";
     if (!converged) {
-      err << "rovlab reproduce: an optimisation did not converge (see the warnings in reproduce.json)\n";
+      err << "rovlab reproduce: an optimisation did not converge:";
+      for (const Case& c : cases) {
+        if (!c.time.converged) err << " " << c.camera << " time domain (" << c.time.time->status << ");";
+        for (const auto* r : {&c.freq, &c.freq_lp})
+          for (const auto* f : {&r->frequency_complex, &r->frequency_magnitude})
+            if (*f && !(*f)->converged)
+              err << " " << c.camera << " frequency " << ((*f)->fit == SpectrumFit::kComplex ? "complex" : "magnitude")
+                  << (r == &c.freq_lp ? " low-pass" : "") << " (" << (*f)->status << ");";
+      }
+      err << " the tables show their best points\n";
       return 1;
     }
     return 0;

@@ -45,6 +45,25 @@ TEST(IdentFrequencyDomain, MagnitudeFitFromAPoorStartIsEscapedByMultiStart) {
   for (int i = 0; i < 3; ++i) EXPECT_LT(rel(r.pid.K_P(i), syn.truth.K_P(i)), 0.05) << i;
 }
 
+TEST(IdentFrequencyDomain, ConvergesInAFewSimulationsAndReportsABudgetThatRunsOut) {
+  const auto syn = synthetic("paper_random_external", {{"duration", 300.0}}, 0.2);
+  FrequencyOptions fo;
+  fo.base = syn.truth;
+  fo.optim.starts = 1;
+  const FrequencyResult r = identify_frequency_domain(syn.run, fo);
+  EXPECT_TRUE(r.converged) << r.status;
+  EXPECT_LT(r.evaluations, 150);
+  // a budget of one Jacobian: not converged, said so, with its best point
+  fo.optim.local_evals = 11;
+  const FrequencyResult cut = identify_frequency_domain(syn.run, fo);
+  EXPECT_FALSE(cut.converged);
+  EXPECT_NE(cut.status.find("did not converge"), std::string::npos) << cut.status;
+  bool warned = false;
+  for (const auto& w : cut.warnings) warned = warned || w.find("not a converged estimate") != std::string::npos;
+  EXPECT_TRUE(warned);
+  EXPECT_GE(cut.cost, r.cost);
+}
+
 TEST(IdentFrequencyDomain, RefusesABandOutsideTheData) {
   const auto syn = synthetic("paper_random_external", {{"duration", 60.0}});
   FrequencyOptions fo;

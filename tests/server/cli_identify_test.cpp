@@ -79,9 +79,11 @@ TEST(CliIdentify, JsonRunPrintsTheTableAndWritesTheResult) {
 }
 
 TEST(CliIdentify, CsvRunWithTheCameraGiven) {
-  const Result r = run(cmd_identify, {run_file("csv").string(), "--camera", "external", "--modes", "x,psi",
+  // psi only: the CSV carries no scenario, so x and y would be fitted with the feed-forward share g
+  // assumed (1) where the run used 0.9 (core/IDENTIFICATION.md); the heading has no cruise
+  const Result r = run(cmd_identify, {run_file("csv").string(), "--camera", "external", "--modes", "psi",
                                       "--method", "frequency", "--window", "200"});
-  EXPECT_EQ(r.code == 0 || r.code == 1, true) << r.err;  // 1 only if a fit did not converge, said so
+  EXPECT_EQ(r.code, 0) << r.err;  // every fit converged
   EXPECT_NE(r.out.find("magnitude only"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("rebuilt"), std::string::npos) << r.out;
 }
@@ -112,10 +114,49 @@ TEST(CliIdentify, BadInputExitsTwoNamingTheProblem) {
   EXPECT_FALSE(r.err.empty());
 }
 
+// the CSV run with data row k (0-based) removed, or its time replaced
+std::filesystem::path edited_csv(const std::string& name, int row, const std::string* new_time) {
+  std::istringstream in(slurp(run_file("csv")));
+  std::ostringstream o;
+  std::string line;
+  for (int n = -1; std::getline(in, line); ++n) {
+    if (n == row) {
+      if (!new_time) continue;
+      line = *new_time + line.substr(line.find(','));
+    }
+    o << line << "\n";
+  }
+  const auto p = temp_path(name);
+  std::ofstream(p) << o.str();
+  return p;
+}
+
+TEST(CliIdentify, GapsAndNonUniformTimeExitTwoNamingTheSample) {
+  // a sample missing at t = 10 s: a gap, named with its place
+  Result r = run(cmd_identify, {edited_csv("gap.csv", 100, nullptr).string(), "--camera", "external"});
+  EXPECT_EQ(r.code, 2);
+  // (the CSV reader checks the time column itself and names the sample by its JSON pointer)
+  EXPECT_NE(r.err.find("/samples/t/100"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("0.2 s after t = 9.9 s"), std::string::npos) << r.err;
+  // a sample 0.03 s late: non-uniform time
+  const std::string late = "10.03";
+  r = run(cmd_identify, {edited_csv("jitter.csv", 100, &late).string(), "--camera", "external"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("/samples/t/100"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("not uniform"), std::string::npos) << r.err;
+  // a band past the Nyquist frequency, and a window that starts past the run's end
+  r = run(cmd_identify, {run_file("json").string(), "--method", "frequency", "--band", "9"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("Nyquist"), std::string::npos) << r.err;
+  r = run(cmd_identify, {run_file("json").string(), "--window-start", "320", "--window", "10"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("window"), std::string::npos) << r.err;
+}
+
 TEST(CliReproduce, PrintsTheTablesWithVerdictsAndWritesTheFigures) {
   const auto dir = temp_path("reproduce");
   const Result r = run(cmd_reproduce, {"--out", dir.string()});
-  EXPECT_TRUE(r.code == 0 || r.code == 1) << r.err;
+  EXPECT_EQ(r.code, 0) << r.err;  // the study ran and every fit converged; verdicts are not exit codes
   for (const char* s : {"Table 1", "Table 2", "Table 3", "Verdicts", "time domain than in the frequency domain",
                         "inboard and the external camera", "non-identified interval"})
     EXPECT_NE(r.out.find(s), std::string::npos) << s;
@@ -124,7 +165,23 @@ TEST(CliReproduce, PrintsTheTablesWithVerdictsAndWritesTheFigures) {
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
   const nlohmann::json doc = nlohmann::json::parse(slurp(dir / "reproduce.json"));
   EXPECT_EQ(doc["verdicts"].size(), 4u);
+  EXPECT_TRUE(doc["converged"].get<bool>());
+  // every claim evaluated from the fits, with its criterion and evidence
+  EXPECT_TRUE(doc["verdicts_evaluable"].get<bool>());
+  for (const auto& v : doc["verdicts"]) {
+    EXPECT_TRUE(v["holds"].is_boolean()) << v.dump();
+    EXPECT_FALSE(v["criterion"].get<std::string>().empty());
+    EXPECT_NE(v["evidence"].get<std::string>().find_first_of("0123456789"), std::string::npos) << v.dump();
+  }
   EXPECT_EQ(doc["table1"].size(), 18u);
+  // the series behind the figures: one row per sample of the 400 s runs, the fitted models beside
+  std::istringstream fig7(slurp(dir / "fig7_8_9_external.csv"));
+  std::string header;
+  std::getline(fig7, header);
+  EXPECT_NE(header.find("x_time_m"), std::string::npos) << header;
+  int rows = 0;
+  for (std::string line; std::getline(fig7, line);) ++rows;
+  EXPECT_EQ(rows, 4000);
 }
 
 }  // namespace

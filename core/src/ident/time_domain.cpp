@@ -522,9 +522,9 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
     e.seed = xs(k);
     const double width = hi(k) - lo(k);
     e.at_bound = x(k) - lo(k) < 1e-6 * width || hi(k) - x(k) < 1e-6 * width;
-    // poorly determined: the 95% interval is wider than the value itself (it includes zero and
-    // its opposite), or it reaches past the bounds
-    e.poorly_determined = !std::isfinite(se(k)) || 1.96 * se(k) > std::abs(x(k)) ||
+    // poorly determined: the data fix it to no better than +/-50% (95%), or its interval
+    // reaches past the bounds
+    e.poorly_determined = !std::isfinite(se(k)) || 1.96 * se(k) > 0.5 * std::abs(x(k)) ||
                           e.lo95 < lo(k) - 0.5 * width || e.hi95 > hi(k) + 0.5 * width;
     if (e.poorly_determined) {
       std::ostringstream m;

@@ -28,7 +28,7 @@ struct IdentifyOptions {
   ReferenceFilter filter;          // frequency domain: §3.1 low-pass after the references
   PidParams base;                  // delays assumed when not estimated, feed-forward on/off
   OptimOptions time_optim;         // time-domain optimiser
-  OptimOptions frequency_optim{8, 80, 400};  // frequency-domain optimiser (multi-start)
+  OptimOptions frequency_optim{8, 30, 300};  // frequency-domain optimiser (multi-start, LM evaluations)
 };
 
 // how well one fitted model reproduces the run (x, y in m, psi in deg; MSE in m^2 and deg^2)
