@@ -35,6 +35,7 @@ target_link_libraries(rovlab PRIVATE rovlab_cli rovlab_options)
 set(ROVLAB_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/0001_init.sql)
 list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0002_jobs.sql)  # issue 5: the job queue
+list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0003_batches.sql)  # issue 5: batches, job timeouts
 rovlab_embed(migrations_cpp embedded_migrations ${ROVLAB_MIGRATIONS})
 set(ROVLAB_API_DOCS
   ${PROJECT_SOURCE_DIR}/api/openapi.yaml
@@ -102,8 +103,9 @@ target_compile_definitions(rovlab PRIVATE ROVLAB_HAVE_IDENTIFY)
 target_sources(rovlab_storage PRIVATE src/storage/jobs.cpp)
 add_library(rovlab_jobs STATIC
   src/jobs/identify_job.cpp
+  src/jobs/simulate_job.cpp
   src/jobs/worker_pool.cpp)
 target_include_directories(rovlab_jobs PUBLIC include)
 target_link_libraries(rovlab_jobs PUBLIC rovlab_cli rovlab_storage PRIVATE rovlab_options)
-target_sources(rovlab_server PRIVATE src/net/routes_jobs.cpp)
+target_sources(rovlab_server PRIVATE src/net/routes_jobs.cpp src/net/routes_batches.cpp)
 target_link_libraries(rovlab_server PUBLIC rovlab_jobs)

@@ -38,6 +38,8 @@ constexpr const char* kHelp =
     "  --io-threads N           threads for I/O and session ticking (default: cores) [ROVLAB_IO_THREADS]\n"
     "  --workers N              job worker threads (identification), niced below the I/O threads;\n"
     "                           0 runs no jobs (default 1) [ROVLAB_WORKERS]\n"
+    "  --worker-sched idle|nice the workers' scheduling: idle (SCHED_IDLE: they run only on a core\n"
+    "                           no I/O thread wants) or nice (+10) (default idle) [ROVLAB_WORKER_SCHED]\n"
     "  --admin-key KEY          the key the job endpoints require (Authorization: Bearer KEY), at\n"
     "                           least 16 characters; default: generated at the first start, printed\n"
     "                           once and kept in DIR/admin_key (mode 0600) [ROVLAB_ADMIN_KEY]\n"
@@ -123,6 +125,10 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         cfg.data_dir = v;
       } else if (name == "--io-threads") cfg.io_threads = int(integer(name, v, 1, 256));
       else if (name == "--workers") cfg.workers = int(integer(name, v, 0, 256));
+      else if (name == "--worker-sched") {
+        if (v != "idle" && v != "nice") throw UsageError("--worker-sched is idle or nice, not '" + v + "'");
+        cfg.worker_sched_idle = v == "idle";
+      }
       else if (name == "--admin-key") {
         if (v.size() < 16 || v.find_first_of(" \t\r\n") != std::string::npos)
           throw UsageError("--admin-key must be at least 16 characters without spaces");
@@ -154,6 +160,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         {"ROVLAB_DATA_DIR", "--data-dir"},
         {"ROVLAB_IO_THREADS", "--io-threads"},
         {"ROVLAB_WORKERS", "--workers"},
+        {"ROVLAB_WORKER_SCHED", "--worker-sched"},
         {"ROVLAB_ADMIN_KEY", "--admin-key"},
         {"ROVLAB_WEB_ROOT", "--web-root"},
         {"ROVLAB_ALLOWED_ORIGINS", "--allowed-origin"},

@@ -1,11 +1,14 @@
-// The workers: threads (niced below the I/O threads) that claim the oldest queued job, run it,
-// and store its result or its failure. Idle workers look at the queue every poll_interval, or at
-// once when woken (a job was queued through the API).
+// The workers: threads (SCHED_IDLE or niced below the I/O threads) that claim the oldest queued
+// job, run it, and store its result or its failure. Idle workers look at the queue every
+// poll_interval, or at once when woken (a job was queued through the API). A job past its time
+// limit is abandoned at its next progress report and counts as a failed attempt.
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <iostream>
 
 #include "rovlab/core/ident/run.hpp"
@@ -22,8 +25,14 @@ double now_ms() {
 }
 }  // namespace
 
-WorkerPool::WorkerPool(storage::JobStore& store, std::string db_path, PoolConfig cfg)
-    : store_(store), db_path_(std::move(db_path)), cfg_(cfg) {
+std::string timeout_reason(double timeout_s) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "timed out after %g s", timeout_s);
+  return buf;
+}
+
+WorkerPool::WorkerPool(storage::JobStore& store, std::string db_path, PoolConfig cfg, storage::Storage* writer)
+    : store_(store), db_path_(std::move(db_path)), writer_(writer), cfg_(cfg) {
   for (int i = 0; i < std::max(0, cfg_.workers); ++i) threads_.emplace_back([this, i] { loop(i); });
 }
 
@@ -49,8 +58,15 @@ void WorkerPool::stop() {
 }
 
 void WorkerPool::loop(int index) {
-  // below the I/O threads, so a busy pool never delays a live session's tick (best effort)
+  // below the I/O threads, so a busy pool never delays a live session's tick: SCHED_IDLE runs
+  // the thread only on a core no normal thread wants; nice (also applied, and the fallback where
+  // SCHED_IDLE is refused) only weights the share
   if (cfg_.nice > 0) setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), cfg_.nice);
+  if (cfg_.sched_idle) {
+    sched_param none{};
+    if (sched_setscheduler(0, SCHED_IDLE, &none) != 0 && index == 0)
+      std::cerr << "rovlab: workers: SCHED_IDLE refused; niced by " << cfg_.nice << " instead" << std::endl;
+  }
   std::unique_ptr<storage::StorageReader> reader;
   for (;;) {
     std::uint64_t seen = 0;
@@ -73,17 +89,37 @@ void WorkerPool::loop(int index) {
     }
     std::string error;
     bool permanent = false;
+    const double limit = job->timeout_s.value_or(storage::kDefaultTimeout);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit);
     try {
-      if (!reader) reader = std::make_unique<storage::StorageReader>(db_path_);
-      auto progress = [&](double p) { return store_.set_progress(job->id, p); };
-      if (job->kind != "identify") {
+      // every progress report checks the time limit (throws JobTimedOut) and the cancel (false)
+      auto progress = [&](double p) {
+        if (std::chrono::steady_clock::now() > deadline) throw JobTimedOut(timeout_reason(limit));
+        return store_.set_progress(job->id, p);
+      };
+      if (job->kind == "identify") {
+        if (!reader) reader = std::make_unique<storage::StorageReader>(db_path_);
+        const std::string result = run_identify_job(*reader, *job, progress);
+        // the identification itself has no progress hook: its end is checked against the limit
+        if (!result.empty() && std::chrono::steady_clock::now() > deadline) throw JobTimedOut(timeout_reason(limit));
+        if (result.empty() || !store_.complete(job->id, result, now_ms()))
+          std::cerr << "rovlab: job " << job->id << " was cancelled while it ran" << std::endl;
+      } else if (job->kind == "simulate") {
+        if (!writer_) {
+          permanent = true;
+          throw std::runtime_error("this server's workers cannot store runs");
+        }
+        const auto out = run_simulate_job(*writer_, *job, progress);
+        if (!out || !store_.complete_simulation(job->id, out->run_id, out->result_json, out->identify_options,
+                                                now_ms()))
+          std::cerr << "rovlab: job " << job->id << " was cancelled while it ran" << std::endl;
+      } else {
         permanent = true;
         throw std::runtime_error("unknown job kind '" + job->kind + "'");
       }
-      const std::string result = run_identify_job(*reader, *job, progress);
-      if (result.empty() || !store_.complete(job->id, result, now_ms()))
-        std::cerr << "rovlab: job " << job->id << " was cancelled while it ran" << std::endl;
       continue;
+    } catch (const JobTimedOut& e) {
+      error = e.what();
     } catch (const BadJobOptions& e) {
       error = e.what();
       permanent = true;
@@ -92,6 +128,9 @@ void WorkerPool::loop(int index) {
       permanent = true;  // the same run and options fail the same way again
     } catch (const DocumentError& e) {
       error = std::string("the run's scenario: ") + e.what();
+      permanent = true;
+    } catch (const ModelError& e) {
+      error = std::string("the scenario's model: ") + e.what();
       permanent = true;
     } catch (const storage::Error& e) {
       std::cerr << "rovlab: job " << job->id << ": database: " << e.what() << std::endl;

@@ -425,6 +425,7 @@ void Router::handle(HttpRequest req, Reply reply) {
 
   // /api/jobs... (routes_jobs.cpp)
   if (route_jobs(ctx_, req, t, seg, reply)) return;
+  if (route_batches(ctx_, req, t, seg, reply)) return;  // /api/batches... (routes_batches.cpp)
 
   // /api/runs...
   if (n >= 2 && seg[1] == "runs" && n <= 4) {

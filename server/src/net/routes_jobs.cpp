@@ -3,6 +3,8 @@
 #include <boost/asio/post.hpp>
 #include <charconv>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <iostream>
 
 #include "rovlab/server/net_errors.hpp"
@@ -31,13 +33,15 @@ json opt_num(const std::optional<double>& v) { return v ? json(*v) : json(nullpt
 json job_json(const storage::JobRecord& j, bool with_result) {
   json out = {{"id", j.id},
               {"kind", j.kind},
-              {"run_id", j.run_id},
+              {"run_id", j.run_id.empty() ? json(nullptr) : json(j.run_id)},
               {"origin", j.origin},
               {"status", j.status},
               {"options", parsed_or_null(j.options_json)},
               {"progress", j.progress},
               {"attempts", j.attempts},
               {"max_attempts", j.max_attempts},
+              {"timeout_s", j.timeout_s.value_or(storage::kDefaultTimeout)},
+              {"batch_id", j.batch_id ? json(*j.batch_id) : json(nullptr)},
               {"error", j.error ? json(*j.error) : json(nullptr)},
               {"created_at", j.created_at},
               {"started_at", opt_num(j.started_at)},
@@ -68,6 +72,14 @@ HttpResponse to_response(const HttpError& e) {
   return error_response(e.status(), e.code(), e.what(), e.field());
 }
 
+std::int64_t batch_param(const std::string& v) {
+  std::int64_t out = 0;
+  const auto r = std::from_chars(v.data(), v.data() + v.size(), out);
+  if (r.ec != std::errc() || r.ptr != v.data() + v.size() || out <= 0)
+    throw HttpError(400, "invalid_parameter", "batch is a batch id (a positive integer)", "batch");
+  return out;
+}
+
 // POST /api/jobs
 HttpResponse create_job(const RouterContext& ctx, const std::string& body) {
   const json b = json::parse(body, nullptr, false);
@@ -78,6 +90,10 @@ HttpResponse create_job(const RouterContext& ctx, const std::string& body) {
   const std::string run_id = b["run_id"].get<std::string>();
   json options = b;
   options.erase("run_id");
+  // the time limit is the queue's, not the identification's
+  std::optional<double> timeout;
+  if (b.contains("timeout_s")) timeout = parse_timeout(b["timeout_s"], "/timeout_s");
+  options.erase("timeout_s");
   std::string normalised;
   try {
     normalised = jobs::normalise_identify_options(options.dump());
@@ -100,7 +116,7 @@ HttpResponse create_job(const RouterContext& ctx, const std::string& body) {
                     "the window (window_start + window) must fit in the run's " +
                         std::to_string(header->duration) + " s",
                     "/window");
-  const std::int64_t id = ctx.jobs->enqueue("identify", run_id, normalised, "api", 3, now_ms());
+  const std::int64_t id = ctx.jobs->enqueue("identify", run_id, normalised, "api", 3, now_ms(), timeout);
   if (ctx.wake_workers) ctx.wake_workers();
   const auto job = ctx.jobs->get(id, true);
   if (!job) throw std::runtime_error("a queued job vanished");
@@ -136,6 +152,33 @@ void add_web_summary(json& r) {
 
 }  // namespace
 
+double parse_timeout(const json& v, const std::string& field) {
+  char range[96];
+  std::snprintf(range, sizeof range, "timeout_s is a time limit in [%g, %g] seconds", storage::kMinTimeout,
+                storage::kMaxTimeout);
+  if (!v.is_number()) throw HttpError(400, "invalid_option", range, field);
+  const double t = v.get<double>();
+  if (!std::isfinite(t) || t < storage::kMinTimeout || t > storage::kMaxTimeout)
+    throw HttpError(400, "invalid_option", range, field);
+  return t;
+}
+
+bool require_admin(const RouterContext& ctx, const HttpRequest& req, const Router::Reply& reply) {
+  if (ctx.admin_key.empty()) return true;
+  constexpr std::string_view kBearer = "Bearer ";
+  if (!req.authorization.starts_with(kBearer)) {
+    reply(error_response(401, "unauthorized",
+                         "the job and batch endpoints need the header Authorization: Bearer <admin key> (printed "
+                         "at the server's first start, or set by --admin-key / ROVLAB_ADMIN_KEY)"));
+    return false;
+  }
+  if (!live::token_equal(std::string_view(req.authorization).substr(kBearer.size()), ctx.admin_key)) {
+    reply(error_response(403, "forbidden", "the admin key does not match this server's"));
+    return false;
+  }
+  return true;
+}
+
 json run_identification(storage::JobStore& jobs, const std::string& run_id) {
   json out = json::array();
   for (const auto& j : jobs.for_run(run_id, true)) {
@@ -162,19 +205,7 @@ bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t, con
     return true;
   }
   // the admin key (constant-time comparison): 401 without it, 403 with another
-  if (!ctx.admin_key.empty()) {
-    constexpr std::string_view kBearer = "Bearer ";
-    if (!req.authorization.starts_with(kBearer)) {
-      reply(error_response(401, "unauthorized",
-                           "the job endpoints need the header Authorization: Bearer <admin key> (printed at the "
-                           "server's first start, or set by --admin-key / ROVLAB_ADMIN_KEY)"));
-      return true;
-    }
-    if (!live::token_equal(std::string_view(req.authorization).substr(kBearer.size()), ctx.admin_key)) {
-      reply(error_response(403, "forbidden", "the admin key does not match this server's"));
-      return true;
-    }
-  }
+  if (!require_admin(ctx, req, reply)) return true;
   // on the blocking pool, every exception mapped to its error document
   auto run = [&ctx, reply](auto fn) {
     boost::asio::post(ctx.blocking, [fn = std::move(fn), reply]() mutable {
@@ -217,6 +248,8 @@ bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t, con
           f.status = v;
         } else if (k == "run_id") {
           f.run_id = v;
+        } else if (k == "batch") {
+          f.batch_id = batch_param(v);
         } else {
           throw HttpError(400, "invalid_parameter", "unknown query parameter '" + k + "'", k);
         }

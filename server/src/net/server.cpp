@@ -54,7 +54,9 @@ struct Server::Impl {
     jobstore = std::make_unique<storage::JobStore>(storage->path());
     requeued = jobstore->requeue_running();
     if (requeued > 0) std::cerr << "rovlab: " << requeued << " jobs left running are queued again" << std::endl;
-    workers = std::make_unique<jobs::WorkerPool>(*jobstore, storage->path(), jobs::PoolConfig{cfg.workers});
+    jobs::PoolConfig pool{cfg.workers};
+    pool.sched_idle = cfg.worker_sched_idle;
+    workers = std::make_unique<jobs::WorkerPool>(*jobstore, storage->path(), pool, storage.get());
     router = std::make_unique<Router>(RouterContext{services, *readers, blocking, cfg.web_root, cfg.version,
                                                     jobstore.get(), [w = workers.get()] { w->wake(); },
                                                     cfg.admin_key});

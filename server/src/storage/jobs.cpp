@@ -7,11 +7,11 @@ namespace rovlab::storage {
 
 namespace sql {
 constexpr const char* kEnqueue =
-    "INSERT INTO jobs (kind, run_id, origin, options_json, max_attempts, created_at)"
-    " VALUES (?1, ?2, ?3, ?4, ?5, ?6)";
+    "INSERT INTO jobs (kind, run_id, origin, options_json, max_attempts, created_at, timeout_s, batch_id)"
+    " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)";
 #define ROVLAB_JOB_COLUMNS                                                                     \
   "id, kind, run_id, origin, options_json, status, attempts, max_attempts, progress, error," \
-  " created_at, started_at, ended_at"
+  " created_at, started_at, ended_at, batch_id, timeout_s"
 // one statement: two workers (or two processes) can never claim the same job
 constexpr const char* kClaim =
     "UPDATE jobs SET status = 'running', attempts = attempts + 1, progress = 0, started_at = ?1"
@@ -36,10 +36,45 @@ constexpr const char* kExists = "SELECT count(*) FROM jobs WHERE id = ?1";
 constexpr const char* kGet = "SELECT " ROVLAB_JOB_COLUMNS ", result_json FROM jobs WHERE id = ?1";
 constexpr const char* kList =
     "SELECT " ROVLAB_JOB_COLUMNS " FROM jobs"
-    " WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR run_id = ?2)"
+    " WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR run_id = ?2) AND (?5 IS NULL OR batch_id = ?5)"
     " ORDER BY id DESC LIMIT ?3 OFFSET ?4";
 constexpr const char* kCount =
-    "SELECT count(*) FROM jobs WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR run_id = ?2)";
+    "SELECT count(*) FROM jobs WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR run_id = ?2)"
+    " AND (?3 IS NULL OR batch_id = ?3)";
+// a simulate job's end: done, with the run it stored
+constexpr const char* kCompleteSimulation =
+    "UPDATE jobs SET status = 'done', progress = 1, run_id = ?2, result_json = ?3, error = NULL,"
+    " ended_at = ?4 WHERE id = ?1 AND status = 'running'";
+// its run's identification, in the same batch, with the simulate job's time limit
+constexpr const char* kEnqueueBatchIdentify =
+    "INSERT INTO jobs (kind, run_id, origin, options_json, max_attempts, created_at, timeout_s, batch_id)"
+    " SELECT 'identify', ?2, 'batch', ?3, max_attempts, ?4, timeout_s, batch_id FROM jobs WHERE id = ?1";
+constexpr const char* kInsertBatch =
+    "INSERT INTO batches (name, request_json, combinations, identify, created_at) VALUES (?1, ?2, ?3, ?4, ?5)";
+#define ROVLAB_BATCH_COLUMNS "id, name, request_json, combinations, identify, created_at, cancelled_at"
+constexpr const char* kGetBatch = "SELECT " ROVLAB_BATCH_COLUMNS " FROM batches WHERE id = ?1";
+constexpr const char* kListBatches =
+    "SELECT " ROVLAB_BATCH_COLUMNS " FROM batches ORDER BY id DESC LIMIT ?1 OFFSET ?2";
+#undef ROVLAB_BATCH_COLUMNS
+constexpr const char* kCountBatches = "SELECT count(*) FROM batches";
+constexpr const char* kBatchCounts =
+    "SELECT kind, status, count(*), total(progress) FROM jobs WHERE batch_id = ?1 GROUP BY kind, status"
+    " ORDER BY kind, status";
+// one row per combination: the simulate job and its run's identification in the batch; only the
+// summary table's fields of the (large) identification result are read, by json_extract
+constexpr const char* kBatchRows =
+    "SELECT s.id, s.status, s.error, s.options_json, s.run_id, json_extract(s.result_json, '$.summary'),"
+    " i.id, i.status, i.error, json_extract(i.result_json, '$.models[0].label'),"
+    " json_extract(i.result_json, '$.models[0].pid.K_P'), json_extract(i.result_json, '$.models[0].pid.K_I'),"
+    " json_extract(i.result_json, '$.models[0].pid.K_D'),"
+    " json_extract(i.result_json, '$.models[0].metrics.mse_identified')"
+    " FROM jobs s LEFT JOIN jobs i ON i.run_id = s.run_id AND i.kind = 'identify' AND i.batch_id = s.batch_id"
+    " WHERE s.batch_id = ?1 AND s.kind = 'simulate' ORDER BY s.id, i.id";
+constexpr const char* kBatchExists = "SELECT count(*) FROM batches WHERE id = ?1";
+constexpr const char* kCancelBatchJobs =
+    "UPDATE jobs SET status = 'cancelled', ended_at = ?2 WHERE batch_id = ?1 AND status IN ('queued', 'running')";
+constexpr const char* kMarkBatchCancelled =
+    "UPDATE batches SET cancelled_at = coalesce(cancelled_at, ?2) WHERE id = ?1";
 constexpr const char* kForRun =
     "SELECT " ROVLAB_JOB_COLUMNS ", result_json FROM jobs WHERE run_id = ?1 ORDER BY id";
 #undef ROVLAB_JOB_COLUMNS
@@ -50,7 +85,7 @@ JobRecord read_job(const Stmt& s, bool with_result) {
   JobRecord j;
   j.id = s.int64(0);
   j.kind = s.text(1);
-  j.run_id = s.text(2);
+  j.run_id = s.text_or_null(2).value_or("");
   j.origin = s.text(3);
   j.options_json = s.text(4);
   j.status = s.text(5);
@@ -61,8 +96,27 @@ JobRecord read_job(const Stmt& s, bool with_result) {
   j.created_at = s.real(10);
   j.started_at = s.real_or_null(11);
   j.ended_at = s.real_or_null(12);
-  if (with_result) j.result_json = s.text_or_null(13);
+  if (!s.is_null(13)) j.batch_id = s.int64(13);
+  j.timeout_s = s.real_or_null(14);
+  if (with_result) j.result_json = s.text_or_null(15);
   return j;
+}
+
+BatchRecord read_batch(const Stmt& s) {
+  BatchRecord b;
+  b.id = s.int64(0);
+  b.name = s.text_or_null(1);
+  b.request_json = s.text(2);
+  b.combinations = int(s.int64(3));
+  b.identify = s.int64(4) != 0;
+  b.created_at = s.real(5);
+  b.cancelled_at = s.real_or_null(6);
+  return b;
+}
+
+std::optional<std::int64_t> int64_or_null(const Stmt& s, int col) {
+  if (s.is_null(col)) return std::nullopt;
+  return s.int64(col);
 }
 }  // namespace
 
@@ -70,16 +124,18 @@ JobStore::JobStore(const std::string& path) : db_(path) {}
 
 std::int64_t JobStore::enqueue(const std::string& kind, const std::string& run_id,
                                const std::string& options_json, const std::string& origin,
-                               int max_attempts, double now_ms) {
+                               int max_attempts, double now_ms, std::optional<double> timeout_s,
+                               std::optional<std::int64_t> batch_id) {
   std::lock_guard lock(mutex_);
-  db_.statement("job_enqueue", sql::kEnqueue)
-      .bind(1, kind)
-      .bind(2, run_id)
+  Stmt& s = db_.statement("job_enqueue", sql::kEnqueue);
+  s.bind(1, kind)
+      .bind(2, run_id.empty() ? std::optional<std::string>() : std::optional<std::string>(run_id))
       .bind(3, origin)
       .bind(4, options_json)
       .bind(5, std::int64_t(max_attempts))
       .bind(6, now_ms)
-      .run();
+      .bind(7, timeout_s);
+  (batch_id ? s.bind(8, *batch_id) : s.bind_null(8)).run();
   return sqlite3_last_insert_rowid(db_.handle());
 }
 
@@ -103,6 +159,28 @@ bool JobStore::complete(std::int64_t id, const std::string& result_json, double 
   std::lock_guard lock(mutex_);
   db_.statement("job_complete", sql::kComplete).bind(1, id).bind(2, result_json).bind(3, now_ms).run();
   return sqlite3_changes(db_.handle()) > 0;
+}
+
+bool JobStore::complete_simulation(std::int64_t id, const std::string& run_id, const std::string& result_json,
+                                   const std::optional<std::string>& identify_options, double now_ms) {
+  std::lock_guard lock(mutex_);
+  Db::Transaction tx(db_);
+  db_.statement("job_complete_simulation", sql::kCompleteSimulation)
+      .bind(1, id)
+      .bind(2, run_id)
+      .bind(3, result_json)
+      .bind(4, now_ms)
+      .run();
+  if (sqlite3_changes(db_.handle()) == 0) return false;  // cancelled meanwhile: nothing queued
+  if (identify_options)
+    db_.statement("job_enqueue_batch_identify", sql::kEnqueueBatchIdentify)
+        .bind(1, id)
+        .bind(2, run_id)
+        .bind(3, *identify_options)
+        .bind(4, now_ms)
+        .run();
+  tx.commit();
+  return true;
 }
 
 std::string JobStore::fail_attempt(std::int64_t id, const std::string& error, bool permanent, double now_ms) {
@@ -145,10 +223,14 @@ std::vector<JobRecord> JobStore::list(const JobFilter& f, std::int64_t& total) {
   Stmt& c = db_.statement("job_count", sql::kCount);
   Released rc(c);
   c.bind(1, f.status).bind(2, f.run_id);
+  if (f.batch_id) c.bind(3, *f.batch_id);
+  else c.bind_null(3);
   total = c.step() ? c.int64(0) : 0;
   Stmt& s = db_.statement("job_list", sql::kList);
   Released rs(s);
   s.bind(1, f.status).bind(2, f.run_id).bind(3, std::int64_t(f.limit)).bind(4, std::int64_t(f.offset));
+  if (f.batch_id) s.bind(5, *f.batch_id);
+  else s.bind_null(5);
   std::vector<JobRecord> out;
   while (s.step()) out.push_back(read_job(s, false));
   return out;
@@ -162,6 +244,115 @@ std::vector<JobRecord> JobStore::for_run(const std::string& run_id, bool with_re
   std::vector<JobRecord> out;
   while (s.step()) out.push_back(read_job(s, with_result));
   return out;
+}
+
+// ---- batches ---------------------------------------------------------------------------------
+
+std::int64_t JobStore::create_batch(const std::optional<std::string>& name, const std::string& request_json,
+                                    bool identify, const std::vector<std::string>& simulate_options,
+                                    std::optional<double> timeout_s, double now_ms) {
+  std::lock_guard lock(mutex_);
+  Db::Transaction tx(db_);
+  db_.statement("batch_insert", sql::kInsertBatch)
+      .bind(1, name)
+      .bind(2, request_json)
+      .bind(3, std::int64_t(simulate_options.size()))
+      .bind(4, std::int64_t(identify ? 1 : 0))
+      .bind(5, now_ms)
+      .run();
+  const std::int64_t batch = sqlite3_last_insert_rowid(db_.handle());
+  for (const auto& options : simulate_options) {
+    db_.statement("job_enqueue", sql::kEnqueue)
+        .bind(1, std::string("simulate"))
+        .bind_null(2)
+        .bind(3, std::string("batch"))
+        .bind(4, options)
+        .bind(5, std::int64_t(3))
+        .bind(6, now_ms)
+        .bind(7, timeout_s)
+        .bind(8, batch)
+        .run();
+  }
+  tx.commit();
+  return batch;
+}
+
+std::optional<BatchRecord> JobStore::get_batch(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Stmt& s = db_.statement("batch_get", sql::kGetBatch);
+  Released r(s);
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  return read_batch(s);
+}
+
+std::vector<BatchRecord> JobStore::list_batches(int limit, int offset, std::int64_t& total) {
+  std::lock_guard lock(mutex_);
+  Stmt& c = db_.statement("batch_count", sql::kCountBatches);
+  Released rc(c);
+  total = c.step() ? c.int64(0) : 0;
+  Stmt& s = db_.statement("batch_list", sql::kListBatches);
+  Released rs(s);
+  s.bind(1, std::int64_t(limit)).bind(2, std::int64_t(offset));
+  std::vector<BatchRecord> out;
+  while (s.step()) out.push_back(read_batch(s));
+  return out;
+}
+
+std::vector<BatchCount> JobStore::batch_counts(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Stmt& s = db_.statement("batch_counts", sql::kBatchCounts);
+  Released r(s);
+  s.bind(1, id);
+  std::vector<BatchCount> out;
+  while (s.step()) out.push_back({s.text(0), s.text(1), int(s.int64(2)), s.real(3)});
+  return out;
+}
+
+std::vector<BatchRow> JobStore::batch_rows(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  // one statement: the simulate jobs and the identifications of the same moment
+  Stmt& s = db_.statement("batch_rows", sql::kBatchRows);
+  Released r(s);
+  s.bind(1, id);
+  std::vector<BatchRow> out;
+  while (s.step()) {
+    const std::int64_t sim = s.int64(0);
+    if (!out.empty() && out.back().sim_job == sim) continue;  // a second identification: the first counts
+    BatchRow row;
+    row.sim_job = sim;
+    row.sim_status = s.text(1);
+    row.sim_error = s.text_or_null(2);
+    row.options_json = s.text(3);
+    row.run_id = s.text_or_null(4);
+    row.summary_json = s.text_or_null(5);
+    row.ident_job = int64_or_null(s, 6);
+    row.ident_status = s.text_or_null(7);
+    row.ident_error = s.text_or_null(8);
+    row.model = s.text_or_null(9);
+    row.K_P = s.text_or_null(10);
+    row.K_I = s.text_or_null(11);
+    row.K_D = s.text_or_null(12);
+    row.mse_identified = s.text_or_null(13);
+    out.push_back(std::move(row));
+  }
+  return out;
+}
+
+int JobStore::cancel_batch(std::int64_t id, double now_ms) {
+  std::lock_guard lock(mutex_);
+  Db::Transaction tx(db_);
+  Stmt& e = db_.statement("batch_exists", sql::kBatchExists);
+  {
+    Released r(e);
+    e.bind(1, id);
+    if (!e.step() || e.int64(0) == 0) return -1;
+  }
+  db_.statement("batch_cancel_jobs", sql::kCancelBatchJobs).bind(1, id).bind(2, now_ms).run();
+  const int n = sqlite3_changes(db_.handle());
+  db_.statement("batch_mark_cancelled", sql::kMarkBatchCancelled).bind(1, id).bind(2, now_ms).run();
+  tx.commit();
+  return n;
 }
 
 }  // namespace rovlab::storage

@@ -12,7 +12,7 @@ namespace rovlab::storage {
 namespace sql {
 constexpr const char* kInsertRun =
     "INSERT INTO runs (id, status, scenario_name, camera, operator, participant, scenario_json,"
-    " created_at) VALUES (?1, 'running', ?2, ?3, ?4, ?5, ?6, ?7)";
+    " created_at, batch_id) VALUES (?1, 'running', ?2, ?3, ?4, ?5, ?6, ?7, ?8)";
 constexpr const char* kInsertChunk =
     "INSERT INTO run_samples (run_id, chunk, first_tick, count, data) VALUES (?1, ?2, ?3, ?4, ?5)";
 constexpr const char* kInsertInput =
@@ -174,15 +174,15 @@ std::size_t Storage::queued() const {
 void Storage::start_run(RunStart r, Done done) {
   submit(
       [r = std::move(r)](Db& db) {
-        db.statement("insert_run", sql::kInsertRun)
-            .bind(1, r.id)
+        Stmt& s = db.statement("insert_run", sql::kInsertRun);
+        s.bind(1, r.id)
             .bind(2, r.scenario_name)
             .bind(3, r.camera)
             .bind(4, r.operator_kind)
             .bind(5, r.participant)
             .bind(6, r.scenario_json)
-            .bind(7, r.created_at)
-            .run();
+            .bind(7, r.created_at);
+        (r.batch_id ? s.bind(8, *r.batch_id) : s.bind_null(8)).run();
       },
       std::move(done));
 }

@@ -20,6 +20,7 @@ struct ServerConfig {
   int io_threads = 2;                          // threads running the I/O and the sessions
   int blocking_threads = 2;                    // database reads and scenario building
   int workers = 1;                             // job worker threads (identification); 0: none
+  bool worker_sched_idle = true;               // workers SCHED_IDLE (else only niced)
   std::string admin_key;                       // required by the job endpoints (Bearer); empty: none
   std::filesystem::path web_root;              // static files (empty: none)
   std::vector<std::string> allowed_origins;    // besides the same host; "*" allows any
