@@ -1,7 +1,8 @@
-// The job queue's storage: a database of schema version 1 (runs only) migrates forward to the
-// jobs schema with its runs intact; claims are atomic and in order; failures retry up to the
-// limit; cancelled jobs keep no result; jobs left running go back to the queue; a completed
-// human run gets its two identification jobs in the same transaction as its end.
+// The job queue's storage: claims are atomic and in order; failures retry up to the limit;
+// cancelled jobs keep no result; jobs left running go back to the queue; a completed human run
+// gets its two identification jobs in the same transaction as its end; a batch's simulate jobs
+// queue their runs' identifications as they end, and a batch cancels as one. (Migrating older
+// databases forward: migrations_test.cpp.)
 #include "rovlab/server/jobs.hpp"
 
 #include <gtest/gtest.h>
@@ -23,14 +24,9 @@ struct TempDb : test::TempDb {
   TempDb() : test::TempDb("rovlab-jobs-test-") {}
 };
 
-std::vector<EmbeddedFile> sorted_migrations() {
-  std::vector<EmbeddedFile> v(embedded_migrations().begin(), embedded_migrations().end());
-  std::sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
-  return v;
-}
-
-void store_run(Storage& st, const std::string& id, const std::string& op, const std::string& status) {
-  st.start_run({id, "s", "inboard", op, std::nullopt, "{}", 1.0});
+void store_run(Storage& st, const std::string& id, const std::string& op, const std::string& status,
+               std::optional<std::int64_t> batch = std::nullopt) {
+  st.start_run({id, "s", "inboard", op, std::nullopt, "{}", 1.0, batch});
   Sample s;
   RunAppend a;
   a.id = id;
@@ -39,35 +35,6 @@ void store_run(Storage& st, const std::string& id, const std::string& op, const 
   a.duration = 0.1;
   st.finish_run(std::move(a), {status, 2.0, std::nullopt, "{}"});
   ASSERT_TRUE(st.flush(10s));
-}
-
-TEST(JobsMigration, VersionOneDatabaseMigratesForward) {
-  TempDb t;
-  const auto all = sorted_migrations();
-  ASSERT_GE(all.size(), 2u);
-  ASSERT_EQ(all[1].name, "0002_jobs.sql");
-  {
-    // a database as the previous release left it: schema version 1, with a completed human run
-    Storage v1(t.path(), std::span<const EmbeddedFile>(all).subspan(0, 1));
-    ASSERT_EQ(v1.version(), 1);
-    store_run(v1, "old-run", "human", "completed");
-  }
-  Storage now(t.path());
-  EXPECT_EQ(now.version(), int(all.size()));
-  StorageReader r(t.path());
-  const auto run = r.get_run("old-run");
-  ASSERT_TRUE(run.has_value());
-  EXPECT_EQ(run->header.status, "completed");
-  EXPECT_EQ(run->samples.size(), 1u);
-  // runs completed before the migration are not identified retroactively; the queue works
-  JobStore jobs(t.path());
-  std::int64_t total = -1;
-  EXPECT_TRUE(jobs.list({}, total).empty());
-  EXPECT_EQ(total, 0);
-  const auto id = jobs.enqueue("identify", "old-run", "{}", "api", 3, 5.0);
-  const auto c = jobs.claim(6.0);
-  ASSERT_TRUE(c.has_value());
-  EXPECT_EQ(c->id, id);
 }
 
 TEST(JobStore, CompletedHumanRunsAreQueuedTwiceOthersNot) {
@@ -164,6 +131,106 @@ TEST(JobStore, RetriesThenFailsCancelsAndRequeues) {
   std::int64_t total = 0;
   EXPECT_EQ(jobs.list(f, total).size(), 2u);
   EXPECT_EQ(total, 2);
+}
+
+TEST(JobStore, BatchesQueueIdentificationsAsSimulationsEndAndCancelAsOne) {
+  TempDb t;
+  Storage st(t.path());
+  JobStore jobs(t.path());
+  const std::vector<std::string> options = {R"({"index":0})", R"({"index":1})", R"({"index":2})"};
+  const auto b = jobs.create_batch(std::string("sweep"), R"({"scenarios":["x"]})", true, options, 30.0, 1.0);
+  const auto rec = jobs.get_batch(b);
+  ASSERT_TRUE(rec.has_value());
+  EXPECT_EQ(rec->name, "sweep");
+  EXPECT_EQ(rec->combinations, 3);
+  EXPECT_TRUE(rec->identify);
+  EXPECT_FALSE(rec->cancelled_at.has_value());
+  JobFilter f;
+  f.batch_id = b;
+  std::int64_t total = 0;
+  const auto listed = jobs.list(f, total);
+  ASSERT_EQ(total, 3);
+  for (const auto& j : listed) {
+    EXPECT_EQ(j.kind, "simulate");
+    EXPECT_EQ(j.origin, "batch");
+    EXPECT_EQ(j.batch_id, b);
+    EXPECT_EQ(j.timeout_s, 30.0);
+    EXPECT_TRUE(j.run_id.empty());  // no run until it has stored one
+  }
+
+  // the first simulation ends: its run's identification is queued in the same batch
+  const auto s0 = jobs.claim(2.0);
+  ASSERT_TRUE(s0.has_value());
+  EXPECT_EQ(s0->options_json, options[0]);
+  store_run(st, "run-0", "model", "completed", b);
+  EXPECT_TRUE(jobs.complete_simulation(s0->id, "run-0", R"({"summary":{"duration":1}})", R"({"method":"time"})", 3.0));
+  const auto for_run = jobs.for_run("run-0", false);
+  ASSERT_EQ(for_run.size(), 2u);  // the simulate job (its run) and the identification
+  EXPECT_EQ(for_run[1].kind, "identify");
+  EXPECT_EQ(for_run[1].batch_id, b);
+  EXPECT_EQ(for_run[1].timeout_s, 30.0);
+  EXPECT_EQ(for_run[1].options_json, R"({"method":"time"})");
+  // the identification ends with a result: the summary row reads its first model's gains
+  const auto id0 = jobs.claim(4.0);  // the oldest queued: simulate jobs 2 and 3 come first
+  ASSERT_TRUE(id0.has_value());
+  EXPECT_EQ(id0->kind, "simulate");
+  const auto id1 = jobs.claim(4.0);
+  ASSERT_TRUE(id1.has_value());
+  EXPECT_EQ(id1->kind, "simulate");
+  const auto ident = jobs.claim(4.0);
+  ASSERT_TRUE(ident.has_value());
+  ASSERT_EQ(ident->kind, "identify");
+  EXPECT_TRUE(jobs.complete(ident->id,
+                            R"({"models":[{"label":"time","pid":{"K_P":{"x":1,"y":2,"psi":3},"K_I":{"x":0,"y":0,"psi":0},)"
+                            R"("K_D":{"x":4,"y":5,"psi":6}},"metrics":{"mse_identified":{"x":0.1,"y":0.2,"psi":0.3}}}]})",
+                            5.0));
+  auto rows = jobs.batch_rows(b);
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[0].run_id, "run-0");
+  EXPECT_EQ(rows[0].summary_json, R"({"duration":1})");
+  EXPECT_EQ(rows[0].ident_status, "done");
+  EXPECT_EQ(rows[0].model, "time");
+  EXPECT_EQ(rows[0].K_P, R"({"x":1,"y":2,"psi":3})");
+  EXPECT_EQ(rows[0].K_D, R"({"x":4,"y":5,"psi":6})");
+  EXPECT_EQ(rows[1].sim_status, "running");
+  EXPECT_FALSE(rows[1].ident_job.has_value());
+  EXPECT_EQ(rows[2].sim_status, "running");
+
+  // cancel: the two running simulations; the running one's end is then refused
+  // and queues nothing
+  EXPECT_EQ(jobs.cancel_batch(b, 6.0), 2);
+  EXPECT_EQ(jobs.get_batch(b)->cancelled_at, 6.0);
+  store_run(st, "run-1", "model", "completed", b);
+  EXPECT_FALSE(jobs.complete_simulation(id0->id, "run-1", "{}", R"({"method":"time"})", 7.0));
+  EXPECT_TRUE(jobs.for_run("run-1", false).empty());
+  int cancelled = 0, done = 0;
+  for (const auto& c : jobs.batch_counts(b)) {
+    if (c.status == "cancelled") cancelled += c.count;
+    if (c.status == "done") done += c.count;
+  }
+  EXPECT_EQ(cancelled, 2);
+  EXPECT_EQ(done, 2);  // simulate 0 and its identification
+  EXPECT_EQ(jobs.cancel_batch(b, 8.0), 0);
+  EXPECT_EQ(jobs.get_batch(b)->cancelled_at, 6.0);  // the first cancel's time stays
+  EXPECT_EQ(jobs.cancel_batch(999, 8.0), -1);
+  std::int64_t nb = 0;
+  EXPECT_EQ(jobs.list_batches(10, 0, nb).size(), 1u);
+  EXPECT_EQ(nb, 1);
+}
+
+TEST(JobStore, TheTimeLimitIsStoredPerJob) {
+  TempDb t;
+  Storage st(t.path());
+  store_run(st, "r", "model", "completed");
+  JobStore jobs(t.path());
+  const auto a = jobs.enqueue("identify", "r", "{}", "api", 3, 1.0, 0.5);
+  const auto b = jobs.enqueue("identify", "r", "{}", "api", 3, 1.0);
+  EXPECT_EQ(jobs.get(a, false)->timeout_s, 0.5);
+  EXPECT_FALSE(jobs.get(b, false)->timeout_s.has_value());  // the default (kDefaultTimeout)
+  EXPECT_EQ(jobs.claim(2.0)->timeout_s, 0.5);
+  // an identify job needs its run; a simulate job may wait for one
+  EXPECT_THROW(jobs.enqueue("identify", "", "{}", "api", 3, 1.0), Error);
+  EXPECT_THROW(jobs.enqueue("other", "r", "{}", "api", 3, 1.0), Error);
 }
 
 }  // namespace

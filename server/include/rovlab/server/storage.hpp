@@ -157,7 +157,7 @@ struct RunStart {
   std::optional<std::string> participant;
   std::string scenario_json;  // scenario_to_json of what runs
   double created_at = 0;      // [Unix ms]
-  std::optional<std::int64_t> batch_id;  // a batch's run (migration 0003)
+  std::optional<std::int64_t> batch_id = std::nullopt;  // a batch's run (migration 0003)
 };
 
 // what a checkpoint or the end adds to a run: the samples and inputs since the previous one
