@@ -38,6 +38,7 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(storage_test server/storage_test.cpp rovlab_storage SQLite::SQLite3)
   rovlab_test(live_test server/live_test.cpp rovlab_server)
   rovlab_test(jobs_store_test server/jobs_store_test.cpp rovlab_storage)
+  rovlab_test(migrations_test server/migrations_test.cpp rovlab_storage)
   # a Beast client and the `rovlab serve` child process, built once for the integration tests
   add_library(rovlab_test_client STATIC server/test_client.cpp)
   target_link_libraries(rovlab_test_client PUBLIC rovlab_asio nlohmann_json::nlohmann_json PRIVATE rovlab_options)
