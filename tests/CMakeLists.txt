@@ -51,6 +51,8 @@ if(ROVLAB_BUILD_TESTS)
   # issue 5: the job queue (integration: the real server) and its storage
   rovlab_test(serve_jobs_test server/serve_jobs_test.cpp rovlab_test_client rovlab_storage rovlab_io)
   add_dependencies(serve_jobs_test rovlab)
+  rovlab_test(serve_batches_test server/serve_batches_test.cpp rovlab_test_client rovlab_storage rovlab_io)
+  add_dependencies(serve_batches_test rovlab)
   set(ROVLAB_TEST_LABEL unit)
 endif()
 

@@ -462,7 +462,7 @@ std::string rows_csv(const json& rows) {
       if (std::find(params.begin(), params.end(), k) == params.end()) params.push_back(k);
   std::ostringstream out;
   out << "index,scenario,camera";
-  for (const auto& p : params) out << "," << p;
+  for (const auto& p : params) out << ",sweep_" << p;  // sweep_K_P: never the identified K_P_x, ...
   out << ",job_id,status,run_id,run_status,duration,marks_reached,marks_total,mse_x_m2,mse_y_m2,mse_psi_deg2,"
          "saturation_fraction,ident_job_id,ident_status,model,K_P_x,K_P_y,K_P_psi,K_I_x,K_I_y,K_I_psi,K_D_x,"
          "K_D_y,K_D_psi,mse_ident_x,mse_ident_y,mse_ident_psi,error\n";

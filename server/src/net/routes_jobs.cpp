@@ -182,6 +182,7 @@ bool require_admin(const RouterContext& ctx, const HttpRequest& req, const Route
 json run_identification(storage::JobStore& jobs, const std::string& run_id) {
   json out = json::array();
   for (const auto& j : jobs.for_run(run_id, true)) {
+    if (j.kind != "identify") continue;  // a batch's simulate job that stored the run
     const json opts = parsed_or_null(j.options_json);
     json result = parsed_or_null(j.result_json);
     add_web_summary(result);
