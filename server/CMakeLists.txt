@@ -35,6 +35,7 @@ target_link_libraries(rovlab PRIVATE rovlab_cli rovlab_options)
 set(ROVLAB_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/0001_init.sql)
 list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0002_jobs.sql)  # issue 5: the job queue
+list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0003_experiments.sql)  # issue 5: experiments
 rovlab_embed(migrations_cpp embedded_migrations ${ROVLAB_MIGRATIONS})
 set(ROVLAB_API_DOCS
   ${PROJECT_SOURCE_DIR}/api/openapi.yaml
@@ -107,3 +108,13 @@ target_include_directories(rovlab_jobs PUBLIC include)
 target_link_libraries(rovlab_jobs PUBLIC rovlab_cli rovlab_storage PRIVATE rovlab_options)
 target_sources(rovlab_server PRIVATE src/net/routes_jobs.cpp)
 target_link_libraries(rovlab_server PUBLIC rovlab_jobs)
+
+# ---- issue 5 part B: experiments and participants (SQL in rovlab_storage), the report ----------
+target_sources(rovlab_storage PRIVATE src/storage/experiments.cpp)
+target_link_libraries(rovlab_storage PUBLIC nlohmann_json::nlohmann_json)
+# the report: a pure function of runs and identification results (no SQL, no sockets)
+add_library(rovlab_experiments STATIC src/experiments/report.cpp)
+target_include_directories(rovlab_experiments PUBLIC include)
+target_link_libraries(rovlab_experiments PUBLIC rovlab_storage nlohmann_json::nlohmann_json PRIVATE rovlab_options)
+target_sources(rovlab_server PRIVATE src/net/routes_experiments.cpp)
+target_link_libraries(rovlab_server PUBLIC rovlab_experiments)

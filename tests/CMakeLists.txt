@@ -50,6 +50,13 @@ if(ROVLAB_BUILD_TESTS)
   # issue 5: the job queue (integration: the real server) and its storage
   rovlab_test(serve_jobs_test server/serve_jobs_test.cpp rovlab_test_client rovlab_storage rovlab_io)
   add_dependencies(serve_jobs_test rovlab)
+  # issue 5: experiments, participants and their report (storage, the pure report, the real server)
+  set(ROVLAB_TEST_LABEL unit)
+  rovlab_test(experiments_store_test server/experiments_store_test.cpp rovlab_storage)
+  rovlab_test(experiments_report_test server/experiments_report_test.cpp rovlab_experiments)
+  set(ROVLAB_TEST_LABEL integration)
+  rovlab_test(serve_experiments_test server/serve_experiments_test.cpp rovlab_test_client)
+  add_dependencies(serve_experiments_test rovlab)
   set(ROVLAB_TEST_LABEL unit)
 endif()
 

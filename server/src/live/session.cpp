@@ -36,12 +36,13 @@ const char* camera_name(Camera c) { return c == Camera::kInboard ? "inboard" : "
 }  // namespace
 
 LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scenario scenario,
-                         std::optional<std::string> participant)
+                         std::optional<std::string> participant, storage::RunLink trial)
     : svc_(svc),
       id_(std::move(id)),
       token_(std::move(token)),
       scenario_(std::move(scenario)),
       participant_(std::move(participant)),
+      link_{std::move(trial.experiment_id), trial.trial_index, token_},
       view_(scenario_view(scenario_, svc.config.frame_rate)),
       created_at_(unix_ms()),
       strand_(net::make_strand(svc.ioc)),
@@ -317,7 +318,7 @@ void LiveSession::start() {
   r.participant = participant_;
   r.scenario_json = scenario_to_json(scenario_).dump();
   r.created_at = created_at_;
-  svc_.storage.start_run(std::move(r));
+  svc_.storage.start_run(std::move(r), link_);
   send_status();
   arm();
 }

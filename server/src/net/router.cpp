@@ -13,6 +13,8 @@
 #include "rovlab/server/net_router.hpp"
 #include "rovlab/server/net_static.hpp"
 #include "rovlab/server/run_io.hpp"
+#include "auth.hpp"
+#include "routes_experiments.hpp"
 
 namespace rovlab::net {
 
@@ -121,6 +123,8 @@ json header_json(const storage::RunHeader& h) {
           {"camera", h.camera},
           {"operator", h.operator_kind},
           {"participant", h.participant ? json(*h.participant) : json(nullptr)},
+          {"experiment_id", h.experiment_id ? json(*h.experiment_id) : json(nullptr)},
+          {"trial_index", h.trial_index ? json(*h.trial_index) : json(nullptr)},
           {"created_at", h.created_at},
           {"ended_at", h.ended_at ? json(*h.ended_at) : json(nullptr)},
           {"duration", h.duration},
@@ -165,6 +169,38 @@ std::string api_doc_type(std::string_view name) {
 }
 
 }  // namespace
+
+HttpResponse open_session(live::Services& svc, const json& doc, const std::string& field,
+                          std::optional<std::string> participant, storage::RunLink link) {
+  Scenario s;
+  try {
+    s = parse_scenario(doc, Catalog::builtin());
+  } catch (const DocumentError& e) {
+    // the pointer is into the scenario document, which is at `field` of the request
+    const std::string at = field.empty() ? e.field() : field + (e.field() == "/" ? std::string() : e.field());
+    throw HttpError(400, "invalid_document", at + ": " + e.reason(), at);
+  }
+  std::shared_ptr<live::LiveSession> session;
+  try {
+    session = std::make_shared<live::LiveSession>(svc, live::make_id(), live::make_token(), std::move(s),
+                                                  std::move(participant), std::move(link));
+  } catch (const ModelError& e) {
+    throw HttpError(400, "invalid_document", e.what(), field + e.field());
+  }
+  if (!svc.registry.insert(session)) {
+    if (svc.registry.closed()) throw HttpError(503, "shutting_down", "the server is shutting down");
+    throw HttpError(503, "server_full",
+                    "the server has its maximum of " + std::to_string(svc.config.limits.max_sessions) +
+                        " live sessions; try again later");
+  }
+  session->open();
+  return json_response(201, json({{"id", session->id()},
+                                  {"token", session->token()},
+                                  {"ws_url", "/ws/sessions/" + session->id() + "?token=" + session->token()},
+                                  {"state", "ready"},
+                                  {"scenario", session->view()}})
+                                .dump());
+}
 
 void Router::handle(HttpRequest req, Reply reply) {
   // runs fn, mapping every exception to its error document
@@ -351,39 +387,7 @@ void Router::handle(HttpRequest req, Reply reply) {
                                 "/participant");
               participant = p.get<std::string>();
             }
-            Scenario s;
-            try {
-              s = parse_scenario(doc, cat);
-            } catch (const DocumentError& e) {
-              // the pointer is into the scenario document, which is /scenario of the body
-              const std::string field =
-                  inline_doc ? "/scenario" + (e.field() == "/" ? std::string() : e.field()) : e.field();
-              throw HttpError(400, "invalid_document", field + ": " + e.reason(), field);
-            }
-            std::shared_ptr<live::LiveSession> session;
-            try {
-              session = std::make_shared<live::LiveSession>(svc, live::make_id(), live::make_token(),
-                                                            std::move(s), participant);
-            } catch (const ModelError& e) {
-              throw HttpError(400, "invalid_document", e.what(),
-                              inline_doc ? "/scenario" + e.field() : e.field());
-            }
-            if (!svc.registry.insert(session)) {
-              if (svc.registry.closed())
-                throw HttpError(503, "shutting_down", "the server is shutting down");
-              throw HttpError(503, "server_full",
-                              "the server has its maximum of " +
-                                  std::to_string(svc.config.limits.max_sessions) +
-                                  " live sessions; try again later");
-            }
-            session->open();
-            return json_response(
-                201, json({{"id", session->id()},
-                           {"token", session->token()},
-                           {"ws_url", "/ws/sessions/" + session->id() + "?token=" + session->token()},
-                           {"state", "ready"},
-                           {"scenario", session->view()}})
-                         .dump());
+            return open_session(svc, doc, inline_doc ? "/scenario" : "", participant);
           },
           std::move(reply));
     }
@@ -426,6 +430,9 @@ void Router::handle(HttpRequest req, Reply reply) {
   // /api/jobs... (routes_jobs.cpp)
   if (route_jobs(ctx_, req, t, seg, reply)) return;
 
+  // /api/experiments..., /api/participant... (routes_experiments.cpp)
+  if (route_experiments(ctx_, req, t, seg, reply)) return;
+
   // /api/runs...
   if (n >= 2 && seg[1] == "runs" && n <= 4) {
     if (req.method != "GET" && req.method != "HEAD") {
@@ -437,6 +444,7 @@ void Router::handle(HttpRequest req, Reply reply) {
     if (n == 2) {
       storage::RunFilter f;
       try {
+        require_admin(ctx_, req, "the runs list");
         for (const auto& [k, v] : t.query) {
           if (k == "limit") f.limit = int_param(k, v, 1, 1000);
           else if (k == "offset") f.offset = int_param(k, v, 0, 1 << 30);
@@ -451,6 +459,10 @@ void Router::handle(HttpRequest req, Reply reply) {
             f.camera = v;
           } else if (k == "scenario") {
             f.scenario = v;
+          } else if (k == "experiment") {
+            f.experiment = v;
+          } else if (k == "participant") {
+            f.participant = v;
           } else {
             throw HttpError(400, "invalid_parameter", "unknown query parameter '" + k + "'", k);
           }
@@ -477,9 +489,31 @@ void Router::handle(HttpRequest req, Reply reply) {
     if (!t.query.empty())
       return reply(error_response(400, "invalid_parameter",
                                   "unknown query parameter '" + t.query[0].first + "'", t.query[0].first));
+    // the admin reads every run; a participant's access code, that participant's runs; a live
+    // session's token, that session's run. Which it is needs the run: decided on the pool.
+    const bool admin = is_admin(ctx_, req);
+    const auto credential = bearer(req);
+    if (!admin && !credential)
+      return reply(error_response(401, "unauthorized",
+                                  "a run needs the header Authorization: Bearer <credential>: the admin key, the "
+                                  "access code of the participant who ran it, or the token of its session"));
     return blocking(
-        [&readers, id, what, jobs = ctx_.jobs]() -> HttpResponse {
+        [&readers, id, what, jobs = ctx_.jobs, experiments = ctx_.experiments, admin,
+         credential = std::string(credential.value_or(std::string_view()))]() -> HttpResponse {
           return readers.with([&](storage::StorageReader& r) -> HttpResponse {
+            if (!admin) {
+              const auto h = r.get_header(id);
+              if (!h) throw HttpError(404, "not_found", "no run '" + id + "'");
+              bool mine = h->session_token && live::token_equal(credential, *h->session_token);
+              if (!mine && experiments && h->experiment_id && h->participant) {
+                const auto p = participant_of(*experiments, credential);
+                mine = p && p->experiment_id == *h->experiment_id && p->code == *h->participant;
+              }
+              if (!mine)
+                throw HttpError(403, "forbidden",
+                                "this credential does not reach run '" + id +
+                                    "' (a participant reads their own runs, a session token its own run)");
+            }
             if (what == "inputs") {
               if (!r.get_header(id)) throw HttpError(404, "not_found", "no run '" + id + "'");
               return json_response(200, json({{"inputs", inputs_json(r.inputs(id))}}).dump());

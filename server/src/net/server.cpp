@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "listener.hpp"
+#include "rovlab/server/experiments.hpp"
 #include "rovlab/server/jobs.hpp"
 #include "rovlab/server/net_server.hpp"
 
@@ -25,6 +26,7 @@ struct Server::Impl {
   std::unique_ptr<storage::StorageReaders> readers;
   std::unique_ptr<storage::JobStore> jobstore;
   std::unique_ptr<jobs::WorkerPool> workers;
+  std::unique_ptr<storage::ExperimentStore> experiments;
   int requeued = 0;
   asio::thread_pool blocking;
   live::Registry registry;
@@ -55,9 +57,10 @@ struct Server::Impl {
     requeued = jobstore->requeue_running();
     if (requeued > 0) std::cerr << "rovlab: " << requeued << " jobs left running are queued again" << std::endl;
     workers = std::make_unique<jobs::WorkerPool>(*jobstore, storage->path(), jobs::PoolConfig{cfg.workers});
+    experiments = std::make_unique<storage::ExperimentStore>(storage->path());
     router = std::make_unique<Router>(RouterContext{services, *readers, blocking, cfg.web_root, cfg.version,
                                                     jobstore.get(), [w = workers.get()] { w->wake(); },
-                                                    cfg.admin_key});
+                                                    cfg.admin_key, experiments.get()});
     state = std::make_unique<ServerState>(cfg, registry, *router);
     const auto address = asio::ip::make_address(cfg.host);
     lst = std::make_shared<listener>(ioc, asio::ip::tcp::endpoint(address, cfg.port), *state);

@@ -146,6 +146,10 @@ std::optional<double> Stmt::real_or_null(int col) const {
   if (is_null(col)) return std::nullopt;
   return real(col);
 }
+std::optional<std::int64_t> Stmt::int64_or_null(int col) const {
+  if (is_null(col)) return std::nullopt;
+  return int64(col);
+}
 std::string Stmt::blob(int col) const {
   const void* p = sqlite3_column_blob(stmt_, col);
   const int n = sqlite3_column_bytes(stmt_, col);

@@ -12,7 +12,8 @@ namespace rovlab::storage {
 namespace sql {
 constexpr const char* kInsertRun =
     "INSERT INTO runs (id, status, scenario_name, camera, operator, participant, scenario_json,"
-    " created_at) VALUES (?1, 'running', ?2, ?3, ?4, ?5, ?6, ?7)";
+    " created_at, experiment_id, trial_index, session_token)"
+    " VALUES (?1, 'running', ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)";
 constexpr const char* kInsertChunk =
     "INSERT INTO run_samples (run_id, chunk, first_tick, count, data) VALUES (?1, ?2, ?3, ?4, ?5)";
 constexpr const char* kInsertInput =
@@ -26,18 +27,22 @@ constexpr const char* kRecoverInterrupted =
     "UPDATE runs SET status = 'interrupted', ended_at = coalesce(ended_at, ?1)"
     " WHERE status = 'running'";
 // optional filters: a NULL parameter matches everything
+#define ROVLAB_RUN_COLUMNS                                                                        \
+  "id, status, scenario_name, camera, operator, participant, created_at, ended_at, duration," \
+  " summary_json, error, live_json, experiment_id, trial_index, session_token"
+#define ROVLAB_RUN_FILTER                                                                  \
+  " WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR camera = ?2)"                   \
+  " AND (?3 IS NULL OR scenario_name = ?3) AND (?6 IS NULL OR experiment_id = ?6)"       \
+  " AND (?7 IS NULL OR participant = ?7)"
 constexpr const char* kListRuns =
-    "SELECT id, status, scenario_name, camera, operator, participant, created_at, ended_at,"
-    " duration, summary_json, error, live_json FROM runs"
-    " WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR camera = ?2)"
-    " AND (?3 IS NULL OR scenario_name = ?3)"
+    "SELECT " ROVLAB_RUN_COLUMNS " FROM runs" ROVLAB_RUN_FILTER
     " ORDER BY created_at DESC, id LIMIT ?4 OFFSET ?5";
-constexpr const char* kCountRuns =
-    "SELECT count(*) FROM runs WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR camera = ?2)"
-    " AND (?3 IS NULL OR scenario_name = ?3)";
+// the same numbering as the list (?4, ?5, its limit and offset, unused here)
+constexpr const char* kCountRuns = "SELECT count(*) FROM runs" ROVLAB_RUN_FILTER;
 constexpr const char* kGetRun =
-    "SELECT id, status, scenario_name, camera, operator, participant, created_at, ended_at,"
-    " duration, summary_json, error, live_json, scenario_json FROM runs WHERE id = ?1";
+    "SELECT " ROVLAB_RUN_COLUMNS ", scenario_json FROM runs WHERE id = ?1";
+#undef ROVLAB_RUN_FILTER
+#undef ROVLAB_RUN_COLUMNS
 constexpr const char* kGetChunks =
     "SELECT first_tick, count, data FROM run_samples WHERE run_id = ?1 ORDER BY chunk";
 constexpr const char* kGetInputs =
@@ -91,6 +96,9 @@ RunHeader read_header(const Stmt& s) {
   h.summary_json = s.text_or_null(9);
   h.error = s.text_or_null(10);
   h.live_json = s.text_or_null(11);
+  h.experiment_id = s.text_or_null(12);
+  h.trial_index = s.int64_or_null(13);
+  h.session_token = s.text_or_null(14);
   return h;
 }
 
@@ -171,9 +179,11 @@ std::size_t Storage::queued() const {
   return queue_.size() + (running_job_ ? 1 : 0);
 }
 
-void Storage::start_run(RunStart r, Done done) {
+void Storage::start_run(RunStart r, Done done) { start_run(std::move(r), RunLink{}, std::move(done)); }
+
+void Storage::start_run(RunStart r, RunLink link, Done done) {
   submit(
-      [r = std::move(r)](Db& db) {
+      [r = std::move(r), link = std::move(link)](Db& db) {
         db.statement("insert_run", sql::kInsertRun)
             .bind(1, r.id)
             .bind(2, r.scenario_name)
@@ -182,6 +192,9 @@ void Storage::start_run(RunStart r, Done done) {
             .bind(5, r.participant)
             .bind(6, r.scenario_json)
             .bind(7, r.created_at)
+            .bind(8, link.experiment_id)
+            .bind(9, link.trial_index)
+            .bind(10, link.session_token)
             .run();
       },
       std::move(done));
@@ -221,12 +234,13 @@ StorageReader::StorageReader(const std::string& path) : db_(path, /*read_only=*/
 std::vector<RunHeader> StorageReader::list_runs(const RunFilter& f, std::int64_t& total) {
   Stmt& c = db_.statement("count_runs", sql::kCountRuns);
   Released rc(c);
-  c.bind(1, f.status).bind(2, f.camera).bind(3, f.scenario);
+  c.bind(1, f.status).bind(2, f.camera).bind(3, f.scenario).bind(6, f.experiment).bind(7, f.participant);
   total = c.step() ? c.int64(0) : 0;
   Stmt& s = db_.statement("list_runs", sql::kListRuns);
   Released rs(s);
   s.bind(1, f.status).bind(2, f.camera).bind(3, f.scenario)
-      .bind(4, std::int64_t(f.limit)).bind(5, std::int64_t(f.offset));
+      .bind(4, std::int64_t(f.limit)).bind(5, std::int64_t(f.offset)).bind(6, f.experiment)
+      .bind(7, f.participant);
   std::vector<RunHeader> out;
   while (s.step()) out.push_back(read_header(s));
   return out;
@@ -258,7 +272,7 @@ std::optional<StoredRun> StorageReader::get_run(const std::string& id) {
   if (!s.step()) return std::nullopt;
   StoredRun run;
   run.header = read_header(s);
-  run.scenario_json = s.text(12);
+  run.scenario_json = s.text(15);
   Stmt& c = db_.statement("get_chunks", sql::kGetChunks);
   Released rc(c);
   c.bind(1, id);

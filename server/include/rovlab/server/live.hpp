@@ -156,8 +156,10 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
  public:
   using EndCallback = std::function<void(const EndResult&)>;
 
+  // trial: the experiment and trial index the run records (storage::RunLink; its token is the
+  // session's own, set here)
   LiveSession(Services& svc, std::string id, std::string token, Scenario scenario,
-              std::optional<std::string> participant);
+              std::optional<std::string> participant, storage::RunLink trial = {});
   ~LiveSession();
 
   // immutable after construction: safe from any thread
@@ -229,6 +231,7 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   const std::string id_, token_;
   const Scenario scenario_;
   const std::optional<std::string> participant_;
+  const storage::RunLink link_;
   const nlohmann::json view_;
   const double created_at_;
   boost::asio::strand<boost::asio::io_context::executor_type> strand_;

@@ -23,7 +23,8 @@ std::span<const EmbeddedFile> embedded_ws_schemas();
 }  // namespace rovlab
 
 namespace rovlab::storage {
-class JobStore;  // rovlab/server/jobs.hpp
+class JobStore;         // rovlab/server/jobs.hpp
+class ExperimentStore;  // rovlab/server/experiments.hpp
 }  // namespace rovlab::storage
 
 namespace rovlab::net {
@@ -55,6 +56,7 @@ struct RouterContext {
   storage::JobStore* jobs = nullptr;   // the job queue (/api/jobs, runs' identification); may be null
   std::function<void()> wake_workers;  // tells the workers a job was queued
   std::string admin_key;               // Authorization: Bearer <key> for /api/jobs (empty: open)
+  storage::ExperimentStore* experiments = nullptr;  // experiments, participants (/api/experiments...)
 };
 
 class Router {

@@ -60,6 +60,7 @@ class Stmt {
   Stmt& bind_null(int i);
   Stmt& bind(int i, const std::optional<std::string>& v) { return v ? bind(i, *v) : bind_null(i); }
   Stmt& bind(int i, const std::optional<double>& v) { return v ? bind(i, *v) : bind_null(i); }
+  Stmt& bind(int i, const std::optional<std::int64_t>& v) { return v ? bind(i, *v) : bind_null(i); }
   // true while a row is available; false when done
   bool step();
   // step() of a statement that returns no row
@@ -75,6 +76,7 @@ class Stmt {
   std::string text(int col) const;
   std::optional<std::string> text_or_null(int col) const;
   std::optional<double> real_or_null(int col) const;
+  std::optional<std::int64_t> int64_or_null(int col) const;
   std::string blob(int col) const;
 
  private:
@@ -159,6 +161,17 @@ struct RunStart {
   double created_at = 0;      // [Unix ms]
 };
 
+// what links a run to whoever may read it besides the admin (migration 0003); given to
+// start_run beside RunStart, so RunStart's brace-initialised callers stay as they are
+struct RunLink {
+  // a trial of an experiment: its id and the trial's index (RunStart::participant holds the
+  // participant's code); none for free runs
+  std::optional<std::string> experiment_id;
+  std::optional<std::int64_t> trial_index;
+  // the live session's token: it may read this run afterwards (none for model runs)
+  std::optional<std::string> session_token;
+};
+
 // what a checkpoint or the end adds to a run: the samples and inputs since the previous one
 struct RunAppend {
   std::string id;
@@ -186,6 +199,9 @@ struct RunHeader {
   std::optional<std::string> summary_json;
   std::optional<std::string> error;
   std::optional<std::string> live_json;
+  std::optional<std::string> experiment_id;
+  std::optional<std::int64_t> trial_index;
+  std::optional<std::string> session_token;  // a secret: never put it in a response
 };
 
 struct StoredRun {
@@ -198,6 +214,7 @@ struct RunFilter {
   int limit = 50;
   int offset = 0;
   std::optional<std::string> status, camera, scenario;
+  std::optional<std::string> experiment, participant;  // an experiment's id, a participant's code
 };
 
 // samples <-> the BLOB of a chunk (little-endian doubles, versioned); exact round trip
@@ -227,6 +244,7 @@ class Storage {
 
   // asynchronous writes; done (optional) is called on the writer thread with the outcome
   void start_run(RunStart r, Done done = {});
+  void start_run(RunStart r, RunLink link, Done done = {});
   void append_run(RunAppend a, Done done = {});
   void finish_run(RunAppend a, RunEnd e, Done done = {});
 

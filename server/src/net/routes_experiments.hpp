@@ -1,0 +1,26 @@
+// The experiment routes (/api/experiments..., /api/participant...) and the one path that opens
+// a live session, shared by POST /api/sessions (router.cpp) and a participant's trial.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rovlab/server/net_router.hpp"
+
+namespace rovlab::net {
+
+// /api/experiments..., /api/participant...: handles the request and returns true if the path is
+// one of them
+bool route_experiments(const RouterContext& ctx, HttpRequest& req, const Target& t,
+                       const std::vector<std::string>& seg, const Router::Reply& reply);
+
+// builds the session of a scenario document, registers and opens it; the 201 response of POST
+// /api/sessions. `field` prefixes the pointers of errors in the document ("/scenario" for an
+// inline document of the request; "" for a preset's). Throws HttpError (400 a bad document, 503
+// full or shutting down). Builds a simulation: call it from the blocking pool.
+HttpResponse open_session(live::Services& svc, const nlohmann::json& scenario_doc, const std::string& field,
+                          std::optional<std::string> participant, storage::RunLink link = {});
+
+}  // namespace rovlab::net

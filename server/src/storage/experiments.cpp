@@ -1,0 +1,207 @@
+// Experiments and participants in SQLite (migration 0003): all their SQL, as named,
+// parameterised statements; and the trials' status computed from their runs.
+#include "rovlab/server/experiments.hpp"
+
+#include <sqlite3.h>
+
+#include <algorithm>
+
+namespace rovlab::storage {
+
+namespace sql {
+constexpr const char* kInsertExperiment =
+    "INSERT INTO experiments (id, name, instructions, consent, break_seconds, trials_json, created_at)"
+    " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)";
+#define ROVLAB_EXPERIMENT_COLUMNS                                                   \
+  "e.id, e.name, e.instructions, e.consent, e.break_seconds, e.trials_json, e.created_at," \
+  " (SELECT count(*) FROM participants p WHERE p.experiment_id = e.id)"
+constexpr const char* kListExperiments =
+    "SELECT " ROVLAB_EXPERIMENT_COLUMNS " FROM experiments e ORDER BY e.created_at DESC, e.id"
+    " LIMIT ?1 OFFSET ?2";
+constexpr const char* kCountExperiments = "SELECT count(*) FROM experiments";
+constexpr const char* kGetExperiment =
+    "SELECT " ROVLAB_EXPERIMENT_COLUMNS " FROM experiments e WHERE e.id = ?1";
+#undef ROVLAB_EXPERIMENT_COLUMNS
+constexpr const char* kExperimentExists = "SELECT count(*) FROM experiments WHERE id = ?1";
+// a taken code fails the UNIQUE (experiment_id, code) constraint: no check-then-insert race
+constexpr const char* kInsertParticipant =
+    "INSERT INTO participants (experiment_id, code, selector, access_code, created_at)"
+    " VALUES (?1, ?2, ?3, ?4, ?5)";
+constexpr const char* kListParticipants =
+    "SELECT experiment_id, code, created_at FROM participants WHERE experiment_id = ?1 ORDER BY id";
+constexpr const char* kCandidates =
+    "SELECT experiment_id, code, access_code, created_at FROM participants WHERE selector = ?1";
+constexpr const char* kTrialRuns =
+    "SELECT participant, trial_index, id, status, camera, created_at FROM runs"
+    " WHERE experiment_id = ?1 AND (?2 IS NULL OR participant = ?2) AND trial_index IS NOT NULL"
+    " ORDER BY created_at, id";
+}  // namespace sql
+
+namespace {
+
+ExperimentRecord read_experiment(const Stmt& s) {
+  ExperimentRecord e;
+  e.id = s.text(0);
+  e.name = s.text(1);
+  e.instructions = s.text(2);
+  e.consent = s.text(3);
+  e.break_seconds = s.real(4);
+  const nlohmann::json trials = nlohmann::json::parse(s.text(5), nullptr, false);
+  if (trials.is_discarded()) throw Error("experiment " + e.id + ": trials_json is not JSON");
+  e.trials = trials_from_json(trials);
+  e.created_at = s.real(6);
+  e.participants = s.int64(7);
+  return e;
+}
+
+}  // namespace
+
+nlohmann::json trials_to_json(const std::vector<ExperimentTrial>& trials) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& t : trials)
+    out.push_back({{"index", t.index},
+                   {"label", t.label},
+                   {"scenario_name", t.scenario_name},
+                   {"camera", t.camera},
+                   {"duration", t.duration},
+                   {"scenario", t.scenario}});
+  return out;
+}
+
+std::vector<ExperimentTrial> trials_from_json(const nlohmann::json& j) {
+  std::vector<ExperimentTrial> out;
+  if (!j.is_array()) throw Error("trials_json is not an array");
+  for (const auto& t : j) {
+    ExperimentTrial x;
+    x.index = t.at("index").get<int>();
+    x.label = t.value("label", std::string());
+    x.scenario_name = t.at("scenario_name").get<std::string>();
+    x.camera = t.at("camera").get<std::string>();
+    x.duration = t.at("duration").get<double>();
+    x.scenario = t.at("scenario");
+    out.push_back(std::move(x));
+  }
+  return out;
+}
+
+ExperimentStore::ExperimentStore(const std::string& path) : db_(path) {}
+
+void ExperimentStore::create(const ExperimentRecord& e) {
+  std::lock_guard lock(mutex_);
+  db_.statement("insert_experiment", sql::kInsertExperiment)
+      .bind(1, e.id)
+      .bind(2, e.name)
+      .bind(3, e.instructions)
+      .bind(4, e.consent)
+      .bind(5, e.break_seconds)
+      .bind(6, trials_to_json(e.trials).dump())
+      .bind(7, e.created_at)
+      .run();
+}
+
+std::vector<ExperimentRecord> ExperimentStore::list(int limit, int offset, std::int64_t& total) {
+  std::lock_guard lock(mutex_);
+  Stmt& c = db_.statement("count_experiments", sql::kCountExperiments);
+  Released rc(c);
+  total = c.step() ? c.int64(0) : 0;
+  Stmt& s = db_.statement("list_experiments", sql::kListExperiments);
+  Released rs(s);
+  s.bind(1, std::int64_t(limit)).bind(2, std::int64_t(offset));
+  std::vector<ExperimentRecord> out;
+  while (s.step()) out.push_back(read_experiment(s));
+  return out;
+}
+
+std::optional<ExperimentRecord> ExperimentStore::get(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  Stmt& s = db_.statement("get_experiment", sql::kGetExperiment);
+  Released rs(s);
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  return read_experiment(s);
+}
+
+AddParticipant ExperimentStore::add_participant(const ParticipantRecord& p) {
+  std::lock_guard lock(mutex_);
+  {
+    Stmt& e = db_.statement("experiment_exists", sql::kExperimentExists);
+    Released re(e);
+    e.bind(1, p.experiment_id);
+    if (!e.step() || e.int64(0) == 0) return AddParticipant::kNoExperiment;
+  }
+  Stmt& s = db_.statement("insert_participant", sql::kInsertParticipant);
+  s.bind(1, p.experiment_id)
+      .bind(2, p.code)
+      .bind(3, p.access_code.substr(0, kSelectorLength))
+      .bind(4, p.access_code)
+      .bind(5, p.created_at);
+  try {
+    s.run();
+  } catch (const Error&) {
+    const bool taken = sqlite3_extended_errcode(db_.handle()) == SQLITE_CONSTRAINT_UNIQUE;
+    s.release();
+    if (taken) return AddParticipant::kDuplicateCode;
+    throw;
+  }
+  return AddParticipant::kAdded;
+}
+
+std::vector<ParticipantRecord> ExperimentStore::participants(const std::string& experiment_id) {
+  std::lock_guard lock(mutex_);
+  Stmt& s = db_.statement("list_participants", sql::kListParticipants);
+  Released rs(s);
+  s.bind(1, experiment_id);
+  std::vector<ParticipantRecord> out;
+  while (s.step()) out.push_back({s.text(0), s.text(1), std::string(), s.real(2)});
+  return out;
+}
+
+std::vector<ParticipantRecord> ExperimentStore::candidates(const std::string& selector) {
+  std::lock_guard lock(mutex_);
+  Stmt& s = db_.statement("participant_candidates", sql::kCandidates);
+  Released rs(s);
+  s.bind(1, selector);
+  std::vector<ParticipantRecord> out;
+  while (s.step()) out.push_back({s.text(0), s.text(1), s.text(2), s.real(3)});
+  return out;
+}
+
+std::vector<TrialRun> ExperimentStore::trial_runs(const std::string& experiment_id,
+                                                  const std::optional<std::string>& participant) {
+  std::lock_guard lock(mutex_);
+  Stmt& s = db_.statement("trial_runs", sql::kTrialRuns);
+  Released rs(s);
+  s.bind(1, experiment_id).bind(2, participant);
+  std::vector<TrialRun> out;
+  while (s.step())
+    out.push_back({s.text_or_null(0).value_or(std::string()), s.int64(1), s.text(2), s.text(3), s.text(4), s.real(5)});
+  return out;
+}
+
+// ---- trial status --------------------------------------------------------------------------
+
+std::vector<TrialState> trial_states(std::size_t n_trials, const std::vector<TrialRun>& runs) {
+  std::vector<TrialState> out(n_trials);
+  for (std::size_t i = 0; i < n_trials; ++i) out[i].index = int(i);
+  std::vector<const TrialRun*> sorted;
+  for (const auto& r : runs) sorted.push_back(&r);
+  std::stable_sort(sorted.begin(), sorted.end(),
+                   [](const TrialRun* a, const TrialRun* b) { return a->created_at < b->created_at; });
+  for (const TrialRun* r : sorted) {
+    if (r->trial_index < 0 || std::size_t(r->trial_index) >= n_trials) continue;
+    TrialState& t = out[std::size_t(r->trial_index)];
+    // a completed run settles the trial; a later attempt (there should be none) does not undo it
+    if (t.status == "completed" && r->status != "completed") continue;
+    t.status = r->status;
+    t.run_id = r->run_id;
+  }
+  return out;
+}
+
+std::optional<int> next_trial(const std::vector<TrialState>& states) {
+  for (const auto& t : states)
+    if (t.status != "completed") return t.index;
+  return std::nullopt;
+}
+
+}  // namespace rovlab::storage

@@ -1,0 +1,182 @@
+// ExperimentStore (server/src/storage/experiments.cpp) on a real, migrated SQLite database:
+// experiments round-trip with their resolved trials, participant codes are unique per
+// experiment, access codes are found by their selector, runs carry their trial, and a trial's
+// status follows its runs.
+#include <gtest/gtest.h>
+
+#include "rovlab/server/experiments.hpp"
+#include "temp_db.hpp"
+
+namespace rovlab::storage {
+namespace {
+
+using nlohmann::json;
+using test::TempDb;
+
+ExperimentRecord experiment(const std::string& id, double created_at) {
+  ExperimentRecord e;
+  e.id = id;
+  e.name = "cameras " + id;
+  e.instructions = "follow the marks";
+  e.consent = "ok?";
+  e.break_seconds = 12;
+  e.created_at = created_at;
+  for (int i = 0; i < 2; ++i) {
+    ExperimentTrial t;
+    t.index = i;
+    t.label = i ? "external" : "inboard";
+    t.scenario_name = "paper_marks_" + t.label;
+    t.camera = t.label;
+    t.duration = 20 + i;
+    t.scenario = {{"name", t.scenario_name}, {"duration", t.duration}};
+    e.trials.push_back(t);
+  }
+  return e;
+}
+
+TEST(ExperimentStore, ExperimentsRoundTrip) {
+  TempDb tmp;
+  Storage st(tmp.path());  // migrates
+  ExperimentStore store(tmp.path());
+  store.create(experiment("e1", 1000));
+  store.create(experiment("e2", 2000));
+  std::int64_t total = 0;
+  const auto list = store.list(10, 0, total);
+  EXPECT_EQ(total, 2);
+  ASSERT_EQ(list.size(), 2u);
+  EXPECT_EQ(list[0].id, "e2");  // newest first
+  EXPECT_EQ(store.list(1, 1, total).at(0).id, "e1");
+  const auto e = store.get("e1");
+  ASSERT_TRUE(e.has_value());
+  EXPECT_EQ(e->name, "cameras e1");
+  EXPECT_EQ(e->instructions, "follow the marks");
+  EXPECT_EQ(e->consent, "ok?");
+  EXPECT_EQ(e->break_seconds, 12);
+  ASSERT_EQ(e->trials.size(), 2u);
+  EXPECT_EQ(e->trials[1].index, 1);
+  EXPECT_EQ(e->trials[1].camera, "external");
+  EXPECT_EQ(e->trials[1].duration, 21);
+  EXPECT_EQ(e->trials[1].scenario["name"], "paper_marks_external");
+  EXPECT_EQ(e->participants, 0);
+  EXPECT_FALSE(store.get("nope").has_value());
+}
+
+TEST(ExperimentStore, ParticipantsAndAccessCodes) {
+  TempDb tmp;
+  Storage st(tmp.path());
+  ExperimentStore store(tmp.path());
+  store.create(experiment("e1", 1000));
+  store.create(experiment("e2", 2000));
+  const std::string code_a(64, 'a'), code_b = std::string(16, 'a') + std::string(48, 'b');
+  EXPECT_EQ(store.add_participant({"e1", "P01", code_a, 1}), AddParticipant::kAdded);
+  // the same code in another experiment is another participant; in the same one it is taken
+  EXPECT_EQ(store.add_participant({"e2", "P01", code_b, 2}), AddParticipant::kAdded);
+  EXPECT_EQ(store.add_participant({"e1", "P01", std::string(64, 'c'), 3}), AddParticipant::kDuplicateCode);
+  EXPECT_EQ(store.add_participant({"missing", "P02", std::string(64, 'd'), 4}), AddParticipant::kNoExperiment);
+  EXPECT_EQ(store.add_participant({"e1", "P02", std::string(64, 'e'), 5}), AddParticipant::kAdded);
+
+  const auto ps = store.participants("e1");
+  ASSERT_EQ(ps.size(), 2u);
+  EXPECT_EQ(ps[0].code, "P01");
+  EXPECT_EQ(ps[1].code, "P02");
+  EXPECT_TRUE(ps[0].access_code.empty());  // lists never carry the secret
+  EXPECT_EQ(store.get("e1")->participants, 2);
+
+  // both codes share a selector: both are candidates, the caller compares the whole code
+  const auto cands = store.candidates(std::string(16, 'a'));
+  ASSERT_EQ(cands.size(), 2u);
+  for (const auto& c : cands) EXPECT_TRUE(c.access_code == code_a || c.access_code == code_b);
+  EXPECT_TRUE(store.candidates(std::string(16, 'z')).empty());
+}
+
+TEST(ExperimentStore, RunsCarryTheirTrial) {
+  TempDb tmp;
+  Storage st(tmp.path());
+  ExperimentStore store(tmp.path());
+  store.create(experiment("e1", 1000));
+  ASSERT_EQ(store.add_participant({"e1", "P01", std::string(64, 'a'), 1}), AddParticipant::kAdded);
+  auto start = [&](const std::string& id, const std::optional<std::string>& participant, std::optional<std::int64_t> trial,
+                   double t) {
+    RunLink link;
+    if (trial) link.experiment_id = "e1";
+    link.trial_index = trial;
+    link.session_token = "tok-" + id;
+    st.start_run({id, "s", trial && *trial == 1 ? "external" : "inboard", "human", participant, "{}", t}, link);
+  };
+  start("a", "P01", 0, 10);
+  start("b", "P01", 0, 20);
+  start("c", "P01", 1, 30);
+  start("free", "P01", std::nullopt, 40);  // a free run of someone with the same code
+  start("other", "P02", 0, 50);
+  RunEnd aborted{"aborted", 11, std::nullopt, "{}"};
+  RunEnd completed{"completed", 21, std::nullopt, "{}"};
+  st.finish_run({"a", 0, 0, {}, {}, "{}", 1}, aborted);
+  st.finish_run({"b", 0, 0, {}, {}, "{}", 1}, completed);
+  ASSERT_TRUE(st.flush(std::chrono::seconds(10)));
+
+  const auto mine = store.trial_runs("e1", std::string("P01"));
+  ASSERT_EQ(mine.size(), 3u);
+  EXPECT_EQ(mine[0].run_id, "a");
+  EXPECT_EQ(mine[0].status, "aborted");
+  EXPECT_EQ(mine[2].trial_index, 1);
+  EXPECT_EQ(mine[2].camera, "external");
+  EXPECT_EQ(store.trial_runs("e1").size(), 4u);
+
+  const auto states = trial_states(2, mine);
+  EXPECT_EQ(states[0].status, "completed");
+  EXPECT_EQ(states[0].run_id, "b");
+  EXPECT_EQ(states[1].status, "running");
+  EXPECT_EQ(next_trial(states), 1);
+
+  // the run's header has the link (the token too, for the server's checks only)
+  StorageReader r(tmp.path());
+  const auto h = r.get_header("c");
+  ASSERT_TRUE(h.has_value());
+  EXPECT_EQ(h->experiment_id, "e1");
+  EXPECT_EQ(h->trial_index, 1);
+  EXPECT_EQ(h->session_token, "tok-c");
+  const auto free = r.get_header("free");
+  EXPECT_FALSE(free->experiment_id.has_value());
+  EXPECT_FALSE(free->trial_index.has_value());
+  // the runs list filters by experiment and participant
+  RunFilter f;
+  f.experiment = "e1";
+  std::int64_t total = 0;
+  EXPECT_EQ(r.list_runs(f, total).size(), 4u);
+  EXPECT_EQ(total, 4);
+  f.participant = "P02";
+  const auto p2 = r.list_runs(f, total);
+  ASSERT_EQ(p2.size(), 1u);
+  EXPECT_EQ(p2[0].id, "other");
+  EXPECT_EQ(total, 1);
+  f.experiment.reset();
+  f.participant = "P01";
+  EXPECT_EQ(r.list_runs(f, total).size(), 4u);  // a, b, c and the free run
+}
+
+TEST(ExperimentStore, TrialStates) {
+  // no runs: every trial pending, the first next
+  auto s = trial_states(3, {});
+  EXPECT_EQ(s[2].status, "pending");
+  EXPECT_FALSE(s[2].run_id.has_value());
+  EXPECT_EQ(next_trial(s), 0);
+  // an interrupted trial stays next; a completed one is not undone by a later attempt
+  s = trial_states(3, {{"P", 0, "r1", "completed", "inboard", 1},
+                       {"P", 1, "r2", "interrupted", "inboard", 2},
+                       {"P", 0, "r3", "aborted", "inboard", 3},
+                       {"P", 7, "r4", "completed", "inboard", 4}});  // out of range: ignored
+  EXPECT_EQ(s[0].status, "completed");
+  EXPECT_EQ(s[0].run_id, "r1");
+  EXPECT_EQ(s[1].status, "interrupted");
+  EXPECT_EQ(next_trial(s), 1);
+  // the latest run decides among the not completed
+  s = trial_states(1, {{"P", 0, "late", "failed", "inboard", 9}, {"P", 0, "early", "aborted", "inboard", 1}});
+  EXPECT_EQ(s[0].status, "failed");
+  EXPECT_EQ(s[0].run_id, "late");
+  // all completed: no next
+  s = trial_states(1, {{"P", 0, "r", "completed", "inboard", 1}});
+  EXPECT_FALSE(next_trial(s).has_value());
+}
+
+}  // namespace
+}  // namespace rovlab::storage
