@@ -105,7 +105,9 @@ TEST(ServeExperiments, MalformedProtocolsNameTheField) {
   // an inline scenario document: the pointer goes into it
   json doc = short_scenario(p, "paper_marks_external", 20);
   doc["duration"] = "long";
-  expect_error(post(trial(1, "scenario", doc)), 400, "invalid_document", "/trials/1/scenario/duration");
+  json bad_inline = trial(1, "scenario", doc);
+  bad_inline["trials"][1].erase("duration");  // the trial's duration would replace the document's
+  expect_error(post(bad_inline), 400, "invalid_document", "/trials/1/scenario/duration");
   // none of them was stored
   EXPECT_EQ(admin(p, "GET", "/api/experiments").body_json()["total"], 0);
 
