@@ -12,6 +12,10 @@
 namespace rovlab::test {
 namespace {
 
+// the runs need the admin key (PROTOCOL.md, "Authorisation")
+const std::string kKey = "test-admin-key-0123456789";
+const std::vector<std::pair<std::string, std::string>> kAdmin = {{"Authorization", "Bearer " + kKey}};
+
 // the error document of an HTTP answer: status, code and (when given) field
 void expect_error(const HttpResult& r, int status, const std::string& code, const std::string& field = {}) {
   EXPECT_EQ(r.status, status) << r.body;
@@ -43,7 +47,7 @@ void expect_alive(WsClient& ws) {
 
 TEST(ServeErrors, HttpBadInputGetsStableErrorDocuments) {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--max-body", "4096", "--max-sessions", "2"});
+  ServerProcess server(dir.path(), {"--max-body", "4096", "--max-sessions", "2", "--admin-key", kKey});
   const auto port = server.port();
   expect_error(http(port, "POST", "/api/sessions", "{not json"), 400, "invalid_json");
   expect_error(http(port, "POST", "/api/sessions", "[1,2]"), 400, "invalid_document", "/");
@@ -64,13 +68,13 @@ TEST(ServeErrors, HttpBadInputGetsStableErrorDocuments) {
   EXPECT_EQ(inl.body_json()["error"]["field"].get<std::string>().rfind("/scenario/controller", 0), 0u) << inl.body;
   expect_error(http(port, "POST", "/api/sessions", std::string(8000, ' ')), 413, "payload_too_large");
 
-  expect_error(http(port, "GET", "/api/runs?limit=0"), 400, "invalid_parameter", "limit");
-  expect_error(http(port, "GET", "/api/runs?limit=abc"), 400, "invalid_parameter", "limit");
-  expect_error(http(port, "GET", "/api/runs?status=lost"), 400, "invalid_parameter", "status");
-  expect_error(http(port, "GET", "/api/runs?color=red"), 400, "invalid_parameter", "color");
-  expect_error(http(port, "GET", "/api/runs/nope"), 404, "not_found");
-  expect_error(http(port, "GET", "/api/runs/nope/inputs"), 404, "not_found");
-  expect_error(http(port, "GET", "/api/runs/nope/samples.csv"), 404, "not_found");
+  expect_error(http(port, "GET", "/api/runs?limit=0", {}, kAdmin), 400, "invalid_parameter", "limit");
+  expect_error(http(port, "GET", "/api/runs?limit=abc", {}, kAdmin), 400, "invalid_parameter", "limit");
+  expect_error(http(port, "GET", "/api/runs?status=lost", {}, kAdmin), 400, "invalid_parameter", "status");
+  expect_error(http(port, "GET", "/api/runs?color=red", {}, kAdmin), 400, "invalid_parameter", "color");
+  expect_error(http(port, "GET", "/api/runs/nope", {}, kAdmin), 404, "not_found");
+  expect_error(http(port, "GET", "/api/runs/nope/inputs", {}, kAdmin), 404, "not_found");
+  expect_error(http(port, "GET", "/api/runs/nope/samples.csv", {}, kAdmin), 404, "not_found");
   expect_error(http(port, "GET", "/api/vehicles/nope"), 404, "not_found");
   expect_error(http(port, "GET", "/api/nothing"), 404, "not_found");
   expect_error(http(port, "PUT", "/api/health"), 405, "method_not_allowed");
@@ -91,7 +95,7 @@ TEST(ServeErrors, HttpBadInputGetsStableErrorDocuments) {
 
 TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--checkpoint-interval", "0.5", "--admin-key", "test-admin-key-0123456789"});
+  ServerProcess server(dir.path(), {"--checkpoint-interval", "0.5", "--admin-key", kKey});
   const auto port = server.port();
   const HttpResult doc = http(port, "GET", "/api/openapi.yaml");
   ASSERT_EQ(doc.status, 200);
@@ -120,7 +124,7 @@ TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
     p = std::regex_replace(p, std::regex(R"(\{message\})"), "frame");
     p = std::regex_replace(p, std::regex(R"(/jobs/\{id\})"), "/jobs/1");  // the run's identification job
     ASSERT_EQ(p.find('{'), std::string::npos) << "a path parameter the test does not know: " << p;
-    const HttpResult r = http(port, "GET", p, {}, {{"Authorization", "Bearer test-admin-key-0123456789"}});
+    const HttpResult r = http(port, "GET", p, {}, kAdmin);
     EXPECT_EQ(r.status, 200) << p << ": " << r.body.substr(0, 200);
     ++checked;
   }
@@ -129,7 +133,7 @@ TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
 
 TEST(ServeErrors, UpgradeChecksSessionTokenAndOrigin) {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--allowed-origin", "http://lab.example:9000"});
+  ServerProcess server(dir.path(), {"--allowed-origin", "http://lab.example:9000", "--admin-key", kKey});
   const auto port = server.port();
   const json s = create_session(port, "paper_marks_inboard");
   const std::string id = s["id"], token = s["token"];
@@ -165,7 +169,7 @@ TEST(ServeErrors, UpgradeChecksSessionTokenAndOrigin) {
 
 TEST(ServeErrors, BadMessagesGetErrorsAndTheSessionGoesOn) {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--max-message", "1024"});
+  ServerProcess server(dir.path(), {"--max-message", "1024", "--admin-key", kKey});
   const auto port = server.port();
   const json s = create_session(port, "paper_marks_inboard");
   WsClient ws(port, s["ws_url"].get<std::string>());
@@ -215,7 +219,7 @@ TEST(ServeErrors, BadMessagesGetErrorsAndTheSessionGoesOn) {
   const std::string id = s["id"];
   json run;
   for (int i = 0; i < 100; ++i) {
-    run = http(port, "GET", "/api/runs/" + id).body_json();
+    run = http(port, "GET", "/api/runs/" + id, {}, kAdmin).body_json();
     if (run.value("status", "running") != "running") break;
     std::this_thread::sleep_for(50ms);
   }
@@ -233,7 +237,7 @@ TEST(ServeErrors, BadMessagesGetErrorsAndTheSessionGoesOn) {
 
 TEST(ServeErrors, InputFloodIsCutOffAndOthersAreNotDisturbed) {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--input-rate", "60"});
+  ServerProcess server(dir.path(), {"--input-rate", "60", "--admin-key", kKey});
   const auto port = server.port();
   const double duration = 3.0;
   const json good_s = create_session(port, short_scenario(port, "paper_marks_inboard", duration));
@@ -262,10 +266,10 @@ TEST(ServeErrors, InputFloodIsCutOffAndOthersAreNotDisturbed) {
   const std::size_t expected = std::size_t(duration * 30) + 1;
   ASSERT_EQ(good.frames.size(), expected);
   for (std::size_t i = 0; i < good.frames.size(); ++i) ASSERT_EQ(good.frames[i]["k"], i);
-  const json inputs = http(port, "GET", "/api/runs/" + (*good.end)["run_id"].get<std::string>() + "/inputs").body_json();
+  const json inputs = http(port, "GET", "/api/runs/" + (*good.end)["run_id"].get<std::string>() + "/inputs", {}, kAdmin).body_json();
   EXPECT_EQ(inputs["inputs"].size(), good.sent.size());
   // the flood's accepted inputs are stored with its aborted run: at most the burst
-  const json flood_run = http(port, "GET", "/api/runs/" + bad_s["id"].get<std::string>()).body_json();
+  const json flood_run = http(port, "GET", "/api/runs/" + bad_s["id"].get<std::string>(), {}, kAdmin).body_json();
   EXPECT_EQ(flood_run["status"], "aborted");
   EXPECT_LE(flood_run["inputs"].size(), 70u);
   EXPECT_GE(flood_run["inputs"].size(), 1u);
@@ -273,7 +277,7 @@ TEST(ServeErrors, InputFloodIsCutOffAndOthersAreNotDisturbed) {
 
 TEST(ServeErrors, AClientThatNeverReadsLosesFramesNotInputsAndOthersGoOn) {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--write-timeout", "30"});
+  ServerProcess server(dir.path(), {"--write-timeout", "30", "--admin-key", kKey});
   const auto port = server.port();
   const double duration = 6.0;
   const json good_s = create_session(port, short_scenario(port, "paper_marks_inboard", duration));
@@ -308,7 +312,7 @@ TEST(ServeErrors, AClientThatNeverReadsLosesFramesNotInputsAndOthersGoOn) {
   slow.drop();
   json run;
   for (int i = 0; i < 100; ++i) {
-    run = http(port, "GET", "/api/runs/" + id).body_json();
+    run = http(port, "GET", "/api/runs/" + id, {}, kAdmin).body_json();
     if (run.contains("status") && run["status"] != "running") break;
     std::this_thread::sleep_for(100ms);
   }
@@ -320,14 +324,14 @@ TEST(ServeErrors, AClientThatNeverReadsLosesFramesNotInputsAndOthersGoOn) {
 
 TEST(ServeErrors, AnIdleSessionEndsWithIdleTimeout) {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--idle-timeout", "1"});
+  ServerProcess server(dir.path(), {"--idle-timeout", "1", "--admin-key", kKey});
   const json s = create_session(server.port(), "paper_marks_inboard");
   WsClient ws(server.port(), s["ws_url"].get<std::string>());
   ASSERT_TRUE(ws.next_of_type("hello").has_value());
   ws.send({{"type", "start"}});
   expect_ws_error(ws, "idle_timeout");
   EXPECT_EQ(ws.wait_closed(5s), 4000);
-  EXPECT_EQ(http(server.port(), "GET", "/api/runs/" + s["id"].get<std::string>()).body_json()["status"], "aborted");
+  EXPECT_EQ(http(server.port(), "GET", "/api/runs/" + s["id"].get<std::string>(), {}, kAdmin).body_json()["status"], "aborted");
   // a session nobody connects to goes away too
   const json lonely = create_session(server.port(), "paper_marks_inboard");
   for (int i = 0; i < 50 && http(server.port(), "GET", "/api/sessions/" + lonely["id"].get<std::string>()).status == 200; ++i)

@@ -335,8 +335,11 @@ TEST(ServeJobs, TheAdminKeyIsRequiredGeneratedOnceAndKept) {
     }
     EXPECT_EQ(http(p, "GET", "/api/jobs", {}, {{"Authorization", "Bearer " + key}}).status, 200);
     EXPECT_EQ(http(p, "POST", "/api/jobs", body, {{"Authorization", "Bearer " + key}}).status, 201);
-    // the runs stay public
-    EXPECT_EQ(http(p, "GET", "/api/runs/" + run_id).status, 200);
+    // the runs need it too (a participant's access code or a session's token reach their own)
+    expect_error(http(p, "GET", "/api/runs/" + run_id), 401, "unauthorized", "");
+    expect_error(http(p, "GET", "/api/runs", {}, {{"Authorization", "Bearer wrong-key-0123456789"}}), 403, "forbidden",
+                 "");
+    EXPECT_EQ(http(p, "GET", "/api/runs/" + run_id, {}, {{"Authorization", "Bearer " + key}}).status, 200);
   }
   // the next start keeps the key and does not print it again
   ServerProcess server(dir.path(), {"--workers", "0"});

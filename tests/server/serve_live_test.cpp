@@ -11,6 +11,10 @@
 namespace rovlab::test {
 namespace {
 
+// the runs need the admin key (PROTOCOL.md, "Authorisation")
+const std::string kKey = "test-admin-key-0123456789";
+const std::vector<std::pair<std::string, std::string>> kAdmin = {{"Authorization", "Bearer " + kKey}};
+
 // delay of each frame after it was simulated on the schedule [ms]
 std::vector<double> frame_delays(const LiveDriver& d) {
   std::vector<double> out;
@@ -49,7 +53,7 @@ void check_frames(const LiveDriver& d, double duration) {
 
 // every input sent is in the run, with its axes, in order, with arrival times
 void check_inputs(unsigned short port, const std::string& run_id, const LiveDriver& d) {
-  const HttpResult r = http(port, "GET", "/api/runs/" + run_id + "/inputs");
+  const HttpResult r = http(port, "GET", "/api/runs/" + run_id + "/inputs", {}, kAdmin);
   ASSERT_EQ(r.status, 200) << r.body;
   const json inputs = r.body_json()["inputs"];
   ASSERT_EQ(inputs.size(), d.sent.size()) << "inputs lost";
@@ -66,7 +70,7 @@ void check_inputs(unsigned short port, const std::string& run_id, const LiveDriv
 
 TEST(ServeLive, TwoSessionsRunToTheEndWithDelayedFramesAndEveryInputStored) {
   TempDir dir;
-  ServerProcess server(dir.path());
+  ServerProcess server(dir.path(), {"--admin-key", kKey});
   const double duration = 4.0;
   const json scenario = short_scenario(server.port(), "paper_marks_inboard", duration);
   const json a_created = create_session(server.port(), scenario);
@@ -107,7 +111,7 @@ TEST(ServeLive, TwoSessionsRunToTheEndWithDelayedFramesAndEveryInputStored) {
   for (LiveDriver* d : {&a, &b}) {
     const std::string run_id = (*d->end)["run_id"].get<std::string>();
     check_inputs(server.port(), run_id, *d);
-    const HttpResult run = http(server.port(), "GET", "/api/runs/" + run_id);
+    const HttpResult run = http(server.port(), "GET", "/api/runs/" + run_id, {}, kAdmin);
     ASSERT_EQ(run.status, 200);
     const json doc = run.body_json();
     EXPECT_EQ(doc["status"], "completed");
@@ -127,12 +131,12 @@ TEST(ServeLive, TwoSessionsRunToTheEndWithDelayedFramesAndEveryInputStored) {
     const auto& delta = doc["samples"]["delta_x_deg"];
     EXPECT_TRUE(std::any_of(delta.begin(), delta.end(), [](const json& v) { return std::abs(v.get<double>()) > 1.0; }));
 
-    const HttpResult csv = http(server.port(), "GET", "/api/runs/" + run_id + "/samples.csv");
+    const HttpResult csv = http(server.port(), "GET", "/api/runs/" + run_id + "/samples.csv", {}, kAdmin);
     ASSERT_EQ(csv.status, 200);
     EXPECT_EQ(csv.content_type.rfind("text/csv", 0), 0u);
     EXPECT_EQ(std::count(csv.body.begin(), csv.body.end(), '\n'), std::ptrdiff_t(ticks + 1));
   }
-  const HttpResult runs = http(server.port(), "GET", "/api/runs?status=completed&camera=inboard");
+  const HttpResult runs = http(server.port(), "GET", "/api/runs?status=completed&camera=inboard", {}, kAdmin);
   ASSERT_EQ(runs.status, 200);
   EXPECT_EQ(runs.body_json()["total"], 1);
   EXPECT_EQ(server.stop(), 0);
@@ -140,7 +144,7 @@ TEST(ServeLive, TwoSessionsRunToTheEndWithDelayedFramesAndEveryInputStored) {
 
 TEST(ServeLive, StopEndsTheRunEarlyAsCompleted) {
   TempDir dir;
-  ServerProcess server(dir.path());
+  ServerProcess server(dir.path(), {"--admin-key", kKey});
   const json created = create_session(server.port(), short_scenario(server.port(), "paper_marks_inboard", 60));
   LiveDriver d(server.port(), created);
   d.begin();
@@ -150,7 +154,7 @@ TEST(ServeLive, StopEndsTheRunEarlyAsCompleted) {
   ASSERT_TRUE(d.wait_end(10s));
   EXPECT_EQ((*d.end)["status"], "completed");
   const std::string run_id = (*d.end)["run_id"];
-  const json doc = http(server.port(), "GET", "/api/runs/" + run_id).body_json();
+  const json doc = http(server.port(), "GET", "/api/runs/" + run_id, {}, kAdmin).body_json();
   EXPECT_EQ(doc["status"], "completed");
   EXPECT_LT(doc["duration"].get<double>(), 10.0);
   EXPECT_GT(doc["samples"]["t"].size(), 3u);
@@ -161,7 +165,7 @@ TEST(ServeLive, StopEndsTheRunEarlyAsCompleted) {
 
 TEST(ServeLive, AbortNeedsTheTokenAndStoresTheRunAsAborted) {
   TempDir dir;
-  ServerProcess server(dir.path());
+  ServerProcess server(dir.path(), {"--admin-key", kKey});
   const json created = create_session(server.port(), short_scenario(server.port(), "paper_marks_inboard", 60));
   const std::string id = created["id"];
   LiveDriver d(server.port(), created);
@@ -186,7 +190,7 @@ TEST(ServeLive, AbortNeedsTheTokenAndStoresTheRunAsAborted) {
   ASSERT_TRUE(d.wait_end(5s));
   EXPECT_EQ((*d.end)["status"], "aborted");
 
-  const json doc = http(server.port(), "GET", "/api/runs/" + id).body_json();
+  const json doc = http(server.port(), "GET", "/api/runs/" + id, {}, kAdmin).body_json();
   EXPECT_EQ(doc["status"], "aborted");
   check_inputs(server.port(), id, d);
   EXPECT_EQ(http(server.port(), "DELETE", "/api/sessions/" + id).status, 404);
@@ -198,7 +202,7 @@ TEST(ServeLive, RestartKeepsRunsAndShutdownStoresLiveOnesAsInterrupted) {
   std::size_t live_inputs = 0;
   std::unique_ptr<LiveDriver> keep;
   {
-    ServerProcess server(dir.path(), {"--checkpoint-interval", "0.5"});
+    ServerProcess server(dir.path(), {"--checkpoint-interval", "0.5", "--admin-key", kKey});
     const json a = create_session(server.port(), short_scenario(server.port(), "paper_marks_inboard", 1.5));
     LiveDriver da(server.port(), a);
     da.begin();
@@ -227,22 +231,22 @@ TEST(ServeLive, RestartKeepsRunsAndShutdownStoresLiveOnesAsInterrupted) {
       if (m.value("type", "") == "error" && m.value("code", "") == "shutting_down") told = true;
     EXPECT_TRUE(told);
   }
-  ServerProcess again(dir.path());
-  const json done = http(again.port(), "GET", "/api/runs/" + done_id).body_json();
+  ServerProcess again(dir.path(), {"--admin-key", kKey});
+  const json done = http(again.port(), "GET", "/api/runs/" + done_id, {}, kAdmin).body_json();
   EXPECT_EQ(done["status"], "completed");
   EXPECT_EQ(done["samples"]["t"].size(), 15u);
-  const json live = http(again.port(), "GET", "/api/runs/" + live_id).body_json();
+  const json live = http(again.port(), "GET", "/api/runs/" + live_id, {}, kAdmin).body_json();
   EXPECT_EQ(live["status"], "interrupted");
   EXPECT_GT(live["samples"]["t"].size(), 5u);
   EXPECT_EQ(live["inputs"].size(), live_inputs);
-  EXPECT_EQ(http(again.port(), "GET", "/api/runs").body_json()["total"], 2);
+  EXPECT_EQ(http(again.port(), "GET", "/api/runs", {}, kAdmin).body_json()["total"], 2);
 }
 
 TEST(ServeLive, ACrashLosesAtMostTheLastCheckpointAndTheRunComesBackInterrupted) {
   TempDir dir;
   std::string id;
   {
-    ServerProcess server(dir.path(), {"--checkpoint-interval", "0.5"});
+    ServerProcess server(dir.path(), {"--checkpoint-interval", "0.5", "--admin-key", kKey});
     const json s = create_session(server.port(), short_scenario(server.port(), "paper_marks_inboard", 60));
     id = s["id"];
     LiveDriver d(server.port(), s);
@@ -251,9 +255,9 @@ TEST(ServeLive, ACrashLosesAtMostTheLastCheckpointAndTheRunComesBackInterrupted)
     stream_together({&d}, 2.0);
     server.kill();  // SIGKILL: no shutdown at all
   }
-  ServerProcess again(dir.path());
+  ServerProcess again(dir.path(), {"--admin-key", kKey});
   EXPECT_NE(again.log().find("now interrupted"), std::string::npos) << again.log();
-  const json run = http(again.port(), "GET", "/api/runs/" + id).body_json();
+  const json run = http(again.port(), "GET", "/api/runs/" + id, {}, kAdmin).body_json();
   EXPECT_EQ(run["status"], "interrupted");
   EXPECT_GE(run["samples"]["t"].size(), 5u);  // checkpoints every 0.5 s of a 2 s run
   EXPECT_GT(run["inputs"].size(), 10u);
@@ -261,7 +265,7 @@ TEST(ServeLive, ACrashLosesAtMostTheLastCheckpointAndTheRunComesBackInterrupted)
 
 TEST(ServeLive, ANumericalFailureEndsTheSessionWithAnErrorAndASavedRecord) {
   TempDir dir;
-  ServerProcess server(dir.path());
+  ServerProcess server(dir.path(), {"--admin-key", kKey});
   // open loop with a pitch moment far beyond the restoring one: pitch passes the +-89 deg
   // singularity of the Euler-angle kinematics within a few seconds
   json doc = short_scenario(server.port(), "open_loop_surge", 30);
@@ -283,7 +287,7 @@ TEST(ServeLive, ANumericalFailureEndsTheSessionWithAnErrorAndASavedRecord) {
   EXPECT_EQ((*d.end)["status"], "failed");
   EXPECT_EQ((*d.end)["summary"]["failed"], true);
 
-  const json run = http(server.port(), "GET", "/api/runs/" + (*d.end)["run_id"].get<std::string>()).body_json();
+  const json run = http(server.port(), "GET", "/api/runs/" + (*d.end)["run_id"].get<std::string>(), {}, kAdmin).body_json();
   EXPECT_EQ(run["status"], "failed");
   EXPECT_EQ(run["error"], d.errors[0]["message"]);
   EXPECT_GT(run["samples"]["t"].size(), 2u);  // the record up to the failure
