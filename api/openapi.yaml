@@ -166,7 +166,14 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
   /api/runs:
+    description: >-
+      The runs need a credential, `Authorization: Bearer <credential>` (when the server has an
+      admin key): the list takes only the admin key; one run (and its samples.csv, inputs) also
+      the access code of the participant who ran it or the token of the live session that
+      recorded it. 401 unauthorized without a credential, 403 forbidden with one that does not
+      reach the run.
     get:
+      security: [{adminKey: []}]
       summary: Stored runs, newest first
       parameters:
         - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 1000, default: 50}}
@@ -174,6 +181,8 @@ paths:
         - {name: status, in: query, schema: {type: string, enum: [running, completed, aborted, interrupted, failed]}}
         - {name: camera, in: query, schema: {type: string, enum: [inboard, external]}}
         - {name: scenario, in: query, schema: {type: string}}
+        - {name: experiment, in: query, description: "an experiment's id: the runs of its trials", schema: {type: string}}
+        - {name: participant, in: query, description: "a participant's code", schema: {type: string}}
       responses:
         "200":
           description: a page of runs and the total matching
@@ -186,8 +195,11 @@ paths:
                   runs: {type: array, items: {$ref: "#/components/schemas/RunHeader"}}
                   total: {type: integer}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
   /api/runs/{id}:
     get:
+      security: [{adminKey: []}, {accessCode: []}, {sessionToken: []}]
       summary: The run document with all samples and inputs
       parameters:
         - {name: id, in: path, required: true, schema: {type: string}}
@@ -202,17 +214,23 @@ paths:
                 type: object
                 properties:
                   identification: {type: array, items: {$ref: "#/components/schemas/IdentificationEntry"}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
   /api/runs/{id}/samples.csv:
     get:
+      security: [{adminKey: []}, {accessCode: []}, {sessionToken: []}]
       summary: The samples as CSV (header row; columns as `rovlab simulate --out x.csv`)
       parameters:
         - {name: id, in: path, required: true, schema: {type: string}}
       responses:
         "200": {description: CSV, content: {text/csv: {}}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
   /api/runs/{id}/inputs:
     get:
+      security: [{adminKey: []}, {accessCode: []}, {sessionToken: []}]
       summary: Every joystick input received
       parameters:
         - {name: id, in: path, required: true, schema: {type: string}}
@@ -236,6 +254,8 @@ paths:
                         t_server: {type: number}
                         t_sim: {type: number}
                         axes: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
   /api/jobs:
     description: >-
@@ -321,9 +341,247 @@ paths:
         "409": {description: "job_ended: done, failed or cancelled already", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
+  /api/experiments:
+    description: >-
+      Experiments (docs/EXPERIMENTS.md): a named protocol of 1 to 50 trials that participants run
+      in order with their own access code. Every /api/experiments operation needs the admin key
+      (401 unauthorized without it, 403 forbidden with another credential, a participant's too).
+    post:
+      security: [{adminKey: []}]
+      summary: Create an experiment; its trials' scenarios are resolved and kept as they are now
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [name, instructions, trials]
+              additionalProperties: false
+              properties:
+                name: {type: string, minLength: 1, maxLength: 200}
+                instructions: {type: string, maxLength: 20000, description: "shown to the participant before the first trial"}
+                consent: {type: string, maxLength: 20000, default: "", description: "the consent text the participant's page asks to accept"}
+                break_seconds: {type: number, minimum: 0, maximum: 600, default: 30, description: "the pause offered between trials [s]"}
+                trials:
+                  type: array
+                  minItems: 1
+                  maxItems: 50
+                  items:
+                    type: object
+                    required: [scenario]
+                    additionalProperties: false
+                    properties:
+                      scenario:
+                        oneOf:
+                          - {type: string, description: a scenario preset name}
+                          - {type: object, description: "a scenario document (scenario.schema.json)"}
+                      camera: {type: string, enum: [inboard, external], description: "overrides the scenario's"}
+                      label: {type: string, maxLength: 100}
+                      duration: {type: number, exclusiveMinimum: 0, maximum: 3600, description: "overrides the scenario's [s]"}
+            example:
+              name: cameras
+              instructions: Follow the marks as closely as you can.
+              break_seconds: 30
+              trials:
+                - {scenario: paper_marks_inboard, label: inboard}
+                - {scenario: paper_marks_external, label: external}
+      responses:
+        "201": {description: the experiment, content: {application/json: {schema: {$ref: "#/components/schemas/Experiment"}}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+    get:
+      security: [{adminKey: []}]
+      summary: Experiments, newest first
+      parameters:
+        - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 1000, default: 50}}
+        - {name: offset, in: query, schema: {type: integer, minimum: 0, default: 0}}
+      responses:
+        "200":
+          description: a page of experiments and the total
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [experiments, total]
+                properties:
+                  experiments: {type: array, items: {$ref: "#/components/schemas/Experiment"}}
+                  total: {type: integer}
+                  limit: {type: integer}
+                  offset: {type: integer}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+  /api/experiments/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    get:
+      security: [{adminKey: []}]
+      summary: One experiment
+      responses:
+        "200": {description: the experiment, content: {application/json: {schema: {$ref: "#/components/schemas/Experiment"}}}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/experiments/{id}/participants:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    post:
+      security: [{adminKey: []}]
+      summary: Add a participant; the answer carries their access code and link (lists never show them)
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [code]
+              additionalProperties: false
+              properties:
+                code: {type: string, pattern: "^[A-Za-z0-9_-]{1,32}$", description: "the experimenter's name for them"}
+            example: {code: P01}
+      responses:
+        "201":
+          description: the participant with their credential
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [code, access_code, link]
+                properties:
+                  code: {type: string}
+                  access_code: {type: string, description: "256 bits from the kernel's CSPRNG, hex: the participant's credential (Bearer)"}
+                  link: {type: string, example: "/experiment.html?access=<access_code>"}
+                  created_at: {type: number}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "duplicate_participant: the code is taken in this experiment (field /code)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+    get:
+      security: [{adminKey: []}]
+      summary: The participants and their trials' status (no access codes)
+      responses:
+        "200":
+          description: in the order they joined
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [participants]
+                properties:
+                  participants:
+                    type: array
+                    items:
+                      type: object
+                      required: [code, created_at, trials]
+                      properties:
+                        code: {type: string}
+                        created_at: {type: number}
+                        trials: {type: array, items: {$ref: "#/components/schemas/TrialStatus"}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/experiments/{id}/participants/{code}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+      - {name: code, in: path, required: true, schema: {type: string}}
+    get:
+      security: [{adminKey: []}]
+      summary: "One participant with their access code and link (to hand a lost link out again) and their trials' status"
+      responses:
+        "200":
+          description: the participant
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [code, access_code, link, created_at, trials]
+                properties:
+                  code: {type: string}
+                  access_code: {type: string}
+                  link: {type: string}
+                  created_at: {type: number}
+                  trials: {type: array, items: {$ref: "#/components/schemas/TrialStatus"}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/experiments/{id}/report:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    get:
+      security: [{adminKey: []}]
+      summary: "The paper's Tables 1-3 per participant and over participants (docs/EXPERIMENTS.md)"
+      parameters:
+        - {name: format, in: query, schema: {type: string, enum: [json, csv], default: json}}
+      responses:
+        "200":
+          description: >-
+            JSON: the report; CSV (format=csv): one value a line, columns table, participant
+            ("overall" for the overall rows), camera, domain, mode, quantity, value, sd, ci95_lo,
+            ci95_hi, unit, runs, participants
+          content:
+            application/json: {schema: {$ref: "#/components/schemas/Report"}}
+            text/csv: {}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/participant:
+    get:
+      security: [{accessCode: []}]
+      summary: "The participant of the access code: their experiment, trials and the next trial"
+      responses:
+        "200":
+          description: next is null once every trial is completed
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [code, experiment, trials, next]
+                properties:
+                  code: {type: string}
+                  experiment:
+                    type: object
+                    required: [id, name, instructions, consent, break_seconds]
+                    properties:
+                      id: {type: string}
+                      name: {type: string}
+                      instructions: {type: string}
+                      consent: {type: string}
+                      break_seconds: {type: number}
+                  trials:
+                    type: array
+                    items:
+                      allOf:
+                        - {$ref: "#/components/schemas/Trial"}
+                        - {$ref: "#/components/schemas/TrialStatus"}
+                  next: {type: integer, nullable: true}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+  /api/participant/trials/{index}/session:
+    parameters:
+      - {name: index, in: path, required: true, schema: {type: integer, minimum: 0}}
+    post:
+      security: [{accessCode: []}]
+      summary: A live session of the participant's next trial (its run records the participant, experiment and trial)
+      description: >-
+        Only the `next` trial: an aborted, interrupted or failed trial stays next and may be run
+        again; any other index is 409 trial_out_of_order, a trial being run in another session 409
+        trial_running. The body is empty (or {}). Driving the session is as for POST /api/sessions.
+      responses:
+        "201": {description: "as POST /api/sessions: id, token, ws_url, state, scenario"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "trial_out_of_order or trial_running", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+        "503": {$ref: "#/components/responses/Unavailable"}
 components:
   securitySchemes:
     adminKey: {type: http, scheme: bearer, description: "the admin key (see /api/jobs)"}
+    accessCode: {type: http, scheme: bearer, description: "a participant's access code (POST /api/experiments/{id}/participants)"}
+    sessionToken: {type: http, scheme: bearer, description: "a live session's token (POST /api/sessions): reads that session's run"}
   schemas:
     Job:
       type: object
@@ -366,7 +624,8 @@ components:
               type: string
               enum: [invalid_json, invalid_document, invalid_parameter, unauthorized, forbidden, not_found,
                      method_not_allowed, conflict, payload_too_large, server_full, shutting_down, internal,
-                     invalid_option, unknown_run, run_not_ended, job_ended, jobs_unavailable]
+                     invalid_option, unknown_run, run_not_ended, job_ended, jobs_unavailable,
+                     duplicate_participant, trial_out_of_order, trial_running, experiments_unavailable]
             message: {type: string}
             field: {type: string, description: JSON pointer into the body, or the query parameter}
     Session:
@@ -390,14 +649,109 @@ components:
         camera: {type: string, enum: [inboard, external]}
         operator: {type: string, enum: [human, model]}
         participant: {type: string, nullable: true}
+        experiment_id: {type: string, nullable: true, description: "the experiment of the run's trial; null for free runs"}
+        trial_index: {type: integer, nullable: true}
         created_at: {type: number}
         ended_at: {type: number, nullable: true}
         duration: {type: number}
         summary: {type: object, nullable: true}
+    Trial:
+      type: object
+      required: [index, label, scenario_name, camera, duration]
+      properties:
+        index: {type: integer}
+        label: {type: string}
+        scenario_name: {type: string}
+        camera: {type: string, enum: [inboard, external]}
+        duration: {type: number}
+    TrialStatus:
+      type: object
+      required: [index, status, run_id]
+      properties:
+        index: {type: integer}
+        status: {type: string, enum: [pending, running, completed, aborted, interrupted, failed]}
+        run_id: {type: string, nullable: true, description: "the run the status is of (the completed one, else the latest)"}
+    Experiment:
+      type: object
+      required: [id, name, instructions, consent, break_seconds, created_at, trials, participants]
+      properties:
+        id: {type: string}
+        name: {type: string}
+        instructions: {type: string}
+        consent: {type: string}
+        break_seconds: {type: number}
+        created_at: {type: number}
+        trials: {type: array, items: {$ref: "#/components/schemas/Trial"}}
+        participants: {type: integer, description: how many have joined}
+    Report:
+      type: object
+      required: [experiment, participants, overall, pending_jobs, failed_jobs]
+      properties:
+        experiment: {$ref: "#/components/schemas/Experiment"}
+        participants:
+          type: array
+          items:
+            type: object
+            required: [code, table1, table2, table3, jobs, runs_completed]
+            properties:
+              code: {type: string}
+              runs_completed: {type: integer}
+              jobs: {type: object, description: "the identification jobs of their completed runs by status: queued, running, done, failed, cancelled"}
+              table1: {type: array, items: {$ref: "#/components/schemas/Table1Row"}}
+              table2: {type: array, items: {$ref: "#/components/schemas/Table2Row"}}
+              table3: {type: array, items: {$ref: "#/components/schemas/Table3Row"}}
+        overall:
+          type: object
+          description: "the same rows over participants: the mean of their values, with *_sd (sample standard deviation) and *_ci95 (Student-t 95% interval of the mean), null with fewer than two, and participants"
+          properties:
+            table1: {type: array, items: {$ref: "#/components/schemas/Table1Row"}}
+            table2: {type: array, items: {$ref: "#/components/schemas/Table2Row"}}
+            table3: {type: array, items: {$ref: "#/components/schemas/Table3Row"}}
+        pending_jobs: {type: integer, description: identification jobs still queued or running}
+        failed_jobs: {type: integer}
+    Table1Row:
+      type: object
+      description: "identified PID gains (paper Table 1); per participant the mean over their runs"
+      required: [camera, domain, mode, K_P, K_I, K_D, K_P_ci95, K_I_ci95, K_D_ci95, runs]
+      properties:
+        camera: {type: string, enum: [inboard, external]}
+        domain: {type: string, enum: [time, frequency]}
+        mode: {type: string, enum: [x, y, psi]}
+        K_P: {type: number, nullable: true}
+        K_I: {type: number, nullable: true}
+        K_D: {type: number, nullable: true}
+        K_P_ci95: {type: array, items: {type: number}, nullable: true, description: "one run: the time-domain fit's own interval; several: the t interval of their mean"}
+        K_I_ci95: {type: array, items: {type: number}, nullable: true}
+        K_D_ci95: {type: array, items: {type: number}, nullable: true}
+        units: {type: object}
+        runs: {type: integer}
+    Table2Row:
+      type: object
+      description: "MSE model vs recorded on the identified and the non-identified interval (paper Table 2)"
+      required: [camera, domain, mode, mse_identified, mse_non_identified, runs]
+      properties:
+        camera: {type: string}
+        domain: {type: string}
+        mode: {type: string}
+        mse_identified: {type: number, nullable: true}
+        mse_non_identified: {type: number, nullable: true, description: "null when the window is the whole run"}
+        unit: {type: string, enum: ["m^2", "deg^2"]}
+        runs: {type: integer}
+    Table3Row:
+      type: object
+      description: "MSE of the time-domain model over the whole run per mode and camera (paper Table 3)"
+      required: [camera, mode, mse, unit, runs]
+      properties:
+        camera: {type: string}
+        mode: {type: string}
+        domain: {type: string, enum: [time]}
+        mse: {type: number, nullable: true}
+        unit: {type: string, enum: ["m^2", "deg^2"]}
+        runs: {type: integer}
   responses:
     BadRequest: {description: "invalid_json, invalid_document or invalid_parameter (field names what)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     Unauthorized: {description: unauthorized, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
-    Forbidden: {description: "forbidden: the admin key does not match", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+    Forbidden: {description: "forbidden: the credential is not the admin key, or does not reach this resource", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     NotFound: {description: not_found, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     TooLarge: {description: payload_too_large, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     Unavailable: {description: "server_full or shutting_down", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}

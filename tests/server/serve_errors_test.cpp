@@ -108,6 +108,18 @@ TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
   ASSERT_TRUE(d.wait_end(5s));
   const std::string run_id = (*d.end)["run_id"];
   const json live = create_session(port, "paper_marks_inboard");
+  // an experiment with a participant, for /api/experiments/... and /api/participant/...
+  const HttpResult ex = http(port, "POST", "/api/experiments",
+                             json({{"name", "e"}, {"instructions", "i"}, {"trials", {{{"scenario", "paper_marks_inboard"}}}}})
+                                 .dump(),
+                             kAdmin);
+  ASSERT_EQ(ex.status, 201) << ex.body;
+  const std::string experiment = ex.body_json()["id"];
+  const HttpResult pa =
+      http(port, "POST", "/api/experiments/" + experiment + "/participants", json({{"code", "P01"}}).dump(), kAdmin);
+  ASSERT_EQ(pa.status, 201) << pa.body;
+  const std::vector<std::pair<std::string, std::string>> participant = {
+      {"Authorization", "Bearer " + pa.body_json()["access_code"].get<std::string>()}};
 
   const std::regex path_line(R"(^  (/api/[^:\s]+):\s*$)");
   std::istringstream in(doc.body);
@@ -123,9 +135,15 @@ TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
     p = std::regex_replace(p, std::regex(R"(/runs/\{id\})"), "/runs/" + run_id);
     p = std::regex_replace(p, std::regex(R"(\{message\})"), "frame");
     p = std::regex_replace(p, std::regex(R"(/jobs/\{id\})"), "/jobs/1");  // the run's identification job
+    p = std::regex_replace(p, std::regex(R"(/experiments/\{id\})"), "/experiments/" + experiment);
+    p = std::regex_replace(p, std::regex(R"(/participants/\{code\})"), "/participants/P01");
+    p = std::regex_replace(p, std::regex(R"(/trials/\{index\})"), "/trials/0");
     ASSERT_EQ(p.find('{'), std::string::npos) << "a path parameter the test does not know: " << p;
-    const HttpResult r = http(port, "GET", p, {}, kAdmin);
-    EXPECT_EQ(r.status, 200) << p << ": " << r.body.substr(0, 200);
+    // the participant's own routes take their access code; the session route is a POST
+    const bool theirs = p.rfind("/api/participant/", 0) == 0 || p == "/api/participant";
+    const bool post = p.ends_with("/session");
+    const HttpResult r = http(port, post ? "POST" : "GET", p, {}, theirs ? participant : kAdmin);
+    EXPECT_EQ(r.status, post ? 201 : 200) << p << ": " << r.body.substr(0, 200);
     ++checked;
   }
   EXPECT_GE(checked, 14);

@@ -134,6 +134,13 @@ TEST(ServeExperiments, MalformedProtocolsNameTheField) {
   const HttpResult first = add({{"code", "P01"}});
   ASSERT_EQ(first.status, 201) << first.body;
   expect_error(add({{"code", "P01"}}), 409, "duplicate_participant", "/code");
+  // a lost link is handed out again by the admin
+  const json one = admin(p, "GET", parts + "/P01").body_json();
+  EXPECT_EQ(one["access_code"], first.body_json()["access_code"]);
+  EXPECT_EQ(one["link"], first.body_json()["link"]);
+  EXPECT_EQ(one["trials"].size(), 2u);
+  expect_error(admin(p, "GET", parts + "/P99"), 404, "not_found", "");
+  expect_error(call(p, "GET", parts + "/P01", first.body_json()["access_code"]), 403, "forbidden", "");
   expect_error(admin(p, "POST", "/api/experiments/nope/participants", json({{"code", "P01"}}).dump()), 404,
                "not_found", "");
   expect_error(admin(p, "GET", "/api/experiments/nope"), 404, "not_found", "");

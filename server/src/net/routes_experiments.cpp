@@ -310,7 +310,7 @@ json participant_view(const storage::ExperimentRecord& e, const storage::Partici
 bool route_experiments(const RouterContext& ctx, HttpRequest& req, const Target& t,
                        const std::vector<std::string>& seg, const Router::Reply& reply) {
   const std::size_t n = seg.size();
-  const bool admin_route = n >= 2 && n <= 4 && seg[1] == "experiments";
+  const bool admin_route = n >= 2 && n <= 5 && seg[1] == "experiments";
   const bool participant_route = n >= 2 && seg[1] == "participant";
   if (!admin_route && !participant_route) return false;
   if (!ctx.experiments) {
@@ -434,6 +434,24 @@ bool route_experiments(const RouterContext& ctx, HttpRequest& req, const Target&
       run([&ctx, id] { return json_response(200, experiment_json(experiment_or_404(*ctx.experiments, id)).dump()); });
       return true;
     }
+    if (n == 5 && seg[3] == "participants") {
+      // GET /api/experiments/{id}/participants/{code}: with the access code, to hand a lost link out again
+      method({"GET"});
+      no_query(t);
+      run([&ctx, id, code = seg[4]] {
+        const auto e = experiment_or_404(*ctx.experiments, id);
+        const auto p = ctx.experiments->participant(id, code);
+        if (!p) throw HttpError(404, "not_found", "no participant '" + code + "' in experiment '" + id + "'");
+        return json_response(200, json({{"code", p->code},
+                                        {"access_code", p->access_code},
+                                        {"link", "/experiment.html?access=" + p->access_code},
+                                        {"created_at", p->created_at},
+                                        {"trials", states_json(states_of(*ctx.experiments, e, p->code))}})
+                                      .dump());
+      });
+      return true;
+    }
+    if (n == 5) throw HttpError(404, "not_found", "no such API route: " + t.path);
     if (seg[3] == "participants") {
       if (req.method == "POST") {
         no_query(t);

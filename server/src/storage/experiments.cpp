@@ -29,6 +29,8 @@ constexpr const char* kInsertParticipant =
     " VALUES (?1, ?2, ?3, ?4, ?5)";
 constexpr const char* kListParticipants =
     "SELECT experiment_id, code, created_at FROM participants WHERE experiment_id = ?1 ORDER BY id";
+constexpr const char* kParticipant =
+    "SELECT experiment_id, code, access_code, created_at FROM participants WHERE experiment_id = ?1 AND code = ?2";
 constexpr const char* kCandidates =
     "SELECT experiment_id, code, access_code, created_at FROM participants WHERE selector = ?1";
 constexpr const char* kTrialRuns =
@@ -154,6 +156,16 @@ std::vector<ParticipantRecord> ExperimentStore::participants(const std::string& 
   std::vector<ParticipantRecord> out;
   while (s.step()) out.push_back({s.text(0), s.text(1), std::string(), s.real(2)});
   return out;
+}
+
+std::optional<ParticipantRecord> ExperimentStore::participant(const std::string& experiment_id,
+                                                             const std::string& code) {
+  std::lock_guard lock(mutex_);
+  Stmt& s = db_.statement("participant", sql::kParticipant);
+  Released rs(s);
+  s.bind(1, experiment_id).bind(2, code);
+  if (!s.step()) return std::nullopt;
+  return ParticipantRecord{s.text(0), s.text(1), s.text(2), s.real(3)};
 }
 
 std::vector<ParticipantRecord> ExperimentStore::candidates(const std::string& selector) {

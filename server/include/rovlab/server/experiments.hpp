@@ -70,6 +70,8 @@ class ExperimentStore {
   AddParticipant add_participant(const ParticipantRecord& p);
   // in the order they joined; access codes left empty (lists never carry them)
   std::vector<ParticipantRecord> participants(const std::string& experiment_id);
+  // one participant, access code included (the admin hands a lost link out again)
+  std::optional<ParticipantRecord> participant(const std::string& experiment_id, const std::string& code);
   // the participants whose access code starts with this selector (kSelectorLength characters),
   // access codes included: the caller compares the whole code in constant time
   std::vector<ParticipantRecord> candidates(const std::string& selector);
