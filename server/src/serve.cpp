@@ -38,7 +38,7 @@ constexpr const char* kHelp =
     "  --io-threads N           threads for I/O and session ticking (default: cores) [ROVLAB_IO_THREADS]\n"
     "  --workers N              job worker threads (identification), niced below the I/O threads;\n"
     "                           0 runs no jobs (default 1) [ROVLAB_WORKERS]\n"
-    "  --admin-key KEY          the key the job endpoints require (Authorization: Bearer KEY), at\n"
+    "  --admin-key KEY          the key the job, experiment and run endpoints require (Bearer KEY), at\n"
     "                           least 16 characters; default: generated at the first start, printed\n"
     "                           once and kept in DIR/admin_key (mode 0600) [ROVLAB_ADMIN_KEY]\n"
     "  --web-root DIR           static files to serve (default: the repository's web/, found next to\n"

@@ -6,6 +6,8 @@
 #include <charconv>
 #include <cmath>
 #include <iostream>
+#include <set>
+#include <sstream>
 
 #include "auth.hpp"
 #include "rovlab/core/operator.hpp"
@@ -235,8 +237,20 @@ json build_report(const RouterContext& ctx, const storage::ExperimentRecord& e) 
       }
   std::vector<std::string> codes;
   for (const auto& p : ctx.experiments->participants(e.id)) codes.push_back(p.code);
+  // each participant's trial counts once, with the run its status is of (the completed one): two
+  // sessions of the same trial started together cannot both enter the tables
+  const auto all = ctx.experiments->trial_runs(e.id);
+  std::set<std::string> settled;
+  for (const auto& code : codes) {
+    std::vector<storage::TrialRun> mine;
+    for (const auto& r : all)
+      if (r.participant == code) mine.push_back(r);
+    for (const auto& s : storage::trial_states(e.trials.size(), mine))
+      if (s.run_id) settled.insert(*s.run_id);
+  }
   std::vector<experiments::ReportRun> runs;
-  for (const auto& r : ctx.experiments->trial_runs(e.id)) {
+  for (const auto& r : all) {
+    if (!settled.count(r.run_id)) continue;
     experiments::ReportRun rr;
     rr.participant = r.participant;
     rr.camera = r.camera;
