@@ -107,3 +107,6 @@ target_include_directories(rovlab_jobs PUBLIC include)
 target_link_libraries(rovlab_jobs PUBLIC rovlab_cli rovlab_storage PRIVATE rovlab_options)
 target_sources(rovlab_server PRIVATE src/net/routes_jobs.cpp)
 target_link_libraries(rovlab_server PUBLIC rovlab_jobs)
+
+# ---- issue 7: client WebSocket messages parsed by a pure function (fuzzed in tests/fuzz) -------
+target_sources(rovlab_server PRIVATE src/live/messages.cpp)

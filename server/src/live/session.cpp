@@ -12,6 +12,7 @@
 
 #include "rovlab/server/documents.hpp"
 #include "rovlab/server/live.hpp"
+#include "rovlab/server/live_messages.hpp"
 #include "rovlab/server/run_io.hpp"
 
 namespace rovlab::live {
@@ -149,64 +150,39 @@ void LiveSession::on_message(const std::string& text, bool binary) {
     refuse(kClosePolicy, "message rate exceeded");
     return;
   }
-  if (text.size() > svc_.config.limits.max_message) {
-    send(error_message("message_too_large", "a message may have at most " +
-                                                std::to_string(svc_.config.limits.max_message) +
-                                                " bytes"));
-    refuse(kCloseTooBig, "message too big");
+  const ParsedMessage parsed = parse_client_message(text, binary, svc_.config.limits.max_message);
+  if (!parsed.ok()) {
+    const MessageError& e = parsed.error();
+    send(error_message(e.code, e.message, e.field));
+    if (e.close) refuse(kCloseTooBig, "message too big");
     return;
   }
-  if (binary) {
-    send(error_message("invalid_message", "binary messages are not accepted: send JSON text", "/"));
+  const ClientMessage& m = parsed.message();
+  if (const auto* ack = std::get_if<FrameAckMessage>(&m)) {  // acks of the last frames still count after the end
+    on_frame_ack(*ack);
     return;
   }
-  const nlohmann::json m = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (m.is_discarded()) {
-    send(error_message("invalid_json", "the message is not valid JSON"));
-    return;
-  }
-  if (!m.is_object()) {
-    send(error_message("invalid_message", "a message is a JSON object", "/"));
-    return;
-  }
-  const auto type_it = m.find("type");
-  if (type_it == m.end() || !type_it->is_string()) {
-    send(error_message("invalid_message", "\"type\" is required and is a string", "/type"));
-    return;
-  }
-  const std::string& type = type_it->get_ref<const std::string&>();
-  if (type == "frame_ack") {  // acks of the last frames still count after the end
-    on_frame_ack(m);
-    return;
-  }
+  const auto* input = std::get_if<InputMessage>(&m);
   if (finishing_) {
     // while the last frames of a completed run are shown, inputs are still recorded
-    if (draining_ && type == "input") return on_input(m);
-    if (draining_ && type == "stop") return;
+    if (draining_ && input) return on_input(*input);
+    if (draining_ && std::holds_alternative<StopMessage>(m)) return;
     send(error_message("session_ended", "the session has ended"));
     return;
   }
   last_client_msg_ = now;
-  if (type == "input") {
-    on_input(m);
-  } else if (type == "start") {
+  if (input) {
+    on_input(*input);
+  } else if (std::holds_alternative<StartMessage>(m)) {
     if (state_.load() != State::kReady) {
       send(error_message("invalid_message", "the session has already started", "/type"));
       return;
     }
     start();
-  } else if (type == "stop") {
+  } else if (std::holds_alternative<StopMessage>(m)) {
     finish(state_.load() == State::kRunning ? "completed" : "aborted", std::nullopt);
-  } else if (type == "ping") {
-    const auto t = m.find("t_client");
-    if (t == m.end() || !t->is_number() || !std::isfinite(t->get<double>())) {
-      send(error_message("invalid_message", "\"t_client\" is required and is a finite number",
-                         "/t_client"));
-      return;
-    }
-    send(nlohmann::json({{"type", "pong"}, {"t_client", *t}, {"t_server", unix_ms()}}).dump());
-  } else {
-    send(error_message("unknown_type", "unknown message type \"" + type.substr(0, 64) + "\""));
+  } else if (const auto* ping = std::get_if<PingMessage>(&m)) {
+    send(nlohmann::json({{"type", "pong"}, {"t_client", ping->t_client}, {"t_server", unix_ms()}}).dump());
   }
 }
 
@@ -215,7 +191,7 @@ void LiveSession::refuse(std::uint16_t code, const char* reason) {
   if (peer_) peer_->close(code, reason);
 }
 
-void LiveSession::on_input(const nlohmann::json& m) {
+void LiveSession::on_input(const InputMessage& m) {
   const auto now = Clock::now();
   if (!input_limit_.allow(now)) {
     send(error_message("input_rate_exceeded",
@@ -224,47 +200,18 @@ void LiveSession::on_input(const nlohmann::json& m) {
     refuse(kClosePolicy, "input rate exceeded");
     return;
   }
-  const auto seq = m.find("seq");
-  if (seq == m.end() || !seq->is_number_integer() || seq->get<std::int64_t>() < 0) {
-    send(error_message("invalid_message", "\"seq\" is required and is an integer >= 0", "/seq"));
-    return;
-  }
-  const std::int64_t n = seq->get<std::int64_t>();
+  const std::int64_t n = m.seq;
   if (have_seq_ && n <= last_seq_) {
     send(error_message("invalid_message",
                        "\"seq\" must increase strictly (last was " + std::to_string(last_seq_) + ")",
                        "/seq"));
     return;
   }
-  const auto tc = m.find("t_client");
-  if (tc == m.end() || !tc->is_number() || !std::isfinite(tc->get<double>())) {
-    send(error_message("invalid_message", "\"t_client\" is required and is a finite number",
-                       "/t_client"));
-    return;
-  }
-  const auto axes = m.find("axes");
-  if (axes == m.end() || !axes->is_array() || axes->size() != 3) {
-    send(error_message("invalid_message", "\"axes\" is required: [surge, sway, yaw]", "/axes"));
-    return;
-  }
   storage::InputRecord r;
-  for (std::size_t i = 0; i < 3; ++i) {
-    const auto& a = (*axes)[i];
-    const std::string field = "/axes/" + std::to_string(i);
-    if (!a.is_number() || !std::isfinite(a.get<double>())) {
-      send(error_message("invalid_message", "each axis is a finite number", field));
-      return;
-    }
-    const double v = a.get<double>();
-    if (v < -1.0 || v > 1.0) {
-      send(error_message("invalid_message", "each axis is in [-1, 1]", field));
-      return;
-    }
-    r.axes[i] = v;
-  }
+  r.axes = m.axes;
   // record it with its arrival time, then hold it for the next tick
   r.seq = n;
-  r.t_client = tc->get<double>();
+  r.t_client = m.t_client;
   r.t_server = unix_ms();
   r.t_sim = run_started_
                 ? std::max(0.0, std::chrono::duration<double>(now - t0_).count())
@@ -276,19 +223,8 @@ void LiveSession::on_input(const nlohmann::json& m) {
   operator_.set_axes(Vec3(r.axes[0], r.axes[1], r.axes[2]));
 }
 
-void LiveSession::on_frame_ack(const nlohmann::json& m) {
-  const auto k = m.find("k");
-  if (k == m.end() || !k->is_number_integer() || k->get<std::int64_t>() < 0) {
-    send(error_message("invalid_message", "\"k\" is required and is a frame number", "/k"));
-    return;
-  }
-  const auto tc = m.find("t_client");
-  if (tc == m.end() || !tc->is_number() || !std::isfinite(tc->get<double>())) {
-    send(error_message("invalid_message", "\"t_client\" is required and is a finite number",
-                       "/t_client"));
-    return;
-  }
-  const std::int64_t kk = k->get<std::int64_t>();
+void LiveSession::on_frame_ack(const FrameAckMessage& m) {
+  const std::int64_t kk = m.k;
   const SentFrame& f = sent_[std::size_t(kk) % sent_.size()];
   if (f.k != kk) return;  // too old, or never sent: nothing to measure
   // effective delay = simulated -> displayed: the send lateness plus half the round trip

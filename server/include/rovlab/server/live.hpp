@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "rovlab/core/simulation.hpp"
+#include "rovlab/server/live_messages.hpp"
 #include "rovlab/server/storage.hpp"
 
 namespace rovlab::live {
@@ -37,8 +38,8 @@ using Clock = std::chrono::steady_clock;
 std::string random_hex(std::size_t n_bytes);
 inline std::string make_token() { return random_hex(32); }  // 256 bits
 inline std::string make_id() { return random_hex(8); }      // 64 bits, also the run id
-// constant time in the contents (the length is not secret)
-bool token_equal(std::string_view a, std::string_view b);
+// given == secret, in a time that depends only on the secret's length (public)
+bool token_equal(std::string_view given, std::string_view secret);
 
 // wall clock now [Unix ms, fractional]
 double unix_ms();
@@ -203,10 +204,10 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   };
 
   void on_message(const std::string& text, bool binary);
-  void on_input(const nlohmann::json& m);
+  void on_input(const InputMessage& m);
   // closes the connection for a policy reason; the session ends when it is gone
   void refuse(std::uint16_t code, const char* reason);
-  void on_frame_ack(const nlohmann::json& m);
+  void on_frame_ack(const FrameAckMessage& m);
   void start();
   void arm();
   void on_timer();
