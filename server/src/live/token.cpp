@@ -30,13 +30,15 @@ std::string random_hex(std::size_t n_bytes) {
   return out;
 }
 
-bool token_equal(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  // accumulate every difference: the time taken does not depend on where they differ
-  volatile unsigned char diff = 0;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    diff = static_cast<unsigned char>(diff | (static_cast<unsigned char>(a[i]) ^
-                                              static_cast<unsigned char>(b[i])));
+bool token_equal(std::string_view given, std::string_view secret) {
+  // accumulate every difference over the whole secret, whatever was given: the time taken
+  // depends neither on where they differ nor on how long the given one is (only the secret's
+  // length, which is public: 64 hex digits, or the admin key's)
+  volatile unsigned char diff = given.size() == secret.size() ? 0 : 1;
+  for (std::size_t i = 0; i < secret.size(); ++i) {
+    const unsigned char g = i < given.size() ? static_cast<unsigned char>(given[i]) : 0;
+    diff = static_cast<unsigned char>(diff | (g ^ static_cast<unsigned char>(secret[i])));
+  }
   return diff == 0;
 }
 

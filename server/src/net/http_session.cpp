@@ -1,7 +1,10 @@
 #include "http_session.hpp"
 
+#include <algorithm>
+
 #include <boost/beast/websocket/rfc6455.hpp>
 #include <chrono>
+#include <nlohmann/json.hpp>
 
 #include "rovlab/server/net_errors.hpp"
 #include "websocket_session.hpp"
@@ -27,6 +30,32 @@ bool origin_allowed(const ServerConfig& cfg, std::string_view origin, std::strin
   for (const auto& o : cfg.allowed_origins)
     if (o == "*" || o == origin) return true;
   return false;
+}
+
+// Text that reaches a JSON answer (a decoded path or query, an Origin) must be valid UTF-8: the
+// serialisation of an error document that echoes it would throw otherwise, out of the handler
+bool json_safe(std::string_view s) {
+  if (std::all_of(s.begin(), s.end(), [](char c) { return static_cast<unsigned char>(c) < 0x80; })) return true;
+  try {
+    (void)nlohmann::json(std::string(s)).dump();
+    return true;
+  } catch (const nlohmann::json::type_error&) {
+    return false;
+  }
+}
+
+// the request target once %-decoded is valid UTF-8 (a malformed escape is the router's to answer)
+bool target_json_safe(std::string_view target) {
+  Target t;
+  try {
+    t = parse_target(target);
+  } catch (const HttpError&) {
+    return true;
+  }
+  if (!json_safe(t.path)) return false;
+  for (const auto& [k, v] : t.query)
+    if (!json_safe(k) || !json_safe(v)) return false;
+  return true;
 }
 
 }  // namespace
@@ -73,6 +102,9 @@ void http_session::on_read(beast::error_code ec, std::size_t) {
   request req = parser_->release();
   version_ = req.version();
   head_ = req.method() == http::verb::head;
+  if (!target_json_safe(sv(req.target())))
+    return write(error_response(400, "invalid_parameter", "the request target is not valid UTF-8 once %-decoded"),
+                 false);
   if (beast::websocket::is_upgrade(req)) return upgrade(std::move(req));
 
   HttpRequest r;
@@ -105,8 +137,10 @@ void http_session::upgrade(request&& req) {
     return refuse(404, "not_found", "WebSocket URLs are /ws/sessions/{id}?token=...");
   if (state_.shutting_down.load()) return refuse(503, "shutting_down", "the server is shutting down");
   if (!origin_allowed(state_.config, sv(req[http::field::origin]), sv(req[http::field::host])))
-    return refuse(403, "forbidden", "Origin " + std::string(req[http::field::origin]) +
-                                        " is not allowed (see --allowed-origin)");
+    return refuse(403, "forbidden", json_safe(sv(req[http::field::origin]))
+                                        ? "Origin " + std::string(req[http::field::origin]) +
+                                              " is not allowed (see --allowed-origin)"
+                                        : std::string("the Origin is not allowed (see --allowed-origin)"));
   const std::string id = t.path.substr(kPrefix.size());
   auto session = state_.registry.find(id);
   if (!session) return refuse(404, "not_found", "no live session '" + id + "'");
@@ -129,6 +163,8 @@ void http_session::write(HttpResponse r, bool keep_alive) {
   res_->set(http::field::server, "rovlab");
   res_->set(http::field::content_type, r.content_type);
   res_->set(http::field::cache_control, "no-store");
+  // the browser takes the Content-Type as given (no sniffing a JSON error or a run's CSV as HTML)
+  res_->set("X-Content-Type-Options", "nosniff");
   for (const auto& [k, v] : r.headers) res_->set(k, v);
   res_->keep_alive(keep_alive && !state_.shutting_down.load());
   res_->body() = std::move(r.body);
