@@ -58,6 +58,9 @@ constexpr const char* kHelp =
     "                           (default 16) [ROVLAB_SEND_QUEUE]\n"
     "  --write-timeout S        a WebSocket write stalled this long closes the connection (default 10)\n"
     "                           [ROVLAB_WRITE_TIMEOUT]\n"
+    "  --http-timeout S         reading one HTTP request (headers and body) or writing one answer\n"
+    "                           takes at most S seconds, then the connection is closed (default 30)\n"
+    "                           [ROVLAB_HTTP_TIMEOUT]\n"
     "sessions:\n"
     "  --frame-rate HZ          frames per second sent to the client (default 30) [ROVLAB_FRAME_RATE]\n"
     "  --checkpoint-interval S  simulated seconds between checkpoints of a live run (default 5)\n"
@@ -143,6 +146,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
       else if (name == "--idle-timeout") lim.idle_timeout = number(name, v, 0.1, 86400);
       else if (name == "--send-queue") lim.send_queue = std::size_t(integer(name, v, 2, 100000));
       else if (name == "--write-timeout") cfg.write_timeout = number(name, v, 0.1, 3600);
+      else if (name == "--http-timeout") cfg.http_timeout = number(name, v, 0.1, 3600);
       else if (name == "--frame-rate") cfg.live.frame_rate = number(name, v, 1, 240);
       else if (name == "--checkpoint-interval") cfg.live.checkpoint_interval = number(name, v, 0.1, 3600);
       else if (name == "--shutdown-timeout") cfg.shutdown_timeout = number(name, v, 0.1, 3600);
@@ -164,6 +168,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         {"ROVLAB_IDLE_TIMEOUT", "--idle-timeout"},
         {"ROVLAB_SEND_QUEUE", "--send-queue"},
         {"ROVLAB_WRITE_TIMEOUT", "--write-timeout"},
+        {"ROVLAB_HTTP_TIMEOUT", "--http-timeout"},
         {"ROVLAB_FRAME_RATE", "--frame-rate"},
         {"ROVLAB_CHECKPOINT_INTERVAL", "--checkpoint-interval"},
         {"ROVLAB_SHUTDOWN_TIMEOUT", "--shutdown-timeout"},

@@ -1,0 +1,98 @@
+// Helpers of the fault tests: the server child's pid and resident memory (from /proc), and a
+// completed run stored straight into a data folder before the server starts.
+#pragma once
+
+#include <dirent.h>
+#include <sqlite3.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+
+#include "rovlab/core/operator.hpp"
+#include "rovlab/core/simulation.hpp"
+#include "rovlab/server/documents.hpp"
+#include "rovlab/server/run_io.hpp"
+#include "rovlab/server/storage.hpp"
+#include "test_client.hpp"
+
+namespace rovlab::test {
+
+// the pid of this process's child named `rovlab` (the one ServerProcess started), or -1
+inline int child_server_pid() {
+  DIR* d = opendir("/proc");
+  if (!d) return -1;
+  int found = -1;
+  while (dirent* e = readdir(d)) {
+    const std::string name = e->d_name;
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in("/proc/" + name + "/stat");
+    std::string stat((std::istreambuf_iterator<char>(in)), {});
+    const auto lp = stat.find('('), rp = stat.rfind(')');
+    if (lp == std::string::npos || rp == std::string::npos) continue;
+    std::istringstream rest(stat.substr(rp + 2));
+    char state = 0;
+    int ppid = 0;
+    rest >> state >> ppid;
+    if (ppid == getpid() && stat.substr(lp + 1, rp - lp - 1) == "rovlab" && state != 'Z') {
+      found = std::stoi(name);
+      break;
+    }
+  }
+  closedir(d);
+  return found;
+}
+
+// resident set size of a process [KiB] (VmRSS), or -1
+inline long rss_kib(int pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
+// stores a completed model-operator run of `duration` s into DIR/rovlab.db (before the server
+// starts): a run to identify without waiting for a live one in real time
+inline void seed_completed_run(const std::filesystem::path& dir, const std::string& id, double duration) {
+  const Catalog& cat = Catalog::builtin();
+  json doc = cat.scenario_document("paper_marks_inboard");
+  doc["duration"] = duration;
+  const Scenario sc = parse_scenario(doc, cat);
+  ModelOperator op(sc.model_operator, sc.controller.h);
+  Simulation sim(sc, &op);
+  const Summary sum = sim.run();
+  storage::Storage st((dir / "rovlab.db").string());
+  st.start_run({id, sc.name, "inboard", "model", std::nullopt, scenario_to_json(sc).dump(), now_ms()});
+  storage::RunAppend a;
+  a.id = id;
+  a.samples = sim.record();
+  a.summary_json = summary_to_json(sum).dump();
+  a.duration = duration;
+  st.finish_run(std::move(a), {"completed", now_ms(), std::nullopt, "{}"});
+  st.flush(std::chrono::seconds(10));
+}
+
+// id -> (status, attempts) of every job, read straight from DIR/rovlab.db (the server stopped)
+inline std::map<std::int64_t, std::pair<std::string, int>> jobs_in_db(const std::filesystem::path& dir) {
+  std::map<std::int64_t, std::pair<std::string, int>> out;
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2((dir / "rovlab.db").c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+    sqlite3_close(db);
+    return out;
+  }
+  sqlite3_stmt* st = nullptr;
+  if (sqlite3_prepare_v2(db, "SELECT id, status, attempts FROM jobs", -1, &st, nullptr) == SQLITE_OK) {
+    while (sqlite3_step(st) == SQLITE_ROW)
+      out[sqlite3_column_int64(st, 0)] = {reinterpret_cast<const char*>(sqlite3_column_text(st, 1)),
+                                          sqlite3_column_int(st, 2)};
+  }
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return out;
+}
+
+}  // namespace rovlab::test

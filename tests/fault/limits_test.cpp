@@ -1,0 +1,229 @@
+// Fault tests: hostile or broken clients against the real `rovlab serve`. A WebSocket client that
+// never reads, or a connection that sends half an HTTP request and stalls, cannot grow the
+// server's memory without bound (per-connection send queues, timeouts); 1,000 attempts past the
+// session limit are refused cleanly, and the server goes on serving.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdio>
+#include <thread>
+
+#include "../server/live_driver.hpp"
+#include "fault_util.hpp"
+
+namespace rovlab::test {
+namespace {
+
+// a raw loopback TCP connection (no HTTP client in the way), closed on destruction
+struct RawConn {
+  int fd = -1;
+  explicit RawConn(unsigned short port) {
+    fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(port);
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+      ::close(fd);
+      fd = -1;
+    }
+  }
+  ~RawConn() {
+    if (fd >= 0) ::close(fd);
+  }
+  RawConn(const RawConn&) = delete;
+  RawConn& operator=(const RawConn&) = delete;
+  bool send_all(const std::string& s) const {
+    std::size_t off = 0;
+    while (off < s.size()) {
+      const ssize_t n = ::send(fd, s.data() + off, s.size() - off, MSG_NOSIGNAL);
+      if (n <= 0) return false;
+      off += std::size_t(n);
+    }
+    return true;
+  }
+  // what the server sends until it closes (or timeout); closed = true if it closed
+  std::string read_until_closed(std::chrono::milliseconds timeout, bool& closed) const {
+    std::string out;
+    closed = false;
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (true) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      if (left.count() <= 0) return out;
+      pollfd p{fd, POLLIN, 0};
+      if (::poll(&p, 1, int(left.count())) <= 0) return out;
+      char buf[4096];
+      const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+      if (n <= 0) {
+        closed = true;
+        return out;
+      }
+      out.append(buf, std::size_t(n));
+    }
+  }
+};
+
+void expect_serving(unsigned short port) {
+  const HttpResult h = http(port, "GET", "/api/health");
+  EXPECT_EQ(h.status, 200) << h.body;
+  EXPECT_EQ(h.body_json().value("status", ""), "ok") << h.body;
+}
+
+TEST(FaultLimits, WebSocketClientsThatNeverReadCannotGrowServerMemory) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--send-queue", "16", "--write-timeout", "2", "--idle-timeout", "600"});
+  const auto port = server.port();
+  const int pid = child_server_pid();
+  ASSERT_GT(pid, 0);
+  // eight clients that connect, start their session and never read a frame
+  WsClient::Options opt;
+  opt.receive_buffer = 4096;
+  std::vector<std::string> ids;
+  std::vector<std::unique_ptr<WsClient>> silent;
+  for (int i = 0; i < 8; ++i) {
+    const json c = create_session(port, short_scenario(port, "paper_marks_external", 120.0));
+    ids.push_back(c["id"]);
+    silent.push_back(std::make_unique<WsClient>(port, c["ws_url"].get<std::string>(), opt));
+    ASSERT_EQ(silent.back()->upgrade_status(), 101);
+    silent.back()->send({{"type", "start"}});
+  }
+  const long rss0 = rss_kib(pid);
+  // the frames back up: queues drop old frames, then the stalled write closes the connection and
+  // the session ends as aborted; memory meanwhile stays put
+  long peak = rss0;
+  for (int i = 0; i < 40; ++i) {
+    std::this_thread::sleep_for(100ms);
+    peak = std::max(peak, rss_kib(pid));
+  }
+  std::vector<std::string> statuses;
+  for (const auto& id : ids) {
+    json run;
+    for (int i = 0; i < 100; ++i) {
+      const HttpResult r = http(port, "GET", "/api/runs/" + id);
+      if (r.status == 200 && r.body_json().value("status", "") != "running") {
+        run = r.body_json();
+        break;
+      }
+      std::this_thread::sleep_for(100ms);
+    }
+    ASSERT_TRUE(run.is_object()) << "session " << id << " did not end after its writes stalled";
+    EXPECT_EQ(run["status"], "aborted");
+    EXPECT_GT(run["live"]["frames_dropped"].get<std::int64_t>(), 0) << run["live"].dump();
+  }
+  std::printf("silent WebSocket clients: 8 sessions, server RSS %ld KiB at start, peak %ld KiB (+%ld KiB)\n",
+              rss0, peak, peak - rss0);
+  EXPECT_LT(peak - rss0, 32 * 1024);
+  expect_serving(port);
+}
+
+TEST(FaultLimits, HalfSentHttpRequestsAreTimedOutAndBounded) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--http-timeout", "1.5"});
+  const auto port = server.port();
+  const int pid = child_server_pid();
+  ASSERT_GT(pid, 0);
+  const long rss0 = rss_kib(pid);
+  // 300 connections that send half a request head, 100 that announce a body and send a part
+  std::vector<std::unique_ptr<RawConn>> stalled;
+  for (int i = 0; i < 300; ++i) {
+    stalled.push_back(std::make_unique<RawConn>(port));
+    ASSERT_GE(stalled.back()->fd, 0);
+    ASSERT_TRUE(stalled.back()->send_all("GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: "));
+  }
+  for (int i = 0; i < 100; ++i) {
+    stalled.push_back(std::make_unique<RawConn>(port));
+    ASSERT_GE(stalled.back()->fd, 0);
+    ASSERT_TRUE(stalled.back()->send_all(
+        "POST /api/sessions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+        "Content-Length: 900000\r\n\r\n{\"scenario\":\"" + std::string(60000, 'x')));
+  }
+  expect_serving(port);  // meanwhile: served
+  const long mid = rss_kib(pid);
+  // every stalled connection is closed by the server after the timeout, without an answer
+  int closed_count = 0;
+  for (auto& c : stalled) {
+    bool closed = false;
+    c->read_until_closed(5s, closed);
+    if (closed) ++closed_count;
+  }
+  EXPECT_EQ(closed_count, int(stalled.size()));
+  const long after = rss_kib(pid);
+  std::printf("half-sent HTTP requests: %zu connections, server RSS %ld KiB before, %ld KiB with them open, "
+              "%ld KiB after the timeout; %d closed by the server\n",
+              stalled.size(), rss0, mid, after, closed_count);
+  EXPECT_LT(mid - rss0, 96 * 1024);
+  // an endless header is cut at the header limit with a 400, not buffered
+  RawConn big(port);
+  ASSERT_TRUE(big.send_all("GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: " + std::string(64 * 1024, 'a')));
+  bool closed = false;
+  const std::string answer = big.read_until_closed(5s, closed);
+  EXPECT_TRUE(closed);
+  EXPECT_NE(answer.find("HTTP/1.1 400"), std::string::npos) << answer.substr(0, 200);
+  EXPECT_NE(answer.find("invalid_parameter"), std::string::npos) << answer.substr(0, 400);
+  expect_serving(port);
+}
+
+TEST(FaultLimits, AThousandAttemptsPastTheSessionLimitAreRefusedCleanly) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--max-sessions", "2", "--idle-timeout", "600"});
+  const auto port = server.port();
+  const int pid = child_server_pid();
+  ASSERT_GT(pid, 0);
+  std::vector<json> held;
+  for (int i = 0; i < 2; ++i) held.push_back(create_session(port, "paper_marks_inboard"));
+  const long rss0 = rss_kib(pid);
+  // 1,000 POST /api/sessions from four threads, each on a fresh connection
+  std::atomic<int> refused{0}, other{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&] {
+      for (int i = 0; i < 250; ++i) {
+        const HttpResult r = http(port, "POST", "/api/sessions", R"({"scenario":"paper_marks_inboard"})");
+        const json b = r.body_json();
+        if (r.status == 503 && b.is_object() && b.contains("error") && b["error"].value("code", "") == "server_full" &&
+            !b["error"].value("message", "").empty())
+          ++refused;
+        else
+          ++other;
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  // and 1,000 WebSocket upgrades onto a session that already has its connection, or a wrong token
+  LiveDriver owner(port, held[0]);
+  ASSERT_EQ(owner.ws.upgrade_status(), 101);
+  int ws_refused = 0;
+  for (int i = 0; i < 1000; ++i) {
+    const std::string url = i % 2 ? held[0]["ws_url"].get<std::string>()
+                                  : "/ws/sessions/" + held[1]["id"].get<std::string>() + "?token=" + std::string(64, 'f');
+    WsClient c(port, url);
+    if (c.upgrade_status() == (i % 2 ? 409 : 401)) ++ws_refused;
+  }
+  const long after = rss_kib(pid);
+  std::printf("past the session limit: %d of 1000 POST /api/sessions refused 503 server_full (%d otherwise); "
+              "%d of 1000 extra WebSocket upgrades refused (409/401); server RSS %ld -> %ld KiB\n",
+              refused.load(), other.load(), ws_refused, rss0, after);
+  EXPECT_EQ(refused.load(), 1000);
+  EXPECT_EQ(ws_refused, 1000);
+  EXPECT_LT(after - rss0, 32 * 1024);
+  // still serving: the held sessions work, and a freed slot is taken again
+  expect_serving(port);
+  auto h = owner.ws.next_of_type("hello");
+  ASSERT_TRUE(h.has_value());
+  owner.ws.send({{"type", "ping"}, {"t_client", 1.0}});
+  EXPECT_TRUE(owner.ws.next_of_type("pong").has_value());
+  const HttpResult del = http(port, "DELETE", "/api/sessions/" + held[1]["id"].get<std::string>(), {},
+                              {{"Authorization", "Bearer " + held[1]["token"].get<std::string>()}});
+  EXPECT_EQ(del.status, 200) << del.body;
+  const HttpResult again = http(port, "POST", "/api/sessions", R"({"scenario":"paper_marks_inboard"})");
+  EXPECT_EQ(again.status, 201) << again.body;
+}
+
+}  // namespace
+}  // namespace rovlab::test

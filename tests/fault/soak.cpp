@@ -1,0 +1,333 @@
+// Soak test of live sessions: starts `rovlab serve` on 127.0.0.1 (port 0, a temporary data
+// folder), keeps N sessions live for S seconds (each a short run driven at 30 Hz that completes
+// and is replaced by a new one, so sessions are created, run, stored and freed all the time) and
+// prints the server's resident memory over time. With --check it exits 1 unless memory is flat:
+// after a warm-up of two session lifetimes, the peak of the last third of the samples exceeds
+// the peak of the first third by at most 10 % + 4 MiB.
+//
+//   rovlab_soak [--sessions N] [--seconds S] [--session-seconds D] [--every S] [--check] [--server PATH]
+//
+// Loopback only; bounded in count and time; ends by itself (scripts/soak runs it).
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace fs = std::filesystem;
+using tcp = asio::ip::tcp;
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+double now_ms() {
+  using namespace std::chrono;
+  return double(duration_cast<microseconds>(system_clock::now().time_since_epoch()).count()) / 1000.0;
+}
+
+struct Server {
+  pid_t pid = -1;
+  unsigned short port = 0;
+};
+
+Server start_server(const std::string& exe, const fs::path& data, int sessions) {
+  int out[2];
+  if (pipe(out) != 0) throw std::runtime_error("pipe");
+  Server s;
+  s.pid = fork();
+  if (s.pid == 0) {
+    dup2(out[1], 1);
+    const int err = open((data / "server.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (err >= 0) dup2(err, 2);
+    close(out[0]);
+    // no job workers: each completed run queues its identification jobs, which would measure
+    // the identification's memory, not the sessions'
+    std::vector<std::string> a = {exe, "serve", "--host", "127.0.0.1", "--port", "0", "--data-dir", data.string(),
+                                  "--max-sessions", std::to_string(sessions + 10), "--workers", "0"};
+    std::vector<char*> argv;
+    for (auto& x : a) argv.push_back(x.data());
+    argv.push_back(nullptr);
+    execv(exe.c_str(), argv.data());
+    _exit(127);
+  }
+  close(out[1]);
+  std::string buf;
+  const auto deadline = Clock::now() + 30s;
+  while (Clock::now() < deadline) {
+    pollfd p{out[0], POLLIN, 0};
+    if (::poll(&p, 1, 1000) <= 0) continue;
+    char tmp[256];
+    const ssize_t n = read(out[0], tmp, sizeof tmp);
+    if (n <= 0) break;
+    buf.append(tmp, std::size_t(n));
+    const auto at = buf.find("listening on http://");
+    if (at != std::string::npos && buf.find('\n', at) != std::string::npos) {
+      const auto colon = buf.find(':', at + 20);
+      s.port = static_cast<unsigned short>(std::stoi(buf.substr(colon + 1)));
+      break;
+    }
+  }
+  close(out[0]);
+  if (s.port == 0) throw std::runtime_error("the server did not start; see " + (data / "server.log").string());
+  return s;
+}
+
+long rss_kib(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
+json http_json(unsigned short port, http::verb verb, const std::string& target, const std::string& body, int& status) {
+  asio::io_context ioc;
+  beast::tcp_stream stream(ioc);
+  stream.expires_after(30s);
+  stream.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+  http::request<http::string_body> req(verb, target, 11);
+  req.set(http::field::host, "127.0.0.1");
+  if (!body.empty()) {
+    req.body() = body;
+    req.set(http::field::content_type, "application/json");
+  }
+  req.prepare_payload();
+  http::write(stream, req);
+  beast::flat_buffer buf;
+  http::response_parser<http::string_body> p;
+  p.body_limit(64u << 20);
+  http::read(stream, buf, p);
+  status = int(p.get().result_int());
+  return json::parse(p.get().body(), nullptr, false);
+}
+
+struct Counters {
+  long started = 0, completed = 0, errors = 0, frames = 0;
+};
+
+// one session's client: start, input at 30 Hz, ack every frame, until the end message
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  Session(asio::io_context& ioc, unsigned short port, std::string url, Counters& c)
+      : ws_(ioc), timer_(ioc), port_(port), url_(std::move(url)), c_(c) {}
+  bool done = false;
+
+  void connect() {
+    auto self = shared_from_this();
+    beast::get_lowest_layer(ws_).async_connect(
+        tcp::endpoint(asio::ip::make_address("127.0.0.1"), port_), [self](beast::error_code ec) {
+          if (ec) return self->fail("connect", ec);
+          self->ws_.async_handshake("127.0.0.1", self->url_, [self](beast::error_code ec2) {
+            if (ec2) return self->fail("handshake", ec2);
+            ++self->c_.started;
+            self->read();
+            self->write(R"({"type":"start"})");
+            self->next_ = Clock::now();
+            self->arm();
+          });
+        });
+  }
+
+ private:
+  void arm() {
+    next_ += 33333us;
+    timer_.expires_at(next_);
+    timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (ec || self->done || self->ending_) return;
+      const double t = double(self->seq_);
+      char msg[160];
+      std::snprintf(msg, sizeof msg, R"({"type":"input","seq":%lld,"t_client":%.3f,"axes":[%.3f,%.3f,%.3f]})",
+                    static_cast<long long>(self->seq_++), now_ms(), 0.6 * std::sin(0.05 * t), 0.2,
+                    -0.3 * std::cos(0.03 * t));
+      self->write(msg);
+      self->arm();
+    });
+  }
+  void read() {
+    ws_.async_read(buf_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) {
+        if (!self->done) self->fail("read", ec);
+        return;
+      }
+      const std::string msg = beast::buffers_to_string(self->buf_.data());
+      self->buf_.consume(self->buf_.size());
+      self->on_message(msg);
+      self->read();
+    });
+  }
+  void on_message(const std::string& msg) {
+    if (msg.starts_with(R"({"type":"frame")")) {
+      ++c_.frames;
+      const auto at = msg.find("\"k\":");
+      if (at != std::string::npos) {
+        char ack[96];
+        std::snprintf(ack, sizeof ack, R"({"type":"frame_ack","k":%lld,"t_client":%.3f})",
+                      std::atoll(msg.c_str() + at + 4), now_ms());
+        write(ack);
+      }
+      return;
+    }
+    if (msg.find(R"("state":"ended")") != std::string::npos) ending_ = true;
+    if (msg.starts_with(R"({"type":"end")")) {
+      done = true;
+      timer_.cancel();
+      if (msg.find(R"("status":"completed")") != std::string::npos) ++c_.completed;
+      else ++c_.errors;
+    } else if (msg.starts_with(R"({"type":"error")")) {
+      ++c_.errors;
+      if (c_.errors < 5) std::cerr << "soak: " << msg << "\n";
+    }
+  }
+  void write(std::string msg) {
+    out_.push_back(std::move(msg));
+    if (out_.size() == 1) do_write();
+  }
+  void do_write() {
+    ws_.async_write(asio::buffer(out_.front()), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return self->fail("write", ec);
+      self->out_.pop_front();
+      if (!self->out_.empty()) self->do_write();
+    });
+  }
+  void fail(const char* what, beast::error_code ec) {
+    if (done) return;
+    done = true;
+    timer_.cancel();
+    ++c_.errors;
+    if (c_.errors < 5) std::cerr << "soak: " << what << ": " << ec.message() << "\n";
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  beast::flat_buffer buf_;
+  asio::steady_timer timer_;
+  unsigned short port_;
+  std::string url_;
+  Counters& c_;
+  std::deque<std::string> out_;
+  Clock::time_point next_;
+  std::int64_t seq_ = 0;
+  bool ending_ = false;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int sessions = 100;
+  double seconds = 300, session_seconds = 30, every = 5;
+  bool check = false;
+  std::string exe = std::string(ROVLAB_BINARY_DIR) + "/server/rovlab";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool has_value = i + 1 < argc;
+    if (a == "--check") check = true;
+    else if (a == "--sessions" && has_value) sessions = std::clamp(std::stoi(argv[++i]), 1, 2000);
+    else if (a == "--seconds" && has_value) seconds = std::clamp(std::stod(argv[++i]), 5.0, 86400.0);
+    else if (a == "--session-seconds" && has_value) session_seconds = std::clamp(std::stod(argv[++i]), 2.0, 3600.0);
+    else if (a == "--every" && has_value) every = std::clamp(std::stod(argv[++i]), 0.5, 600.0);
+    else if (a == "--server" && has_value) exe = argv[++i];
+    else {
+      std::cerr << "usage: rovlab_soak [--sessions N] [--seconds S] [--session-seconds D] [--every S] [--check] "
+                   "[--server PATH]\n";
+      return 2;
+    }
+  }
+  std::random_device rd;
+  const fs::path data = fs::temp_directory_path() / ("rovlab-soak-" + std::to_string(rd()));
+  fs::create_directories(data);
+  Server server = start_server(exe, data, sessions);
+  std::printf("rovlab soak: %d sessions of %.0f s each, replaced as they end, for %.0f s; RSS every %.1f s\n",
+              sessions, session_seconds, seconds, every);
+  int status = 0;
+  json scenario = http_json(server.port, http::verb::get, "/api/scenarios/paper_marks_inboard", "", status);
+  scenario["duration"] = session_seconds;
+  const std::string body = json({{"scenario", scenario}}).dump();
+
+  asio::io_context ioc;
+  Counters c;
+  std::vector<std::shared_ptr<Session>> live;
+  long refused = 0;
+  auto top_up = [&] {
+    live.erase(std::remove_if(live.begin(), live.end(), [](const auto& s) { return s->done; }), live.end());
+    while (int(live.size()) < sessions) {
+      const json created = http_json(server.port, http::verb::post, "/api/sessions", body, status);
+      if (status != 201) {  // the ended session's slot is not free yet: next round
+        ++refused;
+        break;
+      }
+      live.push_back(std::make_shared<Session>(ioc, server.port, created["ws_url"], c));
+      live.back()->connect();
+      ioc.poll();
+    }
+  };
+  std::vector<std::pair<double, long>> samples;
+  const auto t0 = Clock::now();
+  auto next_sample = t0;
+  std::printf("%8s %9s %10s %9s %7s %10s\n", "t [s]", "sessions", "RSS [KiB]", "completed", "errors", "frames");
+  while (true) {
+    const double t = std::chrono::duration<double>(Clock::now() - t0).count();
+    if (t >= seconds) break;
+    top_up();
+    ioc.run_for(100ms);
+    if (Clock::now() >= next_sample) {
+      const long rss = rss_kib(server.pid);
+      samples.emplace_back(t, rss);
+      std::printf("%8.1f %9zu %10ld %9ld %7ld %10ld\n", t, live.size(), rss, c.completed, c.errors, c.frames);
+      std::fflush(stdout);
+      next_sample += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(every));
+    }
+  }
+  // the sessions still live end as the server stops (stored as interrupted)
+  kill(server.pid, SIGTERM);
+  int wst = 0;
+  waitpid(server.pid, &wst, 0);
+  std::error_code ec;
+  fs::remove_all(data, ec);
+
+  // flat: after two session lifetimes, the last third's peak against the first third's
+  std::vector<long> steady;
+  for (const auto& [t, rss] : samples)
+    if (t >= 2 * session_seconds) steady.push_back(rss);
+  bool flat = false;
+  if (steady.size() >= 3) {
+    const std::size_t third = steady.size() / 3;
+    const long first = *std::max_element(steady.begin(), steady.begin() + std::ptrdiff_t(third));
+    const long last = *std::max_element(steady.end() - std::ptrdiff_t(third), steady.end());
+    const long bound = first + first / 10 + 4096;
+    flat = last <= bound;
+    std::printf("steady state (t >= %.0f s): RSS peak %ld KiB in the first third, %ld KiB in the last (bound %ld): %s\n",
+                2 * session_seconds, first, last, bound, flat ? "flat" : "GROWING");
+  } else {
+    std::printf("too short for a steady state: run longer than %.0f s\n", 2 * session_seconds);
+  }
+  std::printf("sessions started %ld, completed %ld, errors %ld, creations deferred %ld\n", c.started, c.completed,
+              c.errors, refused);
+  if (!check) return 0;
+  return flat && c.errors == 0 && c.completed > 0 ? 0 : 1;
+}
