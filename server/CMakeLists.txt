@@ -120,3 +120,6 @@ target_include_directories(rovlab_experiments PUBLIC include)
 target_link_libraries(rovlab_experiments PUBLIC rovlab_storage nlohmann_json::nlohmann_json PRIVATE rovlab_options)
 target_sources(rovlab_server PRIVATE src/net/routes_experiments.cpp)
 target_link_libraries(rovlab_server PUBLIC rovlab_experiments)
+
+# ---- issue 7: client WebSocket messages parsed by a pure function (fuzzed in tests/fuzz) -------
+target_sources(rovlab_server PRIVATE src/live/messages.cpp)
