@@ -3,12 +3,12 @@
 // mid-run (then coming back on the same port: the page must offer a new session, which works).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, launchBrowser, openPage, shot, json, until, sleep } from './harness.mjs';
+import { startServer, launchBrowser, openPage, shot, json, until, sleep, ADMIN_KEY } from './harness.mjs';
 
 let server, browser;
 before(async () => {
   server = await startServer();
-  browser = await launchBrowser();
+  browser = await launchBrowser({ adminKey: ADMIN_KEY });
 });
 after(async () => {
   await browser?.close();
@@ -80,7 +80,7 @@ test('server stopped mid-run: the page says so, reconnects when it is back, and 
   await msg.getByRole('button', { name: 'Reconnect now' }).click().catch(() => {});
   await until(async () => /no longer exists/.test((await msg.textContent().catch(() => '')) || ''), { timeout: 20000, label: 'the session-gone message' });
   await shot(page, 'error-server-restarted', { fullPage: true });
-  const runs = await json(`${server.url}/api/runs?status=interrupted`);
+  const runs = await json(`${server.url}/api/runs?status=interrupted`, { key: ADMIN_KEY });
   assert.ok(runs.body.runs.some((r) => r.id === sessionId || r.scenario_name === 'paper_marks_external'), 'the interrupted run is stored');
 
   await msg.getByRole('button', { name: 'Start a new session' }).click();

@@ -3,12 +3,12 @@
 // checks the axes the server recorded (GET /api/runs/{id}/inputs), then unplugs the pad mid-trial.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, launchBrowser, openPage, shot, json, until, sleep, shortScenario } from './harness.mjs';
+import { startServer, launchBrowser, openPage, shot, json, until, sleep, shortScenario, ADMIN_KEY } from './harness.mjs';
 
 let server, browser;
 before(async () => {
   server = await startServer();
-  browser = await launchBrowser();
+  browser = await launchBrowser({ adminKey: ADMIN_KEY });
 });
 after(async () => {
   await browser?.close();
@@ -81,7 +81,7 @@ test('scripted gamepad: the server records the scripted axes; unplugging holds z
   await page.locator('#summary-panel').waitFor({ state: 'visible', timeout: 10000 });
   const runId = new URL(await page.locator('#run-link').getAttribute('href'), server.url).searchParams.get('id');
 
-  const { body } = await json(`${server.url}/api/runs/${runId}/inputs`);
+  const { body } = await json(`${server.url}/api/runs/${runId}/inputs`, { key: ADMIN_KEY });
   const axes = body.inputs.map((r) => r.axes);
   const ea = expected(A), eb = expected(B);
   const iA = axes.findIndex((a) => same(a, ea));

@@ -21,11 +21,17 @@ export const CHROMIUM = process.env.ROVLAB_CHROMIUM || '/usr/bin/chromium';
 const CHROMIUM_ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
   '--disable-background-networking', '--disable-component-update', '--disable-sync'];
 
-// Starts the server; resolves when it prints its address. opts: {port, dataDir, extraArgs}
-export async function startServer({ port = 0, dataDir, extraArgs = [] } = {}) {
+// the admin key every test server gets (--admin-key): the runs, jobs and experiment endpoints
+// need it once the server has one
+export const ADMIN_KEY = 'e2e-admin-key-0123456789abcdef';
+
+// Starts the server; resolves when it prints its address. opts: {port, dataDir, extraArgs,
+// adminKey (default ADMIN_KEY; '' for none)}
+export async function startServer({ port = 0, dataDir, extraArgs = [], adminKey = ADMIN_KEY } = {}) {
   if (!existsSync(BIN)) throw new Error(`the server binary ${BIN} does not exist: build it (scripts/build) or set ROVLAB_BIN`);
   const dir = dataDir || mkdtempSync(join(tmpdir(), 'rovlab-web-'));
-  const args = ['serve', '--host', '127.0.0.1', '--port', String(port), '--data-dir', dir, '--web-root', WEB_ROOT, ...extraArgs];
+  const args = ['serve', '--host', '127.0.0.1', '--port', String(port), '--data-dir', dir, '--web-root', WEB_ROOT,
+    ...(adminKey ? ['--admin-key', adminKey] : []), ...extraArgs];
   const proc = spawn(BIN, args, { stdio: ['ignore', 'pipe', 'pipe'] });
   let out = '';
   const url = await new Promise((ok, fail) => {
@@ -42,7 +48,7 @@ export async function startServer({ port = 0, dataDir, extraArgs = [] } = {}) {
   proc.removeAllListeners('exit');
   const exited = new Promise((ok) => proc.on('exit', (code, signal) => ok({ code, signal })));
   return {
-    url, port: Number(new URL(url).port), dataDir: dir, proc, exited,
+    url, port: Number(new URL(url).port), dataDir: dir, proc, exited, adminKey,
     log: () => out,
     // SIGTERM (graceful: live runs stored as interrupted), then SIGKILL after a deadline
     async stop({ signal = 'SIGTERM', removeData = false } = {}) {
@@ -57,12 +63,15 @@ export async function startServer({ port = 0, dataDir, extraArgs = [] } = {}) {
   };
 }
 
-export async function launchBrowser() {
+// opts.adminKey: put the key into every page's sessionStorage before its scripts run (what the
+// experimenter does once with the admin-key box)
+export async function launchBrowser({ adminKey } = {}) {
   const userDataDir = mkdtempSync(join(tmpdir(), 'rovlab-chromium-'));
   const context = await chromium.launchPersistentContext(userDataDir, {
     executablePath: CHROMIUM, headless: true, args: CHROMIUM_ARGS,
     viewport: { width: 1440, height: 900 }, deviceScaleFactor: 1,
   });
+  if (adminKey) await context.addInitScript((k) => { try { sessionStorage.setItem('rovlab.adminKey', k); } catch { /* opaque origin */ } }, adminKey);
   return {
     context,
     async close() {
@@ -93,8 +102,14 @@ export async function shot(pageOrLocator, name, opts = {}) {
   return buf;
 }
 
-export async function json(url, init) {
-  const res = await fetch(url, init);
+// fetch + JSON; init.key: sent as Authorization: Bearer (a body object is sent as JSON)
+export async function json(url, init = {}) {
+  const { key, body: sent, headers = {}, ...rest } = init;
+  const h = { ...headers };
+  if (key) h.Authorization = `Bearer ${key}`;
+  let b = sent;
+  if (b !== undefined && typeof b !== 'string') { b = JSON.stringify(b); h['Content-Type'] = 'application/json'; }
+  const res = await fetch(url, { ...rest, headers: h, body: b });
   const text = await res.text();
   let body = null;
   try { body = JSON.parse(text); } catch { body = text; }
@@ -185,11 +200,30 @@ export async function until(fn, { timeout = 10000, every = 100, label = 'conditi
 
 // a short marks scenario derived from a preset, posted inline in POST /api/sessions
 export async function shortScenario(base, { name = 'e2e_short', duration = 8, camera } = {}) {
-  const { status, body } = await json(`${base}/api/scenarios/paper_marks_inboard`);
+  const { status, body } = await json(`${base}/api/scenarios/paper_marks_inboard`, { key: ADMIN_KEY });
   if (status !== 200) throw new Error(`GET /api/scenarios/paper_marks_inboard answered ${status}`);
   const doc = structuredClone(body);
   doc.name = name;
   doc.duration = duration;
   if (camera) doc.camera = camera;
   return doc;
+}
+
+// a participant drives the teleop page's live session with the keyboard: start, then a varied
+// pattern of surge, sway and yaw keys (so each mode has both moving and resting stretches, which
+// the identification needs) until the run ends (by itself, or with Stop after `stopAfterMs`)
+const PATTERN = [['KeyW', 'KeyE'], ['KeyW'], [], ['KeyQ', 'KeyD'], ['KeyS'], ['KeyW', 'KeyA'], ['KeyE'], [], ['KeyW', 'KeyQ'], ['KeyD']];
+export async function driveWithKeyboard(page, { stopAfterMs = null, endTimeout = 90000, stepMs = 900 } = {}) {
+  await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 15000 });
+  await page.click('#start');
+  const t0 = Date.now();
+  const ended = () => page.locator('#summary-panel, [data-phase="trial-done"]').first().isVisible();
+  for (let i = 0; !(await ended()); i++) {
+    if (Date.now() - t0 > endTimeout) throw new Error(`the run did not end within ${endTimeout} ms`);
+    if (stopAfterMs !== null && Date.now() - t0 > stopAfterMs && await page.locator('#stop').isEnabled()) await page.click('#stop');
+    const keys = PATTERN[i % PATTERN.length];
+    for (const k of keys) await page.keyboard.down(k);
+    await sleep(stepMs);
+    for (const k of keys) await page.keyboard.up(k);
+  }
 }

@@ -2,12 +2,12 @@
 // link runs to its end by itself: the page shows the summary and the run page its duration.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, launchBrowser, openPage, shot, json, shortScenario } from './harness.mjs';
+import { startServer, launchBrowser, openPage, shot, json, shortScenario, ADMIN_KEY } from './harness.mjs';
 
 let server, browser;
 before(async () => {
   server = await startServer();
-  browser = await launchBrowser();
+  browser = await launchBrowser({ adminKey: ADMIN_KEY });
 });
 after(async () => {
   await browser?.close();
@@ -29,7 +29,7 @@ test('an inline 6 s scenario ends by itself and is stored as completed', async (
   const text = await page.locator('#summary').textContent();
   assert.match(text, /simulated time/);
   const runId = new URL(await page.locator('#run-link').getAttribute('href'), server.url).searchParams.get('id');
-  const run = await json(`${server.url}/api/runs/${runId}`);
+  const run = await json(`${server.url}/api/runs/${runId}`, { key: ADMIN_KEY });
   assert.equal(run.status, 200);
   assert.equal(run.body.status, 'completed');
   assert.equal(run.body.participant, 'P-e2e.01');

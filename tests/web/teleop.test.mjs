@@ -2,12 +2,12 @@
 // keyboard, stops the run; the run shows up in the runs list and its page has plots and a replay.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, launchBrowser, openPage, shot, json, pixelDiff, lumaStd, until, sleep } from './harness.mjs';
+import { startServer, launchBrowser, openPage, shot, json, pixelDiff, lumaStd, until, sleep, ADMIN_KEY } from './harness.mjs';
 
 let server, browser;
 before(async () => {
   server = await startServer();
-  browser = await launchBrowser();
+  browser = await launchBrowser({ adminKey: ADMIN_KEY });
 });
 after(async () => {
   await browser?.close();
@@ -80,7 +80,7 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
 
   // no input was dropped: the server recorded every input the page says it sent, in order
   const sent = Number(await page.locator('#d-inputs').textContent());
-  const { status, body } = await json(`${server.url}/api/runs/${runId}/inputs`);
+  const { status, body } = await json(`${server.url}/api/runs/${runId}/inputs`, { key: ADMIN_KEY });
   assert.equal(status, 200);
   const inputs = body.inputs;
   assert.equal(inputs.length, sent, 'every input sent was recorded');

@@ -12,10 +12,26 @@ export class ApiError extends Error {
   }
 }
 
+// The credential sent as `Authorization: Bearer …` when a call names none: the page's own (a
+// participant's access code, the session token a free-play run page was opened with) or else the
+// experimenter's admin key, kept in sessionStorage (this tab only, gone when it closes).
+const ADMIN_KEY = 'rovlab.adminKey';
+let pageToken = null;
+export const credentials = {
+  get admin() { try { return sessionStorage.getItem(ADMIN_KEY) || ''; } catch { return ''; } },
+  set admin(v) { try { if (v) sessionStorage.setItem(ADMIN_KEY, v); else sessionStorage.removeItem(ADMIN_KEY); } catch { /* storage off: the key lasts this page */ } },
+  usePageToken(t) { pageToken = t || null; },
+  get current() { return pageToken || this.admin || ''; },
+};
+
+function authHeaders(token) {
+  const t = token || credentials.current;
+  return t ? { Authorization: `Bearer ${t}` } : {};
+}
+
 async function request(method, path, { body, token, signal } = {}) {
-  const headers = { Accept: 'application/json' };
+  const headers = { Accept: 'application/json', ...authHeaders(token) };
   if (body !== undefined) headers['Content-Type'] = 'application/json';
-  if (token) headers.Authorization = `Bearer ${token}`;
   let res;
   try {
     res = await fetch(path, {
@@ -47,6 +63,28 @@ function query(params) {
   return s ? `?${s}` : '';
 }
 
+// a GET that saves the answer as a file: plain links cannot carry the Authorization header
+export async function download(path, filename) {
+  let res;
+  try {
+    res = await fetch(path, { headers: authHeaders(), cache: 'no-store' });
+  } catch {
+    throw new ApiError(0, 'network', 'The server could not be reached.', null);
+  }
+  if (!res.ok) {
+    let doc = null;
+    try { doc = await res.json(); } catch { doc = null; }
+    const err = doc && doc.error;
+    throw new ApiError(res.status, err?.code || 'bad_response', err?.message || `The server answered ${res.status}.`, err?.field);
+  }
+  const url = URL.createObjectURL(await res.blob());
+  const a = Object.assign(document.createElement('a'), { href: url, download: filename });
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 10000);
+}
+
 export const api = {
   health: (o) => request('GET', '/api/health', o),
   scenarios: (o) => request('GET', '/api/scenarios', o),
@@ -59,12 +97,26 @@ export const api = {
   runInputs: (id, o) => request('GET', `/api/runs/${encodeURIComponent(id)}/inputs`, o),
   samplesCsvUrl: (id) => `/api/runs/${encodeURIComponent(id)}/samples.csv`,
   runJsonUrl: (id) => `/api/runs/${encodeURIComponent(id)}`,
+  runsUrl: (params) => `/api/runs${query(params)}`,
+  // experiments (admin key)
+  experiments: (o) => request('GET', '/api/experiments', o),
+  experiment: (id, o) => request('GET', `/api/experiments/${encodeURIComponent(id)}`, o),
+  createExperiment: (body, o) => request('POST', '/api/experiments', { ...o, body }),
+  addParticipant: (id, code, o) => request('POST', `/api/experiments/${encodeURIComponent(id)}/participants`, { ...o, body: { code } }),
+  participants: (id, o) => request('GET', `/api/experiments/${encodeURIComponent(id)}/participants`, o),
+  report: (id, o) => request('GET', `/api/experiments/${encodeURIComponent(id)}/report`, o),
+  reportUrl: (id, format) => `/api/experiments/${encodeURIComponent(id)}/report${format ? `?format=${format}` : ''}`,
+  // a participant (the access code as the token)
+  participant: (o) => request('GET', '/api/participant', o),
+  trialSession: (index, o) => request('POST', `/api/participant/trials/${encodeURIComponent(index)}/session`, { ...o, body: {} }),
 };
 
 // A sentence for the person in front of the screen, for an ApiError (or any error).
 export function describeError(e) {
   if (!(e instanceof ApiError)) return String(e && e.message || e);
   if (e.code === 'network') return 'The rovlab server is not reachable. Check that it is running and that this computer is on the lab network.';
+  if (e.code === 'unauthorized') return `This needs the experimenter's admin key: enter it in the “Admin key” box (it is printed when the server starts for the first time). [${e.message}]`;
+  if (e.code === 'forbidden') return `The server refused the credential this page sent (a wrong admin key, or a link that is not for this). Check the admin key or ask for a new link. [${e.message}]`;
   const where = e.field ? ` (at ${e.field})` : '';
   return `${e.message}${where} [${e.code}, HTTP ${e.status}]`;
 }

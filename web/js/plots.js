@@ -21,20 +21,36 @@ export function unwrapDeg(a) {
   return out;
 }
 
-// series: [{label, data, color, dash}], all on the time base t [s]
-export function timePlot(el, { title, unit, t, series, height = 200 }) {
+// a translucent band over [x0, x1] of the x scale (the identified window, the fitted band)
+function bandHook(band) {
+  return (u) => {
+    const x0 = u.valToPos(band[0], 'x', true), x1 = u.valToPos(band[1], 'x', true);
+    const { top, height, left, width } = u.bbox;
+    const a = Math.max(left, Math.min(x0, x1)), b = Math.min(left + width, Math.max(x0, x1));
+    if (!(b > a)) return;
+    u.ctx.save();
+    u.ctx.fillStyle = 'rgba(92, 200, 255, 0.08)';
+    u.ctx.fillRect(a, top, b - a, height);
+    u.ctx.restore();
+  };
+}
+
+// series: [{label, data, color, dash}], all on the base t (time [s], or xLabel's quantity);
+// band: [x0, x1] shaded
+export function timePlot(el, { title, unit, t, series, height = 200, xLabel = 'time [s]', band = null }) {
   const width = Math.max(300, el.clientWidth - 8);
   const opts = {
     title, width, height,
     scales: { x: { time: false } },
-    axes: [{ ...AXIS, label: 'time [s]', labelSize: 22 }, { ...AXIS, label: unit, labelSize: 30, size: 56 }],
-    series: [{ label: 't [s]', value: (u, v) => (v === null || v === undefined ? '—' : v.toFixed(1)) },
+    axes: [{ ...AXIS, label: xLabel, labelSize: 22 }, { ...AXIS, label: unit, labelSize: 30, size: 56 }],
+    hooks: band ? { drawClear: [bandHook(band)] } : {},
+    series: [{ label: xLabel === 'time [s]' ? 't [s]' : xLabel, value: (u, v) => (v === null || v === undefined ? '—' : v.toFixed(xLabel === 'time [s]' ? 1 : 3)) },
       ...series.map((s) => ({ label: s.label, stroke: s.color, width: 1.6, dash: s.dash, value: (u, v) => (v === null || v === undefined ? '—' : v.toFixed(3)) }))],
     cursor: { drag: { x: true, y: false } },
   };
   const plot = new uPlot(opts, [t, ...series.map((s) => s.data)], el);
   el.setAttribute('role', 'img');
-  el.setAttribute('aria-label', `${title}: ${series.map((s) => s.label).join(' and ')} over ${t.length ? t[t.length - 1].toFixed(0) : 0} s`);
+  el.setAttribute('aria-label', `${title}: ${series.map((s) => s.label).join(' and ')} over ${xLabel} 0–${t.length ? (+t[t.length - 1].toFixed(2)) : 0}`);
   new ResizeObserver(() => plot.setSize({ width: Math.max(300, el.clientWidth - 8), height })).observe(el);
   return plot;
 }

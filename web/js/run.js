@@ -2,8 +2,8 @@
 // metadata, summary, downloads, a replay through the teleop renderer, time plots of x, y, psi
 // against the intended path, the path in the plane, and — in a section of its own — the
 // identification results when the server provides them.
-import { api, describeError } from './api.js';
-import { Messages, $, h, fmt, fmtTime, fmtDuration, serverBadge, params } from './ui.js';
+import { api, credentials, download, describeError } from './api.js';
+import { Messages, $, h, fmt, fmtTime, fmtDuration, serverBadge, params, adminKeyBox, authActions } from './ui.js';
 import { summaryTable } from './summary.js';
 import { timePlot, planePlot, unwrapDeg, COLORS } from './plots.js';
 import { Replay } from './replay.js';
@@ -11,6 +11,11 @@ import { renderIdentification, identificationEntries } from './identification.js
 
 const msgs = new Messages($('#messages'));
 const id = params().get('id');
+// a free-play participant opens their run from the end of the session with its token in the
+// address's fragment (never sent to the server in a URL): it reads that one run
+const hashToken = new URLSearchParams(location.hash.slice(1)).get('token');
+if (hashToken) credentials.usePageToken(hashToken);
+const keyBox = adminKeyBox($('#admin-key-box'), { onChange: () => location.reload() });
 const POLL_IDENT_MS = 3000;
 
 // the columns this page needs from doc.samples (columnar: {t: [...], x: [...], ...})
@@ -40,10 +45,14 @@ function showMeta(doc) {
     ['error', doc.error],
   ].filter(([, v]) => v !== undefined && v !== null && v !== '');
   $('#meta').replaceChildren(...rows.flatMap(([k, v]) => [h('dt', {}, k), h('dd', { class: k === 'status' ? `status-${v}` : '' }, String(v))]));
+  // fetched with the page's credential (a plain link could not send it), saved as files
+  const dl = (label, path, name) => h('button', { type: 'button', dataset: { download: name }, onclick: async () => {
+    try { await download(path, name); msgs.clear('download'); } catch (e) { msgs.show('download', { tone: 'bad', title: `${label} could not be downloaded`, text: describeError(e), actions: authActions(e, keyBox) || [] }); }
+  } }, label);
   $('#downloads').replaceChildren(
-    h('a', { class: 'button', href: api.runJsonUrl(id), download: `${id}.json` }, 'Run document (JSON)'),
-    h('a', { class: 'button', href: api.samplesCsvUrl(id), download: `${id}.csv` }, 'Samples (CSV)'),
-    h('a', { class: 'button', href: `/api/runs/${encodeURIComponent(id)}/inputs`, download: `${id}-inputs.json` }, 'Joystick inputs (JSON)'));
+    dl('Run document (JSON)', api.runJsonUrl(id), `${id}.json`),
+    dl('Samples (CSV)', api.samplesCsvUrl(id), `${id}.csv`),
+    dl('Joystick inputs (JSON)', `/api/runs/${encodeURIComponent(id)}/inputs`, `${id}-inputs.json`));
 }
 
 function liveStats(doc) {
@@ -60,19 +69,18 @@ function liveStats(doc) {
 
 function safeParse(s) { try { return JSON.parse(s); } catch { return null; } }
 
-// time plots; `model` (identification series, optional) adds the PID-model curves
-let plotState = null;
-function drawPlots(s, inputs, model) {
+// time plots of the run against its intended path (the PID model has its own plots in the
+// identification section)
+function drawPlots(s, inputs) {
   const t = s.t;
   const defs = [
-    ['#plot-x', 'x (north)', 'x [m]', s.x, s.x_hr, model?.x],
-    ['#plot-y', 'y (east)', 'y [m]', s.y, s.y_hr, model?.y],
-    ['#plot-psi', 'ψ (heading)', 'ψ [deg]', unwrapDeg(s.psi_deg), s.psi_hr_deg ? unwrapDeg(s.psi_hr_deg) : null, model?.psi_deg ? unwrapDeg(model.psi_deg) : null],
+    ['#plot-x', 'x (north)', 'x [m]', s.x, s.x_hr],
+    ['#plot-y', 'y (east)', 'y [m]', s.y, s.y_hr],
+    ['#plot-psi', 'ψ (heading)', 'ψ [deg]', unwrapDeg(s.psi_deg), s.psi_hr_deg ? unwrapDeg(s.psi_hr_deg) : null],
   ];
-  for (const [sel, title, unit, rec, intended, mod] of defs) {
+  for (const [sel, title, unit, rec, intended] of defs) {
     const series = [{ label: 'recorded', data: rec, color: COLORS.recorded }];
     if (intended) series.push({ label: 'intended', data: intended, color: COLORS.intended, dash: [6, 5] });
-    if (mod) series.push({ label: 'PID model', data: mod, color: COLORS.model });
     $(sel).replaceChildren();
     timePlot($(sel), { title, unit, t, series });
   }
@@ -84,31 +92,43 @@ function drawPlots(s, inputs, model) {
       { label: 'sway', data: inputs.map((r) => r.axes[1]), color: COLORS.sway },
       { label: 'yaw', data: inputs.map((r) => r.axes[2]), color: COLORS.yaw }] });
   }
-  plotState = { s, inputs };
 }
 
 function drawPlane(doc, s) {
-  const mission = doc.scenario?.mission || {};
-  const marks = Array.isArray(mission.marks) ? mission.marks.map((m) => (Array.isArray(m) ? { x: m[0], y: m[1] } : m)) : [];
+  const { marks, reach } = marksOf(doc);
   const paths = [{ label: 'recorded', north: s.x, east: s.y, color: COLORS.recorded }];
   if (s.x_hr && s.y_hr) paths.push({ label: 'intended', north: s.x_hr, east: s.y_hr, color: COLORS.intended, dash: true });
-  planePlot($('#plane'), { paths, marks, reach: mission.reach_radius || 0 });
+  planePlot($('#plane'), { paths, marks, reach });
 }
 
+// the marks of the run's mission as [{x, y}] and their reach radius, for the plane plots
+function marksOf(doc) {
+  const mission = doc.scenario?.mission || {};
+  const marks = Array.isArray(mission.marks) ? mission.marks.map((m) => (Array.isArray(m) ? { x: m[0], y: m[1] } : m)) : [];
+  return { marks, reach: mission.reach_radius || 0 };
+}
+
+// the section is re-read every POLL_IDENT_MS while a job is queued or running, and drawn again
+// only when an entry's status or progress changed (the figures are heavy)
 let identTimer = null;
+let identKey = '';
 function showIdentification(doc) {
   const entries = identificationEntries(doc);
-  renderIdentification($('#ident-body'), entries, doc);
-  const done = entries.find((e) => e.status === 'done' && e.result?.series);
-  if (done && plotState) {
-    const m = done.result.series;
-    // the model series is on the run's time base when it has none of its own
-    if (!m.t || m.t.length === plotState.s.t.length) drawPlots(plotState.s, plotState.inputs, { x: m.x, y: m.y, psi_deg: m.psi_deg });
+  const key = JSON.stringify(entries.map((e) => [e.job_id, e.status, e.progress]));
+  if (key !== identKey) {
+    identKey = key;
+    renderIdentification($('#ident-body'), entries, marksOf(doc));
   }
   clearTimeout(identTimer);
   if (entries.some((e) => e.status === 'queued' || e.status === 'running')) {
     identTimer = setTimeout(async () => {
-      try { showIdentification(await api.run(id)); } catch { identTimer = setTimeout(() => showIdentification(doc), POLL_IDENT_MS); }
+      try {
+        showIdentification(await api.run(id));
+        msgs.clear('ident-poll');
+      } catch (e) {
+        msgs.show('ident-poll', { tone: 'warn', title: 'The identification progress could not be read', text: `${describeError(e)} Retrying in ${POLL_IDENT_MS / 1000} s.` });
+        identTimer = setTimeout(() => showIdentification(doc), POLL_IDENT_MS);
+      }
     }, POLL_IDENT_MS);
   }
 }
@@ -125,9 +145,10 @@ async function main() {
   try {
     doc = await api.run(id);
   } catch (e) {
-    const notFound = e.code === 'not_found';
-    msgs.show('load', { tone: 'bad', title: notFound ? 'No such run' : 'The run could not be loaded', text: describeError(e),
-      actions: notFound ? [{ label: 'Go to the runs', href: 'runs.html' }] : [{ label: 'Try again', primary: true, onClick: () => location.reload() }] });
+    const notFound = e.code === 'not_found' || e.code === 'unknown_run';
+    const auth = e.code === 'unauthorized' || e.code === 'forbidden';
+    msgs.show('load', { tone: 'bad', title: notFound ? 'No such run' : auth ? 'This run needs the admin key' : 'The run could not be loaded', text: describeError(e),
+      actions: notFound ? [{ label: 'Go to the runs', href: 'runs.html' }] : authActions(e, keyBox) || [{ label: 'Try again', primary: true, onClick: () => location.reload() }] });
     return;
   }
   $('#content').hidden = false;

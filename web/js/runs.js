@@ -1,16 +1,25 @@
 // The runs list: GET /api/runs with the filters of the form (mirrored in the address, so a
 // filtered list can be bookmarked or sent to a colleague) and offset paging.
-import { api, describeError } from './api.js';
-import { Messages, $, h, fmt, fmtTime, fmtDuration, serverBadge, params } from './ui.js';
+import { api, download, describeError } from './api.js';
+import { Messages, $, h, fmt, fmtTime, fmtDuration, serverBadge, params, adminKeyBox, authActions } from './ui.js';
 
 const msgs = new Messages($('#messages'));
 const form = $('#filters');
-const FIELDS = ['status', 'camera', 'scenario', 'limit'];
+const FIELDS = ['status', 'camera', 'scenario', 'experiment', 'participant', 'limit'];
+const keyBox = adminKeyBox($('#admin-key-box'), { onChange: () => { loadExperiments(); load(); } });
+let experimentNames = new Map();
 let offset = 0;
 
 function readUrl() {
   const p = params();
-  for (const f of FIELDS) if (p.get(f)) form.elements[f].value = p.get(f);
+  for (const f of FIELDS) {
+    const v = p.get(f);
+    if (!v) continue;
+    const el = form.elements[f];
+    // an experiment in the address that the list has not loaded (yet) still filters
+    if (el.tagName === 'SELECT' && ![...el.options].some((o) => o.value === v)) el.append(h('option', { value: v }, v));
+    el.value = v;
+  }
   offset = Math.max(0, Number(p.get('offset')) || 0);
 }
 
@@ -31,7 +40,9 @@ function mseCells(summary) {
 async function load() {
   writeUrl();
   const limit = Number(form.elements.limit.value) || 50;
-  const q = { limit, offset, status: form.elements.status.value, camera: form.elements.camera.value, scenario: form.elements.scenario.value.trim() };
+  const q = { limit, offset, status: form.elements.status.value, camera: form.elements.camera.value, scenario: form.elements.scenario.value.trim(),
+    experiment: form.elements.experiment.value, participant: form.elements.participant.value.trim() };
+  lastQuery = q;
   const tbody = $('#runs-table tbody');
   $('#runs-count').textContent = 'loading…';
   try {
@@ -39,19 +50,20 @@ async function load() {
     msgs.clear('load');
     tbody.replaceChildren(...runs.map((r) => {
       const s = r.summary || {};
-      const who = [r.operator, r.participant].filter(Boolean).join(' · ');
+      const exp = r.experiment_id ? `${experimentNames.get(r.experiment_id) || r.experiment_id}${Number.isInteger(r.trial_index) ? ` · ${r.trial_index + 1}` : ''}` : '—';
       return h('tr', { dataset: { run: r.id } },
         h('td', {}, h('a', { href: `run.html?id=${encodeURIComponent(r.id)}` }, r.id)),
         h('td', {}, fmtTime(r.created_at)),
         h('td', {}, r.scenario_name || '—'),
         h('td', {}, r.camera || '—'),
-        h('td', {}, who || '—'),
+        h('td', {}, r.participant || (r.operator && r.operator !== 'human' ? r.operator : '—')),
+        h('td', {}, r.experiment_id ? h('a', { href: `experiment-report.html?id=${encodeURIComponent(r.experiment_id)}` }, exp) : exp),
         h('td', { class: `status-${r.status}` }, r.status),
         h('td', { class: 'num' }, fmtDuration(r.duration)),
         h('td', { class: 'num' }, s.marks_total ? `${s.marks_reached}/${s.marks_total}` : '—'),
         ...mseCells(s));
     }));
-    if (!runs.length) tbody.replaceChildren(h('tr', {}, h('td', { colspan: 11 }, total ? 'No runs on this page.' : 'No runs match these filters. Runs appear here when a teleoperation session ends.')));
+    if (!runs.length) tbody.replaceChildren(h('tr', {}, h('td', { colspan: 12 }, total ? 'No runs on this page.' : 'No runs match these filters. Runs appear here when a teleoperation session ends.')));
     $('#runs-count').textContent = `${total} run${total === 1 ? '' : 's'} match${total === 1 ? 'es' : ''}.`;
     const pages = Math.max(1, Math.ceil(total / limit));
     $('#page').textContent = `page ${Math.floor(offset / limit) + 1} of ${pages}`;
@@ -59,8 +71,24 @@ async function load() {
     $('#next').disabled = offset + limit >= total;
   } catch (e) {
     $('#runs-count').textContent = '';
-    msgs.show('load', { tone: 'bad', title: 'The runs could not be loaded', text: describeError(e), actions: [{ label: 'Try again', primary: true, onClick: load }] });
+    tbody.replaceChildren();
+    const auth = e.code === 'unauthorized' || e.code === 'forbidden';
+    msgs.show('load', { tone: 'bad', title: auth ? 'The runs list needs the admin key' : 'The runs could not be loaded', text: describeError(e),
+      actions: [...(authActions(e, keyBox) || []), { label: 'Try again', primary: !auth, onClick: load }] });
   }
+}
+
+let lastQuery = {};
+async function loadExperiments() {
+  const sel = form.elements.experiment;
+  const keep = sel.value;
+  try {
+    const { experiments } = await api.experiments();
+    experimentNames = new Map(experiments.map((x) => [x.id, x.name]));
+    sel.replaceChildren(h('option', { value: '' }, 'any (or none)'), ...experiments.map((x) => h('option', { value: x.id }, `${x.name} (${x.id})`)));
+    if (keep && !experimentNames.has(keep)) sel.append(h('option', { value: keep }, keep));
+    sel.value = keep;
+  } catch { /* without the key (or an older server) the filter keeps what the address says */ }
 }
 
 async function loadScenarioNames() {
@@ -70,6 +98,11 @@ async function loadScenarioNames() {
   } catch { /* the filter still takes any name */ }
 }
 
+$('#dl-json').addEventListener('click', async () => {
+  const { limit, offset: o, ...filters } = lastQuery;
+  try { await download(api.runsUrl({ ...filters, limit, offset: o }), 'runs.json'); msgs.clear('download'); }
+  catch (e) { msgs.show('download', { tone: 'bad', title: 'The list could not be downloaded', text: describeError(e), actions: authActions(e, keyBox) || [] }); }
+});
 form.addEventListener('submit', (e) => { e.preventDefault(); offset = 0; load(); });
 $('#f-clear').addEventListener('click', () => { form.reset(); offset = 0; load(); });
 $('#prev').addEventListener('click', () => { offset = Math.max(0, offset - (Number(form.elements.limit.value) || 50)); load(); });
@@ -78,4 +111,5 @@ $('#next').addEventListener('click', () => { offset += Number(form.elements.limi
 serverBadge($('#server-state'));
 readUrl();
 loadScenarioNames();
+loadExperiments();
 load();

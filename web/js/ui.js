@@ -1,6 +1,6 @@
 // Small DOM helpers shared by the pages: element building, the message area (each message says
 // what happened and offers actions), number formatting, and the server badge in the top bar.
-import { api } from './api.js';
+import { api, credentials } from './api.js';
 
 // h('div', {class: 'x', onclick: f}, child, 'text', ...)
 export function h(tag, attrs, ...children) {
@@ -84,3 +84,43 @@ export async function serverBadge(el) {
 }
 
 export function params() { return new URLSearchParams(location.search); }
+
+// The experimenter's admin key: a small form (in a <details> of the top bar) that keeps the key
+// in sessionStorage for this tab; onChange runs after it is saved or forgotten (pages reload
+// what was refused).
+export function adminKeyBox(container, { onChange } = {}) {
+  const input = h('input', { type: 'password', id: 'admin-key', name: 'admin-key', autocomplete: 'off', spellcheck: 'false', 'aria-describedby': 'admin-key-hint' });
+  const state = h('span', { class: 'hint', id: 'admin-key-state', role: 'status', 'aria-live': 'polite' });
+  const summary = h('summary', {}, 'Admin key');
+  const refresh = () => {
+    const set = !!credentials.admin;
+    state.textContent = set ? 'A key is set for this tab.' : 'No key set.';
+    summary.textContent = set ? 'Admin key ✓' : 'Admin key';
+    container.dataset.set = String(set);
+  };
+  const form = h('form', { class: 'admin-key-form', 'aria-label': 'Admin key' },
+    h('label', { for: 'admin-key' }, 'Admin key of this server'),
+    input,
+    h('p', { class: 'hint', id: 'admin-key-hint' }, 'Printed by the server at its first start (or set with --admin-key). Kept in this browser tab only.'),
+    h('div', { class: 'buttons' },
+      h('button', { type: 'submit', class: 'primary' }, 'Use this key'),
+      h('button', { type: 'button', onclick: () => { credentials.admin = ''; input.value = ''; refresh(); onChange?.(); } }, 'Forget')),
+    state);
+  form.addEventListener('submit', (e) => {
+    e.preventDefault();
+    credentials.admin = input.value.trim();
+    input.value = '';
+    refresh();
+    container.open = false;
+    onChange?.();
+  });
+  container.replaceChildren(summary, form);
+  refresh();
+  return { open: () => { container.open = true; input.focus(); }, refresh };
+}
+
+// an error that needs the admin key gets a button that opens the box
+export function authActions(e, box) {
+  if (e && (e.code === 'unauthorized' || e.code === 'forbidden') && box) return [{ label: 'Enter the admin key', primary: true, onClick: () => box.open() }];
+  return null;
+}
