@@ -14,7 +14,9 @@
 // The figures and tables follow the paper: Table 1 (parameters), Table 2 (MSE on the identified
 // and the non-identified interval), Table 3 (MSE over the run), Figs. 5–6 (spectra), Figs. 7–9
 // (recorded vs PID-model time evolution), Fig. 10 (the path in the plane).
-import { h, fmt } from './ui.js';
+import { h, fmt, sig, intervalText } from './ui.js';
+
+const isNum = (v) => typeof v === 'number' && Number.isFinite(v);
 import { timePlot, planePlot, unwrapDeg, COLORS } from './plots.js';
 
 export const MODES = [
@@ -46,21 +48,6 @@ export function identificationEntries(doc) {
   return (Array.isArray(v) ? v : [v]).filter((e) => e && typeof e === 'object');
 }
 
-const isNum = (v) => typeof v === 'number' && Number.isFinite(v);
-
-// a number to a few significant digits: gains span 1e-3 .. 1e2
-export function sig(v, digits = 4) {
-  if (!isNum(v)) return '—';
-  if (v === 0) return '0';
-  const a = Math.abs(v);
-  if (a >= 1e5 || a < 1e-3) return v.toExponential(digits - 1);
-  return v.toPrecision(digits).replace(/(\.\d*?)0+$/, '$1').replace(/\.$/, '');
-}
-
-export function intervalText(ci) {
-  if (!Array.isArray(ci) || ci.length !== 2 || !isNum(ci[0]) || !isNum(ci[1])) return null;
-  return `[${sig(ci[0], 3)}, ${sig(ci[1], 3)}]`;
-}
 
 function gainUnit(gain, mode) { return GAIN_UNITS[gain][mode === 'psi' ? 'psi' : 'xy']; }
 

@@ -4,6 +4,10 @@
 //
 // URL parameters: scenario, camera, participant (set by an experimenter's link; they lock the
 // form), session + token (join an existing session, e.g. after a page reload).
+//
+// The experiment runner (experiment.js) drives the same code: startTeleop({embedded: true,
+// onEnd, newSessionActions}) on a page with the same view, HUD, run and joystick panels but no
+// session form, then joinSession() for each trial's session and resetTeleop() between trials.
 import { api, ApiError, describeError } from './api.js';
 import { LiveSession, nowMs, CLOSE_CODES } from './session.js';
 import { InputController, INPUT_RATE_HZ, connectedPads } from './input.js';
@@ -19,6 +23,9 @@ const PING_EVERY_MS = 2000;
 const STALE_VIDEO_MS = 600;
 
 const msgs = new Messages($('#messages'));
+// startTeleop's options: embedded (no session form, no address rewriting), onEnd(endMessage),
+// newSessionActions() -> the actions offered when a session is gone (default: start a new one)
+let OPTS = {};
 const input = new InputController();
 const el = {
   scenario: $('#scenario'), camera: $('#camera'), participant: $('#participant'), create: $('#create'),
@@ -57,8 +64,8 @@ function setState(state) {
   el.stop.disabled = !(live && state === 'running');
   input.setCapture(state === 'running');
   const locked = state !== 'none';
-  for (const c of [el.scenario, el.camera, el.participant, el.create]) c.disabled = locked || c.dataset.fromLink === 'true';
-  el.create.disabled = locked;
+  for (const c of [el.scenario, el.camera, el.participant, el.create]) if (c) c.disabled = locked || c.dataset.fromLink === 'true';
+  if (el.create) el.create.disabled = locked;
   const labels = {
     none: ['not connected', ''], connecting: ['connecting…', 'busy'], ready: ['connected · ready to start', 'ok'],
     running: ['connected · running', 'ok'], stopping: ['stopping…', 'busy'], ended: ['run ended', ''],
@@ -110,7 +117,7 @@ async function loadScenarios() {
 
 // a joined session: the form shows what it runs (an inline scenario is not in the list)
 function showJoinedScenario() {
-  if (!S.hello) return;
+  if (!S.hello || !el.scenario) return;
   const sc = S.hello.scenario;
   if (![...el.scenario.options].some((o) => o.value === sc.name)) el.scenario.append(h('option', { value: sc.name }, `${sc.name} (this session)`));
   el.scenario.value = sc.name;
@@ -119,6 +126,7 @@ function showJoinedScenario() {
 }
 
 function describeScenario() {
+  if (!el.scenario) return;
   const list = JSON.parse(el.scenario.dataset.list || '[]');
   const s = list.find((x) => x.name === el.scenario.value);
   el.desc.textContent = s ? s.description : '';
@@ -242,10 +250,14 @@ function onEnd(m) {
   setState('ended');
   msgs.clear('conn'); msgs.clear('pad');
   const ok = m.status === 'completed';
-  msgs.show('end', { tone: ok ? 'ok' : 'warn', title: `Run ${m.status}`, text: `The run is stored as ${m.run_id}.`, actions: [{ label: 'Open the run page', href: `run.html?id=${encodeURIComponent(m.run_id)}` }] });
+  if (OPTS.onEnd) { OPTS.onEnd(m); return; }
+  // the session token (in the fragment: never sent in a request line) lets the run page read
+  // this one run on a server with an admin key
+  const runHref = `run.html?id=${encodeURIComponent(m.run_id)}${S.token ? `#token=${encodeURIComponent(S.token)}` : ''}`;
+  msgs.show('end', { tone: ok ? 'ok' : 'warn', title: `Run ${m.status}`, text: `The run is stored as ${m.run_id}.`, actions: [{ label: 'Open the run page', href: runHref }] });
   el.summaryPanel.hidden = false;
   el.summary.replaceChildren(summaryTable(m.summary || {}));
-  el.runLink.href = `run.html?id=${encodeURIComponent(m.run_id)}`;
+  el.runLink.href = runHref;
   const u = new URL(location.href);
   u.searchParams.delete('session'); u.searchParams.delete('token');
   history.replaceState(null, '', u);
@@ -291,7 +303,7 @@ async function checkRefused(e) {
     setState('gone');
     msgs.show('conn', { tone: 'bad', title: 'The session link was refused',
       text: `The server did not accept this link's token for session ${S.id} (wrong or expired token, or this page is not an allowed origin; ${CLOSE_CODES[e.code] || e.code}). Ask the experimenter for a new link, or start a new session.`,
-      actions: [{ label: 'Start a new session', primary: true, onClick: reset }] });
+      actions: newSessionActions() });
   } catch (err) {
     if (err instanceof ApiError && err.code === 'not_found') return gone('This session does not exist', `There is no live session ${S.id} on the server: it ended, or the server was restarted. Start a new session.`);
     if (err instanceof ApiError && err.code === 'network') { setState('lost'); return scheduleReconnect('The server is not reachable.'); }
@@ -302,9 +314,12 @@ async function checkRefused(e) {
 function gone(title, text) {
   stopTimers();
   setState('gone');
-  msgs.show('conn', { tone: 'bad', title, text, actions: [
-    { label: 'Start a new session', primary: true, onClick: reset },
-    { label: 'See the runs', href: 'runs.html' }] });
+  msgs.show('conn', { tone: 'bad', title, text, actions: newSessionActions({ runsLink: true }) });
+}
+
+function newSessionActions({ runsLink = false } = {}) {
+  if (OPTS.newSessionActions) return OPTS.newSessionActions();
+  return [{ label: 'Start a new session', primary: true, onClick: reset }, ...(runsLink ? [{ label: 'See the runs', href: 'runs.html' }] : [])];
 }
 
 function scheduleReconnect(reason) {
@@ -312,7 +327,7 @@ function scheduleReconnect(reason) {
   if (S.reconnectAttempt >= RECONNECT_MAX_ATTEMPTS) {
     setConn('disconnected', 'bad');
     msgs.show('conn', { tone: 'bad', title: 'Could not reconnect', text: `${reason} Gave up after ${RECONNECT_MAX_ATTEMPTS} attempts. Joystick input is not being sent.`,
-      actions: [{ label: 'Try again', primary: true, onClick: () => { S.reconnectAttempt = 0; attemptReconnect(reason); } }, { label: 'Start a new session', onClick: reset }] });
+      actions: [{ label: 'Try again', primary: true, onClick: () => { S.reconnectAttempt = 0; attemptReconnect(reason); } }, ...newSessionActions().map((a) => ({ ...a, primary: false }))] });
     return;
   }
   const delay = Math.min(8000, 500 * 2 ** S.reconnectAttempt);
@@ -356,17 +371,19 @@ function reset() {
   if (S.view) S.view.dispose();
   S = freshState();
   msgs.clearAll();
-  el.summaryPanel.hidden = true;
+  if (el.summaryPanel) el.summaryPanel.hidden = true;
   el.hud.hidden = true;
   el.note.hidden = false;
-  el.note.textContent = 'Choose a scenario and create a session to see the camera.';
+  el.note.textContent = OPTS.embedded ? 'The camera view appears when the trial\'s session is ready.' : 'Choose a scenario and create a session to see the camera.';
   // a fresh canvas: the old WebGL context belongs to the disposed renderer
   const c = el.canvas.cloneNode(false);
   el.canvas.replaceWith(c);
   el.canvas = c;
-  const u = new URL(location.href);
-  u.searchParams.delete('session'); u.searchParams.delete('token');
-  history.replaceState(null, '', u);
+  if (!OPTS.embedded) {
+    const u = new URL(location.href);
+    u.searchParams.delete('session'); u.searchParams.delete('token');
+    history.replaceState(null, '', u);
+  }
   showSessionInfo();
   setState('none');
   for (const k of ['d-frames', 'd-inputs']) $(`#${k}`).textContent = '0';
@@ -488,36 +505,53 @@ function updatePadMessage() {
   if (input.pad || el.source.value === 'keyboard') msgs.clear('pad-info');
 }
 
-// ---- wiring ----
-el.form.addEventListener('submit', (e) => { e.preventDefault(); createSession(); });
-el.scenario.addEventListener('change', describeScenario);
-el.start.addEventListener('click', () => { if (S.live?.send({ type: 'start' })) { msgs.clear('conn'); el.stop.focus(); } });
-el.stop.addEventListener('click', () => { if (S.live?.send({ type: 'stop' })) setState('stopping'); });
-el.again.addEventListener('click', reset);
-el.source.addEventListener('change', () => input.setPreference(el.source.value));
-$('#calibrate').addEventListener('click', () => openCalibration(input));
-$('#fullscreen').addEventListener('click', toggleFullscreen);
-window.addEventListener('keydown', (e) => {
-  if (e.code === 'KeyF' && !e.ctrlKey && !e.metaKey && !e.altKey && !(e.target instanceof HTMLInputElement)) toggleFullscreen();
-});
-function toggleFullscreen() {
-  if (document.fullscreenElement) document.exitFullscreen();
-  else $('#viewport').requestFullscreen?.().catch(() => {});
+// ---- the host's handles (experiment runner) ----
+// join a session created elsewhere ({id, token, ws_url}: the POST .../session answer)
+export function joinSession(r) {
+  S.id = r.id; S.token = r.token; S.wsUrl = r.ws_url || `/ws/sessions/${encodeURIComponent(r.id)}?token=${encodeURIComponent(r.token)}`;
+  S.scenario = r.scenario?.name || null; S.camera = r.scenario?.camera || null;
+  connect();
 }
-new ResizeObserver(() => S.view && S.view.resize()).observe($('#viewport'));
-input.addEventListener('change', updatePadMessage);
-input.attach();
-window.addEventListener('beforeunload', (e) => { if (S.state === 'running') { e.preventDefault(); e.returnValue = ''; } });
+export function resetTeleop() { reset(); }
+export function teleopState() { return S.state; }
+export function focusStart() { el.start.focus(); }
 
-serverBadge($('#server-state'));
-setInterval(() => serverBadge($('#server-state')), 15000);
-setState('none');
-showSessionInfo();
-updatePadMessage();
-loadScenarios();
-setInterval(inputTick, 1000 / INPUT_RATE_HZ);
-requestAnimationFrame(renderFrame);
-{
-  const p = params();
-  if (p.get('session') && p.get('token')) joinFromUrl(p.get('session'), p.get('token'));
+// ---- wiring ----
+let started = false;
+export function startTeleop(opts = {}) {
+  if (started) throw new Error('startTeleop runs once per page');
+  started = true;
+  OPTS = opts;
+  if (el.form) el.form.addEventListener('submit', (e) => { e.preventDefault(); createSession(); });
+  if (el.scenario) el.scenario.addEventListener('change', describeScenario);
+  el.start.addEventListener('click', () => { if (S.live?.send({ type: 'start' })) { msgs.clear('conn'); el.stop.focus(); } });
+  el.stop.addEventListener('click', () => { if (S.live?.send({ type: 'stop' })) setState('stopping'); });
+  if (el.again) el.again.addEventListener('click', reset);
+  el.source.addEventListener('change', () => input.setPreference(el.source.value));
+  $('#calibrate').addEventListener('click', () => openCalibration(input));
+  $('#fullscreen').addEventListener('click', toggleFullscreen);
+  window.addEventListener('keydown', (e) => {
+    if (e.code === 'KeyF' && !e.ctrlKey && !e.metaKey && !e.altKey && !(e.target instanceof HTMLInputElement)) toggleFullscreen();
+  });
+  function toggleFullscreen() {
+    if (document.fullscreenElement) document.exitFullscreen();
+    else $('#viewport').requestFullscreen?.().catch(() => {});
+  }
+  new ResizeObserver(() => S.view && S.view.resize()).observe($('#viewport'));
+  input.addEventListener('change', updatePadMessage);
+  input.attach();
+  window.addEventListener('beforeunload', (e) => { if (S.state === 'running') { e.preventDefault(); e.returnValue = ''; } });
+
+  serverBadge($('#server-state'));
+  setInterval(() => serverBadge($('#server-state')), 15000);
+  setState('none');
+  showSessionInfo();
+  updatePadMessage();
+  if (!opts.embedded) loadScenarios();
+  setInterval(inputTick, 1000 / INPUT_RATE_HZ);
+  requestAnimationFrame(renderFrame);
+  if (!opts.embedded) {
+    const p = params();
+    if (p.get('session') && p.get('token')) joinFromUrl(p.get('session'), p.get('token'));
+  }
 }

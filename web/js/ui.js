@@ -124,3 +124,19 @@ export function authActions(e, box) {
   if (e && (e.code === 'unauthorized' || e.code === 'forbidden') && box) return [{ label: 'Enter the admin key', primary: true, onClick: () => box.open() }];
   return null;
 }
+
+const isNum = (v) => typeof v === 'number' && Number.isFinite(v);
+
+// a number to a few significant digits: gains span 1e-3 .. 1e2
+export function sig(v, digits = 4) {
+  if (!isNum(v)) return '—';
+  if (v === 0) return '0';
+  const a = Math.abs(v);
+  if (a >= 1e5 || a < 1e-3) return v.toExponential(digits - 1);
+  return v.toPrecision(digits).replace(/(\.\d*?)0+$/, '$1').replace(/\.$/, '');
+}
+
+export function intervalText(ci) {
+  if (!Array.isArray(ci) || ci.length !== 2 || !isNum(ci[0]) || !isNum(ci[1])) return null;
+  return `[${sig(ci[0], 3)}, ${sig(ci[1], 3)}]`;
+}

@@ -1,0 +1,128 @@
+// The experiment report (experiment-report.html?id=…): GET /api/experiments/{id}/report, shown
+// as the paper's tables per participant and over all participants — Table 1 (identified PID
+// gains per camera, domain and mode, with 95 % intervals), Table 2 (MSE between the PID model and
+// the run on the identified and the non-identified interval), Table 3 (MSE over the run per mode).
+// Rows come from the server as objects; nothing is averaged here. While identification jobs are
+// pending the page says how many and reloads the report by itself.
+import { api, download, describeError } from './api.js';
+import { Messages, $, h, fmt, fmtTime, serverBadge, params, adminKeyBox, authActions, sig, intervalText } from './ui.js';
+
+const msgs = new Messages($('#messages'));
+const id = params().get('id');
+const keyBox = adminKeyBox($('#admin-key-box'), { onChange: () => load() });
+const POLL_MS = 5000;
+let timer = null;
+
+const MODE_LABEL = { x: 'x (surge)', y: 'y (sway)', psi: 'ψ (yaw)' };
+const MSE_UNIT = { x: 'm²', y: 'm²', psi: 'deg²' };
+const CAMERA_ORDER = ['external', 'inboard'];  // the paper's column order
+const MODE_ORDER = ['x', 'y', 'psi'];
+
+// a value with the spread the row gives for it: `${k}_ci95` [lo, hi], `${k}_sd` (or `sd` when
+// the row has a single value column)
+function cell(row, k, { single = false } = {}) {
+  const v = row[k];
+  const ci = intervalText(row[`${k}_ci95`]);
+  const sd = row[`${k}_sd`] ?? (single ? row.sd : undefined);
+  return h('td', { class: 'num', dataset: { col: k } },
+    h('span', { class: 'gain' }, sig(v)),
+    Number.isFinite(sd) ? h('span', { class: 'ci' }, `± ${sig(sd, 3)}`) : null,
+    ci ? h('span', { class: 'ci' }, ci) : null);
+}
+
+const byOrder = (a, b) => (CAMERA_ORDER.indexOf(a.camera) - CAMERA_ORDER.indexOf(b.camera))
+  || String(a.domain || '').localeCompare(String(b.domain || ''))
+  || (MODE_ORDER.indexOf(a.mode) - MODE_ORDER.indexOf(b.mode));
+
+function table1(rows) {
+  return h('table', { class: 'ident-table', dataset: { table: '1' } },
+    h('caption', {}, 'Table 1 — identified PID gains (K_P [deg/m, deg/deg], K_I [deg/(m s), deg/(deg s)], K_D [deg s/m, deg s/deg]) with 95 % intervals'),
+    h('thead', {}, h('tr', {}, ['camera', 'domain', 'mode'].map((c) => h('th', { scope: 'col' }, c)),
+      ['K_P', 'K_I', 'K_D', 'runs'].map((c) => h('th', { scope: 'col', class: 'num' }, c)))),
+    h('tbody', {}, [...rows].sort(byOrder).map((r) => h('tr', { dataset: { camera: r.camera, domain: r.domain, mode: r.mode } },
+      h('td', {}, r.camera), h('td', {}, r.domain), h('th', { scope: 'row' }, MODE_LABEL[r.mode] || r.mode),
+      cell(r, 'K_P'), cell(r, 'K_I'), cell(r, 'K_D'), h('td', { class: 'num' }, fmt(r.runs))))));
+}
+
+function table2(rows) {
+  return h('table', { class: 'ident-table', dataset: { table: '2' } },
+    h('caption', {}, 'Table 2 — mean square error between the PID model and the human run, identified and non-identified interval'),
+    h('thead', {}, h('tr', {}, ['camera', 'domain', 'mode [unit]'].map((c) => h('th', { scope: 'col' }, c)),
+      ['identified interval', 'non-identified interval', 'runs'].map((c) => h('th', { scope: 'col', class: 'num' }, c)))),
+    h('tbody', {}, [...rows].sort(byOrder).map((r) => h('tr', { dataset: { camera: r.camera, domain: r.domain, mode: r.mode } },
+      h('td', {}, r.camera), h('td', {}, r.domain), h('th', { scope: 'row' }, `${MODE_LABEL[r.mode] || r.mode} [${MSE_UNIT[r.mode] || ''}]`),
+      cell(r, 'mse_identified'), cell(r, 'mse_non_identified'), h('td', { class: 'num' }, fmt(r.runs))))));
+}
+
+// Table 3 like the paper: modes down, cameras across
+function table3(rows) {
+  const cams = CAMERA_ORDER.filter((c) => rows.some((r) => r.camera === c)).concat([...new Set(rows.map((r) => r.camera))].filter((c) => !CAMERA_ORDER.includes(c)));
+  const modes = MODE_ORDER.filter((m) => rows.some((r) => r.mode === m));
+  return h('table', { class: 'ident-table', dataset: { table: '3' } },
+    h('caption', {}, 'Table 3 — mean square error in time for each motion mode'),
+    h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'mode'), ...cams.map((c) => h('th', { scope: 'col', class: 'num', dataset: { camera: c } }, `${c} camera`)))),
+    h('tbody', {}, modes.map((m) => h('tr', { dataset: { mode: m } }, h('th', { scope: 'row' }, MODE_LABEL[m] || m),
+      ...cams.map((c) => {
+        const r = rows.find((x) => x.mode === m && x.camera === c);
+        if (!r) return h('td', { class: 'num' }, '—');
+        const td = cell(r, 'mse', { single: true });
+        td.dataset.camera = c;
+        td.append(h('span', { class: 'ci' }, `${r.unit || MSE_UNIT[m] || ''} · ${fmt(r.runs)} run${r.runs === 1 ? '' : 's'}`));
+        return td;
+      })))));
+}
+
+function tables(t, empty) {
+  const parts = [];
+  if (t?.table1?.length) parts.push(table1(t.table1));
+  if (t?.table2?.length) parts.push(table2(t.table2));
+  if (t?.table3?.length) parts.push(table3(t.table3));
+  return parts.length ? parts : [h('p', { class: 'hint' }, empty)];
+}
+
+async function load() {
+  clearTimeout(timer);
+  if (!id) {
+    msgs.show('load', { tone: 'bad', title: 'No experiment given', text: 'Open a report from the experiments page.', actions: [{ label: 'Go to the experiments', href: 'experiments.html' }] });
+    return;
+  }
+  let rep;
+  try {
+    rep = await api.report(id);
+  } catch (e) {
+    const auth = e.code === 'unauthorized' || e.code === 'forbidden';
+    msgs.show('load', { tone: 'bad', title: auth ? 'The report needs the admin key' : e.code === 'not_found' ? `No experiment ${id}` : 'The report could not be loaded', text: describeError(e),
+      actions: [...(authActions(e, keyBox) || []), { label: 'Try again', onClick: load }] });
+    return;
+  }
+  msgs.clear('load');
+  $('#content').hidden = false;
+  const x = rep.experiment || {};
+  $('#title').textContent = `Report: ${x.name || id}`;
+  document.title = `Report ${x.name || id} — rovlab`;
+  $('#meta').replaceChildren(...[['id', x.id || id], ['created', fmtTime(x.created_at)], ['trials', String(x.trials?.length ?? '—')],
+    ['cameras', [...new Set((x.trials || []).map((t) => t.camera))].join(', ') || '—'], ['participants', String(rep.participants?.length ?? 0)]]
+    .flatMap(([k, v]) => [h('dt', {}, k), h('dd', {}, v)]));
+  const pending = Number(rep.pending_jobs) || 0;
+  $('#pending').hidden = !pending;
+  $('#pending').textContent = pending ? `${pending} identification job${pending === 1 ? ' is' : 's are'} still queued or running: the tables below do not include ${pending === 1 ? 'its' : 'their'} runs yet. This page updates by itself.` : '';
+  $('#downloads').replaceChildren(
+    h('button', { type: 'button', onclick: () => save(api.reportUrl(id, 'csv'), `report-${id}.csv`) }, 'Report (CSV)'),
+    h('button', { type: 'button', onclick: () => save(api.reportUrl(id), `report-${id}.json`) }, 'Report (JSON)'),
+    h('a', { class: 'button', href: `runs.html?experiment=${encodeURIComponent(id)}` }, 'The runs'));
+  $('#overall-body').replaceChildren(...tables(rep.overall, 'No identified runs yet.'));
+  const ps = rep.participants || [];
+  $('#participants-body').replaceChildren(...(ps.length ? ps.map((p) => h('details', { class: 'participant-report', dataset: { participant: p.code }, open: ps.length <= 3 },
+    h('summary', {}, `Participant ${p.code}`), ...tables(p, 'No identified runs for this participant yet.'))) : [h('p', { class: 'hint' }, 'No participants yet.')]));
+  if (pending) timer = setTimeout(load, POLL_MS);
+}
+
+async function save(path, name) {
+  try { await download(path, name); msgs.clear('download'); } catch (e) {
+    msgs.show('download', { tone: 'bad', title: 'The download failed', text: describeError(e), actions: authActions(e, keyBox) || [] });
+  }
+}
+
+$('#back').href = id ? `experiments.html?id=${encodeURIComponent(id)}` : 'experiments.html';
+serverBadge($('#server-state'));
+load();
