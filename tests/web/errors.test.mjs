@@ -114,3 +114,36 @@ test('a full server (503 server_full) says so; Try again works once a place is f
     await small.stop({ removeData: true });
   }
 });
+
+test('no gamepad: the page says the keyboard drives', async () => {
+  const page = await openPage(browser.context, `${server.url}/teleop.html`);
+  const msg = page.locator('.message[data-key="pad-info"]');
+  await msg.waitFor({ timeout: 5000 });
+  assert.match(await msg.textContent(), /No gamepad detected — the keyboard drives/);
+  assert.match(await page.locator('#pad-name').textContent(), /No gamepad detected/);
+  await page.close();
+});
+
+test('the runs list without the admin key says so; a wrong key is refused; the right one opens it', async () => {
+  const bare = await launchBrowser();  // no key in sessionStorage
+  try {
+    const page = await openPage(bare.context, `${server.url}/runs.html`);
+    const msg = page.locator('.message[data-key="load"]');
+    await msg.waitFor({ timeout: 10000 });
+    assert.match(await msg.textContent(), /needs the admin key/);
+    await shot(page, 'error-runs-no-key');
+    await msg.getByRole('button', { name: 'Enter the admin key' }).click();
+    await page.locator('#admin-key').fill('wrong-key-0123456789');
+    await page.press('#admin-key', 'Enter');
+    await until(async () => /refused the credential/.test(await page.locator('#messages').textContent()), { label: 'the forbidden message' });
+    await msg.getByRole('button', { name: 'Enter the admin key' }).click();
+    await page.locator('#admin-key').fill(ADMIN_KEY);
+    await page.press('#admin-key', 'Enter');
+    await until(async () => /runs? match/.test(await page.locator('#runs-count').textContent()), { label: 'the list with the right key' });
+    assert.equal(await page.locator('.message[data-key="load"]').count(), 0, 'the message is gone');
+    assert.match(await page.locator('#admin-key-box summary').textContent(), /✓/);
+    await page.close();
+  } finally {
+    await bare.close();
+  }
+});

@@ -213,11 +213,12 @@ export async function shortScenario(base, { name = 'e2e_short', duration = 8, ca
 // pattern of surge, sway and yaw keys (so each mode has both moving and resting stretches, which
 // the identification needs) until the run ends (by itself, or with Stop after `stopAfterMs`)
 const PATTERN = [['KeyW', 'KeyE'], ['KeyW'], [], ['KeyQ', 'KeyD'], ['KeyS'], ['KeyW', 'KeyA'], ['KeyE'], [], ['KeyW', 'KeyQ'], ['KeyD']];
-export async function driveWithKeyboard(page, { stopAfterMs = null, endTimeout = 90000, stepMs = 900 } = {}) {
+// (`endedWhen`: a selector that becomes visible when the run has ended)
+export async function driveWithKeyboard(page, { stopAfterMs = null, endTimeout = 90000, stepMs = 900, endedWhen = '#summary-panel' } = {}) {
   await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 15000 });
   await page.click('#start');
   const t0 = Date.now();
-  const ended = () => page.locator('#summary-panel, [data-phase="trial-done"]').first().isVisible();
+  const ended = () => page.locator(endedWhen).first().isVisible();
   for (let i = 0; !(await ended()); i++) {
     if (Date.now() - t0 > endTimeout) throw new Error(`the run did not end within ${endTimeout} ms`);
     if (stopAfterMs !== null && Date.now() - t0 > stopAfterMs && await page.locator('#stop').isEnabled()) await page.click('#stop');

@@ -30,6 +30,8 @@ function cell(row, k, { single = false } = {}) {
     ci ? h('span', { class: 'ci' }, ci) : null);
 }
 
+const runsCell = (r) => h('td', { class: 'num' }, `${fmt(r.runs)}${Number.isFinite(r.participants) ? ` (${r.participants} p.)` : ''}`);
+
 const byOrder = (a, b) => (CAMERA_ORDER.indexOf(a.camera) - CAMERA_ORDER.indexOf(b.camera))
   || String(a.domain || '').localeCompare(String(b.domain || ''))
   || (MODE_ORDER.indexOf(a.mode) - MODE_ORDER.indexOf(b.mode));
@@ -38,20 +40,20 @@ function table1(rows) {
   return h('table', { class: 'ident-table', dataset: { table: '1' } },
     h('caption', {}, 'Table 1 — identified PID gains (K_P [deg/m, deg/deg], K_I [deg/(m s), deg/(deg s)], K_D [deg s/m, deg s/deg]) with 95 % intervals'),
     h('thead', {}, h('tr', {}, ['camera', 'domain', 'mode'].map((c) => h('th', { scope: 'col' }, c)),
-      ['K_P', 'K_I', 'K_D', 'runs'].map((c) => h('th', { scope: 'col', class: 'num' }, c)))),
+      ['K_P', 'K_I', 'K_D', 'runs (participants)'].map((c) => h('th', { scope: 'col', class: 'num' }, c)))),
     h('tbody', {}, [...rows].sort(byOrder).map((r) => h('tr', { dataset: { camera: r.camera, domain: r.domain, mode: r.mode } },
       h('td', {}, r.camera), h('td', {}, r.domain), h('th', { scope: 'row' }, MODE_LABEL[r.mode] || r.mode),
-      cell(r, 'K_P'), cell(r, 'K_I'), cell(r, 'K_D'), h('td', { class: 'num' }, fmt(r.runs))))));
+      cell(r, 'K_P'), cell(r, 'K_I'), cell(r, 'K_D'), runsCell(r)))));
 }
 
 function table2(rows) {
   return h('table', { class: 'ident-table', dataset: { table: '2' } },
     h('caption', {}, 'Table 2 — mean square error between the PID model and the human run, identified and non-identified interval'),
     h('thead', {}, h('tr', {}, ['camera', 'domain', 'mode [unit]'].map((c) => h('th', { scope: 'col' }, c)),
-      ['identified interval', 'non-identified interval', 'runs'].map((c) => h('th', { scope: 'col', class: 'num' }, c)))),
+      ['identified interval', 'non-identified interval', 'runs (participants)'].map((c) => h('th', { scope: 'col', class: 'num' }, c)))),
     h('tbody', {}, [...rows].sort(byOrder).map((r) => h('tr', { dataset: { camera: r.camera, domain: r.domain, mode: r.mode } },
       h('td', {}, r.camera), h('td', {}, r.domain), h('th', { scope: 'row' }, `${MODE_LABEL[r.mode] || r.mode} [${MSE_UNIT[r.mode] || ''}]`),
-      cell(r, 'mse_identified'), cell(r, 'mse_non_identified'), h('td', { class: 'num' }, fmt(r.runs))))));
+      cell(r, 'mse_identified'), cell(r, 'mse_non_identified'), runsCell(r)))));
 }
 
 // Table 3 like the paper: modes down, cameras across

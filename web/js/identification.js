@@ -15,9 +15,9 @@
 // and the non-identified interval), Table 3 (MSE over the run), Figs. 5–6 (spectra), Figs. 7–9
 // (recorded vs PID-model time evolution), Fig. 10 (the path in the plane).
 import { h, fmt, sig, intervalText } from './ui.js';
+import { timePlot, planePlot, unwrapDeg, COLORS } from './plots.js';
 
 const isNum = (v) => typeof v === 'number' && Number.isFinite(v);
-import { timePlot, planePlot, unwrapDeg, COLORS } from './plots.js';
 
 export const MODES = [
   { key: 'x', label: 'x (surge)', mse: 'm²', sym: 'x' },
