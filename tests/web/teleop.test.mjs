@@ -2,6 +2,7 @@
 // keyboard, stops the run; the run shows up in the runs list and its page has plots and a replay.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
 import { startServer, launchBrowser, openPage, shot, json, pixelDiff, lumaStd, until, sleep, ADMIN_KEY } from './harness.mjs';
 
 let server, browser;
@@ -98,6 +99,12 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
   assert.match(await row.textContent(), /completed/);
   assert.match(await row.textContent(), /paper_marks_inboard/);
   await shot(page, 'runs-list');
+  // the list's downloads (fetched with the admin key, saved as files)
+  for (const [button, check] of [['#dl-csv', (t) => t.startsWith('id,created_at') && t.includes(runId)], ['#dl-json', (t) => JSON.parse(t).runs.some((r) => r.id === runId)]]) {
+    const [dl] = await Promise.all([page.waitForEvent('download'), page.click(button)]);
+    const text = readFileSync(await dl.path(), 'utf8');
+    assert.ok(check(text), `${button} saved the list: ${text.slice(0, 200)}`);
+  }
   await page.selectOption('#f-camera', 'external');
   await page.click('#filters button[type="submit"]');
   await until(async () => (await page.locator(`#runs-table tr[data-run="${runId}"]`).count()) === 0, { label: 'the filter to hide the inboard run' });

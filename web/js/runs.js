@@ -103,6 +103,31 @@ $('#dl-json').addEventListener('click', async () => {
   try { await download(api.runsUrl({ ...filters, limit, offset: o }), 'runs.json'); msgs.clear('download'); }
   catch (e) { msgs.show('download', { tone: 'bad', title: 'The list could not be downloaded', text: describeError(e), actions: authActions(e, keyBox) || [] }); }
 });
+// the same list as CSV, one row per run (the columns of the table; every run's samples are on
+// its own page as CSV)
+const CSV_COLS = ['id', 'created_at', 'ended_at', 'scenario_name', 'camera', 'operator', 'participant', 'experiment_id', 'trial_index', 'status', 'duration', 'marks_reached', 'marks_total', 'mse_x_m2', 'mse_y_m2', 'mse_psi_deg2'];
+function csvValue(v) {
+  if (v === null || v === undefined) return '';
+  const s = String(v);
+  return /[",\n]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s;
+}
+$('#dl-csv').addEventListener('click', async () => {
+  try {
+    const { runs } = await api.runs(lastQuery);
+    const lines = [CSV_COLS.join(',')];
+    for (const r of runs) {
+      const s = r.summary || {};
+      const m = s.mse ? (Array.isArray(s.mse) ? s.mse : [s.mse.x_m2, s.mse.y_m2, s.mse.psi_deg2]) : [];
+      const row = { ...r, marks_reached: s.marks_reached, marks_total: s.marks_total, mse_x_m2: m[0], mse_y_m2: m[1], mse_psi_deg2: m[2] };
+      lines.push(CSV_COLS.map((c) => csvValue(row[c])).join(','));
+    }
+    const url = URL.createObjectURL(new Blob([`${lines.join('\n')}\n`], { type: 'text/csv' }));
+    const a = Object.assign(document.createElement('a'), { href: url, download: 'runs.csv' });
+    document.body.append(a); a.click(); a.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 10000);
+    msgs.clear('download');
+  } catch (e) { msgs.show('download', { tone: 'bad', title: 'The list could not be downloaded', text: describeError(e), actions: authActions(e, keyBox) || [] }); }
+});
 form.addEventListener('submit', (e) => { e.preventDefault(); offset = 0; load(); });
 $('#f-clear').addEventListener('click', () => { form.reset(); offset = 0; load(); });
 $('#prev').addEventListener('click', () => { offset = Math.max(0, offset - (Number(form.elements.limit.value) || 50)); load(); });
