@@ -167,8 +167,10 @@ async function loadScenarios() {
   }
   msgs.clear('scenarios');
   $('#trial-rows tbody').replaceChildren();
-  const inb = scenarios.find((s) => s.camera === 'inboard')?.name;
-  const ext = scenarios.find((s) => s.camera === 'external')?.name;
+  // the paper's pair by default: the marks with the inboard camera, then with the external one
+  const pick = (cam) => (scenarios.find((s) => s.camera === cam && s.name.startsWith('paper_marks')) || scenarios.find((s) => s.camera === cam))?.name;
+  const inb = pick('inboard');
+  const ext = pick('external');
   addTrialRow({ scenario: inb, camera: 'inboard' });
   addTrialRow({ scenario: ext || inb, camera: 'external' });
 }
