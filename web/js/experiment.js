@@ -43,8 +43,8 @@ async function join(code) {
     $('#join').disabled = false;
     credentials.usePageToken(null);
     phase('join');
-    const refused = e instanceof ApiError && (e.status === 401 || e.status === 403 || e.status === 404);
-    msgs.show('join', { tone: 'bad', title: refused ? 'This access code is not valid' : 'Could not join the experiment',
+    const refused = e instanceof ApiError && (e.status === 401 || e.status === 403);
+    msgs.show('join', { tone: 'bad', title: refused ? 'This access code is not valid' : e.status === 404 ? 'This server does not run experiments' : 'Could not join the experiment',
       text: refused ? 'The server does not know this code (a typing mistake, or an old link). Check it, or ask the experimenter for your link.' : describeError(e),
       actions: refused ? [] : [{ label: 'Try again', primary: true, onClick: () => join(code) }] });
     $('#access').focus();
