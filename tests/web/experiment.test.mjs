@@ -125,7 +125,7 @@ test('the experimenter pages: list, a participant from the form, a duplicate ref
   assert.match(await page.locator('#new-links [data-participant="P02"] input').inputValue(), /\/experiment\.html\?access=/);
   await page.fill('#p-code', 'P02');
   await page.press('#p-code', 'Enter');
-  await page.locator('#messages .message[data-tone="bad"]').filter({ hasText: 'already used' }).waitFor({ timeout: 10000 });
+  await page.locator('#p-messages .message[data-tone="bad"]').filter({ hasText: 'already used' }).waitFor({ timeout: 10000 });
   await shot(page, 'experiments', { fullPage: true });
 
   // a pasted protocol with a mistake: the server's error names the field

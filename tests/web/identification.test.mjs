@@ -5,7 +5,7 @@
 // model's path in the plane (Fig. 10) — all from the server's result, checked against it.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, launchBrowser, openPage, shot, json, until, shortScenario, driveWithKeyboard, ADMIN_KEY } from './harness.mjs';
+import { startServer, launchBrowser, openPage, shot, json, until, shortScenario, driveWithKeyboard, writeArtifact, ADMIN_KEY } from './harness.mjs';
 
 let server, browser;
 before(async () => {
@@ -49,6 +49,8 @@ test('the run page shows the identified parameters, intervals, MSE tables and mo
   await until(async () => (await page.locator('#ident-body .ident-entry[data-status="done"]').count()) === 2, { timeout: 15000, label: 'the page to show both jobs done' });
   await until(async () => (await page.locator('#ident-body .uplot').count()) >= 9, { timeout: 15000, label: 'the model and spectrum plots' });
 
+  // the identification as the server sent it, without the long series, for a reader of the artifacts
+  writeArtifact('run-identification.json', JSON.stringify(doc.identification, (k, v) => (Array.isArray(v) && v.length > 20 ? `[${v.length} values]` : v), 1));
   const time = doc.identification.find((e) => e.domain === 'time');
   const freq = doc.identification.find((e) => e.domain === 'frequency');
   assert.ok(time && freq, 'one time-domain and one frequency-domain job');

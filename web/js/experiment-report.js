@@ -74,11 +74,14 @@ function table3(rows) {
       })))));
 }
 
+// rows over no run (a camera or domain nobody has an identified run of yet) are left out
 function tables(t, empty) {
   const parts = [];
-  if (t?.table1?.length) parts.push(table1(t.table1));
-  if (t?.table2?.length) parts.push(table2(t.table2));
-  if (t?.table3?.length) parts.push(table3(t.table3));
+  const some = (rows) => (Array.isArray(rows) ? rows.filter((r) => !(Number(r.runs) === 0)) : []);
+  const t1 = some(t?.table1), t2 = some(t?.table2), t3 = some(t?.table3);
+  if (t1.length) parts.push(table1(t1));
+  if (t2.length) parts.push(table2(t2));
+  if (t3.length) parts.push(table3(t3));
   return parts.length ? parts : [h('p', { class: 'hint' }, empty)];
 }
 

@@ -5,6 +5,7 @@ import { api, ApiError, describeError } from './api.js';
 import { Messages, $, h, fmt, fmtTime, fmtDuration, serverBadge, params, adminKeyBox, authActions } from './ui.js';
 
 const msgs = new Messages($('#messages'));
+const pmsgs = new Messages($('#p-messages'));  // next to the participant form
 const keyBox = adminKeyBox($('#admin-key-box'), { onChange: () => { loadList(); if (selected) openExperiment(selected); } });
 let scenarios = [];
 let selected = params().get('id');
@@ -73,7 +74,7 @@ async function openExperiment(id) {
 async function addParticipant(e) {
   e.preventDefault();
   const code = $('#p-code').value.trim();
-  msgs.clear('participant');
+  pmsgs.clear('participant');
   try {
     const r = await api.addParticipant(selected, code);
     const link = new URL(r.link, location.href).toString();
@@ -90,9 +91,12 @@ async function addParticipant(e) {
     loadList();
   } catch (err) {
     if (err instanceof ApiError && err.code === 'duplicate_participant') {
-      msgs.show('participant', { tone: 'bad', title: `The code ${code} is already used in this experiment`, text: 'Choose another code: each participant of an experiment has their own.' });
+      pmsgs.show('participant', { tone: 'bad', title: `The code ${code} is already used in this experiment`, text: 'Choose another code: each participant of an experiment has their own.' });
       $('#p-code').focus();
-    } else showError('participant', 'The participant could not be added', err);
+    } else {
+      pmsgs.show('participant', { tone: 'bad', title: 'The participant could not be added', text: describeError(err), actions: authActions(err, keyBox) || [] });
+      $('#p-code').focus();
+    }
   }
 }
 
