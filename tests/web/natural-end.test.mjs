@@ -2,6 +2,7 @@
 // link runs to its end by itself: the page shows the summary and the run page its duration.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
 import { startServer, launchBrowser, openPage, shot, json, shortScenario, ADMIN_KEY } from './harness.mjs';
 
 let server, browser;
@@ -28,7 +29,9 @@ test('an inline 6 s scenario ends by itself and is stored as completed', async (
   await page.keyboard.up('KeyW');
   const text = await page.locator('#summary').textContent();
   assert.match(text, /simulated time/);
-  const runId = new URL(await page.locator('#run-link').getAttribute('href'), server.url).searchParams.get('id');
+  const href = await page.locator('#run-link').getAttribute('href');
+  const runId = new URL(href, server.url).searchParams.get('id');
+  assert.match(href, /#token=/, 'the run link carries the session token in its fragment');
   const run = await json(`${server.url}/api/runs/${runId}`, { key: ADMIN_KEY });
   assert.equal(run.status, 200);
   assert.equal(run.body.status, 'completed');
@@ -41,4 +44,21 @@ test('an inline 6 s scenario ends by itself and is stored as completed', async (
   assert.match(await page.locator('#live-stats').textContent(), /effective delay/);
   await shot(page, 'run-detail-short');
   assert.deepEqual(page.errors, []);
+
+  // the participant's own browser has no admin key: the link from the end of the session opens
+  // the run with the session's token; the bare address says the key is needed
+  const bare = await launchBrowser();
+  try {
+    const own = await openPage(bare.context, new URL(href, `${server.url}/`).toString());
+    await own.locator('#content').waitFor({ state: 'visible', timeout: 10000 });
+    assert.match(await own.locator('#meta').textContent(), /P-e2e\.01/);
+    const [dl] = await Promise.all([own.waitForEvent('download'), own.click('#downloads [data-download$=".csv"]')]);
+    assert.match(readFileSync(await dl.path(), 'utf8').split('\n')[0], /^t,/, 'the samples CSV downloads with the token');
+    await own.goto(`${server.url}/run.html?id=${encodeURIComponent(runId)}`);
+    await own.locator('.message[data-key="load"]').waitFor({ timeout: 10000 });
+    assert.match(await own.locator('.message[data-key="load"]').textContent(), /needs the admin key/);
+    assert.deepEqual(own.errors, []);
+  } finally {
+    await bare.close();
+  }
 });
