@@ -174,10 +174,16 @@ test('the server restarts mid-trial: the runner says so and the same trial is re
   assert.equal(p.status, 201);
   const page = await openPage(participantBrowser.context, `${server.url}${p.body.link}`);
   await page.locator('#exp-intro').waitFor({ state: 'visible', timeout: 10000 });
-  await page.locator('#consent').check();
-  await page.click('#begin');
+  // keyboard only: the consent box has the focus, Space ticks it, Tab reaches Begin, Enter;
+  // then Start has the focus
+  await until(async () => page.evaluate(() => document.activeElement?.id === 'consent'), { label: 'the focus on the consent box' });
+  await page.keyboard.press('Space');
+  await page.keyboard.press('Tab');
+  assert.equal(await page.evaluate(() => document.activeElement?.id), 'begin');
+  await page.keyboard.press('Enter');
   await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 15000 });
-  await page.click('#start');
+  await until(async () => page.evaluate(() => document.activeElement?.id === 'start' && !document.activeElement.disabled), { label: 'the focus on an enabled Start' });
+  await page.keyboard.press('Enter');
   await until(async () => Number(await page.locator('#d-frames').textContent()) > 10, { label: 'frames of the trial' });
 
   const { port, dataDir } = server;

@@ -6,7 +6,7 @@
 // refuses any other with 409 trial_out_of_order), so a reload resumes where the participant is.
 import { api, ApiError, credentials, describeError } from './api.js';
 import { Messages, $, h, fmtDuration, serverBadge, params } from './ui.js';
-import { startTeleop, joinSession, resetTeleop, focusStart } from './teleop.js';
+import { startTeleop, joinSession, resetTeleop } from './teleop.js';
 
 const msgs = new Messages($('#exp-messages'));
 const PHASES = ['join', 'intro', 'trial', 'break', 'done'];
@@ -97,8 +97,7 @@ async function startTrial() {
   } catch (e) {
     return trialRefused(e);
   }
-  joinSession(r);
-  focusStart();
+  joinSession(r);  // Start gets the focus when the session is ready
 }
 
 async function trialRefused(e) {

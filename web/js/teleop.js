@@ -215,6 +215,8 @@ function onHello(m) {
   S.live.ping();
   S.pingTimer = setInterval(() => S.live && S.live.ping(), PING_EVERY_MS);
   if (m.state === 'ready') msgs.show('conn', { tone: 'ok', title: 'Connected', text: 'Press Start when you are ready. The clock starts then.' });
+  // in the experiment runner the page moved on to this trial: Start is what comes next
+  if (OPTS.embedded && m.state === 'ready') el.start.focus();
 }
 
 function buildScene(scn) {
@@ -514,7 +516,6 @@ export function joinSession(r) {
 }
 export function resetTeleop() { reset(); }
 export function teleopState() { return S.state; }
-export function focusStart() { el.start.focus(); }
 
 // ---- wiring ----
 let started = false;
