@@ -4,14 +4,14 @@ import { readFileSync, existsSync, mkdirSync } from 'node:fs';
 import { join } from 'node:path';
 import { launchBrowser, ARTIFACTS, WEB_ROOT } from './harness.mjs';
 
-// artifact -> [docs name, width in CSS px, crop height of the source in px (null: whole)]
+// artifact -> [docs name, width in CSS px, crop height of the source in px (null: whole)];
+// docs/teleop.png is an earlier full-page shot of the gamepad test, kept as it is
 const SHOTS = {
-  'experiment-trial': ['experiment-trial', 900, 820],
+  'experiment-trial': ['experiment-trial', 600, 860],
   'experiment-break': ['experiment-break', 760, 520],
   'experiments': ['experiments', 900, 1300],
   'experiment-report': ['experiment-report', 900, 1500],
-  'run-ident-done': ['run-ident', 900, 2200],
-  'teleop-external-gamepad': ['teleop', 760, 475],
+  'run-ident-done': ['run-ident', 800, 1750],
 };
 
 const out = join(WEB_ROOT, 'docs');
