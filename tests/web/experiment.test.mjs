@@ -119,6 +119,10 @@ test('the experimenter pages: list, a participant from the form, a duplicate ref
   await row.locator('a', { hasText: 'participants' }).click();
   await page.locator('#participants-table tr[data-participant="P01"]').waitFor({ timeout: 10000 });
   assert.match(await page.locator('#participants-table tr[data-participant="P01"]').textContent(), /1: completed.*2: completed/);
+  // a lost link handed out again
+  await page.locator('#participants-table tr[data-participant="P01"] button', { hasText: 'Show link' }).click();
+  await page.locator('#new-links [data-participant="P01"]').waitFor({ timeout: 10000 });
+  assert.ok((await page.locator('#new-links [data-participant="P01"] input').inputValue()).endsWith(`access=${accessCode}`), 'the same link again');
   await page.fill('#p-code', 'P02');
   await page.press('#p-code', 'Enter');
   await page.locator('#new-links [data-participant="P02"]').waitFor({ timeout: 10000 });

@@ -103,6 +103,7 @@ export const api = {
   experiment: (id, o) => request('GET', `/api/experiments/${encodeURIComponent(id)}`, o),
   createExperiment: (body, o) => request('POST', '/api/experiments', { ...o, body }),
   addParticipant: (id, code, o) => request('POST', `/api/experiments/${encodeURIComponent(id)}/participants`, { ...o, body: { code } }),
+  participantOf: (id, code, o) => request('GET', `/api/experiments/${encodeURIComponent(id)}/participants/${encodeURIComponent(code)}`, o),
   participants: (id, o) => request('GET', `/api/experiments/${encodeURIComponent(id)}/participants`, o),
   report: (id, o) => request('GET', `/api/experiments/${encodeURIComponent(id)}/report`, o),
   reportUrl: (id, format) => `/api/experiments/${encodeURIComponent(id)}/report${format ? `?format=${format}` : ''}`,

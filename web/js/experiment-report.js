@@ -85,6 +85,13 @@ function tables(t, empty) {
   return parts.length ? parts : [h('p', { class: 'hint' }, empty)];
 }
 
+// a participant's identification jobs by status: {queued, running, done, failed, cancelled}
+function jobsText(j) {
+  if (!j || typeof j !== 'object') return '';
+  const parts = ['done', 'queued', 'running', 'failed', 'cancelled'].filter((k) => Number(j[k]) > 0).map((k) => `${j[k]} ${k}`);
+  return parts.length ? ` · jobs: ${parts.join(', ')}` : '';
+}
+
 async function load() {
   clearTimeout(timer);
   if (!id) {
@@ -109,8 +116,13 @@ async function load() {
     ['cameras', [...new Set((x.trials || []).map((t) => t.camera))].join(', ') || '—'], ['participants', String(rep.participants?.length ?? 0)]]
     .flatMap(([k, v]) => [h('dt', {}, k), h('dd', {}, v)]));
   const pending = Number(rep.pending_jobs) || 0;
-  $('#pending').hidden = !pending;
-  $('#pending').textContent = pending ? `${pending} identification job${pending === 1 ? ' is' : 's are'} still queued or running: the tables below do not include ${pending === 1 ? 'its' : 'their'} runs yet. This page updates by itself.` : '';
+  const failed = Number(rep.failed_jobs) || 0;
+  $('#pending').hidden = !pending && !failed;
+  $('#pending').dataset.tone = failed ? 'warn' : 'info';
+  $('#pending').textContent = [
+    pending ? `${pending} identification job${pending === 1 ? ' is' : 's are'} still queued or running: the tables below do not include ${pending === 1 ? 'its' : 'their'} runs yet. This page updates by itself.` : '',
+    failed ? `${failed} identification job${failed === 1 ? '' : 's'} failed: ${failed === 1 ? 'its run is' : 'their runs are'} not in the tables (the run pages say why; queue a new job with POST /api/jobs).` : '',
+  ].filter(Boolean).join(' ');
   $('#downloads').replaceChildren(
     h('button', { type: 'button', onclick: () => save(api.reportUrl(id, 'csv'), `report-${id}.csv`) }, 'Report (CSV)'),
     h('button', { type: 'button', onclick: () => save(api.reportUrl(id), `report-${id}.json`) }, 'Report (JSON)'),
@@ -118,7 +130,8 @@ async function load() {
   $('#overall-body').replaceChildren(...tables(rep.overall, 'No identified runs yet.'));
   const ps = rep.participants || [];
   $('#participants-body').replaceChildren(...(ps.length ? ps.map((p) => h('details', { class: 'participant-report', dataset: { participant: p.code }, open: ps.length <= 3 },
-    h('summary', {}, `Participant ${p.code}`), ...tables(p, 'No identified runs for this participant yet.'))) : [h('p', { class: 'hint' }, 'No participants yet.')]));
+    h('summary', {}, `Participant ${p.code}${Number.isFinite(p.runs_completed) ? ` · ${p.runs_completed} completed trial run${p.runs_completed === 1 ? '' : 's'}` : ''}${jobsText(p.jobs)}`),
+    ...tables(p, 'No identified runs for this participant yet.'))) : [h('p', { class: 'hint' }, 'No participants yet.')]));
   if (pending) timer = setTimeout(load, POLL_MS);
 }
 

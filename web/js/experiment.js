@@ -108,6 +108,11 @@ async function trialRefused(e) {
       actions: [{ label: P.next === null ? 'Finish' : `Go to trial ${P.next + 1}`, primary: true, onClick: () => (P.next === null ? showDone() : startTrial()) }] });
     return;
   }
+  if (e instanceof ApiError && e.code === 'trial_running') {
+    msgs.show('trial', { tone: 'warn', title: 'This trial is already running', text: 'Another tab or window (maybe on another computer) is driving it now. Close it, or wait until it ends, then try again.',
+      actions: [{ label: 'Try again', primary: true, onClick: () => { msgs.clear('trial'); startTrial(); } }] });
+    return;
+  }
   const full = e instanceof ApiError && e.code === 'server_full';
   msgs.show('trial', { tone: 'bad', title: full ? 'The server is full' : 'The trial could not be started',
     text: full ? 'It is hosting as many live sessions as it allows. Wait a moment, then try again.' : describeError(e),

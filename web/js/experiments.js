@@ -66,9 +66,33 @@ async function openExperiment(id) {
     h('td', { class: 'mono' }, p.code), h('td', {}, fmtTime(p.created_at)),
     h('td', {}, h('span', { class: 'trial-chips' }, p.trials.map((t) => (t.run_id
       ? h('a', { class: `chip status-${t.status}`, href: `run.html?id=${encodeURIComponent(t.run_id)}`, title: `trial ${t.index + 1}: ${t.status}` }, `${t.index + 1}: ${t.status}`)
-      : h('span', { class: `chip status-${t.status}`, title: `trial ${t.index + 1}: ${t.status}` }, `${t.index + 1}: ${t.status}`))))))));
-  if (!ps.participants.length) $('#participants-table tbody').replaceChildren(h('tr', {}, h('td', { colspan: 3 }, 'No participants yet: add one above.')));
+      : h('span', { class: `chip status-${t.status}`, title: `trial ${t.index + 1}: ${t.status}` }, `${t.index + 1}: ${t.status}`))))),
+    h('td', {}, h('button', { type: 'button', class: 'small', 'aria-label': `Show the link of ${p.code} again`, onclick: () => linkAgain(p.code) }, 'Show link')))));
+  if (!ps.participants.length) $('#participants-table tbody').replaceChildren(h('tr', {}, h('td', { colspan: 4 }, 'No participants yet: add one above.')));
   $('#exp-detail').scrollIntoView({ block: 'start' });
+}
+
+// a participant's link (it holds their access code: their credential) with a copy button
+function showLink(r, title) {
+  const link = new URL(r.link, location.href).toString();
+  const input = h('input', { type: 'text', readonly: true, value: link, class: 'mono', 'aria-label': `Link for ${r.code}` });
+  const copy = h('button', { type: 'button', onclick: async () => {
+    try { await navigator.clipboard.writeText(link); copy.textContent = 'Copied'; } catch { input.select(); copy.textContent = 'Press Ctrl+C'; }
+  } }, 'Copy');
+  $('#new-links').querySelector(`[data-participant="${CSS.escape(r.code)}"]`)?.remove();
+  $('#new-links').prepend(h('div', { class: 'message', dataset: { tone: 'ok', participant: r.code } },
+    h('strong', {}, title),
+    h('div', { class: 'row' }, input, h('div', { class: 'shrink' }, copy)),
+    h('div', { class: 'hint' }, `Access code ${r.access_code}. Whoever has this link drives as ${r.code}: give it only to them.`)));
+}
+
+async function linkAgain(code) {
+  try {
+    showLink(await api.participantOf(selected, code), `The link of participant ${code} (again):`);
+    pmsgs.clear('participant');
+  } catch (e) {
+    pmsgs.show('participant', { tone: 'bad', title: `The link of ${code} could not be read`, text: describeError(e), actions: authActions(e, keyBox) || [] });
+  }
 }
 
 async function addParticipant(e) {
@@ -77,15 +101,7 @@ async function addParticipant(e) {
   pmsgs.clear('participant');
   try {
     const r = await api.addParticipant(selected, code);
-    const link = new URL(r.link, location.href).toString();
-    const input = h('input', { type: 'text', readonly: true, value: link, class: 'mono', 'aria-label': `Link for ${r.code}` });
-    const copy = h('button', { type: 'button', onclick: async () => {
-      try { await navigator.clipboard.writeText(link); copy.textContent = 'Copied'; } catch { input.select(); copy.textContent = 'Press Ctrl+C'; }
-    } }, 'Copy');
-    $('#new-links').prepend(h('div', { class: 'message', dataset: { tone: 'ok', participant: r.code } },
-      h('strong', {}, `Participant ${r.code} added — their link (shown only now):`),
-      h('div', { class: 'row' }, input, h('div', { class: 'shrink' }, copy)),
-      h('div', { class: 'hint' }, `Access code ${r.access_code}. Whoever has this link drives as ${r.code}.`)));
+    showLink(r, `Participant ${r.code} added — their link:`);
     $('#p-code').value = '';
     openExperiment(selected);
     loadList();
