@@ -3,12 +3,12 @@
 // mid-run (then coming back on the same port: the page must offer a new session, which works).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, launchBrowser, openPage, shot, json, until, sleep } from './harness.mjs';
+import { startServer, launchBrowser, openPage, shot, json, until, sleep, ADMIN_KEY } from './harness.mjs';
 
 let server, browser;
 before(async () => {
   server = await startServer();
-  browser = await launchBrowser();
+  browser = await launchBrowser({ adminKey: ADMIN_KEY });
 });
 after(async () => {
   await browser?.close();
@@ -80,7 +80,7 @@ test('server stopped mid-run: the page says so, reconnects when it is back, and 
   await msg.getByRole('button', { name: 'Reconnect now' }).click().catch(() => {});
   await until(async () => /no longer exists/.test((await msg.textContent().catch(() => '')) || ''), { timeout: 20000, label: 'the session-gone message' });
   await shot(page, 'error-server-restarted', { fullPage: true });
-  const runs = await json(`${server.url}/api/runs?status=interrupted`);
+  const runs = await json(`${server.url}/api/runs?status=interrupted`, { key: ADMIN_KEY });
   assert.ok(runs.body.runs.some((r) => r.id === sessionId || r.scenario_name === 'paper_marks_external'), 'the interrupted run is stored');
 
   await msg.getByRole('button', { name: 'Start a new session' }).click();
@@ -112,5 +112,38 @@ test('a full server (503 server_full) says so; Try again works once a place is f
     await page.close();
   } finally {
     await small.stop({ removeData: true });
+  }
+});
+
+test('no gamepad: the page says the keyboard drives', async () => {
+  const page = await openPage(browser.context, `${server.url}/teleop.html`);
+  const msg = page.locator('.message[data-key="pad-info"]');
+  await msg.waitFor({ timeout: 5000 });
+  assert.match(await msg.textContent(), /No gamepad detected — the keyboard drives/);
+  assert.match(await page.locator('#pad-name').textContent(), /No gamepad detected/);
+  await page.close();
+});
+
+test('the runs list without the admin key says so; a wrong key is refused; the right one opens it', async () => {
+  const bare = await launchBrowser();  // no key in sessionStorage
+  try {
+    const page = await openPage(bare.context, `${server.url}/runs.html`);
+    const msg = page.locator('.message[data-key="load"]');
+    await msg.waitFor({ timeout: 10000 });
+    assert.match(await msg.textContent(), /needs the admin key/);
+    await shot(page, 'error-runs-no-key');
+    await msg.getByRole('button', { name: 'Enter the admin key' }).click();
+    await page.locator('#admin-key').fill('wrong-key-0123456789');
+    await page.press('#admin-key', 'Enter');
+    await until(async () => /refused the credential/.test(await page.locator('#messages').textContent()), { label: 'the forbidden message' });
+    await msg.getByRole('button', { name: 'Enter the admin key' }).click();
+    await page.locator('#admin-key').fill(ADMIN_KEY);
+    await page.press('#admin-key', 'Enter');
+    await until(async () => /runs? match/.test(await page.locator('#runs-count').textContent()), { label: 'the list with the right key' });
+    assert.equal(await page.locator('.message[data-key="load"]').count(), 0, 'the message is gone');
+    assert.match(await page.locator('#admin-key-box summary').textContent(), /✓/);
+    await page.close();
+  } finally {
+    await bare.close();
   }
 });
