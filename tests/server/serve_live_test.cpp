@@ -43,11 +43,14 @@ void check_frames(const LiveDriver& d, double duration) {
   }
   const auto delays = frame_delays(d);
   if (d.t_start_changes == 0) {
-    // the server never sends a frame before its time (t_server has microsecond resolution)
-    for (std::size_t i = 0; i < delays.size(); ++i) EXPECT_GE(delays[i], T_d - 0.01) << "frame " << i << " early";
+    // the server never sends a frame before its time. 0.1 ms of slack: the schedule runs on the
+    // steady clock while t_server and t_start are wall-clock stamps rounded to microseconds, and
+    // the two clocks drift apart by some microseconds over a run (seen: 13 us on a loaded VM). A
+    // real early frame is early by a tick or more (>= 3.3 ms).
+    for (std::size_t i = 0; i < delays.size(); ++i) EXPECT_GE(delays[i], T_d - 0.1) << "frame " << i << " early";
   }
   const double med = median(delays);
-  EXPECT_GE(med, T_d - 0.01);
+  EXPECT_GE(med, T_d - 0.1);
   EXPECT_LE(med, T_d + 1000.0 / rate) << "median frame delay " << med << " ms, T_d " << T_d << " ms";
 }
 
