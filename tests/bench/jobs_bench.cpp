@@ -1,8 +1,11 @@
 // Job throughput of `rovlab serve` (issue 5): stores one model-operator run, starts the server
 // with --workers N, queues M identification jobs of it over REST and reports identifications per
-// second from the first POST until the last job is done.
+// second from the first POST until the last job is done. With --batch R it instead POSTs one
+// batch of R combinations (R seeds of paper_marks_inboard, `duration` s each, identified with
+// `method` and `plant`; --method none: not identified) and reports runs simulated, stored and
+// identified per second from the POST until the batch is done.
 //   jobs_bench [--workers N] [--jobs M] [--duration S] [--method time|frequency|both]
-//              [--plant linear|nonlinear]
+//              [--plant linear|nonlinear] [--batch R]
 #include <chrono>
 #include <iostream>
 #include <string>
@@ -19,7 +22,7 @@ using namespace rovlab;
 using namespace rovlab::test;
 
 int main(int argc, char** argv) {
-  int workers = 1, jobs = 20;
+  int workers = 1, jobs = 20, batch = 0;
   double duration = 300;
   std::string method = "both", plant = "linear";
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -29,12 +32,44 @@ int main(int argc, char** argv) {
     else if (a == "--duration") duration = std::stod(v);
     else if (a == "--method") method = v;
     else if (a == "--plant") plant = v;
+    else if (a == "--batch") batch = std::stoi(v);
     else {
       std::cerr << "jobs_bench: unknown option " << a << "\n";
       return 2;
     }
   }
   TempDir dir;
+  const std::string key = "jobs-bench-admin-key-0123456789";
+  const std::vector<std::pair<std::string, std::string>> auth{{"Authorization", "Bearer " + key}};
+  if (batch > 0) {
+    ServerProcess server(dir.path(), {"--workers", std::to_string(workers), "--admin-key", key});
+    json body = {{"scenarios", {"paper_marks_inboard"}},
+                 {"duration", duration},
+                 {"sweep", {{"seed", {{"from", 1}, {"to", batch}}}}}};
+    if (method == "none") body["identify"] = false;
+    else body["identify"] = {{"method", method}, {"plant", plant}};
+    const auto t0 = std::chrono::steady_clock::now();
+    const HttpResult r = http(server.port(), "POST", "/api/batches", body.dump(), auth);
+    if (r.status != 201) {
+      std::cerr << "jobs_bench: POST /api/batches: " << r.status << " " << r.body << "\n";
+      return 1;
+    }
+    const std::string target = "/api/batches/" + r.body_json()["id"].dump();
+    json b;
+    for (;;) {
+      b = http(server.port(), "GET", target, {}, auth).body_json();
+      if (b.value("status", "") == "done") break;
+      std::this_thread::sleep_for(20ms);
+    }
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const int sims = b["counts"]["simulate"]["done"].get<int>(), idents = b["counts"]["identify"]["done"].get<int>();
+    const int failed = b["counts"]["simulate"]["failed"].get<int>() + b["counts"]["identify"]["failed"].get<int>();
+    std::cout << "workers " << workers << ", batch of " << batch << " runs (" << duration << " s each, identify "
+              << (method == "none" ? std::string("none") : method + ", " + plant + " plant") << "): " << sims
+              << " simulated and stored, " << idents << " identified, " << failed << " failed in " << wall
+              << " s = " << double(sims) / wall << " runs/s\n";
+    return failed == 0 ? 0 : 1;
+  }
   {
     const Catalog& cat = Catalog::builtin();
     json doc = cat.scenario_document("paper_marks_inboard");
@@ -53,8 +88,6 @@ int main(int argc, char** argv) {
     st.finish_run(std::move(a), {"completed", now_ms(), std::nullopt, "{}"});
     if (!st.flush(30s)) return 1;
   }
-  const std::string key = "jobs-bench-admin-key-0123456789";
-  const std::vector<std::pair<std::string, std::string>> auth{{"Authorization", "Bearer " + key}};
   ServerProcess server(dir.path(), {"--workers", std::to_string(workers), "--admin-key", key});
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < jobs; ++i) {

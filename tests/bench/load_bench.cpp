@@ -3,6 +3,13 @@
 // frame, then reports frame lateness against the schedule (p50/p99/max), lost inputs and CPU.
 //
 //   load_bench [--sessions N] [--seconds S] [--warmup S] [--io-threads N] [--server PATH]
+//              [--workers N] [--worker-sched idle|nice] [--busy-jobs M]
+//
+// With --workers N (issue 5) the server also runs N job workers, kept busy for the whole
+// measurement by M slow identifications (both domains, nonlinear plant, delays estimated) of a
+// 300 s model-operator run that a batch stored first: the lateness is then that of live sessions
+// beside workers using every core. The machine's wake-up floor is measured the same way (a 3 ms
+// sleep loop) idle before the run and again with the workers busy, so the ratio means something.
 //
 // Lateness of frame k of a session = when it was sent (t_server) or received minus when it was
 // due: t_start + t_sim + video_delay (t_start from the session's status message, moved by a
@@ -63,7 +70,10 @@ struct Server {
   unsigned short port = 0;
 };
 
-Server start_server(const std::string& exe, const fs::path& data, int sessions, int io_threads) {
+const std::string kAdminKey = "load-bench-admin-key-0123456789";
+
+Server start_server(const std::string& exe, const fs::path& data, int sessions, int io_threads, int workers,
+                    const std::string& sched) {
   int out[2];
   if (pipe(out) != 0) throw std::runtime_error("pipe");
   Server s;
@@ -75,7 +85,8 @@ Server start_server(const std::string& exe, const fs::path& data, int sessions, 
     close(out[0]);
     std::vector<std::string> a = {exe, "serve", "--host", "127.0.0.1", "--port", "0", "--data-dir", data.string(),
                                   "--max-sessions", std::to_string(sessions + 10), "--io-threads",
-                                  std::to_string(io_threads), "--idle-timeout", "600"};
+                                  std::to_string(io_threads), "--idle-timeout", "600", "--workers",
+                                  std::to_string(workers), "--worker-sched", sched, "--admin-key", kAdminKey};
     std::vector<char*> argv;
     for (auto& x : a) argv.push_back(x.data());
     argv.push_back(nullptr);
@@ -127,13 +138,15 @@ double self_cpu() {
 
 // ---- HTTP (setup and checks, synchronous) ------------------------------------------------------
 
-json http_json(unsigned short port, http::verb verb, const std::string& target, const std::string& body, int& status) {
+json http_json(unsigned short port, http::verb verb, const std::string& target, const std::string& body, int& status,
+               bool admin = false) {
   asio::io_context ioc;
   beast::tcp_stream stream(ioc);
   stream.expires_after(30s);
   stream.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
   http::request<http::string_body> req(verb, target, 11);
   req.set(http::field::host, "127.0.0.1");
+  if (admin) req.set(http::field::authorization, "Bearer " + kAdminKey);
   if (!body.empty()) {
     req.body() = body;
     req.set(http::field::content_type, "application/json");
@@ -314,8 +327,49 @@ double quantile(std::vector<float> v, double q) {
 
 }  // namespace
 
+// a 300 s model-operator run stored by a batch (no identification), then `jobs` slow
+// identifications of it queued; false if the server refused
+bool keep_workers_busy(unsigned short port, int jobs) {
+  int status = 0;
+  const json b = http_json(port, http::verb::post, "/api/batches",
+                           json({{"scenarios", {"paper_marks_inboard"}}, {"duration", 300}, {"identify", false}}).dump(),
+                           status, true);
+  if (status != 201) {
+    std::cerr << "POST /api/batches: " << status << " " << b.dump() << "\n";
+    return false;
+  }
+  const std::string target = "/api/batches/" + b["id"].dump();
+  json done;
+  for (int i = 0; i < 300; ++i) {
+    done = http_json(port, http::verb::get, target, "", status, true);
+    if (done.value("status", "") == "done") break;
+    std::this_thread::sleep_for(100ms);
+  }
+  if (done.value("status", "") != "done" || !done["summary"][0]["run_id"].is_string()) {
+    std::cerr << "the batch did not store its run: " << done.dump().substr(0, 300) << "\n";
+    return false;
+  }
+  const std::string run = done["summary"][0]["run_id"];
+  const std::string job = json({{"run_id", run}, {"method", "both"}, {"plant", "nonlinear"}, {"estimate_delays", true}}).dump();
+  for (int i = 0; i < jobs; ++i) {
+    const json r = http_json(port, http::verb::post, "/api/jobs", job, status, true);
+    if (status != 201) {
+      std::cerr << "POST /api/jobs: " << status << " " << r.dump() << "\n";
+      return false;
+    }
+  }
+  return true;
+}
+
+int jobs_with_status(unsigned short port, const std::string& s) {
+  int status = 0;
+  const json j = http_json(port, http::verb::get, "/api/jobs?limit=1&status=" + s, "", status, true);
+  return j.value("total", -1);
+}
+
 int main(int argc, char** argv) {
-  int sessions = 100, io_threads = 2;
+  int sessions = 100, io_threads = 2, workers = 0, busy_jobs = 400;
+  std::string sched = "idle";
   double seconds = 20, warmup = 3;
   std::string exe = std::string(ROVLAB_BINARY_DIR) + "/server/rovlab";
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -325,8 +379,12 @@ int main(int argc, char** argv) {
     else if (a == "--warmup") warmup = std::clamp(std::stod(v), 0.0, 60.0);
     else if (a == "--io-threads") io_threads = std::clamp(std::stoi(v), 1, 64);
     else if (a == "--server") exe = v;
+    else if (a == "--workers") workers = std::clamp(std::stoi(v), 0, 64);
+    else if (a == "--busy-jobs") busy_jobs = std::clamp(std::stoi(v), 1, 100000);
+    else if (a == "--worker-sched" && (v == "idle" || v == "nice")) sched = v;
     else {
-      std::cerr << "usage: load_bench [--sessions N] [--seconds S] [--warmup S] [--io-threads N] [--server PATH]\n";
+      std::cerr << "usage: load_bench [--sessions N] [--seconds S] [--warmup S] [--io-threads N] [--server PATH]\n"
+                   "                  [--workers N] [--worker-sched idle|nice] [--busy-jobs M]\n";
       return 2;
     }
   }
@@ -334,10 +392,21 @@ int main(int argc, char** argv) {
   std::random_device rd;
   const fs::path data = fs::temp_directory_path() / ("rovlab-load-" + std::to_string(rd()));
   fs::create_directories(data);
-  Server server = start_server(exe, data, sessions, io_threads);
+  Server server = start_server(exe, data, sessions, io_threads, workers, sched);
   std::cout << "rovlab load: " << sessions << " sessions, " << seconds << " s (" << warmup
             << " s warm-up), server io threads " << io_threads << ", " << std::thread::hardware_concurrency()
-            << " cores\n";
+            << " cores";
+  if (workers > 0) std::cout << ", " << workers << " job workers (" << sched << ") kept busy";
+  std::cout << "\n";
+  std::array<double, 3> busy_jitter{NAN, NAN, NAN};
+  if (workers > 0) {
+    if (!keep_workers_busy(server.port, busy_jobs)) {
+      kill(server.pid, SIGTERM);
+      return 1;
+    }
+    std::this_thread::sleep_for(1s);  // the workers have claimed their first jobs
+    busy_jitter = wake_jitter(3.0);
+  }
 
   // the sessions: a marks scenario long enough not to end by itself
   int status = 0;
@@ -377,6 +446,8 @@ int main(int argc, char** argv) {
          std::any_of(all.begin(), all.end(), [](const auto& s) { return !s->ended; }))
     ioc.run_one_for(100ms);
 
+  const int jobs_running = workers > 0 ? jobs_with_status(server.port, "running") : 0;
+  const int jobs_done = workers > 0 ? jobs_with_status(server.port, "done") : 0;
   // every input sent must be stored
   std::int64_t sent = 0, stored = 0, not_ended = 0;
   for (auto& s : all) {
@@ -396,6 +467,12 @@ int main(int argc, char** argv) {
 
   std::printf("machine wake-up jitter [ms]  p50 %.2f  p99 %.2f  max %.2f  (a 3 ms sleep loop, before the run)\n",
               jitter[0], jitter[1], jitter[2]);
+  if (workers > 0) {
+    std::printf("wake-up jitter, workers busy p50 %.2f  p99 %.2f  max %.2f  (the same loop, %d workers running jobs)\n",
+                busy_jitter[0], busy_jitter[1], busy_jitter[2], workers);
+    std::printf("jobs at the end             %d running, %d identifications done (of %d queued)\n", jobs_running,
+                jobs_done - 1, busy_jobs);  // less the batch's simulate job
+  }
   std::printf("sessions connected          %zu of %d\n", all.size(), sessions);
   std::printf("frames received             %lld (%lld missing in sequence), %lld re-syncs, %lld errors\n",
               static_cast<long long>(st.frames), static_cast<long long>(st.gaps), static_cast<long long>(st.resyncs),
