@@ -269,7 +269,16 @@ paths:
                     - {type: string, description: "comma-separated, e.g. \"x,psi\""}
                 estimate_delays: {type: boolean, default: false}
                 plant: {type: string, enum: [linear, nonlinear], default: linear}
-            example: {run_id: "r-123", method: both, window: 100, modes: [x, y, psi], estimate_delays: false, plant: linear}
+                timeout_s:
+                  type: number
+                  minimum: 0.01
+                  maximum: 86400
+                  default: 600
+                  description: >-
+                    the job's time limit per attempt [s]: an attempt past it is abandoned (at its next
+                    progress report; an identification's fit has none, so at the fit's end), counted
+                    failed with the error "timed out after N s" and retried up to max_attempts
+            example: {run_id: "r-123", method: both, window: 100, modes: [x, y, psi], estimate_delays: false, plant: linear, timeout_s: 120}
       responses:
         "201": {description: the job as queued (result null), content: {application/json: {schema: {$ref: "#/components/schemas/Job"}}}}
         "400": {$ref: "#/components/responses/BadRequest"}
@@ -285,6 +294,7 @@ paths:
         - {name: offset, in: query, schema: {type: integer, minimum: 0, default: 0}}
         - {name: status, in: query, schema: {type: string, enum: [queued, running, done, failed, cancelled]}}
         - {name: run_id, in: query, schema: {type: string}}
+        - {name: batch, in: query, description: "the jobs of one batch", schema: {type: integer, minimum: 1}}
       responses:
         "200":
           description: a page of jobs and the total matching
@@ -321,18 +331,166 @@ paths:
         "409": {description: "job_ended: done, failed or cancelled already", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
+  /api/batches:
+    description: >-
+      Batches run a sweep of model-operator runs at full speed on the job workers: every
+      combination of the scenarios and the sweep's values is one `simulate` job, which stores its
+      run (operator model) and queues its identification. Every /api/batches operation needs the
+      admin key. See docs/BATCHES.md.
+    post:
+      security: [{adminKey: []}]
+      summary: Run a sweep (at most 1000 runs per batch)
+      description: >-
+        The whole request is checked before anything is queued; every combination's scenario is
+        parsed, and an error of the scenario parser is reported at the place in this body the
+        value came from (a sweep value /sweep/K_P/2, a range /sweep/K_P, an inline scenario's
+        field /scenarios/0/video_delay). Combinations are enumerated scenario by scenario, the
+        sweep's parameters in alphabetical order with the last varying fastest.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [scenarios]
+              additionalProperties: false
+              properties:
+                name: {type: string, maxLength: 200}
+                scenarios:
+                  type: array
+                  minItems: 1
+                  maxItems: 50
+                  items:
+                    oneOf:
+                      - {type: string, description: a preset name (GET /api/scenarios)}
+                      - {type: object, description: a scenario document}
+                duration: {type: number, description: "overrides every scenario's duration [s]"}
+                sweep:
+                  type: object
+                  description: >-
+                    parameter -> a list of 1..1000 values, or a range {from, to, steps} (steps in
+                    1..1000, evenly spaced, both ends included; seeds: {from, to}, every integer).
+                    K_P, K_I, K_D: a number (all three modes) or [x, y, psi]; K_P_x, K_P_y, K_P_psi
+                    (and K_I_*, K_D_*): one mode; T_dh, T_hat_d, T_hat_dh, feedforward_gain,
+                    remnant_std (operator), video_delay, duration: numbers; camera: inboard or
+                    external; seed: the disturbance seed (non-negative integer).
+                  additionalProperties:
+                    oneOf:
+                      - {type: array, minItems: 1, maxItems: 1000}
+                      - type: object
+                        required: [from, to]
+                        properties:
+                          from: {type: number}
+                          to: {type: number}
+                          steps: {type: integer, minimum: 1, maximum: 1000}
+                identify:
+                  description: identification options of POST /api/jobs (without run_id and timeout_s), or false for none
+                  default: {method: time}
+                  oneOf:
+                    - {type: object}
+                    - {type: boolean, enum: [false]}
+                timeout_s: {type: number, minimum: 0.01, maximum: 86400, default: 600, description: "each job's time limit per attempt [s]"}
+            example:
+              name: K_P sweep
+              scenarios: [paper_marks_inboard]
+              duration: 60
+              sweep:
+                K_P: {from: 0.8, to: 1.6, steps: 5}
+                camera: [inboard, external]
+                seed: {from: 1, to: 3}
+              identify: {method: time}
+      responses:
+        "201": {description: "the batch (as GET /api/batches/{id}, without summary)", content: {application/json: {schema: {$ref: "#/components/schemas/Batch"}}}}
+        "400": {description: "invalid_json, invalid_batch, invalid_document, invalid_option, batch_too_large (field names what)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+    get:
+      security: [{adminKey: []}]
+      summary: Batches, newest first (without request and summary)
+      parameters:
+        - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 1000, default: 50}}
+        - {name: offset, in: query, schema: {type: integer, minimum: 0, default: 0}}
+      responses:
+        "200":
+          description: a page of batches
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [batches, total, limit, offset]
+                properties:
+                  batches: {type: array, items: {$ref: "#/components/schemas/Batch"}}
+                  total: {type: integer}
+                  limit: {type: integer}
+                  offset: {type: integer}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+  /api/batches/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      security: [{adminKey: []}]
+      summary: A batch with its status, counts, progress and summary table
+      responses:
+        "200": {description: the batch, content: {application/json: {schema: {$ref: "#/components/schemas/Batch"}}}}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+  /api/batches/{id}/results:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+      - {name: format, in: query, schema: {type: string, enum: [json, csv], default: json}}
+    get:
+      security: [{adminKey: []}]
+      summary: "The summary table as a download: JSON {batch, rows} or CSV (one row per combination)"
+      description: >-
+        CSV columns: index, scenario, camera, sweep_<parameter> (one per swept parameter; a gain
+        vector as x;y;psi), job_id, status, run_id, run_status, duration, marks_reached,
+        marks_total, mse_x_m2, mse_y_m2, mse_psi_deg2, saturation_fraction, ident_job_id,
+        ident_status, model, K_P_x, K_P_y, K_P_psi, K_I_x, K_I_y, K_I_psi, K_D_x, K_D_y, K_D_psi,
+        mse_ident_x, mse_ident_y, mse_ident_psi, error.
+      responses:
+        "200":
+          description: the rows
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  batch: {$ref: "#/components/schemas/Batch"}
+                  rows: {type: array, items: {$ref: "#/components/schemas/BatchRow"}}
+            text/csv: {schema: {type: string}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+  /api/batches/{id}/cancel:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    post:
+      security: [{adminKey: []}]
+      summary: Cancel the batch's queued and running jobs (runs already stored stay)
+      responses:
+        "200": {description: "the batch, now cancelled, with cancelled_jobs: how many jobs were cancelled", content: {application/json: {schema: {$ref: "#/components/schemas/Batch"}}}}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "batch_ended: done or cancelled already", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
 components:
   securitySchemes:
     adminKey: {type: http, scheme: bearer, description: "the admin key (see /api/jobs)"}
   schemas:
     Job:
       type: object
-      required: [id, kind, run_id, origin, status, options, progress, attempts, max_attempts, error, created_at, started_at, ended_at]
+      required: [id, kind, run_id, origin, status, options, progress, attempts, max_attempts, timeout_s, batch_id, error, created_at, started_at, ended_at]
       properties:
         id: {type: integer}
-        kind: {type: string, enum: [identify]}
-        run_id: {type: string}
-        origin: {type: string, enum: [auto, api], description: "auto: queued by the server for a completed human run"}
+        kind: {type: string, enum: [identify, simulate], description: "simulate: a batch's run (stores it, then queues its identification)"}
+        run_id: {type: string, nullable: true, description: "identify: the run; simulate: the run it stored (null until then)"}
+        origin: {type: string, enum: [auto, api, batch], description: "auto: queued by the server for a completed human run; batch: by a batch"}
+        timeout_s: {type: number, description: "the time limit per attempt [s] (600 unless set)"}
+        batch_id: {type: integer, nullable: true}
         status: {type: string, enum: [queued, running, done, failed, cancelled]}
         options: {type: object, description: the options as normalised (defaults filled in)}
         progress: {type: number, minimum: 0, maximum: 1, description: "0.1 run read, 0.2 run prepared, 0.95 fitted, 1 done"}
@@ -343,6 +501,41 @@ components:
         started_at: {type: number, nullable: true, description: "the last claim [Unix ms]"}
         ended_at: {type: number, nullable: true}
         result: {type: object, nullable: true, description: "GET /api/jobs/{id} only: the identification result (ident_json)"}
+    Batch:
+      type: object
+      required: [id, name, status, combinations, identify, counts, progress, created_at, cancelled_at]
+      properties:
+        id: {type: integer}
+        name: {type: string, nullable: true}
+        status: {type: string, enum: [queued, running, done, cancelled], description: "from its jobs: queued until one starts; done when every job has ended"}
+        combinations: {type: integer, description: runs the batch makes}
+        identify: {type: boolean}
+        counts:
+          type: object
+          description: "jobs by kind and status: {simulate: {queued, running, done, failed, cancelled}, identify: {...}}"
+        progress: {type: number, minimum: 0, maximum: 1, description: "ended jobs plus running jobs' progress, over combinations x (1 or 2)"}
+        created_at: {type: number}
+        cancelled_at: {type: number, nullable: true}
+        request: {type: object, description: the request as accepted (not in the list)}
+        summary: {type: array, items: {$ref: "#/components/schemas/BatchRow"}, description: "GET /api/batches/{id} only"}
+        cancelled_jobs: {type: integer, description: POST .../cancel only}
+    BatchRow:
+      type: object
+      properties:
+        index: {type: integer}
+        scenario: {type: string}
+        camera: {type: string}
+        parameters: {type: object, description: "the swept values of this combination (gains as [x, y, psi])"}
+        job_id: {type: integer, description: the simulate job}
+        status: {type: string, description: the simulate job's status}
+        error: {type: string, nullable: true}
+        run_id: {type: string, nullable: true}
+        run_status: {type: string, enum: [completed, failed]}
+        summary: {type: object, nullable: true, description: "duration, marks_reached, marks_total, mse {x_m2, y_m2, psi_deg2}, saturation_fraction"}
+        identification:
+          type: object
+          nullable: true
+          description: "the run's identification: job_id, status, error, model, K_P, K_I, K_D, mse_identified ([x, y, psi], of the first model)"
     IdentificationEntry:
       type: object
       required: [job_id, domain, status, progress, attempts, error, result]
@@ -366,7 +559,8 @@ components:
               type: string
               enum: [invalid_json, invalid_document, invalid_parameter, unauthorized, forbidden, not_found,
                      method_not_allowed, conflict, payload_too_large, server_full, shutting_down, internal,
-                     invalid_option, unknown_run, run_not_ended, job_ended, jobs_unavailable]
+                     invalid_option, unknown_run, run_not_ended, job_ended, jobs_unavailable,
+                     invalid_batch, batch_too_large, batch_ended]
             message: {type: string}
             field: {type: string, description: JSON pointer into the body, or the query parameter}
     Session:
