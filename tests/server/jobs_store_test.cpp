@@ -202,7 +202,10 @@ TEST(JobStore, BatchesQueueIdentificationsAsSimulationsEndAndCancelAsOne) {
   EXPECT_EQ(jobs.get_batch(b)->cancelled_at, 6.0);
   store_run(st, "run-1", "model", "completed", b);
   EXPECT_FALSE(jobs.complete_simulation(id0->id, "run-1", "{}", R"({"method":"time"})", 7.0));
-  EXPECT_TRUE(jobs.for_run("run-1", false).empty());
+  const auto noted = jobs.for_run("run-1", false);  // the run it stored is named, nothing queued
+  ASSERT_EQ(noted.size(), 1u);
+  EXPECT_EQ(noted[0].kind, "simulate");
+  EXPECT_EQ(noted[0].status, "cancelled");
   int cancelled = 0, done = 0;
   for (const auto& c : jobs.batch_counts(b)) {
     if (c.status == "cancelled") cancelled += c.count;

@@ -201,12 +201,14 @@ TEST(ServeBatches, CancelStopsABatchMidWay) {
   // identifications (one at a time) cannot have
   EXPECT_LT(count_of(after, "identify", "done"), 40);
   EXPECT_GT(count_of(after, "simulate", "cancelled") + count_of(after, "identify", "cancelled"), 0);
-  // the runs stored are exactly those of the simulations that ended
+  // every run stored is in the table: those of the simulations that ended, and one cancelled
+  // while it was being stored, if any
   int with_run = 0;
   for (const auto& row : after["summary"])
     if (row["run_id"].is_string()) ++with_run;
-  EXPECT_EQ(with_run, sims_done);
-  EXPECT_EQ(api(p, "GET", "/api/runs?limit=1").body_json()["total"], sims_done);
+  EXPECT_GE(with_run, sims_done);
+  EXPECT_LE(with_run, sims_done + 1);
+  EXPECT_EQ(api(p, "GET", "/api/runs?limit=1").body_json()["total"], with_run);
   const json queued = api(p, "GET", "/api/jobs?status=queued").body_json();
   EXPECT_EQ(queued["total"], 0);
   expect_error(api(p, "POST", target + "/cancel"), 409, "batch_ended", "");

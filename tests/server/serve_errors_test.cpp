@@ -105,13 +105,27 @@ TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
   const std::string run_id = (*d.end)["run_id"];
   const json live = create_session(port, "paper_marks_inboard");
 
+  // a batch to name (issue 5): one short run, not identified
+  const HttpResult batch = http(port, "POST", "/api/batches",
+                                R"({"scenarios":["paper_marks_inboard"],"duration":1,"identify":false})",
+                                {{"Authorization", "Bearer test-admin-key-0123456789"}});
+  ASSERT_EQ(batch.status, 201) << batch.body;
+
   const std::regex path_line(R"(^  (/api/[^:\s]+):\s*$)");
   std::istringstream in(doc.body);
-  std::string line;
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
   int checked = 0;
-  while (std::getline(in, line)) {
+  for (std::size_t i = 0; i < lines.size(); ++i) {
     std::smatch m;
-    if (!std::regex_match(line, m, path_line)) continue;
+    if (!std::regex_match(lines[i], m, path_line)) continue;
+    // only the paths with a GET (POST-only actions such as /api/batches/{id}/cancel are not)
+    bool has_get = false;
+    for (std::size_t j = i + 1; j < lines.size() && !std::regex_match(lines[j], path_line) &&
+                                lines[j].rfind("components:", 0) != 0;
+         ++j)
+      has_get = has_get || lines[j] == "    get:";
+    if (!has_get) continue;
     std::string p = m[1];
     p = std::regex_replace(p, std::regex(R"(/vehicles/\{name\})"), "/vehicles/bluerov2_heavy");
     p = std::regex_replace(p, std::regex(R"(/scenarios/\{name\})"), "/scenarios/paper_marks_inboard");
@@ -119,6 +133,7 @@ TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
     p = std::regex_replace(p, std::regex(R"(/runs/\{id\})"), "/runs/" + run_id);
     p = std::regex_replace(p, std::regex(R"(\{message\})"), "frame");
     p = std::regex_replace(p, std::regex(R"(/jobs/\{id\})"), "/jobs/1");  // the run's identification job
+    p = std::regex_replace(p, std::regex(R"(/batches/\{id\})"), "/batches/" + batch.body_json()["id"].dump());
     ASSERT_EQ(p.find('{'), std::string::npos) << "a path parameter the test does not know: " << p;
     const HttpResult r = http(port, "GET", p, {}, {{"Authorization", "Bearer test-admin-key-0123456789"}});
     EXPECT_EQ(r.status, 200) << p << ": " << r.body.substr(0, 200);

@@ -49,6 +49,8 @@ constexpr const char* kCompleteSimulation =
 constexpr const char* kEnqueueBatchIdentify =
     "INSERT INTO jobs (kind, run_id, origin, options_json, max_attempts, created_at, timeout_s, batch_id)"
     " SELECT 'identify', ?2, 'batch', ?3, max_attempts, ?4, timeout_s, batch_id FROM jobs WHERE id = ?1";
+// cancelled while it stored its run: the run is kept, so the job names it (its row shows it)
+constexpr const char* kNoteCancelledRun = "UPDATE jobs SET run_id = ?2 WHERE id = ?1 AND run_id IS NULL";
 constexpr const char* kInsertBatch =
     "INSERT INTO batches (name, request_json, combinations, identify, created_at) VALUES (?1, ?2, ?3, ?4, ?5)";
 #define ROVLAB_BATCH_COLUMNS "id, name, request_json, combinations, identify, created_at, cancelled_at"
@@ -171,7 +173,11 @@ bool JobStore::complete_simulation(std::int64_t id, const std::string& run_id, c
       .bind(3, result_json)
       .bind(4, now_ms)
       .run();
-  if (sqlite3_changes(db_.handle()) == 0) return false;  // cancelled meanwhile: nothing queued
+  if (sqlite3_changes(db_.handle()) == 0) {  // cancelled meanwhile: nothing queued
+    db_.statement("job_note_cancelled_run", sql::kNoteCancelledRun).bind(1, id).bind(2, run_id).run();
+    tx.commit();
+    return false;
+  }
   if (identify_options)
     db_.statement("job_enqueue_batch_identify", sql::kEnqueueBatchIdentify)
         .bind(1, id)

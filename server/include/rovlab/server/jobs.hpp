@@ -103,6 +103,7 @@ class JobStore {
   bool complete(std::int64_t id, const std::string& result_json, double now_ms);
   // a simulate job's end, in one transaction: the job done with the run it stored, and (with
   // identify options) the run's identification queued in the same batch; false if cancelled
+  // (the job then still names the run it stored, and nothing is queued)
   bool complete_simulation(std::int64_t id, const std::string& run_id, const std::string& result_json,
                            const std::optional<std::string>& identify_options, double now_ms);
   // a failed attempt: back to queued while attempts < max_attempts, else failed (permanent: at
