@@ -40,6 +40,9 @@ constexpr const char* kHelp =
     "                           0 runs no jobs (default 1) [ROVLAB_WORKERS]\n"
     "  --worker-sched idle|nice the workers' scheduling: idle (SCHED_IDLE: they run only on a core\n"
     "                           no I/O thread wants) or nice (+10) (default idle) [ROVLAB_WORKER_SCHED]\n"
+    "  --io-priority N          run the I/O threads (which tick the live sessions) SCHED_RR at\n"
+    "                           priority N (1-99), above every normal process of the machine; needs\n"
+    "                           CAP_SYS_NICE; 0: normal threads (default 0) [ROVLAB_IO_PRIORITY]\n"
     "  --admin-key KEY          the key the job endpoints require (Authorization: Bearer KEY), at\n"
     "                           least 16 characters; default: generated at the first start, printed\n"
     "                           once and kept in DIR/admin_key (mode 0600) [ROVLAB_ADMIN_KEY]\n"
@@ -125,6 +128,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         cfg.data_dir = v;
       } else if (name == "--io-threads") cfg.io_threads = int(integer(name, v, 1, 256));
       else if (name == "--workers") cfg.workers = int(integer(name, v, 0, 256));
+      else if (name == "--io-priority") cfg.io_priority = int(integer(name, v, 0, 99));
       else if (name == "--worker-sched") {
         if (v != "idle" && v != "nice") throw UsageError("--worker-sched is idle or nice, not '" + v + "'");
         cfg.worker_sched_idle = v == "idle";
@@ -161,6 +165,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         {"ROVLAB_IO_THREADS", "--io-threads"},
         {"ROVLAB_WORKERS", "--workers"},
         {"ROVLAB_WORKER_SCHED", "--worker-sched"},
+        {"ROVLAB_IO_PRIORITY", "--io-priority"},
         {"ROVLAB_ADMIN_KEY", "--admin-key"},
         {"ROVLAB_WEB_ROOT", "--web-root"},
         {"ROVLAB_ALLOWED_ORIGINS", "--allowed-origin"},

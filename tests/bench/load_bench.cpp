@@ -4,6 +4,11 @@
 //
 //   load_bench [--sessions N] [--seconds S] [--warmup S] [--io-threads N] [--server PATH]
 //              [--workers N] [--worker-sched idle|nice] [--busy-jobs M]
+//              [--io-priority N] [--client-priority N]
+//
+// --io-priority N runs the server's I/O threads SCHED_RR at N (rovlab serve --io-priority);
+// --client-priority N runs this client SCHED_RR at N, so that on a machine shared with other
+// work the client's own wake-ups do not dominate what it measures (both need CAP_SYS_NICE).
 //
 // With --workers N (issue 5) the server also runs N job workers, kept busy for the whole
 // measurement by M slow identifications (both domains, nonlinear plant, delays estimated) of a
@@ -17,6 +22,7 @@
 // Loopback only; bounded in count and time; ends by itself.
 #include <fcntl.h>
 #include <poll.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -73,7 +79,7 @@ struct Server {
 const std::string kAdminKey = "load-bench-admin-key-0123456789";
 
 Server start_server(const std::string& exe, const fs::path& data, int sessions, int io_threads, int workers,
-                    const std::string& sched) {
+                    const std::string& sched, int io_priority) {
   int out[2];
   if (pipe(out) != 0) throw std::runtime_error("pipe");
   Server s;
@@ -86,7 +92,8 @@ Server start_server(const std::string& exe, const fs::path& data, int sessions, 
     std::vector<std::string> a = {exe, "serve", "--host", "127.0.0.1", "--port", "0", "--data-dir", data.string(),
                                   "--max-sessions", std::to_string(sessions + 10), "--io-threads",
                                   std::to_string(io_threads), "--idle-timeout", "600", "--workers",
-                                  std::to_string(workers), "--worker-sched", sched, "--admin-key", kAdminKey};
+                                  std::to_string(workers), "--worker-sched", sched, "--admin-key", kAdminKey,
+                                  "--io-priority", std::to_string(io_priority)};
     std::vector<char*> argv;
     for (auto& x : a) argv.push_back(x.data());
     argv.push_back(nullptr);
@@ -368,7 +375,7 @@ int jobs_with_status(unsigned short port, const std::string& s) {
 }
 
 int main(int argc, char** argv) {
-  int sessions = 100, io_threads = 2, workers = 0, busy_jobs = 400;
+  int sessions = 100, io_threads = 2, workers = 0, busy_jobs = 400, io_priority = 0, client_priority = 0;
   std::string sched = "idle";
   double seconds = 20, warmup = 3;
   std::string exe = std::string(ROVLAB_BINARY_DIR) + "/server/rovlab";
@@ -381,22 +388,34 @@ int main(int argc, char** argv) {
     else if (a == "--server") exe = v;
     else if (a == "--workers") workers = std::clamp(std::stoi(v), 0, 64);
     else if (a == "--busy-jobs") busy_jobs = std::clamp(std::stoi(v), 1, 100000);
+    else if (a == "--io-priority") io_priority = std::clamp(std::stoi(v), 0, 99);
+    else if (a == "--client-priority") client_priority = std::clamp(std::stoi(v), 0, 99);
     else if (a == "--worker-sched" && (v == "idle" || v == "nice")) sched = v;
     else {
       std::cerr << "usage: load_bench [--sessions N] [--seconds S] [--warmup S] [--io-threads N] [--server PATH]\n"
-                   "                  [--workers N] [--worker-sched idle|nice] [--busy-jobs M]\n";
+                   "                  [--workers N] [--worker-sched idle|nice] [--busy-jobs M]\n"
+                   "                  [--io-priority N] [--client-priority N]\n";
       return 2;
     }
+  }
+  if (client_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = client_priority;
+    // not inherited by the server it forks (which sets its own threads' scheduling)
+    if (sched_setscheduler(0, SCHED_RR | SCHED_RESET_ON_FORK, &sp) != 0)
+      std::cerr << "load_bench: SCHED_RR refused for the client\n";
   }
   const auto jitter = wake_jitter(3.0);
   std::random_device rd;
   const fs::path data = fs::temp_directory_path() / ("rovlab-load-" + std::to_string(rd()));
   fs::create_directories(data);
-  Server server = start_server(exe, data, sessions, io_threads, workers, sched);
+  Server server = start_server(exe, data, sessions, io_threads, workers, sched, io_priority);
   std::cout << "rovlab load: " << sessions << " sessions, " << seconds << " s (" << warmup
             << " s warm-up), server io threads " << io_threads << ", " << std::thread::hardware_concurrency()
             << " cores";
   if (workers > 0) std::cout << ", " << workers << " job workers (" << sched << ") kept busy";
+  if (io_priority > 0) std::cout << ", server I/O SCHED_RR " << io_priority;
+  if (client_priority > 0) std::cout << ", client SCHED_RR " << client_priority;
   std::cout << "\n";
   std::array<double, 3> busy_jitter{NAN, NAN, NAN};
   if (workers > 0) {

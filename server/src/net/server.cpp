@@ -7,6 +7,7 @@
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/thread_pool.hpp>
 #include <csignal>
+#include <sched.h>
 #include <iostream>
 #include <thread>
 
@@ -149,7 +150,21 @@ int Server::run() {
   m.wait_signal();
   m.lst->run();
   std::vector<std::thread> threads;
-  for (int i = 1; i < std::max(1, m.cfg.io_threads); ++i) threads.emplace_back([&m] { m.ioc.run(); });
+  // the I/O threads (they tick the live sessions) above everything else on the machine when asked:
+  // SCHED_RR needs CAP_SYS_NICE; without it they stay normal threads (said once)
+  auto io_priority = [&m](bool say) {
+    if (m.cfg.io_priority <= 0) return;
+    sched_param p{};
+    p.sched_priority = m.cfg.io_priority;
+    if (sched_setscheduler(0, SCHED_RR, &p) != 0 && say)
+      std::cerr << "rovlab: --io-priority: SCHED_RR refused (needs CAP_SYS_NICE); I/O threads stay normal" << std::endl;
+  };
+  for (int i = 1; i < std::max(1, m.cfg.io_threads); ++i)
+    threads.emplace_back([&m, io_priority] {
+      io_priority(false);
+      m.ioc.run();
+    });
+  io_priority(true);
   m.ioc.run();
   for (auto& t : threads) t.join();
   m.blocking.join();

@@ -21,6 +21,7 @@ struct ServerConfig {
   int blocking_threads = 2;                    // database reads and scenario building
   int workers = 1;                             // job worker threads (identification); 0: none
   bool worker_sched_idle = true;               // workers SCHED_IDLE (else only niced)
+  int io_priority = 0;                         // SCHED_RR priority of the I/O threads (0: normal)
   std::string admin_key;                       // required by the job endpoints (Bearer); empty: none
   std::filesystem::path web_root;              // static files (empty: none)
   std::vector<std::string> allowed_origins;    // besides the same host; "*" allows any
