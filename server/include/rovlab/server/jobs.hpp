@@ -1,6 +1,7 @@
-// The job queue (identification of stored runs) and its workers. JobStore is the only place the
-// jobs' SQL lives (server/src/storage/jobs.cpp); WorkerPool (server/src/jobs/) claims jobs and
-// runs them on its own threads, never on the I/O threads. Kept behind these narrow types so a
+// The job queue (identification of stored runs, batches' model-operator simulations) and its
+// workers. JobStore is the only place the jobs' SQL lives (server/src/storage/jobs.cpp);
+// WorkerPool (server/src/jobs/) claims jobs and runs them on its own threads, never on the I/O
+// threads. Kept behind these narrow types so a
 // deployment can move the queue to PostgreSQL (claims by SELECT ... FOR UPDATE SKIP LOCKED) and the
 // workers to other hosts without touching the routes or the session code.
 #pragma once
@@ -147,9 +148,9 @@ struct PoolConfig {
   bool sched_idle = true;
 };
 
-// Threads that claim and run jobs until stopped. A job that throws is retried up to its
-// max_attempts, then failed with the reason; bad input (an IdentError, a run that cannot be
-// read) fails at once.
+// Threads that claim and run jobs until stopped. A job that throws or passes its time limit is
+// retried up to its max_attempts, then failed with the reason; bad input (an IdentError, a run
+// that cannot be read, a scenario the model refuses) fails at once.
 class WorkerPool {
  public:
   // writer: where simulate jobs store their runs (null: simulate jobs fail, saying so)
