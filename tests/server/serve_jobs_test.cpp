@@ -166,6 +166,9 @@ TEST(ServeJobs, QueueReadListAndCancel) {
   EXPECT_EQ(job["run_id"], run_id);
   EXPECT_EQ(job["origin"], "api");
   EXPECT_EQ(job["options"]["window"], 50.0);
+  EXPECT_EQ(job["kind"], "identify");
+  EXPECT_EQ(job["timeout_s"], 600.0);  // the default time limit per attempt
+  EXPECT_TRUE(job["batch_id"].is_null());
   const std::string target = "/api/jobs/" + std::to_string(job["id"].get<std::int64_t>());
   const json done = poll_until(server.port(), target, ended);
   ASSERT_EQ(done["status"], "done") << done.dump().substr(0, 1000);
