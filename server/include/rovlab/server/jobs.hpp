@@ -1,6 +1,7 @@
-// The job queue (identification of stored runs) and its workers. JobStore is the only place the
-// jobs' SQL lives (server/src/storage/jobs.cpp); WorkerPool (server/src/jobs/) claims jobs and
-// runs them on its own threads, never on the I/O threads. Kept behind these narrow types so a
+// The job queue (identification of stored runs, batches' model-operator simulations) and its
+// workers. JobStore is the only place the jobs' SQL lives (server/src/storage/jobs.cpp);
+// WorkerPool (server/src/jobs/) claims jobs and runs them on its own threads, never on the I/O
+// threads. Kept behind these narrow types so a
 // deployment can move the queue to PostgreSQL (claims by SELECT ... FOR UPDATE SKIP LOCKED) and the
 // workers to other hosts without touching the routes or the session code.
 #pragma once
@@ -103,6 +104,7 @@ class JobStore {
   bool complete(std::int64_t id, const std::string& result_json, double now_ms);
   // a simulate job's end, in one transaction: the job done with the run it stored, and (with
   // identify options) the run's identification queued in the same batch; false if cancelled
+  // (the job then still names the run it stored, and nothing is queued)
   bool complete_simulation(std::int64_t id, const std::string& run_id, const std::string& result_json,
                            const std::optional<std::string>& identify_options, double now_ms);
   // a failed attempt: back to queued while attempts < max_attempts, else failed (permanent: at
@@ -146,9 +148,9 @@ struct PoolConfig {
   bool sched_idle = true;
 };
 
-// Threads that claim and run jobs until stopped. A job that throws is retried up to its
-// max_attempts, then failed with the reason; bad input (an IdentError, a run that cannot be
-// read) fails at once.
+// Threads that claim and run jobs until stopped. A job that throws or passes its time limit is
+// retried up to its max_attempts, then failed with the reason; bad input (an IdentError, a run
+// that cannot be read, a scenario the model refuses) fails at once.
 class WorkerPool {
  public:
   // writer: where simulate jobs store their runs (null: simulate jobs fail, saying so)
