@@ -154,6 +154,44 @@ TEST(ExperimentStore, RunsCarryTheirTrial) {
   EXPECT_EQ(r.list_runs(f, total).size(), 4u);  // a, b, c and the free run
 }
 
+TEST(ExperimentStore, ADatabaseFromBeforeExperimentsKeepsItsRunsAsFreeRuns) {
+  // a database at the version just before the experiments migration (whatever its number), with
+  // a completed human run and its queued jobs, migrates forward with nothing lost
+  const auto all = embedded_migrations();  // in file-name order
+  std::size_t before = all.size();
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (std::string_view(all[i].name).ends_with("_experiments.sql")) before = i;
+  ASSERT_LT(before, all.size()) << "no *_experiments.sql migration";
+  TempDb tmp;
+  {
+    Db db(tmp.path());
+    ASSERT_EQ(migrate(db, all.subspan(0, before)), int(before));
+    db.exec("INSERT INTO runs (id, status, scenario_name, camera, operator, participant, scenario_json, created_at)"
+            " VALUES ('old', 'running', 's', 'inboard', 'human', 'P01', '{}', 1);"
+            "UPDATE runs SET status = 'completed', ended_at = 2 WHERE id = 'old';",
+            "an old run");
+  }
+  Storage st(tmp.path());
+  EXPECT_EQ(st.version(), int(all.size()));
+  StorageReader r(tmp.path());
+  const auto h = r.get_header("old");
+  ASSERT_TRUE(h.has_value());
+  EXPECT_EQ(h->status, "completed");
+  EXPECT_EQ(h->participant, "P01");
+  EXPECT_FALSE(h->experiment_id.has_value());
+  EXPECT_FALSE(h->trial_index.has_value());
+  EXPECT_FALSE(h->session_token.has_value());
+  Db db(tmp.path(), /*read_only=*/true);
+  Stmt& jobs = db.statement("jobs", "SELECT count(*) FROM jobs WHERE run_id = 'old'");
+  Released rj(jobs);
+  ASSERT_TRUE(jobs.step());
+  EXPECT_EQ(jobs.int64(0), 2);  // the trigger of the job queue fired before; its jobs are kept
+  ExperimentStore store(tmp.path());
+  std::int64_t total = -1;
+  EXPECT_TRUE(store.list(10, 0, total).empty());
+  EXPECT_EQ(total, 0);
+}
+
 TEST(ExperimentStore, TrialStates) {
   // no runs: every trial pending, the first next
   auto s = trial_states(3, {});

@@ -12,6 +12,10 @@ namespace rovlab::storage {
 namespace sql {
 constexpr const char* kInsertRun =
     "INSERT INTO runs (id, status, scenario_name, camera, operator, participant, scenario_json,"
+    " created_at) VALUES (?1, 'running', ?2, ?3, ?4, ?5, ?6, ?7)";
+// with the run's link (migration 0003): its experiment trial and its session's token
+constexpr const char* kInsertLinkedRun =
+    "INSERT INTO runs (id, status, scenario_name, camera, operator, participant, scenario_json,"
     " created_at, experiment_id, trial_index, session_token)"
     " VALUES (?1, 'running', ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)";
 constexpr const char* kInsertChunk =
@@ -179,12 +183,28 @@ std::size_t Storage::queued() const {
   return queue_.size() + (running_job_ ? 1 : 0);
 }
 
-void Storage::start_run(RunStart r, Done done) { start_run(std::move(r), RunLink{}, std::move(done)); }
+void Storage::start_run(RunStart r, Done done) {
+  // a run without a link writes only the columns every schema version has (tests write runs
+  // into databases of earlier versions with it)
+  submit(
+      [r = std::move(r)](Db& db) {
+        db.statement("insert_run", sql::kInsertRun)
+            .bind(1, r.id)
+            .bind(2, r.scenario_name)
+            .bind(3, r.camera)
+            .bind(4, r.operator_kind)
+            .bind(5, r.participant)
+            .bind(6, r.scenario_json)
+            .bind(7, r.created_at)
+            .run();
+      },
+      std::move(done));
+}
 
 void Storage::start_run(RunStart r, RunLink link, Done done) {
   submit(
       [r = std::move(r), link = std::move(link)](Db& db) {
-        db.statement("insert_run", sql::kInsertRun)
+        db.statement("insert_linked_run", sql::kInsertLinkedRun)
             .bind(1, r.id)
             .bind(2, r.scenario_name)
             .bind(3, r.camera)
