@@ -405,5 +405,44 @@ TEST(ServeExperiments, TwoParticipantsRunTheirTrialsAndTheReportComparesTheCamer
   EXPECT_NE(csv.body.find("\ntable3,overall,external,time,psi,mse,"), std::string::npos);
 }
 
+TEST(ServeExperiments, ATrialCutShortByACrashIsInterruptedAndNextAgain) {
+  TempDir dir;
+  std::string id, access, run_id;
+  {
+    ServerProcess server(dir.path(), {"--checkpoint-interval", "0.5", "--workers", "0", "--admin-key", kKey});
+    const unsigned short p = server.port();
+    id = create_experiment(p, two_trials(60));
+    const HttpResult r = admin(p, "POST", "/api/experiments/" + id + "/participants", json({{"code", "P01"}}).dump());
+    ASSERT_EQ(r.status, 201) << r.body;
+    access = r.body_json()["access_code"];
+    Trial t = open_trial(p, access, 0);
+    run_id = t.created["id"];  // a run keeps its session's id
+    stream_together({t.driver.get()}, 1.5);
+    t.driver->sync();
+    // the checkpoints are in; the trial is running
+    const json v = call(p, "GET", "/api/participant", access).body_json();
+    EXPECT_EQ(v["trials"][0]["status"], "running");
+    expect_error(call(p, "POST", "/api/participant/trials/0/session", access), 409, "trial_running", "");
+    server.kill();  // SIGKILL: no shutdown at all
+  }
+  ServerProcess again(dir.path(), {"--checkpoint-interval", "0.5", "--workers", "0", "--admin-key", kKey});
+  const unsigned short p = again.port();
+  // the same link still works; the trial is interrupted, with its data, and next again
+  const json v = call(p, "GET", "/api/participant", access).body_json();
+  EXPECT_EQ(v["trials"][0]["status"], "interrupted") << v.dump();
+  EXPECT_EQ(v["trials"][0]["run_id"], run_id);
+  EXPECT_EQ(v["next"], 0);
+  const json run = call(p, "GET", "/api/runs/" + run_id, access).body_json();
+  EXPECT_EQ(run["status"], "interrupted");
+  EXPECT_EQ(run["trial_index"], 0);
+  EXPECT_GT(run["samples"]["t"].size(), 5u);
+  Trial retry = open_trial(p, access, 0);
+  EXPECT_EQ(retry.created["state"], "ready");
+  // the report counts nothing identified yet, and hides nothing
+  const json rep = admin(p, "GET", "/api/experiments/" + id + "/report").body_json();
+  EXPECT_EQ(rep["participants"][0]["runs_completed"], 0);
+  EXPECT_EQ(rep["pending_jobs"], 0);
+}
+
 }  // namespace
 }  // namespace rovlab::test
