@@ -58,6 +58,9 @@ double now_ms() {
 
 // ---- the server process ------------------------------------------------------------------------
 
+// the runs need the admin key (PROTOCOL.md, "Authorisation"); every request carries it
+const std::string kAdminKey = "load-bench-admin-key-0123456789";
+
 struct Server {
   pid_t pid = -1;
   unsigned short port = 0;
@@ -75,7 +78,7 @@ Server start_server(const std::string& exe, const fs::path& data, int sessions, 
     close(out[0]);
     std::vector<std::string> a = {exe, "serve", "--host", "127.0.0.1", "--port", "0", "--data-dir", data.string(),
                                   "--max-sessions", std::to_string(sessions + 10), "--io-threads",
-                                  std::to_string(io_threads), "--idle-timeout", "600"};
+                                  std::to_string(io_threads), "--idle-timeout", "600", "--admin-key", kAdminKey};
     std::vector<char*> argv;
     for (auto& x : a) argv.push_back(x.data());
     argv.push_back(nullptr);
@@ -134,6 +137,7 @@ json http_json(unsigned short port, http::verb verb, const std::string& target, 
   stream.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
   http::request<http::string_body> req(verb, target, 11);
   req.set(http::field::host, "127.0.0.1");
+  req.set(http::field::authorization, "Bearer " + kAdminKey);
   if (!body.empty()) {
     req.body() = body;
     req.set(http::field::content_type, "application/json");

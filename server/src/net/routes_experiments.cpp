@@ -534,9 +534,10 @@ bool route_experiments(const RouterContext& ctx, HttpRequest& req, const Target&
   } catch (const HttpError& e) {
     if (e.status() == 405) {
       HttpResponse r = error_response(e.status(), e.code(), e.what(), e.field());
-      r.headers.emplace_back("Allow", n == 2 || (n == 4 && seg[3] == "participants") ? "GET, POST"
-                                      : participant_route && n == 5                 ? "POST"
-                                                                                    : "GET");
+      const char* allow = "GET";
+      if (participant_route) allow = n == 5 ? "POST" : "GET";
+      else if (n == 2 || (n == 4 && seg[3] == "participants")) allow = "GET, POST";
+      r.headers.emplace_back("Allow", allow);
       reply(std::move(r));
       return true;
     }
