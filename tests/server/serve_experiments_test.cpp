@@ -141,6 +141,14 @@ TEST(ServeExperiments, MalformedProtocolsNameTheField) {
   EXPECT_EQ(one["trials"].size(), 2u);
   expect_error(admin(p, "GET", parts + "/P99"), 404, "not_found", "");
   expect_error(call(p, "GET", parts + "/P01", first.body_json()["access_code"]), 403, "forbidden", "");
+  // the participant's session takes no options
+  const std::string code = first.body_json()["access_code"];
+  expect_error(call(p, "POST", "/api/participant/trials/0/session", code, R"({"camera":"inboard"})"), 400,
+               "invalid_document", "/camera");
+  expect_error(call(p, "POST", "/api/participant/trials/0/session", code, "{nope"), 400, "invalid_json", "");
+  expect_error(call(p, "GET", "/api/participant/trials/0/session", code), 405, "method_not_allowed", "");
+  expect_error(call(p, "PUT", "/api/participant", code), 405, "method_not_allowed", "");
+  EXPECT_EQ(http(p, "GET", "/api/sessions").body_json()["sessions"].size(), 0u);  // none was opened
   expect_error(admin(p, "POST", "/api/experiments/nope/participants", json({{"code", "P01"}}).dump()), 404,
                "not_found", "");
   expect_error(admin(p, "GET", "/api/experiments/nope"), 404, "not_found", "");
