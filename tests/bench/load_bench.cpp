@@ -71,12 +71,13 @@ double now_ms() {
 
 // ---- the server process ------------------------------------------------------------------------
 
+// the runs need the admin key (PROTOCOL.md, "Authorisation"); every request carries it
+const std::string kAdminKey = "load-bench-admin-key-0123456789";
+
 struct Server {
   pid_t pid = -1;
   unsigned short port = 0;
 };
-
-const std::string kAdminKey = "load-bench-admin-key-0123456789";
 
 Server start_server(const std::string& exe, const fs::path& data, int sessions, int io_threads, int workers,
                     const std::string& sched, int io_priority) {
@@ -145,15 +146,15 @@ double self_cpu() {
 
 // ---- HTTP (setup and checks, synchronous) ------------------------------------------------------
 
-json http_json(unsigned short port, http::verb verb, const std::string& target, const std::string& body, int& status,
-               bool admin = false) {
+// every request carries the admin key: the runs and the jobs need it
+json http_json(unsigned short port, http::verb verb, const std::string& target, const std::string& body, int& status) {
   asio::io_context ioc;
   beast::tcp_stream stream(ioc);
   stream.expires_after(30s);
   stream.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
   http::request<http::string_body> req(verb, target, 11);
   req.set(http::field::host, "127.0.0.1");
-  if (admin) req.set(http::field::authorization, "Bearer " + kAdminKey);
+  req.set(http::field::authorization, "Bearer " + kAdminKey);
   if (!body.empty()) {
     req.body() = body;
     req.set(http::field::content_type, "application/json");
@@ -340,7 +341,7 @@ bool keep_workers_busy(unsigned short port, int jobs) {
   int status = 0;
   const json b = http_json(port, http::verb::post, "/api/batches",
                            json({{"scenarios", {"paper_marks_inboard"}}, {"duration", 300}, {"identify", false}}).dump(),
-                           status, true);
+                           status);
   if (status != 201) {
     std::cerr << "POST /api/batches: " << status << " " << b.dump() << "\n";
     return false;
@@ -348,7 +349,7 @@ bool keep_workers_busy(unsigned short port, int jobs) {
   const std::string target = "/api/batches/" + b["id"].dump();
   json done;
   for (int i = 0; i < 300; ++i) {
-    done = http_json(port, http::verb::get, target, "", status, true);
+    done = http_json(port, http::verb::get, target, "", status);
     if (done.value("status", "") == "done") break;
     std::this_thread::sleep_for(100ms);
   }
@@ -359,7 +360,7 @@ bool keep_workers_busy(unsigned short port, int jobs) {
   const std::string run = done["summary"][0]["run_id"];
   const std::string job = json({{"run_id", run}, {"method", "both"}, {"plant", "nonlinear"}, {"estimate_delays", true}}).dump();
   for (int i = 0; i < jobs; ++i) {
-    const json r = http_json(port, http::verb::post, "/api/jobs", job, status, true);
+    const json r = http_json(port, http::verb::post, "/api/jobs", job, status);
     if (status != 201) {
       std::cerr << "POST /api/jobs: " << status << " " << r.dump() << "\n";
       return false;
@@ -370,7 +371,7 @@ bool keep_workers_busy(unsigned short port, int jobs) {
 
 int jobs_with_status(unsigned short port, const std::string& s) {
   int status = 0;
-  const json j = http_json(port, http::verb::get, "/api/jobs?limit=1&status=" + s, "", status, true);
+  const json j = http_json(port, http::verb::get, "/api/jobs?limit=1&status=" + s, "", status);
   return j.value("total", -1);
 }
 
