@@ -207,3 +207,35 @@ test('the server restarts mid-trial: the runner says so and the same trial is re
   assert.deepEqual(page.errors, []);
   await page.close();
 });
+
+test('with no job worker the report says the jobs are pending and the run page shows them queued', async () => {
+  const idle = await startServer({ extraArgs: ['--workers', '0'] });
+  try {
+    const { body: preset } = await json(`${idle.url}/api/scenarios/paper_marks_inboard`, { key: ADMIN_KEY });
+    const x = await json(`${idle.url}/api/experiments`, { method: 'POST', key: ADMIN_KEY, body: {
+      name: 'e2e pending', instructions: 'One short trial.', break_seconds: 0,
+      trials: [{ scenario: { ...preset, name: 'e2e_pending', duration: 6 } }] } });
+    assert.equal(x.status, 201, JSON.stringify(x.body));
+    const p = await json(`${idle.url}/api/experiments/${x.body.id}/participants`, { method: 'POST', key: ADMIN_KEY, body: { code: 'P09' } });
+    const page = await openPage(participantBrowser.context, `${idle.url}${p.body.link}`);
+    await page.locator('#exp-intro').waitFor({ state: 'visible', timeout: 10000 });
+    assert.equal(await page.locator('#consent-box').isHidden(), true, 'no consent text, no consent box');
+    await page.click('#begin');
+    await driveWithKeyboard(page, { endedWhen: '#exp-done' });
+    await page.close();
+
+    const report = await openPage(experimenterBrowser.context, `${idle.url}/experiment-report.html?id=${x.body.id}`);
+    await report.locator('#pending:visible').waitFor({ timeout: 10000 });
+    assert.match(await report.locator('#pending').textContent(), /2 identification jobs are still queued or running/);
+    assert.match(await report.locator('#overall-body').textContent(), /No identified runs yet/);
+    await shot(report, 'experiment-report-pending');
+    const ps = await json(`${idle.url}/api/experiments/${x.body.id}/participants`, { key: ADMIN_KEY });
+    await report.goto(`${idle.url}/run.html?id=${ps.body.participants[0].trials[0].run_id}`);
+    await until(async () => (await report.locator('#ident-body [role="progressbar"]').count()) === 2, { timeout: 10000, label: 'two queued jobs with progress bars' });
+    assert.match(await report.locator('#ident-body').textContent(), /Queued: waiting for a worker/);
+    assert.deepEqual(report.errors, []);
+    await report.close();
+  } finally {
+    await idle.stop({ removeData: true });
+  }
+});

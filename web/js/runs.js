@@ -6,7 +6,7 @@ import { Messages, $, h, fmt, fmtTime, fmtDuration, serverBadge, params, adminKe
 const msgs = new Messages($('#messages'));
 const form = $('#filters');
 const FIELDS = ['status', 'camera', 'scenario', 'experiment', 'participant', 'limit'];
-const keyBox = adminKeyBox($('#admin-key-box'), { onChange: () => { loadExperiments(); load(); } });
+const keyBox = adminKeyBox($('#admin-key-box'), { onChange: () => loadExperiments().then(load) });
 let experimentNames = new Map();
 let offset = 0;
 
@@ -136,5 +136,5 @@ $('#next').addEventListener('click', () => { offset += Number(form.elements.limi
 serverBadge($('#server-state'));
 readUrl();
 loadScenarioNames();
-loadExperiments();
-load();
+// the experiments' names first: the table shows them instead of ids
+loadExperiments().then(load);
