@@ -239,3 +239,34 @@ test('with no job worker the report says the jobs are pending and the run page s
     await idle.stop({ removeData: true });
   }
 });
+
+test('a reload before Start rejoins the trial\'s session; a reload while driving aborts the trial, which is then repeated', async () => {
+  const p = await json(`${server.url}/api/experiments/${experiment.id}/participants`, { method: 'POST', key: ADMIN_KEY, body: { code: 'P04' } });
+  assert.equal(p.status, 201);
+  const page = await openPage(participantBrowser.context, `${server.url}${p.body.link}`);
+  const begin = async () => {
+    await page.locator('#exp-intro').waitFor({ state: 'visible', timeout: 10000 });
+    await page.locator('#consent').check();
+    await page.click('#begin');
+    await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 15000 });
+    return (await page.locator('#session-info dd').first().textContent()).trim();
+  };
+  const first = await begin();
+  const live = (await json(`${server.url}/api/health`)).body.sessions;
+  await page.reload();
+  assert.equal(await begin(), first, 'the same (ready) session, not a second one');
+  assert.equal((await json(`${server.url}/api/health`)).body.sessions, live, 'no second live session');
+
+  // the server aborts a running trial whose page goes away (a run needs its person)
+  await page.click('#start');
+  await until(async () => Number(await page.locator('#d-frames').textContent()) > 10, { label: 'frames of the trial' });
+  page.on('dialog', (d) => d.accept());  // the page asks before leaving a running trial
+  await page.reload();
+  await page.locator('#exp-intro').waitFor({ state: 'visible', timeout: 10000 });
+  assert.match(await page.locator('#trial-list li[data-index="0"]').textContent(), /aborted/);
+  assert.match(await page.locator('#begin').textContent(), /Continue with trial 1/);
+  assert.notEqual(await begin(), first, 'the aborted trial is repeated in a new session');
+  assert.match(await page.locator('#trial-title').textContent(), /Trial 1 of 2/);
+  assert.deepEqual(page.errors, []);
+  await page.close();
+});

@@ -70,7 +70,7 @@ function showIntro() {
   $('#consent-text').textContent = x.consent || '';
   $('#trial-list').replaceChildren(...trialItems(P.trials));
   if (P.next === null || P.next === undefined) return showDone();
-  const resuming = completed() > 0;
+  const resuming = completed() > 0 || P.trials.find((t) => t.index === P.next)?.status !== 'pending';
   $('#begin').textContent = resuming ? `Continue with trial ${P.next + 1}` : 'Begin the first trial';
   $('#begin').disabled = hasConsent && !$('#consent').checked;
   phase('intro');
@@ -78,6 +78,18 @@ function showIntro() {
 }
 
 // ---- trials ----
+// the session of a trial, kept in this tab (sessionStorage) so that a reload rejoins it: the
+// server refuses a second session of a running trial (409 trial_running)
+const sessionKey = (index) => `rovlab.trial.${P.experiment.id}.${P.code}.${index}`;
+function remember(index, r) {
+  try { sessionStorage.setItem(sessionKey(index), JSON.stringify({ id: r.id, token: r.token, ws_url: r.ws_url })); } catch { /* storage off: no rejoin */ }
+}
+function forget(index) {
+  try { sessionStorage.removeItem(sessionKey(index)); } catch { /* nothing kept */ }
+}
+function remembered(index) {
+  try { return JSON.parse(sessionStorage.getItem(sessionKey(index)) || 'null'); } catch { return null; }
+}
 async function startTrial() {
   clearInterval(breakTimer);
   const t = P.trials.find((x) => x.index === P.next);
@@ -91,12 +103,23 @@ async function startTrial() {
   $('#trial-progress').setAttribute('aria-valuetext', `${completed()} of ${P.trials.length} trials done`);
   $('#trial-progress > div').style.width = `${pct}%`;
   $('#trial-hint').textContent = `${t.camera === 'external' ? 'External camera: a fixed view of the vehicle and the marks.' : 'Inboard camera: the view from the bow of the vehicle.'} ${fmtDuration(t.duration)}. Press Start when you are ready; follow the marks in order.`;
+  // this tab's own live session of the trial (the page was reloaded mid-trial): join it again,
+  // as teleop.html does, rather than start a second one
+  const mine = remembered(t.index);
+  if (mine) {
+    try {
+      const live = await api.session(mine.id);
+      if (live.state !== 'ended') { joinSession(mine); return; }
+    } catch { /* gone: a new session below */ }
+    forget(t.index);
+  }
   let r;
   try {
     r = await api.trialSession(t.index);
   } catch (e) {
     return trialRefused(e);
   }
+  remember(t.index, r);
   joinSession(r);  // Start gets the focus when the session is ready
 }
 
@@ -109,6 +132,9 @@ async function trialRefused(e) {
     return;
   }
   if (e instanceof ApiError && e.code === 'trial_running') {
+    // this tab's own session of the trial (a reload): join it again, as teleop.html does
+    const mine = remembered(current.index);
+    if (mine) { joinSession(mine); return; }
     msgs.show('trial', { tone: 'warn', title: 'This trial is already running', text: 'Another tab or window (maybe on another computer) is driving it now. Close it, or wait until it ends, then try again.',
       actions: [{ label: 'Try again', primary: true, onClick: () => { msgs.clear('trial'); startTrial(); } }] });
     return;
@@ -120,7 +146,7 @@ async function trialRefused(e) {
 }
 
 async function refresh() {
-  try { P = await api.participant(); } catch (e) { msgs.show('refresh', { tone: 'bad', title: 'The experiment could not be read', text: describeError(e), actions: [{ label: 'Try again', primary: true, onClick: () => { msgs.clear('refresh'); refresh().then(afterTrial); } }] }); throw e; }
+  try { P = await api.participant(); } catch (e) { msgs.show('refresh', { tone: 'bad', title: 'The experiment could not be read', text: describeError(e), actions: [{ label: 'Try again', primary: true, onClick: () => { msgs.clear('refresh'); refresh().then(afterTrial, () => {}); } }] }); throw e; }
   msgs.clear('refresh');
 }
 
@@ -128,6 +154,7 @@ async function refresh() {
 // trial stays next and can be repeated
 async function onTrialEnd(m) {
   const t = current;
+  forget(t.index);
   try { await refresh(); } catch { return; }
   if (m.status !== 'completed') {
     msgs.show('trial', { tone: 'warn', title: `The trial ended ${m.status}`, text: `${trialName(t)} did not complete, so it is repeated. Press the button when you are ready.`,
