@@ -72,9 +72,11 @@ test('scripted gamepad: the server records the scripted axes; unplugging holds z
   assert.equal(await page.locator('#scenario').inputValue(), 'e2e_gamepad', 'the form shows the joined inline scenario');
   await sleep(1000);
   await shot(page, 'teleop-gamepad-unplugged', { fullPage: true });
-  await msg.getByRole('button', { name: 'Use the keyboard' }).click();
-  await until(async () => (await page.locator('.message[data-key="pad"]').count()) === 0, { label: 'the message to go once the keyboard is chosen' });
+  assert.equal(await msg.getByRole('button', { name: 'Use the keyboard' }).count(), 1, 'a button chooses the keyboard');
+  // ... and so does a driving key: the keyboard takes over
   await page.keyboard.down('KeyD');
+  await until(async () => (await page.locator('.message[data-key="pad"]').count()) === 0, { label: 'the message to go once the keyboard drives' });
+  await until(async () => /INPUT KEYBOARD/.test(await page.locator('#hud-input').textContent()), { timeout: 3000, label: 'the HUD input to read KEYBOARD' });
   await sleep(800);
   await page.keyboard.up('KeyD');
   await page.click('#stop');
@@ -97,6 +99,6 @@ test('scripted gamepad: the server records the scripted axes; unplugging holds z
   const firstKey = after.findIndex((a) => a[1] > 0);
   assert.ok(firstKey > 20, 'zero input was streamed while the pad was gone');
   assert.ok(after.slice(0, firstKey).every((a) => a.every((v) => v === 0)), 'the unplugged pad sends exactly zero');
-  assert.ok(after.some((a) => a[1] > 0.5), 'the keyboard takes over after the participant chose it');
+  assert.ok(after.some((a) => a[1] > 0.5), 'the keyboard takes over once the participant presses a key');
   assert.deepEqual(page.errors, []);
 });

@@ -154,6 +154,7 @@ export class InputController extends EventTarget {
     this.pad = null;            // {index, id} of the pad in use
     this.cal = null;
     this.lostPad = null;        // the pad that was unplugged while in use (until a pad is back)
+    this.lostAt = 0;            // when (performance.now())
     this.lastT = null;
     this.last = { axes: [0, 0, 0], source: 'keyboard', raw: null };
     this.onConnected = () => this.poll();
@@ -183,6 +184,7 @@ export class InputController extends EventTarget {
       this.pad = null;
       this.cal = null;
       this.lostPad = gone;
+      this.lostAt = performance.now();
       this.dispatchEvent(Object.assign(new Event('paddisconnected'), { pad: gone, wasActive: true }));
       this.dispatchEvent(new Event('change'));
     }
@@ -212,6 +214,12 @@ export class InputController extends EventTarget {
     this.lastT = nowMs;
     const live = this.poll();
     const kb = this.keyboard.update(dt);
+    // a pad unplugged mid-trial holds exactly zero until the participant decides; pressing a
+    // driving key after the unplug is that decision (in auto mode): the keyboard takes over
+    if (this.lostPad && !this.pad && this.preference === 'auto' && this.keyboard.lastUsed > this.lostAt) {
+      this.lostPad = null;
+      this.dispatchEvent(new Event('change'));
+    }
     const source = this.source();
     let axes = [0, 0, 0];
     let raw = null;

@@ -469,7 +469,7 @@ function drawHud(f, view, now) {
   const alert = $('#hud-alert');
   const problem = S.state === 'lost' ? 'CONNECTION LOST — joystick input paused, reconnecting…'
     : S.state === 'gone' ? 'SESSION CLOSED — see the message above the view'
-      : src === 'none' && S.state === 'running' ? 'GAMEPAD UNPLUGGED — zero input is sent; plug it back in or choose the keyboard' : '';
+      : src === 'none' && S.state === 'running' ? 'GAMEPAD UNPLUGGED — zero input is sent; plug it back in, or press W/A/S/D/Q/E to drive with the keyboard' : '';
   alert.hidden = !problem;
   alert.textContent = problem;
   const age = S.frames.lastArrival ? now - S.frames.lastArrival : 0;
@@ -492,7 +492,7 @@ function updatePadMessage() {
   }
   if (input.lostPad && src === 'none') {
     msgs.show('pad', { tone: S.state === 'running' ? 'bad' : 'warn', title: 'The gamepad was unplugged',
-      text: `“${input.lostPad.id}” is gone. The vehicle now receives zero input (it holds its course references) until you plug the gamepad back in — or drive with the keyboard.`,
+      text: `“${input.lostPad.id}” is gone. The vehicle now receives zero input (it holds its course references) until you plug the gamepad back in — or press a driving key (W/A/S/D/Q/E): the keyboard then takes over.`,
       actions: [{ label: 'Use the keyboard', primary: true, onClick: () => { el.source.value = 'keyboard'; input.setPreference('keyboard'); } }] });
   } else if (!input.pad && src !== 'keyboard') {
     msgs.show('pad', { tone: 'warn', title: 'No gamepad', text: 'Plug in the gamepad and press any of its buttons (browsers show a gamepad only after a button press), or choose the keyboard.',
