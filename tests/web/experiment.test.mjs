@@ -207,3 +207,66 @@ test('the server restarts mid-trial: the runner says so and the same trial is re
   assert.deepEqual(page.errors, []);
   await page.close();
 });
+
+test('with no job worker the report says the jobs are pending and the run page shows them queued', async () => {
+  const idle = await startServer({ extraArgs: ['--workers', '0'] });
+  try {
+    const { body: preset } = await json(`${idle.url}/api/scenarios/paper_marks_inboard`, { key: ADMIN_KEY });
+    const x = await json(`${idle.url}/api/experiments`, { method: 'POST', key: ADMIN_KEY, body: {
+      name: 'e2e pending', instructions: 'One short trial.', break_seconds: 0,
+      trials: [{ scenario: { ...preset, name: 'e2e_pending', duration: 6 } }] } });
+    assert.equal(x.status, 201, JSON.stringify(x.body));
+    const p = await json(`${idle.url}/api/experiments/${x.body.id}/participants`, { method: 'POST', key: ADMIN_KEY, body: { code: 'P09' } });
+    const page = await openPage(participantBrowser.context, `${idle.url}${p.body.link}`);
+    await page.locator('#exp-intro').waitFor({ state: 'visible', timeout: 10000 });
+    assert.equal(await page.locator('#consent-box').isHidden(), true, 'no consent text, no consent box');
+    await page.click('#begin');
+    await driveWithKeyboard(page, { endedWhen: '#exp-done' });
+    await page.close();
+
+    const report = await openPage(experimenterBrowser.context, `${idle.url}/experiment-report.html?id=${x.body.id}`);
+    await report.locator('#pending:visible').waitFor({ timeout: 10000 });
+    assert.match(await report.locator('#pending').textContent(), /2 identification jobs are still queued or running/);
+    assert.match(await report.locator('#overall-body').textContent(), /No identified runs yet/);
+    await shot(report, 'experiment-report-pending');
+    const ps = await json(`${idle.url}/api/experiments/${x.body.id}/participants`, { key: ADMIN_KEY });
+    await report.goto(`${idle.url}/run.html?id=${ps.body.participants[0].trials[0].run_id}`);
+    await until(async () => (await report.locator('#ident-body [role="progressbar"]').count()) === 2, { timeout: 10000, label: 'two queued jobs with progress bars' });
+    assert.match(await report.locator('#ident-body').textContent(), /Queued: waiting for a worker/);
+    assert.deepEqual(report.errors, []);
+    await report.close();
+  } finally {
+    await idle.stop({ removeData: true });
+  }
+});
+
+test('a reload before Start rejoins the trial\'s session; a reload while driving aborts the trial, which is then repeated', async () => {
+  const p = await json(`${server.url}/api/experiments/${experiment.id}/participants`, { method: 'POST', key: ADMIN_KEY, body: { code: 'P04' } });
+  assert.equal(p.status, 201);
+  const page = await openPage(participantBrowser.context, `${server.url}${p.body.link}`);
+  const begin = async () => {
+    await page.locator('#exp-intro').waitFor({ state: 'visible', timeout: 10000 });
+    await page.locator('#consent').check();
+    await page.click('#begin');
+    await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 15000 });
+    return (await page.locator('#session-info dd').first().textContent()).trim();
+  };
+  const first = await begin();
+  const live = (await json(`${server.url}/api/health`)).body.sessions;
+  await page.reload();
+  assert.equal(await begin(), first, 'the same (ready) session, not a second one');
+  assert.equal((await json(`${server.url}/api/health`)).body.sessions, live, 'no second live session');
+
+  // the server aborts a running trial whose page goes away (a run needs its person)
+  await page.click('#start');
+  await until(async () => Number(await page.locator('#d-frames').textContent()) > 10, { label: 'frames of the trial' });
+  page.on('dialog', (d) => d.accept());  // the page asks before leaving a running trial
+  await page.reload();
+  await page.locator('#exp-intro').waitFor({ state: 'visible', timeout: 10000 });
+  assert.match(await page.locator('#trial-list li[data-index="0"]').textContent(), /aborted/);
+  assert.match(await page.locator('#begin').textContent(), /Continue with trial 1/);
+  assert.notEqual(await begin(), first, 'the aborted trial is repeated in a new session');
+  assert.match(await page.locator('#trial-title').textContent(), /Trial 1 of 2/);
+  assert.deepEqual(page.errors, []);
+  await page.close();
+});
