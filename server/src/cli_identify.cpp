@@ -42,6 +42,9 @@ constexpr const char* kHelp =
     "  --camera inboard|external   for a CSV run (no scenario): the camera (default inboard)\n"
     "  --video-delay SECONDS  for a CSV run: T_d (default 0.5)\n"
     "  --t-dh SECONDS         reaction delay assumed when not estimated (default: the scenario's, 0.2)\n"
+    "  --feedforward-gain G|estimate  the share g in [0, 1] of the intended cruise the operator feeds\n"
+    "                         forward: assumed G, or fitted with the gains (default: estimated for a\n"
+    "                         person's run and a CSV run; a model-operator run's own g otherwise)\n"
     "  --out FILE.json        write the result\n"
     "  --help                 this text\n"
     "\n"
@@ -86,13 +89,14 @@ void print_fit_table(std::ostream& out, const IdentificationResult& r) {
   }
 }
 
-void print_pid(std::ostream& out, const char* title, const PidParams& p, unsigned modes) {
+void print_pid(std::ostream& out, const char* title, const PidParams& p, unsigned modes, bool with_g) {
   static const char* names[3] = {"x", "y", "psi"};
   out << "\n" << title << "\n  mode        K_P        K_I        K_D\n" << std::fixed << std::setprecision(4);
   for (int i = 0; i < 3; ++i)
     if (modes & mode_bit(i))
       out << "  " << std::left << std::setw(5) << names[i] << std::right << std::setw(11) << p.K_P(i) << std::setw(11)
           << p.K_I(i) << std::setw(11) << p.K_D(i) << "\n";
+  if (with_g) out << "  feed-forward share g " << p.feedforward_gain << "\n";
 }
 
 }  // namespace
@@ -102,7 +106,8 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     std::string path, out_path;
     IdentifyOptions o;
     std::optional<Camera> camera;
-    std::optional<double> video_delay, t_dh;
+    std::optional<double> video_delay, t_dh, ff_gain;
+    bool estimate_g = false;
     for (std::size_t i = 0; i < args.size(); ++i) {
       const std::string& a = args[i];
       auto value = [&]() -> const std::string& {
@@ -146,6 +151,15 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
         video_delay = parse_number(a, value());
       } else if (a == "--t-dh") {
         t_dh = parse_number(a, value());
+      } else if (a == "--feedforward-gain") {
+        const std::string v = value();
+        if (v == "estimate") {
+          estimate_g = true;
+        } else {
+          ff_gain = parse_number(a, v);
+          if (*ff_gain < 0 || *ff_gain > 1)
+            throw IdentError(IdentError::Kind::kBadOption, "--feedforward-gain must lie in [0, 1] or be 'estimate'");
+        }
       } else if (a == "--out") {
         out_path = value();
       } else if (!a.empty() && a[0] == '-') {
@@ -177,6 +191,11 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
       o.base.T_dh = *t_dh;
       o.base.T_hat = setup.video_delay + *t_dh;
     }
+    // the feed-forward share: a model-operator run's own is known; a person's (and a CSV run's,
+    // which says nothing of who made it) is fitted unless given
+    if (ff_gain) o.base.feedforward_gain = *ff_gain;
+    else if (estimate_g || !data.scenario.is_object() || data.operator_kind == "human")
+      o.estimate_feedforward_gain = true;
     const PreparedRun run = prepare_run(std::move(data.samples), std::move(setup));
     const IdentificationResult r = identify(run, o);
 
@@ -200,12 +219,12 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     if (r.frequency_complex)
       print_pid(out, (std::string("frequency domain, complex spectrum (") +
                       (r.frequency_complex->converged ? "converged" : "NOT CONVERGED - best point") + "):").c_str(),
-                r.frequency_complex->pid, r.modes);
+                r.frequency_complex->pid, r.modes, r.estimate_feedforward_gain);
     if (r.frequency_magnitude) {
       const auto& f = *r.frequency_magnitude;
       print_pid(out, (std::string("frequency domain, magnitude only (") + (f.converged ? "converged" : "NOT CONVERGED - best point") +
                       "; minimum " + std::to_string(f.chosen) + " of " + std::to_string(f.minima.size()) + " starts):").c_str(),
-                f.pid, r.modes);
+                f.pid, r.modes, r.estimate_feedforward_gain);
     }
     print_fit_table(out, r);
     for (const auto& w : r.warnings) out << "warning: " << w << "\n";

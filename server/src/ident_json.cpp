@@ -85,7 +85,8 @@ json identification_to_json(const ident::IdentificationResult& r, bool series) {
                                : r.method == ident::Method::kFrequency ? "frequency" : "both"},
                     {"plant", r.plant == ident::Plant::kLinear ? "linear" : "nonlinear"},
                     {"video_delay", r.video_delay},
-                    {"path_rebuilt", r.path_rebuilt}};
+                    {"path_rebuilt", r.path_rebuilt},
+                    {"estimate_feedforward_gain", r.estimate_feedforward_gain}};
   doc["converged"] = r.converged;
   doc["warnings"] = r.warnings;
   if (r.time) {

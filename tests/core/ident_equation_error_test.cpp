@@ -23,6 +23,24 @@ TEST(IdentEquationError, RecoversTheOperatorOfANoiseFreeRunExactly) {
   }
 }
 
+TEST(IdentEquationError, EstimatesTheFeedForwardShareWithTheGains) {
+  // the paper preset feeds 90% of the cruise forward; assumed 1, estimated from the record
+  const auto syn = synthetic("paper_marks_external");
+  ASSERT_DOUBLE_EQ(syn.truth.feedforward_gain, 0.9);
+  EquationErrorOptions o;
+  o.base = syn.truth;
+  o.base.feedforward_gain = 1.0;
+  const EquationErrorResult wrong = equation_error(syn.run, o);
+  o.estimate_feedforward_gain = true;
+  const EquationErrorResult r = equation_error(syn.run, o);
+  EXPECT_NEAR(r.pid.feedforward_gain, 0.9, 1e-6);
+  for (int i = 0; i < 3; ++i) EXPECT_LT(rel(r.pid.K_P(i), syn.truth.K_P(i)), 1e-5) << i;
+  EXPECT_GT(rel(wrong.pid.K_P(0), syn.truth.K_P(0)), 0.02);  // the wrong g shows in the x gain
+  // bounded: a share past [g_min, g_max] is held at the bound
+  o.g_max = 0.8;
+  EXPECT_DOUBLE_EQ(equation_error(syn.run, o).pid.feedforward_gain, 0.8);
+}
+
 TEST(IdentEquationError, FindsAFractionalReactionDelay) {
   // T_dh = 0.23 s is not a multiple of the 0.1 s data period; fractional delays keep it unbiased
   const auto syn = synthetic("paper_random_external", {{"operator", {{"T_dh", 0.23}, {"T_hat_dh", 0.23}}}});

@@ -48,6 +48,33 @@ TEST(IdentTimeDomain, NoiseFreeLinearPlantRecoversGainsAndAFractionalDelay) {
   }
 }
 
+TEST(IdentTimeDomain, EstimatesTheFeedForwardShareAsAParameter) {
+  // a person's g is unknown: fitted with the gains, bounded to [0, 1], reported as parameter "g"
+  for (const double remnant : {0.0, 0.2}) {
+    const auto syn = synthetic("paper_marks_external", {{"duration", 300.0}}, remnant);
+    TimeDomainOptions o;
+    o.base = syn.truth;
+    o.base.feedforward_gain = 1.0;
+    o.estimate_feedforward_gain = true;
+    const TimeDomainResult r = identify_time_domain(syn.run, o);
+    EXPECT_TRUE(r.converged) << r.status;
+    ASSERT_EQ(r.params.size(), 10u);
+    const auto& g = param(r, "g");
+    EXPECT_DOUBLE_EQ(r.pid.feedforward_gain, g.value);
+    if (remnant == 0.0) {
+      // noise-free: exact, and the gains with it
+      EXPECT_NEAR(g.value, 0.9, 1e-3);
+      for (int i = 0; i < 3; ++i) EXPECT_LT(rel(r.pid.K_P(i), syn.truth.K_P(i)), 0.01) << i;
+    } else {
+      // with a 0.2 deg remnant (seed 7) g = 0.891 [0.883, 0.899]: within 2%, but its interval
+      // just misses the truth (it scales the whole cruise, so it is sharply determined and
+      // sensitive to what the linear plant leaves out); K_P within 10% (+3.7%, +6.8%, +1.2%)
+      EXPECT_NEAR(g.value, 0.9, 0.018) << g.lo95 << " " << g.hi95;
+      for (int i = 0; i < 3; ++i) EXPECT_LT(rel(r.pid.K_P(i), syn.truth.K_P(i)), 0.10) << i;
+    }
+  }
+}
+
 TEST(IdentTimeDomain, WithRemnantNoiseKPWithin5PercentAndTheIntervalsCoverTheTruth) {
   // a remnant of about 7% of the command variance (0.41 deg, first order with 0.5 s: 6%, 7.5%
   // and 8% of the x, y, psi deflection variance), ten seeds, the random path with the PID doing

@@ -88,6 +88,27 @@ TEST(CliIdentify, CsvRunWithTheCameraGiven) {
   EXPECT_NE(r.out.find("rebuilt"), std::string::npos) << r.out;
 }
 
+TEST(CliIdentify, ACsvRunHasItsFeedForwardShareEstimated) {
+  // a CSV says nothing of who made the run: g is fitted (0.9 in the preset); --feedforward-gain
+  // fixes it instead, and must lie in [0, 1]
+  const auto out = temp_path("csv_result.json");
+  Result r = run(cmd_identify, {run_file("csv").string(), "--camera", "external", "--out", out.string()});
+  EXPECT_EQ(r.code, 0) << r.err;
+  const nlohmann::json doc = nlohmann::json::parse(slurp(out));
+  EXPECT_TRUE(doc["request"]["estimate_feedforward_gain"].get<bool>());
+  const auto& params = doc["time_domain"]["parameters"];
+  ASSERT_EQ(params.size(), 10u);
+  EXPECT_EQ(params[9]["name"], "g");
+  EXPECT_NEAR(params[9]["value"].get<double>(), 0.9, 0.01);
+  EXPECT_NEAR(params[0]["value"].get<double>(), 1.3301, 0.03);  // K_P_x
+  r = run(cmd_identify, {run_file("json").string(), "--feedforward-gain", "0.9", "--out", out.string()});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_FALSE(nlohmann::json::parse(slurp(out))["request"]["estimate_feedforward_gain"].get<bool>());
+  r = run(cmd_identify, {run_file("json").string(), "--feedforward-gain", "1.5"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--feedforward-gain must lie in [0, 1]"), std::string::npos) << r.err;
+}
+
 TEST(CliIdentify, BadInputExitsTwoNamingTheProblem) {
   EXPECT_EQ(run(cmd_identify, {}).code, 2);
   EXPECT_EQ(run(cmd_identify, {"--frobnicate"}).code, 2);

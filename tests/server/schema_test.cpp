@@ -175,6 +175,7 @@ TEST(Schemas, TheIdentificationResultValidatesInFullAndAsASummary) {
   ident::IdentifyOptions o;
   o.window = 60.0;
   o.base = syn.truth;
+  o.estimate_feedforward_gain = true;  // parameter "g" too
   const json time_only = identification_to_json(ident::identify(syn.run, o));
   EXPECT_TRUE(time_only["models"][0]["metrics"]["mse_non_identified"].is_null());
   EXPECT_EQ(v.check(v.identification(), time_only), "");

@@ -10,10 +10,12 @@
 namespace rovlab::ident {
 namespace {
 
+// the normal equations of one mode for the regressors psi = [e, integral e, e_dot, delta_ff at
+// g = 1] and y = delta: the fixed-g problem and the g-estimating one both follow from them
 struct Regression {
-  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();  // sum phi phi^T
-  Vec3 b = Vec3::Zero();                        // sum phi y
-  double yy = 0, y_sum = 0;
+  Eigen::Matrix4d A = Eigen::Matrix4d::Zero();  // sum psi psi^T
+  Eigen::Vector4d b = Eigen::Vector4d::Zero();  // sum psi y
+  double yy = 0, y_sum = 0, f_sum = 0;
   int n = 0;
 };
 
@@ -38,45 +40,85 @@ Pass accumulate(const PreparedRun& run, const StateHistory& hist, const Equation
     integral += h * pe.e;
     const double tr = s.t - t0;
     if (tr < o.window_start - 1e-9 || tr > o.window_end + 1e-9) continue;
-    const Vec3 ff = o.base.feedforward ? Vec3(o.base.feedforward_gain * feedforward_deflection(run.setup.camera, *run.path,
-                                                                                                s.t - T_hat, run.setup.gamma))
+    const Vec3 ff = o.base.feedforward ? feedforward_deflection(run.setup.camera, *run.path, s.t - T_hat, run.setup.gamma)
                                        : Vec3::Zero();
     for (int i = 0; i < 3; ++i) {
       if (std::abs(s.delta(i)) >= lim) {
         ++pass.clamped;
         continue;
       }
-      const Vec3 phi(pe.e(i), integral(i), pe.e_dot(i));
-      const double y = s.delta(i) - ff(i);
+      const Eigen::Vector4d psi(pe.e(i), integral(i), pe.e_dot(i), ff(i));
+      const double y = s.delta(i);
       Regression& r = pass.reg[i];
-      r.A += phi * phi.transpose();
-      r.b += phi * y;
+      r.A += psi * psi.transpose();
+      r.b += psi * y;
       r.yy += y * y;
       r.y_sum += y;
+      r.f_sum += ff(i);
       ++r.n;
     }
   }
   return pass;
 }
 
-// solve one mode; returns the residual sum of squares
-double solve(const Regression& r, Vec3& k) {
+// the PID gains of one mode with the feed-forward share g fixed; returns the residual sum of squares
+double solve_fixed(const Regression& r, double g, Vec3& k) {
+  const Eigen::Matrix3d A = r.A.topLeftCorner<3, 3>();
+  const Vec3 b = r.b.head<3>() - g * r.A.block<3, 1>(0, 3);
+  const double yy = r.yy - 2.0 * g * r.b(3) + g * g * r.A(3, 3);
   // scale the columns so that K_I's regressor (an integral) and e_dot's are treated alike
-  const Vec3 scale = r.A.diagonal().cwiseMax(1e-300).cwiseSqrt();
-  const Eigen::Matrix3d As = scale.cwiseInverse().asDiagonal() * r.A * scale.cwiseInverse().asDiagonal();
-  const Vec3 bs = scale.cwiseInverse().cwiseProduct(r.b);
+  const Vec3 scale = A.diagonal().cwiseMax(1e-300).cwiseSqrt();
+  const Eigen::Matrix3d As = scale.cwiseInverse().asDiagonal() * A * scale.cwiseInverse().asDiagonal();
+  const Vec3 bs = scale.cwiseInverse().cwiseProduct(b);
   const Vec3 ks = As.ldlt().solve(bs);
   k = ks.cwiseQuotient(scale);
-  return std::max(0.0, r.yy - 2.0 * k.dot(r.b) + k.dot(r.A * k));
+  return std::max(0.0, yy - 2.0 * k.dot(b) + k.dot(A * k));
 }
 
-double total_cost(const Pass& p, unsigned modes) {
+// variance of the regressed deflection of a mode (its weight in the joint problem is 1 / var)
+double y_var(const Regression& r) {
+  const double m = r.y_sum / std::max(1, r.n);
+  return std::max(1e-300, r.yy / std::max(1, r.n) - m * m);
+}
+
+// g shared by the modes: the joint least squares over [K of every mode, g], each mode's rows
+// weighted by 1 / var(delta_m) (degrees of x, y and psi deflection alike); g clamped to
+// [g_lo, g_hi] (then the gains are re-solved with it fixed)
+double solve_gain(const Pass& p, unsigned modes, double g_lo, double g_hi) {
+  int M = 0;
+  for (int i = 0; i < 3; ++i) M += (modes & mode_bit(i)) && p.reg[i].n > 0 ? 1 : 0;
+  const int dim = 3 * M + 1;
+  Eigen::MatrixXd N = Eigen::MatrixXd::Zero(dim, dim);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(dim);
+  int j = 0;
+  for (int i = 0; i < 3; ++i) {
+    const Regression& r = p.reg[i];
+    if (!(modes & mode_bit(i)) || r.n == 0) continue;
+    const double w = 1.0 / (y_var(r) * r.n);
+    N.block(3 * j, 3 * j, 3, 3) = w * r.A.topLeftCorner<3, 3>();
+    N.block(3 * j, dim - 1, 3, 1) = w * r.A.block<3, 1>(0, 3);
+    N.block(dim - 1, 3 * j, 1, 3) = w * r.A.block<1, 3>(3, 0);
+    N(dim - 1, dim - 1) += w * r.A(3, 3);
+    rhs.segment(3 * j, 3) = w * r.b.head<3>();
+    rhs(dim - 1) += w * r.b(3);
+    ++j;
+  }
+  const Eigen::VectorXd scale = N.diagonal().cwiseMax(1e-300).cwiseSqrt();
+  const Eigen::MatrixXd Ns = scale.cwiseInverse().asDiagonal() * N * scale.cwiseInverse().asDiagonal();
+  const Eigen::VectorXd th = Ns.ldlt().solve(scale.cwiseInverse().cwiseProduct(rhs)).cwiseQuotient(scale);
+  const double g = th(dim - 1);
+  return std::isfinite(g) ? std::min(g_hi, std::max(g_lo, g)) : std::max(g_lo, std::min(g_hi, 1.0));
+}
+
+// the cost of a pass (normalised residual over the modes) at the best g (or the given one)
+double total_cost(const Pass& p, const EquationErrorOptions& o) {
+  const double g = o.estimate_feedforward_gain && o.base.feedforward ? solve_gain(p, o.modes, o.g_min, o.g_max)
+                                                                       : o.base.feedforward_gain;
   double c = 0;
   for (int i = 0; i < 3; ++i) {
-    if (!(modes & mode_bit(i)) || p.reg[i].n == 0) continue;
+    if (!(o.modes & mode_bit(i)) || p.reg[i].n == 0) continue;
     Vec3 k;
-    const double var = std::max(1e-300, p.reg[i].yy / p.reg[i].n);
-    c += solve(p.reg[i], k) / (var * p.reg[i].n);
+    c += solve_fixed(p.reg[i], g, k) / (y_var(p.reg[i]) * p.reg[i].n);
   }
   return c;
 }
@@ -95,21 +137,21 @@ EquationErrorResult equation_error(const PreparedRun& run, const EquationErrorOp
     const double step = 0.5 * run.h;
     double best = std::numeric_limits<double>::infinity(), best_d = o.delay_min;
     for (double d = o.delay_min; d <= o.delay_max + 1e-12; d += step) {
-      const double c = total_cost(accumulate(run, hist, o, d, hat_of(d)), o.modes);
+      const double c = total_cost(accumulate(run, hist, o, d, hat_of(d)), o);
       if (c < best) best = c, best_d = d;
     }
     double lo = std::max(o.delay_min, best_d - step), hi = std::min(o.delay_max, best_d + step);
     const double g = 0.5 * (std::sqrt(5.0) - 1.0);
     double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
-    double f1 = total_cost(accumulate(run, hist, o, x1, hat_of(x1)), o.modes);
-    double f2 = total_cost(accumulate(run, hist, o, x2, hat_of(x2)), o.modes);
+    double f1 = total_cost(accumulate(run, hist, o, x1, hat_of(x1)), o);
+    double f2 = total_cost(accumulate(run, hist, o, x2, hat_of(x2)), o);
     for (int it = 0; it < 30 && hi - lo > 1e-5; ++it) {
       if (f1 < f2) {
         hi = x2, x2 = x1, f2 = f1, x1 = hi - g * (hi - lo);
-        f1 = total_cost(accumulate(run, hist, o, x1, hat_of(x1)), o.modes);
+        f1 = total_cost(accumulate(run, hist, o, x1, hat_of(x1)), o);
       } else {
         lo = x1, x1 = x2, f1 = f2, x2 = lo + g * (hi - lo);
-        f2 = total_cost(accumulate(run, hist, o, x2, hat_of(x2)), o.modes);
+        f2 = total_cost(accumulate(run, hist, o, x2, hat_of(x2)), o);
       }
     }
     T_dh = 0.5 * (lo + hi);
@@ -122,6 +164,8 @@ EquationErrorResult equation_error(const PreparedRun& run, const EquationErrorOp
   out.pid.T_dh = T_dh;
   out.pid.T_hat = T_hat;
   out.clamped = pass.clamped;
+  if (o.estimate_feedforward_gain && o.base.feedforward)
+    out.pid.feedforward_gain = solve_gain(pass, o.modes, o.g_min, o.g_max);
   static const char* names[3] = {"x", "y", "psi"};
   for (int i = 0; i < 3; ++i) {
     if (!(o.modes & mode_bit(i))) continue;
@@ -134,12 +178,15 @@ EquationErrorResult equation_error(const PreparedRun& run, const EquationErrorOp
       throw IdentError(IdentError::Kind::kMissingMode,
                        std::string("mode ") + names[i] + " has no perceived error in the window: it is not excited");
     Vec3 k;
-    const double ssr = solve(r, k);
+    const double ssr = solve_fixed(r, out.pid.feedforward_gain, k);
     out.pid.K_P(i) = k(0);
     out.pid.K_I(i) = k(1);
     out.pid.K_D(i) = k(2);
     out.residual_rms(i) = std::sqrt(ssr / r.n);
-    const double mean = r.y_sum / r.n, var = r.yy / r.n - mean * mean;
+    // the share explained of the PID part's variance, delta - g delta_ff
+    const double g = out.pid.feedforward_gain;
+    const double yy = r.yy - 2.0 * g * r.b(3) + g * g * r.A(3, 3);
+    const double mean = (r.y_sum - g * r.f_sum) / r.n, var = yy / r.n - mean * mean;
     out.fit(i) = var > 0 ? std::max(0.0, 1.0 - ssr / r.n / var) : 0.0;
     out.samples = std::max(out.samples, r.n);
   }

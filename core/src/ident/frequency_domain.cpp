@@ -106,6 +106,9 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
   eo.window_start = o.window_start;
   eo.window_end = o.window_end;
   eo.base = o.base;
+  eo.estimate_feedforward_gain = o.estimate_feedforward_gain;
+  eo.g_min = o.bounds.g_lo;
+  eo.g_max = o.bounds.g_hi;
   const PidParams seed = equation_error(run, eo).pid;
   out.start = o.start ? *o.start : seed;
 
@@ -114,6 +117,7 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
   ParamLayout layout;
   layout.modes = o.modes & kAllModes;
   layout.video_delay = run.setup.video_delay;
+  layout.feedforward_gain = o.estimate_feedforward_gain && o.base.feedforward;
   VecX lo, hi;
   layout.bounds(o.bounds, lo, hi);
 

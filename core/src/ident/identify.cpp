@@ -147,6 +147,7 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
   r.plant = o.plant;
   r.path_rebuilt = run.path_rebuilt;
   r.video_delay = run.setup.video_delay;
+  r.estimate_feedforward_gain = o.estimate_feedforward_gain && o.base.feedforward;
   for (int n = 0; n < run.size(); ++n) {
     const Sample& s = run.samples[std::size_t(n)];
     r.t.push_back(s.t);
@@ -166,6 +167,7 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     to.window_start = start;
     to.window_end = end;
     to.estimate_delays = o.estimate_delays;
+    to.estimate_feedforward_gain = o.estimate_feedforward_gain;
     to.optim = o.time_optim;
     to.base = o.base;
     r.time = identify_time_domain(run, to);
@@ -182,6 +184,7 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     fo.filter = o.filter;
     fo.optim = o.frequency_optim;
     fo.base = o.base;
+    fo.estimate_feedforward_gain = o.estimate_feedforward_gain;
     // the complex fit is well posed from the equation-error start: one local search
     fo.fit = SpectrumFit::kComplex;
     fo.optim.starts = 1;

@@ -74,7 +74,7 @@ int ParamLayout::size() const {
   int k = 0;
   for (int i = 0; i < 3; ++i)
     if (modes & mode_bit(i)) k += 3;
-  return k + (delay ? 1 : 0) + (prediction ? 1 : 0);
+  return k + (delay ? 1 : 0) + (prediction ? 1 : 0) + (feedforward_gain ? 1 : 0);
 }
 
 VecX ParamLayout::pack(const PidParams& p) const {
@@ -84,6 +84,7 @@ VecX ParamLayout::pack(const PidParams& p) const {
     if (modes & mode_bit(i)) x(k++) = p.K_P(i), x(k++) = p.K_I(i), x(k++) = p.K_D(i);
   if (delay) x(k++) = p.T_dh;
   if (prediction) x(k++) = p.T_hat;
+  if (feedforward_gain) x(k++) = p.feedforward_gain;
   return x;
 }
 
@@ -96,6 +97,7 @@ PidParams ParamLayout::unpack(const VecX& x, PidParams p) const {
     if (!prediction) p.T_hat = video_delay + p.T_dh;
   }
   if (prediction) p.T_hat = x(k++);
+  if (feedforward_gain) p.feedforward_gain = x(k++);
   return p;
 }
 
@@ -111,6 +113,7 @@ void ParamLayout::bounds(const ParamBounds& b, VecX& lo, VecX& hi) const {
     }
   if (delay) lo(k) = b.T_dh_lo, hi(k++) = b.T_dh_hi;
   if (prediction) lo(k) = b.T_hat_lo, hi(k++) = b.T_hat_hi;
+  if (feedforward_gain) lo(k) = b.g_lo, hi(k++) = b.g_hi;
 }
 
 std::vector<std::string> ParamLayout::names() const {
@@ -123,6 +126,7 @@ std::vector<std::string> ParamLayout::names() const {
     }
   if (delay) v.push_back("T_dh");
   if (prediction) v.push_back("T_hat");
+  if (feedforward_gain) v.push_back("g");
   return v;
 }
 
@@ -136,6 +140,7 @@ std::vector<std::string> ParamLayout::units() const {
     }
   if (delay) v.push_back("s");
   if (prediction) v.push_back("s");
+  if (feedforward_gain) v.push_back("1");
   return v;
 }
 
@@ -324,6 +329,9 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   eo.tie_prediction = o.tie_prediction;
   eo.delay_min = o.bounds.T_dh_lo;
   eo.delay_max = o.bounds.T_dh_hi;
+  eo.estimate_feedforward_gain = o.estimate_feedforward_gain;
+  eo.g_min = o.bounds.g_lo;
+  eo.g_max = o.bounds.g_hi;
   out.seed = equation_error(run, eo);
 
   Evaluator ev{run, std::make_unique<LinearLoop>(run, o.filter), nullptr, {}, 0, ne};
@@ -333,6 +341,7 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   layout.modes = o.modes & kAllModes;
   layout.delay = o.estimate_delays;
   layout.prediction = o.estimate_delays && !o.tie_prediction;
+  layout.feedforward_gain = o.estimate_feedforward_gain && o.base.feedforward;
   layout.video_delay = run.setup.video_delay;
   VecX lo, hi;
   layout.bounds(o.bounds, lo, hi);
@@ -363,6 +372,7 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
       if (!(layout.modes & mode_bit(i))) continue;
       ParamLayout one;
       one.modes = mode_bit(i);
+      one.feedforward_gain = layout.feedforward_gain;
       one.video_delay = layout.video_delay;
       VecX l1, u1;
       one.bounds(o.bounds, l1, u1);

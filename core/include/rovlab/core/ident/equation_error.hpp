@@ -2,7 +2,8 @@
 // operator's perception rebuilt from the recorded poses (the same perceived_error the model
 // operator uses, at the recorded rate, with fractional delays), regress the recorded PID part of
 // the deflection on the perceived error, its integral and its rate, per mode:
-//   delta_n - delta_ff,n = K_P e_n + K_I (h sum_k<=n e_k) + K_D e_dot_n + residual
+//   delta_n - g delta_ff,n = K_P e_n + K_I (h sum_k<=n e_k) + K_D e_dot_n + residual
+// (with g, the feed-forward share, known or estimated with the gains)
 // by linear least squares over the window. Ticks where the joystick sat at its travel limit are
 // left out (the law does not hold there). Optionally the reaction delay is scanned as well.
 #pragma once
@@ -21,6 +22,9 @@ struct EquationErrorOptions {
   bool tie_prediction = true;    // with estimate_delay: T^ = T_d + T_dh (the operator predicts fully)
   double delay_min = 0.0;        // T_dh scan range [s]
   double delay_max = 1.5;
+  // the feed-forward share g too (one for all modes, linear in the regression), within [g_min, g_max]
+  bool estimate_feedforward_gain = false;
+  double g_min = 0.0, g_max = 1.0;
 };
 
 struct EquationErrorResult {

@@ -30,6 +30,7 @@ struct FrequencyOptions {
   double band_hz = 0.3;        // fit over 0 < f < band_hz [Hz]
   double plot_hz = 1.0;        // spectra kept for plotting up to this frequency [Hz]
   ParamBounds bounds;
+  bool estimate_feedforward_gain = false;  // g too (see TimeDomainOptions)
   OptimOptions optim{8, 30, 300};  // multi-start (8 starts: magnitude fits need them); LM evaluations
   ReferenceFilter filter;      // §3.1 low-pass after the references, with its time lead
   PidParams base;              // delays and feed-forward (not estimated here)

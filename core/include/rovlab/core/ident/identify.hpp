@@ -22,6 +22,7 @@ struct IdentifyOptions {
   double window_start = 0.0;       // identification window from the start of the run [s]
   double window = 250.0;           // its length [s] (the paper's 250 s)
   bool estimate_delays = false;    // time domain: the reaction delay T_dh too (T^ = T_d + T_dh)
+  bool estimate_feedforward_gain = false;  // both domains: the feed-forward share g too, in [0, 1]
   Plant plant = Plant::kLinear;    // time domain: the closed loop fitted (default: linear (15)-(18))
   Coupling coupling = Coupling::kJoint;
   double band_hz = 0.3;            // frequency domain band [Hz]
@@ -62,6 +63,7 @@ struct IdentificationResult {
   Plant plant = Plant::kLinear;
   bool path_rebuilt = false;      // the intended path came from the recorded eta_hr
   double video_delay = 0.5;       // T_d used [s]
+  bool estimate_feedforward_gain = false;  // g was fitted (else base's, as the models' pid say)
   // the recorded run, for plotting
   std::vector<double> t;          // [s]
   std::vector<Vec3> recorded;     // x, y [m], psi [deg]

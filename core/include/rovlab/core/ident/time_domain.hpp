@@ -32,21 +32,23 @@ struct ParamBounds {
   Vec3 K_D_lo = Vec3(-5.0, -5.0, -5.0), K_D_hi = Vec3(5.0, 5.0, 5.0);       // [... s]
   double T_dh_lo = 0.0, T_dh_hi = 1.5;    // reaction delay [s]
   double T_hat_lo = 0.0, T_hat_hi = 3.0;  // prediction [s]
+  double g_lo = 0.0, g_hi = 1.0;          // feed-forward share [1]
 };
 
 // Which parameters are free, and their packing into the optimiser's vector: for each mode in
-// order, (K_P, K_I, K_D); then T_dh; then T^ when it is not tied to T_d + T_dh.
+// order, (K_P, K_I, K_D); then T_dh; then T^ when it is not tied to T_d + T_dh; then g.
 struct ParamLayout {
   unsigned modes = kAllModes;
   bool delay = false;          // T_dh free
   bool prediction = false;     // T^ free (else T^ = T_d + T_dh when delay is free, else fixed)
+  bool feedforward_gain = false;  // g, the share of the intended cruise fed forward, free
   double video_delay = 0.5;    // T_d, for the tie
 
   int size() const;
   VecX pack(const PidParams& p) const;
   PidParams unpack(const VecX& x, PidParams base) const;
   void bounds(const ParamBounds& b, VecX& lo, VecX& hi) const;
-  std::vector<std::string> names() const;  // "K_P_x", ..., "T_dh", "T_hat"
+  std::vector<std::string> names() const;  // "K_P_x", ..., "T_dh", "T_hat", "g"
   std::vector<std::string> units() const;
 };
 
@@ -58,6 +60,9 @@ struct TimeDomainOptions {
   double window_end = 250.0;
   bool estimate_delays = false;
   bool tie_prediction = true;  // T^ = T_d + T_dh when estimating delays
+  // the feed-forward share g too, in [bounds.g_lo, bounds.g_hi] (only with base.feedforward): for
+  // a person's run, where the scenario's model-operator g says nothing; else base's g is used
+  bool estimate_feedforward_gain = false;
   ParamBounds bounds;
   OptimOptions optim;          // multi-start and local stage
   int nonlinear_evals = 120;   // budget of the local stage on the nonlinear loop (~13 ms each, 300 s)
