@@ -79,13 +79,13 @@ TEST(CliIdentify, JsonRunPrintsTheTableAndWritesTheResult) {
 }
 
 TEST(CliIdentify, CsvRunWithTheCameraGiven) {
-  // psi only: the CSV carries no scenario, so x and y would be fitted with the feed-forward share g
-  // assumed (1) where the run used 0.9 (core/IDENTIFICATION.md); the heading has no cruise
-  const Result r = run(cmd_identify, {run_file("csv").string(), "--camera", "external", "--modes", "psi",
+  // the CSV carries no scenario: the feed-forward share g (0.9 in the preset) is estimated too
+  const Result r = run(cmd_identify, {run_file("csv").string(), "--camera", "external", "--modes", "x,psi",
                                       "--method", "frequency", "--window", "200"});
   EXPECT_EQ(r.code, 0) << r.err;  // every fit converged
   EXPECT_NE(r.out.find("magnitude only"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("rebuilt"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("feed-forward share g 0.90"), std::string::npos) << r.out;
 }
 
 TEST(CliIdentify, ACsvRunHasItsFeedForwardShareEstimated) {
