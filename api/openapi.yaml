@@ -288,6 +288,7 @@ paths:
                     - {type: array, items: {type: string, enum: [x, y, psi]}, minItems: 1}
                     - {type: string, description: "comma-separated, e.g. \"x,psi\""}
                 estimate_delays: {type: boolean, default: false}
+                estimate_feedforward_gain: {type: boolean, description: "fit the feed-forward share g in [0, 1] too; default: true for a run with a person at the joystick, false (the model operator's own g) for a model run"}
                 plant: {type: string, enum: [linear, nonlinear], default: linear}
                 timeout_s:
                   type: number

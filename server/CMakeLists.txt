@@ -40,7 +40,8 @@ list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0004_experiments.
 rovlab_embed(migrations_cpp embedded_migrations ${ROVLAB_MIGRATIONS})
 set(ROVLAB_API_DOCS
   ${PROJECT_SOURCE_DIR}/api/openapi.yaml
-  ${PROJECT_SOURCE_DIR}/api/run.schema.json)
+  ${PROJECT_SOURCE_DIR}/api/run.schema.json
+  ${PROJECT_SOURCE_DIR}/api/identification.schema.json)
 set(ROVLAB_WS_SCHEMAS
   ${PROJECT_SOURCE_DIR}/api/ws/start.schema.json
   ${PROJECT_SOURCE_DIR}/api/ws/input.schema.json

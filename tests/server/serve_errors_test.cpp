@@ -99,6 +99,10 @@ TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
   const auto port = server.port();
   const HttpResult doc = http(port, "GET", "/api/openapi.yaml");
   ASSERT_EQ(doc.status, 200);
+  // the schema of the identification result that job results and runs carry is served too
+  const HttpResult ident_schema = http(port, "GET", "/api/identification.schema.json");
+  ASSERT_EQ(ident_schema.status, 200);
+  EXPECT_EQ(ident_schema.body_json()["title"].is_string(), true) << ident_schema.body.substr(0, 200);
   // a stored run and a live session to name in the paths
   const json s = create_session(port, short_scenario(port, "paper_marks_inboard", 0.5));
   LiveDriver d(port, s);

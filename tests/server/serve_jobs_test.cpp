@@ -120,6 +120,8 @@ TEST(ServeJobs, HumanRunIsIdentifiedAutomatically) {
     EXPECT_FALSE(e["result"]["models"].empty());
     // the window defaults to the whole run when it is shorter than the paper's 250 s
     EXPECT_NEAR(e["result"]["request"]["window"][1].get<double>(), duration, 0.2);
+    // a person's share g of the cruise feed-forward is unknown: it is estimated
+    EXPECT_EQ(e["result"]["request"]["estimate_feedforward_gain"], true);
     // and the fields the run page reads (web/README.md), from the first model
     const json& w = e["result"];
     EXPECT_EQ(w["model"], e["domain"] == "time" ? "time" : "frequency_complex");
@@ -174,6 +176,8 @@ TEST(ServeJobs, QueueReadListAndCancel) {
   ASSERT_EQ(done["status"], "done") << done.dump().substr(0, 1000);
   EXPECT_EQ(done["result"]["request"]["method"], "both");
   EXPECT_EQ(done["result"]["request"]["window"][1], 50.0);
+  // a model run keeps its operator's own g unless asked
+  EXPECT_EQ(done["result"]["request"]["estimate_feedforward_gain"], false);
   EXPECT_TRUE(done["result"].contains("time_domain"));
   EXPECT_EQ(done["result"]["models"].size(), 3u);  // time, frequency complex, frequency magnitude
   // and on the run
@@ -243,6 +247,7 @@ TEST(ServeJobs, BadInputNamesTheField) {
   expect_error(post(with("modes", {"x", "z"})), 400, "invalid_option", "/modes");
   expect_error(post(with("modes", json::array())), 400, "invalid_option", "/modes");
   expect_error(post(with("estimate_delays", "yes")), 400, "invalid_option", "/estimate_delays");
+  expect_error(post(with("estimate_feedforward_gain", 1)), 400, "invalid_option", "/estimate_feedforward_gain");
   expect_error(post(with("plant", "quadratic")), 400, "invalid_option", "/plant");
   expect_error(post(with("colour", "red")), 400, "invalid_option", "/colour");
   expect_error(api(p, "GET", "/api/jobs?status=sleeping"), 400, "invalid_parameter", "status");

@@ -19,6 +19,9 @@ constexpr double kDefaultWindow = 250.0;  // the paper's; shortened to the run w
 struct Parsed {
   ident::IdentifyOptions o;
   std::optional<double> window;  // unset: min(250 s, the run after window_start)
+  // unset: estimated for a person's run (whose share of the cruise feed-forward nobody knows),
+  // the scenario's model operator's own for a model run, as `rovlab identify` does
+  std::optional<bool> estimate_g;
 };
 
 Parsed parse_options(const json& j) {
@@ -62,6 +65,9 @@ Parsed parse_options(const json& j) {
     } else if (k == "estimate_delays") {
       if (!v.is_boolean()) throw BadJobOptions(f, "estimate_delays is true or false");
       p.o.estimate_delays = v.get<bool>();
+    } else if (k == "estimate_feedforward_gain") {
+      if (!v.is_boolean()) throw BadJobOptions(f, "estimate_feedforward_gain is true or false");
+      p.estimate_g = v.get<bool>();
     } else if (k == "plant") {
       if (v == "linear") p.o.plant = ident::Plant::kLinear;
       else if (v == "nonlinear") p.o.plant = ident::Plant::kNonlinear;
@@ -92,6 +98,7 @@ std::string normalise_identify_options(const std::string& options_json) {
   for (int i = 0; i < 3; ++i)
     if (p.o.modes & ident::mode_bit(i)) out["modes"].push_back(names[i]);
   if (p.window) out["window"] = *p.window;
+  if (p.estimate_g) out["estimate_feedforward_gain"] = *p.estimate_g;
   return out.dump();
 }
 
@@ -108,6 +115,7 @@ std::string run_identify_job(storage::StorageReader& reader, const storage::JobR
   auto sc = std::make_shared<const Scenario>(parse_scenario(scenario));
   ident::RunSetup setup = ident::setup_from_scenario(sc);
   p.o.base = ident::pid_from_operator(sc->model_operator, sc->video_delay);
+  p.o.estimate_feedforward_gain = p.estimate_g.value_or(run->header.operator_kind == "human");
   const double duration = run->samples.empty() ? 0.0 : run->samples.back().t - run->samples.front().t;
   p.o.window = p.window ? *p.window : std::min(kDefaultWindow, duration - p.o.window_start);
   const ident::PreparedRun prepared = ident::prepare_run(std::move(run->samples), std::move(setup));
