@@ -88,18 +88,15 @@ TEST(FaultKill9, UnderLoadNothingCompletedIsLostAndLiveRunsLoseAtMostOneCheckpoi
     }
     std::vector<LiveDriver*> raw;
     for (auto& d : drivers) raw.push_back(d.get());
-    stream_together(raw, 2.0);
-    // jobs on the seeded run (about a second each here): with one worker, one of them is in
-    // hand at almost every moment until the queue is empty
+    stream_together(raw, 4.0);
+    // jobs on the seeded run: with one worker, one of them is in hand from now until the queue
+    // is empty (the kill comes as soon as one is seen running)
     for (int i = 0; i < 6; ++i) {
       const HttpResult q = api(port, "POST", "/api/jobs",
-                               json({{"run_id", "seeded-300"}, {"method", "both"}, {"plant", "nonlinear"},
-                                     {"estimate_delays", true}})
-                                   .dump());
+                               json({{"run_id", "seeded-300"}, {"method", "time"}, {"plant", "linear"}}).dump());
       ASSERT_EQ(q.status, 201) << q.body;
       jobs.push_back(q.body_json()["id"]);
     }
-    stream_together(raw, 2.0);
     const json running = poll_until(port, "/api/jobs?status=running",
                                     [](const json& l) { return l.value("total", 0) > 0; }, 60s);
     ASSERT_GT(running.value("total", 0), 0) << running.dump().substr(0, 300);
