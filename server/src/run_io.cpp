@@ -36,6 +36,15 @@ void add_vec(std::vector<Column>& cols, const std::vector<std::string>& names, V
   }
 }
 
+// a cell of an integer column: a whole number in [0, max] (converting anything else, e.g. -1.7
+// to unsigned, is undefined behaviour; found by fuzz_run_import)
+double whole(const char* column, double v, double max) {
+  if (!(v >= 0 && v <= max && v == std::floor(v)))
+    throw DocumentError(std::string("/samples/") + column, "must be a whole number in [0, " +
+                                                               std::to_string(std::int64_t(max)) + "]");
+  return v;
+}
+
 const std::vector<Column>& base_columns() {
   static const std::vector<Column> cols = [] {
     std::vector<Column> c;
@@ -51,11 +60,11 @@ const std::vector<Column>& base_columns() {
     add_vec(c, {"tau_X", "tau_Y", "tau_Z", "tau_K", "tau_M", "tau_N"}, &Sample::tau, {1, 1, 1, 1, 1, 1});
     add_vec(c, {"taua_X", "taua_Y", "taua_Z", "taua_K", "taua_M", "taua_N"}, &Sample::tau_applied, {1, 1, 1, 1, 1, 1});
     c.push_back({"saturated", [](const Sample& s) { return double(s.saturated); },
-                 [](Sample& s, double v) { s.saturated = unsigned(v); }});
+                 [](Sample& s, double v) { s.saturated = unsigned(whole("saturated", v, 4294967295.0)); }});
     add_vec(c, {"vc_n", "vc_e", "vc_d"}, &Sample::v_c, {1, 1, 1});
     add_vec(c, {"tauc_X", "tauc_Y", "tauc_Z", "tauc_K", "tauc_M", "tauc_N"}, &Sample::tau_c, {1, 1, 1, 1, 1, 1});
     c.push_back({"marks_reached", [](const Sample& s) { return double(s.marks_reached); },
-                 [](Sample& s, double v) { s.marks_reached = int(v); }});
+                 [](Sample& s, double v) { s.marks_reached = int(whole("marks_reached", v, 2147483647.0)); }});
     return c;
   }();
   return cols;
