@@ -157,7 +157,9 @@ class Session : public std::enable_shared_from_this<Session> {
 
  private:
   void arm() {
-    next_ += 33333us;
+    // 30 Hz like a browser: after a stall of this client, go on from now instead of sending the
+    // missed inputs in a burst (which the server rightly cuts off as a flood)
+    next_ = std::max(next_ + 33333us, Clock::now());
     timer_.expires_at(next_);
     timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
       if (ec || self->done || self->ending_) return;
@@ -198,8 +200,11 @@ class Session : public std::enable_shared_from_this<Session> {
     if (msg.starts_with(R"({"type":"end")")) {
       done = true;
       timer_.cancel();
-      if (msg.find(R"("status":"completed")") != std::string::npos) ++c_.completed;
-      else ++c_.errors;
+      if (msg.find(R"("status":"completed")") != std::string::npos) {
+        ++c_.completed;
+      } else if (++c_.errors < 5) {
+        std::cerr << "soak: " << msg.substr(0, 200) << "\n";
+      }
     } else if (msg.starts_with(R"({"type":"error")")) {
       ++c_.errors;
       if (c_.errors < 5) std::cerr << "soak: " << msg << "\n";
@@ -273,9 +278,10 @@ int main(int argc, char** argv) {
   Counters c;
   std::vector<std::shared_ptr<Session>> live;
   long refused = 0;
+  // a few creations per round (each a blocking HTTP request), so the live sessions' I/O goes on
   auto top_up = [&] {
     live.erase(std::remove_if(live.begin(), live.end(), [](const auto& s) { return s->done; }), live.end());
-    while (int(live.size()) < sessions) {
+    for (int n = 0; n < 8 && int(live.size()) < sessions; ++n) {
       const json created = http_json(server.port, http::verb::post, "/api/sessions", body, status);
       if (status != 201) {  // the ended session's slot is not free yet: next round
         ++refused;
@@ -286,6 +292,12 @@ int main(int argc, char** argv) {
       ioc.poll();
     }
   };
+  // the first sessions all at once (the clock of the samples starts after them)
+  while (int(live.size()) < sessions) {
+    const std::size_t before = live.size();
+    top_up();
+    if (live.size() == before) break;
+  }
   std::vector<std::pair<double, long>> samples;
   const auto t0 = Clock::now();
   auto next_sample = t0;
