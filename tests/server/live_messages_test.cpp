@@ -104,7 +104,7 @@ TEST(LiveMessages, FrameAckAndPingFieldErrors) {
   expect_error(R"({"type":"ping","t_client":"now"})", "invalid_message", "/t_client");
 }
 
-// found by reading (and by fuzz_ws_messages): an unknown type is echoed cut to 64 bytes; a cut
+// found by reading (fuzz_ws_messages serialises every refusal too): an unknown type is echoed cut to 64 bytes; a cut
 // inside a UTF-8 sequence made the error message itself throw when serialised
 TEST(LiveMessages, UnknownTypeEchoCutsAtACodePointBoundary) {
   std::string type = "a";

@@ -272,6 +272,20 @@ TEST(Security, InvalidUtf8InAPathIsAnErrorNotACrash) {
   EXPECT_NE(answer.find("invalid_parameter"), std::string::npos) << answer.substr(0, 300);
   // an Origin of invalid UTF-8 on an upgrade: refused, not echoed
   const json c = create_session(port, "paper_marks_inboard");
+  // a WebSocket message of an unknown type whose 64-byte echo would cut a UTF-8 sequence (it
+  // threw in the session's strand and terminated the server)
+  {
+    const json s = create_session(port, "paper_marks_inboard");
+    WsClient ws(port, s["ws_url"].get<std::string>());
+    ASSERT_EQ(ws.upgrade_status(), 101);
+    std::string type = "a";
+    for (int i = 0; i < 40; ++i) type += "\xc3\xa9";
+    ws.send({{"type", type}});
+    const auto e = ws.next_of_type("error");
+    ASSERT_TRUE(e.has_value()) << "no answer: the server died?";
+    EXPECT_EQ((*e)["code"], "unknown_type");
+    expect_serving(port);
+  }
   const std::string bad_origin = raw_request(
       port, "GET " + c["ws_url"].get<std::string>() +
                 " HTTP/1.1\r\nHost: 127.0.0.1\r\nOrigin: http://\xff\xfe\r\nConnection: Upgrade\r\n"
