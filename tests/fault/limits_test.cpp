@@ -20,6 +20,10 @@
 namespace rovlab::test {
 namespace {
 
+// the runs need the admin key (PROTOCOL.md, "Authorisation")
+const std::string kKey = "fault-admin-key-0123456789abcdef";
+const std::vector<std::pair<std::string, std::string>> kAdmin = {{"Authorization", "Bearer " + kKey}};
+
 // a raw loopback TCP connection (no HTTP client in the way), closed on destruction
 struct RawConn {
   int fd = -1;
@@ -77,7 +81,8 @@ void expect_serving(unsigned short port) {
 
 TEST(FaultLimits, WebSocketClientsThatNeverReadCannotGrowServerMemory) {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--send-queue", "16", "--write-timeout", "2", "--idle-timeout", "600"});
+  ServerProcess server(dir.path(), {"--send-queue", "16", "--write-timeout", "2", "--idle-timeout", "600",
+                                    "--admin-key", kKey});
   const auto port = server.port();
   const int pid = child_server_pid();
   ASSERT_GT(pid, 0);
@@ -105,7 +110,7 @@ TEST(FaultLimits, WebSocketClientsThatNeverReadCannotGrowServerMemory) {
   for (const auto& id : ids) {
     json run;
     for (int i = 0; i < 100; ++i) {
-      const HttpResult r = http(port, "GET", "/api/runs/" + id);
+      const HttpResult r = http(port, "GET", "/api/runs/" + id, {}, kAdmin);
       if (r.status == 200 && r.body_json().value("status", "") != "running") {
         run = r.body_json();
         break;

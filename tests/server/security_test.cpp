@@ -221,7 +221,7 @@ TEST(Security, ADatabaseErrorGivesAStableInternalErrorWithoutItsText) {
   TempDir dir;
   ServerProcess server(dir.path(), {"--admin-key", kKey, "--workers", "0"});
   const auto port = server.port();
-  ASSERT_EQ(http(port, "GET", "/api/runs").status, 200);
+  ASSERT_EQ(http(port, "GET", "/api/runs", {}, {{"Authorization", "Bearer " + kKey}}).status, 200);
   // another process breaks the schema under the running server
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open((dir.path() / "rovlab.db").c_str(), &db), SQLITE_OK);
@@ -232,7 +232,7 @@ TEST(Security, ADatabaseErrorGivesAStableInternalErrorWithoutItsText) {
   ASSERT_EQ(rc, SQLITE_OK) << (err ? err : "");
   sqlite3_close(db);
   const std::vector<std::pair<std::string, std::string>> reads = {
-      {"/api/runs", ""}, {"/api/runs/abc", ""}, {"/api/runs/abc/inputs", ""}, {"/api/jobs", kKey}};
+      {"/api/runs", kKey}, {"/api/runs/abc", kKey}, {"/api/runs/abc/inputs", kKey}, {"/api/jobs", kKey}};
   for (const auto& [target, key] : reads) {
     std::vector<std::pair<std::string, std::string>> h;
     if (!key.empty()) h.push_back({"Authorization", "Bearer " + key});

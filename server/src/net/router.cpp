@@ -23,7 +23,8 @@ using nlohmann::json;
 std::string error_body(const std::string& code, const std::string& message, const std::string& field) {
   json e = {{"code", code}, {"message", message}};
   if (!field.empty()) e["field"] = field;
-  return json({{"error", std::move(e)}}).dump();
+  // never throws on a message that echoes bytes which are not UTF-8 (they become U+FFFD)
+  return json({{"error", std::move(e)}}).dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
 HttpResponse json_response(int status, const std::string& body) {
