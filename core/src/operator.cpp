@@ -109,9 +109,22 @@ void validate_operator(const ModelOperatorParams& p) {
       if (nonneg && v(i) < 0) throw ModelError(field + "/" + std::to_string(i), "must not be negative");
     }
   };
-  vec(p.K_P, "/operator/K_P", false);
+  vec(p.K_P, "/operator/K_P", true);
   vec(p.K_I, "/operator/K_I", false);
   vec(p.K_D, "/operator/K_D", false);
+  // A gain past these saturates the joystick (delta_max, some tens of degrees) on errors of
+  // millimetres: a bang-bang operator, not a PID one, and no longer the paper's model. K_P must
+  // not be negative (it would steer away from the path); K_I and K_D may (Table 1 has K_D_psi < 0).
+  auto bounded = [](const Vec3& v, const std::string& field, double limit) {
+    for (int i = 0; i < 3; ++i)
+      if (std::abs(v(i)) > limit)
+        throw ModelError(field + "/" + std::to_string(i),
+                         "must lie within +/-" + std::to_string(int(limit)) +
+                             " (a larger gain saturates the joystick on millimetre errors)");
+  };
+  bounded(p.K_P, "/operator/K_P", kMaxOperatorGain);
+  bounded(p.K_I, "/operator/K_I", kMaxOperatorGain);
+  bounded(p.K_D, "/operator/K_D", kMaxOperatorGain);
   vec(p.gamma, "/operator/gamma", true);
   auto delay = [](double v, const char* field) {
     if (!std::isfinite(v) || v < 0 || v > 10)

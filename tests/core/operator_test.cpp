@@ -147,6 +147,29 @@ TEST(ModelOperator, RejectsBadParameters) {
   } catch (const ModelError& e) {
     EXPECT_EQ(e.field(), "/operator/K_D/1");
   }
+  // a negative K_P steers away from the path; a huge gain makes a bang-bang operator
+  auto field_of = [](const ModelOperatorParams& q) -> std::string {
+    try {
+      validate_operator(q);
+    } catch (const ModelError& e) {
+      return e.field();
+    }
+    return "";
+  };
+  p = ModelOperatorParams{};
+  p.K_P(2) = -0.5;
+  EXPECT_EQ(field_of(p), "/operator/K_P/2");
+  p = ModelOperatorParams{};
+  p.K_P(0) = 1e9;
+  EXPECT_EQ(field_of(p), "/operator/K_P/0");
+  p = ModelOperatorParams{};
+  p.K_I(1) = -kMaxOperatorGain - 1;
+  EXPECT_EQ(field_of(p), "/operator/K_I/1");
+  // Table 1's negative K_D_psi and gains at the limit are fine
+  p = ModelOperatorParams{};
+  p.K_D(2) = -kMaxOperatorGain;
+  p.K_P(1) = kMaxOperatorGain;
+  EXPECT_EQ(field_of(p), "");
 }
 
 }  // namespace

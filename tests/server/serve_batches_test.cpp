@@ -274,6 +274,9 @@ TEST(ServeBatches, BadSweepsGetErrorsNamingTheField) {
                "invalid_document", "/sweep/video_delay");
   expect_error(post(with_sweep({{"feedforward_gain", {0.5, 3.0}}})), 400, "invalid_document",
                "/sweep/feedforward_gain/1");
+  // invalid gains: a negative K_P steers away from the path, a huge one is bang-bang
+  expect_error(post(with_sweep({{"K_P", {1.0, -1.0}}})), 400, "invalid_document", "/sweep/K_P/1");
+  expect_error(post(with_sweep({{"K_D_psi", {0.1, 1e9}}})), 400, "invalid_document", "/sweep/K_D_psi/1");
   // too large: 11 x 10 x 10 = 1100 > 1000 runs
   const HttpResult big = post(with_sweep({{"K_P", {{"from", 0.5}, {"to", 1.5}, {"steps", 11}}},
                                           {"K_D", {{"from", 0.1}, {"to", 0.5}, {"steps", 10}}},

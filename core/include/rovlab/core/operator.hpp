@@ -100,7 +100,10 @@ struct ModelOperatorParams {
   std::uint64_t remnant_seed = 7;
 };
 
-// throws ModelError naming a non-finite or negative delay, a delta_max <= 0, ...
+// the largest |K_P|, |K_I|, |K_D| of a model operator [deg per unit error (per s, times s)]
+inline constexpr double kMaxOperatorGain = 100.0;
+// throws ModelError naming a non-finite or negative delay, a delta_max <= 0, a negative K_P, a
+// gain past kMaxOperatorGain, ...
 void validate_operator(const ModelOperatorParams& p);
 
 // The PID-like law of Fig. 2 for one tick, without remnant and before the joystick's clamp:
