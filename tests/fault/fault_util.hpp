@@ -1,5 +1,5 @@
-// Helpers of the fault tests: the server child's pid and resident memory (from /proc), and a
-// completed run stored straight into a data folder before the server starts.
+// Helpers of the fault tests: the server child's pid and resident memory (from /proc), and the
+// jobs read straight from a stopped server's database (seed_run.hpp stores a completed run).
 #pragma once
 
 #include <dirent.h>
@@ -17,6 +17,7 @@
 #include "rovlab/server/documents.hpp"
 #include "rovlab/server/run_io.hpp"
 #include "rovlab/server/storage.hpp"
+#include "seed_run.hpp"
 #include "test_client.hpp"
 
 namespace rovlab::test {
@@ -55,26 +56,6 @@ inline long rss_kib(int pid) {
   return -1;
 }
 
-// stores a completed model-operator run of `duration` s into DIR/rovlab.db (before the server
-// starts): a run to identify without waiting for a live one in real time
-inline void seed_completed_run(const std::filesystem::path& dir, const std::string& id, double duration) {
-  const Catalog& cat = Catalog::builtin();
-  json doc = cat.scenario_document("paper_marks_inboard");
-  doc["duration"] = duration;
-  const Scenario sc = parse_scenario(doc, cat);
-  ModelOperator op(sc.model_operator, sc.controller.h);
-  Simulation sim(sc, &op);
-  const Summary sum = sim.run();
-  storage::Storage st((dir / "rovlab.db").string());
-  st.start_run({id, sc.name, "inboard", "model", std::nullopt, scenario_to_json(sc).dump(), now_ms()});
-  storage::RunAppend a;
-  a.id = id;
-  a.samples = sim.record();
-  a.summary_json = summary_to_json(sum).dump();
-  a.duration = duration;
-  st.finish_run(std::move(a), {"completed", now_ms(), std::nullopt, "{}"});
-  st.flush(std::chrono::seconds(10));
-}
 
 // id -> (status, attempts) of every job, read straight from DIR/rovlab.db (the server stopped)
 inline std::map<std::int64_t, std::pair<std::string, int>> jobs_in_db(const std::filesystem::path& dir) {

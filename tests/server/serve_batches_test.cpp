@@ -14,6 +14,7 @@
 #include "rovlab/server/documents.hpp"
 #include "rovlab/server/run_io.hpp"
 #include "rovlab/server/storage.hpp"
+#include "seed_run.hpp"
 #include "test_client.hpp"
 
 namespace rovlab::test {
@@ -306,29 +307,10 @@ TEST(ServeBatches, BadSweepsGetErrorsNamingTheField) {
   EXPECT_EQ(api(p, "GET", "/api/jobs").body_json()["total"], 0);
 }
 
-// a completed model-operator run of `duration` s stored before the server starts
-void seed_run(const fs::path& dir, const std::string& id, double duration) {
-  const Catalog& cat = Catalog::builtin();
-  json doc = cat.scenario_document("paper_marks_inboard");
-  doc["duration"] = duration;
-  const Scenario sc = parse_scenario(doc, cat);
-  ModelOperator op(sc.model_operator, sc.controller.h);
-  Simulation sim(sc, &op);
-  const Summary sum = sim.run();
-  storage::Storage st((dir / "rovlab.db").string());
-  st.start_run({id, sc.name, "inboard", "model", std::nullopt, scenario_to_json(sc).dump(), now_ms()});
-  storage::RunAppend a;
-  a.id = id;
-  a.samples = sim.record();
-  a.summary_json = summary_to_json(sum).dump();
-  a.duration = duration;
-  st.finish_run(std::move(a), {"completed", now_ms(), std::nullopt, "{}"});
-  EXPECT_TRUE(st.flush(10s));
-}
 
 TEST(ServeBatches, JobsOverTheirTimeLimitFailWithTheReason) {
   TempDir dir;
-  seed_run(dir.path(), "seeded-300", 300.0);
+  seed_completed_run(dir.path(), "seeded-300", 300.0);
   ServerProcess server(dir.path(), {"--workers", "2", "--admin-key", kKey});
   const unsigned short p = server.port();
   // an identification that takes far longer than 50 ms: three attempts, then failed

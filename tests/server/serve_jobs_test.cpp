@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "live_driver.hpp"
+#include "seed_run.hpp"
 #include "rovlab/core/operator.hpp"
 #include "rovlab/core/simulation.hpp"
 #include "rovlab/server/documents.hpp"
@@ -31,27 +32,6 @@ HttpResult api(unsigned short port, const std::string& method, const std::string
   return http(port, method, target, body, {{"Authorization", "Bearer " + kKey}});
 }
 
-// stores a completed model-operator run of `duration` s straight into DIR/rovlab.db (before the
-// server starts): a run to identify without waiting for a live one in real time
-std::string seed_run(const fs::path& dir, const std::string& id, double duration) {
-  const Catalog& cat = Catalog::builtin();
-  json doc = cat.scenario_document("paper_marks_inboard");
-  doc["duration"] = duration;
-  const Scenario sc = parse_scenario(doc, cat);
-  ModelOperator op(sc.model_operator, sc.controller.h);
-  Simulation sim(sc, &op);
-  const Summary sum = sim.run();
-  storage::Storage st((dir / "rovlab.db").string());
-  st.start_run({id, sc.name, "inboard", "model", std::nullopt, scenario_to_json(sc).dump(), now_ms()});
-  storage::RunAppend a;
-  a.id = id;
-  a.samples = sim.record();
-  a.summary_json = summary_to_json(sum).dump();
-  a.duration = duration;
-  st.finish_run(std::move(a), {"completed", now_ms(), std::nullopt, "{}"});
-  EXPECT_TRUE(st.flush(10s));
-  return id;
-}
 
 // GET until pred(body) or the bound passes; the last body
 json poll_until(unsigned short port, const std::string& target, const std::function<bool(const json&)>& pred,
@@ -153,7 +133,7 @@ TEST(ServeJobs, HumanRunIsIdentifiedAutomatically) {
 
 TEST(ServeJobs, QueueReadListAndCancel) {
   TempDir dir;
-  const std::string run_id = seed_run(dir.path(), "seeded-60", 60.0);
+  const std::string run_id = seed_completed_run(dir.path(), "seeded-60", 60.0);
   ServerProcess server(dir.path(), {"--workers", "1", "--admin-key", kKey});
 
   // a model-operator run is not identified without asking
@@ -229,7 +209,7 @@ TEST(ServeJobs, QueueReadListAndCancel) {
 
 TEST(ServeJobs, BadInputNamesTheField) {
   TempDir dir;
-  const std::string run_id = seed_run(dir.path(), "seeded-30", 30.0);
+  const std::string run_id = seed_completed_run(dir.path(), "seeded-30", 30.0);
   ServerProcess server(dir.path(), {"--workers", "1", "--admin-key", kKey});
   const unsigned short p = server.port();
   auto post = [&](const std::string& body) { return api(p, "POST", "/api/jobs", body); };
@@ -273,7 +253,7 @@ std::map<std::int64_t, std::pair<std::string, int>> jobs_in_db(const fs::path& d
 
 TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
   TempDir dir;
-  const std::string run_id = seed_run(dir.path(), "seeded-300", 300.0);
+  const std::string run_id = seed_completed_run(dir.path(), "seeded-300", 300.0);
   std::vector<std::int64_t> ids;
   {
     ServerProcess server(dir.path(), {"--workers", "1", "--admin-key", kKey});
@@ -322,7 +302,7 @@ TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
 
 TEST(ServeJobs, TheAdminKeyIsRequiredGeneratedOnceAndKept) {
   TempDir dir;
-  const std::string run_id = seed_run(dir.path(), "seeded-20", 20.0);
+  const std::string run_id = seed_completed_run(dir.path(), "seeded-20", 20.0);
   std::string key;
   {
     ServerProcess server(dir.path(), {"--workers", "0"});

@@ -1,0 +1,41 @@
+// A completed model-operator run stored straight into DIR/rovlab.db before the server starts: a
+// run to identify (or to find after a crash) without waiting for a live one in real time. Shared
+// by the job, batch and fault tests.
+#pragma once
+
+#include <chrono>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+
+#include "rovlab/core/operator.hpp"
+#include "rovlab/core/simulation.hpp"
+#include "rovlab/server/documents.hpp"
+#include "rovlab/server/run_io.hpp"
+#include "rovlab/server/storage.hpp"
+#include "test_client.hpp"
+
+namespace rovlab::test {
+
+// paper_marks_inboard shortened to `duration` s, run and stored as `completed`; returns id
+inline std::string seed_completed_run(const std::filesystem::path& dir, const std::string& id, double duration) {
+  const Catalog& cat = Catalog::builtin();
+  nlohmann::json doc = cat.scenario_document("paper_marks_inboard");
+  doc["duration"] = duration;
+  const Scenario sc = parse_scenario(doc, cat);
+  ModelOperator op(sc.model_operator, sc.controller.h);
+  Simulation sim(sc, &op);
+  const Summary sum = sim.run();
+  storage::Storage st((dir / "rovlab.db").string());
+  st.start_run({id, sc.name, "inboard", "model", std::nullopt, scenario_to_json(sc).dump(), now_ms()});
+  storage::RunAppend a;
+  a.id = id;
+  a.samples = sim.record();
+  a.summary_json = summary_to_json(sum).dump();
+  a.duration = duration;
+  st.finish_run(std::move(a), {"completed", now_ms(), std::nullopt, "{}"});
+  if (!st.flush(std::chrono::seconds(10))) throw std::runtime_error("the seeded run " + id + " was not stored in 10 s");
+  return id;
+}
+
+}  // namespace rovlab::test
