@@ -1,6 +1,12 @@
+# The server side, one folder = one CMake target = one layer, dependencies one way
+# (server/README.md draws the picture; tests/layers_test.sh refuses a backwards include):
+#
+#   cli  ->  net  ->  app  ->  {live, jobs}  ->  storage  ->  io  ->  core
+#
+# A target links only the layers below it, so the link graph has no backwards edge either.
 include(${PROJECT_SOURCE_DIR}/cmake/embed.cmake)
 
-# presets and migrations, embedded at build time (listed, never globbed)
+# ---- embedded at build time (listed, never globbed) -------------------------------------------
 set(ROVLAB_VEHICLE_PRESETS
   ${CMAKE_CURRENT_SOURCE_DIR}/presets/vehicles/bluerov2_heavy.json)
 set(ROVLAB_SCENARIO_PRESETS
@@ -11,33 +17,14 @@ set(ROVLAB_SCENARIO_PRESETS
   ${CMAKE_CURRENT_SOURCE_DIR}/presets/scenarios/open_loop_surge.json)
 rovlab_embed(vehicles_cpp embedded_vehicles ${ROVLAB_VEHICLE_PRESETS})
 rovlab_embed(scenarios_cpp embedded_scenarios ${ROVLAB_SCENARIO_PRESETS})
-
-# rovlab_io: documents (vehicles, scenarios, runs) <-> core structs; no sockets, no SQL
-add_library(rovlab_io STATIC
-  src/documents.cpp
-  src/run_io.cpp
-  ${vehicles_cpp}
-  ${scenarios_cpp})
-target_include_directories(rovlab_io PUBLIC include)
-target_link_libraries(rovlab_io PUBLIC rovlab_core nlohmann_json::nlohmann_json PRIVATE rovlab_options)
-
-# rovlab_cli: the commands (simulate, identify, reproduce), testable without the executable
-add_library(rovlab_cli STATIC
-  src/cli_simulate.cpp)
-target_include_directories(rovlab_cli PUBLIC include)
-target_link_libraries(rovlab_cli PUBLIC rovlab_io PRIVATE rovlab_options)
-
-add_executable(rovlab src/main.cpp)
-target_link_libraries(rovlab PRIVATE rovlab_cli rovlab_options)
-
-# ---- issue 4: live sessions, HTTP/WebSocket server, SQLite storage ----------------------------
-# migrations and the API documents the server serves, embedded at build time (listed, not globbed)
+# the migrations, applied in order (each once, in a transaction)
 set(ROVLAB_MIGRATIONS
-  ${PROJECT_SOURCE_DIR}/migrations/0001_init.sql)
-list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0002_jobs.sql)  # issue 5: the job queue
-list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0003_batches.sql)  # issue 5: batches, job timeouts
-list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0004_experiments.sql)  # issue 5: experiments
+  ${PROJECT_SOURCE_DIR}/migrations/0001_init.sql
+  ${PROJECT_SOURCE_DIR}/migrations/0002_jobs.sql
+  ${PROJECT_SOURCE_DIR}/migrations/0003_batches.sql
+  ${PROJECT_SOURCE_DIR}/migrations/0004_experiments.sql)
 rovlab_embed(migrations_cpp embedded_migrations ${ROVLAB_MIGRATIONS})
+# the API documents the server serves
 set(ROVLAB_API_DOCS
   ${PROJECT_SOURCE_DIR}/api/openapi.yaml
   ${PROJECT_SOURCE_DIR}/api/run.schema.json
@@ -63,64 +50,79 @@ target_compile_definitions(rovlab_asio PUBLIC
   BOOST_ASIO_SEPARATE_COMPILATION BOOST_BEAST_SEPARATE_COMPILATION BOOST_ASIO_NO_DEPRECATED)
 target_link_libraries(rovlab_asio PUBLIC Boost::headers Threads::Threads)
 
-# rovlab_storage: the only place SQL lives (runs, samples, inputs; migrations)
+# ---- io: documents (vehicles, scenarios, runs, identification results) <-> core structs ------
+# no sockets, no SQL, no threads
+add_library(rovlab_io STATIC
+  src/io/documents.cpp
+  src/io/run_io.cpp
+  src/io/ident_json.cpp
+  ${vehicles_cpp}
+  ${scenarios_cpp})
+target_include_directories(rovlab_io PUBLIC include)
+target_link_libraries(rovlab_io PUBLIC rovlab_core nlohmann_json::nlohmann_json PRIVATE rovlab_options)
+
+# ---- storage: the only place SQL lives (runs, samples, inputs, jobs, batches, experiments) ----
 add_library(rovlab_storage STATIC
   src/storage/db.cpp
   src/storage/migrate.cpp
   src/storage/sample_codec.cpp
   src/storage/storage.cpp
+  src/storage/jobs.cpp
+  src/storage/experiments.cpp
   ${migrations_cpp})
 target_include_directories(rovlab_storage PUBLIC include)
-target_link_libraries(rovlab_storage PUBLIC rovlab_core SQLite::SQLite3 Threads::Threads PRIVATE rovlab_options)
+target_link_libraries(rovlab_storage PUBLIC rovlab_io SQLite::SQLite3 Threads::Threads PRIVATE rovlab_options)
 
-# rovlab_server: live sessions, the network layer and `rovlab serve`
-add_library(rovlab_server STATIC
+# ---- live: the real-time sessions (ticking on a strand, frames, the run written as it goes) ---
+add_library(rovlab_live STATIC
   src/live/token.cpp
   src/live/frames.cpp
   src/live/session.cpp
   src/live/registry.cpp
-  src/net/static_files.cpp
-  src/net/router.cpp
-  src/net/listener.cpp
-  src/net/http_session.cpp
-  src/net/websocket_session.cpp
-  src/net/server.cpp
-  src/serve.cpp
-  ${api_docs_cpp}
-  ${ws_schemas_cpp})
-target_include_directories(rovlab_server PUBLIC include)
-target_link_libraries(rovlab_server PUBLIC rovlab_io rovlab_storage rovlab_asio PRIVATE rovlab_options)
-target_compile_definitions(rovlab_server PRIVATE ROVLAB_DEFAULT_WEB_ROOT="${PROJECT_SOURCE_DIR}/web")
-target_link_libraries(rovlab PRIVATE rovlab_server)
-target_compile_definitions(rovlab PRIVATE ROVLAB_HAVE_SERVE)
+  src/live/messages.cpp)
+target_include_directories(rovlab_live PUBLIC include)
+target_link_libraries(rovlab_live PUBLIC rovlab_storage rovlab_asio PRIVATE rovlab_options)
 
-# identification commands (issue 3): rovlab identify, rovlab reproduce, the result as JSON
-target_sources(rovlab_cli PRIVATE
-  src/cli_identify.cpp
-  src/cli_reproduce.cpp
-  src/ident_json.cpp)
-target_compile_definitions(rovlab PRIVATE ROVLAB_HAVE_IDENTIFY)
-
-# ---- issue 5: the job queue (SQL in rovlab_storage), its workers, the job routes --------------
-target_sources(rovlab_storage PRIVATE src/storage/jobs.cpp)
+# ---- jobs: the worker pool and the job kinds (identify, simulate) ----------------------------
 add_library(rovlab_jobs STATIC
   src/jobs/identify_job.cpp
   src/jobs/simulate_job.cpp
   src/jobs/worker_pool.cpp)
 target_include_directories(rovlab_jobs PUBLIC include)
-target_link_libraries(rovlab_jobs PUBLIC rovlab_cli rovlab_storage PRIVATE rovlab_options)
-target_sources(rovlab_server PRIVATE src/net/routes_jobs.cpp src/net/routes_batches.cpp)
-target_link_libraries(rovlab_server PUBLIC rovlab_jobs)
+target_link_libraries(rovlab_jobs PUBLIC rovlab_storage PRIVATE rovlab_options)
 
-# ---- issue 5 part B: experiments and participants (SQL in rovlab_storage), the report ----------
-target_sources(rovlab_storage PRIVATE src/storage/experiments.cpp)
-target_link_libraries(rovlab_storage PUBLIC nlohmann_json::nlohmann_json)
-# the report: a pure function of runs and identification results (no SQL, no sockets)
-add_library(rovlab_experiments STATIC src/experiments/report.cpp)
-target_include_directories(rovlab_experiments PUBLIC include)
-target_link_libraries(rovlab_experiments PUBLIC rovlab_storage nlohmann_json::nlohmann_json PRIVATE rovlab_options)
-target_sources(rovlab_server PRIVATE src/net/routes_experiments.cpp)
-target_link_libraries(rovlab_server PUBLIC rovlab_experiments)
+# ---- app: the services' rules (trial order, the experiment report), plain structs in and out -
+add_library(rovlab_app STATIC
+  src/app/trials.cpp
+  src/app/report.cpp)
+target_include_directories(rovlab_app PUBLIC include)
+target_link_libraries(rovlab_app PUBLIC rovlab_live rovlab_jobs PRIVATE rovlab_options)
 
-# ---- issue 7: client WebSocket messages parsed by a pure function (fuzzed in tests/fuzz) -------
-target_sources(rovlab_server PRIVATE src/live/messages.cpp)
+# ---- net: listener, HTTP and WebSocket sessions, thin routes, static files --------------------
+add_library(rovlab_net STATIC
+  src/net/static_files.cpp
+  src/net/router.cpp
+  src/net/routes_jobs.cpp
+  src/net/routes_batches.cpp
+  src/net/routes_experiments.cpp
+  src/net/listener.cpp
+  src/net/http_session.cpp
+  src/net/websocket_session.cpp
+  src/net/server.cpp
+  ${api_docs_cpp}
+  ${ws_schemas_cpp})
+target_include_directories(rovlab_net PUBLIC include)
+target_link_libraries(rovlab_net PUBLIC rovlab_app PRIVATE rovlab_options)
+
+# ---- cli: the commands (simulate, identify, reproduce, serve) and the executable -------------
+add_library(rovlab_cli STATIC
+  src/cli/simulate.cpp
+  src/cli/identify.cpp
+  src/cli/reproduce.cpp
+  src/cli/serve.cpp)
+target_include_directories(rovlab_cli PUBLIC include)
+target_link_libraries(rovlab_cli PUBLIC rovlab_net PRIVATE rovlab_options)
+target_compile_definitions(rovlab_cli PRIVATE ROVLAB_DEFAULT_WEB_ROOT="${PROJECT_SOURCE_DIR}/web")
+
+add_executable(rovlab src/cli/main.cpp)
+target_link_libraries(rovlab PRIVATE rovlab_cli rovlab_options)

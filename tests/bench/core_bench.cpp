@@ -9,7 +9,7 @@
 
 #include "rovlab/core/kinematics.hpp"
 #include "rovlab/core/simulation.hpp"
-#include "rovlab/server/documents.hpp"
+#include "rovlab/io/documents.hpp"
 
 // count every heap allocation of the process (malloc-backed replacements of the global operators)
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"

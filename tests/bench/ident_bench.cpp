@@ -4,7 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include "rovlab/core/ident/identify.hpp"
-#include "rovlab/server/documents.hpp"
+#include "rovlab/io/documents.hpp"
 
 namespace {
 

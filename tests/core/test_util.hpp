@@ -4,7 +4,7 @@
 #include <memory>
 
 #include "rovlab/core/simulation.hpp"
-#include "rovlab/server/documents.hpp"
+#include "rovlab/io/documents.hpp"
 
 namespace rovlab::test {
 

@@ -14,9 +14,9 @@
 
 #include "rovlab/core/operator.hpp"
 #include "rovlab/core/simulation.hpp"
-#include "rovlab/server/documents.hpp"
-#include "rovlab/server/run_io.hpp"
-#include "rovlab/server/storage.hpp"
+#include "rovlab/io/documents.hpp"
+#include "rovlab/io/run_io.hpp"
+#include "rovlab/storage/storage.hpp"
 #include "seed_run.hpp"
 #include "test_client.hpp"
 

@@ -8,5 +8,5 @@ endfunction()
 
 rovlab_fuzz(fuzz_documents fuzz_documents.cpp rovlab_io)
 rovlab_fuzz(fuzz_run_import fuzz_run_import.cpp rovlab_io)
-rovlab_fuzz(fuzz_http_routing fuzz_http_routing.cpp rovlab_server)
-rovlab_fuzz(fuzz_ws_messages fuzz_ws_messages.cpp rovlab_server)
+rovlab_fuzz(fuzz_http_routing fuzz_http_routing.cpp rovlab_net)
+rovlab_fuzz(fuzz_ws_messages fuzz_ws_messages.cpp rovlab_live)

@@ -1,11 +1,11 @@
-// libFuzzer target: scenario and vehicle document validation (server/src/documents.cpp).
+// libFuzzer target: scenario and vehicle document validation (server/src/io/documents.cpp).
 // Any input must end in a Scenario or a DocumentError; anything else (a crash, another exception,
 // a sanitizer report, a hang) is a finding.
 #include <cstddef>
 #include <cstdint>
 #include <string>
 
-#include "rovlab/server/documents.hpp"
+#include "rovlab/io/documents.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

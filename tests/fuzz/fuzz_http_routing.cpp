@@ -4,8 +4,8 @@
 #include <cstdint>
 #include <string_view>
 
-#include "rovlab/server/net_errors.hpp"
-#include "rovlab/server/net_router.hpp"
+#include "rovlab/net/errors.hpp"
+#include "rovlab/net/router.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view target(reinterpret_cast<const char*>(data), size);

@@ -1,9 +1,9 @@
-// libFuzzer target: the run importer of `rovlab identify` (server/src/run_io.cpp), CSV and JSON.
+// libFuzzer target: the run importer of `rovlab identify` (server/src/io/run_io.cpp), CSV and JSON.
 #include <cstddef>
 #include <cstdint>
 #include <string>
 
-#include "rovlab/server/run_io.hpp"
+#include "rovlab/io/run_io.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

@@ -9,8 +9,8 @@
 #include <string_view>
 #include <variant>
 
-#include "rovlab/server/live.hpp"
-#include "rovlab/server/live_messages.hpp"
+#include "rovlab/live/live.hpp"
+#include "rovlab/live/messages.hpp"
 
 namespace {
 

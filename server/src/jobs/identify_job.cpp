@@ -1,12 +1,12 @@
 // The identification job: a stored run -> PreparedRun -> IdentificationResult -> ident_json,
-// as `rovlab identify` does for a file (server/src/cli_identify.cpp).
+// as `rovlab identify` does for a file (server/src/cli/identify.cpp).
 #include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "rovlab/core/ident/identify.hpp"
-#include "rovlab/server/documents.hpp"
-#include "rovlab/server/ident_json.hpp"
-#include "rovlab/server/jobs.hpp"
+#include "rovlab/io/documents.hpp"
+#include "rovlab/io/ident_json.hpp"
+#include "rovlab/jobs/jobs.hpp"
 
 namespace rovlab::jobs {
 

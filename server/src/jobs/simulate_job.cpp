@@ -8,9 +8,9 @@
 
 #include "rovlab/core/operator.hpp"
 #include "rovlab/core/simulation.hpp"
-#include "rovlab/server/documents.hpp"
-#include "rovlab/server/jobs.hpp"
-#include "rovlab/server/run_io.hpp"
+#include "rovlab/io/documents.hpp"
+#include "rovlab/jobs/jobs.hpp"
+#include "rovlab/io/run_io.hpp"
 
 namespace rovlab::jobs {
 

@@ -12,8 +12,8 @@
 #include <iostream>
 
 #include "rovlab/core/ident/run.hpp"
-#include "rovlab/server/documents.hpp"
-#include "rovlab/server/jobs.hpp"
+#include "rovlab/io/documents.hpp"
+#include "rovlab/jobs/jobs.hpp"
 
 namespace rovlab::jobs {
 

@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "rovlab/core/kinematics.hpp"
-#include "rovlab/server/live.hpp"
+#include "rovlab/live/live.hpp"
 
 namespace rovlab::live {
 

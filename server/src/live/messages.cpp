@@ -4,7 +4,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
-#include "rovlab/server/live_messages.hpp"
+#include "rovlab/live/messages.hpp"
 
 namespace rovlab::live {
 

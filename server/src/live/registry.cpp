@@ -1,5 +1,5 @@
 // The registry of live sessions (Beast chat-multi's shared_state): the mutex guards only the map.
-#include "rovlab/server/live.hpp"
+#include "rovlab/live/live.hpp"
 
 namespace rovlab::live {
 

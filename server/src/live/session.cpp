@@ -10,10 +10,10 @@
 #include <boost/asio/post.hpp>
 #include <cmath>
 
-#include "rovlab/server/documents.hpp"
-#include "rovlab/server/live.hpp"
-#include "rovlab/server/live_messages.hpp"
-#include "rovlab/server/run_io.hpp"
+#include "rovlab/io/documents.hpp"
+#include "rovlab/live/live.hpp"
+#include "rovlab/live/messages.hpp"
+#include "rovlab/io/run_io.hpp"
 
 namespace rovlab::live {
 

@@ -5,7 +5,7 @@
 #include <cstring>
 #include <stdexcept>
 
-#include "rovlab/server/live.hpp"
+#include "rovlab/live/live.hpp"
 
 namespace rovlab::live {
 

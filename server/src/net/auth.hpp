@@ -9,10 +9,10 @@
 #include <string>
 #include <string_view>
 
-#include "rovlab/server/experiments.hpp"
-#include "rovlab/server/live.hpp"
-#include "rovlab/server/net_errors.hpp"
-#include "rovlab/server/net_router.hpp"
+#include "rovlab/storage/experiments.hpp"
+#include "rovlab/live/live.hpp"
+#include "rovlab/net/errors.hpp"
+#include "rovlab/net/router.hpp"
 
 namespace rovlab::net {
 

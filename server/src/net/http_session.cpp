@@ -6,7 +6,7 @@
 #include <chrono>
 #include <nlohmann/json.hpp>
 
-#include "rovlab/server/net_errors.hpp"
+#include "rovlab/net/errors.hpp"
 #include "websocket_session.hpp"
 
 namespace rovlab::net {

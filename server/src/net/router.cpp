@@ -7,12 +7,12 @@
 #include <iostream>
 #include <sstream>
 
-#include "rovlab/server/documents.hpp"
-#include "rovlab/server/net_errors.hpp"
-#include "rovlab/server/net_jobs.hpp"
-#include "rovlab/server/net_router.hpp"
-#include "rovlab/server/net_static.hpp"
-#include "rovlab/server/run_io.hpp"
+#include "rovlab/io/documents.hpp"
+#include "rovlab/net/errors.hpp"
+#include "rovlab/net/routes_jobs.hpp"
+#include "rovlab/net/router.hpp"
+#include "rovlab/net/static_files.hpp"
+#include "rovlab/io/run_io.hpp"
 #include "auth.hpp"
 #include "routes_experiments.hpp"
 

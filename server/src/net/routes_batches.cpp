@@ -13,9 +13,9 @@
 #include <map>
 #include <sstream>
 
-#include "rovlab/server/documents.hpp"
-#include "rovlab/server/net_errors.hpp"
-#include "rovlab/server/net_jobs.hpp"
+#include "rovlab/io/documents.hpp"
+#include "rovlab/net/errors.hpp"
+#include "rovlab/net/routes_jobs.hpp"
 
 namespace rovlab::net {
 

@@ -11,9 +11,11 @@
 
 #include "auth.hpp"
 #include "rovlab/core/operator.hpp"
-#include "rovlab/server/documents.hpp"
-#include "rovlab/server/experiments.hpp"
-#include "rovlab/server/jobs.hpp"
+#include "rovlab/io/documents.hpp"
+#include "rovlab/app/report.hpp"
+#include "rovlab/app/trials.hpp"
+#include "rovlab/storage/experiments.hpp"
+#include "rovlab/jobs/jobs.hpp"
 #include "routes_experiments.hpp"
 
 namespace rovlab::net {
@@ -210,7 +212,7 @@ bool valid_code(const std::string& c) {
 // {"index", "status", "run_id"} of each trial of one participant
 std::vector<storage::TrialState> states_of(storage::ExperimentStore& store, const storage::ExperimentRecord& e,
                                            const std::string& code) {
-  return storage::trial_states(e.trials.size(), store.trial_runs(e.id, code));
+  return app::trial_states(e.trials.size(), store.trial_runs(e.id, code));
 }
 
 json states_json(const std::vector<storage::TrialState>& states) {
@@ -245,13 +247,13 @@ json build_report(const RouterContext& ctx, const storage::ExperimentRecord& e) 
     std::vector<storage::TrialRun> mine;
     for (const auto& r : all)
       if (r.participant == code) mine.push_back(r);
-    for (const auto& s : storage::trial_states(e.trials.size(), mine))
+    for (const auto& s : app::trial_states(e.trials.size(), mine))
       if (s.run_id) settled.insert(*s.run_id);
   }
-  std::vector<experiments::ReportRun> runs;
+  std::vector<app::ReportRun> runs;
   for (const auto& r : all) {
     if (!settled.count(r.run_id)) continue;
-    experiments::ReportRun rr;
+    app::ReportRun rr;
     rr.participant = r.participant;
     rr.camera = r.camera;
     rr.trial_index = r.trial_index;
@@ -261,7 +263,7 @@ json build_report(const RouterContext& ctx, const storage::ExperimentRecord& e) 
       for (const auto& j : ctx.jobs->for_run(r.run_id, true)) {
         if (j.kind != "identify") continue;
         const json opts = json::parse(j.options_json, nullptr, false);
-        experiments::ReportJob rj;
+        app::ReportJob rj;
         rj.id = j.id;
         rj.status = j.status;
         rj.domain = opts.is_object() ? opts.value("method", "both") : "both";
@@ -271,7 +273,7 @@ json build_report(const RouterContext& ctx, const storage::ExperimentRecord& e) 
         }
         if (rj.domain == "both") {
           // one job with both fits stands for each domain
-          experiments::ReportJob time = rj;
+          app::ReportJob time = rj;
           time.domain = "time";
           rr.jobs.push_back(std::move(time));
           rj.domain = "frequency";
@@ -281,7 +283,7 @@ json build_report(const RouterContext& ctx, const storage::ExperimentRecord& e) 
     }
     runs.push_back(std::move(rr));
   }
-  json rep = experiments::report(cameras, codes, runs);
+  json rep = app::report(cameras, codes, runs);
   rep["experiment"] = experiment_json(e);
   return rep;
 }
@@ -307,7 +309,7 @@ json participant_view(const storage::ExperimentRecord& e, const storage::Partici
     j["run_id"] = s.run_id ? json(*s.run_id) : json(nullptr);
     trials.push_back(std::move(j));
   }
-  const auto next = storage::next_trial(states);
+  const auto next = app::next_trial(states);
   return {{"code", p.code},
           {"experiment",
            {{"id", e.id},
@@ -389,7 +391,7 @@ bool route_experiments(const RouterContext& ctx, HttpRequest& req, const Target&
                             "no trial '" + index_text + "': this experiment's trials are 0 to " +
                                 std::to_string(e.trials.size() - 1));
           const auto states = states_of(*ctx.experiments, e, p.code);
-          const auto next = storage::next_trial(states);
+          const auto next = app::next_trial(states);
           if (!next)
             throw HttpError(409, "trial_out_of_order", "every trial of this experiment is completed already");
           if (index != *next)
@@ -524,7 +526,7 @@ bool route_experiments(const RouterContext& ctx, HttpRequest& req, const Target&
         if (!csv) return json_response(200, rep.dump());
         HttpResponse r;
         r.content_type = "text/csv; charset=utf-8";
-        r.body = experiments::report_csv(rep);
+        r.body = app::report_csv(rep);
         r.headers.emplace_back("Content-Disposition", "attachment; filename=\"experiment-" + id + "-report.csv\"");
         return r;
       });

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "rovlab/server/net_router.hpp"
+#include "rovlab/net/router.hpp"
 
 namespace rovlab::net {
 

@@ -7,8 +7,8 @@
 #include <cstdio>
 #include <iostream>
 
-#include "rovlab/server/net_errors.hpp"
-#include "rovlab/server/net_jobs.hpp"
+#include "rovlab/net/errors.hpp"
+#include "rovlab/net/routes_jobs.hpp"
 
 namespace rovlab::net {
 

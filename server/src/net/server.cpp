@@ -12,9 +12,9 @@
 #include <thread>
 
 #include "listener.hpp"
-#include "rovlab/server/experiments.hpp"
-#include "rovlab/server/jobs.hpp"
-#include "rovlab/server/net_server.hpp"
+#include "rovlab/storage/experiments.hpp"
+#include "rovlab/jobs/jobs.hpp"
+#include "rovlab/net/server.hpp"
 
 namespace rovlab::net {
 

@@ -7,8 +7,8 @@
 #include <mutex>
 #include <vector>
 
-#include "rovlab/server/net_router.hpp"
-#include "rovlab/server/net_server.hpp"
+#include "rovlab/net/router.hpp"
+#include "rovlab/net/server.hpp"
 
 namespace rovlab::net {
 

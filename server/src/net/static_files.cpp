@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <system_error>
 
-#include "rovlab/server/net_static.hpp"
+#include "rovlab/net/static_files.hpp"
 
 namespace rovlab::net {
 

@@ -3,7 +3,7 @@
 
 #include <cstring>
 
-#include "rovlab/server/storage.hpp"
+#include "rovlab/storage/storage.hpp"
 
 namespace rovlab::storage {
 

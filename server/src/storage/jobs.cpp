@@ -1,5 +1,5 @@
 // The job queue in SQLite: all the jobs' SQL, as named, parameterised statements.
-#include "rovlab/server/jobs.hpp"
+#include "rovlab/storage/jobs.hpp"
 
 #include <sqlite3.h>
 

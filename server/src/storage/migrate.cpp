@@ -5,7 +5,7 @@
 #include <chrono>
 #include <string>
 
-#include "rovlab/server/storage.hpp"
+#include "rovlab/storage/storage.hpp"
 
 namespace rovlab::storage {
 

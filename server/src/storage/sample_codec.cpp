@@ -4,7 +4,7 @@
 #include <bit>
 #include <cstring>
 
-#include "rovlab/server/storage.hpp"
+#include "rovlab/storage/storage.hpp"
 
 namespace rovlab::storage {
 

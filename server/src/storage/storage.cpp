@@ -1,6 +1,6 @@
 // Runs in SQLite: the writer thread and its jobs, and the read connections. All SQL of rovlab's
 // runs is here, as named, parameterised statements.
-#include "rovlab/server/storage.hpp"
+#include "rovlab/storage/storage.hpp"
 
 #include <sqlite3.h>
 

@@ -1,0 +1,312 @@
+// Live sessions: a Simulation driven by a person over a WebSocket, ticking at h on a drift-free
+// schedule t_n = t_0 + n h on the session's own strand, sending frames video_delay after they were
+// simulated, recording every input, checkpointing the run through the storage writer.
+//
+// The network layer (net_*) owns the sockets; a session talks to its connection only through
+// Peer, and every call into a session is posted onto its strand.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "rovlab/core/simulation.hpp"
+#include "rovlab/live/messages.hpp"
+#include "rovlab/storage/storage.hpp"
+
+namespace rovlab::live {
+
+using Clock = std::chrono::steady_clock;
+
+// ---- tokens and ids ------------------------------------------------------------------------
+
+// n bytes from the kernel's CSPRNG (getrandom(2)), hex-encoded; throws if it is unavailable
+std::string random_hex(std::size_t n_bytes);
+inline std::string make_token() { return random_hex(32); }  // 256 bits
+inline std::string make_id() { return random_hex(8); }      // 64 bits, also the run id
+// given == secret, in a time that depends only on the secret's length (public)
+bool token_equal(std::string_view given, std::string_view secret);
+
+// wall clock now [Unix ms, fractional]
+double unix_ms();
+
+// ---- rate limiting -------------------------------------------------------------------------
+
+// token bucket: rate per second, burst tokens at most
+class RateLimiter {
+ public:
+  RateLimiter(double rate, double burst) : rate_(rate), burst_(burst), tokens_(burst) {}
+  bool allow(Clock::time_point now);
+
+ private:
+  double rate_, burst_, tokens_;
+  std::optional<Clock::time_point> last_;
+};
+
+// ---- frames --------------------------------------------------------------------------------
+
+// a pose at a display instant, interpolated between plant sub-steps
+struct FramePose {
+  std::int64_t k = 0;    // frame number, at t = k / frame_rate
+  double t = 0;          // [s]
+  Vec6 eta = Vec6::Zero();
+};
+
+// Turns the plant's sub-step states into poses at k / rate (linear interpolation; angles along
+// the short way round). Sub-states must come in time order.
+class FrameSampler {
+ public:
+  FrameSampler(double rate, const Vec6& eta0);
+  // the frames that fall in (previous sub-state, s]; frame 0 (t = 0) comes with the first call
+  void add(const SubState& s, std::vector<FramePose>& out);
+  std::int64_t next_k() const { return next_k_; }
+
+ private:
+  double rate_;
+  SubState prev_;
+  std::int64_t next_k_ = 0;
+};
+
+// what a frame message carries besides the pose
+struct FrameExtras {
+  int marks_reached = 0;
+  bool saturated = false;
+  std::optional<double> delay_ms;  // measured effective delay, once known
+  double t_server = 0;             // send time [Unix ms]
+};
+
+// the session's view of its scenario: compact, sent in hello and in the POST response
+nlohmann::json scenario_view(const Scenario& s, double frame_rate);
+// {"type":"frame",...} (PROTOCOL.md): marks as the session's camera sees them
+std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtras& x);
+// {"type":"error","code":...,"message":...}
+std::string error_message(std::string_view code, std::string_view message,
+                          std::string_view field = {});
+
+// ---- configuration -------------------------------------------------------------------------
+
+struct Limits {
+  std::size_t max_sessions = 64;          // live sessions at once (503 server_full past it)
+  std::size_t max_message = 8 * 1024;     // WebSocket message size [bytes]
+  double input_rate = 120;                // input messages per second (burst: one second's worth)
+  double idle_timeout = 120;              // no client message for this long ends a session [s]
+  std::size_t send_queue = 16;            // messages queued per connection; old frames dropped
+};
+
+struct LiveConfig {
+  double frame_rate = 30;           // frames per second of simulated time
+  double checkpoint_interval = 5;   // [s] of simulated time between checkpoints
+  Limits limits;
+};
+
+// ---- the connection as the session sees it -------------------------------------------------
+
+class Peer {
+ public:
+  virtual ~Peer() = default;
+  // queues a text message; droppable ones (frames) may be dropped when the queue is full.
+  // Thread-safe (posts onto the connection's strand).
+  virtual void send(std::shared_ptr<const std::string> text, bool droppable) = 0;
+  // closes with that code once what is queued before it has been written
+  virtual void close(std::uint16_t code, std::string reason) = 0;
+};
+
+// WebSocket close codes used (PROTOCOL.md)
+inline constexpr std::uint16_t kCloseNormal = 1000;
+inline constexpr std::uint16_t kClosePolicy = 1008;
+inline constexpr std::uint16_t kCloseTooBig = 1009;
+inline constexpr std::uint16_t kCloseServerError = 1011;
+inline constexpr std::uint16_t kCloseRestart = 1012;
+inline constexpr std::uint16_t kCloseIdle = 4000;
+
+class Registry;
+
+// what sessions share; outlives every session
+struct Services {
+  boost::asio::io_context& ioc;
+  storage::Storage& storage;
+  Registry& registry;
+  LiveConfig config;
+};
+
+enum class State { kReady, kRunning, kEnded };
+const char* to_string(State s);
+
+// the outcome of an abort or a shutdown, once stored
+struct EndResult {
+  std::optional<std::string> run_id;  // none when the session never started
+  std::string status;                 // completed | aborted | failed | interrupted
+  bool stored = false;                // the final write succeeded
+};
+
+class LiveSession : public std::enable_shared_from_this<LiveSession> {
+ public:
+  using EndCallback = std::function<void(const EndResult&)>;
+
+  // trial: the experiment and trial index the run records (storage::RunLink; its token is the
+  // session's own, set here)
+  LiveSession(Services& svc, std::string id, std::string token, Scenario scenario,
+              std::optional<std::string> participant, storage::RunLink trial = {});
+  ~LiveSession();
+
+  // immutable after construction: safe from any thread
+  const std::string& id() const { return id_; }
+  const std::string& token() const { return token_; }
+  const Scenario& scenario() const { return scenario_; }
+  const nlohmann::json& view() const { return view_; }
+  double created_at() const { return created_at_; }
+  // snapshots, safe from any thread
+  State state() const { return state_.load(); }
+  double t_sim() const { return t_sim_.load(); }
+
+  // arms the idle timer; call once after the registry accepted the session
+  void open();
+  // one connection at a time: true if this caller may attach (then attach() follows)
+  bool reserve_peer();
+  void release_peer();  // the reserved upgrade failed before attach
+  // the connection is up: sends hello (posted onto the strand)
+  void attach(std::shared_ptr<Peer> peer);
+  // the connection went away (posted)
+  void detach(const Peer* peer);
+  // one text message from the client (posted); binary is refused
+  void receive(std::string text, bool binary);
+  // abort (DELETE /api/sessions/{id}): ends as aborted, cb after the store (posted)
+  void abort(EndCallback cb);
+  // server shutdown: ends as interrupted, closes with 1012, cb after the store (posted)
+  void interrupt(EndCallback cb);
+  // the connection dropped a frame (called from its strand)
+  void note_dropped() { frames_dropped_.fetch_add(1, std::memory_order_relaxed); }
+
+ private:
+  struct PendingFrame {
+    FramePose pose;
+    Clock::time_point send_at;
+    double sim_wall_ms;  // when it was simulated on the schedule [Unix ms]
+    int marks_reached;
+    bool saturated;
+  };
+  struct SentFrame {
+    std::int64_t k = -1;
+    double sim_wall_ms = 0;  // when it was simulated on the schedule [Unix ms]
+    double sent_ms = 0;
+  };
+
+  void on_message(const std::string& text, bool binary);
+  void on_input(const InputMessage& m);
+  // closes the connection for a policy reason; the session ends when it is gone
+  void refuse(std::uint16_t code, const char* reason);
+  void on_frame_ack(const FrameAckMessage& m);
+  void start();
+  void arm();
+  void on_timer();
+  void tick();
+  void send_due_frames(Clock::time_point now);
+  void send(std::string text, bool droppable = false);
+  void send_status();
+  void checkpoint();
+  storage::RunAppend take_append();
+  // ends the session: stores the run (status), tells the client (an error first, if any)
+  void finish(const std::string& status, std::optional<std::string> error,
+              std::uint16_t close_code = kCloseNormal);
+  void store();  // the final write of the run
+  void on_stored(bool ok);
+  void maybe_end();
+  std::string live_json() const;
+  double sim_wall_ms(double t_sim) const { return t_start_ms_ + t_sim * 1000.0; }
+
+  Services& svc_;
+  const std::string id_, token_;
+  const Scenario scenario_;
+  const std::optional<std::string> participant_;
+  const storage::RunLink link_;
+  const nlohmann::json view_;
+  const double created_at_;
+  boost::asio::strand<boost::asio::io_context::executor_type> strand_;
+  boost::asio::steady_timer timer_;
+
+  std::atomic<State> state_{State::kReady};
+  std::atomic<double> t_sim_{0.0};
+  std::atomic<bool> peer_reserved_{false};
+  std::atomic<std::uint64_t> frames_dropped_{0};
+
+  // everything below: on the strand only
+  std::shared_ptr<Peer> peer_;
+  ExternalOperator operator_;
+  std::unique_ptr<Simulation> sim_;
+  FrameSampler sampler_;
+  std::vector<FramePose> scratch_frames_;
+  std::deque<PendingFrame> pending_;
+  std::array<SentFrame, 256> sent_{};
+  std::vector<double> delays_ms_;  // measured effective delays
+  std::optional<double> last_delay_ms_;
+
+  Clock::time_point t0_;            // the schedule: tick n at t0 + n h
+  double t_start_ms_ = 0;           // t0 on the wall clock [Unix ms]
+  std::int64_t h_ns_ = 0;
+  std::int64_t n_ = 0;              // next tick
+  std::int64_t resyncs_ = 0;
+  double resync_ms_ = 0;            // wall time skipped by re-syncs [ms]
+  std::int64_t frames_sent_ = 0;
+
+  Clock::time_point last_client_msg_;
+  RateLimiter input_limit_, message_limit_;
+  std::int64_t last_seq_ = -1;
+  bool have_seq_ = false;
+
+  // the record: what has been handed to the storage writer so far
+  bool run_started_ = false;
+  std::size_t samples_stored_ = 0;
+  std::int64_t chunk_ = 0;
+  std::vector<storage::InputRecord> inputs_;  // not yet stored
+  std::int64_t inputs_total_ = 0;
+  double next_checkpoint_ = 0;
+
+  // ending
+  bool finishing_ = false;
+  bool draining_ = false;  // completed: the last frames are still being sent
+  std::optional<std::string> end_error_;
+  bool refusing_ = false;  // a policy close was asked: later messages are ignored
+  bool stored_ = false;
+  bool end_sent_ = false;
+  EndResult result_;
+  std::uint16_t close_code_ = kCloseNormal;
+  std::string end_summary_json_ = "null";
+  std::vector<EndCallback> end_callbacks_;
+};
+
+// The live sessions by id. The mutex guards only the map.
+class Registry {
+ public:
+  explicit Registry(std::size_t max_sessions) : max_(max_sessions) {}
+  // false when the limit is reached or shutting down
+  bool insert(std::shared_ptr<LiveSession> s);
+  std::shared_ptr<LiveSession> find(const std::string& id) const;
+  void remove(const std::string& id);
+  std::vector<std::shared_ptr<LiveSession>> all() const;
+  std::size_t size() const;
+  // refuses new sessions from now on
+  void close();
+  bool closed() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<LiveSession>> sessions_;
+  std::size_t max_;
+  bool closed_ = false;
+};
+
+}  // namespace rovlab::live

@@ -1,0 +1,60 @@
+// The server: one port for HTTP (REST, static files of web/) and WebSocket (live sessions), shaped
+// like Beast's chat-multi/advanced examples (listener -> http_session -> websocket_session, a
+// registry of live sessions). Beast stays behind this header (pimpl): only the net TUs see it.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rovlab/live/live.hpp"
+
+namespace rovlab::net {
+
+struct ServerConfig {
+  std::string host = "127.0.0.1";
+  unsigned short port = 8080;                  // 0: an ephemeral port
+  std::filesystem::path data_dir = "data";     // the database is data_dir/rovlab.db
+  int io_threads = 2;                          // threads running the I/O and the sessions
+  int blocking_threads = 2;                    // database reads and scenario building
+  int workers = 1;                             // job worker threads (identification); 0: none
+  bool worker_sched_idle = true;               // workers SCHED_IDLE (else only niced)
+  int io_priority = 0;                         // SCHED_RR priority of the I/O threads (0: normal)
+  std::string admin_key;                       // required by the job endpoints (Bearer); empty: none
+  std::filesystem::path web_root;              // static files (empty: none)
+  std::vector<std::string> allowed_origins;    // besides the same host; "*" allows any
+  std::size_t max_body = 1 << 20;              // HTTP request body [bytes]
+  double http_timeout = 30;                    // reading one HTTP request [s]
+  double write_timeout = 10;                   // one WebSocket write in flight at most [s]
+  int socket_send_buffer = 32 * 1024;          // SO_SNDBUF of a WebSocket (0: the kernel's)
+  double shutdown_timeout = 10;                // graceful shutdown deadline [s]
+  std::string version = "0.1.0";
+  live::LiveConfig live;
+};
+
+class Server {
+ public:
+  // opens and migrates the database, turns runs left running into interrupted, binds the port;
+  // throws (storage::MigrationError, std::system_error, ...) with a clear message
+  explicit Server(ServerConfig cfg);
+  ~Server();
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  unsigned short port() const;  // the bound port
+  std::string url() const;      // http://host:port
+  int recovered_runs() const;   // runs turned interrupted at start-up
+  // serves until SIGINT/SIGTERM (or shutdown()), then shuts down gracefully; returns 0 if the
+  // shutdown finished within its deadline, 1 otherwise
+  int run();
+  // begins the graceful shutdown (thread-safe)
+  void shutdown();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace rovlab::net

@@ -1,0 +1,137 @@
+// The job queue (identification of stored runs, batches' model-operator simulations). JobStore
+// is the only place the jobs' SQL lives (server/src/storage/jobs.cpp); the workers that claim
+// and run the jobs are in rovlab/jobs/jobs.hpp. Kept behind these narrow types so a
+// deployment can move the queue to PostgreSQL (claims by SELECT ... FOR UPDATE SKIP LOCKED) and the
+// workers to other hosts without touching the routes or the session code.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <stdexcept>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "rovlab/storage/storage.hpp"
+
+namespace rovlab::storage {
+
+struct JobRecord {
+  std::int64_t id = 0;
+  std::string kind;           // "identify" | "simulate"
+  std::string run_id;         // identify: the run; simulate: the run it stored ("" until then)
+  std::optional<std::int64_t> batch_id;
+  std::string origin;         // "auto" | "api" | "batch"
+  std::string options_json;
+  std::string status;         // queued | running | done | failed | cancelled
+  int attempts = 0, max_attempts = 3;
+  std::optional<double> timeout_s;  // unset: the kind's default (kDefaultTimeout)
+  double progress = 0;
+  std::optional<std::string> error;
+  std::optional<std::string> result_json;  // only when asked for (with_result)
+  double created_at = 0;
+  std::optional<double> started_at, ended_at;
+};
+
+struct JobFilter {
+  int limit = 50;
+  int offset = 0;
+  std::optional<std::string> status, run_id;
+  std::optional<std::int64_t> batch_id;
+};
+
+// a job's time limit when it sets none [s]; and the bounds of one it sets
+constexpr double kDefaultTimeout = 600.0;
+constexpr double kMinTimeout = 0.01, kMaxTimeout = 86400.0;
+
+// a batch as stored (its status and counts come from its jobs: batch_counts)
+struct BatchRecord {
+  std::int64_t id = 0;
+  std::optional<std::string> name;
+  std::string request_json;
+  int combinations = 0;
+  bool identify = true;
+  double created_at = 0;
+  std::optional<double> cancelled_at;
+};
+
+// a batch's jobs by kind and status, and the sum of their progress
+struct BatchCount {
+  std::string kind, status;
+  int count = 0;
+  double progress = 0;
+};
+
+// one combination of a batch: its simulate job and, once queued, its identify job; the large
+// result documents stay in the database (only the fields of the summary table are read)
+struct BatchRow {
+  std::int64_t sim_job = 0;
+  std::string sim_status;
+  std::optional<std::string> sim_error;
+  std::string options_json;                  // the simulate job's options (index, parameters, ...)
+  std::optional<std::string> run_id;
+  std::optional<std::string> summary_json;   // the run's summary (simulate result)
+  std::optional<std::int64_t> ident_job;
+  std::optional<std::string> ident_status, ident_error;
+  std::optional<std::string> model, K_P, K_I, K_D, mse_identified;  // JSON texts of the first model
+};
+
+// what became of a cancel request
+enum class CancelOutcome { kCancelled, kNotFound, kAlreadyEnded };
+
+// One read-write connection for the queue, serialised by a mutex; its writes are single short
+// statements, so they never hold up the run writer for long (WAL, busy timeout).
+class JobStore {
+ public:
+  explicit JobStore(const std::string& path);  // the database must be migrated already
+
+  // run_id "" stores NULL (a simulate job has no run yet)
+  std::int64_t enqueue(const std::string& kind, const std::string& run_id, const std::string& options_json,
+                       const std::string& origin, int max_attempts, double now_ms,
+                       std::optional<double> timeout_s = std::nullopt,
+                       std::optional<std::int64_t> batch_id = std::nullopt);
+  // the oldest queued job, now running with one more attempt; atomic across threads and processes
+  std::optional<JobRecord> claim(double now_ms);
+  // false when the job is no longer running (cancelled): the worker should stop
+  bool set_progress(std::int64_t id, double progress);
+  // stores the result of a running job; false if it was cancelled meanwhile (result dropped)
+  bool complete(std::int64_t id, const std::string& result_json, double now_ms);
+  // a simulate job's end, in one transaction: the job done with the run it stored, and (with
+  // identify options) the run's identification queued in the same batch; false if cancelled
+  // (the job then still names the run it stored, and nothing is queued)
+  bool complete_simulation(std::int64_t id, const std::string& run_id, const std::string& result_json,
+                           const std::optional<std::string>& identify_options, double now_ms);
+  // a failed attempt: back to queued while attempts < max_attempts, else failed (permanent: at
+  // once); returns the new status ("" if the job was no longer running)
+  std::string fail_attempt(std::int64_t id, const std::string& error, bool permanent, double now_ms);
+  // at start-up: jobs left running go back to the queue; returns how many
+  int requeue_running();
+  CancelOutcome cancel(std::int64_t id, double now_ms);
+
+  std::optional<JobRecord> get(std::int64_t id, bool with_result);
+  std::vector<JobRecord> list(const JobFilter& f, std::int64_t& total);
+  std::vector<JobRecord> for_run(const std::string& run_id, bool with_result);
+
+  // batches: the row and one simulate job per combination (options_json each), one transaction
+  std::int64_t create_batch(const std::optional<std::string>& name, const std::string& request_json, bool identify,
+                            const std::vector<std::string>& simulate_options, std::optional<double> timeout_s,
+                            double now_ms);
+  std::optional<BatchRecord> get_batch(std::int64_t id);
+  std::vector<BatchRecord> list_batches(int limit, int offset, std::int64_t& total);
+  std::vector<BatchCount> batch_counts(std::int64_t id);
+  std::vector<BatchRow> batch_rows(std::int64_t id);  // in combination order
+  // cancels the batch's queued and running jobs (and marks it); how many were cancelled, or -1
+  // if there is no such batch
+  int cancel_batch(std::int64_t id, double now_ms);
+
+ private:
+  std::mutex mutex_;
+  Db db_;
+};
+
+}  // namespace rovlab::storage

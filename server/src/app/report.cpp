@@ -1,0 +1,375 @@
+// The experiment's report: the paper's Tables 1-3 (§3.2) per participant and over participants,
+// from the identification results of the participants' completed runs. A pure function: the
+// routes gather the runs and their jobs, this turns them into tables.
+//
+// Which recorded quantity each row uses (ident_json, docs/EXPERIMENTS.md):
+// - Table 1 (the identified PID gains): models[].pid.K_P / K_I / K_D of the run's time-domain
+//   model ("time") and frequency-domain model ("frequency_complex"); the interval of one run is
+//   the time-domain fit's own 95% interval (time_domain.parameters[].ci95), of several runs the
+//   Student-t interval of their mean.
+// - Table 2 (MSE model vs recorded on the identified and the non-identified interval):
+//   models[].metrics.mse_identified / mse_non_identified (null when the window is the whole run).
+// - Table 3 (MSE per mode and camera, whole run): the time-domain model's metrics.mse_run.
+#include <cmath>
+#include <map>
+
+#include "rovlab/app/report.hpp"
+
+namespace rovlab::app {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kModes[3] = {"x", "y", "psi"};
+constexpr const char* kDomains[2] = {"time", "frequency"};
+constexpr const char* kGains[3] = {"K_P", "K_I", "K_D"};
+
+const char* mse_unit(const std::string& mode) { return mode == "psi" ? "deg^2" : "m^2"; }
+std::string gain_unit(const std::string& gain, const std::string& mode) {
+  const std::string per = mode == "psi" ? "deg" : "m";
+  if (gain == "K_P") return "deg/" + per;
+  if (gain == "K_I") return "deg/(" + per + " s)";
+  return "deg s/" + per;
+}
+
+// a mean, the sample standard deviation and the t interval of the mean
+struct Stat {
+  std::size_t n = 0;
+  double mean = 0, sd = 0, lo = 0, hi = 0;
+};
+
+Stat summarise(const std::vector<double>& v) {
+  Stat s;
+  s.n = v.size();
+  if (v.empty()) return s;
+  for (double x : v) s.mean += x;
+  s.mean /= double(v.size());
+  if (v.size() >= 2) {
+    double ss = 0;
+    for (double x : v) ss += (x - s.mean) * (x - s.mean);
+    s.sd = std::sqrt(ss / double(v.size() - 1));
+    const double half = t975(int(v.size()) - 1) * s.sd / std::sqrt(double(v.size()));
+    s.lo = s.mean - half;
+    s.hi = s.mean + half;
+  }
+  return s;
+}
+
+json mean_or_null(const Stat& s) { return s.n ? json(s.mean) : json(nullptr); }
+json sd_or_null(const Stat& s) { return s.n >= 2 ? json(s.sd) : json(nullptr); }
+json ci_or_null(const Stat& s) { return s.n >= 2 ? json::array({s.lo, s.hi}) : json(nullptr); }
+
+std::optional<double> number_at(const json& j, std::initializer_list<const char*> path) {
+  const json* p = &j;
+  for (const char* k : path) {
+    if (!p->is_object() || !p->contains(k)) return std::nullopt;
+    p = &(*p)[k];
+  }
+  if (!p->is_number()) return std::nullopt;
+  return p->get<double>();
+}
+
+// the fitted model of a job's result that stands for its domain
+const json* model_of(const json& result, const std::string& domain) {
+  if (!result.is_object() || !result.contains("models") || !result["models"].is_array()) return nullptr;
+  const json& models = result["models"];
+  const char* want = domain == "time" ? "time" : "frequency_complex";
+  for (const auto& m : models)
+    if (m.is_object() && m.value("label", "") == want) return &m;
+  for (const auto& m : models)
+    if (m.is_object() && m.value("label", "").rfind(domain, 0) == 0) return &m;
+  return nullptr;
+}
+
+// the time-domain fit's 95% interval of a parameter ("K_P_x"), when both ends are numbers
+json fit_interval(const json& result, const std::string& name) {
+  if (!result.is_object() || !result.contains("time_domain")) return nullptr;
+  const json& td = result["time_domain"];
+  if (!td.is_object() || !td.contains("parameters") || !td["parameters"].is_array()) return nullptr;
+  for (const auto& p : td["parameters"]) {
+    if (!p.is_object() || p.value("name", "") != name) continue;
+    const json ci = p.value("ci95", json(nullptr));
+    if (ci.is_array() && ci.size() == 2 && ci[0].is_number() && ci[1].is_number()) return ci;
+    return nullptr;
+  }
+  return nullptr;
+}
+
+// one run's model of a domain: the newest done job's
+struct Fit {
+  const json* result = nullptr;
+  const json* model = nullptr;
+};
+
+std::optional<Fit> fit_of(const ReportRun& r, const std::string& domain) {
+  const ReportJob* best = nullptr;
+  for (const auto& j : r.jobs)
+    if (j.domain == domain && j.status == "done" && (!best || j.id > best->id)) best = &j;
+  if (!best) return std::nullopt;
+  const json* m = model_of(best->result, domain);
+  if (!m) return std::nullopt;
+  return Fit{&best->result, m};
+}
+
+// the tables of one participant, and the per-participant values the overall rows summarise
+struct Tables {
+  json table1 = json::array(), table2 = json::array(), table3 = json::array();
+};
+
+// key of a row across participants: camera/domain/mode (table 3: camera/mode)
+using Key = std::string;
+struct Pooled {
+  std::map<std::string, std::vector<double>> values;  // quantity -> one value per participant
+  std::int64_t runs = 0;
+  std::size_t participants = 0;  // participants with at least one run in the row
+};
+
+void add_value(Pooled& p, const std::string& q, const json& v) {
+  if (v.is_number()) p.values[q].push_back(v.get<double>());
+}
+
+Tables participant_tables(const std::vector<std::string>& cameras, const std::vector<const ReportRun*>& runs,
+                          std::map<Key, Pooled>& pool1, std::map<Key, Pooled>& pool2, std::map<Key, Pooled>& pool3) {
+  Tables t;
+  for (const auto& camera : cameras) {
+    std::vector<const ReportRun*> cam;
+    for (const ReportRun* r : runs)
+      if (r->camera == camera && r->status == "completed") cam.push_back(r);
+    for (const char* domain : kDomains) {
+      std::vector<Fit> fits;
+      for (const ReportRun* r : cam)
+        if (auto f = fit_of(*r, domain)) fits.push_back(*f);
+      for (int i = 0; i < 3; ++i) {
+        const std::string mode = kModes[i];
+        const Key key = camera + "/" + domain + "/" + mode;
+        json row1 = {{"camera", camera}, {"domain", domain}, {"mode", mode}};
+        json units = json::object();
+        for (const char* gain : kGains) {
+          std::vector<double> v;
+          for (const Fit& f : fits)
+            if (auto x = number_at(*f.model, {"pid", gain, kModes[i]})) v.push_back(*x);
+          const Stat s = summarise(v);
+          row1[gain] = mean_or_null(s);
+          json ci = ci_or_null(s);
+          if (s.n == 1 && fits.size() == 1 && std::string(domain) == "time")
+            ci = fit_interval(*fits[0].result, std::string(gain) + "_" + mode);
+          row1[std::string(gain) + "_ci95"] = ci;
+          units[gain] = gain_unit(gain, mode);
+        }
+        row1["units"] = units;
+        row1["runs"] = fits.size();
+        json row2 = {{"camera", camera}, {"domain", domain}, {"mode", mode}};
+        for (const char* q : {"mse_identified", "mse_non_identified"}) {
+          std::vector<double> v;
+          for (const Fit& f : fits)
+            if (auto x = number_at(*f.model, {"metrics", q, kModes[i]})) v.push_back(*x);
+          row2[q] = mean_or_null(summarise(v));
+        }
+        row2["unit"] = mse_unit(mode);
+        row2["runs"] = fits.size();
+        if (!fits.empty()) {
+          Pooled& p1 = pool1[key];
+          for (const char* gain : kGains) add_value(p1, gain, row1[gain]);
+          p1.runs += std::int64_t(fits.size());
+          ++p1.participants;
+          Pooled& p2 = pool2[key];
+          for (const char* q : {"mse_identified", "mse_non_identified"}) add_value(p2, q, row2[q]);
+          p2.runs += std::int64_t(fits.size());
+          ++p2.participants;
+        }
+        t.table1.push_back(std::move(row1));
+        t.table2.push_back(std::move(row2));
+      }
+    }
+    // Table 3: the time-domain model over the whole run
+    std::vector<Fit> fits;
+    for (const ReportRun* r : cam)
+      if (auto f = fit_of(*r, "time")) fits.push_back(*f);
+    for (int i = 0; i < 3; ++i) {
+      const std::string mode = kModes[i];
+      std::vector<double> v;
+      for (const Fit& f : fits)
+        if (auto x = number_at(*f.model, {"metrics", "mse_run", kModes[i]})) v.push_back(*x);
+      json row3 = {{"camera", camera}, {"mode", mode}, {"domain", "time"}, {"mse", mean_or_null(summarise(v))},
+                   {"unit", mse_unit(mode)}, {"runs", fits.size()}};
+      if (!fits.empty()) {
+        Pooled& p3 = pool3[camera + "/" + mode];
+        add_value(p3, "mse", row3["mse"]);
+        p3.runs += std::int64_t(fits.size());
+        ++p3.participants;
+      }
+      t.table3.push_back(std::move(row3));
+    }
+  }
+  return t;
+}
+
+// the overall row's statistics of one quantity: q (mean), q_sd, q_ci95
+void put_overall(json& row, const Pooled* p, const std::string& q) {
+  static const std::vector<double> none;
+  const std::vector<double>* v = &none;
+  if (p) {
+    const auto it = p->values.find(q);
+    if (it != p->values.end()) v = &it->second;
+  }
+  const Stat s = summarise(*v);
+  row[q] = mean_or_null(s);
+  row[q + "_sd"] = sd_or_null(s);
+  row[q + "_ci95"] = ci_or_null(s);
+}
+
+const Pooled* find(const std::map<Key, Pooled>& m, const Key& k) {
+  const auto it = m.find(k);
+  return it == m.end() ? nullptr : &it->second;
+}
+
+}  // namespace
+
+double t975(int df) {
+  // Student's t, 97.5% quantile, df = 1..30; beyond, the Cornish-Fisher expansion about the
+  // normal quantile (within 1e-4 at df = 30, better above)
+  static constexpr double kTable[30] = {12.7062, 4.3027, 3.1824, 2.7764, 2.5706, 2.4469, 2.3646, 2.3060,
+                                        2.2622,  2.2281, 2.2010, 2.1788, 2.1604, 2.1448, 2.1314, 2.1199,
+                                        2.1098,  2.1009, 2.0930, 2.0860, 2.0796, 2.0739, 2.0687, 2.0639,
+                                        2.0595,  2.0555, 2.0518, 2.0484, 2.0452, 2.0423};
+  if (df < 1) return std::nan("");
+  if (df <= 30) return kTable[df - 1];
+  const double z = 1.959964, n = double(df);
+  return z + (z * z * z + z) / (4 * n) + (5 * std::pow(z, 5) + 16 * z * z * z + 3 * z) / (96 * n * n);
+}
+
+json report(const std::vector<std::string>& cameras, const std::vector<std::string>& participants,
+            const std::vector<ReportRun>& runs) {
+  std::map<Key, Pooled> pool1, pool2, pool3;
+  json parts = json::array();
+  std::int64_t pending = 0, failed = 0;
+  for (const auto& code : participants) {
+    std::vector<const ReportRun*> mine;
+    for (const auto& r : runs)
+      if (r.participant == code) mine.push_back(&r);
+    Tables t = participant_tables(cameras, mine, pool1, pool2, pool3);
+    json jobs = {{"queued", 0}, {"running", 0}, {"done", 0}, {"failed", 0}, {"cancelled", 0}};
+    std::int64_t completed = 0;
+    for (const ReportRun* r : mine) {
+      if (r->status != "completed") continue;
+      ++completed;
+      for (const auto& j : r->jobs) {
+        if (jobs.contains(j.status)) jobs[j.status] = jobs[j.status].get<std::int64_t>() + 1;
+        if (j.status == "queued" || j.status == "running") ++pending;
+        if (j.status == "failed") ++failed;
+      }
+    }
+    parts.push_back({{"code", code},
+                     {"runs_completed", completed},
+                     {"jobs", jobs},
+                     {"table1", std::move(t.table1)},
+                     {"table2", std::move(t.table2)},
+                     {"table3", std::move(t.table3)}});
+  }
+
+  json o1 = json::array(), o2 = json::array(), o3 = json::array();
+  for (const auto& camera : cameras) {
+    for (const char* domain : kDomains) {
+      for (const char* mode : kModes) {
+        const Key key = camera + "/" + domain + "/" + mode;
+        const Pooled* p1 = find(pool1, key);
+        json row1 = {{"camera", camera}, {"domain", domain}, {"mode", mode}};
+        json units = json::object();
+        for (const char* gain : kGains) {
+          put_overall(row1, p1, gain);
+          units[gain] = gain_unit(gain, mode);
+        }
+        row1["units"] = units;
+        row1["runs"] = p1 ? p1->runs : 0;
+        row1["participants"] = p1 ? p1->participants : 0;
+        o1.push_back(std::move(row1));
+        const Pooled* p2 = find(pool2, key);
+        json row2 = {{"camera", camera}, {"domain", domain}, {"mode", mode}};
+        put_overall(row2, p2, "mse_identified");
+        put_overall(row2, p2, "mse_non_identified");
+        row2["unit"] = mse_unit(mode);
+        row2["runs"] = p2 ? p2->runs : 0;
+        row2["participants"] = p2 ? p2->participants : 0;
+        o2.push_back(std::move(row2));
+      }
+    }
+    for (const char* mode : kModes) {
+      const Pooled* p3 = find(pool3, camera + "/" + mode);
+      json row3 = {{"camera", camera}, {"mode", mode}, {"domain", "time"}};
+      put_overall(row3, p3, "mse");
+      row3["unit"] = mse_unit(mode);
+      row3["runs"] = p3 ? p3->runs : 0;
+      row3["participants"] = p3 ? p3->participants : 0;
+      o3.push_back(std::move(row3));
+    }
+  }
+  return {{"participants", std::move(parts)},
+          {"overall", {{"table1", std::move(o1)}, {"table2", std::move(o2)}, {"table3", std::move(o3)}}},
+          {"pending_jobs", pending},
+          {"failed_jobs", failed}};
+}
+
+namespace {
+
+// a CSV field: numbers in their shortest form that reads back exactly, text quoted when it needs it
+std::string csv_field(const json& v) {
+  if (v.is_null()) return "";
+  if (v.is_number()) return v.dump();
+  const std::string s = v.is_string() ? v.get<std::string>() : v.dump();
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+void csv_line(std::string& out, std::initializer_list<json> fields) {
+  bool first = true;
+  for (const auto& f : fields) {
+    if (!first) out += ',';
+    out += csv_field(f);
+    first = false;
+  }
+  out += '\n';
+}
+
+json ci_end(const json& ci, int i) { return ci.is_array() && ci.size() == 2 ? ci[std::size_t(i)] : json(nullptr); }
+
+void csv_rows(std::string& out, const std::string& who, const json& tables, bool overall) {
+  const json none = nullptr;
+  for (const auto& r : tables.value("table1", json::array()))
+    for (const char* gain : kGains) {
+      const std::string g = gain;
+      const json ci = r.value(g + "_ci95", none);
+      csv_line(out, {"table1", who, r["camera"], r["domain"], r["mode"], g, r.value(g, none),
+                     overall ? r.value(g + "_sd", none) : none, ci_end(ci, 0), ci_end(ci, 1),
+                     r["units"].value(g, ""), r["runs"], overall ? r.value("participants", none) : json(1)});
+    }
+  for (const auto& r : tables.value("table2", json::array()))
+    for (const char* q : {"mse_identified", "mse_non_identified"}) {
+      const std::string k = q;
+      const json ci = overall ? r.value(k + "_ci95", none) : none;
+      csv_line(out, {"table2", who, r["camera"], r["domain"], r["mode"], k, r.value(k, none),
+                     overall ? r.value(k + "_sd", none) : none, ci_end(ci, 0), ci_end(ci, 1), r["unit"], r["runs"],
+                     overall ? r.value("participants", none) : json(1)});
+    }
+  for (const auto& r : tables.value("table3", json::array())) {
+    const json ci = overall ? r.value("mse_ci95", none) : none;
+    csv_line(out, {"table3", who, r["camera"], r["domain"], r["mode"], "mse", r.value("mse", none),
+                   overall ? r.value("mse_sd", none) : none, ci_end(ci, 0), ci_end(ci, 1), r["unit"], r["runs"],
+                   overall ? r.value("participants", none) : json(1)});
+  }
+}
+
+}  // namespace
+
+std::string report_csv(const json& report) {
+  std::string out =
+      "table,participant,camera,domain,mode,quantity,value,sd,ci95_lo,ci95_hi,unit,runs,participants\n";
+  for (const auto& p : report.value("participants", json::array()))
+    csv_rows(out, p.value("code", ""), p, false);
+  csv_rows(out, "overall", report.value("overall", json::object()), true);
+  return out;
+}
+
+}  // namespace rovlab::app

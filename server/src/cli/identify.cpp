@@ -1,0 +1,258 @@
+// `rovlab identify`: the operator's PID-like parameters from a recorded run (§3).
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include "rovlab/core/ident/identify.hpp"
+#include "rovlab/cli/commands.hpp"
+#include "rovlab/io/documents.hpp"
+#include "rovlab/io/ident_json.hpp"
+#include "rovlab/io/run_io.hpp"
+
+namespace rovlab {
+namespace {
+
+using namespace ident;
+
+constexpr const char* kHelp =
+    "usage: rovlab identify RUN.(csv|json) [options]\n"
+    "\n"
+    "Identifies the PID-like operator of a recorded run (a person's or the model operator's):\n"
+    "K_P, K_I, K_D per teleoperated mode (and, if asked, the reaction delay) with 95% intervals,\n"
+    "and how well the fitted closed loop reproduces the run: MSE on the identified window and on\n"
+    "the rest of the run (x, y [m^2], psi [deg^2]) and VAF [%]. Prints a table; --out writes the\n"
+    "whole result (parameters, intervals, metrics, trajectories, spectra) as JSON.\n"
+    "\n"
+    "options:\n"
+    "  --method time|frequency|both   time domain: output error (default); frequency domain: complex\n"
+    "                         and magnitude-only spectrum fits over the band\n"
+    "  --window SECONDS       identification window from --window-start (default 250, the paper's)\n"
+    "  --window-start SECONDS (default 0)\n"
+    "  --modes x,y,psi        modes to identify (default all three)\n"
+    "  --estimate-delays      time domain: estimate the reaction delay T_dh too (T^ = T_d + T_dh)\n"
+    "  --plant linear|nonlinear  closed loop fitted in the time domain: the linear controlled-ROV\n"
+    "                         model (15)-(18) (default, fast) or the full nested loop with the run's\n"
+    "                         disturbances replayed (needs a JSON run: it carries the scenario)\n"
+    "  --per-mode             fit one mode at a time (linear plant; default: jointly)\n"
+    "  --band HZ              frequency band of the spectrum fits (default 0.3)\n"
+    "  --lowpass HZ           frequency domain: low-pass filter after the references, with the\n"
+    "                         compensating time lead 1/(2 pi HZ) (§3.1; default off)\n"
+    "  --camera inboard|external   for a CSV run (no scenario): the camera (default inboard)\n"
+    "  --video-delay SECONDS  for a CSV run: T_d (default 0.5)\n"
+    "  --t-dh SECONDS         reaction delay assumed when not estimated (default: the scenario's, 0.2)\n"
+    "  --feedforward-gain G|estimate  the share g in [0, 1] of the intended cruise the operator feeds\n"
+    "                         forward: assumed G, or fitted with the gains (default: estimated for a\n"
+    "                         person's run and a CSV run; a model-operator run's own g otherwise)\n"
+    "  --out FILE.json        write the result\n"
+    "  --help                 this text\n"
+    "\n"
+    "exit codes: 0 done, 1 an optimisation did not converge (its best point is printed and written,\n"
+    "            marked as such) or the run could not be simulated, 2 bad usage or bad input (a\n"
+    "            message names what is wrong: too short for the window, a missing mode, gaps, NaN,\n"
+    "            non-uniform time, a window or band outside the data).\n";
+
+double parse_number(const std::string& flag, const std::string& v) {
+  try {
+    std::size_t pos = 0;
+    const double d = std::stod(v, &pos);
+    if (pos != v.size() || !std::isfinite(d)) throw std::invalid_argument(v);
+    return d;
+  } catch (const std::exception&) {
+    throw IdentError(IdentError::Kind::kBadOption, flag + ": '" + v + "' is not a number");
+  }
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IdentError(IdentError::Kind::kBadOption, "cannot read '" + path + "'");
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+
+void print_fit_table(std::ostream& out, const IdentificationResult& r) {
+  static const char* names[3] = {"x", "y", "psi"};
+  for (const auto& m : r.models) {
+    out << "\n" << m.label << " model: MSE (x, y [m^2], psi [deg^2]) and VAF [%]\n";
+    out << "  mode   identified   non-identified   whole run    VAF traj   VAF tracking\n";
+    for (int i = 0; i < 3; ++i) {
+      if (!(r.modes & mode_bit(i))) continue;
+      out << "  " << std::left << std::setw(5) << names[i] << std::right << std::scientific << std::setprecision(3)
+          << std::setw(12) << m.metrics.mse_identified(i) << "   ";
+      if (m.metrics.has_validation) out << std::setw(14) << m.metrics.mse_validation(i);
+      else out << std::setw(14) << "-";
+      out << "   " << std::setw(10) << m.metrics.mse_run(i) << std::fixed << std::setprecision(2) << std::setw(11)
+          << m.metrics.vaf(i) << std::setw(14) << m.metrics.vaf_tracking(i) << "\n";
+    }
+  }
+}
+
+void print_pid(std::ostream& out, const char* title, const PidParams& p, unsigned modes, bool with_g) {
+  static const char* names[3] = {"x", "y", "psi"};
+  out << "\n" << title << "\n  mode        K_P        K_I        K_D\n" << std::fixed << std::setprecision(4);
+  for (int i = 0; i < 3; ++i)
+    if (modes & mode_bit(i))
+      out << "  " << std::left << std::setw(5) << names[i] << std::right << std::setw(11) << p.K_P(i) << std::setw(11)
+          << p.K_I(i) << std::setw(11) << p.K_D(i) << "\n";
+  if (with_g) out << "  feed-forward share g " << p.feedforward_gain << "\n";
+}
+
+}  // namespace
+
+int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
+  try {
+    std::string path, out_path;
+    IdentifyOptions o;
+    std::optional<Camera> camera;
+    std::optional<double> video_delay, t_dh, ff_gain;
+    bool estimate_g = false;
+    for (std::size_t i = 0; i < args.size(); ++i) {
+      const std::string& a = args[i];
+      auto value = [&]() -> const std::string& {
+        if (i + 1 >= args.size()) throw IdentError(IdentError::Kind::kBadOption, a + " needs a value");
+        return args[++i];
+      };
+      if (a == "--help" || a == "-h") {
+        out << kHelp;
+        return 0;
+      } else if (a == "--method") {
+        const std::string v = value();
+        if (v == "time") o.method = Method::kTime;
+        else if (v == "frequency") o.method = Method::kFrequency;
+        else if (v == "both") o.method = Method::kBoth;
+        else throw IdentError(IdentError::Kind::kBadOption, "--method must be time, frequency or both");
+      } else if (a == "--window") {
+        o.window = parse_number(a, value());
+      } else if (a == "--window-start") {
+        o.window_start = parse_number(a, value());
+      } else if (a == "--modes") {
+        o.modes = parse_modes(value());
+      } else if (a == "--estimate-delays") {
+        o.estimate_delays = true;
+      } else if (a == "--plant") {
+        const std::string v = value();
+        if (v == "linear") o.plant = Plant::kLinear;
+        else if (v == "nonlinear") o.plant = Plant::kNonlinear;
+        else throw IdentError(IdentError::Kind::kBadOption, "--plant must be linear or nonlinear");
+      } else if (a == "--per-mode") {
+        o.coupling = Coupling::kPerMode;
+      } else if (a == "--band") {
+        o.band_hz = parse_number(a, value());
+      } else if (a == "--lowpass") {
+        o.filter.cutoff_hz = parse_number(a, value());
+      } else if (a == "--camera") {
+        const std::string v = value();
+        if (v == "inboard") camera = Camera::kInboard;
+        else if (v == "external") camera = Camera::kExternal;
+        else throw IdentError(IdentError::Kind::kBadOption, "--camera must be inboard or external");
+      } else if (a == "--video-delay") {
+        video_delay = parse_number(a, value());
+      } else if (a == "--t-dh") {
+        t_dh = parse_number(a, value());
+      } else if (a == "--feedforward-gain") {
+        const std::string v = value();
+        if (v == "estimate") {
+          estimate_g = true;
+        } else {
+          ff_gain = parse_number(a, v);
+          if (*ff_gain < 0 || *ff_gain > 1)
+            throw IdentError(IdentError::Kind::kBadOption, "--feedforward-gain must lie in [0, 1] or be 'estimate'");
+        }
+      } else if (a == "--out") {
+        out_path = value();
+      } else if (!a.empty() && a[0] == '-') {
+        throw IdentError(IdentError::Kind::kBadOption, a + " is not an option of rovlab identify (see --help)");
+      } else if (path.empty()) {
+        path = a;
+      } else {
+        throw IdentError(IdentError::Kind::kBadOption, "only one run may be given");
+      }
+    }
+    if (path.empty()) throw IdentError(IdentError::Kind::kBadOption, "no run given (rovlab identify RUN.csv|RUN.json)");
+
+    // the run, and how it was made: from its scenario (JSON), else from the options (CSV)
+    RunData data = run_from_text(read_file(path));
+    RunSetup setup;
+    if (data.scenario.is_object()) {
+      auto sc = std::make_shared<const Scenario>(parse_scenario(data.scenario));
+      setup = setup_from_scenario(sc);
+      o.base = pid_from_operator(sc->model_operator, sc->video_delay);
+      if (camera && *camera != setup.camera)
+        throw IdentError(IdentError::Kind::kBadOption, "--camera contradicts the run's own scenario");
+    } else {
+      if (camera) setup.camera = *camera;
+      if (video_delay) setup.video_delay = *video_delay;
+      setup.gamma = gamma_from_samples(data.samples, setup.gamma);
+      o.base.T_hat = setup.video_delay + o.base.T_dh;
+    }
+    if (t_dh) {
+      o.base.T_dh = *t_dh;
+      o.base.T_hat = setup.video_delay + *t_dh;
+    }
+    // the feed-forward share: a model-operator run's own is known; a person's (and a CSV run's,
+    // which says nothing of who made it) is fitted unless given
+    if (ff_gain) o.base.feedforward_gain = *ff_gain;
+    else if (estimate_g || !data.scenario.is_object() || data.operator_kind == "human")
+      o.estimate_feedforward_gain = true;
+    const PreparedRun run = prepare_run(std::move(data.samples), std::move(setup));
+    const IdentificationResult r = identify(run, o);
+
+    // the table
+    out << "run            " << path << " (" << (r.camera == Camera::kInboard ? "inboard" : "external") << " camera, "
+        << std::fixed << std::setprecision(1) << r.duration << " s, h = " << r.h << " s)\n";
+    out << "window         [" << r.window_start << ", " << r.window_end << "] s identified; modes "
+        << modes_text(r.modes) << "\n";
+    if (r.time) {
+      const auto& t = *r.time;
+      out << "\ntime domain (output error, " << (r.plant == Plant::kLinear ? "linear plant (15)-(18)" : "nonlinear nested loop")
+          << "): " << (t.converged ? "converged" : "NOT CONVERGED - best point shown") << ", " << t.evaluations
+          << " simulations\n";
+      out << "  parameter         value        95% interval              unit          seed (equation error)\n";
+      for (const auto& p : t.params)
+        out << "  " << std::left << std::setw(10) << p.name << std::right << std::setw(12) << std::setprecision(4)
+            << p.value << "   [" << std::setw(9) << p.lo95 << ", " << std::setw(9) << p.hi95 << "]   " << std::left
+            << std::setw(13) << p.unit << std::right << std::setw(9) << p.seed << (p.poorly_determined ? "  poorly determined" : "")
+            << "\n";
+    }
+    if (r.frequency_complex)
+      print_pid(out, (std::string("frequency domain, complex spectrum (") +
+                      (r.frequency_complex->converged ? "converged" : "NOT CONVERGED - best point") + "):").c_str(),
+                r.frequency_complex->pid, r.modes, r.estimate_feedforward_gain);
+    if (r.frequency_magnitude) {
+      const auto& f = *r.frequency_magnitude;
+      print_pid(out, (std::string("frequency domain, magnitude only (") + (f.converged ? "converged" : "NOT CONVERGED - best point") +
+                      "; minimum " + std::to_string(f.chosen) + " of " + std::to_string(f.minima.size()) + " starts):").c_str(),
+                f.pid, r.modes, r.estimate_feedforward_gain);
+    }
+    print_fit_table(out, r);
+    for (const auto& w : r.warnings) out << "warning: " << w << "\n";
+
+    if (!out_path.empty()) {
+      std::ofstream f(out_path, std::ios::binary);
+      if (!f) throw IdentError(IdentError::Kind::kBadOption, "--out: cannot write '" + out_path + "'");
+      f << identification_to_json(r).dump() << "\n";
+      if (!f) throw IdentError(IdentError::Kind::kBadOption, "--out: writing '" + out_path + "' failed");
+    }
+    if (!r.converged) {
+      err << "rovlab identify: an optimisation did not converge; the parameters shown are its best point\n";
+      return 1;
+    }
+    return 0;
+  } catch (const IdentError& e) {
+    err << "rovlab identify: " << e.what() << "\n";
+    return 2;
+  } catch (const DocumentError& e) {
+    err << "rovlab identify: " << e.what() << "\n";
+    return 2;
+  } catch (const ModelError& e) {
+    err << "rovlab identify: " << e.what() << "\n";
+    return 2;
+  } catch (const SimulationError& e) {
+    err << "rovlab identify: the model could not be simulated: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace rovlab

@@ -1,0 +1,41 @@
+// rovlab: the command-line entry point. Dispatches to the subcommands of commands.hpp.
+#include <cstring>
+#include <iostream>
+
+#include "rovlab/cli/commands.hpp"
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: rovlab <command> [options]\n"
+    "\n"
+    "commands:\n"
+    "  simulate [SCENARIO.json|PRESET] [--out run.csv|run.json]   run a scenario with the model operator\n"
+    "  identify RUN.(csv|json) [options]                          identify the operator's PID from a run\n"
+    "  reproduce [--out DIR]                                      the paper's case study end to end\n"
+    "  serve [options]                                            the HTTP/WebSocket server\n"
+    "\n"
+    "`rovlab <command> --help` explains every option of a command.\n";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
+      !std::strcmp(argv[1], "help")) {
+    std::cout << kUsage;
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string command = argv[1];
+  const rovlab::Args args(argv + 2, argv + argc);
+  try {
+    if (command == "simulate") return rovlab::cmd_simulate(args, std::cout, std::cerr);
+    if (command == "identify") return rovlab::cmd_identify(args, std::cout, std::cerr);
+    if (command == "reproduce") return rovlab::cmd_reproduce(args, std::cout, std::cerr);
+    if (command == "serve") return rovlab::cmd_serve(args, std::cout, std::cerr);
+  } catch (const std::exception& e) {
+    std::cerr << "rovlab " << command << ": " << e.what() << "\n";
+    return 1;
+  }
+  std::cerr << "rovlab: unknown command '" << command << "'\n\n" << kUsage;
+  return 2;
+}

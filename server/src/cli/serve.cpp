@@ -1,0 +1,278 @@
+// rovlab serve: flags and environment variables -> ServerConfig, then the server until a signal.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <charconv>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <thread>
+
+#include "rovlab/cli/commands.hpp"
+#include "rovlab/net/server.hpp"
+#include "rovlab/storage/storage.hpp"
+
+namespace rovlab {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kHelp =
+    "usage: rovlab serve [options]\n"
+    "\n"
+    "Serves the REST API (/api/...), the live-session WebSockets (/ws/sessions/{id}) and the web\n"
+    "client (web/) on one port, with runs stored in SQLite. Prints\n"
+    "  rovlab: listening on http://HOST:PORT\n"
+    "once it accepts connections. SIGINT/SIGTERM shut it down gracefully: live runs are stored as\n"
+    "`interrupted` and their WebSockets closed with 1012 (service restart); a second signal stops\n"
+    "at once. Every option can also be set by the environment variable in brackets; an option\n"
+    "on the command line wins.\n"
+    "\n"
+    "  --host ADDR              address to listen on (default 127.0.0.1) [ROVLAB_HOST]\n"
+    "  --port N                 port; 0 picks a free one (default 8080) [ROVLAB_PORT]\n"
+    "  --data-dir DIR           data folder; the database is DIR/rovlab.db (default ./data)\n"
+    "                           [ROVLAB_DATA_DIR]\n"
+    "  --io-threads N           threads for I/O and session ticking (default: cores) [ROVLAB_IO_THREADS]\n"
+    "  --workers N              job worker threads (identifications, batch simulations), below the\n"
+    "                           I/O threads (see --worker-sched); 0 runs no jobs (default 1)\n"
+    "                           [ROVLAB_WORKERS]\n"
+    "  --worker-sched idle|nice the workers' scheduling: idle (SCHED_IDLE: they run only on a core\n"
+    "                           no I/O thread wants) or nice (+10) (default idle) [ROVLAB_WORKER_SCHED]\n"
+    "  --io-priority N          run the I/O threads (which tick the live sessions) SCHED_RR at\n"
+    "                           priority N (1-99), above every normal process of the machine; needs\n"
+    "                           CAP_SYS_NICE; 0: normal threads (default 0) [ROVLAB_IO_PRIORITY]\n"
+    "  --admin-key KEY          the key the job, batch, experiment and run endpoints require\n"
+    "                           (Bearer KEY), at least 16 characters; default: generated at the\n"
+    "                           first start, printed once and kept in DIR/admin_key (mode 0600)\n"
+    "                           [ROVLAB_ADMIN_KEY]\n"
+    "  --web-root DIR           static files to serve (default: the repository's web/, found next to\n"
+    "                           the executable) [ROVLAB_WEB_ROOT]\n"
+    "  --allowed-origin ORIGIN  a WebSocket Origin allowed besides the server's own host; repeatable;\n"
+    "                           \"*\" allows any [ROVLAB_ALLOWED_ORIGINS, comma-separated]\n"
+    "limits:\n"
+    "  --max-sessions N         live sessions at once; past it POST /api/sessions answers 503\n"
+    "                           server_full (default 64) [ROVLAB_MAX_SESSIONS]\n"
+    "  --max-message BYTES      largest WebSocket message (default 8192) [ROVLAB_MAX_MESSAGE]\n"
+    "  --max-body BYTES         largest HTTP request body (default 1048576) [ROVLAB_MAX_BODY]\n"
+    "  --input-rate HZ          input messages per second per session, with a burst of one second's\n"
+    "                           worth; other messages get twice that (default 120) [ROVLAB_INPUT_RATE]\n"
+    "  --idle-timeout S         a session with no client message for S seconds ends (close 4000)\n"
+    "                           (default 120) [ROVLAB_IDLE_TIMEOUT]\n"
+    "  --send-queue N           messages queued per WebSocket before old frames are dropped\n"
+    "                           (default 16) [ROVLAB_SEND_QUEUE]\n"
+    "  --write-timeout S        a WebSocket write stalled this long closes the connection (default 10)\n"
+    "                           [ROVLAB_WRITE_TIMEOUT]\n"
+    "  --http-timeout S         reading one HTTP request (headers and body) or writing one answer\n"
+    "                           takes at most S seconds, then the connection is closed (default 30)\n"
+    "                           [ROVLAB_HTTP_TIMEOUT]\n"
+    "sessions:\n"
+    "  --frame-rate HZ          frames per second sent to the client (default 30) [ROVLAB_FRAME_RATE]\n"
+    "  --checkpoint-interval S  simulated seconds between checkpoints of a live run (default 5)\n"
+    "                           [ROVLAB_CHECKPOINT_INTERVAL]\n"
+    "  --shutdown-timeout S     graceful shutdown deadline (default 10) [ROVLAB_SHUTDOWN_TIMEOUT]\n"
+    "  --help                   this text\n";
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+double number(const std::string& name, const std::string& v, double lo, double hi) {
+  double out = 0;
+  const auto r = std::from_chars(v.data(), v.data() + v.size(), out);
+  if (r.ec != std::errc() || r.ptr != v.data() + v.size() || !(out >= lo && out <= hi))
+    throw UsageError(name + " must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                     "], not '" + v + "'");
+  return out;
+}
+
+long integer(const std::string& name, const std::string& v, long lo, long hi) {
+  long out = 0;
+  const auto r = std::from_chars(v.data(), v.data() + v.size(), out);
+  if (r.ec != std::errc() || r.ptr != v.data() + v.size() || out < lo || out > hi)
+    throw UsageError(name + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                     "], not '" + v + "'");
+  return out;
+}
+
+// the repository's web/ (a folder that has api/ beside it) near the executable
+fs::path default_web_root() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    if (fs::is_directory(exe.parent_path().parent_path() / "share/rovlab/web", ec))
+      return exe.parent_path().parent_path() / "share/rovlab/web";
+    for (fs::path p = exe.parent_path(); !p.empty() && p != p.root_path(); p = p.parent_path()) {
+      if (fs::is_directory(p / "web", ec) && fs::exists(p / "api/PROTOCOL.md", ec)) return p / "web";
+    }
+  }
+#ifdef ROVLAB_DEFAULT_WEB_ROOT
+  if (fs::is_directory(ROVLAB_DEFAULT_WEB_ROOT, ec)) return ROVLAB_DEFAULT_WEB_ROOT;
+#endif
+  return {};
+}
+
+}  // namespace
+
+int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
+  net::ServerConfig cfg;
+  cfg.io_threads = int(std::max(1u, std::thread::hardware_concurrency()));
+  std::optional<fs::path> web_root;
+  try {
+    // each option: its flag and its environment variable
+    auto apply = [&](const std::string& name, const std::string& v) {
+      auto& lim = cfg.live.limits;
+      if (name == "--host") {
+        if (v.empty()) throw UsageError("--host must not be empty");
+        cfg.host = v;
+      } else if (name == "--port") cfg.port = static_cast<unsigned short>(integer(name, v, 0, 65535));
+      else if (name == "--data-dir") {
+        if (v.empty()) throw UsageError("--data-dir must not be empty");
+        cfg.data_dir = v;
+      } else if (name == "--io-threads") cfg.io_threads = int(integer(name, v, 1, 256));
+      else if (name == "--workers") cfg.workers = int(integer(name, v, 0, 256));
+      else if (name == "--io-priority") cfg.io_priority = int(integer(name, v, 0, 99));
+      else if (name == "--worker-sched") {
+        if (v != "idle" && v != "nice") throw UsageError("--worker-sched is idle or nice, not '" + v + "'");
+        cfg.worker_sched_idle = v == "idle";
+      }
+      else if (name == "--admin-key") {
+        if (v.size() < 16 || v.find_first_of(" \t\r\n") != std::string::npos)
+          throw UsageError("--admin-key must be at least 16 characters without spaces");
+        cfg.admin_key = v;
+      }
+      else if (name == "--web-root") web_root = fs::path(v);
+      else if (name == "--allowed-origin") {
+        std::size_t pos = 0;
+        while (pos <= v.size()) {
+          const std::size_t next = std::min(v.find(',', pos), v.size());
+          if (next > pos) cfg.allowed_origins.push_back(v.substr(pos, next - pos));
+          pos = next + 1;
+        }
+      } else if (name == "--max-sessions") lim.max_sessions = std::size_t(integer(name, v, 1, 100000));
+      else if (name == "--max-message") lim.max_message = std::size_t(integer(name, v, 256, 16 << 20));
+      else if (name == "--max-body") cfg.max_body = std::size_t(integer(name, v, 1024, 256 << 20));
+      else if (name == "--input-rate") lim.input_rate = number(name, v, 1, 100000);
+      else if (name == "--idle-timeout") lim.idle_timeout = number(name, v, 0.1, 86400);
+      else if (name == "--send-queue") lim.send_queue = std::size_t(integer(name, v, 2, 100000));
+      else if (name == "--write-timeout") cfg.write_timeout = number(name, v, 0.1, 3600);
+      else if (name == "--http-timeout") cfg.http_timeout = number(name, v, 0.1, 3600);
+      else if (name == "--frame-rate") cfg.live.frame_rate = number(name, v, 1, 240);
+      else if (name == "--checkpoint-interval") cfg.live.checkpoint_interval = number(name, v, 0.1, 3600);
+      else if (name == "--shutdown-timeout") cfg.shutdown_timeout = number(name, v, 0.1, 3600);
+      else throw UsageError("unknown option '" + name + "' (see rovlab serve --help)");
+    };
+    const std::pair<const char*, const char*> env[] = {
+        {"ROVLAB_HOST", "--host"},
+        {"ROVLAB_PORT", "--port"},
+        {"ROVLAB_DATA_DIR", "--data-dir"},
+        {"ROVLAB_IO_THREADS", "--io-threads"},
+        {"ROVLAB_WORKERS", "--workers"},
+        {"ROVLAB_WORKER_SCHED", "--worker-sched"},
+        {"ROVLAB_IO_PRIORITY", "--io-priority"},
+        {"ROVLAB_ADMIN_KEY", "--admin-key"},
+        {"ROVLAB_WEB_ROOT", "--web-root"},
+        {"ROVLAB_ALLOWED_ORIGINS", "--allowed-origin"},
+        {"ROVLAB_MAX_SESSIONS", "--max-sessions"},
+        {"ROVLAB_MAX_MESSAGE", "--max-message"},
+        {"ROVLAB_MAX_BODY", "--max-body"},
+        {"ROVLAB_INPUT_RATE", "--input-rate"},
+        {"ROVLAB_IDLE_TIMEOUT", "--idle-timeout"},
+        {"ROVLAB_SEND_QUEUE", "--send-queue"},
+        {"ROVLAB_WRITE_TIMEOUT", "--write-timeout"},
+        {"ROVLAB_HTTP_TIMEOUT", "--http-timeout"},
+        {"ROVLAB_FRAME_RATE", "--frame-rate"},
+        {"ROVLAB_CHECKPOINT_INTERVAL", "--checkpoint-interval"},
+        {"ROVLAB_SHUTDOWN_TIMEOUT", "--shutdown-timeout"},
+    };
+    for (const auto& [var, flag] : env) {
+      if (const char* v = std::getenv(var)) {
+        try {
+          apply(flag, v);
+        } catch (const UsageError& e) {
+          throw UsageError(std::string(var) + ": " + e.what());
+        }
+      }
+    }
+    bool origins_from_flags = false;
+    for (std::size_t i = 0; i < args.size(); ++i) {
+      std::string a = args[i];
+      if (a == "--help" || a == "-h") {
+        out << kHelp;
+        return 0;
+      }
+      std::string value;
+      const auto eq = a.find('=');
+      if (a.rfind("--", 0) == 0 && eq != std::string::npos) {
+        value = a.substr(eq + 1);
+        a = a.substr(0, eq);
+      } else {
+        if (i + 1 >= args.size()) throw UsageError(a + " needs a value (see rovlab serve --help)");
+        value = args[++i];
+      }
+      if (a == "--allowed-origin" && !origins_from_flags) {
+        cfg.allowed_origins.clear();  // the command line replaces the environment's list
+        origins_from_flags = true;
+      }
+      apply(a, value);
+    }
+  } catch (const UsageError& e) {
+    err << "rovlab serve: " << e.what() << "\n";
+    return 2;
+  }
+  cfg.web_root = web_root ? *web_root : default_web_root();
+  if (cfg.web_root.empty() || !fs::is_directory(cfg.web_root))
+    err << "rovlab serve: no web root found (" << cfg.web_root.string()
+        << "); static files are not served (see --web-root)\n";
+
+  if (cfg.admin_key.empty()) {
+    // the admin key of this data folder: generated at the first start and printed once
+    const fs::path key_file = cfg.data_dir / "admin_key";
+    std::error_code ec;
+    if (fs::exists(key_file, ec)) {
+      std::ifstream in(key_file);
+      std::getline(in, cfg.admin_key);
+      if (!in || cfg.admin_key.size() < 16) {
+        err << "rovlab serve: cannot read the admin key from " << key_file.string()
+            << " (remove it to generate a new one, or pass --admin-key)\n";
+        return 1;
+      }
+    } else {
+      cfg.admin_key = live::make_token();
+      fs::create_directories(cfg.data_dir, ec);
+      const int fd = ::open(key_file.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
+      const std::string line = cfg.admin_key + "\n";
+      if (fd < 0 || ::write(fd, line.data(), line.size()) != ssize_t(line.size())) {
+        if (fd >= 0) ::close(fd);
+        err << "rovlab serve: cannot write the admin key to " << key_file.string() << "\n";
+        return 1;
+      }
+      ::close(fd);
+      err << "rovlab: admin key (shown this once; kept in " << key_file.string()
+          << "): " << cfg.admin_key << "\n";
+    }
+  }
+
+  std::unique_ptr<net::Server> server;
+  try {
+    server = std::make_unique<net::Server>(cfg);
+  } catch (const storage::MigrationError& e) {
+    err << "rovlab serve: database " << (cfg.data_dir / "rovlab.db").string() << ": " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    err << "rovlab serve: cannot start: " << e.what() << "\n";
+    return 1;
+  }
+  err << "rovlab: database " << (cfg.data_dir / "rovlab.db").string();
+  if (server->recovered_runs() > 0)
+    err << " (" << server->recovered_runs() << " runs left running are now interrupted)";
+  err << "\n";
+  out << "rovlab: listening on " << server->url() << std::endl;
+  const int rc = server->run();
+  err << "rovlab: stopped\n";
+  return rc;
+}
+
+}  // namespace rovlab

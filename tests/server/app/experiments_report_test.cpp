@@ -1,0 +1,193 @@
+// The experiment report (server/src/app/report.cpp) on hand-made identification results
+// whose means, standard deviations and intervals can be checked by hand.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "rovlab/app/report.hpp"
+
+namespace rovlab::app {
+namespace {
+
+using nlohmann::json;
+
+// an ident_json-shaped result with one model: K_P = {kp_x, 2 kp_x, 3 kp_x}, K_I 0.01, K_D 0.4,
+// MSE identified {mse, 2 mse, 3 mse}, non-identified null, whole run {run, 2 run, 3 run}; with_ci:
+// the time-domain fit's interval of K_P_x is [0.8, 1.2], of K_I_x open below
+json result(const std::string& label, double kp_x, double mse, double run, bool with_ci = false) {
+  json r = {{"models",
+             {{{"label", label},
+               {"pid",
+                {{"K_P", {{"x", kp_x}, {"y", 2 * kp_x}, {"psi", 3 * kp_x}}},
+                 {"K_I", {{"x", 0.01}, {"y", 0.01}, {"psi", nullptr}}},
+                 {"K_D", {{"x", 0.4}, {"y", 0.4}, {"psi", -0.2}}}}},
+               {"metrics",
+                {{"mse_identified", {{"x", mse}, {"y", 2 * mse}, {"psi", 3 * mse}}},
+                 {"mse_non_identified", nullptr},
+                 {"mse_run", {{"x", run}, {"y", 2 * run}, {"psi", 3 * run}}}}}}}}};
+  if (with_ci)
+    r["time_domain"] = {{"parameters",
+                         {{{"name", "K_P_x"}, {"ci95", {0.8, 1.2}}},
+                          {{"name", "K_I_x"}, {"ci95", {nullptr, 0.5}}}}}};
+  return r;
+}
+
+ReportJob done(std::int64_t id, const std::string& domain, json r) { return {domain, "done", id, std::move(r)}; }
+ReportJob job(std::int64_t id, const std::string& domain, const std::string& status) {
+  return {domain, status, id, nullptr};
+}
+
+const json& row(const json& table, const std::string& camera, const std::string& domain, const std::string& mode) {
+  for (const auto& r : table)
+    if (r["camera"] == camera && r["mode"] == mode && (domain.empty() || r["domain"] == domain)) return r;
+  static const json none;
+  ADD_FAILURE() << "no row " << camera << "/" << domain << "/" << mode;
+  return none;
+}
+
+std::vector<ReportRun> runs() {
+  std::vector<ReportRun> out;
+  // P1, external: an older done time job (superseded) and a newer one; a frequency fit
+  out.push_back({"P1", "external", 0, "r1", "completed",
+                 {done(1, "time", result("time", 9.0, 9.0, 9.0)), done(5, "time", result("time", 1.0, 0.1, 0.2, true)),
+                  done(6, "frequency", result("frequency_complex", 1.5, 0.3, 0.6))}});
+  // P1, inboard: the time job failed, the frequency job still queued
+  out.push_back({"P1", "inboard", 1, "r2", "completed", {job(7, "time", "failed"), job(8, "frequency", "queued")}});
+  // P2, external twice: K_P_x 2 and 4, MSE(run) x 0.3 and 0.5
+  out.push_back({"P2", "external", 0, "r3", "completed", {done(10, "time", result("time", 2.0, 0.2, 0.3))}});
+  out.push_back({"P2", "external", 2, "r4", "completed", {done(11, "time", result("time", 4.0, 0.4, 0.5))}});
+  // P2, an aborted run: never in the tables, even with a result
+  out.push_back({"P2", "external", 1, "r5", "aborted", {done(12, "time", result("time", 100.0, 100.0, 100.0))}});
+  return out;
+}
+
+TEST(ExperimentReport, PerParticipantMeansAndIntervals) {
+  const json rep = report({"external", "inboard"}, {"P1", "P2"}, runs());
+  ASSERT_EQ(rep["participants"].size(), 2u);
+  const json& p1 = rep["participants"][0];
+  const json& p2 = rep["participants"][1];
+  EXPECT_EQ(p1["code"], "P1");
+  // 2 cameras x 2 domains x 3 modes; Table 3: 2 cameras x 3 modes
+  EXPECT_EQ(p1["table1"].size(), 12u);
+  EXPECT_EQ(p1["table2"].size(), 12u);
+  EXPECT_EQ(p1["table3"].size(), 6u);
+
+  // P1 external time: the newest done job (id 5), its fit's own interval for one run
+  const json& t1 = row(p1["table1"], "external", "time", "x");
+  EXPECT_DOUBLE_EQ(t1["K_P"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(t1["K_P_ci95"][0].get<double>(), 0.8);
+  EXPECT_DOUBLE_EQ(t1["K_P_ci95"][1].get<double>(), 1.2);
+  EXPECT_TRUE(t1["K_I_ci95"].is_null());  // an open end is no interval
+  EXPECT_TRUE(t1["K_D_ci95"].is_null());  // not in the fit's parameters
+  EXPECT_EQ(t1["runs"], 1);
+  EXPECT_EQ(t1["units"]["K_P"], "deg/m");
+  EXPECT_DOUBLE_EQ(row(p1["table1"], "external", "time", "psi")["K_P"].get<double>(), 3.0);
+  EXPECT_EQ(row(p1["table1"], "external", "time", "psi")["units"]["K_D"], "deg s/deg");
+  EXPECT_TRUE(row(p1["table1"], "external", "time", "psi")["K_I"].is_null());
+  // frequency: the complex-spectrum model, no interval
+  const json& f1 = row(p1["table1"], "external", "frequency", "y");
+  EXPECT_DOUBLE_EQ(f1["K_P"].get<double>(), 3.0);
+  EXPECT_TRUE(f1["K_P_ci95"].is_null());
+  // inboard: nothing identified, rows kept with runs 0 and nulls
+  const json& in = row(p1["table1"], "inboard", "time", "x");
+  EXPECT_EQ(in["runs"], 0);
+  EXPECT_TRUE(in["K_P"].is_null());
+  // Table 2 and 3 of P1
+  const json& m1 = row(p1["table2"], "external", "time", "y");
+  EXPECT_DOUBLE_EQ(m1["mse_identified"].get<double>(), 0.2);
+  EXPECT_TRUE(m1["mse_non_identified"].is_null());
+  EXPECT_EQ(m1["unit"], "m^2");
+  const json& r1 = row(p1["table3"], "external", "", "psi");
+  EXPECT_NEAR(r1["mse"].get<double>(), 0.6, 1e-12);
+  EXPECT_EQ(r1["unit"], "deg^2");
+  EXPECT_EQ(r1["runs"], 1);
+  // the jobs are counted, not hidden
+  EXPECT_EQ(p1["jobs"]["done"], 3);
+  EXPECT_EQ(p1["jobs"]["failed"], 1);
+  EXPECT_EQ(p1["jobs"]["queued"], 1);
+  EXPECT_EQ(p1["runs_completed"], 2);
+
+  // P2 external time over two runs: mean 3, sd sqrt(2), t(0.975, 1) sqrt(2) / sqrt(2) = 12.7062
+  const json& t2 = row(p2["table1"], "external", "time", "x");
+  EXPECT_DOUBLE_EQ(t2["K_P"].get<double>(), 3.0);
+  EXPECT_NEAR(t2["K_P_ci95"][0].get<double>(), 3.0 - 12.7062, 1e-9);
+  EXPECT_NEAR(t2["K_P_ci95"][1].get<double>(), 3.0 + 12.7062, 1e-9);
+  EXPECT_EQ(t2["runs"], 2);  // the aborted run is left out
+  EXPECT_NEAR(row(p2["table3"], "external", "", "x")["mse"].get<double>(), 0.4, 1e-12);
+  EXPECT_EQ(p2["runs_completed"], 2);
+
+  EXPECT_EQ(rep["pending_jobs"], 1);
+  EXPECT_EQ(rep["failed_jobs"], 1);
+}
+
+TEST(ExperimentReport, OverallIsOverParticipants) {
+  const json rep = report({"external", "inboard"}, {"P1", "P2"}, runs());
+  const json& o = rep["overall"];
+  // K_P x: P1 1.0, P2 3.0 (its own mean) -> mean 2, sd sqrt(2), interval 2 -/+ 12.7062
+  const json& t = row(o["table1"], "external", "time", "x");
+  EXPECT_DOUBLE_EQ(t["K_P"].get<double>(), 2.0);
+  EXPECT_NEAR(t["K_P_sd"].get<double>(), std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(t["K_P_ci95"][0].get<double>(), 2.0 - 12.7062, 1e-9);
+  EXPECT_NEAR(t["K_P_ci95"][1].get<double>(), 2.0 + 12.7062, 1e-9);
+  EXPECT_EQ(t["runs"], 3);
+  EXPECT_EQ(t["participants"], 2);
+  // K_D is 0.4 everywhere: sd 0, interval of zero width
+  EXPECT_DOUBLE_EQ(t["K_D_sd"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(t["K_D_ci95"][0].get<double>(), 0.4);
+  // one participant only (frequency): a mean, no spread
+  const json& f = row(o["table1"], "external", "frequency", "x");
+  EXPECT_DOUBLE_EQ(f["K_P"].get<double>(), 1.5);
+  EXPECT_TRUE(f["K_P_sd"].is_null());
+  EXPECT_TRUE(f["K_P_ci95"].is_null());
+  EXPECT_EQ(f["participants"], 1);
+  // Table 2: MSE identified x: P1 0.1, P2 (0.2 + 0.4) / 2 = 0.3 -> 0.2
+  const json& m = row(o["table2"], "external", "time", "x");
+  EXPECT_NEAR(m["mse_identified"].get<double>(), 0.2, 1e-12);
+  EXPECT_TRUE(m["mse_non_identified"].is_null());
+  // Table 3: MSE whole run x: P1 0.2, P2 0.4 -> 0.3, sd sqrt(0.02)
+  const json& r = row(o["table3"], "external", "", "x");
+  EXPECT_NEAR(r["mse"].get<double>(), 0.3, 1e-12);
+  EXPECT_NEAR(r["mse_sd"].get<double>(), std::sqrt(0.02), 1e-12);
+  // inboard: nobody identified yet
+  EXPECT_TRUE(row(o["table3"], "inboard", "", "x")["mse"].is_null());
+  EXPECT_EQ(row(o["table3"], "inboard", "", "x")["participants"], 0);
+}
+
+TEST(ExperimentReport, OnlyTheCamerasAsked) {
+  const json rep = report({"inboard"}, {"P1"}, runs());
+  for (const auto& r : rep["participants"][0]["table1"]) EXPECT_EQ(r["camera"], "inboard");
+  EXPECT_EQ(rep["overall"]["table3"].size(), 3u);
+  // a participant without runs has rows of nulls
+  const json empty = report({"external"}, {"P9"}, runs());
+  EXPECT_EQ(empty["participants"][0]["runs_completed"], 0);
+  EXPECT_TRUE(empty["participants"][0]["table1"][0]["K_P"].is_null());
+}
+
+TEST(ExperimentReport, Csv) {
+  const json rep = report({"external", "inboard"}, {"P1", "P2"}, runs());
+  const std::string csv = report_csv(rep);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "table,participant,camera,domain,mode,quantity,value,sd,ci95_lo,ci95_hi,unit,runs,participants");
+  // numbers as their shortest exact form; empty fields for nulls
+  EXPECT_NE(csv.find("\ntable1,P1,external,time,x,K_P,1.0,,0.8,1.2,deg/m,1,1\n"), std::string::npos)
+      << csv.substr(0, 2000);
+  EXPECT_NE(csv.find("\ntable1,overall,external,time,x,K_P,2.0,1.4142135623730951,"), std::string::npos);
+  EXPECT_NE(csv.find("\ntable2,P1,external,time,x,mse_non_identified,,,,,m^2,1,1\n"), std::string::npos);
+  EXPECT_NE(csv.find("\ntable3,P2,external,time,x,mse,0.4"), std::string::npos);
+  // per participant: 12 x 3 gains + 12 x 2 MSEs + 6; the same overall; and the header
+  std::size_t lines = 0;
+  for (char c : csv) lines += c == '\n';
+  EXPECT_EQ(lines, 1u + 3u * (36u + 24u + 6u));
+}
+
+TEST(ExperimentReport, StudentT) {
+  EXPECT_NEAR(t975(1), 12.7062, 1e-4);
+  EXPECT_NEAR(t975(10), 2.2281, 1e-4);
+  EXPECT_NEAR(t975(30), 2.0423, 1e-4);
+  EXPECT_NEAR(t975(40), 2.0211, 1e-3);
+  EXPECT_NEAR(t975(120), 1.9799, 1e-3);
+  EXPECT_TRUE(std::isnan(t975(0)));
+}
+
+}  // namespace
+}  // namespace rovlab::app

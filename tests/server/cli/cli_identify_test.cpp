@@ -1,0 +1,209 @@
+// Tests of server/src/cli/identify.cpp, reproduce.cpp and io/ident_json.cpp: `rovlab identify` and
+// `rovlab reproduce`, their output, files and exit codes.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <unistd.h>
+
+#include "rovlab/cli/commands.hpp"
+#include "rovlab/io/documents.hpp"
+
+namespace rovlab {
+namespace {
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+template <class F>
+Result run(F cmd, const Args& args) {
+  std::ostringstream out, err;
+  const int code = cmd(args, out, err);
+  return {code, out.str(), err.str()};
+}
+
+std::filesystem::path temp_path(const std::string& name) {
+  auto dir = std::filesystem::temp_directory_path() / ("rovlab_cli_identify_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  return dir / name;
+}
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// a 300 s run of the marks preset with the model operator, as JSON and CSV (made once)
+const std::filesystem::path& run_file(const std::string& ext) {
+  static std::map<std::string, std::filesystem::path> made;
+  if (!made.count(ext)) {
+    const auto p = temp_path("marks." + ext);
+    const Result r = run(cmd_simulate, {"paper_marks_external", "--duration", "300", "--out", p.string()});
+    EXPECT_EQ(r.code, 0) << r.err;
+    made[ext] = p;
+  }
+  return made[ext];
+}
+
+TEST(CliIdentify, HelpNamesEveryOption) {
+  const Result r = run(cmd_identify, {"--help"});
+  EXPECT_EQ(r.code, 0);
+  for (const char* o : {"--method", "--window", "--modes", "--estimate-delays", "--plant", "--out"})
+    EXPECT_NE(r.out.find(o), std::string::npos) << o;
+  EXPECT_EQ(run(cmd_reproduce, {"--help"}).code, 0);
+}
+
+TEST(CliIdentify, JsonRunPrintsTheTableAndWritesTheResult) {
+  const auto out = temp_path("result.json");
+  const Result r = run(cmd_identify, {run_file("json").string(), "--out", out.string()});
+  EXPECT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_NE(r.out.find("K_P_x"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("95% interval"), std::string::npos);
+  EXPECT_NE(r.out.find("non-identified"), std::string::npos);
+  const nlohmann::json doc = nlohmann::json::parse(slurp(out));
+  EXPECT_TRUE(doc["converged"].get<bool>());
+  const auto& params = doc["time_domain"]["parameters"];
+  ASSERT_EQ(params.size(), 9u);
+  EXPECT_EQ(params[0]["name"], "K_P_x");
+  // the noise-free model operator: Table 1 back
+  EXPECT_NEAR(params[0]["value"].get<double>(), 1.3301, 0.01);
+  EXPECT_EQ(doc["series"]["t"].size(), 3000u);
+  EXPECT_EQ(doc["models"][0]["pose"]["psi"].size(), 3000u);
+  EXPECT_EQ(doc["request"]["plant"], "linear");
+}
+
+TEST(CliIdentify, CsvRunWithTheCameraGiven) {
+  // the CSV carries no scenario: the feed-forward share g (0.9 in the preset) is estimated too
+  const Result r = run(cmd_identify, {run_file("csv").string(), "--camera", "external", "--modes", "x,psi",
+                                      "--method", "frequency", "--window", "200"});
+  EXPECT_EQ(r.code, 0) << r.err;  // every fit converged
+  EXPECT_NE(r.out.find("magnitude only"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("rebuilt"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("feed-forward share g 0.90"), std::string::npos) << r.out;
+}
+
+TEST(CliIdentify, ACsvRunHasItsFeedForwardShareEstimated) {
+  // a CSV says nothing of who made the run: g is fitted (0.9 in the preset); --feedforward-gain
+  // fixes it instead, and must lie in [0, 1]
+  const auto out = temp_path("csv_result.json");
+  Result r = run(cmd_identify, {run_file("csv").string(), "--camera", "external", "--out", out.string()});
+  EXPECT_EQ(r.code, 0) << r.err;
+  const nlohmann::json doc = nlohmann::json::parse(slurp(out));
+  EXPECT_TRUE(doc["request"]["estimate_feedforward_gain"].get<bool>());
+  const auto& params = doc["time_domain"]["parameters"];
+  ASSERT_EQ(params.size(), 10u);
+  EXPECT_EQ(params[9]["name"], "g");
+  EXPECT_NEAR(params[9]["value"].get<double>(), 0.9, 0.01);
+  EXPECT_NEAR(params[0]["value"].get<double>(), 1.3301, 0.03);  // K_P_x
+  r = run(cmd_identify, {run_file("json").string(), "--feedforward-gain", "0.9", "--out", out.string()});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_FALSE(nlohmann::json::parse(slurp(out))["request"]["estimate_feedforward_gain"].get<bool>());
+  r = run(cmd_identify, {run_file("json").string(), "--feedforward-gain", "1.5"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--feedforward-gain must lie in [0, 1]"), std::string::npos) << r.err;
+}
+
+TEST(CliIdentify, BadInputExitsTwoNamingTheProblem) {
+  EXPECT_EQ(run(cmd_identify, {}).code, 2);
+  EXPECT_EQ(run(cmd_identify, {"--frobnicate"}).code, 2);
+  EXPECT_EQ(run(cmd_identify, {"/nonexistent/run.csv"}).code, 2);
+  Result r = run(cmd_identify, {run_file("json").string(), "--window", "400"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("too short for the identification window"), std::string::npos) << r.err;
+  r = run(cmd_identify, {run_file("json").string(), "--modes", "x,z"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("unknown mode 'z'"), std::string::npos) << r.err;
+  r = run(cmd_identify, {run_file("csv").string(), "--plant", "nonlinear"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("needs the scenario"), std::string::npos) << r.err;
+  // a CSV with a NaN in it
+  std::string csv = slurp(run_file("csv"));
+  const auto line = csv.find('\n', csv.find('\n') + 1);  // end of the first data row
+  const auto comma = csv.find(',', line + 1);
+  const auto next = csv.find(',', comma + 1);
+  csv.replace(comma + 1, next - comma - 1, "nan");
+  const auto bad = temp_path("nan.csv");
+  std::ofstream(bad) << csv;
+  r = run(cmd_identify, {bad.string()});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_FALSE(r.err.empty());
+}
+
+// the CSV run with data row k (0-based) removed, or its time replaced
+std::filesystem::path edited_csv(const std::string& name, int row, const std::string* new_time) {
+  std::istringstream in(slurp(run_file("csv")));
+  std::ostringstream o;
+  std::string line;
+  for (int n = -1; std::getline(in, line); ++n) {
+    if (n == row) {
+      if (!new_time) continue;
+      line = *new_time + line.substr(line.find(','));
+    }
+    o << line << "\n";
+  }
+  const auto p = temp_path(name);
+  std::ofstream(p) << o.str();
+  return p;
+}
+
+TEST(CliIdentify, GapsAndNonUniformTimeExitTwoNamingTheSample) {
+  // a sample missing at t = 10 s: a gap, named with its place
+  Result r = run(cmd_identify, {edited_csv("gap.csv", 100, nullptr).string(), "--camera", "external"});
+  EXPECT_EQ(r.code, 2);
+  // (the CSV reader checks the time column itself and names the sample by its JSON pointer)
+  EXPECT_NE(r.err.find("/samples/t/100"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("0.2 s after t = 9.9 s"), std::string::npos) << r.err;
+  // a sample 0.03 s late: non-uniform time
+  const std::string late = "10.03";
+  r = run(cmd_identify, {edited_csv("jitter.csv", 100, &late).string(), "--camera", "external"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("/samples/t/100"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("not uniform"), std::string::npos) << r.err;
+  // a band past the Nyquist frequency, and a window that starts past the run's end
+  r = run(cmd_identify, {run_file("json").string(), "--method", "frequency", "--band", "9"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("Nyquist"), std::string::npos) << r.err;
+  r = run(cmd_identify, {run_file("json").string(), "--window-start", "320", "--window", "10"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("window"), std::string::npos) << r.err;
+}
+
+TEST(CliReproduce, PrintsTheTablesWithVerdictsAndWritesTheFigures) {
+  const auto dir = temp_path("reproduce");
+  const Result r = run(cmd_reproduce, {"--out", dir.string()});
+  EXPECT_EQ(r.code, 0) << r.err;  // the study ran and every fit converged; verdicts are not exit codes
+  for (const char* s : {"Table 1", "Table 2", "Table 3", "Verdicts", "time domain than in the frequency domain",
+                        "inboard and the external camera", "non-identified interval"})
+    EXPECT_NE(r.out.find(s), std::string::npos) << s;
+  for (const char* f : {"fig5_6_external_time.csv", "fig5_6_inboard_spectra.csv", "fig7_8_9_external.csv",
+                        "fig7_8_9_inboard.csv", "fig10_paths.csv", "reproduce.json"})
+    EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
+  const nlohmann::json doc = nlohmann::json::parse(slurp(dir / "reproduce.json"));
+  EXPECT_EQ(doc["verdicts"].size(), 4u);
+  EXPECT_TRUE(doc["converged"].get<bool>());
+  // every claim evaluated from the fits, with its criterion and evidence
+  EXPECT_TRUE(doc["verdicts_evaluable"].get<bool>());
+  for (const auto& v : doc["verdicts"]) {
+    EXPECT_TRUE(v["holds"].is_boolean()) << v.dump();
+    EXPECT_FALSE(v["criterion"].get<std::string>().empty());
+    EXPECT_NE(v["evidence"].get<std::string>().find_first_of("0123456789"), std::string::npos) << v.dump();
+  }
+  EXPECT_EQ(doc["table1"].size(), 18u);
+  // the series behind the figures: one row per sample of the 400 s runs, the fitted models beside
+  std::istringstream fig7(slurp(dir / "fig7_8_9_external.csv"));
+  std::string header;
+  std::getline(fig7, header);
+  EXPECT_NE(header.find("x_time_m"), std::string::npos) << header;
+  int rows = 0;
+  for (std::string line; std::getline(fig7, line);) ++rows;
+  EXPECT_EQ(rows, 4000);
+}
+
+}  // namespace
+}  // namespace rovlab

@@ -1,0 +1,100 @@
+// Tests of server/src/cli/simulate.cpp: `rovlab simulate` output, files and exit codes.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+#include "rovlab/cli/commands.hpp"
+#include "rovlab/io/run_io.hpp"
+
+namespace rovlab {
+namespace {
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+Result run(const Args& args) {
+  std::ostringstream out, err;
+  const int code = cmd_simulate(args, out, err);
+  return {code, out.str(), err.str()};
+}
+
+std::filesystem::path temp_file(const std::string& name) {
+  auto dir = std::filesystem::temp_directory_path() / ("rovlab_cli_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  return dir / name;
+}
+
+TEST(CliSimulate, DefaultPresetPrintsTheSummary) {
+  const Result r = run({"--duration", "60"});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("paper_marks_inboard"), std::string::npos);
+  EXPECT_NE(r.out.find("marks reached"), std::string::npos);
+  EXPECT_NE(r.out.find("tracking MSE"), std::string::npos);
+  EXPECT_NE(r.out.find("saturation"), std::string::npos);
+}
+
+TEST(CliSimulate, HelpExplainsEveryOption) {
+  const Result r = run({"--help"});
+  EXPECT_EQ(r.code, 0);
+  for (const char* opt : {"--out", "--camera", "--duration", "--seed", "--json", "--list"})
+    EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
+}
+
+TEST(CliSimulate, WritesCsvAndJsonRuns) {
+  const auto csv = temp_file("run.csv"), json = temp_file("run.json");
+  ASSERT_EQ(run({"paper_random_external", "--duration", "30", "--out", csv.string()}).code, 0);
+  ASSERT_EQ(run({"paper_random_external", "--duration", "30", "--out", json.string()}).code, 0);
+  std::ifstream a(csv), b(json);
+  std::stringstream sa, sb;
+  sa << a.rdbuf();
+  sb << b.rdbuf();
+  const RunData from_csv = run_from_text(sa.str());
+  const RunData from_json = run_from_text(sb.str());
+  EXPECT_EQ(from_csv.samples.size(), 300u);
+  EXPECT_EQ(from_json.samples.size(), 300u);
+  EXPECT_EQ(from_json.scenario["camera"], "external");
+}
+
+TEST(CliSimulate, BadInputExitsTwoAndNamesTheField) {
+  const auto bad = temp_file("bad.json");
+  {
+    nlohmann::json doc = Catalog::builtin().scenario_document("paper_marks_inboard");
+    doc["controller"]["K_v"] = 30;
+    std::ofstream(bad) << doc.dump();
+  }
+  Result r = run({bad.string()});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("/controller/K_v/0"), std::string::npos) << r.err;
+  r = run({"--frobnicate"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--frobnicate"), std::string::npos);
+  r = run({"no_such_preset"});
+  EXPECT_EQ(r.code, 2);
+  r = run({"--duration", "ten"});
+  EXPECT_EQ(r.code, 2);
+  const auto broken = temp_file("broken.json");
+  std::ofstream(broken) << "{\"name\": ";
+  r = run({broken.string()});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("not valid JSON"), std::string::npos) << r.err;
+}
+
+TEST(CliSimulate, NumericalFailureExitsOne) {
+  const auto f = temp_file("flip.json");
+  {
+    nlohmann::json doc = Catalog::builtin().scenario_document("open_loop_surge");
+    doc["mission"]["schedule"] = {{{"t", 0}, {"tau", {0, 0, 0, 0, 8, 0}}}};
+    std::ofstream(f) << doc.dump();
+  }
+  const Result r = run({f.string()});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("FAILED"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace rovlab

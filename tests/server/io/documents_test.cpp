@@ -1,0 +1,112 @@
+// Tests of server/src/io/documents.cpp: presets, strict parsing, errors that name the field.
+#include "rovlab/io/documents.hpp"
+
+#include <gtest/gtest.h>
+
+namespace rovlab {
+namespace {
+
+using nlohmann::json;
+
+json preset_doc(const std::string& name = "paper_marks_inboard") { return Catalog::builtin().scenario_document(name); }
+
+// the field a bad document is refused at
+std::string refused_at(const json& doc) {
+  try {
+    parse_scenario(doc);
+  } catch (const DocumentError& e) {
+    return e.field();
+  }
+  return "(accepted)";
+}
+
+TEST(Documents, EveryPresetParsesAndRoundTrips) {
+  const Catalog& c = Catalog::builtin();
+  ASSERT_GE(c.scenario_names().size(), 5u);
+  for (const auto& name : c.scenario_names()) {
+    const Scenario s = parse_scenario(c.scenario_document(name));
+    EXPECT_EQ(s.name, name);
+    // the resolved document (inline vehicle) describes the same scenario
+    const Scenario again = parse_scenario(scenario_to_json(s));
+    EXPECT_EQ(scenario_to_json(again), scenario_to_json(s)) << name;
+  }
+  EXPECT_EQ(c.vehicle("bluerov2_heavy")->thruster_count(), 8);
+  EXPECT_EQ(c.vehicle("bluerov2_heavy").get(), c.vehicle("bluerov2_heavy").get());  // shared, built once
+}
+
+TEST(Documents, RefusesUnknownMissingAndMistypedFields) {
+  json d = preset_doc();
+  d["controller"]["K_q"] = 1;
+  EXPECT_EQ(refused_at(d), "/controller/K_q");
+  d = preset_doc();
+  d.erase("duration");
+  EXPECT_EQ(refused_at(d), "/duration");
+  d = preset_doc();
+  d["video_delay"] = "half a second";
+  EXPECT_EQ(refused_at(d), "/video_delay");
+  d = preset_doc();
+  d["operator"]["K_P"] = {1, 2};
+  EXPECT_EQ(refused_at(d), "/operator/K_P");
+  d = preset_doc();
+  d["mission"]["marks"][2] = {1, "x"};
+  EXPECT_EQ(refused_at(d), "/mission/marks/2/1");
+  d = preset_doc();
+  d["camera"] = "periscope";
+  EXPECT_EQ(refused_at(d), "/camera");
+  d = preset_doc();
+  d["mission"]["type"] = "spiral";
+  EXPECT_EQ(refused_at(d), "/mission/type");
+}
+
+TEST(Documents, RefusesNonFiniteNumbers) {
+  // JSON has no NaN; a number too large for a double is refused by the parser
+  EXPECT_THROW(parse_json_text(R"({"duration":1e999})"), DocumentError);
+  EXPECT_THROW(parse_json_text("{\"duration\": NaN}"), DocumentError);
+  // and a document built in code with infinity is refused at the field
+  json d = preset_doc();
+  d["duration"] = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(refused_at(d), "/duration");
+  d = preset_doc();
+  d["operator"]["K_D"][1] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(refused_at(d), "/operator/K_D/1");
+}
+
+TEST(Documents, RefusesNonPhysicalVehiclesAtTheirField) {
+  json d = preset_doc();
+  d["vehicle"] = Catalog::builtin().vehicle_document("bluerov2_heavy");
+  d["vehicle"]["rigid_body"]["mass"] = -13.5;
+  EXPECT_EQ(refused_at(d), "/vehicle/rigid_body/mass");
+  d["vehicle"] = Catalog::builtin().vehicle_document("bluerov2_heavy");
+  d["vehicle"]["rigid_body"]["products"] = {0.5, 0.5, 0.5};  // M not positive definite
+  EXPECT_EQ(refused_at(d), "/vehicle/rigid_body/inertia");
+  d["vehicle"] = Catalog::builtin().vehicle_document("bluerov2_heavy");
+  for (auto& t : d["vehicle"]["thrusters"]) t["direction"] = {0, 0, -1};  // only vertical thrust
+  EXPECT_EQ(refused_at(d), "/vehicle/thrusters");
+  d = preset_doc();
+  d["vehicle"] = "nautilus";
+  EXPECT_EQ(refused_at(d), "/vehicle");
+}
+
+TEST(Documents, RefusesGainsOutsideTheControllerBounds) {
+  json d = preset_doc();
+  d["controller"]["K_v"] = 25.0;
+  try {
+    parse_scenario(d);
+    FAIL();
+  } catch (const DocumentError& e) {
+    EXPECT_EQ(e.field(), "/controller/K_v/0");
+    EXPECT_NE(e.reason().find("(14)"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Documents, ScalarGainsApplyToEveryDof) {
+  json d = preset_doc();
+  d["controller"]["K_p"] = 2.0;
+  d["controller"]["K_v"] = {10, 10, 11, 12, 12, 13};
+  const Scenario s = parse_scenario(d);
+  EXPECT_EQ(s.controller.K_p, Vec6::Constant(2.0));
+  EXPECT_EQ(s.controller.K_v(5), 13.0);
+}
+
+}  // namespace
+}  // namespace rovlab

@@ -1,0 +1,208 @@
+// Holds the documents to their contract: every preset validates against api/scenario.schema.json
+// and api/vehicle.schema.json, and what the parser refuses for its shape the schema refuses too;
+// the identification result (ident_json) validates against api/identification.schema.json.
+// A small validator for the subset of JSON Schema the files use (type, also as a list, properties,
+// required, additionalProperties, items, min/maxItems, enum, const, oneOf, $ref to another file
+// or to #/$defs, pattern, numeric bounds).
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "ident_test_util.hpp"
+#include "rovlab/io/documents.hpp"
+#include "rovlab/io/ident_json.hpp"
+
+namespace rovlab {
+namespace {
+
+using nlohmann::json;
+
+json load(const std::string& name) {
+  std::ifstream in(std::string(ROVLAB_SOURCE_DIR) + "/api/" + name);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return json::parse(ss.str());
+}
+
+class Validator {
+ public:
+  Validator()
+      : scenario_(load("scenario.schema.json")),
+        vehicle_(load("vehicle.schema.json")),
+        identification_(load("identification.schema.json")) {}
+  const json& scenario() const { return scenario_; }
+  const json& vehicle() const { return vehicle_; }
+  const json& identification() const { return identification_; }
+
+  // empty when valid, else the first violation with its JSON pointer
+  std::string check(const json& schema, const json& v, const std::string& at = "") const {
+    // a document's root ($id) is what its local references (#/$defs/...) resolve against
+    if (schema.contains("$id")) root_ = &schema;
+    if (schema.contains("$ref")) {
+      const std::string ref = schema["$ref"];
+      if (ref.rfind("#/", 0) == 0) return check((*root_)[json::json_pointer(ref.substr(1))], v, at);
+      return check(ref == "vehicle.schema.json" ? vehicle_ : scenario_, v, at);
+    }
+    if (schema.contains("oneOf")) {
+      int ok = 0;
+      std::string last;
+      for (const auto& s : schema["oneOf"]) {
+        const std::string r = check(s, v, at);
+        if (r.empty()) ++ok;
+        else last = r;
+      }
+      if (ok != 1) return at + ": matches " + std::to_string(ok) + " of oneOf (" + last + ")";
+      return "";
+    }
+    if (schema.contains("const") && v != schema["const"]) return at + ": not the constant";
+    if (schema.contains("enum")) {
+      bool found = false;
+      for (const auto& e : schema["enum"]) found |= (e == v);
+      if (!found) return at + ": not in the enum";
+    }
+    if (schema.contains("type")) {
+      const json types = schema["type"].is_array() ? schema["type"] : json::array({schema["type"]});
+      bool ok = false;
+      for (const auto& tj : types) {
+        const std::string t = tj;
+        ok = ok || (t == "object" && v.is_object()) || (t == "array" && v.is_array()) ||
+             (t == "string" && v.is_string()) || (t == "boolean" && v.is_boolean()) ||
+             (t == "number" && v.is_number()) || (t == "null" && v.is_null()) ||
+             (t == "integer" && (v.is_number_integer() || v.is_number_unsigned()));
+      }
+      if (!ok) return at + ": not of type " + types.dump();
+    }
+    if (v.is_string() && schema.contains("pattern") &&
+        !std::regex_search(v.get<std::string>(), std::regex(schema["pattern"].get<std::string>())))
+      return at + ": does not match " + schema["pattern"].get<std::string>();
+    if (v.is_number()) {
+      const double d = v.get<double>();
+      if (schema.contains("minimum") && d < schema["minimum"].get<double>()) return at + ": below minimum";
+      if (schema.contains("maximum") && d > schema["maximum"].get<double>()) return at + ": above maximum";
+      if (schema.contains("exclusiveMinimum") && d <= schema["exclusiveMinimum"].get<double>()) return at + ": not above";
+      if (schema.contains("exclusiveMaximum") && d >= schema["exclusiveMaximum"].get<double>()) return at + ": not below";
+    }
+    if (v.is_array()) {
+      if (schema.contains("minItems") && v.size() < schema["minItems"].get<std::size_t>()) return at + ": too few items";
+      if (schema.contains("maxItems") && v.size() > schema["maxItems"].get<std::size_t>()) return at + ": too many items";
+      if (schema.contains("items"))
+        for (std::size_t i = 0; i < v.size(); ++i)
+          if (auto r = check(schema["items"], v[i], at + "/" + std::to_string(i)); !r.empty()) return r;
+    }
+    if (v.is_object()) {
+      if (schema.contains("required"))
+        for (const auto& r : schema["required"])
+          if (!v.contains(r.get<std::string>())) return at + "/" + r.get<std::string>() + ": required";
+      const json props = schema.value("properties", json::object());
+      for (auto it = v.begin(); it != v.end(); ++it) {
+        if (props.contains(it.key())) {
+          if (auto r = check(props[it.key()], it.value(), at + "/" + it.key()); !r.empty()) return r;
+        } else if (schema.contains("additionalProperties")) {
+          const json& ap = schema["additionalProperties"];
+          if (ap.is_boolean() && !ap.get<bool>()) return at + "/" + it.key() + ": not a known field";
+          if (ap.is_object())
+            if (auto r = check(ap, it.value(), at + "/" + it.key()); !r.empty()) return r;
+        }
+      }
+    }
+    return "";
+  }
+
+ private:
+  json scenario_, vehicle_, identification_;
+  mutable const json* root_ = nullptr;
+};
+
+TEST(Schemas, EveryPresetValidates) {
+  const Validator v;
+  const Catalog& c = Catalog::builtin();
+  for (const auto& n : c.scenario_names()) {
+    EXPECT_EQ(v.check(v.scenario(), c.scenario_document(n)), "") << n;
+    // the resolved document stored with each run, too
+    EXPECT_EQ(v.check(v.scenario(), scenario_to_json(parse_scenario(c.scenario_document(n)))), "") << n;
+  }
+  for (const auto& n : c.vehicle_names()) EXPECT_EQ(v.check(v.vehicle(), c.vehicle_document(n)), "") << n;
+}
+
+TEST(Schemas, WhatTheParserRefusesForItsShapeTheSchemaRefuses) {
+  const Validator v;
+  const json base = Catalog::builtin().scenario_document("paper_marks_inboard");
+  std::vector<json> bad;
+  auto with = [&](const std::function<void(json&)>& f) {
+    json d = base;
+    f(d);
+    bad.push_back(d);
+  };
+  with([](json& d) { d["unknown"] = 1; });
+  with([](json& d) { d["controller"]["K_q"] = 1; });
+  with([](json& d) { d.erase("duration"); });
+  with([](json& d) { d["camera"] = "periscope"; });
+  with([](json& d) { d["operator"]["K_P"] = {1, 2}; });
+  with([](json& d) { d["mission"]["type"] = "spiral"; });
+  with([](json& d) { d["mission"]["marks"] = {{0, 0}}; });
+  with([](json& d) { d["video_delay"] = -1; });
+  with([](json& d) { d["controller"]["substeps"] = 0; });
+  for (const auto& d : bad) {
+    EXPECT_THROW(parse_scenario(d), DocumentError) << d.dump();
+    EXPECT_NE(v.check(v.scenario(), d), "") << d.dump();
+  }
+}
+
+// one identification in both domains of a short model-operator run with a remnant (so every
+// field carries a real value), made once
+const ident::IdentificationResult& both_domains() {
+  static const ident::IdentificationResult r = [] {
+    const auto syn = test::synthetic("paper_random_inboard", {{"duration", 100.0}}, 0.2);
+    ident::IdentifyOptions o;
+    o.method = ident::Method::kBoth;
+    o.window = 80.0;
+    o.base = syn.truth;
+    return ident::identify(syn.run, o);
+  }();
+  return r;
+}
+
+TEST(Schemas, TheIdentificationResultValidatesInFullAndAsASummary) {
+  const Validator v;
+  const json full = identification_to_json(both_domains());
+  ASSERT_TRUE(full.contains("time_domain") && full.contains("frequency_magnitude") && full.contains("series"));
+  EXPECT_EQ(v.check(v.identification(), full), "");
+  EXPECT_EQ(v.check(v.identification(), identification_to_json(both_domains(), false)), "");
+  // the time-domain-only form of a run that the window covers (no non-identified interval)
+  const auto syn = test::synthetic("paper_marks_external", {{"duration", 60.0}});
+  ident::IdentifyOptions o;
+  o.window = 60.0;
+  o.base = syn.truth;
+  o.estimate_feedforward_gain = true;  // parameter "g" too
+  const json time_only = identification_to_json(ident::identify(syn.run, o));
+  EXPECT_TRUE(time_only["models"][0]["metrics"]["mse_non_identified"].is_null());
+  EXPECT_EQ(v.check(v.identification(), time_only), "");
+}
+
+TEST(Schemas, TheIdentificationSchemaRefusesWhatTheResultNeverHolds) {
+  // the schema is strict: a field the result does not write, or one it always writes gone, fails
+  const Validator v;
+  const json base = identification_to_json(both_domains(), false);
+  std::vector<json> bad;
+  auto with = [&](const std::function<void(json&)>& f) {
+    json d = base;
+    f(d);
+    bad.push_back(d);
+  };
+  with([](json& d) { d["unknown"] = 1; });
+  with([](json& d) { d.erase("models"); });
+  with([](json& d) { d["request"]["method"] = "spectral"; });
+  with([](json& d) { d["request"]["modes"] = "x,z"; });
+  with([](json& d) { d["time_domain"]["parameters"][0].erase("ci95"); });
+  with([](json& d) { d["time_domain"]["parameters"][0]["name"] = "K_Q_x"; });
+  with([](json& d) { d["models"][0]["pid"]["K_P"].erase("psi"); });
+  with([](json& d) { d["models"][0]["metrics"]["mse_run"]["x"] = "0.1"; });
+  with([](json& d) { d["frequency_complex"]["fit"] = "phase"; });
+  with([](json& d) { d["frequency_magnitude"]["minima"] = json::array(); });
+  for (const auto& d : bad) EXPECT_NE(v.check(v.identification(), d), "") << d.dump().substr(0, 200);
+}
+
+}  // namespace
+}  // namespace rovlab

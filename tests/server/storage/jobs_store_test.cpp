@@ -1,0 +1,240 @@
+// The job queue's storage: claims are atomic and in order; failures retry up to the limit;
+// cancelled jobs keep no result; jobs left running go back to the queue; a completed human run
+// gets its two identification jobs in the same transaction as its end; a batch's simulate jobs
+// queue their runs' identifications as they end, and a batch cancels as one. (Migrating older
+// databases forward: migrations_test.cpp.)
+#include "rovlab/storage/jobs.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+#include <set>
+#include <thread>
+
+#include "../temp_db.hpp"
+
+namespace rovlab::storage {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+struct TempDb : test::TempDb {
+  TempDb() : test::TempDb("rovlab-jobs-test-") {}
+};
+
+void store_run(Storage& st, const std::string& id, const std::string& op, const std::string& status,
+               std::optional<std::int64_t> batch = std::nullopt) {
+  st.start_run({id, "s", "inboard", op, std::nullopt, "{}", 1.0, batch});
+  Sample s;
+  RunAppend a;
+  a.id = id;
+  a.samples = {s};
+  a.summary_json = "{}";
+  a.duration = 0.1;
+  st.finish_run(std::move(a), {status, 2.0, std::nullopt, "{}"});
+  ASSERT_TRUE(st.flush(10s));
+}
+
+TEST(JobStore, CompletedHumanRunsAreQueuedTwiceOthersNot) {
+  TempDb t;
+  Storage st(t.path());
+  store_run(st, "human-ok", "human", "completed");
+  store_run(st, "human-aborted", "human", "aborted");
+  store_run(st, "model-ok", "model", "completed");
+  JobStore jobs(t.path());
+  const auto h = jobs.for_run("human-ok", false);
+  ASSERT_EQ(h.size(), 2u);
+  EXPECT_EQ(h[0].options_json, R"({"method":"time"})");
+  EXPECT_EQ(h[1].options_json, R"({"method":"frequency"})");
+  EXPECT_EQ(h[0].origin, "auto");
+  EXPECT_EQ(h[0].status, "queued");
+  EXPECT_GT(h[0].created_at, 1.6e12);  // Unix ms
+  EXPECT_TRUE(jobs.for_run("human-aborted", false).empty());
+  EXPECT_TRUE(jobs.for_run("model-ok", false).empty());
+}
+
+TEST(JobStore, ClaimsAreAtomicAndInOrder) {
+  TempDb t;
+  Storage st(t.path());
+  store_run(st, "r", "model", "completed");
+  JobStore jobs(t.path());
+  constexpr int kJobs = 200;
+  for (int i = 0; i < kJobs; ++i) jobs.enqueue("identify", "r", "{}", "api", 3, double(i));
+  // four threads, each with its own connection, claim until the queue is empty
+  std::vector<std::vector<std::int64_t>> got(4);
+  std::vector<std::thread> threads;
+  for (int k = 0; k < 4; ++k)
+    threads.emplace_back([&, k] {
+      JobStore mine(t.path());
+      while (auto j = mine.claim(1.0)) got[std::size_t(k)].push_back(j->id);
+    });
+  for (auto& th : threads) th.join();
+  std::set<std::int64_t> all;
+  std::size_t n = 0;
+  for (const auto& g : got) {
+    EXPECT_TRUE(std::is_sorted(g.begin(), g.end()));
+    n += g.size();
+    all.insert(g.begin(), g.end());
+  }
+  EXPECT_EQ(n, std::size_t(kJobs));  // every job claimed once, none twice
+  EXPECT_EQ(all.size(), std::size_t(kJobs));
+}
+
+TEST(JobStore, RetriesThenFailsCancelsAndRequeues) {
+  TempDb t;
+  Storage st(t.path());
+  store_run(st, "r", "model", "completed");
+  JobStore jobs(t.path());
+  const auto a = jobs.enqueue("identify", "r", "{}", "api", 2, 1.0);
+  ASSERT_EQ(jobs.claim(2.0)->id, a);
+  EXPECT_TRUE(jobs.set_progress(a, 0.5));
+  EXPECT_EQ(jobs.fail_attempt(a, "boom", false, 3.0), "queued");  // attempt 1 of 2
+  ASSERT_EQ(jobs.claim(4.0)->attempts, 2);
+  EXPECT_EQ(jobs.fail_attempt(a, "boom again", false, 5.0), "failed");
+  auto ja = jobs.get(a, true);
+  EXPECT_EQ(ja->status, "failed");
+  EXPECT_EQ(ja->error, "boom again");
+  EXPECT_EQ(ja->ended_at, 5.0);
+  EXPECT_FALSE(jobs.claim(6.0).has_value());
+
+  // bad input: failed at the first attempt
+  const auto b = jobs.enqueue("identify", "r", "{}", "api", 3, 1.0);
+  jobs.claim(2.0);
+  EXPECT_EQ(jobs.fail_attempt(b, "bad window", true, 3.0), "failed");
+
+  // cancelled while running: progress and the result are refused
+  const auto c = jobs.enqueue("identify", "r", "{}", "api", 3, 1.0);
+  jobs.claim(2.0);
+  EXPECT_EQ(jobs.cancel(c, 3.0), CancelOutcome::kCancelled);
+  EXPECT_FALSE(jobs.set_progress(c, 0.7));
+  EXPECT_FALSE(jobs.complete(c, "{}", 4.0));
+  EXPECT_FALSE(jobs.get(c, true)->result_json.has_value());
+  EXPECT_EQ(jobs.cancel(c, 5.0), CancelOutcome::kAlreadyEnded);
+  EXPECT_EQ(jobs.cancel(12345, 5.0), CancelOutcome::kNotFound);
+
+  // left running (a crash): back to the queue, attempts kept
+  const auto d = jobs.enqueue("identify", "r", "{}", "api", 3, 1.0);
+  jobs.claim(2.0);
+  EXPECT_EQ(jobs.requeue_running(), 1);
+  const auto again = jobs.claim(3.0);
+  ASSERT_TRUE(again.has_value());
+  EXPECT_EQ(again->id, d);
+  EXPECT_EQ(again->attempts, 2);
+  EXPECT_TRUE(jobs.complete(d, R"({"ok":true})", 4.0));
+  EXPECT_EQ(jobs.get(d, true)->result_json, R"({"ok":true})");
+  EXPECT_EQ(jobs.get(d, true)->progress, 1.0);
+
+  JobFilter f;
+  f.status = "failed";
+  std::int64_t total = 0;
+  EXPECT_EQ(jobs.list(f, total).size(), 2u);
+  EXPECT_EQ(total, 2);
+}
+
+TEST(JobStore, BatchesQueueIdentificationsAsSimulationsEndAndCancelAsOne) {
+  TempDb t;
+  Storage st(t.path());
+  JobStore jobs(t.path());
+  const std::vector<std::string> options = {R"({"index":0})", R"({"index":1})", R"({"index":2})"};
+  const auto b = jobs.create_batch(std::string("sweep"), R"({"scenarios":["x"]})", true, options, 30.0, 1.0);
+  const auto rec = jobs.get_batch(b);
+  ASSERT_TRUE(rec.has_value());
+  EXPECT_EQ(rec->name, "sweep");
+  EXPECT_EQ(rec->combinations, 3);
+  EXPECT_TRUE(rec->identify);
+  EXPECT_FALSE(rec->cancelled_at.has_value());
+  JobFilter f;
+  f.batch_id = b;
+  std::int64_t total = 0;
+  const auto listed = jobs.list(f, total);
+  ASSERT_EQ(total, 3);
+  for (const auto& j : listed) {
+    EXPECT_EQ(j.kind, "simulate");
+    EXPECT_EQ(j.origin, "batch");
+    EXPECT_EQ(j.batch_id, b);
+    EXPECT_EQ(j.timeout_s, 30.0);
+    EXPECT_TRUE(j.run_id.empty());  // no run until it has stored one
+  }
+
+  // the first simulation ends: its run's identification is queued in the same batch
+  const auto s0 = jobs.claim(2.0);
+  ASSERT_TRUE(s0.has_value());
+  EXPECT_EQ(s0->options_json, options[0]);
+  store_run(st, "run-0", "model", "completed", b);
+  EXPECT_TRUE(jobs.complete_simulation(s0->id, "run-0", R"({"summary":{"duration":1}})", R"({"method":"time"})", 3.0));
+  const auto for_run = jobs.for_run("run-0", false);
+  ASSERT_EQ(for_run.size(), 2u);  // the simulate job (its run) and the identification
+  EXPECT_EQ(for_run[1].kind, "identify");
+  EXPECT_EQ(for_run[1].batch_id, b);
+  EXPECT_EQ(for_run[1].timeout_s, 30.0);
+  EXPECT_EQ(for_run[1].options_json, R"({"method":"time"})");
+  // the identification ends with a result: the summary row reads its first model's gains
+  const auto id0 = jobs.claim(4.0);  // the oldest queued: simulate jobs 2 and 3 come first
+  ASSERT_TRUE(id0.has_value());
+  EXPECT_EQ(id0->kind, "simulate");
+  const auto id1 = jobs.claim(4.0);
+  ASSERT_TRUE(id1.has_value());
+  EXPECT_EQ(id1->kind, "simulate");
+  const auto ident = jobs.claim(4.0);
+  ASSERT_TRUE(ident.has_value());
+  ASSERT_EQ(ident->kind, "identify");
+  EXPECT_TRUE(jobs.complete(ident->id,
+                            R"({"models":[{"label":"time","pid":{"K_P":{"x":1,"y":2,"psi":3},"K_I":{"x":0,"y":0,"psi":0},)"
+                            R"("K_D":{"x":4,"y":5,"psi":6}},"metrics":{"mse_identified":{"x":0.1,"y":0.2,"psi":0.3}}}]})",
+                            5.0));
+  auto rows = jobs.batch_rows(b);
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[0].run_id, "run-0");
+  EXPECT_EQ(rows[0].summary_json, R"({"duration":1})");
+  EXPECT_EQ(rows[0].ident_status, "done");
+  EXPECT_EQ(rows[0].model, "time");
+  EXPECT_EQ(rows[0].K_P, R"({"x":1,"y":2,"psi":3})");
+  EXPECT_EQ(rows[0].K_D, R"({"x":4,"y":5,"psi":6})");
+  EXPECT_EQ(rows[1].sim_status, "running");
+  EXPECT_FALSE(rows[1].ident_job.has_value());
+  EXPECT_EQ(rows[2].sim_status, "running");
+
+  // cancel: the two running simulations; the running one's end is then refused
+  // and queues nothing
+  EXPECT_EQ(jobs.cancel_batch(b, 6.0), 2);
+  EXPECT_EQ(jobs.get_batch(b)->cancelled_at, 6.0);
+  store_run(st, "run-1", "model", "completed", b);
+  EXPECT_FALSE(jobs.complete_simulation(id0->id, "run-1", "{}", R"({"method":"time"})", 7.0));
+  const auto noted = jobs.for_run("run-1", false);  // the run it stored is named, nothing queued
+  ASSERT_EQ(noted.size(), 1u);
+  EXPECT_EQ(noted[0].kind, "simulate");
+  EXPECT_EQ(noted[0].status, "cancelled");
+  int cancelled = 0, done = 0;
+  for (const auto& c : jobs.batch_counts(b)) {
+    if (c.status == "cancelled") cancelled += c.count;
+    if (c.status == "done") done += c.count;
+  }
+  EXPECT_EQ(cancelled, 2);
+  EXPECT_EQ(done, 2);  // simulate 0 and its identification
+  EXPECT_EQ(jobs.cancel_batch(b, 8.0), 0);
+  EXPECT_EQ(jobs.get_batch(b)->cancelled_at, 6.0);  // the first cancel's time stays
+  EXPECT_EQ(jobs.cancel_batch(999, 8.0), -1);
+  std::int64_t nb = 0;
+  EXPECT_EQ(jobs.list_batches(10, 0, nb).size(), 1u);
+  EXPECT_EQ(nb, 1);
+}
+
+TEST(JobStore, TheTimeLimitIsStoredPerJob) {
+  TempDb t;
+  Storage st(t.path());
+  store_run(st, "r", "model", "completed");
+  JobStore jobs(t.path());
+  const auto a = jobs.enqueue("identify", "r", "{}", "api", 3, 1.0, 0.5);
+  const auto b = jobs.enqueue("identify", "r", "{}", "api", 3, 1.0);
+  EXPECT_EQ(jobs.get(a, false)->timeout_s, 0.5);
+  EXPECT_FALSE(jobs.get(b, false)->timeout_s.has_value());  // the default (kDefaultTimeout)
+  EXPECT_EQ(jobs.claim(2.0)->timeout_s, 0.5);
+  // an identify job needs its run; a simulate job may wait for one
+  EXPECT_THROW(jobs.enqueue("identify", "", "{}", "api", 3, 1.0), Error);
+  EXPECT_THROW(jobs.enqueue("other", "r", "{}", "api", 3, 1.0), Error);
+}
+
+}  // namespace
+}  // namespace rovlab::storage

@@ -1,0 +1,278 @@
+// The storage layer: migrations (applied once, in order, each in a transaction; a newer database
+// refused; every earlier version migrated forward), runs written by the writer thread and read back
+// exactly, and runs left running recovered as interrupted.
+#include "rovlab/storage/storage.hpp"
+
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include "../temp_db.hpp"
+
+namespace rovlab::storage {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+struct TempDb : test::TempDb {
+  TempDb() : test::TempDb("rovlab-storage-test-") {}
+};
+
+int count(Db& db, const std::string& sql) {
+  Stmt& s = db.statement(sql.c_str(), sql.c_str());
+  Released r(s);
+  return s.step() ? int(s.int64(0)) : -1;
+}
+
+Sample sample(std::int64_t i) {
+  Sample s;
+  s.t = 0.1 * double(i);
+  for (int k = 0; k < 6; ++k) {
+    s.eta[k] = std::sin(double(i + k)) * 1e3 / 7.0;
+    s.nu[k] = 1.0 / double(i + k + 3);
+    s.tau[k] = -double(k) * 0.3;
+  }
+  s.eta_hr = Vec3(1, 2, 3) * double(i);
+  s.delta = Vec3(-0.5, 0.25, std::nextafter(1.0, 2.0));
+  s.f[3] = 12.5;
+  s.saturated = 0x5u;
+  s.v_c = Vec3(0.05, -0.03, 0);
+  s.marks_reached = int(i % 4);
+  return s;
+}
+
+bool same(const Sample& a, const Sample& b) {
+  return a.t == b.t && a.eta == b.eta && a.nu == b.nu && a.eta_r == b.eta_r && a.nu_r == b.nu_r &&
+         a.eta_hr == b.eta_hr && a.delta == b.delta && a.command == b.command && a.tau == b.tau &&
+         a.tau_applied == b.tau_applied && a.f == b.f && a.saturated == b.saturated && a.v_c == b.v_c &&
+         a.tau_c == b.tau_c && a.marks_reached == b.marks_reached;
+}
+
+RunStart start(const std::string& id, const std::string& camera = "inboard") {
+  RunStart r;
+  r.id = id;
+  r.scenario_name = "paper_marks_inboard";
+  r.camera = camera;
+  r.operator_kind = "human";
+  r.participant = "p01";
+  r.scenario_json = R"({"name":"paper_marks_inboard"})";
+  r.created_at = 1000.0;
+  return r;
+}
+
+RunAppend append(const std::string& id, std::int64_t chunk, std::int64_t first, std::int64_t n,
+                 std::int64_t first_seq, std::int64_t n_inputs) {
+  RunAppend a;
+  a.id = id;
+  a.chunk = chunk;
+  a.first_tick = first;
+  for (std::int64_t i = first; i < first + n; ++i) a.samples.push_back(sample(i));
+  for (std::int64_t i = first_seq; i < first_seq + n_inputs; ++i)
+    a.inputs.push_back({i, 5000.0 + double(i), 6000.0 + double(i), 0.033 * double(i), {0.1, -0.2, 1.0}});
+  a.summary_json = R"({"ticks":)" + std::to_string(first + n) + "}";
+  a.duration = 0.1 * double(first + n);
+  return a;
+}
+
+TEST(SampleCodec, RoundTripIsExactAndMalformedChunksAreRefused) {
+  std::vector<Sample> in;
+  for (int i = 0; i < 17; ++i) in.push_back(sample(i));
+  const std::string blob = encode_samples(in);
+  const auto out = decode_samples(blob);
+  ASSERT_EQ(out.size(), in.size());
+  for (std::size_t i = 0; i < in.size(); ++i) EXPECT_TRUE(same(in[i], out[i])) << i;
+  EXPECT_THROW(decode_samples(blob.substr(0, blob.size() - 3)), Error);
+  EXPECT_THROW(decode_samples(std::string(16, 'x')), Error);
+  EXPECT_TRUE(decode_samples(encode_samples({})).empty());
+}
+
+TEST(Migrations, NewDatabaseGetsEveryMigrationOnceAndTheVersionRecorded) {
+  TempDb t;
+  const int latest = int(embedded_migrations().size());
+  ASSERT_GE(latest, 1);
+  {
+    Storage s(t.path());
+    EXPECT_EQ(s.version(), latest);
+  }
+  Db db(t.path());
+  EXPECT_EQ(schema_version(db), latest);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM schema_migrations"), latest);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM sqlite_master WHERE name IN ('runs','run_samples','run_inputs')"), 3);
+  Stmt& mode = db.statement("mode", "PRAGMA journal_mode");
+  ASSERT_TRUE(mode.step());
+  EXPECT_EQ(mode.text(0), "wal");
+  // opening again applies nothing
+  EXPECT_EQ(migrate(db, embedded_migrations()), latest);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM schema_migrations"), latest);
+}
+
+TEST(Migrations, EveryEarlierVersionMigratesForward) {
+  const auto all = embedded_migrations();
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    TempDb t;
+    {
+      Db db(t.path());
+      ASSERT_EQ(migrate(db, all.subspan(0, k)), int(k));  // a database of version k
+    }
+    Storage s(t.path());
+    EXPECT_EQ(s.version(), int(all.size())) << "from version " << k;
+  }
+}
+
+TEST(Migrations, ADatabaseNewerThanTheCodeIsRefusedWithAClearMessage) {
+  TempDb t;
+  {
+    Storage s(t.path());
+  }
+  {
+    Db db(t.path());
+    db.exec("INSERT INTO schema_migrations (version, name, applied_at) VALUES (99, '0099_future.sql', 0);", "test");
+  }
+  try {
+    Storage s(t.path());
+    FAIL() << "a newer database was opened";
+  } catch (const MigrationError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("version 99"), std::string::npos) << m;
+    EXPECT_NE(m.find("newer"), std::string::npos) << m;
+  }
+}
+
+TEST(Migrations, AFailingMigrationRollsBackWholeAndGapsAreRefused) {
+  TempDb t;
+  const EmbeddedFile ok{"0001_a.sql", "CREATE TABLE a (x INTEGER);"};
+  const EmbeddedFile bad{"0002_b.sql", "CREATE TABLE b (x INTEGER); INSERT INTO nowhere VALUES (1);"};
+  const EmbeddedFile gap{"0003_c.sql", "CREATE TABLE c (x INTEGER);"};
+  Db db(t.path());
+  const EmbeddedFile two[] = {ok, bad};
+  EXPECT_THROW(migrate(db, two), MigrationError);
+  EXPECT_EQ(schema_version(db), 1);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM sqlite_master WHERE name = 'b'"), 0);  // rolled back
+  const EmbeddedFile gapped[] = {ok, gap};
+  EXPECT_THROW(migrate(db, gapped), MigrationError);
+  const EmbeddedFile misnamed[] = {{"init.sql", "SELECT 1;"}};
+  EXPECT_THROW(migrate(db, misnamed), MigrationError);
+}
+
+TEST(Storage, ARunWrittenInChunksReadsBackExactly) {
+  TempDb t;
+  Storage s(t.path());
+  s.start_run(start("r1"));
+  s.append_run(append("r1", 0, 0, 50, 0, 150));
+  s.append_run(append("r1", 1, 50, 50, 150, 150));
+  std::atomic<bool> ok{false};
+  RunEnd e{"completed", 2000.0, std::nullopt, R"({"frames_dropped":0})"};
+  s.finish_run(append("r1", 2, 100, 7, 300, 5), e, [&](bool b) { ok = b; });
+  ASSERT_TRUE(s.flush(10s));
+  EXPECT_TRUE(ok.load());
+
+  StorageReader r(t.path());
+  const auto run = r.get_run("r1");
+  ASSERT_TRUE(run.has_value());
+  EXPECT_EQ(run->header.status, "completed");
+  EXPECT_EQ(run->header.camera, "inboard");
+  EXPECT_EQ(run->header.participant, std::optional<std::string>("p01"));
+  EXPECT_EQ(run->header.ended_at, std::optional<double>(2000.0));
+  EXPECT_DOUBLE_EQ(run->header.duration, 10.7);
+  EXPECT_EQ(run->header.summary_json, std::optional<std::string>(R"({"ticks":107})"));
+  ASSERT_EQ(run->samples.size(), 107u);
+  for (std::size_t i = 0; i < run->samples.size(); ++i) EXPECT_TRUE(same(run->samples[i], sample(std::int64_t(i)))) << i;
+  const auto inputs = r.inputs("r1");
+  ASSERT_EQ(inputs.size(), 305u);
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
+    EXPECT_EQ(inputs[i].seq, std::int64_t(i));
+    EXPECT_EQ(inputs[i].t_server, 6000.0 + double(i));
+    EXPECT_EQ(inputs[i].axes[2], 1.0);
+  }
+  EXPECT_FALSE(r.get_run("nope").has_value());
+}
+
+TEST(Storage, ListsFilterAndPage) {
+  TempDb t;
+  Storage s(t.path());
+  for (int i = 0; i < 5; ++i) {
+    RunStart st = start("r" + std::to_string(i), i % 2 ? "external" : "inboard");
+    st.created_at = 1000.0 + i;
+    s.start_run(st);
+    s.finish_run(append(st.id, 0, 0, 2, 0, 1), {i == 4 ? "aborted" : "completed", 2000.0, {}, "{}"});
+  }
+  ASSERT_TRUE(s.flush(10s));
+  StorageReader r(t.path());
+  std::int64_t total = 0;
+  auto all = r.list_runs({}, total);
+  EXPECT_EQ(total, 5);
+  ASSERT_EQ(all.size(), 5u);
+  EXPECT_EQ(all.front().id, "r4");  // newest first
+  RunFilter f;
+  f.camera = "inboard";
+  f.status = "completed";
+  EXPECT_EQ(r.list_runs(f, total).size(), 2u);  // r0, r2
+  EXPECT_EQ(total, 2);
+  RunFilter page;
+  page.limit = 2;
+  page.offset = 2;
+  const auto p = r.list_runs(page, total);
+  ASSERT_EQ(p.size(), 2u);
+  EXPECT_EQ(p[0].id, "r2");
+  EXPECT_EQ(total, 5);
+}
+
+TEST(Storage, RunsLeftRunningBecomeInterruptedWithTheirData) {
+  TempDb t;
+  {
+    Storage s(t.path());
+    s.start_run(start("live"));
+    s.append_run(append("live", 0, 0, 30, 0, 90));
+    ASSERT_TRUE(s.flush(10s));
+  }  // a crash: never finished
+  Storage s(t.path());
+  EXPECT_EQ(s.recover_interrupted(5000.0), 1);
+  EXPECT_EQ(s.recover_interrupted(6000.0), 0);
+  StorageReader r(t.path());
+  const auto run = r.get_run("live");
+  ASSERT_TRUE(run.has_value());
+  EXPECT_EQ(run->header.status, "interrupted");
+  EXPECT_EQ(run->header.ended_at, std::optional<double>(5000.0));
+  EXPECT_EQ(run->samples.size(), 30u);
+  EXPECT_EQ(r.inputs("live").size(), 90u);
+}
+
+TEST(Storage, AReaderSeesWhatIsCommittedAfterItsLastRead) {
+  TempDb t;
+  Storage s(t.path());
+  s.start_run(start("r"));
+  s.append_run(append("r", 0, 0, 10, 0, 3));
+  ASSERT_TRUE(s.flush(10s));
+  StorageReader r(t.path());  // one connection, reused as the server's pool does
+  std::int64_t total = 0;
+  ASSERT_EQ(r.get_header("r")->status, "running");
+  ASSERT_EQ(r.list_runs({}, total).size(), 1u);
+  ASSERT_EQ(r.inputs("r").size(), 3u);
+  ASSERT_EQ(r.get_run("r")->samples.size(), 10u);
+  s.finish_run(append("r", 1, 10, 5, 3, 4), {"completed", 2000.0, {}, "{}"});
+  ASSERT_TRUE(s.flush(10s));
+  EXPECT_EQ(r.get_header("r")->status, "completed");
+  EXPECT_EQ(r.inputs("r").size(), 7u);
+  EXPECT_EQ(r.get_run("r")->samples.size(), 15u);
+  EXPECT_EQ(r.list_runs({}, total).front().status, "completed");
+}
+
+TEST(Storage, AFailedWriteIsReportedAndTheWriterGoesOn) {
+  TempDb t;
+  Storage s(t.path());
+  s.start_run(start("dup"));
+  std::atomic<int> result{-1};
+  s.start_run(start("dup"), [&](bool ok) { result = ok ? 1 : 0; });  // primary key taken
+  std::atomic<int> after{-1};
+  s.start_run(start("other"), [&](bool ok) { after = ok ? 1 : 0; });
+  ASSERT_TRUE(s.flush(10s));
+  EXPECT_EQ(result.load(), 0);
+  EXPECT_EQ(after.load(), 1);
+}
+
+}  // namespace
+}  // namespace rovlab::storage
