@@ -155,9 +155,11 @@ Vec6 VehicleModel::damping_forces(const Vec6& nu_r) const {
 }
 
 Vec6 VehicleModel::restoring(const Vec6& eta) const {
+  return restoring(std::sin(eta(kRoll)), std::cos(eta(kRoll)), std::sin(eta(kPitch)), std::cos(eta(kPitch)));
+}
+
+Vec6 VehicleModel::restoring(double sphi, double cphi, double sth, double cth) const {
   // Fossen's gvect(W, B, theta, phi, r_g, r_b)
-  const double sth = std::sin(eta(kPitch)), cth = std::cos(eta(kPitch));
-  const double sphi = std::sin(eta(kRoll)), cphi = std::cos(eta(kRoll));
   const Vec3& rg = p_.r_g;
   const Vec3& rb = p_.r_b;
   const double WB = W_ - B_;
@@ -203,14 +205,7 @@ void VehicleModel::derivative(const Vec6& eta, const Vec6& nu, const Vec6& tau_t
   Vec6 nu_r = nu;
   nu_r.head<3>() -= R.transpose() * v_c_ned;
   // restoring forces (gvect) from the same trigonometry
-  const Vec3& rg = p_.r_g;
-  const Vec3& rb = p_.r_b;
-  const double WB = W_ - B_;
-  Vec6 g;
-  g << WB * sth, -WB * cth * sphi, -WB * cth * cphi,
-       -(rg(1) * W_ - rb(1) * B_) * cth * cphi + (rg(2) * W_ - rb(2) * B_) * cth * sphi,
-       (rg(2) * W_ - rb(2) * B_) * sth + (rg(0) * W_ - rb(0) * B_) * cth * cphi,
-       -(rg(0) * W_ - rb(0) * B_) * cth * sphi - (rg(1) * W_ - rb(1) * B_) * sth;
+  const Vec6 g = restoring(sphi, cphi, sth, cth);
   // (1) in Fossen's form
   nu_dot = M_inv_ * (tau_total - coriolis_forces(nu, nu_r) - damping_forces(nu_r) - g);
 }

@@ -75,6 +75,8 @@ class VehicleModel {
   Vec6 damping_forces(const Vec6& nu_r) const;
   // Fossen's restoring vector g(eta) (gvect); the paper's "+g(eta)" is minus this
   Vec6 restoring(const Vec6& eta) const;
+  // the same from sin and cos of roll (phi) and pitch (theta), for callers that have them
+  Vec6 restoring(double sphi, double cphi, double sth, double cth) const;
 
   // nu_dot of (1) in Fossen's form: M nu_dot = tau + tau_c - C_RB nu - C_A nu_r - D nu_r - g(eta),
   // with nu_r = nu - [R^T v_c; 0] (v_c: NED current [m/s])
