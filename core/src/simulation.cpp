@@ -109,11 +109,9 @@ void Simulation::plant_rk4(const Vec6& tau_total, const Vec3& v_c, double dt) {
   nu_ += dt / 6.0 * (k1n + 2.0 * k2n + 2.0 * k3n + k4n);
 }
 
-bool Simulation::step() {
-  if (finished()) return false;
-  const double h = s_.controller.h;
-  const double t = time();
+// ---- the step's stages ------------------------------------------------------------------------
 
+void Simulation::check_state(double t) {
   // kinematics: refuse singular or non-finite states instead of producing NaN
   if (!eta_.allFinite() || !nu_.allFinite()) {
     fail("the vehicle state is not finite (the integration diverged)");
@@ -124,8 +122,111 @@ bool Simulation::step() {
          " deg is too close to +/-90 deg, where the Euler-angle kinematics T_zyx are singular");
     throw SimulationError(t, error_);
   }
-  const Mat6 J = kinematics_J(eta_);
-  history_.push(eta_, J * nu_);
+}
+
+void Simulation::open_loop_forces(Sample& smp) const {
+  // open loop: the schedule drives the plant directly (or through the thrusters)
+  smp.tau = open_loop_tau(s_.open_loop, smp.t);
+  if (s_.open_loop_through_thrusters) {
+    const Allocation a = s_.vehicle->allocate(smp.tau);
+    smp.tau_applied = a.tau_applied;
+    for (int i = 0; i < Allocation::kMaxThrusters; ++i) smp.f[static_cast<std::size_t>(i)] = a.f(i);
+    smp.saturated = a.saturated;
+  } else {
+    smp.tau_applied = smp.tau;
+  }
+  smp.eta_r = eta_;
+}
+
+Vec6 Simulation::operate(Sample& smp) {
+  // operator: joystick deflection from what the camera shows
+  OperatorContext ctx;
+  ctx.t = smp.t;
+  ctx.tick = tick_;
+  ctx.camera = s_.camera;
+  ctx.video_delay = s_.video_delay;
+  ctx.path = s_.path.get();
+  ctx.history = &history_;
+  smp.delta = op_ ? op_->deflection(ctx) : Vec3::Zero();
+  smp.command = commanded_rates(smp.delta, s_.model_operator.gamma);
+
+  // joystick -> inner-loop references: body rates (inboard) or earth-frame rates (external)
+  Vec6 rates = Vec6::Zero();
+  rates(kX) = smp.command(0);
+  rates(kY) = smp.command(1);
+  rates(kYaw) = smp.command(2);
+  Vec6 eta_r_dot;
+  if (s_.camera == Camera::kInboard) {
+    smp.nu_r = rates;
+    eta_r_dot = kinematics_J(eta_r_) * smp.nu_r;
+  } else {
+    eta_r_dot = rates;
+    smp.nu_r = kinematics_J_inverse(eta_r_) * eta_r_dot;
+  }
+  smp.eta_r = eta_r_;
+  return eta_r_dot;
+}
+
+void Simulation::control(const Vec6& eta_r_dot, Sample& smp) {
+  const double h = s_.controller.h;
+  // inner digital controller (10); the joystick is held over the period
+  InnerReference ref{eta_r_, eta_r_dot, eta_r_ + h * eta_r_dot, eta_r_dot};
+  const ControlOutput out = controller_.compute(eta_, nu_, ref);
+  // allocation (3) with saturation
+  const Allocation a = s_.controller.prioritised_allocation ? s_.vehicle->allocate_prioritised(out.tau)
+                                                            : s_.vehicle->allocate(out.tau);
+  controller_.applied(a.tau_applied);
+  smp.tau = out.tau;
+  smp.tau_applied = a.tau_applied;
+  for (int i = 0; i < Allocation::kMaxThrusters; ++i) smp.f[static_cast<std::size_t>(i)] = a.f(i);
+  smp.saturated = a.saturated;
+}
+
+void Simulation::judge(Sample& smp) {
+  const PathPoint intended = s_.path->at(smp.t);
+  smp.eta_hr = intended.pose;
+  // marks reached in order
+  if (s_.mission == MissionKind::kMarks && next_mark_ < int(s_.marks.size())) {
+    const Mark& mk = s_.marks[static_cast<std::size_t>(next_mark_)];
+    if (std::hypot(eta_(kX) - mk.x, eta_(kY) - mk.y) <= s_.reach_radius) ++next_mark_;
+  }
+}
+
+void Simulation::integrate(const Vec6& tau_total, const Vec3& v_c, double t) {
+  // truth plant: RK4 sub-steps with tau and the perturbations held over the period
+  const double dt = s_.controller.h / s_.substeps;
+  substeps_.clear();
+  for (int k = 0; k < s_.substeps; ++k) {
+    plant_rk4(tau_total, v_c, dt);
+    substeps_.push_back({t + dt * (k + 1), eta_});
+  }
+}
+
+void Simulation::advance_reference(const Vec6& eta_r_dot) {
+  // reference integration (the digital reference generator), held modes untouched
+  eta_r_ += s_.controller.h * eta_r_dot;
+  eta_r_(kZ) = eta_r_hold_(kZ);
+  eta_r_(kRoll) = eta_r_hold_(kRoll);
+  eta_r_(kPitch) = eta_r_hold_(kPitch);
+  // anti-windup: the reference may lead the vehicle by at most max_lead and max_lead_psi
+  const Eigen::Vector2d lead(eta_r_(kX) - eta_(kX), eta_r_(kY) - eta_(kY));
+  const double n = lead.norm(), lmax = s_.controller.max_lead;
+  if (n > lmax) {
+    eta_r_(kX) = eta_(kX) + lead(0) * lmax / n;
+    eta_r_(kY) = eta_(kY) + lead(1) * lmax / n;
+  }
+  const double lead_psi = eta_r_(kYaw) - eta_(kYaw), pmax = s_.controller.max_lead_psi;
+  if (std::abs(lead_psi) > pmax) eta_r_(kYaw) = eta_(kYaw) + std::copysign(pmax, lead_psi);
+}
+
+// ---- the step: a short driver of the stages -----------------------------------------------------
+
+bool Simulation::step() {
+  if (finished()) return false;
+  const double t = time();
+  check_state(t);
+  // sensing: what the delayed video will show, and this tick's perturbations
+  history_.push(eta_, kinematics_J(eta_) * nu_);
   const DisturbanceSample& dist = disturbances_.at_tick(tick_);
 
   Sample smp;
@@ -135,93 +236,18 @@ bool Simulation::step() {
   smp.v_c = dist.v_c_ned;
   smp.tau_c = dist.tau_c;
   Vec6 eta_r_dot = Vec6::Zero();
-
   if (s_.mission == MissionKind::kOpenLoop) {
-    // open loop: the schedule drives the plant directly (or through the thrusters)
-    smp.tau = open_loop_tau(s_.open_loop, t);
-    if (s_.open_loop_through_thrusters) {
-      const Allocation a = s_.vehicle->allocate(smp.tau);
-      smp.tau_applied = a.tau_applied;
-      for (int i = 0; i < Allocation::kMaxThrusters; ++i) smp.f[static_cast<std::size_t>(i)] = a.f(i);
-      smp.saturated = a.saturated;
-    } else {
-      smp.tau_applied = smp.tau;
-    }
-    smp.eta_r = eta_;
+    open_loop_forces(smp);
   } else {
-    // operator: joystick deflection from what the camera shows
-    OperatorContext ctx;
-    ctx.t = t;
-    ctx.tick = tick_;
-    ctx.camera = s_.camera;
-    ctx.video_delay = s_.video_delay;
-    ctx.path = s_.path.get();
-    ctx.history = &history_;
-    smp.delta = op_ ? op_->deflection(ctx) : Vec3::Zero();
-    smp.command = commanded_rates(smp.delta, s_.model_operator.gamma);
-
-    // joystick -> inner-loop references: body rates (inboard) or earth-frame rates (external)
-    Vec6 rates = Vec6::Zero();
-    rates(kX) = smp.command(0);
-    rates(kY) = smp.command(1);
-    rates(kYaw) = smp.command(2);
-    if (s_.camera == Camera::kInboard) {
-      smp.nu_r = rates;
-      eta_r_dot = kinematics_J(eta_r_) * smp.nu_r;
-    } else {
-      eta_r_dot = rates;
-      smp.nu_r = kinematics_J_inverse(eta_r_) * eta_r_dot;
-    }
-    smp.eta_r = eta_r_;
-
-    // inner digital controller (10); the joystick is held over the period
-    InnerReference ref{eta_r_, eta_r_dot, eta_r_ + h * eta_r_dot, eta_r_dot};
-    const ControlOutput out = controller_.compute(eta_, nu_, ref);
-    // allocation (3) with saturation
-    const Allocation a = s_.controller.prioritised_allocation ? s_.vehicle->allocate_prioritised(out.tau)
-                                                              : s_.vehicle->allocate(out.tau);
-    controller_.applied(a.tau_applied);
-    smp.tau = out.tau;
-    smp.tau_applied = a.tau_applied;
-    for (int i = 0; i < Allocation::kMaxThrusters; ++i) smp.f[static_cast<std::size_t>(i)] = a.f(i);
-    smp.saturated = a.saturated;
-
-    const PathPoint intended = s_.path->at(t);
-    smp.eta_hr = intended.pose;
-    // marks reached in order
-    if (s_.mission == MissionKind::kMarks && next_mark_ < int(s_.marks.size())) {
-      const Mark& mk = s_.marks[static_cast<std::size_t>(next_mark_)];
-      if (std::hypot(eta_(kX) - mk.x, eta_(kY) - mk.y) <= s_.reach_radius) ++next_mark_;
-    }
+    eta_r_dot = operate(smp);  // operator -> joystick -> references
+    control(eta_r_dot, smp);   // inner controller (10) -> allocation (3)
+    judge(smp);                // the intended path and the marks reached
   }
   smp.marks_reached = next_mark_;
   record_.push_back(smp);
 
-  // truth plant: RK4 sub-steps with tau and the perturbations held over the period
-  const Vec6 tau_total = smp.tau_applied + dist.tau_c;
-  const double dt = h / s_.substeps;
-  substeps_.clear();
-  for (int k = 0; k < s_.substeps; ++k) {
-    plant_rk4(tau_total, dist.v_c_ned, dt);
-    substeps_.push_back({t + dt * (k + 1), eta_});
-  }
-
-  // reference integration (the digital reference generator), held modes untouched
-  if (s_.mission != MissionKind::kOpenLoop) {
-    eta_r_ += h * eta_r_dot;
-    eta_r_(kZ) = eta_r_hold_(kZ);
-    eta_r_(kRoll) = eta_r_hold_(kRoll);
-    eta_r_(kPitch) = eta_r_hold_(kPitch);
-    // anti-windup: the reference may lead the vehicle by at most max_lead and max_lead_psi
-    const Eigen::Vector2d lead(eta_r_(kX) - eta_(kX), eta_r_(kY) - eta_(kY));
-    const double n = lead.norm(), lmax = s_.controller.max_lead;
-    if (n > lmax) {
-      eta_r_(kX) = eta_(kX) + lead(0) * lmax / n;
-      eta_r_(kY) = eta_(kY) + lead(1) * lmax / n;
-    }
-    const double lead_psi = eta_r_(kYaw) - eta_(kYaw), pmax = s_.controller.max_lead_psi;
-    if (std::abs(lead_psi) > pmax) eta_r_(kYaw) = eta_(kYaw) + std::copysign(pmax, lead_psi);
-  }
+  integrate(smp.tau_applied + dist.tau_c, dist.v_c_ned, t);  // truth plant (1)-(2)
+  if (s_.mission != MissionKind::kOpenLoop) advance_reference(eta_r_dot);
   ++tick_;
   if (!eta_.allFinite() || !nu_.allFinite()) {
     fail("the vehicle state is not finite (the integration diverged)");

@@ -115,6 +115,14 @@ class Simulation {
   void fail(const std::string& reason);
 
  private:
+  // the stages of step(), in order (MuJoCo's mj_step shape: a short driver of named stages)
+  void check_state(double t);                       // throws SimulationError on a singular or NaN state
+  void open_loop_forces(Sample& smp) const;         // open loop: the schedule's forces
+  Vec6 operate(Sample& smp);                        // operator -> joystick -> references; eta_r_dot
+  void control(const Vec6& eta_r_dot, Sample& smp);  // inner controller (10) -> allocation (3)
+  void judge(Sample& smp);                          // the intended path at t, the marks reached
+  void integrate(const Vec6& tau_total, const Vec3& v_c, double t);  // truth plant, RK4 sub-steps
+  void advance_reference(const Vec6& eta_r_dot);    // the reference generator, with anti-windup
   void plant_rk4(const Vec6& tau_total, const Vec3& v_c, double dt);
 
   Scenario s_;
