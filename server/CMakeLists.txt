@@ -91,8 +91,11 @@ add_library(rovlab_jobs STATIC
 target_include_directories(rovlab_jobs PUBLIC include)
 target_link_libraries(rovlab_jobs PUBLIC rovlab_storage PRIVATE rovlab_options)
 
-# ---- app: the services' rules (trial order, the experiment report), plain structs in and out -
+# ---- app: the services' rules (batches, trial order, the report), plain structs in and out --
 add_library(rovlab_app STATIC
+  src/app/access.cpp
+  src/app/batches.cpp
+  src/app/job_options.cpp
   src/app/trials.cpp
   src/app/report.cpp)
 target_include_directories(rovlab_app PUBLIC include)
@@ -101,6 +104,7 @@ target_link_libraries(rovlab_app PUBLIC rovlab_live rovlab_jobs PRIVATE rovlab_o
 # ---- net: listener, HTTP and WebSocket sessions, thin routes, static files --------------------
 add_library(rovlab_net STATIC
   src/net/static_files.cpp
+  src/net/route_util.cpp
   src/net/router.cpp
   src/net/routes_jobs.cpp
   src/net/routes_batches.cpp

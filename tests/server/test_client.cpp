@@ -177,6 +177,7 @@ HttpResult http(unsigned short port, const std::string& method, const std::strin
   result.status = int(res.result_int());
   result.body = std::move(res.body());
   result.content_type = std::string(res[http_::field::content_type]);
+  result.allow = std::string(res[http_::field::allow]);
   return result;
 }
 

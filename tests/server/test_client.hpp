@@ -57,6 +57,7 @@ struct HttpResult {
   int status = 0;
   std::string body;
   std::string content_type;
+  std::string allow;  // the Allow header (a 405 names the resource's methods)
   json body_json() const { return json::parse(body, nullptr, false); }
 };
 

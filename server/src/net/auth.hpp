@@ -9,6 +9,7 @@
 #include <string>
 #include <string_view>
 
+#include "rovlab/app/access.hpp"
 #include "rovlab/storage/experiments.hpp"
 #include "rovlab/live/live.hpp"
 #include "rovlab/net/errors.hpp"
@@ -42,15 +43,7 @@ inline void require_admin(const RouterContext& ctx, const HttpRequest& req, cons
   throw HttpError(403, "forbidden", what + ": only the admin key reaches this, and this credential is not it");
 }
 
-// the participant whose access code this is, or none; the code is looked up by its selector and
-// then compared whole in constant time. Reads the database: call it from the blocking pool.
-inline std::optional<storage::ParticipantRecord> participant_of(storage::ExperimentStore& store,
-                                                                std::string_view access_code) {
-  if (access_code.size() < storage::kSelectorLength) return std::nullopt;
-  std::optional<storage::ParticipantRecord> found;
-  for (auto& p : store.candidates(std::string(access_code.substr(0, storage::kSelectorLength))))
-    if (live::token_equal(access_code, p.access_code)) found = std::move(p);
-  return found;
-}
+// the participant whose access code this is, or none (the rule: rovlab/app/access.hpp)
+using app::participant_of;
 
 }  // namespace rovlab::net

@@ -7,6 +7,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "rovlab/app/access.hpp"
 #include "rovlab/io/documents.hpp"
 #include "rovlab/net/errors.hpp"
 #include "rovlab/net/routes_jobs.hpp"
@@ -14,6 +15,7 @@
 #include "rovlab/net/static_files.hpp"
 #include "rovlab/io/run_io.hpp"
 #include "auth.hpp"
+#include "route_util.hpp"
 #include "routes_experiments.hpp"
 
 namespace rovlab::net {
@@ -72,30 +74,6 @@ std::vector<std::string> segments(const std::string& path) {
     if (next > pos) out.push_back(path.substr(pos, next - pos));
     pos = next + 1;
   }
-  return out;
-}
-
-void require_method(const HttpRequest& req, std::initializer_list<const char*> allowed) {
-  for (const char* m : allowed)
-    if (req.method == m || (req.method == "HEAD" && std::string_view(m) == "GET")) return;
-  std::string allow;
-  for (const char* m : allowed) allow += (allow.empty() ? "" : ", ") + std::string(m);
-  throw HttpError(405, "method_not_allowed", req.method + " is not allowed here; allowed: " + allow);
-}
-
-void no_query(const Target& t) {
-  if (!t.query.empty())
-    throw HttpError(400, "invalid_parameter", "unknown query parameter '" + t.query[0].first + "'",
-                    t.query[0].first);
-}
-
-int int_param(const std::string& name, const std::string& v, int lo, int hi) {
-  int out = 0;
-  const auto r = std::from_chars(v.data(), v.data() + v.size(), out);
-  if (r.ec != std::errc() || r.ptr != v.data() + v.size() || out < lo || out > hi)
-    throw HttpError(400, "invalid_parameter",
-                    name + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]",
-                    name);
   return out;
 }
 
@@ -204,30 +182,8 @@ HttpResponse open_session(live::Services& svc, const json& doc, const std::strin
 }
 
 void Router::handle(HttpRequest req, Reply reply) {
-  // runs fn, mapping every exception to its error document
-  auto guarded = [](auto&& fn, const Reply& rep) {
-    try {
-      rep(fn());
-    } catch (const HttpError& e) {
-      HttpResponse r = error_response(e.status(), e.code(), e.what(), e.field());
-      if (e.status() == 405) r.headers.emplace_back("Allow", "GET, POST, DELETE");
-      rep(std::move(r));
-    } catch (const DocumentError& e) {
-      rep(error_response(400, "invalid_document", e.what(), e.field()));
-    } catch (const ModelError& e) {
-      rep(error_response(400, "invalid_document", e.what(), e.field()));
-    } catch (const std::exception& e) {
-      // the log gets the detail; the client a stable document
-      std::cerr << "rovlab: " << "internal error: " << e.what() << std::endl;
-      rep(error_response(500, "internal", "internal server error"));
-    }
-  };
-  // the same, on the blocking pool
-  auto blocking = [this, guarded](auto fn, Reply rep) {
-    boost::asio::post(ctx_.blocking, [guarded, fn = std::move(fn), rep = std::move(rep)]() mutable {
-      guarded(fn, rep);
-    });
-  };
+  // runs fn on the blocking pool, mapping every exception to its error document
+  auto blocking = [this](auto fn, Reply rep) { on_blocking(ctx_, std::move(fn), std::move(rep)); };
 
   Target t;
   try {
@@ -421,10 +377,8 @@ void Router::handle(HttpRequest req, Reply reply) {
                                      .dump()));
       });
       return;
-    } catch (const HttpError& e) {
-      HttpResponse r = error_response(e.status(), e.code(), e.what(), e.field());
-      if (e.status() == 405) r.headers.emplace_back("Allow", "GET, DELETE");
-      return reply(std::move(r));
+    } catch (...) {
+      return reply(error_for(std::current_exception()));
     }
   }
 
@@ -437,10 +391,10 @@ void Router::handle(HttpRequest req, Reply reply) {
 
   // /api/runs...
   if (n >= 2 && seg[1] == "runs" && n <= 4) {
-    if (req.method != "GET" && req.method != "HEAD") {
-      HttpResponse r = error_response(405, "method_not_allowed", req.method + " is not allowed here; allowed: GET");
-      r.headers.emplace_back("Allow", "GET");
-      return reply(std::move(r));
+    try {
+      require_method(req, {"GET"});
+    } catch (...) {
+      return reply(error_for(std::current_exception()));
     }
     storage::StorageReaders& readers = ctx_.readers;
     if (n == 2) {
@@ -506,11 +460,10 @@ void Router::handle(HttpRequest req, Reply reply) {
             if (!admin) {
               const auto h = r.get_header(id);
               if (!h) throw HttpError(404, "not_found", "no run '" + id + "'");
-              bool mine = h->session_token && live::token_equal(credential, *h->session_token);
-              if (!mine && experiments && h->experiment_id && h->participant) {
-                const auto p = participant_of(*experiments, credential);
-                mine = p && p->experiment_id == *h->experiment_id && p->code == *h->participant;
-              }
+              const bool mine = app::may_read_run(*h, credential, [&]() -> std::optional<storage::ParticipantRecord> {
+                if (!experiments) return std::nullopt;
+                return app::participant_of(*experiments, credential);
+              });
               if (!mine)
                 throw HttpError(403, "forbidden",
                                 "this credential does not reach run '" + id +

@@ -16,6 +16,7 @@
 #include "rovlab/app/trials.hpp"
 #include "rovlab/storage/experiments.hpp"
 #include "rovlab/jobs/jobs.hpp"
+#include "route_util.hpp"
 #include "routes_experiments.hpp"
 
 namespace rovlab::net {
@@ -35,21 +36,6 @@ constexpr double kMaxTrialDuration = 3600;  // [s]
 
 const char* camera_name(Camera c) { return c == Camera::kInboard ? "inboard" : "external"; }
 
-int int_param(const std::string& name, const std::string& v, int lo, int hi) {
-  int out = 0;
-  const auto r = std::from_chars(v.data(), v.data() + v.size(), out);
-  if (r.ec != std::errc() || r.ptr != v.data() + v.size() || out < lo || out > hi)
-    throw HttpError(400, "invalid_parameter",
-                    name + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]",
-                    name);
-  return out;
-}
-
-void no_query(const Target& t) {
-  if (!t.query.empty())
-    throw HttpError(400, "invalid_parameter", "unknown query parameter '" + t.query[0].first + "'",
-                    t.query[0].first);
-}
 
 json parse_body(const std::string& body) {
   const json b = json::parse(body, nullptr, false);
@@ -210,12 +196,12 @@ bool valid_code(const std::string& c) {
 }
 
 // {"index", "status", "run_id"} of each trial of one participant
-std::vector<storage::TrialState> states_of(storage::ExperimentStore& store, const storage::ExperimentRecord& e,
+std::vector<app::TrialState> states_of(storage::ExperimentStore& store, const storage::ExperimentRecord& e,
                                            const std::string& code) {
   return app::trial_states(e.trials.size(), store.trial_runs(e.id, code));
 }
 
-json states_json(const std::vector<storage::TrialState>& states) {
+json states_json(const std::vector<app::TrialState>& states) {
   json out = json::array();
   for (const auto& s : states)
     out.push_back({{"index", s.index}, {"status", s.status}, {"run_id", s.run_id ? json(*s.run_id) : json(nullptr)}});
@@ -300,7 +286,7 @@ storage::ParticipantRecord participant_or_403(const RouterContext& ctx, const st
 }
 
 json participant_view(const storage::ExperimentRecord& e, const storage::ParticipantRecord& p,
-                      const std::vector<storage::TrialState>& states) {
+                      const std::vector<app::TrialState>& states) {
   json trials = json::array();
   for (const auto& t : e.trials) {
     json j = trial_json(t);
@@ -334,30 +320,8 @@ bool route_experiments(const RouterContext& ctx, HttpRequest& req, const Target&
     return true;
   }
   // on the blocking pool, every exception mapped to its error document
-  auto run = [&ctx, reply](auto fn) {
-    boost::asio::post(ctx.blocking, [fn = std::move(fn), reply]() mutable {
-      try {
-        reply(fn());
-      } catch (const HttpError& e) {
-        reply(error_response(e.status(), e.code(), e.what(), e.field()));
-      } catch (const std::exception& e) {
-        std::cerr << "rovlab: internal error: " << e.what() << std::endl;
-        reply(error_response(500, "internal", "internal server error"));
-      }
-    });
-  };
-  auto fail = [&](const HttpError& e) {
-    HttpResponse r = error_response(e.status(), e.code(), e.what(), e.field());
-    reply(std::move(r));
-    return true;
-  };
-  auto method = [&](std::initializer_list<const char*> allowed) {
-    for (const char* m : allowed)
-      if (req.method == m || (req.method == "HEAD" && std::string_view(m) == "GET")) return;
-    std::string allow;
-    for (const char* m : allowed) allow += (allow.empty() ? "" : ", ") + std::string(m);
-    throw HttpError(405, "method_not_allowed", req.method + " is not allowed here; allowed: " + allow);
-  };
+  auto run = [&ctx, reply](auto fn) { on_blocking(ctx, std::move(fn), reply); };
+  auto method = [&](std::initializer_list<const char*> allowed) { require_method(req, allowed); };
 
   try {
     if (participant_route) {
@@ -533,17 +497,9 @@ bool route_experiments(const RouterContext& ctx, HttpRequest& req, const Target&
       return true;
     }
     throw HttpError(404, "not_found", "no such API route: " + t.path);
-  } catch (const HttpError& e) {
-    if (e.status() == 405) {
-      HttpResponse r = error_response(e.status(), e.code(), e.what(), e.field());
-      const char* allow = "GET";
-      if (participant_route) allow = n == 5 ? "POST" : "GET";
-      else if (n == 2 || (n == 4 && seg[3] == "participants")) allow = "GET, POST";
-      r.headers.emplace_back("Allow", allow);
-      reply(std::move(r));
-      return true;
-    }
-    return fail(e);
+  } catch (...) {
+    reply(error_for(std::current_exception()));
+    return true;
   }
 }
 

@@ -7,8 +7,10 @@
 #include <cstdio>
 #include <iostream>
 
+#include "rovlab/app/job_options.hpp"
 #include "rovlab/net/errors.hpp"
 #include "rovlab/net/routes_jobs.hpp"
+#include "route_util.hpp"
 
 namespace rovlab::net {
 
@@ -58,20 +60,6 @@ std::int64_t job_id(const std::string& s) {
   return v;
 }
 
-int int_param(const std::string& name, const std::string& v, int lo, int hi) {
-  int out = 0;
-  const auto r = std::from_chars(v.data(), v.data() + v.size(), out);
-  if (r.ec != std::errc() || r.ptr != v.data() + v.size() || out < lo || out > hi)
-    throw HttpError(400, "invalid_parameter",
-                    name + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]",
-                    name);
-  return out;
-}
-
-HttpResponse to_response(const HttpError& e) {
-  return error_response(e.status(), e.code(), e.what(), e.field());
-}
-
 std::int64_t batch_param(const std::string& v) {
   std::int64_t out = 0;
   const auto r = std::from_chars(v.data(), v.data() + v.size(), out);
@@ -92,7 +80,7 @@ HttpResponse create_job(const RouterContext& ctx, const std::string& body) {
   options.erase("run_id");
   // the time limit is the queue's, not the identification's
   std::optional<double> timeout;
-  if (b.contains("timeout_s")) timeout = parse_timeout(b["timeout_s"], "/timeout_s");
+  if (b.contains("timeout_s")) timeout = app::parse_timeout(b["timeout_s"], "/timeout_s");
   options.erase("timeout_s");
   std::string normalised;
   try {
@@ -152,17 +140,6 @@ void add_web_summary(json& r) {
 
 }  // namespace
 
-double parse_timeout(const json& v, const std::string& field) {
-  char range[96];
-  std::snprintf(range, sizeof range, "timeout_s is a time limit in [%g, %g] seconds", storage::kMinTimeout,
-                storage::kMaxTimeout);
-  if (!v.is_number()) throw HttpError(400, "invalid_option", range, field);
-  const double t = v.get<double>();
-  if (!std::isfinite(t) || t < storage::kMinTimeout || t > storage::kMaxTimeout)
-    throw HttpError(400, "invalid_option", range, field);
-  return t;
-}
-
 bool require_admin(const RouterContext& ctx, const HttpRequest& req, const Router::Reply& reply) {
   if (ctx.admin_key.empty()) return true;
   constexpr std::string_view kBearer = "Bearer ";
@@ -208,23 +185,16 @@ bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t, con
   // the admin key (constant-time comparison): 401 without it, 403 with another
   if (!require_admin(ctx, req, reply)) return true;
   // on the blocking pool, every exception mapped to its error document
-  auto run = [&ctx, reply](auto fn) {
-    boost::asio::post(ctx.blocking, [fn = std::move(fn), reply]() mutable {
-      try {
-        reply(fn());
-      } catch (const HttpError& e) {
-        reply(to_response(e));
-      } catch (const std::exception& e) {
-        std::cerr << "rovlab: internal error: " << e.what() << std::endl;
-        reply(error_response(500, "internal", "internal server error"));
-      }
-    });
-  };
-  auto method_not_allowed = [&](const char* allow) {
-    HttpResponse r = error_response(405, "method_not_allowed", req.method + " is not allowed here; allowed: " + allow);
-    r.headers.emplace_back("Allow", allow);
-    reply(std::move(r));
-    return true;
+  auto run = [&ctx, reply](auto fn) { on_blocking(ctx, std::move(fn), reply); };
+  // the method check's 405 (with this resource's Allow) replied at once
+  auto method_ok = [&](std::initializer_list<const char*> allowed) {
+    try {
+      require_method(req, allowed);
+      return true;
+    } catch (...) {
+      reply(error_for(std::current_exception()));
+      return false;
+    }
   };
 
   if (seg.size() == 2) {
@@ -237,7 +207,7 @@ bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t, con
       run([&ctx, body = std::move(req.body)] { return create_job(ctx, body); });
       return true;
     }
-    if (req.method != "GET" && req.method != "HEAD") return method_not_allowed("GET, POST");
+    if (!method_ok({"GET", "POST"})) return true;
     storage::JobFilter f;
     try {
       for (const auto& [k, v] : t.query) {
@@ -255,8 +225,8 @@ bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t, con
           throw HttpError(400, "invalid_parameter", "unknown query parameter '" + k + "'", k);
         }
       }
-    } catch (const HttpError& e) {
-      reply(to_response(e));
+    } catch (...) {
+      reply(error_for(std::current_exception()));
       return true;
     }
     run([&ctx, f] {
@@ -269,7 +239,7 @@ bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t, con
   }
 
   // /api/jobs/{id}
-  if (req.method != "GET" && req.method != "HEAD" && req.method != "DELETE") return method_not_allowed("GET, DELETE");
+  if (!method_ok({"GET", "DELETE"})) return true;
   if (!t.query.empty()) {
     reply(error_response(400, "invalid_parameter", "unknown query parameter '" + t.query[0].first + "'",
                          t.query[0].first));

@@ -3,6 +3,8 @@
 // other sessions meanwhile.
 #include <gtest/gtest.h>
 
+#include <tuple>
+
 #include <regex>
 #include <thread>
 
@@ -79,6 +81,22 @@ TEST(ServeErrors, HttpBadInputGetsStableErrorDocuments) {
   expect_error(http(port, "GET", "/api/nothing"), 404, "not_found");
   expect_error(http(port, "PUT", "/api/health"), 405, "method_not_allowed");
   expect_error(http(port, "DELETE", "/api/runs"), 405, "method_not_allowed");
+  // a 405's Allow names the methods of that resource, not of some other
+  for (const auto& [method, target, allow] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"PUT", "/api/health", "GET"},
+           {"DELETE", "/api/runs", "GET"},
+           {"POST", "/index.html", "GET"},
+           {"PUT", "/api/sessions", "GET, POST"},
+           {"PUT", "/api/sessions/nope", "GET, DELETE"},
+           {"PUT", "/api/jobs", "GET, POST"},
+           {"POST", "/api/jobs/1", "GET, DELETE"},
+           {"DELETE", "/api/batches", "GET, POST"},
+           {"GET", "/api/batches/1/cancel", "POST"},
+           {"PUT", "/api/experiments", "GET, POST"}}) {
+    const HttpResult r = http(port, method, target, {}, kAdmin);
+    EXPECT_EQ(r.status, 405) << method << " " << target << ": " << r.body;
+    EXPECT_EQ(r.allow, allow) << method << " " << target;
+  }
   expect_error(http(port, "GET", "/api/sessions/nope"), 404, "not_found");
   // static files never leave the web root
   expect_error(http(port, "GET", "/../CMakeLists.txt"), 404, "not_found");

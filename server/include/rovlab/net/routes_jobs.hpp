@@ -24,12 +24,6 @@ bool route_batches(const RouterContext& ctx, HttpRequest& req, const Target& t,
 // has been replied
 bool require_admin(const RouterContext& ctx, const HttpRequest& req, const Router::Reply& reply);
 
-// a job's timeout_s from a request body (HttpError 400 invalid_option at field when out of range)
-double parse_timeout(const nlohmann::json& v, const std::string& field);
-
-// the largest batch: combinations (runs) per POST /api/batches
-constexpr int kMaxBatchRuns = 1000;
-
 // GET /api/runs/{id}'s "identification": one entry per identification job of the run
 // {job_id, domain, status, progress, attempts, error, result}; result is the ident_json document
 // plus the fields the run page reads (web/README.md: K_P, K_I, K_D, T_hat_d, T_hat_dh, window
