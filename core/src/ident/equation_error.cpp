@@ -86,14 +86,14 @@ double y_var(const Regression& r) {
 // [g_lo, g_hi] (then the gains are re-solved with it fixed)
 double solve_gain(const Pass& p, unsigned modes, double g_lo, double g_hi) {
   int M = 0;
-  for (int i = 0; i < 3; ++i) M += (modes & mode_bit(i)) && p.reg[i].n > 0 ? 1 : 0;
+  for (int i = 0; i < 3; ++i) M += (modes & mode_bit(i)) && p.reg[i].n >= 10 ? 1 : 0;
   const int dim = 3 * M + 1;
   Eigen::MatrixXd N = Eigen::MatrixXd::Zero(dim, dim);
   Eigen::VectorXd rhs = Eigen::VectorXd::Zero(dim);
   int j = 0;
   for (int i = 0; i < 3; ++i) {
     const Regression& r = p.reg[i];
-    if (!(modes & mode_bit(i)) || r.n == 0) continue;
+    if (!(modes & mode_bit(i)) || r.n < 10) continue;
     const double w = 1.0 / (y_var(r) * r.n);
     N.block(3 * j, 3 * j, 3, 3) = w * r.A.topLeftCorner<3, 3>();
     N.block(3 * j, dim - 1, 3, 1) = w * r.A.block<3, 1>(0, 3);
@@ -106,6 +106,7 @@ double solve_gain(const Pass& p, unsigned modes, double g_lo, double g_hi) {
   const Eigen::VectorXd scale = N.diagonal().cwiseMax(1e-300).cwiseSqrt();
   const Eigen::MatrixXd Ns = scale.cwiseInverse().asDiagonal() * N * scale.cwiseInverse().asDiagonal();
   const Eigen::VectorXd th = Ns.ldlt().solve(scale.cwiseInverse().cwiseProduct(rhs)).cwiseQuotient(scale);
+  if (M == 0) return std::max(g_lo, std::min(g_hi, 1.0));
   const double g = th(dim - 1);
   return std::isfinite(g) ? std::min(g_hi, std::max(g_lo, g)) : std::max(g_lo, std::min(g_hi, 1.0));
 }
@@ -116,7 +117,7 @@ double total_cost(const Pass& p, const EquationErrorOptions& o) {
                                                                        : o.base.feedforward_gain;
   double c = 0;
   for (int i = 0; i < 3; ++i) {
-    if (!(o.modes & mode_bit(i)) || p.reg[i].n == 0) continue;
+    if (!(o.modes & mode_bit(i)) || p.reg[i].n < 10) continue;
     Vec3 k;
     c += solve_fixed(p.reg[i], g, k) / (y_var(p.reg[i]) * p.reg[i].n);
   }
@@ -166,17 +167,14 @@ EquationErrorResult equation_error(const PreparedRun& run, const EquationErrorOp
   out.clamped = pass.clamped;
   if (o.estimate_feedforward_gain && o.base.feedforward)
     out.pid.feedforward_gain = solve_gain(pass, o.modes, o.g_min, o.g_max);
-  static const char* names[3] = {"x", "y", "psi"};
   for (int i = 0; i < 3; ++i) {
     if (!(o.modes & mode_bit(i))) continue;
     const Regression& r = pass.reg[i];
-    if (r.n < 10)
-      throw IdentError(IdentError::Kind::kTooShort,
-                       std::string("equation error: the window holds ") + std::to_string(r.n) + " usable ticks of mode " +
-                           names[i] + " (at least 10 needed)");
-    if (r.A(0, 0) <= 0.0)
-      throw IdentError(IdentError::Kind::kMissingMode,
-                       std::string("mode ") + names[i] + " has no perceived error in the window: it is not excited");
+    out.usable[i] = r.n;
+    if (r.n < 10 || r.A(0, 0) <= 0.0) {
+      out.unestimated_modes |= mode_bit(i);
+      continue;
+    }
     Vec3 k;
     const double ssr = solve_fixed(r, out.pid.feedforward_gain, k);
     out.pid.K_P(i) = k(0);

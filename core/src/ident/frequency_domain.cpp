@@ -1,6 +1,7 @@
 // Frequency-domain identification over the human band; see frequency_domain.hpp.
 #include "rovlab/core/ident/frequency_domain.hpp"
 
+#include <Eigen/Dense>
 #include <unsupported/Eigen/FFT>
 
 #include <algorithm>
@@ -106,6 +107,10 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
   eo.window_start = o.window_start;
   eo.window_end = o.window_end;
   eo.base = o.base;
+  eo.estimate_delay = o.estimate_delays;
+  eo.tie_prediction = o.tie_prediction;
+  eo.delay_min = o.bounds.T_dh_lo;
+  eo.delay_max = o.bounds.T_dh_hi;
   eo.estimate_feedforward_gain = o.estimate_feedforward_gain;
   eo.g_min = o.bounds.g_lo;
   eo.g_max = o.bounds.g_hi;
@@ -118,6 +123,8 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
   layout.modes = o.modes & kAllModes;
   layout.video_delay = run.setup.video_delay;
   layout.feedforward_gain = o.estimate_feedforward_gain && o.base.feedforward;
+  layout.delay = o.estimate_delays;
+  layout.prediction = o.estimate_delays && !o.tie_prediction;
   VecX lo, hi;
   layout.bounds(o.bounds, lo, hi);
 
@@ -163,6 +170,55 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
   residuals(res.x, rc_buf, rm_buf);
   out.complex_cost = rc_buf.squaredNorm();
   out.magnitude_cost = rm_buf.squaredNorm();
+
+  // intervals: the residual Jacobian at the optimum (central differences) and the spectral
+  // noise estimate, each bin's residual power smoothed over +/-3 bins of its mode
+  {
+    const VecX r0 = o.fit == SpectrumFit::kComplex ? rc_buf : rm_buf;
+    const int p = layout.size();
+    const int per_bin = o.fit == SpectrumFit::kComplex ? 2 : 1;
+    const int M = int(r0.size()) / (per_bin * B);
+    Eigen::MatrixXd J(r0.size(), p);
+    VecX rp, rm;
+    for (int k = 0; k < p; ++k) {
+      const double step = 1e-5 * (hi(k) - lo(k));
+      VecX xp = res.x, xm = res.x;
+      xp(k) = std::min(hi(k), xp(k) + step);
+      xm(k) = std::max(lo(k), xm(k) - step);
+      f(xp, rp);
+      f(xm, rm);
+      J.col(k) = (rp - rm) / std::max(xp(k) - xm(k), 1e-300);
+    }
+    VecX s2(r0.size());
+    for (int m = 0; m < M; ++m)
+      for (int k = 0; k < B; ++k) {
+        double acc = 0;
+        int cnt = 0;
+        for (int q = std::max(0, k - 3); q <= std::min(B - 1, k + 3); ++q)
+          for (int c = 0; c < per_bin; ++c) {
+            const double v = r0(per_bin * (m * B + q) + c);
+            acc += v * v, ++cnt;
+          }
+        for (int c = 0; c < per_bin; ++c) s2(per_bin * (m * B + k) + c) = acc / cnt;
+      }
+    const double dof = double(r0.size()) / double(std::max<Eigen::Index>(1, r0.size() - p));
+    const Eigen::MatrixXd A = J.transpose() * J;
+    const Eigen::MatrixXd Ainv = A.completeOrthogonalDecomposition().pseudoInverse();
+    const Eigen::MatrixXd S = J.transpose() * s2.asDiagonal() * J;
+    const Eigen::MatrixXd cov = dof * Ainv * S * Ainv;
+    out.params = param_estimates(layout, res.x, cov, lo, hi, layout.pack(seed), o.window_end - o.window_start,
+                                 out.warnings);
+    const VecX diag = A.diagonal();
+    bool dead = false;
+    for (int k = 0; k < p; ++k) dead = dead || !(diag(k) > 1e-24 * diag.maxCoeff());
+    Eigen::MatrixXd As = A;
+    if (!dead)
+      As = diag.cwiseSqrt().cwiseInverse().asDiagonal() * A * diag.cwiseSqrt().cwiseInverse().asDiagonal();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(As);
+    out.info_rcond = dead || !(es.eigenvalues().maxCoeff() > 0)
+                         ? 0.0
+                         : std::max(0.0, es.eigenvalues().minCoeff() / es.eigenvalues().maxCoeff());
+  }
 
   // which minimum: did the search from the start alone end in a worse one?
   if (out.minima.size() > 1) {

@@ -51,7 +51,155 @@ double vaf_of(const std::vector<double>& y, const std::vector<double>& e) {
   return vy > 0 ? 100.0 * (1.0 - var(e) / vy) : 0.0;
 }
 
+void flag(IdentificationResult& r, std::string code, std::string fit, std::string mode, std::string param,
+          bool withheld, std::string message) {
+  r.flags.push_back({std::move(code), std::move(fit), std::move(mode), std::move(param), withheld, std::move(message)});
+}
+
+std::string num_text(double v, int prec = 3) {
+  std::ostringstream o;
+  o.precision(prec);
+  o << v;
+  return o.str();
+}
+
+// before the fit: is each requested mode excited, driven, not clamped; is the window long enough;
+// were the delays of a person's run assumed
+void judge_data(const PreparedRun& run, const IdentifyOptions& o, int nb, int ne, IdentificationResult& r) {
+  const JudgeOptions& j = o.judge;
+  const double k = double(ne - nb);
+  for (int i = 0; i < 3; ++i) {
+    if (!(o.modes & mode_bit(i))) continue;
+    double ds = 0, dq = 0, dmax = 0, ts = 0, tq = 0;
+    int clamped = 0;
+    for (int n = nb; n < ne; ++n) {
+      const Sample& s = run.samples[std::size_t(n)];
+      const double d = s.delta(i), t = deg_pose(s.eta_hr)(i);
+      ds += d, dq += d * d, ts += t, tq += t * t;
+      dmax = std::max(dmax, std::abs(d));
+      if (std::abs(d) >= j.clamp_level * run.setup.delta_max) ++clamped;
+    }
+    const double stick_sd = std::sqrt(std::max(0.0, dq / k - (ds / k) * (ds / k)));
+    const double target_sd = std::sqrt(std::max(0.0, tq / k - (ts / k) * (ts / k)));
+    const std::string m = kModeName[i];
+    const char* unit = i == 2 ? "deg" : "m";
+    if (dmax <= j.no_input_deg) {
+      r.withheld_modes |= mode_bit(i);
+      flag(r, "no_input", "", m, "", true,
+           "mode " + m + ": the stick never moved in the window (|delta| <= " + num_text(j.no_input_deg) +
+               " deg): there is nothing to identify, its gains are withheld");
+    } else if (target_sd < j.target_sd_min(i) && stick_sd < j.stick_sd_min) {
+      r.withheld_modes |= mode_bit(i);
+      flag(r, "mode_not_excited", "", m, "", true,
+           "mode " + m + " was not excited: the intended path moved " + num_text(target_sd) + " " + unit +
+               " (sd; at least " + num_text(j.target_sd_min(i)) + " needed) and the stick " + num_text(stick_sd) +
+               " deg (sd; at least " + num_text(j.stick_sd_min) + "); its gains are withheld");
+    }
+    const double share = double(clamped) / k;
+    if (share > j.clamped_share) {
+      r.withheld_modes |= mode_bit(i);
+      flag(r, "input_clamped", "", m, "", true,
+           "mode " + m + ": the stick sat at its limit (+/-" + num_text(run.setup.delta_max) + " deg) " +
+               num_text(100.0 * share, 2) + " % of the window (more than " + num_text(100.0 * j.clamped_share, 2) +
+               " %): the PID law does not hold there (a keyboard run at full stick?); its gains are withheld");
+    }
+  }
+  if (k * run.h < j.min_window_s)
+    flag(r, "window_too_short", "", "", "", false,
+         "the identification window is " + num_text(k * run.h) + " s; at least " + num_text(j.min_window_s) +
+             " s are needed for a trustworthy fit (the paper's is 250 s)");
+  if (o.person && !o.estimate_delays)
+    flag(r, "delays_assumed", "", "", "", false,
+         "a person drove this run but the reaction delay was not estimated: T_dh = " + num_text(o.base.T_dh) +
+             " s and T^ = " + num_text(o.base.T_hat) + " s were assumed (the scenario's model operator's)");
+}
+
+std::string mode_of_param(const std::string& name) {
+  for (const char* m : {"_psi", "_x", "_y"}) {
+    const std::string suf = m;
+    if (name.size() > suf.size() && name.compare(name.size() - suf.size(), suf.size(), suf) == 0)
+      return suf.substr(1);
+  }
+  return "";
+}
+
+// after a fit: its parameters, its information matrix, its convergence
+void judge_params(IdentificationResult& r, const std::string& fit, const std::vector<ParamEstimate>& ps,
+                  double rcond, bool converged, const JudgeOptions& j) {
+  for (const ParamEstimate& e : ps) {
+    const std::string m = mode_of_param(e.name);
+    const bool delay = e.name == "T_dh" || e.name == "T_hat";
+    if (e.at_bound)
+      flag(r, delay ? "delay_at_bound" : "param_at_bound", fit, m, e.name, true,
+           fit + ": " + e.name + " = " + num_text(e.value, 4) + " " + e.unit +
+               " sits on its search bound: the data did not determine it (withheld)");
+    if (!std::isfinite(e.se) || !(e.se > 1e-12 * std::max(1.0, std::abs(e.value))))
+      flag(r, "zero_width_interval", fit, m, e.name, true,
+           fit + ": " + e.name + " has an interval of zero width: the fit does not constrain it (withheld)");
+    else if (e.poorly_determined)
+      flag(r, "poorly_determined", fit, m, e.name, false,
+           fit + ": " + e.name + " = " + num_text(e.value, 4) + " +/- " + num_text(1.96 * e.se, 3) + " " + e.unit +
+               " (95%) is poorly determined; read it as not identified");
+  }
+  if (rcond < j.rcond_min)
+    flag(r, "singular_information", fit, "", "", true,
+         fit + ": the information matrix is singular (reciprocal condition " + num_text(rcond, 2) +
+             "): some parameters are not identifiable from this run; the fit is withheld");
+  if (!converged)
+    flag(r, "not_converged", fit, "", "", false,
+         fit + ": the optimisation did not converge; the parameters are its best point");
+}
+
+// after a fit: how its model reproduces the run
+void judge_model(IdentificationResult& r, const ModelFit& f, unsigned modes, const JudgeOptions& j) {
+  for (int i = 0; i < 3; ++i) {
+    if (!(modes & mode_bit(i))) continue;
+    const std::string m = kModeName[i];
+    const FitMetrics& mt = f.metrics;
+    if (mt.vaf(i) < 0 || mt.vaf_tracking(i) < 0)
+      flag(r, "negative_vaf", f.label, m, "", true,
+           f.label + ", mode " + m + ": VAF " + num_text(mt.vaf(i), 3) + " % of the trajectory, " +
+               num_text(mt.vaf_tracking(i), 3) +
+               " % of the deviation from the intended path: the model explains the run worse than the path "
+               "itself (withheld)");
+    if (mt.has_validation && mt.mse_validation(i) > j.validation_ratio * mt.mse_identified(i) &&
+        mt.mse_validation(i) > 0)
+      flag(r, "validation_mse_high", f.label, m, "", false,
+           f.label + ", mode " + m + ": the MSE on the rest of the run (" + num_text(mt.mse_validation(i)) +
+               ") is more than " + num_text(j.validation_ratio) + " times the identified interval's (" +
+               num_text(mt.mse_identified(i)) + "): the model does not cross-validate");
+  }
+}
+
+void judge_whiteness(IdentificationResult& r, const TimeDomainResult& t, unsigned modes, const JudgeOptions& j) {
+  for (int i = 0; i < 3; ++i) {
+    if (!(modes & mode_bit(i)) || t.whiteness[i].lags == 0) continue;
+    if (t.whiteness[i].p < j.whiteness_p)
+      flag(r, "residual_not_white", "time", kModeName[i], "", false,
+           std::string("time, mode ") + kModeName[i] + ": the residual fails the Ljung-Box whiteness test (Q = " +
+               num_text(t.whiteness[i].Q) + " over " + std::to_string(t.whiteness[i].lags) + " lags, p = " +
+               num_text(t.whiteness[i].p, 2) + "): the model leaves structure unexplained");
+  }
+}
+
 }  // namespace
+
+const char* structure_name(Structure s) {
+  switch (s) {
+    case Structure::kPid: return "pid";
+    case Structure::kPidLag1: return "pid+lag1";
+    case Structure::kPidLag2: return "pid+lag2";
+    case Structure::kAuto: return "auto";
+  }
+  return "pid";
+}
+
+Structure parse_structure(const std::string& name) {
+  for (Structure s : {Structure::kPid, Structure::kPidLag1, Structure::kPidLag2, Structure::kAuto})
+    if (name == structure_name(s)) return s;
+  throw IdentError(IdentError::Kind::kBadOption,
+                   "unknown structure '" + name + "' (the structures are pid, pid+lag1, pid+lag2, auto)");
+}
 
 unsigned parse_modes(const std::string& list) {
   unsigned m = 0;
@@ -148,6 +296,11 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
   r.path_rebuilt = run.path_rebuilt;
   r.video_delay = run.setup.video_delay;
   r.estimate_feedforward_gain = o.estimate_feedforward_gain && o.base.feedforward;
+  r.estimate_delays = o.estimate_delays;
+  r.T_dh_fixed = o.base.T_dh;
+  r.T_hat_fixed = o.base.T_hat;
+  r.structure = o.structure;
+  judge_data(run, o, nb, ne, r);
   for (int n = 0; n < run.size(); ++n) {
     const Sample& s = run.samples[std::size_t(n)];
     r.t.push_back(s.t);
@@ -169,11 +322,36 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     to.estimate_delays = o.estimate_delays;
     to.estimate_feedforward_gain = o.estimate_feedforward_gain;
     to.optim = o.time_optim;
+    to.bounds = o.bounds;
     to.base = o.base;
+    to.lag = o.structure == Structure::kPidLag1 ? 1 : o.structure == Structure::kPidLag2 ? 2 : 0;
     r.time = identify_time_domain(run, to);
     r.models.push_back(evaluate_model(run, r.time->pid, o.plant, {}, nb, ne, "time"));
     r.converged = r.converged && r.time->converged;
     for (const auto& w : r.time->warnings) r.warnings.push_back("time domain: " + w);
+    judge_params(r, "time", r.time->params, r.time->info_rcond, r.time->converged, o.judge);
+    judge_model(r, r.models.back(), o.modes, o.judge);
+    judge_whiteness(r, *r.time, o.modes, o.judge);
+    // the structure comparison: the PID (the headline) beside the PID with each lag
+    if (o.structure == Structure::kAuto && o.plant == Plant::kLinear) {
+      StructureFit pid{Structure::kPid, *r.time, r.models.back().metrics.vaf_tracking, r.time->bic, false};
+      r.structures.push_back(std::move(pid));
+      for (Structure st : {Structure::kPidLag1, Structure::kPidLag2}) {
+        to.lag = st == Structure::kPidLag1 ? 1 : 2;
+        StructureFit sf;
+        sf.structure = st;
+        sf.fit = identify_time_domain(run, to);
+        sf.vaf_tracking = evaluate_model(run, sf.fit.pid, Plant::kLinear, {}, nb, ne, "").metrics.vaf_tracking;
+        sf.bic = sf.fit.bic;
+        r.structures.push_back(std::move(sf));
+      }
+      std::size_t best = 0;
+      for (std::size_t k = 1; k < r.structures.size(); ++k)
+        if (r.structures[k].bic < r.structures[best].bic) best = k;
+      r.structures[best].best = true;
+    } else if (o.structure == Structure::kAuto) {
+      r.warnings.push_back("the structure comparison (pid, pid+lag1, pid+lag2) runs on the linear plant only");
+    }
   }
   if (o.method != Method::kTime) {
     FrequencyOptions fo;
@@ -183,7 +361,9 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     fo.band_hz = o.band_hz;
     fo.filter = o.filter;
     fo.optim = o.frequency_optim;
+    fo.bounds = o.bounds;
     fo.base = o.base;
+    fo.estimate_delays = o.estimate_delays;
     fo.estimate_feedforward_gain = o.estimate_feedforward_gain;
     // the complex fit is well posed from the equation-error start: one local search
     fo.fit = SpectrumFit::kComplex;
@@ -199,6 +379,19 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     r.converged = r.converged && r.frequency_complex->converged && r.frequency_magnitude->converged;
     for (const auto& w : r.frequency_complex->warnings) r.warnings.push_back("frequency (complex): " + w);
     for (const auto& w : r.frequency_magnitude->warnings) r.warnings.push_back("frequency (magnitude): " + w);
+    const auto& fc = *r.frequency_complex;
+    const auto& fm = *r.frequency_magnitude;
+    judge_params(r, "frequency_complex", fc.params, fc.info_rcond, fc.converged, o.judge);
+    judge_params(r, "frequency_magnitude", fm.params, fm.info_rcond, fm.converged, o.judge);
+    for (std::size_t k = r.models.size() - 2; k < r.models.size(); ++k) judge_model(r, r.models[k], o.modes, o.judge);
+    if (fm.phase_mismatch)
+      flag(r, "phase_mismatch", "frequency_magnitude", "", "", false,
+           "frequency_magnitude: the optimum matches the amplitudes but not the phases (a wrong minimum, or a "
+           "delay the model lacks)");
+    if (fm.start_basin_worse)
+      flag(r, "start_basin_worse", "frequency_magnitude", "", "", false,
+           "frequency_magnitude: the search from the start point ended in a worse local minimum; another start's "
+           "was taken");
   }
   return r;
 }

@@ -65,6 +65,31 @@ ModelOperatorParams operator_from_pid(const PidParams& p, ModelOperatorParams ba
   return base;
 }
 
+NeuromuscularLag::NeuromuscularLag(const PidParams& p, double h)
+    : order_(p.lag), h_(h), a1_(p.lag == 1 ? 1.0 - std::exp(-h / std::max(p.T_n, 1e-6)) : 1.0),
+      omega_(p.omega_nm), zeta_(p.zeta_nm) {}
+
+Vec3 NeuromuscularLag::step(const Vec3& u) {
+  if (order_ == 0) return u;
+  if (!started_) {
+    started_ = true;
+    y_ = u;
+    v_.setZero();
+    return y_;
+  }
+  if (order_ == 1) {
+    y_ += a1_ * (u - y_);
+    return y_;
+  }
+  constexpr int kSub = 10;
+  const double dt = h_ / kSub, w2 = omega_ * omega_;
+  for (int k = 0; k < kSub; ++k) {
+    v_ += dt * (w2 * (u - y_) - 2.0 * zeta_ * omega_ * v_);
+    y_ += dt * v_;
+  }
+  return y_;
+}
+
 double ReferenceFilter::lead() const {
   if (cutoff_hz <= 0.0) return std::max(0.0, time_lead);
   return time_lead >= 0.0 ? time_lead : 1.0 / (2.0 * kPi * cutoff_hz);
@@ -123,6 +148,7 @@ void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated, i
   Vec3 eta_r = Vec3(r.samples[0].eta_r(kX), r.samples[0].eta_r(kY), r.samples[0].eta_r(kYaw));
   Vec3 eta_rf = eta_r;
   Vec3 integral = Vec3::Zero();
+  NeuromuscularLag lag(p, h);
   for (std::size_t n = 0; n < n_stop; ++n) {
     const Sample& s = r.samples[n];
     const double t = s.t;
@@ -142,7 +168,7 @@ void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated, i
     integral += h * pe.e;
     // the model operator's own law (operator_law); the time lead of §3.1 advances the
     // feed-forward, so that the filtered references are back in time
-    Vec3 delta = operator_law(law, camera, *r.path, t, pe, integral, lead);
+    Vec3 delta = lag.step(operator_law(law, camera, *r.path, t, pe, integral, lead));
     delta = delta.cwiseMax(-r.setup.delta_max).cwiseMin(r.setup.delta_max);
     for (int i = 0; i < 3; ++i)
       if (!sim[i]) delta(i) = s.delta(i);
@@ -193,6 +219,9 @@ NonlinearLoop::NonlinearLoop(const PreparedRun& run) : run_(run) {
 }
 
 void NonlinearLoop::simulate(const PidParams& p, LoopData& d, int ticks) const {
+  if (p.lag != 0)
+    throw IdentError(IdentError::Kind::kBadOption,
+                     "the neuromuscular-lag structures are fitted on the linear plant only");
   const std::size_t N = run_.samples.size();
   const std::size_t n_stop = ticks < 0 ? N : std::min(N, std::size_t(std::max(ticks, 1)));
   Scenario s = scenario_;

@@ -74,7 +74,7 @@ int ParamLayout::size() const {
   int k = 0;
   for (int i = 0; i < 3; ++i)
     if (modes & mode_bit(i)) k += 3;
-  return k + (delay ? 1 : 0) + (prediction ? 1 : 0) + (feedforward_gain ? 1 : 0);
+  return k + (delay ? 1 : 0) + (prediction ? 1 : 0) + (feedforward_gain ? 1 : 0) + (lag == 1 ? 1 : lag == 2 ? 2 : 0);
 }
 
 VecX ParamLayout::pack(const PidParams& p) const {
@@ -85,6 +85,8 @@ VecX ParamLayout::pack(const PidParams& p) const {
   if (delay) x(k++) = p.T_dh;
   if (prediction) x(k++) = p.T_hat;
   if (feedforward_gain) x(k++) = p.feedforward_gain;
+  if (lag == 1) x(k++) = p.T_n;
+  if (lag == 2) x(k++) = p.omega_nm, x(k++) = p.zeta_nm;
   return x;
 }
 
@@ -98,6 +100,9 @@ PidParams ParamLayout::unpack(const VecX& x, PidParams p) const {
   }
   if (prediction) p.T_hat = x(k++);
   if (feedforward_gain) p.feedforward_gain = x(k++);
+  if (lag) p.lag = lag;
+  if (lag == 1) p.T_n = x(k++);
+  if (lag == 2) p.omega_nm = x(k++), p.zeta_nm = x(k++);
   return p;
 }
 
@@ -114,6 +119,11 @@ void ParamLayout::bounds(const ParamBounds& b, VecX& lo, VecX& hi) const {
   if (delay) lo(k) = b.T_dh_lo, hi(k++) = b.T_dh_hi;
   if (prediction) lo(k) = b.T_hat_lo, hi(k++) = b.T_hat_hi;
   if (feedforward_gain) lo(k) = b.g_lo, hi(k++) = b.g_hi;
+  if (lag == 1) lo(k) = b.T_n_lo, hi(k++) = b.T_n_hi;
+  if (lag == 2) {
+    lo(k) = b.omega_nm_lo, hi(k++) = b.omega_nm_hi;
+    lo(k) = b.zeta_nm_lo, hi(k++) = b.zeta_nm_hi;
+  }
 }
 
 std::vector<std::string> ParamLayout::names() const {
@@ -127,6 +137,8 @@ std::vector<std::string> ParamLayout::names() const {
   if (delay) v.push_back("T_dh");
   if (prediction) v.push_back("T_hat");
   if (feedforward_gain) v.push_back("g");
+  if (lag == 1) v.push_back("T_n");
+  if (lag == 2) v.push_back("omega_nm"), v.push_back("zeta_nm");
   return v;
 }
 
@@ -141,6 +153,8 @@ std::vector<std::string> ParamLayout::units() const {
   if (delay) v.push_back("s");
   if (prediction) v.push_back("s");
   if (feedforward_gain) v.push_back("1");
+  if (lag == 1) v.push_back("s");
+  if (lag == 2) v.push_back("rad/s"), v.push_back("1");
   return v;
 }
 
@@ -282,7 +296,55 @@ void whitened_residuals(const PreparedRun& run, const LoopData& d, unsigned mode
   }
 }
 
+// the regularised upper incomplete gamma Q(a, x) (series below a + 1, continued fraction above)
+double gamma_q(double a, double x) {
+  if (x <= 0) return 1.0;
+  const double lg = std::lgamma(a);
+  if (x < a + 1.0) {
+    double ap = a, sum = 1.0 / a, del = sum;
+    for (int n = 0; n < 500; ++n) {
+      ap += 1.0;
+      del *= x / ap;
+      sum += del;
+      if (std::abs(del) < std::abs(sum) * 1e-14) break;
+    }
+    return std::max(0.0, 1.0 - sum * std::exp(-x + a * std::log(x) - lg));
+  }
+  double b = x + 1.0 - a, c = 1e300, d = 1.0 / b, hh = d;
+  for (int i = 1; i < 500; ++i) {
+    const double an = -i * (i - a);
+    b += 2.0;
+    d = an * d + b;
+    if (std::abs(d) < 1e-300) d = 1e-300;
+    c = b + an / c;
+    if (std::abs(c) < 1e-300) c = 1e-300;
+    d = 1.0 / d;
+    const double del = d * c;
+    hh *= del;
+    if (std::abs(del - 1.0) < 1e-14) break;
+  }
+  return std::exp(-x + a * std::log(x) - lg) * hh;
+}
+
 }  // namespace
+
+Whiteness ljung_box(const Eigen::VectorXd& e, int lags) {
+  Whiteness w;
+  const Eigen::Index T = e.size();
+  w.lags = int(std::min<Eigen::Index>(lags, T / 4));
+  if (w.lags < 1) return w;
+  const Eigen::VectorXd c = e.array() - e.mean();
+  const double c0 = c.squaredNorm();
+  if (!(c0 > 0)) return w;
+  double q = 0;
+  for (int k = 1; k <= w.lags; ++k) {
+    const double rho = c.head(T - k).dot(c.tail(T - k)) / c0;
+    q += rho * rho / double(T - k);
+  }
+  w.Q = double(T) * double(T + 2) * q;
+  w.p = gamma_q(0.5 * w.lags, 0.5 * w.Q);
+  return w;
+}
 
 Eigen::MatrixXd ls_covariance(const Eigen::MatrixXd& J, const Eigen::VectorXd& r, bool correlated, int T) {
   const Eigen::Index N = J.rows(), p = J.cols();
@@ -309,11 +371,51 @@ Eigen::MatrixXd ls_covariance(const Eigen::MatrixXd& J, const Eigen::VectorXd& r
   return dof * Jinv * S * Jinv;
 }
 
+std::vector<ParamEstimate> param_estimates(const ParamLayout& layout, const VecX& x, const Eigen::MatrixXd& cov,
+                                           const VecX& lo, const VecX& hi, const VecX& seed, double window_s,
+                                           std::vector<std::string>& warnings) {
+  const auto names = layout.names();
+  const auto units = layout.units();
+  const Eigen::VectorXd se = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
+  std::vector<ParamEstimate> out;
+  for (int k = 0; k < layout.size(); ++k) {
+    ParamEstimate e;
+    e.name = names[std::size_t(k)];
+    e.unit = units[std::size_t(k)];
+    e.value = x(k);
+    e.se = se(k);
+    e.lo95 = x(k) - 1.96 * se(k);
+    e.hi95 = x(k) + 1.96 * se(k);
+    e.seed = seed(k);
+    const double width = hi(k) - lo(k);
+    e.at_bound = x(k) - lo(k) < 1e-6 * width || hi(k) - x(k) < 1e-6 * width;
+    // poorly determined: the data fix it to no better than +/-50% (95%), or its interval
+    // reaches past the bounds
+    e.poorly_determined = !std::isfinite(se(k)) || 1.96 * se(k) > 0.5 * std::abs(x(k)) ||
+                          e.lo95 < lo(k) - 0.5 * width || e.hi95 > hi(k) + 0.5 * width;
+    if (e.poorly_determined) {
+      std::ostringstream m;
+      m << e.name << " is poorly determined by the data over the window: " << e.value << " +/- " << 1.96 * e.se
+        << " " << e.unit << " (95%)";
+      if (e.name.rfind("K_I", 0) == 0)
+        m << "; an integral gain this small acts over minutes, so a " << window_s
+          << " s window hardly constrains it";
+      warnings.push_back(m.str());
+    }
+    if (e.at_bound) warnings.push_back(e.name + " sits on its bound; widen the bounds or check the data");
+    out.push_back(e);
+  }
+  return out;
+}
+
 TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOptions& o) {
   using K = IdentError::Kind;
   if ((o.modes & kAllModes) == 0) throw IdentError(K::kBadOption, "no mode to identify");
   if (o.plant == Plant::kNonlinear && o.filter.cutoff_hz > 0)
     throw IdentError(K::kBadOption, "the low-pass reference filter is available with the linear plant only");
+  if (o.lag < 0 || o.lag > 2) throw IdentError(K::kBadOption, "the neuromuscular lag is of order 0, 1 or 2");
+  if (o.plant == Plant::kNonlinear && o.lag != 0)
+    throw IdentError(K::kBadOption, "the neuromuscular-lag structures are fitted on the linear plant only");
   int nb = 0, ne = 0;
   window_ticks(run, o.window_start, o.window_end, nb, ne);
   const Vec3 w = mode_weights(run, nb, ne);
@@ -342,16 +444,27 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   layout.delay = o.estimate_delays;
   layout.prediction = o.estimate_delays && !o.tie_prediction;
   layout.feedforward_gain = o.estimate_feedforward_gain && o.base.feedforward;
+  layout.lag = o.lag;
   layout.video_delay = run.setup.video_delay;
   VecX lo, hi;
   layout.bounds(o.bounds, lo, hi);
-  // the seed inside the bounds
+  // the seed inside the bounds (the lag from the base's time constants: the equation error has none)
+  out.seed.pid.lag = o.lag;
+  if (o.lag == 2) out.seed.pid.omega_nm = 6.0, out.seed.pid.zeta_nm = 0.7;
+  // the equation error has no lag, so its delay holds the lag's too: start the lag structures
+  // from the delay less the lag's low-frequency equivalent (T_n; 2 zeta / omega)
+  if (o.lag && o.estimate_delays) {
+    const double eq = o.lag == 1 ? out.seed.pid.T_n : 2.0 * out.seed.pid.zeta_nm / out.seed.pid.omega_nm;
+    out.seed.pid.T_dh = std::max(o.bounds.T_dh_lo, out.seed.pid.T_dh - eq);
+    if (o.tie_prediction) out.seed.pid.T_hat = run.setup.video_delay + out.seed.pid.T_dh;
+  }
   PidParams seed = out.seed.pid;
   VecX x0 = layout.pack(seed).cwiseMax(lo).cwiseMin(hi);
 
   std::vector<double> rbuf;
   // a misfit of 1e-6 of the tracking-error variance per sample is a perfect fit: converged
   OptimOptions optim = o.optim;
+  if (o.lag) optim.starts = std::max(optim.starts, 6);  // the delay-lag ridge has more than one basin
   if (optim.stopval < 0) optim.stopval = 1e-12 * double(ne - nb);
   auto fit = [&](const ParamLayout& lay, const VecX& start, const VecX& l, const VecX& u, Plant plant,
                  unsigned simulated, const OptimOptions& opt, const PidParams& base) {
@@ -373,6 +486,7 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
       ParamLayout one;
       one.modes = mode_bit(i);
       one.feedforward_gain = layout.feedforward_gain;
+      one.lag = layout.lag;
       one.video_delay = layout.video_delay;
       VecX l1, u1;
       one.bounds(o.bounds, l1, u1);
@@ -512,42 +626,49 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
     series = T_white;
   }
   const Eigen::MatrixXd cov = ls_covariance(J, rv, o.hac, series);
+  // how well posed: the reciprocal condition of J^T J with J's columns scaled to unit norm
+  {
+    Eigen::MatrixXd Js = J;
+    double cmax = 0;
+    for (int k = 0; k < p; ++k) cmax = std::max(cmax, J.col(k).norm());
+    bool dead = false;
+    for (int k = 0; k < p; ++k) {
+      const double c = J.col(k).norm();
+      if (!(c > 1e-12 * cmax) || !std::isfinite(c)) dead = true;
+      else Js.col(k) /= c;
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Js.transpose() * Js);
+    const double emax = es.eigenvalues().maxCoeff(), emin = es.eigenvalues().minCoeff();
+    out.info_rcond = dead || !(emax > 0) ? 0.0 : std::max(0.0, emin / emax);
+  }
+  // the residual's whiteness and the innovation variance (the prediction error of the fitted model
+  // with its AR noise model, re-estimated at the final point whatever the stage), and the BIC
+  if (ne - nb - kMaxAr > 4 * kMaxAr) {
+    ev.simulate(best, o.plant, kAllModes);
+    const NoiseModel nm = noise_model(run, ev.data, layout.modes, nb, ne);
+    Eigen::VectorXd wr;
+    whitened_residuals(run, ev.data, layout.modes, nb, ne, nm, wr);
+    const int T = ne - nb - kMaxAr;
+    out.residual_samples = T;
+    int j = 0, M = 0;
+    double bic = 0;
+    for (int i = 0; i < 3; ++i) {
+      if (!(layout.modes & mode_bit(i))) continue;
+      out.whiteness[i] = ljung_box(wr.segment(Eigen::Index(j) * T, T));
+      out.innovation_var(i) = nm.sigma[i] * nm.sigma[i];
+      bic += double(T) * std::log(std::max(out.innovation_var(i), 1e-300));
+      ++j, ++M;
+    }
+    out.bic = bic + double(p) * std::log(double(M) * double(T));
+  }
   const Eigen::VectorXd se = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
   out.correlation = cov;
   for (int a = 0; a < p; ++a)
     for (int b = 0; b < p; ++b)
       out.correlation(a, b) = se(a) > 0 && se(b) > 0 ? cov(a, b) / (se(a) * se(b)) : (a == b ? 1.0 : 0.0);
 
-  const auto names = layout.names();
-  const auto units = layout.units();
-  const VecX xs = layout.pack(out.seed.pid);
-  for (int k = 0; k < p; ++k) {
-    ParamEstimate e;
-    e.name = names[std::size_t(k)];
-    e.unit = units[std::size_t(k)];
-    e.value = x(k);
-    e.se = se(k);
-    e.lo95 = x(k) - 1.96 * se(k);
-    e.hi95 = x(k) + 1.96 * se(k);
-    e.seed = xs(k);
-    const double width = hi(k) - lo(k);
-    e.at_bound = x(k) - lo(k) < 1e-6 * width || hi(k) - x(k) < 1e-6 * width;
-    // poorly determined: the data fix it to no better than +/-50% (95%), or its interval
-    // reaches past the bounds
-    e.poorly_determined = !std::isfinite(se(k)) || 1.96 * se(k) > 0.5 * std::abs(x(k)) ||
-                          e.lo95 < lo(k) - 0.5 * width || e.hi95 > hi(k) + 0.5 * width;
-    if (e.poorly_determined) {
-      std::ostringstream m;
-      m << e.name << " is poorly determined by the data over the window: " << e.value << " +/- " << 1.96 * e.se
-        << " " << e.unit << " (95%)";
-      if (e.name.rfind("K_I", 0) == 0)
-        m << "; an integral gain this small acts over minutes, so a " << (o.window_end - o.window_start)
-          << " s window hardly constrains it";
-      out.warnings.push_back(m.str());
-    }
-    if (e.at_bound) out.warnings.push_back(e.name + " sits on its bound; widen the bounds or check the data");
-    out.params.push_back(e);
-  }
+  out.params = param_estimates(layout, x, cov, lo, hi, layout.pack(out.seed.pid), o.window_end - o.window_start,
+                               out.warnings);
   if (!out.converged)
     out.warnings.push_back("the optimisation did not converge (" + out.status +
                            "): the parameters are its best point, not a converged estimate");

@@ -33,9 +33,13 @@ struct EquationErrorResult {
   Vec3 fit = Vec3::Zero();       // share of the regressed deflection's variance explained [0..1]
   int samples = 0;               // ticks used
   int clamped = 0;               // ticks left out: the joystick at its travel limit
+  int usable[3] = {0, 0, 0};     // ticks of each mode in the regression (not clamped)
+  // modes with too few unclamped ticks (< 10) or no perceived error: their gains are base's, not
+  // estimated (a keyboard run at full stick; a mode never excited). The caller flags them.
+  unsigned unestimated_modes = 0;
 };
 
-// throws IdentError when the window holds fewer ticks than needed or a regressor has no signal
+// A mode the regression cannot estimate keeps base's gains and is named in unestimated_modes.
 EquationErrorResult equation_error(const PreparedRun& run, const EquationErrorOptions& o);
 
 }  // namespace rovlab::ident

@@ -33,7 +33,11 @@ struct FrequencyOptions {
   bool estimate_feedforward_gain = false;  // g too (see TimeDomainOptions)
   OptimOptions optim{8, 30, 300};  // multi-start (8 starts: magnitude fits need them); LM evaluations
   ReferenceFilter filter;      // §3.1 low-pass after the references, with its time lead
-  PidParams base;              // delays and feed-forward (not estimated here)
+  // the reaction delay T_dh too (fractional: the loop interpolates the delayed pose), seeded by the
+  // equation error's delay scan; T^ = T_d + T_dh unless tie_prediction is false
+  bool estimate_delays = false;
+  bool tie_prediction = true;
+  PidParams base;              // delays (when not estimated) and feed-forward
   std::optional<PidParams> start;  // start point (default: the equation-error estimate)
 };
 
@@ -61,6 +65,12 @@ struct FrequencyResult {
   bool start_basin_worse = false;  // the search from `start` alone ended in a worse minimum
   bool phase_mismatch = false;  // the optimum fits the magnitudes but not the phases
   Spectra spectra;              // at the optimum
+  // 95% intervals from the residual Jacobian at the optimum: the sandwich
+  // (J^T J)^-1 J^T S J (J^T J)^-1, S the spectral noise estimate (each bin's residual power,
+  // smoothed over +/-3 neighbouring bins of its mode; the bins of a stationary residual are
+  // nearly independent with a variance that follows its spectrum)
+  std::vector<ParamEstimate> params;
+  double info_rcond = 1;        // reciprocal condition of the scaled J^T J
   int evaluations = 0;
   std::vector<std::string> warnings;
 };

@@ -16,12 +16,62 @@ namespace rovlab::ident {
 
 enum class Method { kTime, kFrequency, kBoth };
 
+// the operator structure of the time-domain fit: the paper's PID, or the PID with a first- or
+// second-order neuromuscular lag before the stick; kAuto fits the PID as the headline and compares
+// all three (StructureFit)
+enum class Structure { kPid, kPidLag1, kPidLag2, kAuto };
+const char* structure_name(Structure s);  // "pid", "pid+lag1", "pid+lag2", "auto"
+Structure parse_structure(const std::string& name);  // throws IdentError(kBadOption)
+
+// Thresholds of the data checks (the flags below); x, y in m, psi in deg, deflections in deg.
+struct JudgeOptions {
+  Vec3 target_sd_min = Vec3(0.05, 0.05, 0.5);  // the intended path moves less: not excited...
+  double stick_sd_min = 1.0;      // ... unless the stick moved at least this much (sd) [deg]
+  double no_input_deg = 0.1;      // the stick never left +/- this: no input [deg]
+  double clamped_share = 0.5;     // the stick at its limit longer than this share of the window
+  double clamp_level = 0.98;      // "at its limit": |delta| >= this share of delta_max
+  double min_window_s = 60.0;     // a shorter window is flagged as too short [s]
+  double validation_ratio = 10.0; // validation MSE above this multiple of the fit's
+  double whiteness_p = 1e-3;      // Ljung-Box p below this: the residual is not white
+  double rcond_min = 1e-10;       // scaled information matrix this ill-conditioned: singular
+};
+
+// A judgement on the result: a stable machine-readable code and a message in words. Codes:
+//  before the fit, from the data (mode): no_input, mode_not_excited, input_clamped; (run):
+//  window_too_short, delays_assumed;
+//  after it (fit, and mode or param where it applies): not_converged, param_at_bound,
+//  delay_at_bound, zero_width_interval, singular_information, poorly_determined, negative_vaf,
+//  validation_mse_high, residual_not_white, phase_mismatch, start_basin_worse.
+// withheld: the flagged value(s) - the mode's gains, the parameter, or the whole fit - are not a
+// result and must not be averaged or shown as one.
+struct Flag {
+  std::string code;
+  std::string fit;       // "" (the data, every fit), "time", "frequency_complex", "frequency_magnitude"
+  std::string mode;      // "x", "y", "psi" or ""
+  std::string param;     // "K_P_x", "T_dh", ... or ""
+  bool withheld = false;
+  std::string message;
+};
+
+// one structure of the comparison (Structure::kAuto): its time-domain fit and how well it explains
+// the run
+struct StructureFit {
+  Structure structure = Structure::kPid;
+  TimeDomainResult fit;
+  Vec3 vaf_tracking = Vec3::Zero();  // VAF of the deviation from the intended path [%]
+  double bic = 0;                    // TimeDomainResult::bic: lower is better
+  bool best = false;                 // the lowest BIC of the comparison
+};
 struct IdentifyOptions {
   Method method = Method::kTime;
   unsigned modes = kAllModes;      // x, y, psi
   double window_start = 0.0;       // identification window from the start of the run [s]
   double window = 250.0;           // its length [s] (the paper's 250 s)
-  bool estimate_delays = false;    // time domain: the reaction delay T_dh too (T^ = T_d + T_dh)
+  bool estimate_delays = false;    // both domains: the reaction delay T_dh too (T^ = T_d + T_dh)
+  bool person = false;             // a person drove the run: delays not estimated are flagged
+  Structure structure = Structure::kPid;  // time domain (kAuto: PID headline + the comparison)
+  JudgeOptions judge;
+  ParamBounds bounds;              // both domains
   bool estimate_feedforward_gain = false;  // both domains: the feed-forward share g too, in [0, 1]
   Plant plant = Plant::kLinear;    // time domain: the closed loop fitted (default: linear (15)-(18))
   Coupling coupling = Coupling::kJoint;
@@ -64,6 +114,12 @@ struct IdentificationResult {
   bool path_rebuilt = false;      // the intended path came from the recorded eta_hr
   double video_delay = 0.5;       // T_d used [s]
   bool estimate_feedforward_gain = false;  // g was fitted (else base's, as the models' pid say)
+  bool estimate_delays = false;   // T_dh (and T^ tied to it) fitted in both domains; else fixed
+  double T_dh_fixed = 0.2, T_hat_fixed = 0.7;  // the delays assumed when not estimated [s]
+  Structure structure = Structure::kPid;
+  std::vector<StructureFit> structures;  // the comparison (kAuto), pid first
+  std::vector<Flag> flags;        // what the result is worth: see Flag
+  unsigned withheld_modes = 0;    // modes the data flags withhold from every fit
   // the recorded run, for plotting
   std::vector<double> t;          // [s]
   std::vector<Vec3> recorded;     // x, y [m], psi [deg]

@@ -29,6 +29,29 @@ struct PidParams {
   double T_hat = 0.7;       // the operator's prediction T^ = T^_d + T^_dh [s]
   bool feedforward = true;  // the intended-rate deflection delta_ff is added
   double feedforward_gain = 1.0;  // its share g (ModelOperatorParams::feedforward_gain), known, not fitted
+  // the neuromuscular lag between the PID output and the stick (issue 12; the paper has none):
+  // 0: none (the paper's PID), 1: first order 1/(T_n s + 1), 2: second order
+  // omega_nm^2 / (s^2 + 2 zeta_nm omega_nm s + omega_nm^2); one lag shared by the three axes
+  int lag = 0;
+  double T_n = 0.1;         // first-order time constant [s]
+  double omega_nm = 10.0;   // second-order natural frequency [rad/s]
+  double zeta_nm = 0.7;     // second-order damping ratio [1]
+};
+
+// The neuromuscular lag of p applied to the PID output u, one control period h per call, exact
+// for the first order (zero-order hold: y += (1 - e^(-h/T_n)) (u - y)) and by ten semi-implicit
+// Euler substeps for the second (omega_nm h / 10 <= 0.4 at the bound 40 rad/s). The state starts
+// at rest on the first input (no transient at t = 0).
+class NeuromuscularLag {
+ public:
+  NeuromuscularLag(const PidParams& p, double h);
+  Vec3 step(const Vec3& u);  // the stick deflection [deg] for the PID output u [deg]
+
+ private:
+  int order_;
+  double h_, a1_, omega_, zeta_;
+  bool started_ = false;
+  Vec3 y_ = Vec3::Zero(), v_ = Vec3::Zero();
 };
 
 // the operator of a scenario as PidParams

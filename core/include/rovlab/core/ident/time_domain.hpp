@@ -33,22 +33,27 @@ struct ParamBounds {
   double T_dh_lo = 0.0, T_dh_hi = 1.5;    // reaction delay [s]
   double T_hat_lo = 0.0, T_hat_hi = 3.0;  // prediction [s]
   double g_lo = 0.0, g_hi = 1.0;          // feed-forward share [1]
+  double T_n_lo = 0.01, T_n_hi = 1.0;     // first-order neuromuscular time constant [s]
+  double omega_nm_lo = 2.0, omega_nm_hi = 40.0;  // second-order natural frequency [rad/s]
+  double zeta_nm_lo = 0.1, zeta_nm_hi = 2.0;     // second-order damping [1]
 };
 
 // Which parameters are free, and their packing into the optimiser's vector: for each mode in
-// order, (K_P, K_I, K_D); then T_dh; then T^ when it is not tied to T_d + T_dh; then g.
+// order, (K_P, K_I, K_D); then T_dh; then T^ when it is not tied to T_d + T_dh; then g; then the
+// neuromuscular lag's T_n (lag 1) or omega_nm, zeta_nm (lag 2).
 struct ParamLayout {
   unsigned modes = kAllModes;
   bool delay = false;          // T_dh free
   bool prediction = false;     // T^ free (else T^ = T_d + T_dh when delay is free, else fixed)
   bool feedforward_gain = false;  // g, the share of the intended cruise fed forward, free
+  int lag = 0;                 // neuromuscular lag structure fitted (PidParams::lag): 0, 1 or 2
   double video_delay = 0.5;    // T_d, for the tie
 
   int size() const;
   VecX pack(const PidParams& p) const;
   PidParams unpack(const VecX& x, PidParams base) const;
   void bounds(const ParamBounds& b, VecX& lo, VecX& hi) const;
-  std::vector<std::string> names() const;  // "K_P_x", ..., "T_dh", "T_hat", "g"
+  std::vector<std::string> names() const;  // "K_P_x", ..., "T_dh", "T_hat", "g", "T_n", "omega_nm", "zeta_nm"
   std::vector<std::string> units() const;
 };
 
@@ -76,7 +81,19 @@ struct TimeDomainOptions {
   // frequency; whitening weighs each frequency by its signal-to-noise ratio, which is what fixes
   // the derivative gains. Its residuals are white, so the plain Jacobian covariance is valid.
   bool prewhiten = true;
+  // the neuromuscular lag between the PID and the stick, fitted with the gains (PidParams::lag:
+  // 0 the paper's PID, 1 first order, 2 second order); linear plant only
+  int lag = 0;
 };
+
+// the Ljung-Box portmanteau test of a residual series: Q = T (T + 2) sum_k=1..L rho_k^2 / (T - k),
+// chi-square with L degrees of freedom under whiteness
+struct Whiteness {
+  int lags = 0;        // L
+  double Q = 0;        // the statistic
+  double p = 1;        // P(chi2_L > Q): small means not white
+};
+Whiteness ljung_box(const Eigen::VectorXd& e, int lags = 20);
 
 // per-parameter uncertainty
 struct ParamEstimate {
@@ -99,6 +116,11 @@ struct TimeDomainResult {
   bool prewhitened = false;        // the prediction-error stage ran (see TimeDomainOptions)
   int ar_order[3] = {0, 0, 0};     // the AR order of each mode's residual noise model (0: white)
   double whitened_cost = 0;        // sum of squared whitened residuals / innovation variance
+  Whiteness whiteness[3];          // Ljung-Box of each mode's final residual (whitened when prewhitened)
+  Vec3 innovation_var = Vec3::Zero();  // per mode: variance of the one-step prediction error [m^2 | deg^2]
+  int residual_samples = 0;        // per mode, in the whiteness test and the innovation variance
+  double bic = 0;                  // sum_m T log(innovation var_m) + k log(M T): lower explains better
+  double info_rcond = 1;           // reciprocal condition of the scaled information matrix J^T J
   bool converged = false;
   std::string status;              // how the optimiser ended
   std::vector<LocalMinimum> minima;
@@ -115,6 +137,13 @@ void output_residuals(const PreparedRun& run, const LoopData& d, unsigned modes,
 void window_ticks(const PreparedRun& run, double start, double end, int& n_begin, int& n_end);
 
 TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOptions& o);
+
+// the estimates of the layout's parameters x with covariance cov: 95% intervals, at_bound against
+// [lo, hi], poorly_determined (half-width over half the value, or far past the bounds); a warning
+// per weak parameter appended to warnings (window_s: the window's length, for K_I's)
+std::vector<ParamEstimate> param_estimates(const ParamLayout& layout, const VecX& x, const Eigen::MatrixXd& cov,
+                                           const VecX& lo, const VecX& hi, const VecX& seed, double window_s,
+                                           std::vector<std::string>& warnings);
 
 // covariance of least-squares estimates from the residual Jacobian (rows: residuals), white or
 // robust to serial correlation (each mode's residual series modelled as AR(p), p <= 6 by BIC)

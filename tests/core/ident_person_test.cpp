@@ -1,0 +1,325 @@
+// Identification of person-like operators (issue 12): runs made in-process by an operator that is
+// NOT the fitted model - its own reaction delay, a neuromuscular lag before the stick, a coloured
+// remnant, full-stick "keyboard" input, a mode left alone - then identified as a person's run is
+// (delays estimated in both domains, the structures compared). Asserts recovery bounds and that
+// every flag fires on the run built to trigger it and not on a clean one.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <set>
+
+#include "ident_test_util.hpp"
+
+namespace rovlab::ident {
+namespace {
+
+using test::rel;
+
+// a scripted person: the model operator's law with its own delay and remnant, then a
+// neuromuscular lag, then an optional keyboard quantiser (full stick or nothing), and modes the
+// person leaves alone
+struct PersonSpec {
+  double T_dh = 0.35;        // reaction delay [s]; the person predicts it (T^ = T_d + T_dh)
+  double remnant = 0.2;      // first-order Gauss-Markov remnant sd [deg]
+  double remnant_tc = 0.5;   // its time constant [s]
+  int lag = 0;               // 0 none, 1 first order, 2 second order
+  double T_n = 0.12, omega_nm = 8.0, zeta_nm = 0.5;
+  bool keyboard = false;     // delta in {-max, 0, +max}
+  unsigned idle_modes = 0;   // modes whose stick stays at zero
+  double gain_scale = 1.0;   // K_P of the person relative to the preset's
+};
+
+class Person final : public Operator {
+ public:
+  Person(const ModelOperatorParams& p, const PersonSpec& s, double h)
+      : law_(p, h), spec_(s), lag_(lag_params(s), h), max_(p.delta_max) {}
+  Vec3 deflection(const OperatorContext& ctx) override {
+    Vec3 d = lag_.step(law_.deflection(ctx));
+    for (int i = 0; i < 3; ++i) {
+      if (spec_.keyboard) d(i) = std::abs(d(i)) > 1.0 ? std::copysign(max_, d(i)) : 0.0;
+      if (spec_.idle_modes & mode_bit(i)) d(i) = 0.0;
+    }
+    return d.cwiseMax(-max_).cwiseMin(max_);
+  }
+
+ private:
+  static PidParams lag_params(const PersonSpec& s) {
+    PidParams p;
+    p.lag = s.lag, p.T_n = s.T_n, p.omega_nm = s.omega_nm, p.zeta_nm = s.zeta_nm;
+    return p;
+  }
+  ModelOperator law_;
+  PersonSpec spec_;
+  NeuromuscularLag lag_;
+  double max_;
+};
+
+struct PersonRun {
+  std::shared_ptr<const Scenario> scenario;
+  PreparedRun run;
+  PidParams truth;  // the PID part and the delays of the person
+};
+
+PersonRun person_run(const std::string& preset, const PersonSpec& spec, std::uint64_t seed = 7,
+                     const nlohmann::json& patch = nlohmann::json::object()) {
+  Scenario s = test::preset_patched(preset, patch);
+  ModelOperatorParams op = s.model_operator;
+  op.T_dh = spec.T_dh;
+  op.T_hat_d = s.video_delay;
+  op.T_hat_dh = spec.T_dh;
+  op.K_P *= spec.gain_scale;
+  op.remnant_std = spec.remnant;
+  op.remnant_time_constant = spec.remnant_tc;
+  op.remnant_seed = seed;
+  auto sc = std::make_shared<const Scenario>(s);
+  Person person(op, spec, sc->controller.h);
+  Simulation sim(*sc, &person);
+  sim.run();
+  PersonRun out{sc, prepare_run(sim.record(), setup_from_scenario(sc)), pid_from_operator(op, sc->video_delay)};
+  return out;
+}
+
+// what the server's job does for a person's run: delays estimated, g estimated, the model
+// operator's parameters only as the start
+IdentifyOptions person_options(const PersonRun& pr, Method m = Method::kTime) {
+  IdentifyOptions o;
+  o.base = pid_from_operator(pr.scenario->model_operator, pr.scenario->video_delay);
+  o.person = true;
+  o.estimate_delays = true;
+  o.estimate_feedforward_gain = false;
+  o.method = m;
+  return o;
+}
+
+const ParamEstimate& param(const std::vector<ParamEstimate>& ps, const std::string& name) {
+  for (const auto& p : ps)
+    if (p.name == name) return p;
+  throw std::runtime_error("no parameter " + name);
+}
+
+std::set<std::string> codes(const IdentificationResult& r, const std::string& mode = "*") {
+  std::set<std::string> c;
+  for (const auto& f : r.flags)
+    if (mode == "*" || f.mode == mode) c.insert(f.code);
+  return c;
+}
+
+std::string flags_text(const IdentificationResult& r) {
+  std::string s;
+  for (const auto& f : r.flags) s += f.code + " [" + f.fit + "/" + f.mode + "/" + f.param + "] " + f.message + "\n";
+  return s;
+}
+
+const std::string kModes[3] = {"x", "y", "psi"};
+const nlohmann::json kFeedbackOnly = {{"operator", {{"feedforward", false}}}, {"duration", 300.0}};
+
+TEST(IdentPerson, DelayOfAPersonIsEstimatedInBothDomainsNotBorrowed) {
+  // a person slower than the model operator (T_dh 0.35 s against the scenario's 0.2 s), coloured
+  // remnant; the job's defaults for a person: both domains estimate the delay
+  PersonSpec spec;
+  const PersonRun pr = person_run("paper_random_external", spec, 11, kFeedbackOnly);
+  const IdentificationResult r = identify(pr.run, person_options(pr, Method::kBoth));
+  ASSERT_TRUE(r.time && r.frequency_complex);
+  if (std::getenv("ROVLAB_DEBUG"))
+    for (const auto* ps : {&r.time->params, &r.frequency_complex->params})
+      for (const auto& p : *ps)
+        std::printf("%s %.4f se %.4f seed %.4f\n", p.name.c_str(), p.value, p.se, p.seed);
+  EXPECT_TRUE(r.estimate_delays);
+  const double total = pr.scenario->video_delay + spec.T_dh;
+  EXPECT_NEAR(pr.scenario->video_delay + r.time->pid.T_dh, total, 0.05);
+  EXPECT_NEAR(pr.scenario->video_delay + r.frequency_complex->pid.T_dh, total, 0.05);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LT(rel(r.time->pid.K_P(i), pr.truth.K_P(i)), 0.15) << kModes[i];
+    EXPECT_LT(rel(r.frequency_complex->pid.K_P(i), pr.truth.K_P(i)), 0.15) << kModes[i];
+  }
+  // the frequency fit has intervals now, and the delay among its parameters
+  const auto& tdh = param(r.frequency_complex->params, "T_dh");
+  EXPECT_GT(tdh.se, 0.0);
+  EXPECT_LT(tdh.hi95 - tdh.lo95, 0.3);
+  EXPECT_GT(param(r.frequency_complex->params, "K_P_x").se, 0.0);
+  // a clean person run: nothing withheld, no data flag
+  for (const auto& f : r.flags) EXPECT_FALSE(f.withheld) << flags_text(r);
+  for (const char* c : {"no_input", "mode_not_excited", "input_clamped", "delay_at_bound", "negative_vaf",
+                        "zero_width_interval", "singular_information", "delays_assumed", "window_too_short"})
+    EXPECT_EQ(codes(r).count(c), 0u) << c << "\n" << flags_text(r);
+}
+
+TEST(IdentPerson, BorrowingTheModelOperatorsDelayIsFlagged) {
+  PersonSpec spec;
+  const PersonRun pr = person_run("paper_random_external", spec, 12, kFeedbackOnly);
+  IdentifyOptions o = person_options(pr);
+  o.estimate_delays = false;
+  const IdentificationResult r = identify(pr.run, o);
+  EXPECT_EQ(codes(r).count("delays_assumed"), 1u) << flags_text(r);
+}
+
+TEST(IdentPerson, IntervalsOfKPCoverAPersonsGainsOverSeeds) {
+  // six people differing in remnant and delay (0.15-0.45 s), PID-only fit with the delay
+  // estimated: K_P within 15 %; the total delay within 0.05 s for at least five of the six and its
+  // interval covering the truth for at least five (the linear plant leaves out the vehicle's own
+  // lag, which the delay absorbs: up to +0.09 s seen); the 95 % intervals of K_P covering the
+  // truth in at least 85 % of the 18 cases
+  int covered = 0, total = 0, delay_close = 0, delay_covered = 0;
+  for (int k = 0; k < 6; ++k) {
+    PersonSpec spec;
+    spec.T_dh = 0.15 + 0.06 * k;
+    spec.remnant = 0.12 + 0.03 * k;
+    const PersonRun pr = person_run("paper_random_external", spec, 40 + std::uint64_t(k), kFeedbackOnly);
+    const IdentificationResult r = identify(pr.run, person_options(pr));
+    ASSERT_TRUE(r.time);
+    delay_close += std::abs(r.time->pid.T_dh - spec.T_dh) < 0.05;
+    const auto& d = param(r.time->params, "T_dh");
+    delay_covered += d.lo95 <= spec.T_dh && spec.T_dh <= d.hi95;
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LT(rel(r.time->pid.K_P(i), pr.truth.K_P(i)), 0.15) << "person " << k << " " << kModes[i];
+      const auto& e = param(r.time->params, "K_P_" + kModes[i]);
+      covered += e.lo95 <= pr.truth.K_P(i) && pr.truth.K_P(i) <= e.hi95;
+      ++total;
+    }
+  }
+  EXPECT_GE(covered, int(std::ceil(0.85 * total))) << covered << " of " << total;
+  EXPECT_GE(delay_close, 5);
+  EXPECT_GE(delay_covered, 5);
+}
+
+TEST(IdentPerson, TheLagStructureExplainsALaggedPersonBest) {
+  // a person with a slow second-order neuromuscular lag (4 rad/s, damping 0.6): the structure
+  // comparison prefers a lag structure by BIC and every structure recovers K_P. In the 0.3 Hz band
+  // a second-order lag looks much like a delay, so omega_nm, zeta_nm and T_dh trade off: their
+  // intervals must say so (cover the truth, or be flagged poorly determined)
+  PersonSpec spec;
+  spec.lag = 2;
+  spec.omega_nm = 4.0;
+  spec.zeta_nm = 0.6;
+  spec.T_dh = 0.25;
+  spec.remnant = 0.2;
+  const PersonRun pr = person_run("paper_random_external", spec, 21, kFeedbackOnly);
+  IdentifyOptions o = person_options(pr);
+  o.structure = Structure::kAuto;
+  const IdentificationResult r = identify(pr.run, o);
+  ASSERT_EQ(r.structures.size(), 3u);
+  EXPECT_EQ(r.structures[0].structure, Structure::kPid);
+  const auto best = std::find_if(r.structures.begin(), r.structures.end(), [](const auto& s) { return s.best; });
+  ASSERT_NE(best, r.structures.end());
+  EXPECT_NE(best->structure, Structure::kPid) << r.structures[0].bic << " " << r.structures[1].bic << " "
+                                              << r.structures[2].bic;
+  for (const auto& st : r.structures)
+    for (int i = 0; i < 3; ++i)
+      EXPECT_LT(rel(st.fit.pid.K_P(i), pr.truth.K_P(i)), 0.15) << structure_name(st.structure) << " " << kModes[i];
+  const auto& lag2 = r.structures[2];
+  for (const auto& [name, truth] : {std::pair<std::string, double>{"omega_nm", spec.omega_nm},
+                                    {"zeta_nm", spec.zeta_nm}, {"T_dh", spec.T_dh}}) {
+    const auto& e = param(lag2.fit.params, name);
+    EXPECT_TRUE((e.lo95 <= truth && truth <= e.hi95) || e.poorly_determined || e.at_bound)
+        << name << " " << e.value << " [" << e.lo95 << ", " << e.hi95 << "]";
+  }
+  if (std::getenv("ROVLAB_DEBUG"))
+    for (const auto& st : r.structures)
+      std::printf("%s bic %.1f T_dh %.3f T_n %.3f w %.2f z %.2f KP %.3f %.3f %.3f\n", structure_name(st.structure),
+                  st.bic, st.fit.pid.T_dh, st.fit.pid.T_n, st.fit.pid.omega_nm, st.fit.pid.zeta_nm, st.fit.pid.K_P(0),
+                  st.fit.pid.K_P(1), st.fit.pid.K_P(2));
+  // the headline is the paper's PID (Table 1)
+  EXPECT_EQ(r.time->pid.lag, 0);
+  EXPECT_EQ(r.models[0].pid.lag, 0);
+}
+
+TEST(IdentPerson, AFirstOrderLagIsRecovered) {
+  PersonSpec spec;
+  spec.lag = 1;
+  spec.T_n = 0.2;
+  spec.T_dh = 0.25;
+  spec.remnant = 0.25;
+  const PersonRun pr = person_run("paper_random_external", spec, 22, kFeedbackOnly);
+  IdentifyOptions o = person_options(pr);
+  o.structure = Structure::kPidLag1;
+  const IdentificationResult r = identify(pr.run, o);
+  ASSERT_TRUE(r.time);
+  EXPECT_EQ(r.time->pid.lag, 1);
+  // the lag and the delay trade off along a ridge; their sum, the low-frequency delay, is sharp
+  EXPECT_NEAR(r.time->pid.T_n, spec.T_n, 0.1);
+  EXPECT_NEAR(r.time->pid.T_dh + r.time->pid.T_n, spec.T_dh + spec.T_n, 0.05);
+  for (int i = 0; i < 3; ++i) EXPECT_LT(rel(r.time->pid.K_P(i), pr.truth.K_P(i)), 0.15) << kModes[i];
+  EXPECT_GT(param(r.time->params, "T_n").se, 0.0);
+}
+
+TEST(IdentPerson, AKeyboardRunIsFlaggedNotFailed) {
+  // full stick or nothing, as a held key: the equation error has (almost) no unclamped tick; the
+  // job ends with a result whose modes are flagged input_clamped and withheld
+  PersonSpec spec;
+  spec.keyboard = true;
+  spec.remnant = 0.3;
+  const PersonRun pr = person_run("paper_random_external", spec, 5, {{"duration", 60.0}});
+  IdentifyOptions o = person_options(pr, Method::kBoth);
+  o.window = 60.0;
+  IdentificationResult r;
+  ASSERT_NO_THROW(r = identify(pr.run, o));
+  const auto c = codes(r);
+  EXPECT_TRUE(c.count("input_clamped")) << flags_text(r);
+  EXPECT_TRUE(c.count("window_too_short") == 0) << flags_text(r);
+  EXPECT_NE(r.withheld_modes, 0u);
+}
+
+TEST(IdentPerson, AModeLeftAloneIsFlaggedNoInputAndAShortWindowToo) {
+  PersonSpec spec;
+  spec.idle_modes = mode_bit(2);
+  const PersonRun pr = person_run("paper_random_external", spec, 6, {{"duration", 45.0}});
+  IdentifyOptions o = person_options(pr);
+  o.window = 45.0;
+  const IdentificationResult r = identify(pr.run, o);
+  EXPECT_TRUE(codes(r, "psi").count("no_input")) << flags_text(r);
+  EXPECT_FALSE(codes(r, "x").count("no_input")) << flags_text(r);
+  EXPECT_TRUE(r.withheld_modes & mode_bit(2));
+  EXPECT_FALSE(r.withheld_modes & mode_bit(0));
+  EXPECT_TRUE(codes(r).count("window_too_short")) << flags_text(r);
+}
+
+TEST(IdentPerson, NoInputAtAllIsNotACleanResult) {
+  // nobody at the stick: the current still moves the vehicle. Every mode is flagged no_input and
+  // withheld; nothing reads as a result with zero standard errors
+  PersonSpec spec;
+  spec.idle_modes = kAllModes;
+  const PersonRun pr = person_run("paper_random_external", spec, 6, {{"duration", 120.0}});
+  IdentifyOptions o = person_options(pr);
+  o.window = 100.0;
+  IdentificationResult r;
+  try {
+    r = identify(pr.run, o);
+  } catch (const IdentError& e) {
+    SUCCEED() << "refused with a reason: " << e.what();
+    return;
+  }
+  EXPECT_EQ(r.withheld_modes, kAllModes) << flags_text(r);
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(codes(r, kModes[i]).count("no_input")) << flags_text(r);
+}
+
+TEST(IdentPerson, AModeTheRunNeverExcitedIsFlagged) {
+  // a random path whose heading never moves (no yaw excursion), and a steady person holding the
+  // heading barely touches the yaw stick
+  PersonSpec spec;
+  spec.remnant = 0.05;
+  const PersonRun pr = person_run("paper_random_external", spec, 8,
+                                  {{"duration", 120.0}, {"mission", {{"amplitude_psi_deg", 0.001}}}});
+  IdentifyOptions o = person_options(pr);
+  o.window = 100.0;
+  const IdentificationResult r = identify(pr.run, o);
+  EXPECT_TRUE(codes(r, "psi").count("mode_not_excited")) << flags_text(r);
+  EXPECT_FALSE(codes(r, "x").count("mode_not_excited")) << flags_text(r);
+  EXPECT_TRUE(r.withheld_modes & mode_bit(2));
+}
+
+TEST(IdentPerson, ADelayOnItsBoundIsFlagged) {
+  // the search bound below the person's delay: T_dh ends on it and says so
+  PersonSpec spec;
+  const PersonRun pr = person_run("paper_random_external", spec, 9, kFeedbackOnly);
+  IdentifyOptions o = person_options(pr);
+  o.bounds.T_dh_hi = 0.1;
+  const IdentificationResult r = identify(pr.run, o);
+  bool found = false;
+  for (const auto& f : r.flags) found = found || (f.code == "delay_at_bound" && f.param == "T_dh" && f.withheld);
+  EXPECT_TRUE(found) << flags_text(r);
+}
+
+}  // namespace
+}  // namespace rovlab::ident
