@@ -287,7 +287,8 @@ paths:
                   oneOf:
                     - {type: array, items: {type: string, enum: [x, y, psi]}, minItems: 1}
                     - {type: string, description: "comma-separated, e.g. \"x,psi\""}
-                estimate_delays: {type: boolean, default: false}
+                estimate_delays: {type: boolean, description: "fit the reaction delay T_dh (T^ tied to T_d + T_dh) in both domains; default: true for a run with a person at the joystick, false (the model operator's own delays) for a model run"}
+                structure: {type: string, enum: [pid, pid+lag1, pid+lag2, auto], description: "the time-domain operator structure: the paper's PID, with a first- or second-order neuromuscular lag, or auto (the PID headline and all three compared by VAF, BIC and residual whiteness); default: auto for a person's run on the linear plant, pid otherwise"}
                 estimate_feedforward_gain: {type: boolean, description: "fit the feed-forward share g in [0, 1] too; default: true for a run with a person at the joystick, false (the model operator's own g) for a model run"}
                 plant: {type: string, enum: [linear, nonlinear], default: linear}
                 timeout_s:
@@ -920,6 +921,8 @@ components:
         K_D_ci95: {type: array, items: {type: number}, nullable: true}
         units: {type: object}
         runs: {type: integer}
+        withheld: {type: object, description: "per gain (K_P, K_I, K_D): runs whose value a withholding identification flag kept out of the mean"}
+        withheld_reasons: {type: array, items: {type: string}, description: "the codes of those flags (core/IDENTIFICATION.md), e.g. input_clamped, mode_not_excited, param_at_bound"}
     Table2Row:
       type: object
       description: "MSE model vs recorded on the identified and the non-identified interval (paper Table 2)"

@@ -31,7 +31,13 @@ constexpr const char* kHelp =
     "  --window SECONDS       identification window from --window-start (default 250, the paper's)\n"
     "  --window-start SECONDS (default 0)\n"
     "  --modes x,y,psi        modes to identify (default all three)\n"
-    "  --estimate-delays      time domain: estimate the reaction delay T_dh too (T^ = T_d + T_dh)\n"
+    "  --estimate-delays      estimate the reaction delay T_dh in both domains (fractional; T^ =\n"
+    "                         T_d + T_dh); the default for a person's run (\"operator\": \"human\")\n"
+    "  --fixed-delays         keep T_dh and T^ fixed (the scenario's model operator's, or --t-dh)\n"
+    "  --structure pid|pid+lag1|pid+lag2|auto  time domain: the paper's PID, or the PID with a first-\n"
+    "                         or second-order neuromuscular lag before the stick; auto fits the PID\n"
+    "                         (the headline) and compares all three by VAF, BIC and residual\n"
+    "                         whiteness (default: auto for a person's run, pid otherwise)\n"
     "  --plant linear|nonlinear  closed loop fitted in the time domain: the linear controlled-ROV\n"
     "                         model (15)-(18) (default, fast) or the full nested loop with the run's\n"
     "                         disturbances replayed (needs a JSON run: it carries the scenario)\n"
@@ -47,6 +53,11 @@ constexpr const char* kHelp =
     "                         person's run and a CSV run; a model-operator run's own g otherwise)\n"
     "  --out FILE.json        write the result\n"
     "  --help                 this text\n"
+    "\n"
+    "Every result is judged: flags (printed as FLAG code [fit/mode/param]: message) say when a mode\n"
+    "was not excited, the stick was clamped, a parameter or delay sits on a bound, an interval has\n"
+    "zero width, the VAF is negative, the model does not cross-validate or its residual is not\n"
+    "white; WITHHELD values are not results (core/IDENTIFICATION.md lists the codes).\n"
     "\n"
     "exit codes: 0 done, 1 an optimisation did not converge (its best point is printed and written,\n"
     "            marked as such) or the run could not be simulated, 2 bad usage or bad input (a\n"
@@ -89,6 +100,36 @@ void print_fit_table(std::ostream& out, const IdentificationResult& r) {
   }
 }
 
+// the flag withholding a parameter of a fit (its own, its mode's, its fit's or the data's), or null
+const Flag* withholding(const IdentificationResult& r, const std::string& fit, const std::string& param) {
+  std::string mode;
+  for (const char* m : {"_psi", "_x", "_y"}) {
+    const std::string suf = m;
+    if (param.size() > suf.size() && param.compare(param.size() - suf.size(), suf.size(), suf) == 0) {
+      mode = suf.substr(1);
+      break;
+    }
+  }
+  for (const Flag& f : r.flags) {
+    if (!f.withheld || (!f.fit.empty() && f.fit != fit)) continue;
+    if (f.param == param || (f.param.empty() && !mode.empty() && f.mode == mode) || (f.param.empty() && f.mode.empty()))
+      return &f;
+  }
+  return nullptr;
+}
+
+void print_params(std::ostream& out, const IdentificationResult& r, const std::string& fit,
+                  const std::vector<ParamEstimate>& ps) {
+  out << "  parameter         value        95% interval              unit          seed (equation error)\n";
+  for (const auto& p : ps) {
+    const Flag* w = withholding(r, fit, p.name);
+    out << "  " << std::left << std::setw(10) << p.name << std::right << std::setw(12) << std::fixed
+        << std::setprecision(4) << p.value << "   [" << std::setw(9) << p.lo95 << ", " << std::setw(9) << p.hi95
+        << "]   " << std::left << std::setw(13) << p.unit << std::right << std::setw(9) << p.seed
+        << (w ? "  WITHHELD (" + w->code + ")" : p.poorly_determined ? "  poorly determined" : "") << "\n";
+  }
+}
+
 void print_pid(std::ostream& out, const char* title, const PidParams& p, unsigned modes, bool with_g) {
   static const char* names[3] = {"x", "y", "psi"};
   out << "\n" << title << "\n  mode        K_P        K_I        K_D\n" << std::fixed << std::setprecision(4);
@@ -108,6 +149,8 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     std::optional<Camera> camera;
     std::optional<double> video_delay, t_dh, ff_gain;
     bool estimate_g = false;
+    std::optional<bool> delays;
+    std::optional<Structure> structure;
     for (std::size_t i = 0; i < args.size(); ++i) {
       const std::string& a = args[i];
       auto value = [&]() -> const std::string& {
@@ -130,7 +173,11 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
       } else if (a == "--modes") {
         o.modes = parse_modes(value());
       } else if (a == "--estimate-delays") {
-        o.estimate_delays = true;
+        delays = true;
+      } else if (a == "--fixed-delays") {
+        delays = false;
+      } else if (a == "--structure") {
+        structure = parse_structure(value());
       } else if (a == "--plant") {
         const std::string v = value();
         if (v == "linear") o.plant = Plant::kLinear;
@@ -196,6 +243,11 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     if (ff_gain) o.base.feedforward_gain = *ff_gain;
     else if (estimate_g || !data.scenario.is_object() || data.operator_kind == "human")
       o.estimate_feedforward_gain = true;
+    // a person's reaction delay is nobody's to assume: estimated unless told otherwise
+    const bool person = data.operator_kind == "human";
+    o.person = person;
+    o.estimate_delays = delays.value_or(person);
+    o.structure = structure.value_or(person && o.plant == Plant::kLinear ? Structure::kAuto : Structure::kPid);
     const PreparedRun run = prepare_run(std::move(data.samples), std::move(setup));
     const IdentificationResult r = identify(run, o);
 
@@ -209,25 +261,53 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
       out << "\ntime domain (output error, " << (r.plant == Plant::kLinear ? "linear plant (15)-(18)" : "nonlinear nested loop")
           << "): " << (t.converged ? "converged" : "NOT CONVERGED - best point shown") << ", " << t.evaluations
           << " simulations\n";
-      out << "  parameter         value        95% interval              unit          seed (equation error)\n";
-      for (const auto& p : t.params)
-        out << "  " << std::left << std::setw(10) << p.name << std::right << std::setw(12) << std::setprecision(4)
-            << p.value << "   [" << std::setw(9) << p.lo95 << ", " << std::setw(9) << p.hi95 << "]   " << std::left
-            << std::setw(13) << p.unit << std::right << std::setw(9) << p.seed << (p.poorly_determined ? "  poorly determined" : "")
-            << "\n";
+      print_params(out, r, "time", t.params);
     }
-    if (r.frequency_complex)
+    if (r.frequency_complex) {
       print_pid(out, (std::string("frequency domain, complex spectrum (") +
                       (r.frequency_complex->converged ? "converged" : "NOT CONVERGED - best point") + "):").c_str(),
                 r.frequency_complex->pid, r.modes, r.estimate_feedforward_gain);
+      print_params(out, r, "frequency_complex", r.frequency_complex->params);
+    }
     if (r.frequency_magnitude) {
       const auto& f = *r.frequency_magnitude;
       print_pid(out, (std::string("frequency domain, magnitude only (") + (f.converged ? "converged" : "NOT CONVERGED - best point") +
                       "; minimum " + std::to_string(f.chosen) + " of " + std::to_string(f.minima.size()) + " starts):").c_str(),
                 f.pid, r.modes, r.estimate_feedforward_gain);
+      print_params(out, r, "frequency_magnitude", f.params);
+    }
+    out << "\ndelays         T_d = " << std::setprecision(3) << r.video_delay << " s (known); "
+        << (r.estimate_delays ? "T_dh fitted in every domain (fractional), T^ tied to T_d + T_dh"
+                              : "T_dh = " + std::to_string(r.T_dh_fixed).substr(0, 5) + " s and T^ = " +
+                                    std::to_string(r.T_hat_fixed).substr(0, 5) + " s FIXED (not estimated)")
+        << "\n";
+    if (!r.structures.empty()) {
+      out << "\nstructures (time domain; the PID above is the headline)\n"
+          << "  structure        BIC           VAF tracking x/y/psi [%]    Ljung-Box p x/y/psi      lag\n";
+      for (const auto& st : r.structures) {
+        out << "  " << std::left << std::setw(10) << structure_name(st.structure) << std::right << std::setw(14)
+            << std::setprecision(1) << st.bic << "   ";
+        for (int i = 0; i < 3; ++i)
+          out << std::setw(8) << std::setprecision(1) << ((r.modes & mode_bit(i)) ? st.vaf_tracking(i) : 0.0);
+        out << "    ";
+        for (int i = 0; i < 3; ++i) out << std::setw(8) << std::setprecision(3) << st.fit.whiteness[i].p;
+        if (st.fit.pid.lag == 1) out << "   T_n = " << std::setprecision(3) << st.fit.pid.T_n << " s";
+        if (st.fit.pid.lag == 2)
+          out << "   omega_nm = " << std::setprecision(2) << st.fit.pid.omega_nm << " rad/s, zeta_nm = "
+              << st.fit.pid.zeta_nm;
+        out << (st.best ? "   <- best (lowest BIC)" : "") << "\n";
+      }
     }
     print_fit_table(out, r);
     for (const auto& w : r.warnings) out << "warning: " << w << "\n";
+    if (r.flags.empty()) out << "\nflags: none\n";
+    for (const auto& f : r.flags) {
+      std::string where = f.fit;
+      for (const std::string* s : {&f.mode, &f.param})
+        if (!s->empty()) where += (where.empty() ? "" : "/") + *s;
+      out << "FLAG " << f.code << (where.empty() ? "" : " [" + where + "]") << (f.withheld ? " WITHHELD" : "") << ": "
+          << f.message << "\n";
+    }
 
     if (!out_path.empty()) {
       std::ofstream f(out_path, std::ios::binary);

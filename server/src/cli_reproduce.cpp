@@ -211,7 +211,11 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
       o.base = c.truth;  // the delays are known (Table 1); the gains are identified
       o.plant = plant;
       o.method = Method::kTime;
+      // the structures compared too (issue 12): a model operator has no neuromuscular lag, so the
+      // paper's PID should explain its run best
+      o.structure = plant == Plant::kLinear ? Structure::kAuto : Structure::kPid;
       c.time = identify(*c.marks_run, o);
+      o.structure = Structure::kPid;
       o.method = Method::kFrequency;
       c.freq = identify(*c.random_run, o);
       o.filter.cutoff_hz = lowpass;
@@ -377,6 +381,34 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
       ev << "(with a model operator the difference reflects the run, not a person's skill with each view)";
       verdict("the inboard camera gives the tighter model (Table 3)", std::optional<bool>(lower == 3),
               "every mode's whole-run MSE of the time-domain model lower with the inboard camera", ev.str());
+    }
+    // the new models re-checked: the structure comparison picks the paper's PID for the model
+    // operator (which has no lag), and the flags of every fit
+    {
+      std::ostringstream ev;
+      int pid_best = 0, compared = 0;
+      ev << std::fixed << std::setprecision(1);
+      for (const Case& c : cases) {
+        if (c.time.structures.empty()) continue;
+        ++compared;
+        for (const auto& st : c.time.structures) {
+          ev << c.camera << " " << structure_name(st.structure) << " BIC " << st.bic << (st.best ? " (best)" : "")
+             << "; ";
+          if (st.best && st.structure == Structure::kPid) ++pid_best;
+        }
+      }
+      verdict("a lag-free operator is best explained by the paper's PID (structure comparison)",
+              compared ? std::optional<bool>(pid_best == compared) : std::nullopt,
+              "the PID has the lowest BIC of pid, pid+lag1, pid+lag2 on the path-of-marks run of every camera "
+              "(linear plant)",
+              ev.str());
+      out << "\nflags of the fits (core/IDENTIFICATION.md):\n";
+      for (const Case& c : cases)
+        for (const IdentificationResult* r : {&c.time, &c.freq, &c.freq_lp}) {
+          if (r->flags.empty()) continue;
+          for (const Flag& f : r->flags)
+            out << "  " << c.camera << ": " << f.code << (f.withheld ? " WITHHELD" : "") << " - " << f.message << "\n";
+        }
     }
 
     // the series behind Figs. 5-10

@@ -52,16 +52,49 @@ json spectra_to_json(const ident::Spectra& s) {
           {"units", "magnitude of the FFT times h: x, y [m s], psi [deg s]"}};
 }
 
+json params_to_json(const std::vector<ident::ParamEstimate>& ps) {
+  json params = json::array();
+  for (const auto& p : ps)
+    params.push_back({{"name", p.name}, {"unit", p.unit}, {"value", num(p.value)}, {"se", num(p.se)},
+                      {"ci95", {num(p.lo95), num(p.hi95)}}, {"seed", num(p.seed)},
+                      {"at_bound", p.at_bound}, {"poorly_determined", p.poorly_determined}});
+  return params;
+}
+
+json whiteness_to_json(const ident::TimeDomainResult& t, unsigned modes) {
+  json j = json::object();
+  static const char* names[3] = {"x", "y", "psi"};
+  for (int i = 0; i < 3; ++i) {
+    if (!(modes & ident::mode_bit(i)) || t.whiteness[i].lags == 0) {
+      j[names[i]] = nullptr;
+      continue;
+    }
+    j[names[i]] = {{"lags", t.whiteness[i].lags}, {"Q", num(t.whiteness[i].Q)}, {"p", num(t.whiteness[i].p)}};
+  }
+  return j;
+}
+
 }  // namespace
 
-json pid_to_json(const ident::PidParams& p) {
-  return {{"K_P", modes3(p.K_P)}, {"K_I", modes3(p.K_I)}, {"K_D", modes3(p.K_D)},
-          {"T_dh", num(p.T_dh)}, {"T_hat", num(p.T_hat)}, {"feedforward", p.feedforward},
-          {"feedforward_gain", num(p.feedforward_gain)},
-          {"units", {{"K_P", "deg/m (x, y), deg/deg (psi)"},
-                     {"K_I", "deg/(m s) (x, y), deg/(deg s) (psi)"},
-                     {"K_D", "deg s/m (x, y), deg s/deg (psi)"},
-                     {"T_dh", "s"}, {"T_hat", "s"}}}};
+json pid_to_json(const ident::PidParams& p, unsigned fitted) {
+  auto gains = [&](const Vec3& v) {
+    json j = modes3(v);
+    static const char* names[3] = {"x", "y", "psi"};
+    for (int i = 0; i < 3; ++i)
+      if (!(fitted & ident::mode_bit(i))) j[names[i]] = nullptr;
+    return j;
+  };
+  json j = {{"K_P", gains(p.K_P)}, {"K_I", gains(p.K_I)}, {"K_D", gains(p.K_D)},
+            {"T_dh", num(p.T_dh)}, {"T_hat", num(p.T_hat)}, {"feedforward", p.feedforward},
+            {"feedforward_gain", num(p.feedforward_gain)},
+            {"lag", p.lag == 0 ? json(nullptr)
+                    : p.lag == 1 ? json{{"order", 1}, {"T_n", num(p.T_n)}}
+                                 : json{{"order", 2}, {"omega_nm", num(p.omega_nm)}, {"zeta_nm", num(p.zeta_nm)}}},
+            {"units", {{"K_P", "deg/m (x, y), deg/deg (psi)"},
+                       {"K_I", "deg/(m s) (x, y), deg/(deg s) (psi)"},
+                       {"K_D", "deg s/m (x, y), deg s/deg (psi)"},
+                       {"T_dh", "s"}, {"T_hat", "s"}, {"T_n", "s"}, {"omega_nm", "rad/s"}, {"zeta_nm", "1"}}}};
+  return j;
 }
 
 json metrics_to_json(const ident::FitMetrics& m) {
@@ -87,30 +120,74 @@ json identification_to_json(const ident::IdentificationResult& r, bool series) {
                     {"video_delay", r.video_delay},
                     {"path_rebuilt", r.path_rebuilt},
                     {"estimate_feedforward_gain", r.estimate_feedforward_gain}};
+  doc["request"]["estimate_delays"] = r.estimate_delays;
+  doc["request"]["structure"] = ident::structure_name(r.structure);
   doc["converged"] = r.converged;
   doc["warnings"] = r.warnings;
+  // which delays were fitted and which fixed (T_d is the scenario's, always known)
+  doc["delays"] = {
+      {"T_d", {{"status", "known"}, {"value", num(r.video_delay)}}},
+      {"T_dh", r.estimate_delays ? json{{"status", "fitted"}, {"value", nullptr}}
+                                 : json{{"status", "fixed"}, {"value", num(r.T_dh_fixed)}}},
+      {"T_hat", r.estimate_delays ? json{{"status", "tied"}, {"value", nullptr}}
+                                  : json{{"status", "fixed"}, {"value", num(r.T_hat_fixed)}}},
+      {"note", r.estimate_delays ? "T_dh fitted in every domain (fractional); T_hat tied to T_d + T_dh; the values "
+                                   "are each fit's pid"
+                                 : "T_dh and T_hat fixed at the values given (the scenario's model operator's "
+                                   "unless set)"}};
+  json flags = json::array();
+  for (const auto& f : r.flags)
+    flags.push_back({{"code", f.code},
+                     {"fit", f.fit.empty() ? json(nullptr) : json(f.fit)},
+                     {"mode", f.mode.empty() ? json(nullptr) : json(f.mode)},
+                     {"param", f.param.empty() ? json(nullptr) : json(f.param)},
+                     {"withheld", f.withheld},
+                     {"message", f.message}});
+  doc["flags"] = flags;
+  {
+    static const char* names[3] = {"x", "y", "psi"};
+    json ms = json::object();
+    for (int i = 0; i < 3; ++i)
+      ms[names[i]] = !(r.modes & ident::mode_bit(i))        ? "not_fitted"
+                     : (r.withheld_modes & ident::mode_bit(i)) ? "withheld"
+                                                               : "fitted";
+    doc["mode_status"] = ms;
+  }
+  if (!r.structures.empty()) {
+    json st = json::array();
+    for (const auto& s : r.structures)
+      st.push_back({{"structure", ident::structure_name(s.structure)},
+                    {"best", s.best},
+                    {"bic", num(s.bic)},
+                    {"vaf_tracking_percent", modes3(s.vaf_tracking)},
+                    {"innovation_var", modes3(s.fit.innovation_var)},
+                    {"whiteness", whiteness_to_json(s.fit, r.modes)},
+                    {"pid", pid_to_json(s.fit.pid, r.modes)},
+                    {"parameters", params_to_json(s.fit.params)},
+                    {"converged", s.fit.converged}});
+    doc["structures"] = st;
+  }
   if (r.time) {
     const auto& t = *r.time;
-    json params = json::array();
-    for (const auto& p : t.params)
-      params.push_back({{"name", p.name}, {"unit", p.unit}, {"value", num(p.value)}, {"se", num(p.se)},
-                        {"ci95", {num(p.lo95), num(p.hi95)}}, {"seed", num(p.seed)},
-                        {"at_bound", p.at_bound}, {"poorly_determined", p.poorly_determined}});
+    const json params = params_to_json(t.params);
     json corr = json::array();
     for (Eigen::Index a = 0; a < t.correlation.rows(); ++a) {
       json row = json::array();
       for (Eigen::Index b = 0; b < t.correlation.cols(); ++b) row.push_back(num(t.correlation(a, b)));
       corr.push_back(row);
     }
-    doc["time_domain"] = {{"pid", pid_to_json(t.pid)},
+    doc["time_domain"] = {{"pid", pid_to_json(t.pid, r.modes)},
                           {"parameters", params},
                           {"correlation", corr},
-                          {"equation_error_seed", pid_to_json(t.seed.pid)},
+                          {"equation_error_seed", pid_to_json(t.seed.pid, r.modes)},
                           {"equation_error_fit", modes3(t.seed.fit)},
                           {"cost", num(t.cost)},
                           {"prewhitened", t.prewhitened},
                           {"ar_order", {{"x", t.ar_order[0]}, {"y", t.ar_order[1]}, {"psi", t.ar_order[2]}}},
                           {"whitened_cost", num(t.whitened_cost)},
+                          {"whiteness", whiteness_to_json(t, r.modes)},
+                          {"bic", num(t.bic)},
+                          {"info_rcond", num(t.info_rcond)},
                           {"converged", t.converged},
                           {"status", t.status},
                           {"evaluations", t.evaluations},
@@ -119,8 +196,10 @@ json identification_to_json(const ident::IdentificationResult& r, bool series) {
   }
   auto freq = [&](const ident::FrequencyResult& f) {
     json j = {{"fit", f.fit == ident::SpectrumFit::kComplex ? "complex" : "magnitude"},
-              {"pid", pid_to_json(f.pid)},
-              {"start", pid_to_json(f.start)},
+              {"pid", pid_to_json(f.pid, r.modes)},
+              {"start", pid_to_json(f.start, r.modes)},
+              {"parameters", params_to_json(f.params)},
+              {"info_rcond", num(f.info_rcond)},
               {"cost", num(f.cost)},
               {"complex_cost", num(f.complex_cost)},
               {"magnitude_cost", num(f.magnitude_cost)},
@@ -139,7 +218,7 @@ json identification_to_json(const ident::IdentificationResult& r, bool series) {
   if (r.frequency_magnitude) doc["frequency_magnitude"] = freq(*r.frequency_magnitude);
   json models = json::array();
   for (const auto& m : r.models) {
-    json j = {{"label", m.label}, {"pid", pid_to_json(m.pid)}, {"metrics", metrics_to_json(m.metrics)}};
+    json j = {{"label", m.label}, {"pid", pid_to_json(m.pid, r.modes)}, {"metrics", metrics_to_json(m.metrics)}};
     if (series) j["pose"] = series3(m.pose), j["delta_deg"] = series3(m.delta);
     models.push_back(j);
   }

@@ -95,6 +95,27 @@ void BM_LinearLoop300s(benchmark::State& state) {
 }
 BENCHMARK(BM_LinearLoop300s)->Unit(benchmark::kMicrosecond);
 
+// a person's automatic job (issue 12): delays fitted in both domains, the three structures
+// compared in the time domain (pid, pid+lag1, pid+lag2), the flags judged
+void BM_PersonJobBothDomainsAuto(benchmark::State& state) {
+  const Fixture& f = fixture("paper_random_external");
+  IdentifyOptions o;
+  o.base = f.truth;
+  o.method = Method::kBoth;
+  o.person = true;
+  o.estimate_delays = true;
+  o.structure = Structure::kAuto;
+  int evaluations = 0;
+  for (auto _ : state) {
+    const IdentificationResult r = identify(*f.run, o);
+    evaluations = r.time->evaluations + r.frequency_complex->evaluations + r.frequency_magnitude->evaluations;
+    for (const auto& st : r.structures) evaluations += st.structure == Structure::kPid ? 0 : st.fit.evaluations;
+    benchmark::DoNotOptimize(r.flags.size());
+  }
+  state.counters["simulations"] = evaluations;
+}
+BENCHMARK(BM_PersonJobBothDomainsAuto)->Unit(benchmark::kMillisecond)->Iterations(2);
+
 }  // namespace
 
 BENCHMARK_MAIN();

@@ -2,11 +2,15 @@
 // `rovlab reproduce`, their output, files and exit codes.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <sstream>
 #include <unistd.h>
+
+#include <nlohmann/json.hpp>
 
 #include "rovlab/server/commands.hpp"
 #include "rovlab/server/documents.hpp"
@@ -57,6 +61,37 @@ TEST(CliIdentify, HelpNamesEveryOption) {
   for (const char* o : {"--method", "--window", "--modes", "--estimate-delays", "--plant", "--out"})
     EXPECT_NE(r.out.find(o), std::string::npos) << o;
   EXPECT_EQ(run(cmd_reproduce, {"--help"}).code, 0);
+}
+
+TEST(CliIdentify, APersonsRunHasItsDelayFittedInBothDomainsAndOnlyItsModesShown) {
+  // the marks run relabelled as a person's: the delays are fitted (not the model operator's),
+  // the structures compared, psi (not requested) shown nowhere as fitted, the flags listed
+  auto doc = nlohmann::json::parse(slurp(run_file("json")));
+  doc["operator"] = "human";
+  const auto in = temp_path("person.json"), out = temp_path("person_result.json");
+  std::ofstream(in) << doc.dump();
+  const Result r = run(cmd_identify, {in.string(), "--modes", "x,y", "--method", "both", "--out", out.string()});
+  ASSERT_LE(r.code, 1) << r.err;
+  EXPECT_NE(r.out.find("T_dh fitted in every domain"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("structures (time domain"), std::string::npos) << r.out;
+  EXPECT_TRUE(r.out.find("FLAG ") != std::string::npos || r.out.find("flags: none") != std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(slurp(out));
+  EXPECT_EQ(j["delays"]["T_dh"]["status"], "fitted");
+  EXPECT_EQ(j["request"]["structure"], "auto");
+  EXPECT_EQ(j["structures"].size(), 3u);
+  EXPECT_EQ(j["mode_status"]["psi"], "not_fitted");
+  EXPECT_TRUE(j["time_domain"]["pid"]["K_P"]["psi"].is_null());
+  for (const auto& m : j["models"]) {
+    EXPECT_TRUE(m["pid"]["K_P"]["psi"].is_null()) << m["label"];
+    EXPECT_TRUE(m["pid"]["K_P"]["x"].is_number()) << m["label"];
+  }
+  bool freq_delay = false;
+  for (const auto& p : j["frequency_complex"]["parameters"]) freq_delay = freq_delay || p["name"] == "T_dh";
+  EXPECT_TRUE(freq_delay) << j["frequency_complex"]["parameters"].dump();
+  // with the delays fixed, a person's run says so
+  const Result f = run(cmd_identify, {in.string(), "--modes", "x,y", "--fixed-delays"});
+  EXPECT_NE(f.out.find("FLAG delays_assumed"), std::string::npos) << f.out;
+  EXPECT_NE(f.out.find("FIXED"), std::string::npos) << f.out;
 }
 
 TEST(CliIdentify, JsonRunPrintsTheTableAndWritesTheResult) {
@@ -185,7 +220,17 @@ TEST(CliReproduce, PrintsTheTablesWithVerdictsAndWritesTheFigures) {
                         "fig7_8_9_inboard.csv", "fig10_paths.csv", "reproduce.json"})
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
   const nlohmann::json doc = nlohmann::json::parse(slurp(dir / "reproduce.json"));
-  EXPECT_EQ(doc["verdicts"].size(), 4u);
+  EXPECT_EQ(doc["verdicts"].size(), 5u);
+  // the new models re-checked: the lag-free model operator is best explained by the paper's PID
+  bool structure_claim = false;
+  for (const auto& v : doc["verdicts"])
+    if (v["claim"].get<std::string>().find("structure comparison") != std::string::npos) {
+      structure_claim = true;
+      EXPECT_EQ(v["holds"], true) << v.dump();
+    }
+  EXPECT_TRUE(structure_claim);
+  EXPECT_NE(r.out.find("flags of the fits"), std::string::npos);
+  if (std::getenv("ROVLAB_DEBUG")) std::cout << r.out;
   EXPECT_TRUE(doc["converged"].get<bool>());
   // every claim evaluated from the fits, with its criterion and evidence
   EXPECT_TRUE(doc["verdicts_evaluable"].get<bool>());

@@ -191,3 +191,48 @@ TEST(ExperimentReport, StudentT) {
 
 }  // namespace
 }  // namespace rovlab::experiments
+
+namespace rovlab::experiments {
+namespace {
+
+TEST(ExperimentReport, FlaggedGainsAreWithheldFromTheMeansAndNamed) {
+  // P1's two external runs: one clean (K_P_x 2), one whose x was clamped (a keyboard run: a data
+  // flag withholding the whole mode) and whose K_D_y sits on a bound (a parameter flag of the
+  // time fit). The mean of K_P_x is the clean run's alone; the row counts and names the flags.
+  json flagged = result("time", 8.0, 0.2, 0.3);
+  flagged["flags"] = {{{"code", "input_clamped"}, {"fit", nullptr}, {"mode", "x"}, {"param", nullptr},
+                       {"withheld", true}, {"message", "mode x: the stick sat at its limit"}},
+                      {{"code", "param_at_bound"}, {"fit", "time"}, {"mode", "y"}, {"param", "K_D_y"},
+                       {"withheld", true}, {"message", "K_D_y on its bound"}},
+                      {{"code", "poorly_determined"}, {"fit", "time"}, {"mode", "y"}, {"param", "K_I_y"},
+                       {"withheld", false}, {"message", "K_I_y poorly determined"}}};
+  std::vector<ReportRun> rs;
+  rs.push_back({"P1", "external", 0, "r1", "completed", {{"time", "done", 1, result("time", 2.0, 0.2, 0.3)}}});
+  rs.push_back({"P1", "external", 1, "r2", "completed", {{"time", "done", 2, flagged}}});
+  const json rep = report({"external"}, {"P1"}, rs);
+  const json& p1 = rep["participants"][0];
+  const json& x = row(p1["table1"], "external", "time", "x");
+  EXPECT_DOUBLE_EQ(x["K_P"].get<double>(), 2.0);
+  EXPECT_EQ(x["withheld"]["K_P"], 1);
+  EXPECT_EQ(x["withheld_reasons"], json::array({"input_clamped"}));
+  const json& y = row(p1["table1"], "external", "time", "y");
+  EXPECT_DOUBLE_EQ(y["K_P"].get<double>(), (4.0 + 16.0) / 2);  // not withheld: both runs
+  EXPECT_EQ(y["withheld"]["K_D"], 1);
+  EXPECT_EQ(y["withheld"]["K_I"], 0);  // poorly determined is marked on the run page, not withheld
+  EXPECT_EQ(y["withheld_reasons"], json::array({"param_at_bound"}));
+  // the overall row carries the counts too
+  const json& ox = row(rep["overall"]["table1"], "external", "time", "x");
+  EXPECT_EQ(ox["withheld"]["K_P"], 1);
+  EXPECT_EQ(ox["withheld_reasons"], json::array({"input_clamped"}));
+  // a row whose every run is withheld keeps its run count (the page says why, not "no runs")
+  std::vector<ReportRun> only;
+  only.push_back({"P1", "external", 0, "r2", "completed", {{"time", "done", 2, flagged}}});
+  const json rep2 = report({"external"}, {"P1"}, only);
+  const json& ax = row(rep2["participants"][0]["table1"], "external", "time", "x");
+  EXPECT_TRUE(ax["K_P"].is_null());
+  EXPECT_EQ(ax["runs"], 1);
+  EXPECT_EQ(ax["withheld"]["K_P"], 1);
+}
+
+}  // namespace
+}  // namespace rovlab::experiments

@@ -181,6 +181,33 @@ TEST(Schemas, TheIdentificationResultValidatesInFullAndAsASummary) {
   EXPECT_EQ(v.check(v.identification(), time_only), "");
 }
 
+TEST(Schemas, APersonsIdentificationWithFlagsAndStructuresValidates) {
+  // a person's defaults: delays fitted in both domains, the structures compared; a 40 s window
+  // (window_too_short) and psi not requested (mode_status not_fitted, its gains null)
+  const Validator v;
+  const auto syn = test::synthetic("paper_random_inboard", {{"duration", 60.0}}, 0.3);
+  ident::IdentifyOptions o;
+  o.method = ident::Method::kBoth;
+  o.window = 40.0;
+  o.modes = ident::parse_modes("x,y");
+  o.base = syn.truth;
+  o.person = true;
+  o.estimate_delays = true;
+  o.structure = ident::Structure::kAuto;
+  const json doc = identification_to_json(ident::identify(syn.run, o), false);
+  ASSERT_EQ(doc["structures"].size(), 3u);
+  ASSERT_FALSE(doc["flags"].empty());
+  EXPECT_EQ(doc["mode_status"]["psi"], "not_fitted");
+  EXPECT_EQ(doc["delays"]["T_dh"]["status"], "fitted");
+  EXPECT_EQ(v.check(v.identification(), doc), "");
+  json bad = doc;
+  bad["flags"][0]["code"] = "looks_fine";
+  EXPECT_NE(v.check(v.identification(), bad), "");
+  bad = doc;
+  bad["structures"][0]["structure"] = "pid+lag3";
+  EXPECT_NE(v.check(v.identification(), bad), "");
+}
+
 TEST(Schemas, TheIdentificationSchemaRefusesWhatTheResultNeverHolds) {
   // the schema is strict: a field the result does not write, or one it always writes gone, fails
   const Validator v;

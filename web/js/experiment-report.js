@@ -2,7 +2,8 @@
 // as the paper's tables per participant and over all participants — Table 1 (identified PID
 // gains per camera, domain and mode, with 95 % intervals), Table 2 (MSE between the PID model and
 // the run on the identified and the non-identified interval), Table 3 (MSE over the run per mode).
-// Rows come from the server as objects; nothing is averaged here. While identification jobs are
+// Rows come from the server as objects; nothing is averaged here. A Table 1 gain the run's
+// identification flagged (row.withheld, row.withheld_reasons) is marked with the flags' codes. While identification jobs are
 // pending the page says how many and reloads the report by itself.
 import { api, download, describeError } from './api.js';
 import { Messages, $, h, fmt, fmtTime, serverBadge, params, adminKeyBox, authActions, sig, intervalText } from './ui.js';
@@ -24,10 +25,16 @@ function cell(row, k, { single = false } = {}) {
   const v = row[k];
   const ci = intervalText(row[`${k}_ci95`]);
   const sd = row[`${k}_sd`] ?? (single ? row.sd : undefined);
-  return h('td', { class: 'num', dataset: { col: k } },
+  // Table 1: gains a flag withheld (mode not excited, stick clamped, at a bound, ...) are not in
+  // the mean; say how many and why rather than show a bare number or a bare dash
+  const held = Number(row.withheld?.[k]) || 0;
+  const why = Array.isArray(row.withheld_reasons) ? row.withheld_reasons.join(', ') : '';
+  return h('td', { class: 'num', dataset: { col: k, withheld: held ? String(held) : '0' } },
     h('span', { class: 'gain' }, sig(v)),
     Number.isFinite(sd) ? h('span', { class: 'ci' }, `± ${sig(sd, 3)}`) : null,
-    ci ? h('span', { class: 'ci' }, ci) : null);
+    ci ? h('span', { class: 'ci' }, ci) : null,
+    held ? h('span', { class: 'flag', title: `withheld by the identification's flags: ${why}` },
+      `⚠ ${held} run${held === 1 ? '' : 's'} withheld${why ? ` (${why})` : ''}`) : null);
 }
 
 const runsCell = (r) => h('td', { class: 'num' }, `${fmt(r.runs)}${Number.isFinite(r.participants) ? ` (${r.participants} p.)` : ''}`);

@@ -51,36 +51,59 @@ export function identificationEntries(doc) {
 
 function gainUnit(gain, mode) { return GAIN_UNITS[gain][mode === 'psi' ? 'psi' : 'xy']; }
 
-// time-domain parameters by name ("K_P_x", ...), from result.time_domain.parameters
-function paramsByName(result) {
+// the parameters of a fit by name ("K_P_x", ...): result.time_domain / frequency_complex /
+// frequency_magnitude .parameters (each with its 95 % interval)
+const FIT_KEY = { time: 'time_domain', frequency_complex: 'frequency_complex', frequency_magnitude: 'frequency_magnitude' };
+function paramsByName(result, label = 'time') {
   const m = new Map();
-  for (const p of result?.time_domain?.parameters || []) if (p && typeof p.name === 'string') m.set(p.name, p);
+  for (const p of result?.[FIT_KEY[label]]?.parameters || []) if (p && typeof p.name === 'string') m.set(p.name, p);
   return m;
 }
 
-// Table 1: one row per model and mode; each cell the gain with its 95% interval when the fit
-// gives one (the time-domain output-error fit does; the spectrum fits do not)
+// the modes the job fitted (result.mode_status, else request.modes): a mode not fitted is not shown
+export function fittedModes(result) {
+  const st = result?.mode_status;
+  if (st && typeof st === 'object') return MODES.filter((m) => st[m.key] && st[m.key] !== 'not_fitted');
+  const req = String(result?.request?.modes || 'x,y,psi').split(',');
+  return MODES.filter((m) => req.includes(m.key));
+}
+
+const flagsOf = (result) => (Array.isArray(result?.flags) ? result.flags.filter((f) => f && typeof f.code === 'string') : []);
+
+// the withholding flag of a gain of a mode in a fit: a data flag on the mode, or the fit's own on
+// the mode, the parameter or the whole fit
+export function withholdingFlag(result, label, gain, mode) {
+  const param = `${gain}_${mode}`;
+  return flagsOf(result).find((f) => f.withheld && (f.fit == null || f.fit === label)
+    && ((f.mode === mode && f.param == null) || f.param === param || (f.fit != null && f.mode == null && f.param == null))) || null;
+}
+
+// Table 1: one row per model and fitted mode; each cell the gain with its 95 % interval, or the
+// flag that withholds it
 function parameterTable(result) {
   const models = Array.isArray(result.models) ? result.models : [];
-  const params = paramsByName(result);
+  const modes = fittedModes(result);
   const rows = [];
-  let poorly = 0;
+  let poorly = 0, withheld = 0;
   for (const m of models) {
-    MODES.forEach((mode, i) => {
+    const params = paramsByName(result, m.label);
+    modes.forEach((mode, i) => {
       const cells = GAINS.map((g) => {
         const value = m.pid?.[g]?.[mode.key];
-        const p = m.label === 'time' ? params.get(`${g}_${mode.key}`) : null;
+        const p = params.get(`${g}_${mode.key}`) || null;
         const ci = p ? intervalText(p.ci95) : null;
+        const held = withholdingFlag(result, m.label, g, mode.key);
         const flags = [];
-        if (p?.poorly_determined) { flags.push('poorly determined'); poorly++; }
-        if (p?.at_bound) flags.push('at a search bound');
-        return h('td', { class: 'num', dataset: { gain: g, mode: mode.key, poor: p?.poorly_determined ? 'true' : 'false' } },
-          h('span', { class: 'gain' }, sig(isNum(value) ? value : p?.value)),
-          ci ? h('span', { class: 'ci' }, ci) : null,
-          flags.length ? h('span', { class: 'flag', title: flags.join(', ') }, `⚠ ${flags.join(', ')}`) : null);
+        if (held) { flags.push(`withheld: ${held.code}`); withheld++; }
+        else if (p?.poorly_determined) { flags.push('poorly determined'); poorly++; }
+        if (!held && p?.at_bound) flags.push('at a search bound');
+        return h('td', { class: 'num', dataset: { gain: g, mode: mode.key, poor: p?.poorly_determined ? 'true' : 'false', withheld: held ? held.code : '' } },
+          h('span', { class: held ? 'gain withheld' : 'gain', style: held ? 'text-decoration: line-through; opacity: 0.6' : null }, sig(isNum(value) ? value : p?.value)),
+          ci && !held ? h('span', { class: 'ci' }, ci) : null,
+          flags.length ? h('span', { class: 'flag', title: held ? held.message : flags.join(', ') }, `⚠ ${flags.join(', ')}`) : null);
       });
       rows.push(h('tr', { dataset: { model: m.label, mode: mode.key } },
-        i === 0 ? h('th', { scope: 'rowgroup', rowspan: '3' }, modelName(m.label)) : null,
+        i === 0 ? h('th', { scope: 'rowgroup', rowspan: String(modes.length) }, modelName(m.label)) : null,
         h('th', { scope: 'row' }, mode.label), ...cells));
     });
   }
@@ -91,10 +114,20 @@ function parameterTable(result) {
     h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'fit'), h('th', { scope: 'col' }, 'mode'),
       ...GAINS.map((g) => h('th', { scope: 'col', class: 'num' }, g)))),
     h('tbody', {}, rows));
-  const t = models[0]?.pid;
-  const notes = [h('p', { class: 'hint' }, `Units — ${unitNote}. Intervals: 95 % from the output-error fit's covariance; the spectrum fits give none (—).`)];
-  if (t && (isNum(t.T_dh) || isNum(t.T_hat))) {
-    notes.push(h('p', { class: 'hint' }, `Delays: video T_d = ${fmt(result.request?.video_delay, 2)} s, reaction T_dh = ${fmt(t.T_dh, 2)} s, total T̂ = ${fmt(t.T_hat, 2)} s.`));
+  const notes = [h('p', { class: 'hint' }, `Units — ${unitNote}. Intervals: 95 % from each fit's covariance (time domain: the prediction-error Jacobian; frequency domain: the spectrum Jacobian with the spectral noise estimate).`)];
+  const d = result.delays;
+  if (d && typeof d === 'object') {
+    const fits = models.map((m) => `${modelName(m.label)}: T_dh = ${fmt(m.pid?.T_dh, 3)} s`).join('; ');
+    notes.push(h('p', { class: 'hint', dataset: { delays: d.T_dh?.status || '' } }, d.T_dh?.status === 'fitted'
+      ? `Delays: video T_d = ${fmt(d.T_d?.value, 2)} s (known); reaction delay T_dh fitted in every domain (${fits}); prediction T̂ tied to T_d + T_dh.`
+      : `Delays: video T_d = ${fmt(d.T_d?.value, 2)} s (known); reaction delay T_dh = ${fmt(d.T_dh?.value, 2)} s and T̂ = ${fmt(d.T_hat?.value, 2)} s FIXED, not estimated.`));
+  } else {
+    const t = models[0]?.pid;
+    if (t && (isNum(t.T_dh) || isNum(t.T_hat))) notes.push(h('p', { class: 'hint' }, `Delays: video T_d = ${fmt(result.request?.video_delay, 2)} s, reaction T_dh = ${fmt(t.T_dh, 2)} s, total T̂ = ${fmt(t.T_hat, 2)} s.`));
+  }
+  if (withheld) {
+    notes.unshift(h('p', { class: 'message', dataset: { tone: 'warn' } },
+      `${withheld} value${withheld === 1 ? ' is' : 's are'} withheld: the flags below say why; ${withheld === 1 ? 'it is' : 'they are'} not a result.`));
   }
   if (poorly) {
     notes.unshift(h('p', { class: 'message', dataset: { tone: 'warn' } },
@@ -103,28 +136,65 @@ function parameterTable(result) {
   return h('div', {}, table, notes);
 }
 
-// Table 2: MSE between the PID model and the run on the identified interval and on the rest
+// the flags of the result: a stable code and a message each, withheld ones first
+function flagList(result) {
+  const flags = flagsOf(result);
+  if (!flags.length) return h('p', { class: 'hint', dataset: { flags: '0' } }, 'No flags: the data excited every fitted mode and every fit passed its checks.');
+  const sorted = [...flags].sort((a, b) => Number(b.withheld) - Number(a.withheld));
+  return h('div', { class: 'ident-flags', dataset: { flags: String(flags.length) } },
+    h('p', { class: 'message', dataset: { tone: flags.some((f) => f.withheld) ? 'bad' : 'warn' } },
+      `${flags.length} flag${flags.length === 1 ? '' : 's'} on this identification${flags.some((f) => f.withheld) ? ' — values withheld' : ''}:`),
+    h('ul', {}, sorted.map((f) => h('li', { dataset: { code: f.code, mode: f.mode || '', fit: f.fit || '', withheld: String(Boolean(f.withheld)) } },
+      h('code', {}, f.code), ` ${[f.fit, f.mode, f.param].filter(Boolean).join(' / ')}${f.withheld ? ' (withheld)' : ''}: `, String(f.message || '')))));
+}
+
+// the structure comparison (request.structure auto): the PID beside the PID with each lag
+function structureTable(result) {
+  const st = Array.isArray(result.structures) ? result.structures : [];
+  if (!st.length) return null;
+  const modes = fittedModes(result);
+  const NAMES = { pid: 'PID (the paper; Table 1 above)', 'pid+lag1': 'PID + first-order lag', 'pid+lag2': 'PID + second-order lag' };
+  const lagText = (p) => (p?.lag?.order === 1 ? `T_n = ${fmt(p.lag.T_n, 3)} s` : p?.lag?.order === 2 ? `ω_nm = ${fmt(p.lag.omega_nm, 2)} rad/s, ζ_nm = ${fmt(p.lag.zeta_nm, 2)}` : '—');
+  return h('table', { class: 'ident-table', dataset: { table: 'structures' } },
+    h('caption', {}, 'Which operator structure explains the run best (time domain): BIC (lower is better), VAF of the tracking deviation, Ljung–Box p of the whitened residual (small: not white)'),
+    h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'structure'), h('th', { scope: 'col', class: 'num' }, 'BIC'),
+      ...modes.map((m) => h('th', { scope: 'col', class: 'num' }, `VAF ${m.sym} [%]`)),
+      ...modes.map((m) => h('th', { scope: 'col', class: 'num' }, `whiteness p ${m.sym}`)),
+      h('th', { scope: 'col' }, 'T_dh, lag'))),
+    h('tbody', {}, st.map((s) => h('tr', { dataset: { structure: s.structure, best: String(Boolean(s.best)) } },
+      h('th', { scope: 'row' }, `${NAMES[s.structure] || s.structure}${s.best ? ' ← best' : ''}`),
+      h('td', { class: 'num' }, fmt(s.bic, 1)),
+      ...modes.map((m) => h('td', { class: 'num' }, fmt(s.vaf_tracking_percent?.[m.key], 1))),
+      ...modes.map((m) => h('td', { class: 'num' }, sig(s.whiteness?.[m.key]?.p, 2))),
+      h('td', {}, `T_dh = ${fmt(s.pid?.T_dh, 3)} s; ${lagText(s.pid)}`)))));
+}
+
+// Table 2: MSE between the PID model and the run on the identified interval and, when the window
+// leaves some of the run out, on the rest
 function mseTable(result) {
   const models = Array.isArray(result.models) ? result.models : [];
   if (!models.length) return null;
+  const modes = fittedModes(result);
   const w = result.request?.window;
   const win = Array.isArray(w) ? `${fmt(w[0], 0)}–${fmt(w[1], 0)} s` : 'the window';
+  const rest = models.some((m) => m.metrics?.mse_non_identified);
   const rows = [];
   for (const m of models) {
-    MODES.forEach((mode, i) => {
+    modes.forEach((mode, i) => {
       const mt = m.metrics || {};
       rows.push(h('tr', { dataset: { model: m.label, mode: mode.key } },
-        i === 0 ? h('th', { scope: 'rowgroup', rowspan: '3' }, modelName(m.label)) : null,
+        i === 0 ? h('th', { scope: 'rowgroup', rowspan: String(modes.length) }, modelName(m.label)) : null,
         h('th', { scope: 'row' }, `${mode.label} [${mode.mse}]`),
         h('td', { class: 'num' }, sig(mt.mse_identified?.[mode.key])),
-        h('td', { class: 'num' }, mt.mse_non_identified ? sig(mt.mse_non_identified[mode.key]) : '— (none)'),
+        rest ? h('td', { class: 'num' }, mt.mse_non_identified ? sig(mt.mse_non_identified[mode.key]) : '—') : null,
         h('td', { class: 'num' }, fmt(mt.vaf_percent?.[mode.key], 1))));
     });
   }
   return h('table', { class: 'ident-table', dataset: { table: '2' } },
-    h('caption', {}, `Mean square error between the PID model and the recorded run (like Table 2): identified interval ${win}, and the rest of the run`),
+    h('caption', {}, rest ? `Mean square error between the PID model and the recorded run (like Table 2): identified interval ${win}, and the rest of the run`
+      : `Mean square error between the PID model and the recorded run (like Table 2): the window ${win} covers the whole run, so there is no non-identified interval`),
     h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'fit'), h('th', { scope: 'col' }, 'mode [unit]'),
-      h('th', { scope: 'col', class: 'num' }, 'identified interval'), h('th', { scope: 'col', class: 'num' }, 'non-identified interval'),
+      h('th', { scope: 'col', class: 'num' }, 'identified interval'), rest ? h('th', { scope: 'col', class: 'num' }, 'non-identified interval') : null,
       h('th', { scope: 'col', class: 'num' }, 'VAF [%]'))),
     h('tbody', {}, rows));
 }
@@ -140,7 +210,7 @@ function runMseTable(result) {
     h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'mode [unit]'),
       ...models.map((m) => h('th', { scope: 'col', class: 'num' }, `PID model vs run: ${modelName(m.label)}`)),
       tracking ? h('th', { scope: 'col', class: 'num' }, 'run vs intended path') : null)),
-    h('tbody', {}, MODES.map((mode) => h('tr', { dataset: { mode: mode.key } },
+    h('tbody', {}, fittedModes(result).map((mode) => h('tr', { dataset: { mode: mode.key } },
       h('th', { scope: 'row' }, `${mode.label} [${mode.mse}]`),
       ...models.map((m) => h('td', { class: 'num' }, sig(m.metrics?.mse_run?.[mode.key]))),
       tracking ? h('td', { class: 'num' }, sig(tracking[mode.key])) : null))));
@@ -229,7 +299,7 @@ function doneParts(e, ctx) {
   parts.push(h('p', { class: 'hint' }, [
     `camera ${req.camera ?? '—'}`, `step h = ${fmt(req.h, 2)} s`, Array.isArray(req.window) ? `identified ${fmt(req.window[0], 0)}–${fmt(req.window[1], 0)} s of ${fmt(req.duration, 0)} s` : null,
     `modes ${req.modes ?? '—'}`, `plant ${req.plant ?? '—'}`].filter(Boolean).join(' · ')));
-  parts.push(parameterTable(r), mseTable(r), runMseTable(r));
+  parts.push(flagList(r), parameterTable(r), structureTable(r), mseTable(r), runMseTable(r));
   if (warnings.length) {
     parts.push(h('details', { class: 'warnings' }, h('summary', {}, `${warnings.length} warning${warnings.length === 1 ? '' : 's'} from the identification`),
       h('ul', {}, warnings.map((w) => h('li', {}, String(w))))));

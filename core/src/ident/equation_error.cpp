@@ -22,6 +22,7 @@ struct Regression {
 struct Pass {
   Regression reg[3];
   int clamped = 0;
+  int window_ticks = 0;  // ticks in the window, clamped or not
 };
 
 // accumulate the normal equations for one pair of delays
@@ -40,6 +41,7 @@ Pass accumulate(const PreparedRun& run, const StateHistory& hist, const Equation
     integral += h * pe.e;
     const double tr = s.t - t0;
     if (tr < o.window_start - 1e-9 || tr > o.window_end + 1e-9) continue;
+    ++pass.window_ticks;
     const Vec3 ff = o.base.feedforward ? feedforward_deflection(run.setup.camera, *run.path, s.t - T_hat, run.setup.gamma)
                                        : Vec3::Zero();
     for (int i = 0; i < 3; ++i) {
@@ -167,6 +169,9 @@ EquationErrorResult equation_error(const PreparedRun& run, const EquationErrorOp
   out.clamped = pass.clamped;
   if (o.estimate_feedforward_gain && o.base.feedforward)
     out.pid.feedforward_gain = solve_gain(pass, o.modes, o.g_min, o.g_max);
+  if (pass.window_ticks < 10)
+    throw IdentError(IdentError::Kind::kTooShort, "equation error: the window holds " +
+                                                      std::to_string(pass.window_ticks) + " ticks (at least 10 needed)");
   for (int i = 0; i < 3; ++i) {
     if (!(o.modes & mode_bit(i))) continue;
     const Regression& r = pass.reg[i];

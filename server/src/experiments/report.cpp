@@ -6,12 +6,16 @@
 // - Table 1 (the identified PID gains): models[].pid.K_P / K_I / K_D of the run's time-domain
 //   model ("time") and frequency-domain model ("frequency_complex"); the interval of one run is
 //   the time-domain fit's own 95% interval (time_domain.parameters[].ci95), of several runs the
-//   Student-t interval of their mean.
+//   Student-t interval of their mean. A gain a withholding flag covers (ident_json `flags`: the
+//   mode not excited, no input, the stick clamped; the parameter at a bound or of zero width;
+//   the fit singular; negative VAF) is left out of the mean; each row counts them per gain
+//   (`withheld`) and names the flags (`withheld_reasons`).
 // - Table 2 (MSE model vs recorded on the identified and the non-identified interval):
 //   models[].metrics.mse_identified / mse_non_identified (null when the window is the whole run).
 // - Table 3 (MSE per mode and camera, whole run): the time-domain model's metrics.mse_run.
 #include <cmath>
 #include <map>
+#include <set>
 
 #include "rovlab/server/experiments.hpp"
 
@@ -96,6 +100,26 @@ json fit_interval(const json& result, const std::string& name) {
   return nullptr;
 }
 
+// the withholding flag (ident_json `flags`) of a gain of a mode in a fitted model, if any: the
+// code of a data flag on the mode, or of a flag of that fit on the mode, the parameter or the
+// whole fit. A withheld gain is no result: it stays out of the means.
+std::optional<std::string> withheld_by(const json& result, const json& model, const std::string& gain,
+                                       const std::string& mode) {
+  if (!result.is_object() || !result.contains("flags") || !result["flags"].is_array()) return std::nullopt;
+  const std::string label = model.is_object() ? model.value("label", "") : "";
+  const std::string param = gain + "_" + mode;
+  for (const auto& f : result["flags"]) {
+    if (!f.is_object() || !f.value("withheld", false)) continue;
+    const json fit = f.value("fit", json(nullptr)), fm = f.value("mode", json(nullptr)), fp = f.value("param", json(nullptr));
+    if (fit.is_string() && fit.get<std::string>() != label) continue;
+    const bool on_mode = fm.is_string() && fm.get<std::string>() == mode && !fp.is_string();
+    const bool on_param = fp.is_string() && fp.get<std::string>() == param;
+    const bool on_fit = !fm.is_string() && !fp.is_string() && fit.is_string();
+    if (on_mode || on_param || on_fit) return f.value("code", std::string("withheld"));
+  }
+  return std::nullopt;
+}
+
 // one run's model of a domain: the newest done job's
 struct Fit {
   const json* result = nullptr;
@@ -123,6 +147,8 @@ struct Pooled {
   std::map<std::string, std::vector<double>> values;  // quantity -> one value per participant
   std::int64_t runs = 0;
   std::size_t participants = 0;  // participants with at least one run in the row
+  std::map<std::string, std::int64_t> withheld;  // gain -> runs whose value a flag withheld
+  std::set<std::string> reasons;                 // the withholding flags' codes
 };
 
 void add_value(Pooled& p, const std::string& q, const json& v) {
@@ -145,20 +171,32 @@ Tables participant_tables(const std::vector<std::string>& cameras, const std::ve
         const Key key = camera + "/" + domain + "/" + mode;
         json row1 = {{"camera", camera}, {"domain", domain}, {"mode", mode}};
         json units = json::object();
+        json withheld = json::object();
+        std::set<std::string> reasons;
         for (const char* gain : kGains) {
           std::vector<double> v;
-          for (const Fit& f : fits)
+          int held = 0;
+          for (const Fit& f : fits) {
+            if (auto why = withheld_by(*f.result, *f.model, gain, mode)) {
+              reasons.insert(*why);
+              ++held;
+              continue;
+            }
             if (auto x = number_at(*f.model, {"pid", gain, kModes[i]})) v.push_back(*x);
+          }
+          withheld[gain] = held;
           const Stat s = summarise(v);
           row1[gain] = mean_or_null(s);
           json ci = ci_or_null(s);
-          if (s.n == 1 && fits.size() == 1 && std::string(domain) == "time")
+          if (s.n == 1 && fits.size() == 1 && held == 0 && std::string(domain) == "time")
             ci = fit_interval(*fits[0].result, std::string(gain) + "_" + mode);
           row1[std::string(gain) + "_ci95"] = ci;
           units[gain] = gain_unit(gain, mode);
         }
         row1["units"] = units;
         row1["runs"] = fits.size();
+        row1["withheld"] = withheld;
+        row1["withheld_reasons"] = std::vector<std::string>(reasons.begin(), reasons.end());
         json row2 = {{"camera", camera}, {"domain", domain}, {"mode", mode}};
         for (const char* q : {"mse_identified", "mse_non_identified"}) {
           std::vector<double> v;
@@ -170,7 +208,11 @@ Tables participant_tables(const std::vector<std::string>& cameras, const std::ve
         row2["runs"] = fits.size();
         if (!fits.empty()) {
           Pooled& p1 = pool1[key];
-          for (const char* gain : kGains) add_value(p1, gain, row1[gain]);
+          for (const char* gain : kGains) {
+            add_value(p1, gain, row1[gain]);
+            p1.withheld[gain] += row1["withheld"][gain].get<std::int64_t>();
+          }
+          p1.reasons.insert(reasons.begin(), reasons.end());
           p1.runs += std::int64_t(fits.size());
           ++p1.participants;
           Pooled& p2 = pool2[key];
@@ -283,6 +325,14 @@ json report(const std::vector<std::string>& cameras, const std::vector<std::stri
         row1["units"] = units;
         row1["runs"] = p1 ? p1->runs : 0;
         row1["participants"] = p1 ? p1->participants : 0;
+        json held = json::object();
+        for (const char* gain : kGains) {
+          const auto it = p1 ? p1->withheld.find(gain) : std::map<std::string, std::int64_t>::const_iterator{};
+          held[gain] = p1 && it != p1->withheld.end() ? it->second : 0;
+        }
+        row1["withheld"] = held;
+        row1["withheld_reasons"] =
+            p1 ? std::vector<std::string>(p1->reasons.begin(), p1->reasons.end()) : std::vector<std::string>{};
         o1.push_back(std::move(row1));
         const Pooled* p2 = find(pool2, key);
         json row2 = {{"camera", camera}, {"domain", domain}, {"mode", mode}};

@@ -22,6 +22,11 @@ struct Parsed {
   // unset: estimated for a person's run (whose share of the cruise feed-forward nobody knows),
   // the scenario's model operator's own for a model run, as `rovlab identify` does
   std::optional<bool> estimate_g;
+  // unset: estimated for a person's run (whose reaction delay nobody knows: the scenario's model
+  // operator's T_dh says nothing of it), the model operator's own for a model run
+  std::optional<bool> estimate_delays;
+  // unset: "auto" (the PID headline and the lag structures compared) for a person's run, "pid" else
+  std::optional<ident::Structure> structure;
 };
 
 Parsed parse_options(const json& j) {
@@ -64,7 +69,14 @@ Parsed parse_options(const json& j) {
       }
     } else if (k == "estimate_delays") {
       if (!v.is_boolean()) throw BadJobOptions(f, "estimate_delays is true or false");
-      p.o.estimate_delays = v.get<bool>();
+      p.estimate_delays = v.get<bool>();
+    } else if (k == "structure") {
+      if (!v.is_string()) throw BadJobOptions(f, "structure is \"pid\", \"pid+lag1\", \"pid+lag2\" or \"auto\"");
+      try {
+        p.structure = ident::parse_structure(v.get<std::string>());
+      } catch (const ident::IdentError& e) {
+        throw BadJobOptions(f, e.what());
+      }
     } else if (k == "estimate_feedforward_gain") {
       if (!v.is_boolean()) throw BadJobOptions(f, "estimate_feedforward_gain is true or false");
       p.estimate_g = v.get<bool>();
@@ -92,8 +104,9 @@ std::string normalise_identify_options(const std::string& options_json) {
   json out = {{"method", method_name(p.o.method)},
               {"window_start", p.o.window_start},
               {"modes", json::array()},
-              {"estimate_delays", p.o.estimate_delays},
               {"plant", p.o.plant == ident::Plant::kLinear ? "linear" : "nonlinear"}};
+  if (p.estimate_delays) out["estimate_delays"] = *p.estimate_delays;
+  if (p.structure) out["structure"] = ident::structure_name(*p.structure);
   static const char* names[3] = {"x", "y", "psi"};
   for (int i = 0; i < 3; ++i)
     if (p.o.modes & ident::mode_bit(i)) out["modes"].push_back(names[i]);
@@ -115,7 +128,12 @@ std::string run_identify_job(storage::StorageReader& reader, const storage::JobR
   auto sc = std::make_shared<const Scenario>(parse_scenario(scenario));
   ident::RunSetup setup = ident::setup_from_scenario(sc);
   p.o.base = ident::pid_from_operator(sc->model_operator, sc->video_delay);
-  p.o.estimate_feedforward_gain = p.estimate_g.value_or(run->header.operator_kind == "human");
+  const bool person = run->header.operator_kind == "human";
+  p.o.person = person;
+  p.o.estimate_feedforward_gain = p.estimate_g.value_or(person);
+  p.o.estimate_delays = p.estimate_delays.value_or(person);
+  p.o.structure = p.structure.value_or(person && p.o.plant == ident::Plant::kLinear ? ident::Structure::kAuto
+                                                                                    : ident::Structure::kPid);
   const double duration = run->samples.empty() ? 0.0 : run->samples.back().t - run->samples.front().t;
   p.o.window = p.window ? *p.window : std::min(kDefaultWindow, duration - p.o.window_start);
   const ident::PreparedRun prepared = ident::prepare_run(std::move(run->samples), std::move(setup));

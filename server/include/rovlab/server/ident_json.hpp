@@ -9,7 +9,8 @@
 
 namespace rovlab {
 
-nlohmann::json pid_to_json(const ident::PidParams& p);
+// the gains of the modes outside `fitted` are null (not fitted: not shown as if they were)
+nlohmann::json pid_to_json(const ident::PidParams& p, unsigned fitted = ident::kAllModes);
 nlohmann::json metrics_to_json(const ident::FitMetrics& m);
 // the whole result; with series = false, no per-sample trajectories or spectra (a summary)
 nlohmann::json identification_to_json(const ident::IdentificationResult& r, bool series = true);
