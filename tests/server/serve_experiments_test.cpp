@@ -371,8 +371,12 @@ TEST(ServeExperiments, TwoParticipantsRunTheirTrialsAndTheReportComparesTheCamer
         const json* t1 = report_row(part["table1"], camera, domain, "x");
         ASSERT_NE(t1, nullptr) << camera << domain;
         EXPECT_EQ((*t1)["runs"], 1);
-        EXPECT_TRUE((*t1)["K_P"].is_number()) << t1->dump();
-        EXPECT_TRUE((*t1)["K_D"].is_number()) << t1->dump();
+        // a 12 s trial cannot identify a PID: a gain is a number, or withheld with the flags named
+        // (issue 12: never a bare number, never a bare blank)
+        for (const char* g : {"K_P", "K_D"})
+          EXPECT_TRUE((*t1)[g].is_number() ||
+                      ((*t1)["withheld"][g].get<int>() > 0 && !(*t1)["withheld_reasons"].empty()))
+              << t1->dump();
         const json* t2 = report_row(part["table2"], camera, domain, "psi");
         ASSERT_NE(t2, nullptr);
         EXPECT_TRUE((*t2)["mse_identified"].is_number()) << t2->dump();
@@ -389,7 +393,14 @@ TEST(ServeExperiments, TwoParticipantsRunTheirTrialsAndTheReportComparesTheCamer
     if (ident["domain"] != "time") continue;
     const json* t1 = report_row(rep["participants"][1]["table1"], "external", "time", "y");
     ASSERT_NE(t1, nullptr);
-    EXPECT_EQ((*t1)["K_P"], ident["result"]["models"][0]["pid"]["K_P"]["y"]);
+    // (or, when the run's own flags withhold it - a 12 s run seldom determines a gain - null with
+    // the flags named)
+    if ((*t1)["withheld"]["K_P"].get<int>() > 0) {
+      EXPECT_TRUE((*t1)["K_P"].is_null());
+      EXPECT_FALSE(ident["result"]["flags"].empty());
+    } else {
+      EXPECT_EQ((*t1)["K_P"], ident["result"]["models"][0]["pid"]["K_P"]["y"]);
+    }
   }
   // over participants: both, with their spread
   for (const std::string camera : {"inboard", "external"}) {
@@ -397,9 +408,13 @@ TEST(ServeExperiments, TwoParticipantsRunTheirTrialsAndTheReportComparesTheCamer
     ASSERT_NE(o, nullptr);
     EXPECT_EQ((*o)["participants"], 2);
     EXPECT_EQ((*o)["runs"], 2);
-    EXPECT_TRUE((*o)["K_P"].is_number());
-    EXPECT_TRUE((*o)["K_P_sd"].is_number());
-    EXPECT_TRUE((*o)["K_P_ci95"].is_array());
+    if ((*o)["withheld"]["K_P"].get<int>() == 0) {
+      EXPECT_TRUE((*o)["K_P"].is_number());
+      EXPECT_TRUE((*o)["K_P_sd"].is_number());
+      EXPECT_TRUE((*o)["K_P_ci95"].is_array());
+    } else {
+      EXPECT_FALSE((*o)["withheld_reasons"].empty()) << o->dump();
+    }
     const json* o3 = report_row(rep["overall"]["table3"], camera, "", "x");
     ASSERT_NE(o3, nullptr);
     EXPECT_EQ((*o3)["participants"], 2);
