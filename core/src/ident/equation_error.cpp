@@ -22,6 +22,7 @@ struct Regression {
 struct Pass {
   Regression reg[3];
   int clamped = 0;
+  int window_ticks = 0;  // ticks in the window, clamped or not
 };
 
 // accumulate the normal equations for one pair of delays
@@ -40,6 +41,7 @@ Pass accumulate(const PreparedRun& run, const StateHistory& hist, const Equation
     integral += h * pe.e;
     const double tr = s.t - t0;
     if (tr < o.window_start - 1e-9 || tr > o.window_end + 1e-9) continue;
+    ++pass.window_ticks;
     const Vec3 ff = o.base.feedforward ? feedforward_deflection(run.setup.camera, *run.path, s.t - T_hat, run.setup.gamma)
                                        : Vec3::Zero();
     for (int i = 0; i < 3; ++i) {
@@ -86,14 +88,14 @@ double y_var(const Regression& r) {
 // [g_lo, g_hi] (then the gains are re-solved with it fixed)
 double solve_gain(const Pass& p, unsigned modes, double g_lo, double g_hi) {
   int M = 0;
-  for (int i = 0; i < 3; ++i) M += (modes & mode_bit(i)) && p.reg[i].n > 0 ? 1 : 0;
+  for (int i = 0; i < 3; ++i) M += (modes & mode_bit(i)) && p.reg[i].n >= 10 ? 1 : 0;
   const int dim = 3 * M + 1;
   Eigen::MatrixXd N = Eigen::MatrixXd::Zero(dim, dim);
   Eigen::VectorXd rhs = Eigen::VectorXd::Zero(dim);
   int j = 0;
   for (int i = 0; i < 3; ++i) {
     const Regression& r = p.reg[i];
-    if (!(modes & mode_bit(i)) || r.n == 0) continue;
+    if (!(modes & mode_bit(i)) || r.n < 10) continue;
     const double w = 1.0 / (y_var(r) * r.n);
     N.block(3 * j, 3 * j, 3, 3) = w * r.A.topLeftCorner<3, 3>();
     N.block(3 * j, dim - 1, 3, 1) = w * r.A.block<3, 1>(0, 3);
@@ -106,6 +108,7 @@ double solve_gain(const Pass& p, unsigned modes, double g_lo, double g_hi) {
   const Eigen::VectorXd scale = N.diagonal().cwiseMax(1e-300).cwiseSqrt();
   const Eigen::MatrixXd Ns = scale.cwiseInverse().asDiagonal() * N * scale.cwiseInverse().asDiagonal();
   const Eigen::VectorXd th = Ns.ldlt().solve(scale.cwiseInverse().cwiseProduct(rhs)).cwiseQuotient(scale);
+  if (M == 0) return std::max(g_lo, std::min(g_hi, 1.0));
   const double g = th(dim - 1);
   return std::isfinite(g) ? std::min(g_hi, std::max(g_lo, g)) : std::max(g_lo, std::min(g_hi, 1.0));
 }
@@ -116,7 +119,7 @@ double total_cost(const Pass& p, const EquationErrorOptions& o) {
                                                                        : o.base.feedforward_gain;
   double c = 0;
   for (int i = 0; i < 3; ++i) {
-    if (!(o.modes & mode_bit(i)) || p.reg[i].n == 0) continue;
+    if (!(o.modes & mode_bit(i)) || p.reg[i].n < 10) continue;
     Vec3 k;
     c += solve_fixed(p.reg[i], g, k) / (y_var(p.reg[i]) * p.reg[i].n);
   }
@@ -166,17 +169,17 @@ EquationErrorResult equation_error(const PreparedRun& run, const EquationErrorOp
   out.clamped = pass.clamped;
   if (o.estimate_feedforward_gain && o.base.feedforward)
     out.pid.feedforward_gain = solve_gain(pass, o.modes, o.g_min, o.g_max);
-  static const char* names[3] = {"x", "y", "psi"};
+  if (pass.window_ticks < 10)
+    throw IdentError(IdentError::Kind::kTooShort, "equation error: the window holds " +
+                                                      std::to_string(pass.window_ticks) + " ticks (at least 10 needed)");
   for (int i = 0; i < 3; ++i) {
     if (!(o.modes & mode_bit(i))) continue;
     const Regression& r = pass.reg[i];
-    if (r.n < 10)
-      throw IdentError(IdentError::Kind::kTooShort,
-                       std::string("equation error: the window holds ") + std::to_string(r.n) + " usable ticks of mode " +
-                           names[i] + " (at least 10 needed)");
-    if (r.A(0, 0) <= 0.0)
-      throw IdentError(IdentError::Kind::kMissingMode,
-                       std::string("mode ") + names[i] + " has no perceived error in the window: it is not excited");
+    out.usable[i] = r.n;
+    if (r.n < 10 || r.A(0, 0) <= 0.0) {
+      out.unestimated_modes |= mode_bit(i);
+      continue;
+    }
     Vec3 k;
     const double ssr = solve_fixed(r, out.pid.feedforward_gain, k);
     out.pid.K_P(i) = k(0);
