@@ -110,6 +110,16 @@ paths:
                   oneOf: [{type: string}, {type: object}]
                 camera: {type: string, enum: [inboard, external], description: overrides the scenario's camera}
                 participant: {type: string, pattern: "^[A-Za-z0-9._-]{1,64}$"}
+                time_scale:
+                  type: number
+                  minimum: 1
+                  maximum: 20
+                  description: >-
+                    admin key only (else 403 forbidden, field /time_scale): the session clock runs
+                    at k x real time (simulated seconds per wall second) for scripted operators;
+                    ticks, frames and the video delay follow it, every delay stays in simulated
+                    time, and the run records it in live.time_scale. Default 1; never for a
+                    participant's trial session.
       responses:
         "201":
           description: created, state ready; connect to ws_url within the idle timeout
@@ -123,8 +133,10 @@ paths:
                   token: {type: string, description: 64 hex digits; present it on the WebSocket and to DELETE}
                   ws_url: {type: string, example: "/ws/sessions/3f2a9c1d0b4e5f6a?token=..."}
                   state: {type: string, enum: [ready]}
+                  time_scale: {type: number, description: "simulated seconds per wall second (1: real time)"}
                   scenario: {type: object, description: "the session's view of its scenario, as in hello (ws/hello.schema.json)"}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "503": {$ref: "#/components/responses/Unavailable"}
     get:

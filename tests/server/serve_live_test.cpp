@@ -301,5 +301,75 @@ TEST(ServeLive, ANumericalFailureEndsTheSessionWithAnErrorAndASavedRecord) {
   EXPECT_EQ(http(server.port(), "GET", "/api/health").status, 200);
 }
 
+// issue 12: the admin's session clock at k x real time (scripted operators): ticks, frames and
+// the video delay on the scaled clock, recorded in the run; refused without the admin key
+TEST(ServeLive, AnAdminSessionClockAtTenTimesRealTimeScalesTicksFramesAndTheVideoDelay) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--admin-key", kKey});
+  const double duration = 20.0, k = 10.0;
+  const json scenario = short_scenario(server.port(), "paper_random_external", duration);
+  const std::string body = json({{"scenario", scenario}, {"time_scale", k}}).dump();
+
+  // without the admin key (or with another credential): 403 naming /time_scale
+  for (const auto& headers : {std::vector<std::pair<std::string, std::string>>{},
+                              std::vector<std::pair<std::string, std::string>>{{"Authorization", "Bearer not-the-admin-key-0000"}}}) {
+    const HttpResult r = http(server.port(), "POST", "/api/sessions", body, headers);
+    EXPECT_EQ(r.status, 403) << r.body;
+    EXPECT_EQ(r.body_json()["error"]["code"], "forbidden");
+    EXPECT_EQ(r.body_json()["error"]["field"], "/time_scale");
+    EXPECT_NE(r.body_json()["error"]["message"].get<std::string>().find("/time_scale"), std::string::npos);
+  }
+  // out of range or not a number: 400 naming the field
+  for (const json& bad : {json(0.5), json(21), json("fast"), json(nullptr)}) {
+    const HttpResult r = http(server.port(), "POST", "/api/sessions",
+                              json({{"scenario", scenario}, {"time_scale", bad}}).dump(), kAdmin);
+    EXPECT_EQ(r.status, 400) << bad.dump() << " " << r.body;
+    EXPECT_EQ(r.body_json()["error"]["field"], "/time_scale");
+  }
+  EXPECT_EQ(http(server.port(), "GET", "/api/health").body_json()["sessions"], 0);
+
+  const HttpResult created = http(server.port(), "POST", "/api/sessions", body, kAdmin);
+  ASSERT_EQ(created.status, 201) << created.body;
+  EXPECT_EQ(created.body_json()["time_scale"], k);
+  LiveDriver d(server.port(), created.body_json());
+  d.begin();
+  ASSERT_FALSE(HasFatalFailure());
+  const auto t0 = std::chrono::steady_clock::now();
+  stream_together({&d}, duration / k + 3.0);
+  ASSERT_TRUE(d.wait_end(10s));
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ((*d.end)["status"], "completed");
+  // 20 s simulated (and its last video delay) in about 2 s of wall time, not 20
+  EXPECT_LT(wall, duration / 2) << "the session clock did not run faster than real time";
+
+  // every frame, its video delay included, on the scaled clock: sent at t_start + (t_sim + T_d) / k
+  const double T_d = d.hello["scenario"]["video_delay"].get<double>();
+  const double rate = d.hello["scenario"]["frame_rate"].get<double>();
+  ASSERT_EQ(d.frames.size(), std::size_t(std::llround(duration * rate)) + 1);
+  std::vector<double> lateness;
+  for (std::size_t i = 0; i < d.frames.size(); ++i) {
+    const json& f = d.frames[i];
+    const double due = d.frame_t_start[i] + (f["t_sim"].get<double>() + T_d) * 1000.0 / k;
+    lateness.push_back(f["t_server"].get<double>() - due);
+  }
+  if (d.t_start_changes == 0)
+    for (std::size_t i = 0; i < lateness.size(); ++i) EXPECT_GE(lateness[i], -0.1) << "frame " << i << " early";
+  EXPECT_LE(median(lateness), 1000.0 / rate / k) << "frames later than the scaled schedule";
+
+  const std::string run_id = (*d.end)["run_id"].get<std::string>();
+  const HttpResult run = http(server.port(), "GET", "/api/runs/" + run_id, {}, kAdmin);
+  ASSERT_EQ(run.status, 200);
+  const json doc = run.body_json();
+  EXPECT_EQ(doc["samples"]["t"].size(), std::size_t(std::llround(duration / 0.1)));
+  EXPECT_EQ(doc["live"]["time_scale"], k);
+  // the measured delay is in simulated time: T_d, not T_d / k
+  EXPECT_GE(doc["live"]["effective_delay_ms"]["p50"].get<double>(), T_d * 1000.0 - 0.1);
+  // inputs carry simulated times across the whole run
+  const json& inputs = doc["inputs"];
+  ASSERT_FALSE(inputs.empty());
+  EXPECT_GT(inputs.back()["t_sim"].get<double>(), duration / 2);
+  EXPECT_LE(inputs.back()["t_sim"].get<double>(), duration + T_d + 1.0);
+}
+
 }  // namespace
 }  // namespace rovlab::test

@@ -37,13 +37,14 @@ const char* camera_name(Camera c) { return c == Camera::kInboard ? "inboard" : "
 }  // namespace
 
 LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scenario scenario,
-                         std::optional<std::string> participant, storage::RunLink trial)
+                         std::optional<std::string> participant, storage::RunLink trial, double time_scale)
     : svc_(svc),
       id_(std::move(id)),
       token_(std::move(token)),
       scenario_(std::move(scenario)),
       participant_(std::move(participant)),
       link_{std::move(trial.experiment_id), trial.trial_index, token_},
+      time_scale_(time_scale),
       view_(scenario_view(scenario_, svc.config.frame_rate)),
       created_at_(unix_ms()),
       strand_(net::make_strand(svc.ioc)),
@@ -55,7 +56,8 @@ LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scena
   // validates the scenario (throws ModelError) and pre-allocates the record
   sim_ = std::make_unique<Simulation>(scenario_, &operator_);
   sampler_ = FrameSampler(svc.config.frame_rate, sim_->eta());
-  h_ns_ = std::llround(scenario_.controller.h * 1e9);
+  // the schedule runs on the scaled clock: h simulated seconds are h / k wall seconds
+  h_ns_ = std::llround(scenario_.controller.h * 1e9 / time_scale_);
   last_client_msg_ = Clock::now();
 }
 
@@ -215,7 +217,7 @@ void LiveSession::on_input(const InputMessage& m) {
   r.t_client = m.t_client;
   r.t_server = unix_ms();
   r.t_sim = run_started_
-                ? std::max(0.0, std::chrono::duration<double>(now - t0_).count())
+                ? std::max(0.0, time_scale_ * std::chrono::duration<double>(now - t0_).count())
                 : 0.0;
   inputs_.push_back(r);
   ++inputs_total_;
@@ -231,7 +233,8 @@ void LiveSession::on_frame_ack(const FrameAckMessage& m) {
   // effective delay = simulated -> displayed: the send lateness plus half the round trip
   // from the send to the ack's arrival (the display is taken as midway)
   const double arrival = unix_ms();
-  const double eff = (f.sent_ms - f.sim_wall_ms) + 0.5 * (arrival - f.sent_ms);
+  // (wall ms, scaled to simulated ms on a session clock at k x real time)
+  const double eff = time_scale_ * ((f.sent_ms - f.sim_wall_ms) + 0.5 * (arrival - f.sent_ms));
   last_delay_ms_ = eff;
   if (delays_ms_.size() < kMaxDelays) delays_ms_.push_back(eff);
 }
@@ -324,9 +327,9 @@ void LiveSession::tick() {
   scratch_frames_.clear();
   for (const SubState& s : sim_->last_substeps()) sampler_.add(s, scratch_frames_);
   const Sample* last = sim_->record().empty() ? nullptr : &sim_->record().back();
-  const auto t_d = seconds_ns(scenario_.video_delay);
+  // each frame is shown video_delay (simulated) after it was simulated, on the session clock
   for (const FramePose& f : scratch_frames_) {
-    pending_.push_back({f, t0_ + seconds_ns(f.t) + t_d, sim_wall_ms(f.t),
+    pending_.push_back({f, t0_ + seconds_ns((f.t + scenario_.video_delay) / time_scale_), sim_wall_ms(f.t),
                         last ? last->marks_reached : 0, last && last->saturated != 0});
   }
 
@@ -409,7 +412,8 @@ std::string LiveSession::live_json() const {
     delay = {{"count", d.size()}, {"mean", sum / double(d.size())}, {"p50", q(0.5)},
              {"p95", q(0.95)},    {"max", d.back()}};
   }
-  return nlohmann::json({{"frame_rate", svc_.config.frame_rate},
+  return nlohmann::json({{"time_scale", time_scale_},
+                         {"frame_rate", svc_.config.frame_rate},
                          {"video_delay_ms", scenario_.video_delay * 1000.0},
                          {"effective_delay_ms", delay},
                          {"frames_sent", frames_sent_},

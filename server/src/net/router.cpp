@@ -171,8 +171,26 @@ std::string api_doc_type(std::string_view name) {
 
 }  // namespace
 
+// "time_scale" of POST /api/sessions: the session clock at k x real time, 1 <= k <= 20, for the
+// admin only (scripted operators; a person cannot steer a faster clock); 1 when absent
+static double session_time_scale(const json& body, bool admin) {
+  if (!body.contains("time_scale")) return 1.0;
+  if (!admin)
+    throw HttpError(403, "forbidden",
+                    "/time_scale: a session clock faster than real time is for the admin only (header "
+                    "Authorization: Bearer <admin key>); participants' sessions run in real time",
+                    "/time_scale");
+  const json& k = body["time_scale"];
+  if (!k.is_number() || !(k.get<double>() >= 1.0 && k.get<double>() <= kMaxTimeScale))
+    throw HttpError(400, "invalid_document",
+                    "/time_scale: the session clock's speed-up is a number in [1, " +
+                        std::to_string(int(kMaxTimeScale)) + "] (simulated seconds per wall second)",
+                    "/time_scale");
+  return k.get<double>();
+}
+
 HttpResponse open_session(live::Services& svc, const json& doc, const std::string& field,
-                          std::optional<std::string> participant, storage::RunLink link) {
+                          std::optional<std::string> participant, storage::RunLink link, double time_scale) {
   Scenario s;
   try {
     s = parse_scenario(doc, Catalog::builtin());
@@ -184,7 +202,7 @@ HttpResponse open_session(live::Services& svc, const json& doc, const std::strin
   std::shared_ptr<live::LiveSession> session;
   try {
     session = std::make_shared<live::LiveSession>(svc, live::make_id(), live::make_token(), std::move(s),
-                                                  std::move(participant), std::move(link));
+                                                  std::move(participant), std::move(link), time_scale);
   } catch (const ModelError& e) {
     throw HttpError(400, "invalid_document", e.what(), field + e.field());
   }
@@ -199,6 +217,7 @@ HttpResponse open_session(live::Services& svc, const json& doc, const std::strin
                                   {"token", session->token()},
                                   {"ws_url", "/ws/sessions/" + session->id() + "?token=" + session->token()},
                                   {"state", "ready"},
+                                  {"time_scale", session->time_scale()},
                                   {"scenario", session->view()}})
                                 .dump());
 }
@@ -342,14 +361,15 @@ void Router::handle(HttpRequest req, Reply reply) {
                                         std::to_string(svc.config.limits.max_sessions) +
                                         " live sessions; try again later"));
       return blocking(
-          [&svc, body = std::move(req.body), query = t.query]() -> HttpResponse {
+          [&svc, body = std::move(req.body), query = t.query, admin = is_admin(ctx_, req)]() -> HttpResponse {
             no_query(Target{"", query});
             const json b = json::parse(body, nullptr, false);
             if (b.is_discarded()) throw HttpError(400, "invalid_json", "the body is not valid JSON");
             if (!b.is_object()) throw HttpError(400, "invalid_document", "the body is a JSON object", "/");
             for (const auto& [k, v] : b.items())
-              if (k != "scenario" && k != "camera" && k != "participant")
+              if (k != "scenario" && k != "camera" && k != "participant" && k != "time_scale")
                 throw HttpError(400, "invalid_document", "unknown field '" + k + "'", "/" + k);
+            const double time_scale = session_time_scale(b, admin);
             const Catalog& cat = Catalog::builtin();
             json doc;
             bool inline_doc = false;
@@ -388,7 +408,7 @@ void Router::handle(HttpRequest req, Reply reply) {
                                 "/participant");
               participant = p.get<std::string>();
             }
-            return open_session(svc, doc, inline_doc ? "/scenario" : "", participant);
+            return open_session(svc, doc, inline_doc ? "/scenario" : "", participant, {}, time_scale);
           },
           std::move(reply));
     }

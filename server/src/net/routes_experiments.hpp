@@ -19,8 +19,13 @@ bool route_experiments(const RouterContext& ctx, HttpRequest& req, const Target&
 // builds the session of a scenario document, registers and opens it; the 201 response of POST
 // /api/sessions. `field` prefixes the pointers of errors in the document ("/scenario" for an
 // inline document of the request; "" for a preset's). Throws HttpError (400 a bad document, 503
-// full or shutting down). Builds a simulation: call it from the blocking pool.
+// full or shutting down). Builds a simulation: call it from the blocking pool. time_scale: the
+// session clock's speed-up (1 real time; > 1 only for the admin's sessions, never a trial's).
 HttpResponse open_session(live::Services& svc, const nlohmann::json& scenario_doc, const std::string& field,
-                          std::optional<std::string> participant, storage::RunLink link = {});
+                          std::optional<std::string> participant, storage::RunLink link = {},
+                          double time_scale = 1.0);
+
+// the largest session clock speed-up POST /api/sessions accepts ("time_scale") [-]
+inline constexpr double kMaxTimeScale = 20.0;
 
 }  // namespace rovlab::net

@@ -158,9 +158,12 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   using EndCallback = std::function<void(const EndResult&)>;
 
   // trial: the experiment and trial index the run records (storage::RunLink; its token is the
-  // session's own, set here)
+  // session's own, set here). time_scale k >= 1: the session clock runs k times real time (sim
+  // time advances k s per wall second; ticks, frames and the video delay all on that clock;
+  // admin-only, for scripted operators: POST /api/sessions {"time_scale": k})
   LiveSession(Services& svc, std::string id, std::string token, Scenario scenario,
-              std::optional<std::string> participant, storage::RunLink trial = {});
+              std::optional<std::string> participant, storage::RunLink trial = {},
+              double time_scale = 1.0);
   ~LiveSession();
 
   // immutable after construction: safe from any thread
@@ -172,6 +175,7 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   // snapshots, safe from any thread
   State state() const { return state_.load(); }
   double t_sim() const { return t_sim_.load(); }
+  double time_scale() const { return time_scale_; }  // simulated seconds per wall second
 
   // arms the idle timer; call once after the registry accepted the session
   void open();
@@ -226,13 +230,14 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   void on_stored(bool ok);
   void maybe_end();
   std::string live_json() const;
-  double sim_wall_ms(double t_sim) const { return t_start_ms_ + t_sim * 1000.0; }
+  double sim_wall_ms(double t_sim) const { return t_start_ms_ + t_sim * 1000.0 / time_scale_; }
 
   Services& svc_;
   const std::string id_, token_;
   const Scenario scenario_;
   const std::optional<std::string> participant_;
   const storage::RunLink link_;
+  const double time_scale_;  // simulated seconds per wall second (1: real time)
   const nlohmann::json view_;
   const double created_at_;
   boost::asio::strand<boost::asio::io_context::executor_type> strand_;
@@ -256,7 +261,7 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
 
   Clock::time_point t0_;            // the schedule: tick n at t0 + n h
   double t_start_ms_ = 0;           // t0 on the wall clock [Unix ms]
-  std::int64_t h_ns_ = 0;
+  std::int64_t h_ns_ = 0;           // the control period on the wall clock, h / time_scale [ns]
   std::int64_t n_ = 0;              // next tick
   std::int64_t resyncs_ = 0;
   double resync_ms_ = 0;            // wall time skipped by re-syncs [ms]
