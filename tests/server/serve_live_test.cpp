@@ -352,8 +352,9 @@ TEST(ServeLive, AnAdminSessionClockAtTenTimesRealTimeScalesTicksFramesAndTheVide
     const double due = d.frame_t_start[i] + (f["t_sim"].get<double>() + T_d) * 1000.0 / k;
     lateness.push_back(f["t_server"].get<double>() - due);
   }
-  if (d.t_start_changes == 0)
+  if (d.t_start_changes == 0) {
     for (std::size_t i = 0; i < lateness.size(); ++i) EXPECT_GE(lateness[i], -0.1) << "frame " << i << " early";
+  }
   EXPECT_LE(median(lateness), 1000.0 / rate / k) << "frames later than the scaled schedule";
 
   const std::string run_id = (*d.end)["run_id"].get<std::string>();
