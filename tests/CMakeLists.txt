@@ -63,6 +63,16 @@ if(ROVLAB_BUILD_TESTS)
   set(ROVLAB_TEST_LABEL integration)
   rovlab_test(serve_experiments_test server/serve_experiments_test.cpp rovlab_test_client)
   add_dependencies(serve_experiments_test rovlab)
+  # issue 12: synthetic people driving the real server, their runs identified by the automatic
+  # jobs (scripts/person-validation runs the whole family; ctest a fast subset with the bars the
+  # present identification meets, see core/IDENTIFICATION.md "Validation with synthetic people")
+  add_executable(person_validation ident/person_validation.cpp ident/synthetic_person.cpp)
+  target_link_libraries(person_validation PRIVATE rovlab_test_client rovlab_options)
+  add_dependencies(person_validation rovlab)
+  add_test(NAME person_validation_fast
+           COMMAND person_validation --people 4 --subset external-held --time-scale 20 --duration 120 --seed 5
+                   --parallel 2 --check --max-kp-error 0.5 --max-delay-error 0.5 --min-share 0.5 --min-coverage 0.0)
+  set_tests_properties(person_validation_fast PROPERTIES LABELS integration TIMEOUT 300)
   set(ROVLAB_TEST_LABEL unit)
   # issue 7: hardening (message parsing, security, faults)
   rovlab_test(live_messages_test server/live_messages_test.cpp rovlab_server)
