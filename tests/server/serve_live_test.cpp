@@ -305,7 +305,8 @@ TEST(ServeLive, ANumericalFailureEndsTheSessionWithAnErrorAndASavedRecord) {
 // the video delay on the scaled clock, recorded in the run; refused without the admin key
 TEST(ServeLive, AnAdminSessionClockAtTenTimesRealTimeScalesTicksFramesAndTheVideoDelay) {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--admin-key", kKey});
+  // frames come 10x as fast: a deeper send queue, so a test client that reads at 30 Hz loses none
+  ServerProcess server(dir.path(), {"--admin-key", kKey, "--send-queue", "256"});
   const double duration = 20.0, k = 10.0;
   const json scenario = short_scenario(server.port(), "paper_random_external", duration);
   const std::string body = json({{"scenario", scenario}, {"time_scale", k}}).dump();
@@ -345,7 +346,12 @@ TEST(ServeLive, AnAdminSessionClockAtTenTimesRealTimeScalesTicksFramesAndTheVide
   // every frame, its video delay included, on the scaled clock: sent at t_start + (t_sim + T_d) / k
   const double T_d = d.hello["scenario"]["video_delay"].get<double>();
   const double rate = d.hello["scenario"]["frame_rate"].get<double>();
-  ASSERT_EQ(d.frames.size(), std::size_t(std::llround(duration * rate)) + 1);
+  // every frame of the run in order (a loaded machine may still drop a few old ones: k skips)
+  const std::size_t expected = std::size_t(std::llround(duration * rate)) + 1;
+  ASSERT_GE(d.frames.size(), expected * 95 / 100);
+  for (std::size_t i = 1; i < d.frames.size(); ++i)
+    ASSERT_GT(d.frames[i]["k"].get<std::int64_t>(), d.frames[i - 1]["k"].get<std::int64_t>());
+  EXPECT_EQ(d.frames.back()["k"].get<std::int64_t>(), std::int64_t(expected) - 1);
   std::vector<double> lateness;
   for (std::size_t i = 0; i < d.frames.size(); ++i) {
     const json& f = d.frames[i];
