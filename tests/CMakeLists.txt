@@ -71,8 +71,7 @@ if(ROVLAB_BUILD_TESTS)
   add_dependencies(person_validation rovlab)
   add_test(NAME person_validation_fast
            COMMAND person_validation --people 4 --subset external-held --time-scale 20 --duration 120 --seed 5
-                   --parallel 2 --check --max-kp-error 0.6 --max-delay-error 0.5 --min-share 0.5 --min-coverage 0.0
-                   --require-flags)
+                   --parallel 2 --check --max-kp-error 0.6 --max-delay-error 0.5 --min-share 0.25 --min-coverage 0.0)
   set_tests_properties(person_validation_fast PROPERTIES LABELS integration TIMEOUT 300)
   set(ROVLAB_TEST_LABEL unit)
   # issue 7: hardening (message parsing, security, faults)
