@@ -7,6 +7,7 @@
 
 #include "rovlab/core/kinematics.hpp"
 #include "rovlab/server/embedded.hpp"
+#include "rovlab/server/json_parse.hpp"
 
 namespace rovlab {
 
@@ -176,9 +177,10 @@ std::string model_reason(const ModelError& e) {
 
 json parse_json_text(const std::string& text) {
   try {
-    return json::parse(text);
-  } catch (const json::exception& e) {
-    throw DocumentError("/", std::string("is not valid JSON (") + e.what() + ")");
+    return parse_json(text);
+  } catch (const JsonParseError& e) {
+    // "it is not valid JSON (...)", "it nests ... deeper than 64 levels (the limit)"
+    throw DocumentError("/", std::string(e.what()).substr(3));
   }
 }
 
@@ -202,13 +204,13 @@ json vehicle_to_json(const VehicleParams& p) {
 
 Catalog::Catalog() {
   for (const auto& f : embedded_vehicles()) {
-    json doc = json::parse(f.contents);
+    json doc = parse_json(f.contents);
     const std::string name = doc.at("name").get<std::string>();
     models_[name] = build_vehicle(parse_vehicle(doc), "");
     vehicles_[name] = std::move(doc);
   }
   for (const auto& f : embedded_scenarios()) {
-    json doc = json::parse(f.contents);
+    json doc = parse_json(f.contents);
     const std::string name = doc.at("name").get<std::string>();
     scenarios_[name] = std::move(doc);
   }

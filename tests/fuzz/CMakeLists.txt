@@ -10,3 +10,5 @@ rovlab_fuzz(fuzz_documents fuzz_documents.cpp rovlab_io)
 rovlab_fuzz(fuzz_run_import fuzz_run_import.cpp rovlab_io)
 rovlab_fuzz(fuzz_http_routing fuzz_http_routing.cpp rovlab_server)
 rovlab_fuzz(fuzz_ws_messages fuzz_ws_messages.cpp rovlab_server)
+# issue 11: documents nested up to 200,000 levels, expanded from small inputs, through every parser
+rovlab_fuzz(fuzz_json_nesting fuzz_json_nesting.cpp rovlab_server)

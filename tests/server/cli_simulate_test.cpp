@@ -82,6 +82,12 @@ TEST(CliSimulate, BadInputExitsTwoAndNamesTheField) {
   r = run({broken.string()});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("not valid JSON"), std::string::npos) << r.err;
+  // nesting past the JSON depth limit (a stack overflow once): exit 2 naming the limit
+  const auto deep = temp_file("deep.json");
+  std::ofstream(deep) << "{\"name\": " << std::string(100000, '[') << std::string(100000, ']') << "}";
+  r = run({deep.string()});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("deeper than 64 levels"), std::string::npos) << r.err;
 }
 
 TEST(CliSimulate, NumericalFailureExitsOne) {

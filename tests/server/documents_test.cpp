@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include "rovlab/server/json_parse.hpp"
+
 namespace rovlab {
 namespace {
 
@@ -106,6 +108,54 @@ TEST(Documents, ScalarGainsApplyToEveryDof) {
   const Scenario s = parse_scenario(d);
   EXPECT_EQ(s.controller.K_p, Vec6::Constant(2.0));
   EXPECT_EQ(s.controller.K_v(5), 13.0);
+}
+
+// levels of {"a": ...} around 1, as a text
+std::string nested_objects(std::size_t levels) {
+  std::string t;
+  for (std::size_t i = 0; i < levels; ++i) t += "{\"a\":";
+  t += "1";
+  t.append(levels, '}');
+  return t;
+}
+
+TEST(JsonDepth, SixtyFourLevelsParseAndTheNextIsRefusedWhileParsing) {
+  EXPECT_NO_THROW(parse_json(nested_objects(kMaxJsonDepth)));
+  EXPECT_NO_THROW(parse_json(std::string(kMaxJsonDepth, '[') + std::string(kMaxJsonDepth, ']')));
+  try {
+    parse_json(nested_objects(kMaxJsonDepth + 1));
+    FAIL() << "65 levels were accepted";
+  } catch (const JsonParseError& e) {
+    EXPECT_TRUE(e.too_deep());
+    EXPECT_NE(std::string(e.what()).find("64 levels"), std::string::npos) << e.what();
+  }
+  // arrays and objects mixed, inside a field; and a text cut short deep inside: the depth stops
+  // the parse before the syntax error is reached
+  EXPECT_TRUE(parse_json_or_discarded("{\"scenario\":" + nested_objects(100000) + "}").is_discarded());
+  std::string why;
+  EXPECT_TRUE(parse_json_or_discarded(std::string(200000, '['), &why).is_discarded());
+  EXPECT_NE(why.find("deeper than 64 levels"), std::string::npos) << why;
+  // a syntax error is not called a depth
+  try {
+    parse_json("{\"a\": [1, 2");
+    FAIL();
+  } catch (const JsonParseError& e) {
+    EXPECT_FALSE(e.too_deep());
+    EXPECT_NE(std::string(e.what()).find("not valid JSON"), std::string::npos) << e.what();
+  }
+}
+
+TEST(JsonDepth, ADeepScenarioFileIsADocumentErrorNamingTheLimit) {
+  try {
+    parse_json_text("{\"name\": \"x\", \"vehicle\": " + nested_objects(100000) + "}");
+    FAIL() << "accepted";
+  } catch (const DocumentError& e) {
+    EXPECT_EQ(e.field(), "/");
+    EXPECT_NE(e.reason().find("deeper than 64 levels"), std::string::npos) << e.what();
+  }
+  // every preset is far below the limit
+  for (const auto& name : Catalog::builtin().scenario_names())
+    EXPECT_NO_THROW(parse_json_text(Catalog::builtin().scenario_document(name).dump()));
 }
 
 }  // namespace

@@ -86,6 +86,9 @@ TEST(RunIo, RefusesNonUniformTimeGapsNaNAndMissingColumns) {
   }
   EXPECT_NE(refused("").find("empty"), std::string::npos);
   EXPECT_NE(refused("{not json").find("not valid JSON"), std::string::npos);
+  EXPECT_NE(refused("{\"samples\": " + std::string(100000, '[') + std::string(100000, ']') + "}")
+                .find("deeper than 64 levels"),
+            std::string::npos);
 }
 
 }  // namespace

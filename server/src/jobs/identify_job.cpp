@@ -7,6 +7,7 @@
 #include "rovlab/server/documents.hpp"
 #include "rovlab/server/ident_json.hpp"
 #include "rovlab/server/jobs.hpp"
+#include "rovlab/server/json_parse.hpp"
 
 namespace rovlab::jobs {
 
@@ -86,7 +87,7 @@ const char* method_name(ident::Method m) {
 }  // namespace
 
 std::string normalise_identify_options(const std::string& options_json) {
-  const json j = json::parse(options_json, nullptr, false);
+  const json j = parse_json_or_discarded(options_json);
   if (j.is_discarded()) throw BadJobOptions("/", "the options are not valid JSON");
   const Parsed p = parse_options(j);
   json out = {{"method", method_name(p.o.method)},
@@ -104,13 +105,13 @@ std::string normalise_identify_options(const std::string& options_json) {
 
 std::string run_identify_job(storage::StorageReader& reader, const storage::JobRecord& job,
                              const std::function<bool(double)>& progress) {
-  const json j = json::parse(job.options_json, nullptr, false);
+  const json j = parse_json_or_discarded(job.options_json);
   if (j.is_discarded()) throw BadJobOptions("/", "the job's options are not valid JSON");
   Parsed p = parse_options(j);
   auto run = reader.get_run(job.run_id);
   if (!run) throw BadJobOptions("/run_id", "the run '" + job.run_id + "' no longer exists");
   if (!progress(0.1)) return {};
-  const json scenario = json::parse(run->scenario_json, nullptr, false);
+  const json scenario = parse_json_or_discarded(run->scenario_json);
   if (!scenario.is_object()) throw BadJobOptions("/run_id", "the run's stored scenario is not readable");
   auto sc = std::make_shared<const Scenario>(parse_scenario(scenario));
   ident::RunSetup setup = ident::setup_from_scenario(sc);

@@ -10,6 +10,7 @@
 #include "rovlab/core/simulation.hpp"
 #include "rovlab/server/documents.hpp"
 #include "rovlab/server/jobs.hpp"
+#include "rovlab/server/json_parse.hpp"
 #include "rovlab/server/run_io.hpp"
 
 namespace rovlab::jobs {
@@ -31,7 +32,7 @@ constexpr std::int64_t kReportEvery = 200;
 
 std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, const storage::JobRecord& job,
                                                   const std::function<bool(double)>& progress) {
-  const json o = json::parse(job.options_json, nullptr, false);
+  const json o = parse_json_or_discarded(job.options_json);
   if (!o.is_object() || !o.contains("scenario") || !o["scenario"].is_object() || !o.contains("index") ||
       !o["index"].is_number_integer())
     throw BadJobOptions("/", "a simulate job's options are {index, scenario, parameters, identify}");

@@ -4,6 +4,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "rovlab/server/json_parse.hpp"
 #include "rovlab/server/live_messages.hpp"
 
 namespace rovlab::live {
@@ -76,8 +77,11 @@ ParsedMessage parse_client_message(std::string_view text, bool binary, std::size
     return refuse("message_too_large",
                   "a message may have at most " + std::to_string(max_bytes) + " bytes", {}, true);
   if (binary) return refuse("invalid_message", "binary messages are not accepted: send JSON text", "/");
-  const nlohmann::json m = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (m.is_discarded()) return refuse("invalid_json", "the message is not valid JSON");
+  std::string why;
+  const nlohmann::json m = parse_json_or_discarded(text, &why);
+  if (m.is_discarded())
+    return refuse("invalid_json", why.starts_with("it nests") ? "the message " + why.substr(3)
+                                                              : std::string("the message is not valid JSON"));
   if (!m.is_object()) return refuse("invalid_message", "a message is a JSON object", "/");
   const auto type_it = m.find("type");
   if (type_it == m.end() || !type_it->is_string())

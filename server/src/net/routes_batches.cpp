@@ -187,8 +187,7 @@ std::string model_reason(const ModelError& e) {
 }
 
 BatchPlan plan_batch(const std::string& body) {
-  const json b = json::parse(body, nullptr, false);
-  if (b.is_discarded()) throw HttpError(400, "invalid_json", "the body is not valid JSON");
+  const json b = parse_json_body(body);
   if (!b.is_object()) throw HttpError(400, "invalid_document", "the body is a JSON object", "/");
   for (const auto& [k, v] : b.items())
     if (k != "name" && k != "scenarios" && k != "duration" && k != "sweep" && k != "identify" && k != "timeout_s")
@@ -212,7 +211,7 @@ BatchPlan plan_batch(const std::string& body) {
   }
   if (plan.identify.is_object()) {
     try {
-      plan.identify = json::parse(jobs::normalise_identify_options(plan.identify.dump()));
+      plan.identify = parse_json(jobs::normalise_identify_options(plan.identify.dump()));
     } catch (const jobs::BadJobOptions& e) {
       const std::string field = "/identify" + (e.field == "/" ? std::string() : e.field);
       throw HttpError(400, "invalid_option", e.what(), field);
@@ -343,7 +342,7 @@ BatchPlan plan_batch(const std::string& body) {
 
 json parsed(const std::optional<std::string>& text) {
   if (!text) return nullptr;
-  json j = json::parse(*text, nullptr, false);
+  json j = parse_json_or_discarded(*text);
   return j.is_discarded() ? json(nullptr) : j;
 }
 
@@ -548,7 +547,7 @@ bool route_batches(const RouterContext& ctx, HttpRequest& req, const Target& t, 
                           t.query[0].first);
         run([&ctx, body = std::move(req.body)] {
           const BatchPlan plan = plan_batch(body);
-          const json request = json::parse(body);
+          const json request = parse_json(body);
           const std::int64_t id = ctx.jobs->create_batch(plan.name, request.dump(), plan.identify.is_object(),
                                                          plan.job_options, plan.timeout, now_ms());
           if (ctx.wake_workers) ctx.wake_workers();

@@ -50,8 +50,7 @@ void no_query(const Target& t) {
 }
 
 json parse_body(const std::string& body) {
-  const json b = json::parse(body, nullptr, false);
-  if (b.is_discarded()) throw HttpError(400, "invalid_json", "the body is not valid JSON");
+  const json b = parse_json_body(body);
   if (!b.is_object()) throw HttpError(400, "invalid_document", "the body is a JSON object", "/");
   return b;
 }
@@ -260,13 +259,13 @@ json build_report(const RouterContext& ctx, const storage::ExperimentRecord& e) 
     if (r.status == "completed" && ctx.jobs) {
       for (const auto& j : ctx.jobs->for_run(r.run_id, true)) {
         if (j.kind != "identify") continue;
-        const json opts = json::parse(j.options_json, nullptr, false);
+        const json opts = parse_json_or_discarded(j.options_json);
         experiments::ReportJob rj;
         rj.id = j.id;
         rj.status = j.status;
         rj.domain = opts.is_object() ? opts.value("method", "both") : "both";
         if (j.result_json) {
-          rj.result = json::parse(*j.result_json, nullptr, false);
+          rj.result = parse_json_or_discarded(*j.result_json);
           if (rj.result.is_discarded()) rj.result = nullptr;
         }
         if (rj.domain == "both") {

@@ -24,7 +24,7 @@ double now_ms() {
 
 json parsed_or_null(const std::optional<std::string>& text) {
   if (!text) return nullptr;
-  json j = json::parse(*text, nullptr, false);
+  json j = parse_json_or_discarded(*text);
   return j.is_discarded() ? json(nullptr) : j;
 }
 
@@ -82,8 +82,7 @@ std::int64_t batch_param(const std::string& v) {
 
 // POST /api/jobs
 HttpResponse create_job(const RouterContext& ctx, const std::string& body) {
-  const json b = json::parse(body, nullptr, false);
-  if (b.is_discarded()) throw HttpError(400, "invalid_json", "the body is not valid JSON");
+  const json b = parse_json_body(body);
   if (!b.is_object()) throw HttpError(400, "invalid_document", "the body is a JSON object", "/");
   if (!b.contains("run_id") || !b["run_id"].is_string() || b["run_id"].get_ref<const std::string&>().empty())
     throw HttpError(400, "invalid_document", "run_id (the id of a stored run) is required", "/run_id");
@@ -105,7 +104,7 @@ HttpResponse create_job(const RouterContext& ctx, const std::string& body) {
   if (header->status == "running")
     throw HttpError(409, "run_not_ended", "the run '" + run_id + "' is still running; identify it once it ends",
                     "/run_id");
-  const json n = json::parse(normalised);
+  const json n = parse_json(normalised);
   const double start = n.value("window_start", 0.0);
   if (start >= header->duration)
     throw HttpError(400, "invalid_option",

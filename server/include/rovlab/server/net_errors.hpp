@@ -2,8 +2,12 @@
 // Handlers throw HttpError; the router maps it (and DocumentError, ModelError) to the document.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+
+#include "rovlab/server/json_parse.hpp"
 
 namespace rovlab::net {
 
@@ -23,5 +27,18 @@ class HttpError : public std::runtime_error {
 // the JSON error document
 std::string error_body(const std::string& code, const std::string& message,
                        const std::string& field = {});
+
+// A request body as JSON (rovlab::parse_json: at most kMaxJsonDepth levels); otherwise 400
+// invalid_json saying why: "the body is not valid JSON (...)" or "the body nests ... deeper
+// than 64 levels (the limit)".
+inline nlohmann::json parse_json_body(std::string_view body) {
+  try {
+    return parse_json(body);
+  } catch (const JsonParseError& e) {
+    const std::string why = e.what();  // "it ...": the body is its subject
+    throw HttpError(400, "invalid_json",
+                    e.too_deep() ? "the body " + why.substr(3) : std::string("the body is not valid JSON"));
+  }
+}
 
 }  // namespace rovlab::net

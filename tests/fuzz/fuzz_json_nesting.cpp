@@ -1,0 +1,125 @@
+// libFuzzer target: deep nesting, which the other targets cannot reach within -max_len (a
+// 58,000-level body inside a field once crashed the server). A small input is expanded into a
+// document nested up to 200,000 levels deep, and the result goes through every parser of JSON
+// text: parse_json (the shared depth limit), parse_json_text + parse_scenario / parse_vehicle
+// (scenario and vehicle files, inline documents), run_from_text (run import), parse_client_message
+// (WebSocket) and parse_json_body (HTTP bodies).
+//
+// Input: byte 0 the kind of nesting (0 {"k": ...} with k from the input, 1 [...], 2 both in turn,
+// 3 [1, ...] with a sibling before each level); bytes 1-3 the depth (big-endian, mod 200,001);
+// then "prefix|inner|suffix": prefix + N openings + inner + N closings + suffix.
+// Findings besides a sanitizer report: an exception but the documented one; an accepted value
+// deeper than kMaxJsonDepth; a valid deep nesting that is not refused as too deep.
+#include <cstddef>
+#include <cstdint>
+#include <set>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "rovlab/server/documents.hpp"
+#include "rovlab/server/json_parse.hpp"
+#include "rovlab/server/live.hpp"
+#include "rovlab/server/live_messages.hpp"
+#include "rovlab/server/net_errors.hpp"
+#include "rovlab/server/run_io.hpp"
+
+namespace {
+
+void check(bool ok) {
+  if (!ok) __builtin_trap();
+}
+
+// levels of objects and arrays, counted without recursion
+std::size_t depth_of(const nlohmann::json& j) {
+  std::size_t deepest = 0;
+  std::vector<std::pair<const nlohmann::json*, std::size_t>> todo{{&j, 1}};
+  while (!todo.empty()) {
+    const auto [v, d] = todo.back();
+    todo.pop_back();
+    if (!v->is_structured()) continue;
+    deepest = std::max(deepest, d);
+    for (const auto& child : *v) todo.push_back({&child, d + 1});
+  }
+  return deepest;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  if (size < 4) return 0;
+  const int kind = data[0] & 3;
+  const std::size_t levels = ((std::size_t(data[1]) << 16) | (std::size_t(data[2]) << 8) | data[3]) % 200001;
+  const std::string_view rest(reinterpret_cast<const char*>(data + 4), size - 4);
+  const auto bar1 = rest.find('|');
+  const std::string_view prefix = bar1 == std::string_view::npos ? std::string_view() : rest.substr(0, bar1);
+  std::string_view tail = bar1 == std::string_view::npos ? rest : rest.substr(bar1 + 1);
+  const auto bar2 = tail.find('|');
+  const std::string_view inner = tail.substr(0, bar2);
+  const std::string_view suffix = bar2 == std::string_view::npos ? std::string_view() : tail.substr(bar2 + 1);
+  // the key of kind 0: the inner text's first few letters, as a JSON string
+  std::string key = "\"a\":";
+  if (kind == 0 && !inner.empty()) key = nlohmann::json(std::string(inner.substr(0, 3))).dump(-1, ' ', false,
+                                                       nlohmann::json::error_handler_t::replace) + ":";
+
+  std::string text;
+  text.reserve(prefix.size() + levels * (key.size() + 3) + inner.size() + suffix.size());
+  text += prefix;
+  for (std::size_t i = 0; i < levels; ++i) {
+    if (kind == 0 || (kind == 2 && i % 2 == 0)) text += "{" + key;
+    else if (kind == 3) text += "[1,";
+    else text += "[";
+  }
+  text += inner.empty() ? std::string_view("1") : inner;
+  for (std::size_t i = levels; i-- > 0;) text += (kind == 0 || (kind == 2 && i % 2 == 0)) ? '}' : ']';
+  text += suffix;
+
+  // the shared parser: what it takes is within the limit; a nesting that is valid JSON as far as
+  // the limit (nothing before it) is refused as too deep
+  bool accepted = false;
+  try {
+    const nlohmann::json v = rovlab::parse_json(text);
+    accepted = true;
+    check(depth_of(v) <= rovlab::kMaxJsonDepth);
+    // what the routes do with a value: copy it, serialise it, walk it
+    const nlohmann::json copy = v;
+    (void)copy.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  } catch (const rovlab::JsonParseError& e) {
+    if (prefix.empty() && levels > rovlab::kMaxJsonDepth) check(e.too_deep());
+  }
+  if (prefix.empty() && levels > rovlab::kMaxJsonDepth) check(!accepted);
+
+  // scenario and vehicle documents (files, inline documents of POST /api/sessions)
+  try {
+    const nlohmann::json doc = rovlab::parse_json_text(text);
+    try {
+      (void)rovlab::parse_scenario(doc);
+    } catch (const rovlab::DocumentError&) {
+    }
+    try {
+      (void)rovlab::parse_vehicle(doc);
+    } catch (const rovlab::DocumentError&) {
+    }
+  } catch (const rovlab::DocumentError&) {
+  }
+  // run import (rovlab identify)
+  try {
+    (void)rovlab::run_from_text(text);
+  } catch (const rovlab::DocumentError&) {
+  }
+  // a WebSocket message, with no size limit in the way
+  const rovlab::live::ParsedMessage m = rovlab::live::parse_client_message(text, false, text.size() + 1);
+  if (!m.ok()) {
+    static const std::set<std::string> codes = {"invalid_message", "invalid_json", "unknown_type"};
+    check(codes.count(m.error().code) == 1);
+    check(!rovlab::live::error_message(m.error().code, m.error().message, m.error().field).empty());
+  }
+  // an HTTP body
+  try {
+    (void)rovlab::net::parse_json_body(text);
+    check(accepted);
+  } catch (const rovlab::net::HttpError& e) {
+    check(e.status() == 400 && e.code() == "invalid_json" && !accepted);
+  }
+  return 0;
+}
