@@ -65,9 +65,17 @@ constexpr const char* kHelp =
     "                           (default 16) [ROVLAB_SEND_QUEUE]\n"
     "  --write-timeout S        a WebSocket write stalled this long closes the connection (default 10)\n"
     "                           [ROVLAB_WRITE_TIMEOUT]\n"
-    "  --http-timeout S         reading one HTTP request (headers and body) or writing one answer\n"
-    "                           takes at most S seconds, then the connection is closed (default 30)\n"
-    "                           [ROVLAB_HTTP_TIMEOUT]\n"
+    "  --http-timeout S         reading one HTTP request (headers and body, from its first byte),\n"
+    "                           writing one answer, or waiting for the next request on a kept-alive\n"
+    "                           connection takes at most S seconds, then the connection is closed\n"
+    "                           (default 30) [ROVLAB_HTTP_TIMEOUT]\n"
+    "  --first-byte-timeout S   a new connection that sends nothing for S seconds is closed\n"
+    "                           (default 5) [ROVLAB_FIRST_BYTE_TIMEOUT]\n"
+    "  --max-connections N      HTTP and WebSocket connections open at once; past it the connection\n"
+    "                           idle longest is closed for the new one, or, if none is idle, the new\n"
+    "                           one is answered 503 too_many_connections and closed (default: the\n"
+    "                           soft `ulimit -n` less a margin for the database and the workers,\n"
+    "                           e.g. 197 of 256) [ROVLAB_MAX_CONNECTIONS]\n"
     "sessions:\n"
     "  --frame-rate HZ          frames per second sent to the client (default 30) [ROVLAB_FRAME_RATE]\n"
     "  --checkpoint-interval S  simulated seconds between checkpoints of a live run (default 5)\n"
@@ -159,6 +167,8 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
       else if (name == "--send-queue") lim.send_queue = std::size_t(integer(name, v, 2, 100000));
       else if (name == "--write-timeout") cfg.write_timeout = number(name, v, 0.1, 3600);
       else if (name == "--http-timeout") cfg.http_timeout = number(name, v, 0.1, 3600);
+      else if (name == "--first-byte-timeout") cfg.first_byte_timeout = number(name, v, 0.1, 3600);
+      else if (name == "--max-connections") cfg.max_connections = std::size_t(integer(name, v, 1, 1000000));
       else if (name == "--frame-rate") cfg.live.frame_rate = number(name, v, 1, 240);
       else if (name == "--checkpoint-interval") cfg.live.checkpoint_interval = number(name, v, 0.1, 3600);
       else if (name == "--shutdown-timeout") cfg.shutdown_timeout = number(name, v, 0.1, 3600);
@@ -183,6 +193,8 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         {"ROVLAB_SEND_QUEUE", "--send-queue"},
         {"ROVLAB_WRITE_TIMEOUT", "--write-timeout"},
         {"ROVLAB_HTTP_TIMEOUT", "--http-timeout"},
+        {"ROVLAB_FIRST_BYTE_TIMEOUT", "--first-byte-timeout"},
+        {"ROVLAB_MAX_CONNECTIONS", "--max-connections"},
         {"ROVLAB_FRAME_RATE", "--frame-rate"},
         {"ROVLAB_CHECKPOINT_INTERVAL", "--checkpoint-interval"},
         {"ROVLAB_SHUTDOWN_TIMEOUT", "--shutdown-timeout"},
@@ -269,6 +281,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
   if (server->recovered_runs() > 0)
     err << " (" << server->recovered_runs() << " runs left running are now interrupted)";
   err << "\n";
+  err << "rovlab: at most " << server->max_connections() << " connections at once (--max-connections)\n";
   out << "rovlab: listening on " << server->url() << std::endl;
   const int rc = server->run();
   err << "rovlab: stopped\n";

@@ -4,8 +4,10 @@
 
 #include <dirent.h>
 #include <sqlite3.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -56,6 +58,54 @@ inline long rss_kib(int pid) {
   return -1;
 }
 
+// CPU time a process has used, user + system [s] (utime + stime of /proc/PID/stat), or -1
+inline double cpu_seconds(int pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat((std::istreambuf_iterator<char>(in)), {});
+  const auto rp = stat.rfind(')');
+  if (rp == std::string::npos) return -1;
+  std::istringstream rest(stat.substr(rp + 2));
+  std::string field;
+  double ticks = 0;
+  // fields 3.. of proc(5): state ppid pgrp session tty_nr tpgid flags minflt cminflt majflt
+  // cmajflt utime stime
+  for (int i = 0; i < 13 && rest >> field; ++i)
+    if (i == 11 || i == 12) ticks += std::stod(field);
+  return ticks / double(sysconf(_SC_CLK_TCK));
+}
+
+// Lowers this process's soft RLIMIT_NOFILE while it lives, so that a server started meanwhile
+// inherits it (as under `prlimit --nofile=N`); the old limit is restored at once afterwards.
+// Only while the test is single-threaded.
+class ScopedFdLimit {
+ public:
+  explicit ScopedFdLimit(rlim_t soft) {
+    getrlimit(RLIMIT_NOFILE, &saved_);
+    rlimit l = saved_;
+    l.rlim_cur = std::min(soft, saved_.rlim_max);
+    setrlimit(RLIMIT_NOFILE, &l);
+  }
+  ~ScopedFdLimit() { setrlimit(RLIMIT_NOFILE, &saved_); }
+  ScopedFdLimit(const ScopedFdLimit&) = delete;
+  ScopedFdLimit& operator=(const ScopedFdLimit&) = delete;
+
+ private:
+  rlimit saved_{};
+};
+
+// the soft RLIMIT_NOFILE of a process (from /proc/PID/limits), or -1
+inline long fd_limit_of(int pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/limits");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("Max open files", 0) == 0) {
+      std::istringstream s(line.substr(14));
+      long soft = -1;
+      s >> soft;
+      return soft;
+    }
+  return -1;
+}
 
 // id -> (status, attempts) of every job, read straight from DIR/rovlab.db (the server stopped)
 inline std::map<std::int64_t, std::pair<std::string, int>> jobs_in_db(const std::filesystem::path& dir) {

@@ -1,7 +1,9 @@
 // Fault tests: hostile or broken clients against the real `rovlab serve`. A WebSocket client that
 // never reads, or a connection that sends half an HTTP request and stalls, cannot grow the
 // server's memory without bound (per-connection send queues, timeouts); 1,000 attempts past the
-// session limit are refused cleanly, and the server goes on serving.
+// session limit are refused cleanly, and the server goes on serving. Idle connections past the
+// file-descriptor limit neither spin the accept loop nor flood the log, and the server still
+// answers; past --max-connections new connections get 503; silent ones are closed early.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -228,6 +230,145 @@ TEST(FaultLimits, AThousandAttemptsPastTheSessionLimitAreRefusedCleanly) {
   EXPECT_EQ(del.status, 200) << del.body;
   const HttpResult again = http(port, "POST", "/api/sessions", R"({"scenario":"paper_marks_inboard"})");
   EXPECT_EQ(again.status, 201) << again.body;
+}
+
+// Issue 11: under `prlimit --nofile=256` with 300 idle connections held, the accept loop spun on
+// EMFILE (a core, "accept: Too many open files" over a million times in 8 s) and answered no one.
+// Now: at --max-connections (by default derived from the descriptor limit) the longest-idle
+// connection makes room for a new one; past the descriptor limit itself (--max-connections set
+// above it) idle connections are closed for new ones too, the accept loop backs off, and its
+// errors are logged at most once a second.
+TEST(FaultLimits, AnFdLimitedServerWith300IdleConnectionsAnswersWithoutSpinning) {
+  for (const bool derived : {true, false}) {
+    TempDir dir;
+    // the idle connections would not time out during the test: the server must cope with them held
+    std::vector<std::string> args = {"--first-byte-timeout", "120", "--http-timeout", "120", "--workers", "0"};
+    if (!derived) args.insert(args.end(), {"--max-connections", "100000"});
+    const char* mode = derived ? "default --max-connections" : "--max-connections 100000 (EMFILE)";
+    std::unique_ptr<ServerProcess> server;
+    {
+      ScopedFdLimit limit(256);  // as `prlimit --nofile=256 rovlab serve ...`
+      server = std::make_unique<ServerProcess>(dir.path(), args);
+    }
+    const auto port = server->port();
+    const int pid = child_server_pid();
+    ASSERT_GT(pid, 0);
+    ASSERT_EQ(fd_limit_of(pid), 256);
+    std::vector<std::unique_ptr<RawConn>> idle;
+    for (int i = 0; i < 300; ++i) {
+      idle.push_back(std::make_unique<RawConn>(port));
+      ASSERT_GE(idle.back()->fd, 0);
+    }
+    std::this_thread::sleep_for(1s);  // the server takes them in (and, the second time, runs out of descriptors)
+    const std::size_t log0 = server->log().size();
+    const double cpu0 = cpu_seconds(pid);
+    const auto t0 = std::chrono::steady_clock::now();
+    double worst_ms = 0, sum_ms = 0;
+    int answered = 0;
+    const int n = 10;
+    for (int i = 0; i < n; ++i) {
+      const auto a = std::chrono::steady_clock::now();
+      const HttpResult h = http(port, "GET", "/api/health", {}, {}, 5s);
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();
+      worst_ms = std::max(worst_ms, ms);
+      sum_ms += ms;
+      if (h.status == 200) ++answered;
+      std::this_thread::sleep_for(300ms);
+    }
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double cpu = cpu_seconds(pid) - cpu0;
+    const std::size_t logged = server->log().size() - log0;
+    std::printf("fd limit 256, 300 idle connections held, %s: /api/health %d of %d answered 200, mean %.1f ms, "
+                "worst %.1f ms; server CPU %.3f s over %.1f s (%.1f %% of a core); %zu bytes logged\n",
+                mode, answered, n, sum_ms / n, worst_ms, cpu, wall, 100 * cpu / wall, logged);
+    EXPECT_EQ(answered, n);
+    EXPECT_LT(worst_ms, 2000.0);  // the goal is 100 ms; this bound holds on a loaded 2-core machine
+    EXPECT_LT(cpu / wall, 0.25);  // an idle server; the spinning loop took a whole core
+    EXPECT_LT(logged, 4096u);     // at most a line a second (the loop logged 2.7 MB/s)
+    idle.clear();
+    expect_serving(port);
+    EXPECT_EQ(server->stop(), 0) << server->log().substr(0, 2000);
+  }
+}
+
+TEST(FaultLimits, PastMaxConnectionsIdleOnesMakeRoomBusyOnesGet503AndItRecovers) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--max-connections", "8", "--first-byte-timeout", "60", "--http-timeout", "60"});
+  const auto port = server.port();
+  EXPECT_NE(server.log().find("at most 8 connections"), std::string::npos) << server.log();
+  // eight idle connections: a ninth takes the place of the one idle longest
+  std::vector<std::unique_ptr<RawConn>> idle;
+  for (int i = 0; i < 8; ++i) {
+    idle.push_back(std::make_unique<RawConn>(port));
+    ASSERT_GE(idle.back()->fd, 0);
+    std::this_thread::sleep_for(20ms);
+  }
+  std::this_thread::sleep_for(300ms);
+  expect_serving(port);
+  bool first_closed = false;
+  idle.front()->read_until_closed(2s, first_closed);
+  EXPECT_TRUE(first_closed) << "the longest-idle connection was not the one closed";
+  idle.clear();
+  std::this_thread::sleep_for(300ms);
+  // eight busy connections (half a request each): the next ones get 503 and are closed
+  std::vector<std::unique_ptr<RawConn>> busy;
+  for (int i = 0; i < 8; ++i) {
+    busy.push_back(std::make_unique<RawConn>(port));
+    ASSERT_TRUE(busy.back()->send_all("GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: "));
+  }
+  std::this_thread::sleep_for(300ms);
+  int refused = 0;
+  for (int i = 0; i < 20; ++i) {
+    RawConn extra(port);
+    ASSERT_TRUE(extra.send_all("GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"));
+    bool closed = false;
+    const std::string answer = extra.read_until_closed(5s, closed);
+    EXPECT_TRUE(closed);
+    if (answer.rfind("HTTP/1.1 503", 0) == 0 && answer.find("\"too_many_connections\"") != std::string::npos &&
+        answer.find("Retry-After: 1") != std::string::npos)
+      ++refused;
+    else
+      ADD_FAILURE() << answer.substr(0, 400);
+  }
+  EXPECT_EQ(refused, 20);
+  // the busy ones go: the server serves again
+  busy.clear();
+  std::this_thread::sleep_for(300ms);
+  expect_serving(port);
+  std::printf("past --max-connections 8: %d of 20 new connections refused 503 too_many_connections while 8 were "
+              "busy; served again once they closed\n",
+              refused);
+}
+
+TEST(FaultLimits, AConnectionThatSendsNothingIsClosedAfterTheFirstByteTimeout) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--first-byte-timeout", "0.5", "--http-timeout", "10"});
+  const auto port = server.port();
+  RawConn silent(port), slow(port);
+  ASSERT_TRUE(slow.send_all("GET /api/health HTTP/1.1\r\n"));
+  const auto t0 = std::chrono::steady_clock::now();
+  bool closed = false;
+  silent.read_until_closed(5s, closed);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_TRUE(closed);
+  EXPECT_GT(s, 0.3);
+  EXPECT_LT(s, 4.0);
+  // a request begun is under --http-timeout: still open, and answered when it is finished
+  closed = false;
+  slow.read_until_closed(1s, closed);
+  EXPECT_FALSE(closed) << "a request in progress was cut by the first-byte timeout";
+  ASSERT_TRUE(slow.send_all("Host: 127.0.0.1\r\n\r\n"));
+  pollfd p{slow.fd, POLLIN, 0};
+  ASSERT_EQ(::poll(&p, 1, 5000), 1);
+  char buf[512];
+  const ssize_t n = ::recv(slow.fd, buf, sizeof buf, 0);
+  ASSERT_GT(n, 0);
+  EXPECT_EQ(std::string(buf, std::size_t(n)).rfind("HTTP/1.1 200", 0), 0u);
+  // kept alive afterwards: the wait for the next request is --http-timeout, not the first byte's
+  closed = false;
+  slow.read_until_closed(1500ms, closed);
+  EXPECT_FALSE(closed) << "a kept-alive connection was closed by the first-byte timeout";
+  std::printf("first-byte timeout 0.5 s: a silent connection closed after %.2f s\n", s);
 }
 
 }  // namespace

@@ -60,8 +60,8 @@ bool target_json_safe(std::string_view target) {
 
 }  // namespace
 
-http_session::http_session(asio::ip::tcp::socket&& socket, ServerState& state)
-    : stream_(std::move(socket)), state_(state) {}
+http_session::http_session(asio::ip::tcp::socket&& socket, ServerState& state, std::shared_ptr<ConnectionSlot> slot)
+    : stream_(std::move(socket)), state_(state), slot_(std::move(slot)) {}
 
 void http_session::run() {
   asio::dispatch(stream_.get_executor(),
@@ -72,8 +72,33 @@ void http_session::close_for_shutdown(bool) {
   asio::post(stream_.get_executor(), [self = shared_from_this()] { self->do_close(); });
 }
 
+bool http_session::close_if_idle() {
+  // claimed here or by on_first_bytes, whichever comes first
+  if (idle_since_.exchange(0) == 0) return false;
+  asio::post(stream_.get_executor(), [self = shared_from_this()] { self->do_close(); });
+  return true;
+}
+
 void http_session::do_read() {
   if (state_.shutting_down.load()) return do_close();
+  if (buffer_.size() > 0) return read_request();  // the next request has begun (pipelined)
+  // nothing of the next request yet: the connection is idle until its first bytes arrive
+  idle_since_.store(steady_ns());
+  stream_.expires_after(ms(requests_ == 0 ? state_.config.first_byte_timeout : state_.config.http_timeout));
+  stream_.async_read_some(buffer_.prepare(4096),
+                          beast::bind_front_handler(&http_session::on_first_bytes, shared_from_this()));
+}
+
+void http_session::on_first_bytes(beast::error_code ec, std::size_t n) {
+  // 0: close_if_idle took the connection for a new one, and its close is on the way
+  const bool taken = idle_since_.exchange(0) == 0;
+  if (ec || taken) return do_close();  // silent past the timeout, closed by the peer, or taken
+  buffer_.commit(n);
+  read_request();
+}
+
+void http_session::read_request() {
+  ++requests_;
   parser_.emplace();
   parser_->body_limit(state_.config.max_body);
   parser_->header_limit(16 * 1024);
@@ -154,6 +179,7 @@ void http_session::upgrade(request&& req) {
     return refuse(409, "conflict", "the session already has a connection, or has ended");
   stream_.expires_never();  // the websocket has its own timeouts
   auto ws = std::make_shared<websocket_session>(stream_.release_socket(), state_, std::move(session));
+  ws->hold(std::move(slot_));
   state_.connections.add(ws);
   ws->run(std::move(req));
 }

@@ -8,6 +8,7 @@
 #include <boost/asio/thread_pool.hpp>
 #include <csignal>
 #include <sched.h>
+#include <sys/resource.h>
 #include <iostream>
 #include <thread>
 
@@ -65,6 +66,7 @@ struct Server::Impl {
                                                     jobstore.get(), [w = workers.get()] { w->wake(); },
                                                     cfg.admin_key, experiments.get()});
     state = std::make_unique<ServerState>(cfg, registry, *router);
+    state->max_connections = cfg.max_connections > 0 ? cfg.max_connections : default_max_connections(cfg);
     const auto address = asio::ip::make_address(cfg.host);
     lst = std::make_shared<listener>(ioc, asio::ip::tcp::endpoint(address, cfg.port), *state);
   }
@@ -125,6 +127,19 @@ struct Server::Impl {
   }
 };
 
+std::size_t default_max_connections(const ServerConfig& cfg) {
+  rlimit lim{};
+  if (getrlimit(RLIMIT_NOFILE, &lim) != 0) return 1024;
+  const rlim_t soft = lim.rlim_cur == RLIM_INFINITY ? rlim_t(1) << 20 : lim.rlim_cur;
+  // each SQLite connection (the writer, the readers, the job store, the experiments, a worker's
+  // own) may hold the database, its WAL and its shared-memory file; plus stdio, epoll, timers,
+  // signals, the listening socket, the reserve descriptor and the web root's files in flight
+  const rlim_t sqlite = 3 * rlim_t(6 + std::max(1, cfg.blocking_threads) + std::max(0, cfg.workers));
+  const rlim_t margin = 32 + sqlite;
+  const rlim_t n = soft > margin + 16 ? soft - margin : 16;
+  return std::size_t(std::min<rlim_t>(n, 65536));
+}
+
 Server::Server(ServerConfig cfg) : impl_(std::make_unique<Impl>(std::move(cfg))) {}
 
 Server::~Server() {
@@ -143,6 +158,8 @@ std::string Server::url() const {
 }
 
 int Server::recovered_runs() const { return impl_->recovered; }
+
+std::size_t Server::max_connections() const { return impl_->state->max_connections; }
 
 void Server::shutdown() {
   asio::post(impl_->ioc, [impl = impl_.get()] { impl->begin_shutdown(); });

@@ -23,6 +23,8 @@ class websocket_session : public live::Peer,
                     std::shared_ptr<live::LiveSession> session);
   ~websocket_session() override;
   void run(boost::beast::http::request<boost::beast::http::string_body> req);
+  // keeps the connection's place among --max-connections until this session is gone
+  void hold(std::shared_ptr<ConnectionSlot> slot) { slot_ = std::move(slot); }
 
   // live::Peer
   void send(std::shared_ptr<const std::string> text, bool droppable) override;
@@ -48,6 +50,7 @@ class websocket_session : public live::Peer,
   boost::beast::flat_buffer buffer_;
   ServerState& state_;
   std::shared_ptr<live::LiveSession> session_;
+  std::shared_ptr<ConnectionSlot> slot_;
   boost::asio::steady_timer write_timer_;  // a write stalled this long closes the connection
   std::deque<Item> queue_;
   bool writing_ = false;

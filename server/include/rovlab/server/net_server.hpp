@@ -26,13 +26,21 @@ struct ServerConfig {
   std::filesystem::path web_root;              // static files (empty: none)
   std::vector<std::string> allowed_origins;    // besides the same host; "*" allows any
   std::size_t max_body = 1 << 20;              // HTTP request body [bytes]
-  double http_timeout = 30;                    // reading one HTTP request [s]
+  double http_timeout = 30;                    // reading one HTTP request, from its first byte [s]
+  double first_byte_timeout = 5;               // a new connection's wait for its first byte [s]
+  std::size_t max_connections = 0;             // open HTTP + WebSocket connections at once;
+                                               // 0: default_max_connections(), from RLIMIT_NOFILE
   double write_timeout = 10;                   // one WebSocket write in flight at most [s]
   int socket_send_buffer = 32 * 1024;          // SO_SNDBUF of a WebSocket (0: the kernel's)
   double shutdown_timeout = 10;                // graceful shutdown deadline [s]
   std::string version = "0.1.0";
   live::LiveConfig live;
 };
+
+// The default of --max-connections: the soft RLIMIT_NOFILE (`ulimit -n`) less a margin for the
+// descriptors that are not connections (the database and its WAL for each reader, writer and
+// worker, the listening socket, the reserve descriptor, epoll, stdio), at least 16, at most 65,536.
+std::size_t default_max_connections(const ServerConfig& cfg);
 
 class Server {
  public:
@@ -46,6 +54,7 @@ class Server {
   unsigned short port() const;  // the bound port
   std::string url() const;      // http://host:port
   int recovered_runs() const;   // runs turned interrupted at start-up
+  std::size_t max_connections() const;  // the connection limit in force
   // serves until SIGINT/SIGTERM (or shutdown()), then shuts down gracefully; returns 0 if the
   // shutdown finished within its deadline, 1 otherwise
   int run();
