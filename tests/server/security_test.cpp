@@ -294,5 +294,91 @@ TEST(Security, InvalidUtf8InAPathIsAnErrorNotACrash) {
   expect_serving(port);
 }
 
+// levels of {"a": ...} around 1, as a text
+std::string nested_objects(std::size_t levels) {
+  std::string t;
+  t.reserve(levels * 6 + 1);
+  for (std::size_t i = 0; i < levels; ++i) t += "{\"a\":";
+  t += "1";
+  t.append(levels, '}');
+  return t;
+}
+
+// issue 11: 58,000 nested objects inside a field value (under the body limit) overflowed the
+// stack and killed the server without a log line, with no credential; the same at the top level
+// was refused. Every JSON text is now parsed with a depth limit (64 levels) enforced while parsing.
+TEST(Security, DeeplyNestedBodiesAreRefusedNotACrash) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--admin-key", kKey, "--workers", "0"});
+  const auto port = server.port();
+  const std::string deep = nested_objects(100000);  // 600 kB, under the 1 MiB body limit
+  ASSERT_LT(deep.size() + 100, std::size_t(1) << 20);
+  struct Case {
+    std::string target, body, key;
+  };
+  const std::vector<Case> cases = {
+      {"/api/sessions", "{\"scenario\": " + deep + "}", ""},  // no credential at all
+      {"/api/experiments", "{\"name\": \"e\", \"trials\": [{\"scenario\": " + deep + "}]}", kKey},
+      {"/api/batches", "{\"scenarios\": [" + deep + "]}", kKey},
+      {"/api/jobs", "{\"run_id\": \"r\", \"modes\": " + deep + "}", kKey},
+      {"/api/sessions", "[" + deep + "]", ""},  // at the top level as well
+  };
+  for (const auto& c : cases) {
+    std::vector<std::pair<std::string, std::string>> h;
+    if (!c.key.empty()) h.push_back({"Authorization", "Bearer " + c.key});
+    const HttpResult r = http(port, "POST", c.target, c.body, h, 30s);
+    EXPECT_EQ(r.status, 400) << c.target << " " << r.body.substr(0, 300);
+    const json b = r.body_json();
+    ASSERT_TRUE(b.is_object() && b.contains("error")) << c.target << " " << r.body.substr(0, 300);
+    EXPECT_EQ(b["error"]["code"], "invalid_json") << c.target;
+    EXPECT_NE(b["error"]["message"].get<std::string>().find("deeper than 64 levels"), std::string::npos)
+        << c.target << " " << r.body;
+    expect_serving(port);
+  }
+  // a WebSocket message nested as deep as its size limit allows (8 KiB of '[')
+  const json s = create_session(port, "paper_marks_inboard");
+  WsClient ws(port, s["ws_url"].get<std::string>());
+  ASSERT_EQ(ws.upgrade_status(), 101);
+  ws.send_text("{\"type\":\"ping\",\"t_client\":" + std::string(4000, '[') + std::string(4000, ']') + "}");
+  const auto e = ws.next_of_type("error");
+  ASSERT_TRUE(e.has_value()) << "no answer: the server died?";
+  EXPECT_EQ((*e)["code"], "invalid_json");
+  EXPECT_NE((*e)["message"].get<std::string>().find("deeper than 64 levels"), std::string::npos) << e->dump();
+  // the session goes on
+  ws.send({{"type", "ping"}, {"t_client", 1.0}});
+  EXPECT_TRUE(ws.next_of_type("pong").has_value());
+  // documents of real depth still work: an inline scenario (vehicle, thrusters, positions)
+  json inline_doc = http(port, "GET", "/api/scenarios/paper_marks_inboard").body_json();
+  inline_doc["vehicle"] = http(port, "GET", "/api/vehicles/bluerov2_heavy").body_json();
+  inline_doc["duration"] = 5;
+  EXPECT_EQ(http(port, "POST", "/api/sessions", json({{"scenario", inline_doc}}).dump()).status, 201);
+  expect_serving(port);
+  EXPECT_EQ(server.stop(), 0) << server.log();
+}
+
+// issue 11: anyone could label a free run with a participant code (then it appeared under
+// ?participant=P1 beside that participant's trials). Only the admin key may now; a participant's
+// own runs come from their access code (POST /api/participant/trials/{index}/session).
+TEST(Security, OnlyTheAdminKeyLabelsAFreeRunWithAParticipantCode) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--admin-key", kKey, "--workers", "0"});
+  const auto port = server.port();
+  const std::string body = R"({"scenario": "paper_marks_inboard", "participant": "P1"})";
+  for (const auto& h : std::vector<std::vector<std::pair<std::string, std::string>>>{
+           {}, {{"Authorization", "Bearer not-the-key-0123456789abcdef"}}, {{"Authorization", "Basic " + kKey}}}) {
+    const HttpResult r = http(port, "POST", "/api/sessions", body, h);
+    EXPECT_EQ(r.status, 403) << r.body;
+    const json b = r.body_json();
+    ASSERT_TRUE(b.is_object() && b.contains("error")) << r.body;
+    EXPECT_EQ(b["error"]["code"], "forbidden");
+    EXPECT_EQ(b["error"]["field"], "/participant");
+    EXPECT_NE(b["error"]["message"].get<std::string>().find("admin key"), std::string::npos) << r.body;
+  }
+  EXPECT_EQ(http(port, "GET", "/api/sessions").body_json()["sessions"].size(), 0u) << "a refused session was opened";
+  // free play without a code needs no credential; with the admin key the code is taken
+  EXPECT_EQ(http(port, "POST", "/api/sessions", R"({"scenario": "paper_marks_inboard"})").status, 201);
+  EXPECT_EQ(http(port, "POST", "/api/sessions", body, {{"Authorization", "Bearer " + kKey}}).status, 201);
+}
+
 }  // namespace
 }  // namespace rovlab::test

@@ -3,6 +3,7 @@
 // other sessions meanwhile.
 #include <gtest/gtest.h>
 
+#include <iostream>
 #include <regex>
 #include <thread>
 
@@ -58,7 +59,7 @@ TEST(ServeErrors, HttpBadInputGetsStableErrorDocuments) {
   expect_error(http(port, "POST", "/api/sessions", R"({"scenario":42})"), 400, "invalid_document", "/scenario");
   expect_error(http(port, "POST", "/api/sessions", R"({"scenario":"paper_marks_inboard","camera":"drone"})"), 400,
                "invalid_document", "/camera");
-  expect_error(http(port, "POST", "/api/sessions", R"({"scenario":"paper_marks_inboard","participant":"a b"})"),
+  expect_error(http(port, "POST", "/api/sessions", R"({"scenario":"paper_marks_inboard","participant":"a b"})", kAdmin),
                400, "invalid_document", "/participant");
   // an inline scenario: the field points into /scenario
   json bad = short_scenario(port, "paper_marks_inboard", 10);
@@ -374,6 +375,47 @@ TEST(ServeErrors, AnIdleSessionEndsWithIdleTimeout) {
   for (int i = 0; i < 50 && http(server.port(), "GET", "/api/sessions/" + lonely["id"].get<std::string>()).status == 200; ++i)
     std::this_thread::sleep_for(100ms);
   EXPECT_EQ(http(server.port(), "GET", "/api/sessions/" + lonely["id"].get<std::string>()).status, 404);
+}
+
+// issue 11: at SIGTERM a client still sending inputs got session_ended errors for them (while its
+// run was being stored) before shutting_down; it is told shutting_down first now
+TEST(ServeErrors, AtShutdownTheClientIsToldShuttingDownBeforeAnythingElse) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--admin-key", kKey, "--checkpoint-interval", "60"});
+  const json c = create_session(server.port(), short_scenario(server.port(), "paper_marks_inboard", 120));
+  LiveDriver d(server.port(), c);
+  d.begin();
+  ASSERT_FALSE(HasFatalFailure());
+  stream_together({&d}, 1.5);
+  d.sync();
+  int rc = -2;
+  std::thread stopper([&] { rc = server.stop(); });
+  // inputs go on through the shutdown: one every 2 ms (100 at most, within the burst allowance)
+  std::vector<json> errors;
+  const auto until = std::chrono::steady_clock::now() + 5s;
+  int sent_after = 0;
+  while (std::chrono::steady_clock::now() < until) {
+    if (sent_after < 100 && d.ws.is_open()) {
+      try {
+        d.send_input();
+        ++sent_after;
+      } catch (const std::exception&) {
+      }
+    }
+    for (const auto& m : d.ws.poll())
+      if (m.value("type", "") == "error") errors.push_back(m);
+    if (!d.ws.is_open()) break;
+    std::this_thread::sleep_for(2ms);
+  }
+  stopper.join();
+  EXPECT_EQ(rc, 0) << server.log();
+  EXPECT_EQ(d.ws.close_code(), 1012);
+  ASSERT_FALSE(errors.empty()) << "no shutting_down";
+  EXPECT_EQ(errors.front()["code"], "shutting_down") << errors.front().dump() << " (of " << errors.size() << " errors)";
+  std::size_t ended = 0;
+  for (const auto& e : errors) ended += e["code"] == "session_ended";
+  std::cout << "shutdown: " << sent_after << " inputs sent after SIGTERM, " << errors.size() << " errors ("
+            << ended << " session_ended), the first " << errors.front()["code"] << std::endl;
 }
 
 }  // namespace

@@ -130,6 +130,8 @@ void LiveSession::interrupt(EndCallback cb) {
     if (self->end_sent_) return cb(self->result_);
     self->end_callbacks_.push_back(std::move(cb));
     if (!self->finishing_) {
+      // told first: inputs that arrive while the run is stored get session_ended after this
+      self->send(error_message("shutting_down", "the server is shutting down; the run is stored as interrupted"));
       self->finish("interrupted", std::nullopt, kCloseRestart);
     } else if (self->draining_) {
       // a completed session showing its last frames: stored as completed, now
@@ -475,8 +477,7 @@ void LiveSession::maybe_end() {
   timer_.cancel();
   if (peer_) {
     if (result_.status == "interrupted") {
-      send(error_message("shutting_down", "the server is shutting down; the run is stored as interrupted"));
-      peer_->close(kCloseRestart, "service restart");
+      peer_->close(kCloseRestart, "service restart");  // shutting_down was sent by interrupt()
     } else if (!result_.stored) {
       peer_->close(kCloseServerError, "the run could not be stored");
     } else {

@@ -113,7 +113,7 @@ json session_snapshot(const live::LiveSession& s) {
 
 json parsed_or_null(const std::optional<std::string>& text) {
   if (!text) return nullptr;
-  json j = json::parse(*text, nullptr, false);
+  json j = parse_json_or_discarded(*text);
   return j.is_discarded() ? json(nullptr) : j;
 }
 
@@ -145,7 +145,7 @@ json inputs_json(const std::vector<storage::InputRecord>& inputs) {
 
 RunData run_data(const storage::StoredRun& run) {
   RunData d;
-  d.scenario = json::parse(run.scenario_json, nullptr, false);
+  d.scenario = parse_json_or_discarded(run.scenario_json);
   if (d.scenario.is_discarded()) d.scenario = nullptr;
   d.operator_kind = run.header.operator_kind;
   d.samples = run.samples;
@@ -341,11 +341,13 @@ void Router::handle(HttpRequest req, Reply reply) {
                                     "the server has its maximum of " +
                                         std::to_string(svc.config.limits.max_sessions) +
                                         " live sessions; try again later"));
+      // a run labelled with a participant code is research data: only the admin key may label a
+      // free run (a participant's own runs are started with their access code, /api/participant)
+      const bool admin = is_admin(ctx_, req);
       return blocking(
-          [&svc, body = std::move(req.body), query = t.query]() -> HttpResponse {
+          [&svc, admin, body = std::move(req.body), query = t.query]() -> HttpResponse {
             no_query(Target{"", query});
-            const json b = json::parse(body, nullptr, false);
-            if (b.is_discarded()) throw HttpError(400, "invalid_json", "the body is not valid JSON");
+            const json b = parse_json_body(body);
             if (!b.is_object()) throw HttpError(400, "invalid_document", "the body is a JSON object", "/");
             for (const auto& [k, v] : b.items())
               if (k != "scenario" && k != "camera" && k != "participant")
@@ -376,6 +378,12 @@ void Router::handle(HttpRequest req, Reply reply) {
             }
             std::optional<std::string> participant;
             if (b.contains("participant")) {
+              if (!admin)
+                throw HttpError(403, "forbidden",
+                                "participant: only the admin key (Authorization: Bearer <admin key>) labels a run "
+                                "with a participant code; a participant runs their trials with their access code "
+                                "(POST /api/participant/trials/{index}/session)",
+                                "/participant");
               const json& p = b["participant"];
               bool ok = p.is_string() && !p.get_ref<const std::string&>().empty() &&
                         p.get_ref<const std::string&>().size() <= 64;
