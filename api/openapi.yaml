@@ -5,7 +5,10 @@ info:
   description: >
     REST API of rovlab (see PROTOCOL.md for the WebSocket of a live session, ws/*.schema.json for
     its messages). Times on the wall clock are Unix milliseconds (JSON numbers); simulated times
-    are seconds. Every error is an Error document with a stable code.
+    are seconds. Every error is an Error document with a stable code. A JSON body may nest objects
+    and arrays at most 64 levels deep (400 invalid_json naming the limit). Any request may be
+    answered 503 too_many_connections (--max-connections open and none idle) or server_busy (out of
+    file descriptors) at accept, before it is read, with Retry-After 1 and the connection closed.
 paths:
   /api/health:
     get:
@@ -109,7 +112,7 @@ paths:
                   description: a preset name, or a scenario document (default the catalog's default preset)
                   oneOf: [{type: string}, {type: object}]
                 camera: {type: string, enum: [inboard, external], description: overrides the scenario's camera}
-                participant: {type: string, pattern: "^[A-Za-z0-9._-]{1,64}$"}
+                participant: {type: string, pattern: "^[A-Za-z0-9._-]{1,64}$", description: "labels the run; needs the admin key (403 forbidden, field /participant, otherwise)"}
       responses:
         "201":
           description: created, state ready; connect to ws_url within the idle timeout
@@ -125,6 +128,7 @@ paths:
                   state: {type: string, enum: [ready]}
                   scenario: {type: object, description: "the session's view of its scenario, as in hello (ws/hello.schema.json)"}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "403": {description: "forbidden (field /participant): a participant code without the admin key", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
         "413": {$ref: "#/components/responses/TooLarge"}
         "503": {$ref: "#/components/responses/Unavailable"}
     get:
@@ -820,7 +824,7 @@ components:
                      method_not_allowed, conflict, payload_too_large, server_full, shutting_down, internal,
                      invalid_option, unknown_run, run_not_ended, job_ended, jobs_unavailable,
                      duplicate_participant, trial_out_of_order, trial_running, experiments_unavailable,
-                     invalid_batch, batch_too_large, batch_ended]
+                     invalid_batch, batch_too_large, batch_ended, too_many_connections, server_busy]
             message: {type: string}
             field: {type: string, description: JSON pointer into the body, or the query parameter}
     Session:
@@ -944,9 +948,9 @@ components:
         unit: {type: string, enum: ["m^2", "deg^2"]}
         runs: {type: integer}
   responses:
-    BadRequest: {description: "invalid_json, invalid_document or invalid_parameter (field names what)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+    BadRequest: {description: "invalid_json (also a body nested deeper than 64 levels), invalid_document or invalid_parameter (field names what)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     Unauthorized: {description: unauthorized, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     Forbidden: {description: "forbidden: the credential is not the admin key, or does not reach this resource", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     NotFound: {description: not_found, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     TooLarge: {description: payload_too_large, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
-    Unavailable: {description: "server_full or shutting_down", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+    Unavailable: {description: "server_full or shutting_down; at accept, too_many_connections or server_busy", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
