@@ -13,6 +13,7 @@
 
 #include "rovlab/app/job_options.hpp"
 #include "rovlab/io/documents.hpp"
+#include "rovlab/io/json_parse.hpp"
 #include "rovlab/jobs/jobs.hpp"
 
 namespace rovlab::app {
@@ -194,7 +195,7 @@ BatchPlan plan_batch(const json& b) {
   }
   if (plan.identify.is_object()) {
     try {
-      plan.identify = json::parse(jobs::normalise_identify_options(plan.identify.dump()));
+      plan.identify = parse_json(jobs::normalise_identify_options(plan.identify.dump()));
     } catch (const jobs::BadJobOptions& e) {
       const std::string field = "/identify" + (e.field == "/" ? std::string() : e.field);
       throw invalid("invalid_option", e.what(), field);
@@ -327,7 +328,7 @@ namespace {
 
 json parsed(const std::optional<std::string>& text) {
   if (!text) return nullptr;
-  json j = json::parse(*text, nullptr, false);
+  json j = parse_json_or_discarded(*text);
   return j.is_discarded() ? json(nullptr) : j;
 }
 

@@ -38,9 +38,7 @@ bool route_batches(const RouterContext& ctx, HttpRequest& req, const Target& t, 
       if (req.method == "POST") {
         no_query(t);
         on_blocking(ctx, [batches, body = std::move(req.body)] {
-          const json b = json::parse(body, nullptr, false);
-          if (b.is_discarded()) throw HttpError(400, "invalid_json", "the body is not valid JSON");
-          return json_response(201, batches().create(b, now_ms()).dump());
+          return json_response(201, batches().create(parse_json_body(body), now_ms()).dump());
         }, reply);
         return true;
       }
