@@ -88,6 +88,7 @@ Simulation::Simulation(const Scenario& s, Operator* op)
   eta_r_ = eta_;
   eta_r_hold_ = eta_;
   record_.reserve(static_cast<std::size_t>(total_ticks_) + 1);
+  thruster_saturated_time_.assign(static_cast<std::size_t>(s_.vehicle->thruster_count()), 0.0);
   substeps_.reserve(static_cast<std::size_t>(s_.substeps) + 1);
   if (op_) op_->reset();
 }
@@ -196,6 +197,16 @@ bool Simulation::step() {
   }
   smp.marks_reached = next_mark_;
   record_.push_back(smp);
+  // the summary's sums, in record order (the same sums a scan of the record gives)
+  if (s_.mission != MissionKind::kOpenLoop) {
+    const double ex = smp.eta(kX) - smp.eta_hr(0);
+    const double ey = smp.eta(kY) - smp.eta_hr(1);
+    const double epsi = wrap_angle(smp.eta(kYaw) - smp.eta_hr(2)) / kDeg;
+    sum_sq_error_ += Vec3(ex * ex, ey * ey, epsi * epsi);
+  }
+  if (smp.saturated) saturated_time_ += s_.controller.h;
+  for (std::size_t i = 0; i < thruster_saturated_time_.size(); ++i)
+    if (smp.saturated & (1u << i)) thruster_saturated_time_[i] += s_.controller.h;
 
   // truth plant: RK4 sub-steps with tau and the perturbations held over the period
   const Vec6 tau_total = smp.tau_applied + dist.tau_c;
@@ -252,18 +263,9 @@ Summary Simulation::summary() const {
   s.duration = double(s.ticks) * h;
   s.marks_total = int(s_.marks.size());
   s.marks_reached = next_mark_;
-  s.thruster_saturation_time.assign(static_cast<std::size_t>(s_.vehicle->thruster_count()), 0.0);
-  for (const Sample& smp : record_) {
-    if (s_.mission != MissionKind::kOpenLoop) {
-      const double ex = smp.eta(kX) - smp.eta_hr(0);
-      const double ey = smp.eta(kY) - smp.eta_hr(1);
-      const double epsi = wrap_angle(smp.eta(kYaw) - smp.eta_hr(2)) / kDeg;
-      s.mse += Vec3(ex * ex, ey * ey, epsi * epsi);
-    }
-    if (smp.saturated) s.saturation_time += h;
-    for (std::size_t i = 0; i < s.thruster_saturation_time.size(); ++i)
-      if (smp.saturated & (1u << i)) s.thruster_saturation_time[i] += h;
-  }
+  s.thruster_saturation_time = thruster_saturated_time_;
+  s.mse = sum_sq_error_;
+  s.saturation_time = saturated_time_;
   if (s.ticks > 0) s.mse /= double(s.ticks);
   s.clamped_sqrt = controller_.clamped_count();
   s.failed = failed_;

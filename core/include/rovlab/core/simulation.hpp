@@ -110,6 +110,7 @@ class Simulation {
   const Vec6& eta() const { return eta_; }
   const Vec6& nu() const { return nu_; }
   int marks_reached() const { return next_mark_; }
+  // the run so far; O(number of thrusters): the sums are kept as the record grows
   Summary summary() const;
   // records a failure that happened outside step() (a session that ends with an error)
   void fail(const std::string& reason);
@@ -130,6 +131,11 @@ class Simulation {
   std::string error_;
   std::vector<Sample> record_;
   std::vector<SubState> substeps_;
+  // the summary's sums over record_, kept as each sample is recorded, so summary() is O(1) in
+  // the run's length (a live session asks for it at every checkpoint)
+  Vec3 sum_sq_error_ = Vec3::Zero();    // sum of (x - x_hr)^2, (y - y_hr)^2, (psi - psi_hr)^2 [m^2, m^2, deg^2]
+  double saturated_time_ = 0;           // [s]
+  std::vector<double> thruster_saturated_time_;  // per thruster [s]
 };
 
 }  // namespace rovlab
