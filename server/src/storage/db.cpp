@@ -7,6 +7,35 @@
 
 namespace rovlab::storage {
 
+// ---- failures -------------------------------------------------------------------------------
+
+Failure classify(int rc) {
+  switch (rc & 0xff) {
+    case SQLITE_FULL: return Failure::kFull;
+    case SQLITE_IOERR:
+    case SQLITE_CANTOPEN:
+    case SQLITE_PROTOCOL: return Failure::kIo;
+    case SQLITE_CORRUPT:
+    case SQLITE_NOTADB: return Failure::kCorrupt;
+    case SQLITE_READONLY: return Failure::kReadOnly;
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED: return Failure::kBusy;
+    default: return Failure::kOther;
+  }
+}
+
+const char* to_string(Failure f) {
+  switch (f) {
+    case Failure::kFull: return "full";
+    case Failure::kIo: return "io";
+    case Failure::kCorrupt: return "corrupt";
+    case Failure::kReadOnly: return "read_only";
+    case Failure::kBusy: return "busy";
+    case Failure::kOther: break;
+  }
+  return "other";
+}
+
 // ---- Db --------------------------------------------------------------------------------------
 
 Db::Db(const std::string& path, bool read_only) {
@@ -17,7 +46,7 @@ Db::Db(const std::string& path, bool read_only) {
     std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
     sqlite3_close(db_);
     db_ = nullptr;
-    throw Error("cannot open database " + path + ": " + msg);
+    throw Error("cannot open database " + path + ": " + msg, rc);
   }
   check(sqlite3_extended_result_codes(db_, 1), "extended result codes");
   // a concurrent writer (checkpointing) makes readers wait briefly instead of failing
@@ -38,7 +67,8 @@ Db::~Db() {
 void Db::check(int rc, const char* what) const {
   if (rc == SQLITE_OK || rc == SQLITE_ROW || rc == SQLITE_DONE) return;
   throw Error(std::string(what) + ": " + (db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc)) + " (" +
-              sqlite3_errstr(rc) + ")");
+                  sqlite3_errstr(rc) + ")",
+              rc);
 }
 
 void Db::exec(const std::string& sql, const char* what) {
@@ -47,7 +77,7 @@ void Db::exec(const std::string& sql, const char* what) {
   if (rc != SQLITE_OK) {
     std::string msg = err ? err : sqlite3_errstr(rc);
     sqlite3_free(err);
-    throw Error(std::string(what) + ": " + msg);
+    throw Error(std::string(what) + ": " + msg, rc);
   }
 }
 

@@ -31,6 +31,9 @@ constexpr const char* kUpdateProgress =
     "UPDATE runs SET summary_json = ?2, duration = ?3 WHERE id = ?1";
 constexpr const char* kUpdateEnd =
     "UPDATE runs SET status = ?2, ended_at = ?3, error = ?4, live_json = ?5 WHERE id = ?1";
+// a run whose record could not be stored whole (its checkpoint or its final write failed)
+constexpr const char* kFailRun =
+    "UPDATE runs SET status = 'failed', ended_at = ?2, error = ?3 WHERE id = ?1";
 constexpr const char* kRecoverInterrupted =
     "UPDATE runs SET status = 'interrupted', ended_at = coalesce(ended_at, ?1)"
     " WHERE status = 'running'";
@@ -114,14 +117,55 @@ RunHeader read_header(const Stmt& s) {
 
 // ---- Storage (the writer) --------------------------------------------------------------------
 
-Storage::Storage(const std::string& path, std::span<const EmbeddedFile> migrations) : path_(path) {
+std::vector<std::string> check_integrity(Db& db, Check check) {
+  if (check == Check::kNone) return {};
+  // at most 20 lines of findings; "ok" alone when the file passes
+  const char* sql = check == Check::kFull ? "PRAGMA integrity_check(20)" : "PRAGMA quick_check(20)";
+  sqlite3_stmt* st = nullptr;
+  std::vector<std::string> lines;
+  int rc = sqlite3_prepare_v2(db.handle(), sql, -1, &st, nullptr);
+  while (rc == SQLITE_OK && (rc = sqlite3_step(st)) == SQLITE_ROW) {
+    const auto* t = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+    lines.emplace_back(t ? t : "");
+    rc = SQLITE_OK;
+  }
+  sqlite3_finalize(st);
+  if (rc != SQLITE_DONE && rc != SQLITE_OK) {
+    // a file too damaged for the check to walk it is a failed check, not an unknown error
+    const Failure f = classify(rc);
+    if (f != Failure::kCorrupt) db.check(rc, sql);
+    lines.push_back(sqlite3_errmsg(db.handle()));
+  }
+  if (lines.size() == 1 && lines[0] == "ok") lines.clear();
+  return lines;
+}
+
+Storage::Storage(const std::string& path, std::span<const EmbeddedFile> migrations, Check check)
+    : path_(path) {
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(parent, ec);
     if (ec) throw Error("cannot create the data directory " + parent.string() + ": " + ec.message());
   }
-  db_ = std::make_unique<Db>(path);
+  const char* which = check == Check::kFull ? "integrity_check" : "quick_check";
+  try {
+    db_ = std::make_unique<Db>(path);
+    const std::vector<std::string> findings = check_integrity(*db_, check);
+    if (!findings.empty()) {
+      std::string said;
+      for (const auto& l : findings) said += (said.empty() ? "" : "; ") + l;
+      throw DamagedDatabase(path + " fails PRAGMA " + which + ": " + said, SQLITE_CORRUPT);
+    }
+  } catch (const DamagedDatabase&) {
+    throw;
+  } catch (const Error& e) {
+    // not a database at all (SQLITE_NOTADB), or pages the open itself cannot read
+    if (e.failure() == Failure::kCorrupt)
+      throw DamagedDatabase(path + " cannot be read as a database (" + which + " not passed): " + e.what(),
+                            e.sqlite_code());
+    throw;
+  }
   version_ = migrate(*db_, migrations);
   thread_ = std::thread([this] { loop(); });
 }
@@ -163,18 +207,85 @@ void Storage::loop() {
     running_job_ = true;
     lock.unlock();
     bool ok = true;
+    Failure kind = Failure::kOther;
     try {
       job(*db_);
-    } catch (const std::exception& e) {
+    } catch (const Error& e) {
       // the log gets the database's text; callers only learn that it failed
       std::cerr << "rovlab: storage: write failed: " << e.what() << std::endl;
       ok = false;
+      kind = e.failure();
+    } catch (const std::exception& e) {
+      std::cerr << "rovlab: storage: write failed: " << e.what() << std::endl;
+      ok = false;
     }
+    note_outcome(ok, kind);
     if (done) done(ok);
     lock.lock();
     running_job_ = false;
     if (queue_.empty()) idle_.notify_all();
   }
+}
+
+void Storage::note_outcome(bool ok, Failure kind) {
+  std::lock_guard lock(mutex_);
+  if (ok) {
+    health_.consecutive_failures = 0;
+    health_.status = "ok";
+    return;
+  }
+  ++health_.failed_writes;
+  ++health_.consecutive_failures;
+  health_.last_failure = kind;
+  health_.last_failure_at = double(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                       std::chrono::system_clock::now().time_since_epoch())
+                                       .count());
+  health_.status = kind == Failure::kReadOnly ? "read_only" : "failing";
+}
+
+WriteHealth Storage::health() const {
+  std::lock_guard lock(mutex_);
+  return health_;
+}
+
+std::optional<Failure> Storage::probe_write(std::chrono::milliseconds timeout) {
+  struct Outcome {
+    std::mutex m;
+    std::condition_variable cv;
+    bool done = false;
+    std::optional<Failure> failure;
+  };
+  auto out = std::make_shared<Outcome>();
+  submit(
+      [out](Db& db) {
+        // rewriting the header page's user_version (unused by rovlab) is a real write: a
+        // transaction whose commit needs a frame in the WAL, as a run's first row does
+        try {
+          Db::Transaction tx(db);
+          db.exec("PRAGMA user_version = 1;", "probe write");
+          tx.commit();
+        } catch (const Error& e) {
+          std::lock_guard lock(out->m);
+          out->failure = e.failure() == Failure::kOther ? Failure::kIo : e.failure();
+          throw;
+        }
+      },
+      [out](bool) {
+        std::lock_guard lock(out->m);
+        out->done = true;
+        out->cv.notify_all();
+      });
+  std::unique_lock lock(out->m);
+  if (!out->cv.wait_for(lock, timeout, [&] { return out->done; })) return Failure::kBusy;
+  return out->failure;
+}
+
+void Storage::fail_run(std::string id, std::string reason, double ended_at, Done done) {
+  submit(
+      [id = std::move(id), reason = std::move(reason), ended_at](Db& db) {
+        db.statement("fail_run", sql::kFailRun).bind(1, id).bind(2, ended_at).bind(3, reason).run();
+      },
+      std::move(done));
 }
 
 bool Storage::flush(std::chrono::milliseconds timeout) {
@@ -302,10 +413,32 @@ std::optional<StoredRun> StorageReader::get_run(const std::string& id) {
   Stmt& c = db_.statement("get_chunks", sql::kGetChunks);
   Released rc(c);
   c.bind(1, id);
+  // the chunks must join: chunk k starts at the tick after chunk k-1's last (a lost checkpoint
+  // would otherwise be a silent hole in the time series)
+  std::int64_t chunk = 0;
   while (c.step()) {
-    std::vector<Sample> chunk = decode_samples(c.blob(2));
-    if (std::int64_t(chunk.size()) != c.int64(1)) throw Error("sample chunk count mismatch");
-    run.samples.insert(run.samples.end(), chunk.begin(), chunk.end());
+    const std::int64_t first = c.int64(0), count = c.int64(1);
+    const std::int64_t expected = std::int64_t(run.samples.size());
+    if (first != expected)
+      throw DamagedRun("run " + id + " is damaged: its chunk " + std::to_string(chunk) + " starts at tick " +
+                       std::to_string(first) + ", but the samples before it end at tick " +
+                       std::to_string(expected) +
+                       (first > expected ? " (ticks " + std::to_string(expected) + " to " + std::to_string(first - 1) +
+                                               " are missing)"
+                                         : " (the chunks overlap)"));
+    std::vector<Sample> samples;
+    try {
+      samples = decode_samples(c.blob(2));
+    } catch (const Error& e) {
+      throw DamagedRun("run " + id + " is damaged: its chunk " + std::to_string(chunk) + " cannot be decoded (" +
+                       e.what() + ")");
+    }
+    if (std::int64_t(samples.size()) != count)
+      throw DamagedRun("run " + id + " is damaged: its chunk " + std::to_string(chunk) + " holds " +
+                       std::to_string(samples.size()) + " samples, not the " + std::to_string(count) +
+                       " it records");
+    run.samples.insert(run.samples.end(), samples.begin(), samples.end());
+    ++chunk;
   }
   return run;
 }

@@ -30,10 +30,38 @@ struct sqlite3_stmt;
 
 namespace rovlab::storage {
 
+// What kind of failure a database error is, from SQLite's primary result code: what the HTTP
+// layer answers (PROTOCOL.md "Storage errors") and what /api/health reports.
+enum class Failure {
+  kOther,     // a logic error, a constraint, a malformed record
+  kFull,      // SQLITE_FULL: the disk (or the file-size limit) is full
+  kIo,        // SQLITE_IOERR, SQLITE_CANTOPEN: the file system fails
+  kCorrupt,   // SQLITE_CORRUPT, SQLITE_NOTADB: the file is damaged
+  kReadOnly,  // SQLITE_READONLY: the file or its folder cannot be written
+  kBusy,      // SQLITE_BUSY, SQLITE_LOCKED past the busy timeout
+};
+// the kind of an SQLite result code (extended codes are reduced to their primary code)
+Failure classify(int sqlite_rc);
+// "full" | "io" | "corrupt" | "read_only" | "busy" | "other"
+const char* to_string(Failure f);
+
 // A database failure. what() is for the log only; never put it in an HTTP response.
 class Error : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit Error(const std::string& what, int sqlite_rc = 0)
+      : std::runtime_error(what), rc_(sqlite_rc) {}
+  int sqlite_code() const { return rc_; }  // the (extended) SQLite result code; 0 if none
+  Failure failure() const { return classify(rc_); }
+
+ private:
+  int rc_ = 0;
+};
+
+// A damaged run: its chunks do not join (a missing or overlapping checkpoint). The message
+// says which tick was expected and which chunk came instead.
+class DamagedRun : public Error {
+ public:
+  using Error::Error;
 };
 
 // The database cannot be used by this build: newer than the code, a migration gap, a failed
@@ -224,14 +252,43 @@ std::vector<Sample> decode_samples(const std::string& blob);  // throws Error if
 
 // ---- the writer ----------------------------------------------------------------------------
 
+// The database file fails SQLite's own check (PRAGMA quick_check or integrity_check), or is not
+// a database at all. The message names the file and what the check said.
+class DamagedDatabase : public Error {
+ public:
+  using Error::Error;
+};
+
+// how thoroughly Storage checks the file before it migrates and serves
+enum class Check {
+  kNone,   // no check (tests of other layers)
+  kQuick,  // PRAGMA quick_check: the structure of every page, O(N) (the default at start-up)
+  kFull,   // PRAGMA integrity_check: also every index against its table (rovlab serve --check-db)
+};
+
+// The check's verdict: empty when the database passed; else its lines (at most 20). Throws Error
+// when the check itself cannot run.
+std::vector<std::string> check_integrity(Db& db, Check check);
+
+// Whether the writer's writes succeed, as /api/health reports it.
+struct WriteHealth {
+  std::string status = "ok";            // ok | failing | read_only
+  std::int64_t failed_writes = 0;       // writes that failed since the start
+  std::int64_t consecutive_failures = 0;  // since the last write that succeeded
+  std::optional<Failure> last_failure;  // the kind of the last failed write
+  std::optional<double> last_failure_at;  // [Unix ms]
+};
+
 // Owns the one writing connection and its thread. Jobs run in submission order.
 class Storage {
  public:
   using Done = std::function<void(bool ok)>;
 
-  // opens (creating the file and its folder's database), migrates; throws MigrationError/Error
+  // opens (creating the file and its folder's database), checks (DamagedDatabase when the check
+  // fails), migrates; throws MigrationError/Error
   explicit Storage(const std::string& path,
-                   std::span<const EmbeddedFile> migrations = embedded_migrations());
+                   std::span<const EmbeddedFile> migrations = embedded_migrations(),
+                   Check check = Check::kQuick);
   ~Storage();  // drains the queue, then stops the thread
   Storage(const Storage&) = delete;
   Storage& operator=(const Storage&) = delete;
@@ -249,6 +306,17 @@ class Storage {
   void append_run(RunAppend a, Done done = {});
   void finish_run(RunAppend a, RunEnd e, Done done = {});
 
+  // marks a run failed with that reason (and its end time) when a checkpoint or its final write
+  // could not be stored; a small write, so it may succeed where the samples did not
+  void fail_run(std::string id, std::string reason, double ended_at, Done done = {});
+
+  // A small real write (the header page, through the queue) and its outcome, waited for at most
+  // timeout: what POST /api/sessions asks before it answers 201. nullopt: the write succeeded;
+  // else the kind of failure (kBusy when it timed out).
+  std::optional<Failure> probe_write(std::chrono::milliseconds timeout);
+  // the writes' health so far (thread-safe)
+  WriteHealth health() const;
+
   // blocks until every job submitted so far has run (tests, shutdown); false on timeout
   bool flush(std::chrono::milliseconds timeout);
   std::size_t queued() const;
@@ -256,6 +324,7 @@ class Storage {
  private:
   void submit(std::function<void(Db&)> job, Done done);
   void loop();
+  void note_outcome(bool ok, Failure kind);
 
   std::string path_;
   std::unique_ptr<Db> db_;
@@ -265,6 +334,7 @@ class Storage {
   std::deque<std::pair<std::function<void(Db&)>, Done>> queue_;
   bool running_job_ = false;
   bool stop_ = false;
+  WriteHealth health_;  // guarded by mutex_
   std::thread thread_;
 };
 
