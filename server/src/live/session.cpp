@@ -9,6 +9,7 @@
 #include <boost/asio/bind_executor.hpp>
 #include <boost/asio/post.hpp>
 #include <cmath>
+#include <iostream>
 
 #include "rovlab/server/documents.hpp"
 #include "rovlab/server/live.hpp"
@@ -90,13 +91,22 @@ void LiveSession::attach(std::shared_ptr<Peer> peer) {
     self->peer_ = std::move(peer);
     self->refusing_ = false;
     self->last_client_msg_ = Clock::now();
+    self->acks_seen_ = false;
+    if (self->grace_until_) {
+      // the same client (its token) is back within the grace: the gap ends here
+      self->grace_until_.reset();
+      if (!self->gaps_.empty() && !self->gaps_.back().t_end) self->gaps_.back().t_end = self->sim_->time();
+    }
     nlohmann::json hello = {{"type", "hello"},
                             {"v", 1},
                             {"session", self->id_},
                             {"state", to_string(self->state_.load())},
                             {"scenario", self->view_}};
+    // a reconnecting client continues its seq above the last one recorded
+    hello["last_seq"] = self->have_seq_ ? nlohmann::json(self->last_seq_) : nlohmann::json(nullptr);
     self->send(hello.dump());
     if (self->state_.load() == State::kRunning) self->send_status();
+    self->arm();
   });
 }
 
@@ -104,11 +114,37 @@ void LiveSession::detach(const Peer* peer) {
   net::post(strand_, [self = shared_from_this(), peer] {
     if (self->peer_.get() != peer) return;
     self->peer_.reset();
-    self->peer_reserved_.store(false);
-    // a run needs its person: a client that leaves while running ends it as aborted
-    if (self->state_.load() == State::kRunning && !self->finishing_)
-      self->finish("aborted", "the client disconnected");
+    if (self->state_.load() == State::kRunning && !self->finishing_) {
+      self->lose_peer("disconnected");
+    } else {
+      self->peer_reserved_.store(false);
+    }
   });
+}
+
+void LiveSession::lose_peer(const char* reason) {
+  // a run needs its person: without one the stick holds at zero and the stretch is recorded as
+  // a gap; the client may come back within the grace, else the run ends as aborted
+  peer_.reset();
+  operator_.set_axes(Vec3::Zero());
+  // the gap begins at the last message the client sent (after it, nobody drove the run), at
+  // most at the present
+  const auto last_heard = acks_seen_ ? std::max(last_client_msg_, last_ack_) : last_client_msg_;
+  const double since_msg = std::chrono::duration<double>(Clock::now() - last_heard).count();
+  gaps_.push_back({std::clamp(sim_->time() - since_msg, 0.0, sim_->time()), std::nullopt, reason});
+  const double grace = svc_.config.limits.reconnect_grace;
+  if (grace <= 0) {
+    peer_reserved_.store(false);
+    finish("aborted", std::string("the client ") + (std::string(reason) == "stalled" ? "stalled" : "disconnected"));
+    return;
+  }
+  grace_until_ = Clock::now() + seconds_ns(grace);
+  peer_reserved_.store(false);  // from now on a reconnect may take the slot
+  arm();
+}
+
+void LiveSession::gaps(std::function<void(std::vector<Gap>)> cb) {
+  net::post(strand_, [self = shared_from_this(), cb = std::move(cb)] { cb(self->gaps_); });
 }
 
 void LiveSession::receive(std::string text, bool binary) {
@@ -225,6 +261,8 @@ void LiveSession::on_input(const InputMessage& m) {
 }
 
 void LiveSession::on_frame_ack(const FrameAckMessage& m) {
+  acks_seen_ = true;
+  last_ack_ = Clock::now();
   const std::int64_t kk = m.k;
   const SentFrame& f = sent_[std::size_t(kk) % sent_.size()];
   if (f.k != kk) return;  // too old, or never sent: nothing to measure
@@ -263,8 +301,11 @@ void LiveSession::arm() {
   if (end_sent_) return;
   Clock::time_point next = Clock::time_point::max();
   if (!finishing_) {
-    next = last_client_msg_ + seconds_ns(svc_.config.limits.idle_timeout);
-    if (state_.load() == State::kRunning) next = std::min(next, t0_ + std::chrono::nanoseconds(n_ * h_ns_));
+    next = grace_until_ ? *grace_until_ : last_client_msg_ + seconds_ns(svc_.config.limits.idle_timeout);
+    if (state_.load() == State::kRunning) {
+      next = std::min(next, t0_ + std::chrono::nanoseconds(n_ * h_ns_));
+      if (checkpoint_retry_at_) next = std::min(next, *checkpoint_retry_at_);
+    }
   }
   if (!pending_.empty()) next = std::min(next, pending_.front().send_at);
   if (next == Clock::time_point::max()) return;
@@ -278,7 +319,21 @@ void LiveSession::arm() {
 void LiveSession::on_timer() {
   if (end_sent_) return;
   const auto now = Clock::now();
-  if (!finishing_ && now - last_client_msg_ >= seconds_ns(svc_.config.limits.idle_timeout)) {
+  if (!finishing_ && grace_until_) {
+    if (now >= *grace_until_) {
+      finish("aborted", "the client did not reconnect within " +
+                            std::to_string(int(std::lround(svc_.config.limits.reconnect_grace))) + " s");
+      return;
+    }
+  } else if (!finishing_ && peer_ && acks_seen_ && state_.load() == State::kRunning &&
+             now - std::max(last_client_msg_, last_ack_) >= seconds_ns(svc_.config.limits.stall_timeout)) {
+    // frames go out and nothing comes back from a client that acknowledged them: it has
+    // stopped (a frozen tab, a stopped process). Dropped like a lost connection.
+    auto p = peer_;
+    lose_peer("stalled");
+    p->drop();
+    if (finishing_) return;
+  } else if (!finishing_ && now - last_client_msg_ >= seconds_ns(svc_.config.limits.idle_timeout)) {
     send(error_message("idle_timeout", "no message from the client for " +
                                            std::to_string(int(svc_.config.limits.idle_timeout)) +
                                            " s"));
@@ -341,8 +396,10 @@ void LiveSession::tick() {
     return;
   }
   if (sim_->time() + 1e-9 >= next_checkpoint_) {
-    checkpoint();
     next_checkpoint_ += svc_.config.checkpoint_interval;
+    if (!checkpoint_retry_at_) checkpoint();  // a retry pending carries these samples too
+  } else if (checkpoint_retry_at_ && Clock::now() >= *checkpoint_retry_at_) {
+    checkpoint();
   }
 }
 
@@ -378,27 +435,68 @@ void LiveSession::send_status() {
 
 // ---- the record ----------------------------------------------------------------------------
 
-storage::RunAppend LiveSession::take_append() {
+storage::RunAppend LiveSession::make_append() const {
   storage::RunAppend a;
   a.id = id_;
-  a.chunk = chunk_++;
+  a.chunk = chunk_;
   a.first_tick = std::int64_t(samples_stored_);
   const auto& rec = sim_->record();
   a.samples.assign(rec.begin() + std::ptrdiff_t(samples_stored_), rec.end());
-  samples_stored_ = rec.size();
-  a.inputs = std::move(inputs_);
-  inputs_.clear();
+  a.inputs = inputs_;
+  // Simulation keeps the summary's sums as it steps: O(1) here, not a scan of the record
   a.summary_json = summary_to_json(sim_->summary()).dump();
   a.duration = sim_->time();
   return a;
 }
 
 void LiveSession::checkpoint() {
-  if (!run_started_) return;
-  svc_.storage.append_run(take_append());
+  if (!run_started_ || checkpoint_in_flight_ || finishing_) return;
+  checkpoint_retry_at_.reset();
+  storage::RunAppend a = make_append();
+  const std::size_t upto = samples_stored_ + a.samples.size();
+  const std::size_t n_inputs = a.inputs.size();
+  checkpoint_in_flight_ = true;
+  svc_.storage.append_run(std::move(a), [self = shared_from_this(), upto, n_inputs](bool ok) {
+    net::post(self->strand_, [self, ok, upto, n_inputs] { self->on_checkpoint(ok, upto, n_inputs); });
+  });
+}
+
+void LiveSession::on_checkpoint(bool ok, std::size_t upto, std::size_t n_inputs) {
+  checkpoint_in_flight_ = false;
+  if (ok) {
+    // now, and only now, these count as stored
+    samples_stored_ = upto;
+    ++chunk_;
+    inputs_.erase(inputs_.begin(), inputs_.begin() + std::ptrdiff_t(std::min(n_inputs, inputs_.size())));
+    checkpoint_failures_ = 0;
+  } else if (++checkpoint_failures_ < kCheckpointAttempts) {
+    // kept in hand: the retry (after a short, doubling delay) carries them with what came since
+    checkpoint_retry_at_ =
+        Clock::now() + seconds_ns(kCheckpointRetryDelay * double(1 << (checkpoint_failures_ - 1)));
+    arm();
+  } else if (!finishing_) {
+    storage_failed("a checkpoint of the run failed " + std::to_string(kCheckpointAttempts) + " times");
+    return;
+  }
+  if (store_waiting_) {
+    store_waiting_ = false;
+    store();
+  }
+}
+
+void LiveSession::storage_failed(const std::string& what) {
+  storage_failed_ = true;
+  send(error_message("storage_failed", "the server cannot store this run (" + what +
+                                           "); it ends as failed with what was stored"));
+  finish("failed", "storage failed: " + what, kCloseServerError);
 }
 
 std::string LiveSession::live_json() const {
+  nlohmann::json gaps_json = nlohmann::json::array();
+  for (const Gap& g : gaps_)
+    gaps_json.push_back({{"t_start", g.t_start},
+                         {"t_end", g.t_end ? nlohmann::json(*g.t_end) : nlohmann::json(nullptr)},
+                         {"reason", g.reason}});
   nlohmann::json delay = nullptr;
   if (!delays_ms_.empty()) {
     std::vector<double> d = delays_ms_;
@@ -416,7 +514,8 @@ std::string LiveSession::live_json() const {
                          {"frames_dropped", frames_dropped_.load()},
                          {"resyncs", resyncs_},
                          {"resync_ms", resync_ms_},
-                         {"inputs", inputs_total_}})
+                         {"inputs", inputs_total_},
+                         {"gaps", gaps_json}})
       .dump();
 }
 
@@ -449,17 +548,62 @@ void LiveSession::store() {
     maybe_end();
     return;
   }
-  if (result_.status == "failed" && end_error_) sim_->fail(*end_error_);
-  storage::RunAppend a = take_append();
-  end_summary_json_ = a.summary_json;
-  storage::RunEnd e;
-  e.status = result_.status;
-  e.ended_at = unix_ms();
-  e.error = result_.status == "failed" ? end_error_ : std::nullopt;
-  e.live_json = live_json();
-  result_.run_id = id_;
-  svc_.storage.finish_run(std::move(a), std::move(e), [self = shared_from_this()](bool ok) {
-    net::post(self->strand_, [self, ok] { self->on_stored(ok); });
+  if (checkpoint_in_flight_) {
+    // the final chunk starts where that one ends, if it succeeds: wait for its outcome
+    store_waiting_ = true;
+    return;
+  }
+  checkpoint_retry_at_.reset();
+  if (!final_append_) {
+    if (result_.status == "failed" && end_error_) sim_->fail(*end_error_);
+    final_append_ = make_append();
+    end_summary_json_ = final_append_->summary_json;
+    storage::RunEnd e;
+    e.status = result_.status;
+    e.ended_at = unix_ms();
+    e.error = result_.status == "failed" ? end_error_ : std::nullopt;
+    final_end_ = std::move(e);
+    result_.run_id = id_;
+  }
+  final_end_->live_json = live_json();
+  ++final_attempts_;
+  svc_.storage.finish_run(*final_append_, *final_end_, [self = shared_from_this()](bool ok) {
+    net::post(self->strand_, [self, ok] { self->on_final_write(ok); });
+  });
+}
+
+void LiveSession::on_final_write(bool ok) {
+  if (ok) return on_stored(true);
+  if (final_attempts_ < kCheckpointAttempts) {
+    // the same write again, after a short delay (the strand is free meanwhile)
+    auto t = std::make_shared<net::steady_timer>(strand_);
+    t->expires_after(seconds_ns(kCheckpointRetryDelay * double(1 << (final_attempts_ - 1))));
+    t->async_wait([self = shared_from_this(), t](const boost::system::error_code&) { self->store(); });
+    return;
+  }
+  // the record cannot be stored whole: the run is marked failed with a small write, which may
+  // succeed where the samples did not; if even that fails, the next start-up turns it interrupted
+  const std::string reason = "storage failed: the run's final write failed " +
+                             std::to_string(kCheckpointAttempts) + " times; its samples since tick " +
+                             std::to_string(samples_stored_) + " are lost";
+  std::cerr << "rovlab: session " << id_ << ": " << reason << std::endl;
+  if (!storage_failed_) {
+    storage_failed_ = true;
+    if (result_.status != "interrupted")
+      send(error_message("storage_failed", "the server cannot store this run (its final write failed); "
+                                           "it ends as failed with what was stored"));
+  }
+  if (result_.status != "interrupted") {
+    result_.status = "failed";
+    close_code_ = kCloseServerError;
+  }
+  const std::string status = result_.status;
+  svc_.storage.fail_run(id_, reason, unix_ms(), [self = shared_from_this(), status](bool marked) {
+    if (!marked)
+      std::cerr << "rovlab: session " << self->id_ << ": the run could not even be marked " << status
+                << "; it stays running in the database until the next start-up turns it interrupted"
+                << std::endl;
+    net::post(self->strand_, [self] { self->on_stored(false); });
   });
 }
 
@@ -477,8 +621,6 @@ void LiveSession::maybe_end() {
     if (result_.status == "interrupted") {
       send(error_message("shutting_down", "the server is shutting down; the run is stored as interrupted"));
       peer_->close(kCloseRestart, "service restart");
-    } else if (!result_.stored) {
-      peer_->close(kCloseServerError, "the run could not be stored");
     } else {
       std::string end = "{\"type\":\"end\",\"run_id\":";
       end += result_.run_id ? nlohmann::json(*result_.run_id).dump() : "null";

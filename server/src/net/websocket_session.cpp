@@ -38,6 +38,7 @@ void websocket_session::run(beast::http::request<beast::http::string_body> req) 
 void websocket_session::on_accept(beast::error_code ec) {
   if (ec) return;  // the destructor releases the session's connection slot
   accepted_ = true;
+  last_read_ = std::chrono::steady_clock::now();
   session_->attach(shared_from_this());
   do_read();
 }
@@ -48,6 +49,7 @@ void websocket_session::do_read() {
 
 void websocket_session::on_read(beast::error_code ec, std::size_t n) {
   if (ec) return gone();
+  last_read_ = std::chrono::steady_clock::now();
   session_->receive(beast::buffers_to_string(buffer_.data()), !ws_.got_text());
   buffer_.consume(n);
   do_read();
@@ -90,13 +92,30 @@ void websocket_session::on_send(Item item) {
   if (!writing_) do_write();
 }
 
+void websocket_session::arm_write_timer(std::chrono::steady_clock::duration after) {
+  write_timer_.expires_after(after);
+  write_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+    if (ec || !self->writing_) return;
+    // a write stalled: past --write-timeout the client is gone; past --stall-timeout too, if it
+    // has sent nothing meanwhile either (it neither reads nor writes: frozen)
+    const auto now = std::chrono::steady_clock::now();
+    using sec = std::chrono::duration<double>;
+    const double writing = sec(now - self->write_started_).count();
+    const double silent = sec(now - self->last_read_).count();
+    const double stall = self->state_.config.live.limits.stall_timeout;
+    const double limit = self->state_.config.write_timeout;
+    if (writing >= limit || (writing >= stall && silent >= stall)) return self->gone();
+    const double next = std::max(0.01, std::min(limit - writing, stall - std::min(writing, silent)));
+    self->arm_write_timer(std::chrono::duration_cast<std::chrono::steady_clock::duration>(sec(next)));
+  });
+}
+
 void websocket_session::do_write() {
   writing_ = true;
   ws_.text(true);
-  write_timer_.expires_after(std::chrono::milliseconds(std::int64_t(state_.config.write_timeout * 1000)));
-  write_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
-    if (!ec && self->writing_) self->gone();  // a write stalled: the client does not read
-  });
+  write_started_ = std::chrono::steady_clock::now();
+  const double first = std::min(state_.config.write_timeout, state_.config.live.limits.stall_timeout);
+  arm_write_timer(std::chrono::milliseconds(std::int64_t(first * 1000)));
   ws_.async_write(asio::buffer(*queue_.front().text),
                   beast::bind_front_handler(&websocket_session::on_write, shared_from_this()));
 }
@@ -116,6 +135,10 @@ void websocket_session::close(std::uint16_t code, std::string reason) {
     self->close_pending_ = websocket::close_reason(static_cast<websocket::close_code>(code), reason);
     if (!self->writing_ && self->queue_.empty()) self->do_close();
   });
+}
+
+void websocket_session::drop() {
+  asio::post(ws_.get_executor(), [self = shared_from_this()] { self->gone(); });
 }
 
 void websocket_session::do_close() {

@@ -27,6 +27,7 @@ class websocket_session : public live::Peer,
   // live::Peer
   void send(std::shared_ptr<const std::string> text, bool droppable) override;
   void close(std::uint16_t code, std::string reason) override;
+  void drop() override;
   // Closable
   void close_for_shutdown(bool force) override;
 
@@ -43,12 +44,14 @@ class websocket_session : public live::Peer,
   void on_write(boost::beast::error_code ec, std::size_t);
   void do_close();
   void gone();
+  void arm_write_timer(std::chrono::steady_clock::duration after);
 
   boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
   boost::beast::flat_buffer buffer_;
   ServerState& state_;
   std::shared_ptr<live::LiveSession> session_;
   boost::asio::steady_timer write_timer_;  // a write stalled this long closes the connection
+  std::chrono::steady_clock::time_point write_started_, last_read_;
   std::deque<Item> queue_;
   bool writing_ = false;
   bool accepted_ = false;

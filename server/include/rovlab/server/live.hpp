@@ -105,7 +105,19 @@ struct Limits {
   double input_rate = 120;                // input messages per second (burst: one second's worth)
   double idle_timeout = 120;              // no client message for this long ends a session [s]
   std::size_t send_queue = 16;            // messages queued per connection; old frames dropped
+  // a running session whose connection drops (or stalls) waits this long for the same client
+  // to reconnect, the stick at zero, before it ends as aborted; 0: it ends at once [s]
+  double reconnect_grace = 10;
+  // a running client that acknowledged frames and then sends nothing for this long while frames
+  // go out (a frozen tab, a stopped process) is dropped, as if its connection had closed [s]
+  double stall_timeout = 5;
 };
+
+// checkpoint writes tried at most this many times (the first and the retries) before the run
+// ends as failed with storage_failed; the samples and inputs stay in hand until one succeeds
+inline constexpr int kCheckpointAttempts = 3;
+// the first retry's delay; each further one doubles it [s]
+inline constexpr double kCheckpointRetryDelay = 0.25;
 
 struct LiveConfig {
   double frame_rate = 30;           // frames per second of simulated time
@@ -123,6 +135,9 @@ class Peer {
   virtual void send(std::shared_ptr<const std::string> text, bool droppable) = 0;
   // closes with that code once what is queued before it has been written
   virtual void close(std::uint16_t code, std::string reason) = 0;
+  // drops the connection at once (a client that stopped reading): no close handshake; the
+  // connection then reports itself gone (LiveSession::detach)
+  virtual void drop() = 0;
 };
 
 // WebSocket close codes used (PROTOCOL.md)
@@ -151,6 +166,14 @@ struct EndResult {
   std::optional<std::string> run_id;  // none when the session never started
   std::string status;                 // completed | aborted | failed | interrupted
   bool stored = false;                // the final write succeeded
+};
+
+// a stretch of a live run in which no client drove it: [t_start, t_end] of simulated time, the
+// stick held at zero from the moment the loss was noticed (run document: live.gaps)
+struct Gap {
+  double t_start = 0;              // the last client message before the loss [s]
+  std::optional<double> t_end;     // the reconnect; none if the run ended first [s]
+  std::string reason;              // "disconnected" | "stalled"
 };
 
 class LiveSession : public std::enable_shared_from_this<LiveSession> {
@@ -190,6 +213,8 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   void interrupt(EndCallback cb);
   // the connection dropped a frame (called from its strand)
   void note_dropped() { frames_dropped_.fetch_add(1, std::memory_order_relaxed); }
+  // a snapshot of the gaps so far (tests); posted, cb on the strand
+  void gaps(std::function<void(std::vector<Gap>)> cb);
 
  private:
   struct PendingFrame {
@@ -218,7 +243,14 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   void send(std::string text, bool droppable = false);
   void send_status();
   void checkpoint();
-  storage::RunAppend take_append();
+  void on_checkpoint(bool ok, std::size_t upto, std::size_t n_inputs);
+  // the samples and inputs not yet stored, with the summary so far (nothing is moved out: they
+  // count as stored only once the write succeeded)
+  storage::RunAppend make_append() const;
+  // the connection is gone while running: the reconnect grace begins (or the run ends)
+  void lose_peer(const char* reason);
+  void on_final_write(bool ok);
+  void storage_failed(const std::string& what);
   // ends the session: stores the run (status), tells the client (an error first, if any)
   void finish(const std::string& status, std::optional<std::string> error,
               std::uint16_t close_code = kCloseNormal);
@@ -267,13 +299,27 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   std::int64_t last_seq_ = -1;
   bool have_seq_ = false;
 
-  // the record: what has been handed to the storage writer so far
+  // the record: what the storage writer has stored so far
   bool run_started_ = false;
-  std::size_t samples_stored_ = 0;
-  std::int64_t chunk_ = 0;
+  std::size_t samples_stored_ = 0;            // samples whose checkpoint succeeded
+  std::int64_t chunk_ = 0;                    // the next chunk's number
   std::vector<storage::InputRecord> inputs_;  // not yet stored
   std::int64_t inputs_total_ = 0;
   double next_checkpoint_ = 0;
+  bool checkpoint_in_flight_ = false;
+  int checkpoint_failures_ = 0;               // consecutive
+  std::optional<Clock::time_point> checkpoint_retry_at_;
+  bool store_waiting_ = false;                // the final write waits for a checkpoint in flight
+  int final_attempts_ = 0;
+  std::optional<storage::RunAppend> final_append_;
+  std::optional<storage::RunEnd> final_end_;
+  bool storage_failed_ = false;               // the run could not be stored whole
+
+  // the connection: lost while running, the reconnect grace
+  std::vector<Gap> gaps_;
+  std::optional<Clock::time_point> grace_until_;   // set while no client is attached
+  Clock::time_point last_ack_;                 // the last frame_ack on this connection
+  bool acks_seen_ = false;                     // this connection acknowledges frames
 
   // ending
   bool finishing_ = false;
