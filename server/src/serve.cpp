@@ -72,8 +72,24 @@ constexpr const char* kHelp =
     "  --frame-rate HZ          frames per second sent to the client (default 30) [ROVLAB_FRAME_RATE]\n"
     "  --checkpoint-interval S  simulated seconds between checkpoints of a live run (default 5)\n"
     "                           [ROVLAB_CHECKPOINT_INTERVAL]\n"
+    "  --reconnect-grace S      a running session whose WebSocket drops (or stalls) waits S seconds\n"
+    "                           for its client to reconnect (same URL and token), the stick at zero\n"
+    "                           and the gap recorded in the run, then ends as aborted; 0: at once\n"
+    "                           (default 10) [ROVLAB_RECONNECT_GRACE]\n"
+    "  --stall-timeout S        a running client that stops reading (a write pending S seconds with\n"
+    "                           nothing received) or, having acknowledged frames, sends nothing for\n"
+    "                           S seconds is dropped into the reconnect grace (default 5)\n"
+    "                           [ROVLAB_STALL_TIMEOUT]\n"
     "  --shutdown-timeout S     graceful shutdown deadline (default 10) [ROVLAB_SHUTDOWN_TIMEOUT]\n"
-    "  --help                   this text\n";
+    "database:\n"
+    "  --check-db               check the database with PRAGMA integrity_check at start-up instead\n"
+    "                           of the quicker quick_check (both read every page; integrity_check\n"
+    "                           also checks every index), then serve [ROVLAB_CHECK_DB=1]\n"
+    "  --help                   this text\n"
+    "\n"
+    "exit status: 0 after a graceful shutdown; 1 a failure to start (or a shutdown past its deadline);\n"
+    "2 a usage error; 3 the database is damaged (the check failed or the file is not a database):\n"
+    "the message names the file and what the check said; restore it from a backup.\n";
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -162,6 +178,12 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
       else if (name == "--frame-rate") cfg.live.frame_rate = number(name, v, 1, 240);
       else if (name == "--checkpoint-interval") cfg.live.checkpoint_interval = number(name, v, 0.1, 3600);
       else if (name == "--shutdown-timeout") cfg.shutdown_timeout = number(name, v, 0.1, 3600);
+      else if (name == "--reconnect-grace") lim.reconnect_grace = number(name, v, 0, 3600);
+      else if (name == "--stall-timeout") lim.stall_timeout = number(name, v, 0.1, 3600);
+      else if (name == "--check-db") {
+        if (v != "0" && v != "1" && v != "true" && v != "false") throw UsageError("--check-db takes no value");
+        cfg.check_db_full = v == "1" || v == "true";
+      }
       else throw UsageError("unknown option '" + name + "' (see rovlab serve --help)");
     };
     const std::pair<const char*, const char*> env[] = {
@@ -186,6 +208,9 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         {"ROVLAB_FRAME_RATE", "--frame-rate"},
         {"ROVLAB_CHECKPOINT_INTERVAL", "--checkpoint-interval"},
         {"ROVLAB_SHUTDOWN_TIMEOUT", "--shutdown-timeout"},
+        {"ROVLAB_RECONNECT_GRACE", "--reconnect-grace"},
+        {"ROVLAB_STALL_TIMEOUT", "--stall-timeout"},
+        {"ROVLAB_CHECK_DB", "--check-db"},
     };
     for (const auto& [var, flag] : env) {
       if (const char* v = std::getenv(var)) {
@@ -202,6 +227,10 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
       if (a == "--help" || a == "-h") {
         out << kHelp;
         return 0;
+      }
+      if (a == "--check-db") {  // a switch: no value
+        apply(a, "1");
+        continue;
       }
       std::string value;
       const auto eq = a.find('=');
@@ -258,6 +287,11 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
   std::unique_ptr<net::Server> server;
   try {
     server = std::make_unique<net::Server>(cfg);
+  } catch (const storage::DamagedDatabase& e) {
+    err << "rovlab serve: the database is damaged: " << e.what() << "\n"
+        << "rovlab serve: refusing to serve it. Stop here and restore " << (cfg.data_dir / "rovlab.db").string()
+        << " (with its -wal file, if any) from a backup; `sqlite3 FILE .recover` may save what is left.\n";
+    return 3;
   } catch (const storage::MigrationError& e) {
     err << "rovlab serve: database " << (cfg.data_dir / "rovlab.db").string() << ": " << e.what() << "\n";
     return 1;

@@ -91,7 +91,8 @@ std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, cons
   writer.finish_run(std::move(a), std::move(end), [finished](bool ok) { finished->set_value(ok); });
   if (finished_ok.wait_for(std::chrono::seconds(120)) != std::future_status::ready)
     throw std::runtime_error("the run was not written within 120 s");
-  if (!started_ok.get() || !finished_ok.get()) throw std::runtime_error("the run could not be stored");
+  if (!started_ok.get() || !finished_ok.get())
+    throw RunNotStored(writer.health().last_failure.value_or(storage::Failure::kOther));
 
   SimulationOutcome out;
   out.run_id = run_id;

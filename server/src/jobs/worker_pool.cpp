@@ -25,6 +25,29 @@ double now_ms() {
 }
 }  // namespace
 
+std::string describe(storage::Failure f) {
+  switch (f) {
+    case storage::Failure::kFull: return "the disk is full";
+    case storage::Failure::kIo: return "the disk fails (I/O error)";
+    case storage::Failure::kCorrupt: return "the database is damaged";
+    case storage::Failure::kReadOnly: return "the database is read-only";
+    case storage::Failure::kBusy: return "the database is busy";
+    case storage::Failure::kOther: break;
+  }
+  return "a database error";
+}
+
+RunNotStored::RunNotStored(storage::Failure f)
+    : std::runtime_error(std::string(kStorageReason) + "the run could not be stored (" + describe(f) + ")"),
+      failure(f) {}
+
+namespace {
+// at most one line per kLogEvery of the same trouble, with the count of those left out
+constexpr auto kLogEvery = std::chrono::seconds(30);
+// the longest wait between tries while the database refuses claims or outcomes
+constexpr double kMaxBackoff = 10.0;  // [s]
+}  // namespace
+
 std::string timeout_reason(double timeout_s) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "timed out after %g s", timeout_s);
@@ -68,6 +91,11 @@ void WorkerPool::loop(int index) {
       std::cerr << "rovlab: workers: SCHED_IDLE refused; niced by " << cfg_.nice << " instead" << std::endl;
   }
   std::unique_ptr<storage::StorageReader> reader;
+  std::vector<Owed> owed;
+  double backoff = 0;  // [s] while the database refuses: doubles up to kMaxBackoff
+  std::chrono::steady_clock::time_point last_log{};
+  bool logged = false;  // a failure line since the queue last answered
+  int unlogged = 0;
   for (;;) {
     std::uint64_t seen = 0;
     {
@@ -76,15 +104,40 @@ void WorkerPool::loop(int index) {
       seen = wakes_;
     }
     std::optional<storage::JobRecord> job;
-    try {
-      job = store_.claim(now_ms());
-    } catch (const std::exception& e) {
-      std::cerr << "rovlab: worker " << index << ": cannot claim a job: " << e.what() << std::endl;
+    bool refused = !settle(owed, index);
+    if (!refused) {
+      try {
+        job = store_.claim(now_ms());
+      } catch (const std::exception& e) {
+        refused = true;
+        // rate-limited: a full disk refuses every claim, and the log is on that disk too
+        const auto now = std::chrono::steady_clock::now();
+        if (!logged || now - last_log >= kLogEvery) {
+          std::cerr << "rovlab: worker " << index << ": cannot claim a job: " << e.what();
+          if (unlogged > 0) std::cerr << " (" << unlogged << " more such failures since the last line)";
+          std::cerr << "; retrying with back-off" << std::endl;
+          last_log = now;
+          logged = true;
+          unlogged = 0;
+        } else {
+          ++unlogged;
+        }
+      }
+    }
+    if (refused) {
+      backoff = std::min(kMaxBackoff, backoff > 0 ? 2 * backoff : cfg_.poll_interval);
+    } else {
+      if (backoff > 0 && logged)
+        std::cerr << "rovlab: worker " << index << ": the job queue answers again" << std::endl;
+      backoff = 0;
+      logged = false;
+      unlogged = 0;
     }
     if (!job) {
       std::unique_lock lock(mutex_);
-      cv_.wait_for(lock, std::chrono::duration<double>(cfg_.poll_interval),
-                   [&] { return stop_ || wakes_ != seen; });
+      // a wake (a job queued) does not cut a back-off short
+      cv_.wait_for(lock, std::chrono::duration<double>(refused ? backoff : cfg_.poll_interval),
+                   [&] { return stop_ || (!refused && wakes_ != seen); });
       continue;
     }
     std::string error;
@@ -123,6 +176,10 @@ void WorkerPool::loop(int index) {
     } catch (const BadJobOptions& e) {
       error = e.what();
       permanent = true;
+    } catch (const RunNotStored& e) {
+      // a storage failure ends the job (and its batch) with the reason, unless only busy
+      error = e.what();
+      permanent = e.failure != storage::Failure::kBusy;
     } catch (const ident::IdentError& e) {
       error = std::string("identification: ") + e.what();
       permanent = true;  // the same run and options fail the same way again
@@ -134,19 +191,35 @@ void WorkerPool::loop(int index) {
       permanent = true;
     } catch (const storage::Error& e) {
       std::cerr << "rovlab: job " << job->id << ": database: " << e.what() << std::endl;
-      error = "the run could not be read from the database";
+      error = std::string(kStorageReason) + "the job's run or result could not be read or written (" +
+              describe(e.failure()) + ")";
+      permanent = e.failure() != storage::Failure::kBusy && e.failure() != storage::Failure::kOther;
       reader.reset();
     } catch (const std::exception& e) {
       error = e.what();
     }
-    try {
-      const std::string status = store_.fail_attempt(job->id, error, permanent, now_ms());
-      std::cerr << "rovlab: job " << job->id << " attempt " << job->attempts << " failed (" << error
-                << "); now " << (status.empty() ? "cancelled" : status) << std::endl;
-    } catch (const std::exception& e) {
-      std::cerr << "rovlab: worker " << index << ": cannot record a failure: " << e.what() << std::endl;
-    }
+    std::cerr << "rovlab: job " << job->id << " attempt " << job->attempts << " failed (" << error << ")"
+              << std::endl;
+    owed.push_back({job->id, error, permanent});
+    settle(owed, index);
   }
+}
+
+bool WorkerPool::settle(std::vector<Owed>& owed, int index) {
+  while (!owed.empty()) {
+    const Owed& o = owed.front();
+    try {
+      const std::string status = store_.fail_attempt(o.job_id, o.error, o.permanent, now_ms());
+      std::cerr << "rovlab: job " << o.job_id << " now " << (status.empty() ? "cancelled" : status) << std::endl;
+    } catch (const std::exception& e) {
+      // kept: written again before the next claim (the job stays `running` meanwhile)
+      std::cerr << "rovlab: worker " << index << ": cannot record job " << o.job_id
+                << "'s failure yet: " << e.what() << std::endl;
+      return false;
+    }
+    owed.erase(owed.begin());
+  }
+  return true;
 }
 
 }  // namespace rovlab::jobs

@@ -27,6 +27,34 @@ std::string error_body(const std::string& code, const std::string& message, cons
   return json({{"error", std::move(e)}}).dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
+ErrorAnswer answer_for(const std::exception& e) {
+  ErrorAnswer a;
+  if (const auto* d = dynamic_cast<const storage::DamagedRun*>(&e)) {
+    std::cerr << "rovlab: " << d->what() << std::endl;
+    // the message names the run and the missing ticks, nothing of the database's own text
+    return {500, "run_damaged", d->what()};
+  }
+  if (const auto* se = dynamic_cast<const storage::Error*>(&e)) {
+    std::cerr << "rovlab: storage error: " << se->what() << std::endl;
+    switch (se->failure()) {
+      case storage::Failure::kFull:
+        return {503, "storage_full",
+                "the server's disk is full: nothing can be stored until space is freed; try again later"};
+      case storage::Failure::kIo:
+      case storage::Failure::kReadOnly:
+      case storage::Failure::kBusy:
+        return {503, "storage_unavailable", "the server's database cannot be used right now; try again later"};
+      case storage::Failure::kCorrupt:
+        return {500, "storage_corrupt",
+                "the server's database is damaged; the operator must restore it from a backup"};
+      case storage::Failure::kOther: break;
+    }
+    return a;
+  }
+  std::cerr << "rovlab: internal error: " << e.what() << std::endl;
+  return a;
+}
+
 HttpResponse json_response(int status, const std::string& body) {
   HttpResponse r;
   r.status = status;
@@ -181,6 +209,14 @@ HttpResponse open_session(live::Services& svc, const json& doc, const std::strin
     const std::string at = field.empty() ? e.field() : field + (e.field() == "/" ? std::string() : e.field());
     throw HttpError(400, "invalid_document", at + ": " + e.reason(), at);
   }
+  // the run's row is written when the session starts: the database must take writes now, or
+  // the session would be lost (a small real write through the writer, waited for)
+  if (const auto f = svc.storage.probe_write(std::chrono::seconds(5)))
+    throw HttpError(503, "storage_unavailable",
+                    *f == storage::Failure::kFull
+                        ? "the server's disk is full: a session's run cannot be stored; try again later"
+                        : "the server's database cannot take writes right now (" +
+                              std::string(storage::to_string(*f)) + "); try again later");
   std::shared_ptr<live::LiveSession> session;
   try {
     session = std::make_shared<live::LiveSession>(svc, live::make_id(), live::make_token(), std::move(s),
@@ -217,9 +253,9 @@ void Router::handle(HttpRequest req, Reply reply) {
     } catch (const ModelError& e) {
       rep(error_response(400, "invalid_document", e.what(), e.field()));
     } catch (const std::exception& e) {
-      // the log gets the detail; the client a stable document
-      std::cerr << "rovlab: " << "internal error: " << e.what() << std::endl;
-      rep(error_response(500, "internal", "internal server error"));
+      // the log gets the detail; the client a stable document (a storage failure its code)
+      const ErrorAnswer a = answer_for(e);
+      rep(error_response(a.status, a.code, a.message));
     }
   };
   // the same, on the blocking pool
@@ -262,18 +298,37 @@ void Router::handle(HttpRequest req, Reply reply) {
   auto& svc = ctx_.services;
   const std::size_t n = seg.size();
 
-  // GET /api/health
+  // GET /api/health: the database's write health besides; while writes fail, each request
+  // tries a small write (on the pool), so health turns ok again once they succeed
   if (n == 2 && seg[1] == "health") {
-    return guarded(
-        [&] {
-          require_method(req, {"GET"});
-          no_query(t);
-          return json_response(200, json({{"status", "ok"},
-                                          {"version", ctx_.version},
-                                          {"sessions", svc.registry.size()}})
-                                        .dump());
+    auto answer = [&svc, version = ctx_.version]() {
+      const storage::WriteHealth h = svc.storage.health();
+      json db = {{"status", h.status},
+                 {"failed_writes", h.failed_writes},
+                 {"consecutive_failures", h.consecutive_failures},
+                 {"last_failure", h.last_failure ? json(storage::to_string(*h.last_failure)) : json(nullptr)},
+                 {"last_failure_at", h.last_failure_at ? json(*h.last_failure_at) : json(nullptr)}};
+      return json_response(200, json({{"status", h.status == "ok" ? "ok" : "degraded"},
+                                      {"version", version},
+                                      {"sessions", svc.registry.size()},
+                                      {"database", std::move(db)}})
+                                    .dump());
+    };
+    try {
+      require_method(req, {"GET"});
+      no_query(t);
+    } catch (const HttpError& e) {
+      HttpResponse r = error_response(e.status(), e.code(), e.what(), e.field());
+      if (e.status() == 405) r.headers.emplace_back("Allow", "GET");
+      return reply(std::move(r));
+    }
+    if (svc.storage.health().status == "ok") return reply(answer());
+    return blocking(
+        [&svc, answer] {
+          svc.storage.probe_write(std::chrono::seconds(2));
+          return answer();
         },
-        reply);
+        std::move(reply));
   }
 
   // the API documents: /api/openapi.yaml, /api/run.schema.json, /api/ws/<message>.schema.json

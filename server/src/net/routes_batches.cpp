@@ -384,10 +384,28 @@ json batch_json(storage::JobStore& jobs, const storage::BatchRecord& b) {
   if (b.cancelled_at) status = "cancelled";
   else if (sim_open == 0 && ident_open == 0) status = "done";
   else if (sim_started == 0) status = "queued";
+  // a job that ended on a storage failure fails the batch, with its reason (the runs it could
+  // not store are not there; the others are)
+  json error = nullptr;
+  if (status == "done" && (c["simulate"]["failed"].get<int>() > 0 || c["identify"]["failed"].get<int>() > 0)) {
+    storage::JobFilter f;
+    f.batch_id = b.id;
+    f.status = "failed";
+    f.limit = 1000;
+    std::int64_t total = 0;
+    for (const auto& j : jobs.list(f, total)) {
+      if (j.error && j.error->starts_with(jobs::kStorageReason)) {
+        status = "failed";
+        error = "job " + std::to_string(j.id) + ": " + *j.error;
+        break;
+      }
+    }
+  }
   const json request = parsed(b.request_json);
   return {{"id", b.id},
           {"name", b.name ? json(*b.name) : json(nullptr)},
           {"status", status},
+          {"error", error},
           {"combinations", b.combinations},
           {"identify", b.identify},
           {"counts", c},
@@ -527,8 +545,8 @@ bool route_batches(const RouterContext& ctx, HttpRequest& req, const Target& t, 
       } catch (const HttpError& e) {
         reply(error_response(e.status(), e.code(), e.what(), e.field()));
       } catch (const std::exception& e) {
-        std::cerr << "rovlab: internal error: " << e.what() << std::endl;
-        reply(error_response(500, "internal", "internal server error"));
+        const ErrorAnswer a = answer_for(e);  // a storage failure gets its code (net_errors.hpp)
+        reply(error_response(a.status, a.code, a.message));
       }
     });
   };

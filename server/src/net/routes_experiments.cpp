@@ -339,8 +339,8 @@ bool route_experiments(const RouterContext& ctx, HttpRequest& req, const Target&
       } catch (const HttpError& e) {
         reply(error_response(e.status(), e.code(), e.what(), e.field()));
       } catch (const std::exception& e) {
-        std::cerr << "rovlab: internal error: " << e.what() << std::endl;
-        reply(error_response(500, "internal", "internal server error"));
+        const ErrorAnswer a = answer_for(e);  // a storage failure gets its code (net_errors.hpp)
+        reply(error_response(a.status, a.code, a.message));
       }
     });
   };

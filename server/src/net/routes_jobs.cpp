@@ -215,8 +215,8 @@ bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t, con
       } catch (const HttpError& e) {
         reply(to_response(e));
       } catch (const std::exception& e) {
-        std::cerr << "rovlab: internal error: " << e.what() << std::endl;
-        reply(error_response(500, "internal", "internal server error"));
+        const ErrorAnswer a = answer_for(e);  // a storage failure gets its code (net_errors.hpp)
+        reply(error_response(a.status, a.code, a.message));
       }
     });
   };

@@ -70,7 +70,8 @@ struct Server::Impl {
   }
 
   static std::unique_ptr<storage::Storage> make_storage(const ServerConfig& cfg) {
-    return std::make_unique<storage::Storage>((cfg.data_dir / "rovlab.db").string());
+    return std::make_unique<storage::Storage>((cfg.data_dir / "rovlab.db").string(), embedded_migrations(),
+                                              cfg.check_db_full ? storage::Check::kFull : storage::Check::kQuick);
   }
 
   void wait_signal() {

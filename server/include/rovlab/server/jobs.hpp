@@ -15,6 +15,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -164,6 +165,14 @@ class WorkerPool {
 
  private:
   void loop(int index);
+  // an outcome the store refused (a full disk): kept and written again before the next claim,
+  // so a job never stays `running` for good; false while it still cannot be written
+  struct Owed {
+    std::int64_t job_id = 0;
+    std::string error;
+    bool permanent = false;
+  };
+  bool settle(std::vector<Owed>& owed, int index);
 
   storage::JobStore& store_;
   std::string db_path_;
@@ -175,6 +184,18 @@ class WorkerPool {
   std::uint64_t wakes_ = 0;
   std::vector<std::thread> threads_;
 };
+
+// a simulate job's run could not be stored: the attempt fails with the reason
+// "storage: the run could not be stored (<what>)", at once (no retry) unless the database was
+// only busy; its batch then ends `failed` with that reason (PROTOCOL.md)
+struct RunNotStored : std::runtime_error {
+  explicit RunNotStored(storage::Failure f);
+  storage::Failure failure;
+};
+// the reasons a job's storage failure is recorded with start with this
+inline constexpr std::string_view kStorageReason = "storage: ";
+// "the disk is full", "the database is damaged", ...
+std::string describe(storage::Failure f);
 
 // thrown by a job's progress hook once the job is past its time limit: the attempt fails with
 // the reason "timed out after N s" and is retried like any other failure

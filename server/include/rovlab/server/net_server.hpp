@@ -30,6 +30,7 @@ struct ServerConfig {
   double write_timeout = 10;                   // one WebSocket write in flight at most [s]
   int socket_send_buffer = 32 * 1024;          // SO_SNDBUF of a WebSocket (0: the kernel's)
   double shutdown_timeout = 10;                // graceful shutdown deadline [s]
+  bool check_db_full = false;                  // start-up: PRAGMA integrity_check, not quick_check
   std::string version = "0.1.0";
   live::LiveConfig live;
 };
