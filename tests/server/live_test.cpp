@@ -9,6 +9,8 @@
 #include <set>
 
 #include "rovlab/core/kinematics.hpp"
+#include "rovlab/core/operator.hpp"
+#include "rovlab/core/simulation.hpp"
 #include "rovlab/server/documents.hpp"
 #include "rovlab/server/live.hpp"
 #include "rovlab/server/net_errors.hpp"
@@ -177,6 +179,48 @@ TEST(Targets, PathAndQueryAreDecoded) {
   EXPECT_EQ(net::parse_target("/a?b=c+d").query[0].second, "c d");
   EXPECT_THROW(net::parse_target("/api/%zz"), net::HttpError);
   EXPECT_THROW(net::parse_target("/api?x=%4"), net::HttpError);
+}
+
+
+// issue 11: the summary a live checkpoint stores is kept incrementally by Simulation; at every
+// checkpoint of a run it equals the summary recomputed from the whole record (the O(N) scan it
+// replaced), to the last bit: the same sums in the same order
+TEST(IncrementalSummary, EqualsAScanOfTheRecordAtEveryCheckpoint) {
+  Scenario sc = parse_scenario(Catalog::builtin().scenario_document("paper_marks_inboard"));
+  sc.duration = 60;
+  ModelOperator op(sc.model_operator, sc.controller.h);
+  Simulation sim(sc, &op);
+  auto scan = [&](const std::vector<Sample>& rec) {
+    Vec3 mse = Vec3::Zero();
+    double sat = 0;
+    std::vector<double> per(std::size_t(sc.vehicle->thruster_count()), 0.0);
+    for (const Sample& smp : rec) {
+      const double ex = smp.eta(kX) - smp.eta_hr(0), ey = smp.eta(kY) - smp.eta_hr(1);
+      const double epsi = wrap_angle(smp.eta(kYaw) - smp.eta_hr(2)) / kDeg;
+      mse += Vec3(ex * ex, ey * ey, epsi * epsi);
+      if (smp.saturated) sat += sc.controller.h;
+      for (std::size_t i = 0; i < per.size(); ++i)
+        if (smp.saturated & (1u << i)) per[i] += sc.controller.h;
+    }
+    if (!rec.empty()) mse /= double(rec.size());
+    return std::make_tuple(mse, sat, per);
+  };
+  int checkpoints = 0;
+  bool saturated_somewhere = false;
+  while (sim.step()) {
+    if (sim.tick() % 50 != 0) continue;  // a checkpoint every 5 s at h = 0.1 s
+    const Summary got = sim.summary();
+    const auto [mse, sat, per] = scan(sim.record());
+    EXPECT_EQ(got.ticks, std::int64_t(sim.record().size()));
+    EXPECT_EQ(got.mse, mse) << sim.tick();
+    EXPECT_EQ(got.saturation_time, sat) << sim.tick();
+    EXPECT_EQ(got.thruster_saturation_time, per) << sim.tick();
+    saturated_somewhere = saturated_somewhere || sat > 0;
+    ++checkpoints;
+  }
+  EXPECT_GE(checkpoints, 10);
+  EXPECT_GT(sim.summary().mse.sum(), 0.0);
+  (void)saturated_somewhere;
 }
 
 }  // namespace

@@ -274,5 +274,110 @@ TEST(Storage, AFailedWriteIsReportedAndTheWriterGoesOn) {
   EXPECT_EQ(after.load(), 1);
 }
 
+
+// issue 11: a chunk that does not start where the previous one ended (a lost checkpoint) is a
+// damaged run, said as such with the missing ticks, never a time series joined over the hole
+TEST(Storage, ChunksThatDoNotJoinAreADamagedRunNotAHole) {
+  TempDb t;
+  Storage s(t.path());
+  s.start_run(start("hole"));
+  s.append_run(append("hole", 0, 0, 50, 0, 0));
+  s.append_run(append("hole", 1, 80, 20, 0, 0));  // ticks 50..79 never stored
+  s.start_run(start("overlap"));
+  s.append_run(append("overlap", 0, 0, 50, 0, 0));
+  s.append_run(append("overlap", 1, 40, 20, 0, 0));
+  s.start_run(start("late"));
+  s.append_run(append("late", 0, 10, 5, 0, 0));  // the first chunk must start at tick 0
+  s.start_run(start("whole"));
+  s.append_run(append("whole", 0, 0, 50, 0, 0));
+  s.append_run(append("whole", 1, 50, 20, 0, 0));
+  ASSERT_TRUE(s.flush(10s));
+  StorageReader r(t.path());
+  try {
+    r.get_run("hole");
+    FAIL() << "a run with a hole was read";
+  } catch (const DamagedRun& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("run hole is damaged"), std::string::npos) << m;
+    EXPECT_NE(m.find("chunk 1 starts at tick 80"), std::string::npos) << m;
+    EXPECT_NE(m.find("ticks 50 to 79 are missing"), std::string::npos) << m;
+  }
+  try {
+    r.get_run("overlap");
+    FAIL() << "overlapping chunks were read";
+  } catch (const DamagedRun& e) {
+    EXPECT_NE(std::string(e.what()).find("overlap"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(r.get_run("late"), DamagedRun);
+  const auto whole = r.get_run("whole");
+  ASSERT_TRUE(whole);
+  EXPECT_EQ(whole->samples.size(), 70u);
+  // the reader goes on after a damaged run
+  EXPECT_THROW(r.get_run("hole"), DamagedRun);
+  EXPECT_TRUE(r.get_run("whole"));
+}
+
+// issue 11: the failure kinds the HTTP layer maps; a database file that fails its check is refused
+TEST(Storage, FailuresAreClassifiedAndADamagedFileIsRefusedAtOpen) {
+  EXPECT_EQ(classify(SQLITE_FULL), Failure::kFull);
+  EXPECT_EQ(classify(SQLITE_IOERR_WRITE), Failure::kIo);
+  EXPECT_EQ(classify(SQLITE_CORRUPT), Failure::kCorrupt);
+  EXPECT_EQ(classify(SQLITE_NOTADB), Failure::kCorrupt);
+  EXPECT_EQ(classify(SQLITE_READONLY_DBMOVED), Failure::kReadOnly);
+  EXPECT_EQ(classify(SQLITE_BUSY), Failure::kBusy);
+  EXPECT_EQ(classify(SQLITE_CONSTRAINT_PRIMARYKEY), Failure::kOther);
+  TempDb t;
+  {
+    Storage s(t.path());
+    for (int i = 0; i < 40; ++i) {
+      s.start_run(start("r" + std::to_string(i)));
+      s.append_run(append("r" + std::to_string(i), 0, 0, 100, 0, 0));
+    }
+    ASSERT_TRUE(s.flush(10s));
+    EXPECT_EQ(s.health().status, "ok");
+    EXPECT_FALSE(s.probe_write(5s).has_value());
+  }
+  // the writer's close checkpointed the WAL into the file; now cut the file in half
+  fs::remove(t.path() + "-wal");
+  const auto size = fs::file_size(t.path());
+  ASSERT_GT(size, 100000u);
+  fs::resize_file(t.path(), size / 2);
+  try {
+    Storage s(t.path());
+    FAIL() << "a truncated database was opened";
+  } catch (const DamagedDatabase& e) {
+    EXPECT_NE(std::string(e.what()).find(t.path()), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(Storage(t.path(), embedded_migrations(), Check::kFull), DamagedDatabase);
+}
+
+// issue 11: a write that fails turns the health to failing, a later one that succeeds back to ok
+TEST(Storage, HealthFollowsTheWritesOutcome) {
+  TempDb t;
+  Storage s(t.path());
+  s.start_run(start("dup"));
+  std::atomic<int> failed{0};
+  s.start_run(start("dup"), [&](bool ok) { failed += ok ? 0 : 1; });  // the same id: refused
+  ASSERT_TRUE(s.flush(10s));
+  EXPECT_EQ(failed.load(), 1);
+  WriteHealth h = s.health();
+  EXPECT_EQ(h.status, "failing");
+  EXPECT_EQ(h.failed_writes, 1);
+  EXPECT_EQ(h.last_failure, std::optional<Failure>(Failure::kOther));
+  EXPECT_FALSE(s.probe_write(5s).has_value());
+  h = s.health();
+  EXPECT_EQ(h.status, "ok");
+  EXPECT_EQ(h.consecutive_failures, 0);
+  EXPECT_EQ(h.failed_writes, 1);
+  // fail_run marks a run failed with its reason
+  s.fail_run("dup", "storage failed: test", 3000.0);
+  ASSERT_TRUE(s.flush(10s));
+  StorageReader r(t.path());
+  const auto hd = r.get_header("dup");
+  ASSERT_TRUE(hd);
+  EXPECT_EQ(hd->status, "failed");
+  EXPECT_EQ(hd->error, std::optional<std::string>("storage failed: test"));
+}
+
 }  // namespace
 }  // namespace rovlab::storage
