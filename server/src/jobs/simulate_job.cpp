@@ -91,11 +91,12 @@ std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, cons
   writer.finish_run(std::move(a), std::move(end), [finished](bool ok) { finished->set_value(ok); });
   if (finished_ok.wait_for(std::chrono::seconds(120)) != std::future_status::ready)
     throw std::runtime_error("the run was not written within 120 s");
-  if (!started_ok.get() || !finished_ok.get()) {
+  const bool started_stored = started_ok.get(), finished_stored = finished_ok.get();
+  if (!started_stored || !finished_stored) {
     // the row, if it was written, must not stay `running` with a part of the record: marked
     // failed with a small write (it may pass where the samples did not)
     const storage::Failure f = writer.health().last_failure.value_or(storage::Failure::kOther);
-    if (started_ok.get()) writer.fail_run(run_id, RunNotStored(f).what(), unix_ms());
+    if (started_stored) writer.fail_run(run_id, RunNotStored(f).what(), unix_ms());
     throw RunNotStored(f);
   }
 
