@@ -393,7 +393,9 @@ json batch_json(storage::JobStore& jobs, const storage::BatchRecord& b) {
     f.status = "failed";
     f.limit = 1000;
     std::int64_t total = 0;
-    for (const auto& j : jobs.list(f, total)) {
+    const auto failed = jobs.list(f, total);  // newest first: the reason is the first failure's
+    for (auto it = failed.rbegin(); it != failed.rend(); ++it) {
+      const auto& j = *it;
       if (j.error && j.error->starts_with(jobs::kStorageReason)) {
         status = "failed";
         error = "job " + std::to_string(j.id) + ": " + *j.error;
