@@ -17,11 +17,21 @@ paths:
             application/json:
               schema:
                 type: object
-                required: [status, version, sessions]
+                required: [status, version, sessions, database]
                 properties:
-                  status: {type: string, enum: [ok]}
+                  status: {type: string, enum: [ok, degraded], description: "degraded while the database's last write failed"}
                   version: {type: string}
                   sessions: {type: integer, description: live sessions now}
+                  database:
+                    type: object
+                    description: "the writes' health; while not ok, each health request tries a small write first"
+                    required: [status, failed_writes, consecutive_failures, last_failure, last_failure_at]
+                    properties:
+                      status: {type: string, enum: [ok, failing, read_only]}
+                      failed_writes: {type: integer, description: writes that failed since the start}
+                      consecutive_failures: {type: integer, description: since the last write that succeeded}
+                      last_failure: {type: string, nullable: true, enum: [full, io, corrupt, read_only, busy, other]}
+                      last_failure_at: {type: number, nullable: true, description: "[Unix ms]"}
   /api/openapi.yaml:
     get:
       summary: This document
@@ -766,7 +776,8 @@ components:
       properties:
         id: {type: integer}
         name: {type: string, nullable: true}
-        status: {type: string, enum: [queued, running, done, cancelled], description: "from its jobs: queued until one starts; done when every job has ended"}
+        status: {type: string, enum: [queued, running, done, failed, cancelled], description: "from its jobs: queued until one starts; done when every job has ended; failed when they have and one failed on storage"}
+        error: {type: string, nullable: true, description: "failed: the first job that failed on storage and its reason (\"job 2: storage: the run could not be stored (the disk is full)\")"}
         combinations: {type: integer, description: runs the batch makes}
         identify: {type: boolean}
         counts:
@@ -820,7 +831,8 @@ components:
                      method_not_allowed, conflict, payload_too_large, server_full, shutting_down, internal,
                      invalid_option, unknown_run, run_not_ended, job_ended, jobs_unavailable,
                      duplicate_participant, trial_out_of_order, trial_running, experiments_unavailable,
-                     invalid_batch, batch_too_large, batch_ended]
+                     invalid_batch, batch_too_large, batch_ended, storage_full, storage_unavailable,
+                     storage_corrupt, run_damaged]
             message: {type: string}
             field: {type: string, description: JSON pointer into the body, or the query parameter}
     Session:
@@ -949,4 +961,4 @@ components:
     Forbidden: {description: "forbidden: the credential is not the admin key, or does not reach this resource", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     NotFound: {description: not_found, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     TooLarge: {description: payload_too_large, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
-    Unavailable: {description: "server_full or shutting_down", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+    Unavailable: {description: "server_full, shutting_down, or a storage failure: storage_unavailable (the database cannot take writes; a session is never accepted then), storage_full", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
