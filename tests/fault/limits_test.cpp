@@ -81,8 +81,9 @@ void expect_serving(unsigned short port) {
 
 TEST(FaultLimits, WebSocketClientsThatNeverReadCannotGrowServerMemory) {
   TempDir dir;
+  // no reconnect grace: the stalled write ends the session at once (the grace is fault_clients_test's)
   ServerProcess server(dir.path(), {"--send-queue", "16", "--write-timeout", "2", "--idle-timeout", "600",
-                                    "--admin-key", kKey});
+                                    "--reconnect-grace", "0", "--admin-key", kKey});
   const auto port = server.port();
   const int pid = child_server_pid();
   ASSERT_GT(pid, 0);

@@ -207,7 +207,8 @@ const json* report_row(const json& table, const std::string& camera, const std::
 
 TEST(ServeExperiments, TwoParticipantsRunTheirTrialsAndTheReportComparesTheCameras) {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--workers", "2", "--admin-key", kKey});
+  // a participant who leaves mid-trial is aborted once the reconnect grace (1 s here) is over
+  ServerProcess server(dir.path(), {"--workers", "2", "--admin-key", kKey, "--reconnect-grace", "1"});
   const unsigned short p = server.port();
   const double duration = 12.0;
   const std::string id = create_experiment(p, two_trials(duration));
