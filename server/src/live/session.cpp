@@ -114,7 +114,11 @@ void LiveSession::detach(const Peer* peer) {
   net::post(strand_, [self = shared_from_this(), peer] {
     if (self->peer_.get() != peer) return;
     self->peer_.reset();
-    if (self->state_.load() == State::kRunning && !self->finishing_) {
+    if (self->state_.load() == State::kRunning && !self->finishing_ && self->refusing_) {
+      // closed by the server for a policy violation (rate abuse, a message too big): no grace
+      self->peer_reserved_.store(false);
+      self->finish("aborted", "the client disconnected");
+    } else if (self->state_.load() == State::kRunning && !self->finishing_) {
       self->lose_peer("disconnected");
     } else {
       self->peer_reserved_.store(false);
