@@ -342,7 +342,8 @@ bool job_ended(const std::string& s) { return s == "done" || s == "failed" || s 
 
 }  // namespace
 
-BatchProgress batch_progress(const storage::BatchRecord& b, const std::vector<storage::BatchCount>& counts) {
+BatchProgress batch_progress(const storage::BatchRecord& b, const std::vector<storage::BatchCount>& counts,
+                             const std::function<std::optional<std::string>()>& storage_failure) {
   BatchProgress out;
   out.counts = {{"simulate", {{"queued", 0}, {"running", 0}, {"done", 0}, {"failed", 0}, {"cancelled", 0}}},
                 {"identify", {{"queued", 0}, {"running", 0}, {"done", 0}, {"failed", 0}, {"cancelled", 0}}}};
@@ -371,6 +372,15 @@ BatchProgress batch_progress(const storage::BatchRecord& b, const std::vector<st
   else if (sim_open == 0 && ident_open == 0) out.status = "done";
   else if (sim_started == 0) out.status = "queued";
   out.progress = out.status == "done" ? 1.0 : std::min(1.0, units > 0 ? work / units : 0.0);
+  // a job that ended on a storage failure fails the batch, with its reason (the runs it could
+  // not store are not there; the others are)
+  if (out.status == "done" && storage_failure &&
+      (out.counts["simulate"]["failed"].get<int>() > 0 || out.counts["identify"]["failed"].get<int>() > 0)) {
+    if (const auto why = storage_failure()) {
+      out.status = "failed";
+      out.error = *why;
+    }
+  }
   return out;
 }
 
@@ -489,11 +499,29 @@ storage::BatchRecord Batches::find(std::int64_t id) {
   return *b;
 }
 
+std::optional<std::string> Batches::storage_failure(std::int64_t id) {
+  storage::JobFilter f;
+  f.batch_id = id;
+  f.status = "failed";
+  f.limit = 1000;
+  std::int64_t total = 0;
+  const auto failed = jobs_.list(f, total);  // newest first: the reason is the first failure's
+  for (auto it = failed.rbegin(); it != failed.rend(); ++it)
+    if (it->error && it->error->starts_with(jobs::kStorageReason))
+      return "job " + std::to_string(it->id) + ": " + *it->error;
+  return std::nullopt;
+}
+
+BatchProgress Batches::progress(const storage::BatchRecord& b) {
+  return batch_progress(b, jobs_.batch_counts(b.id), [&] { return storage_failure(b.id); });
+}
+
 json Batches::document(const storage::BatchRecord& b) {
-  const BatchProgress p = batch_progress(b, jobs_.batch_counts(b.id));
+  const BatchProgress p = progress(b);
   return {{"id", b.id},
           {"name", b.name ? json(*b.name) : json(nullptr)},
           {"status", p.status},
+          {"error", p.error},
           {"combinations", b.combinations},
           {"identify", b.identify},
           {"counts", p.counts},
@@ -540,7 +568,7 @@ std::string Batches::results_csv(std::int64_t id) {
 
 json Batches::cancel(std::int64_t id, double now_ms) {
   const storage::BatchRecord b = find(id);
-  const BatchProgress before = batch_progress(b, jobs_.batch_counts(id));
+  const BatchProgress before = progress(b);
   if (before.ended())
     throw ServiceError(ServiceError::Kind::kConflict, "batch_ended",
                        "batch " + std::to_string(id) + " has already ended (" + before.status + ")");

@@ -61,8 +61,9 @@ HttpResponse error_for(const std::exception_ptr& e) {
   } catch (const ModelError& x) {
     return error_response(400, "invalid_document", x.what(), x.field());
   } catch (const std::exception& x) {
-    // the log gets the detail; the client a stable document
-    std::cerr << "rovlab: internal error: " << x.what() << std::endl;
+    // the log gets the detail; the client a stable document (a storage failure its code)
+    const ErrorAnswer a = answer_for(x);
+    return error_response(a.status, a.code, a.message);
   } catch (...) {
     std::cerr << "rovlab: internal error (not a std::exception)" << std::endl;
   }

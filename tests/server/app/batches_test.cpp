@@ -131,6 +131,28 @@ TEST(BatchProgress, StatusAndProgressFollowTheJobs) {
   EXPECT_EQ(p.status, "done");
   EXPECT_EQ(p.progress, 1.0);
   EXPECT_TRUE(p.ended());
+  // a job that failed on storage fails the batch once every job has ended, with its reason; a
+  // failure of another kind (a scenario the model refused, a fit that did not converge) does not
+  int asked = 0;
+  auto storage_failure = [&]() -> std::optional<std::string> {
+    ++asked;
+    return "job 3: storage: the run could not be stored (the disk is full)";
+  };
+  p = batch_progress(b, {count("simulate", "done", 3), count("simulate", "failed", 1), count("identify", "done", 3)},
+                     storage_failure);
+  EXPECT_EQ(p.status, "failed");
+  EXPECT_EQ(p.error, "job 3: storage: the run could not be stored (the disk is full)");
+  EXPECT_TRUE(p.ended());
+  p = batch_progress(b, {count("simulate", "done", 3), count("simulate", "failed", 1), count("identify", "done", 3)},
+                     [] { return std::optional<std::string>(); });
+  EXPECT_EQ(p.status, "done");
+  EXPECT_TRUE(p.error.is_null());
+  asked = 0;
+  p = batch_progress(b, {count("simulate", "done", 2), count("simulate", "running", 1, 0.5),
+                         count("simulate", "failed", 1)},
+                     storage_failure);
+  EXPECT_EQ(p.status, "running");  // not before every job has ended
+  EXPECT_EQ(asked, 0);
   // cancelled wins over whatever still runs
   b.cancelled_at = 5;
   p = batch_progress(b, {count("simulate", "running", 1, 0.2), count("simulate", "cancelled", 3)});

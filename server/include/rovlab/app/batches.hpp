@@ -39,12 +39,17 @@ BatchPlan plan_batch(const nlohmann::json& body);
 
 // a batch's state from its jobs
 struct BatchProgress {
-  std::string status;      // queued | running | done | cancelled
+  std::string status;      // queued | running | done | failed | cancelled
   nlohmann::json counts;   // {"simulate": {queued, running, done, failed, cancelled}, "identify": {...}}
   double progress = 0;     // [0, 1]: ended jobs count whole, running ones by their progress
-  bool ended() const { return status == "done" || status == "cancelled"; }
+  nlohmann::json error;    // failed: "job N: <its reason>" (the first job that failed on storage); else null
+  bool ended() const { return status == "done" || status == "failed" || status == "cancelled"; }
 };
-BatchProgress batch_progress(const storage::BatchRecord& b, const std::vector<storage::BatchCount>& counts);
+// storage_failure: the first of the batch's failed jobs whose reason is a storage failure, as
+// "job N: <reason>" (asked only when every job has ended and some failed). A batch with such a job
+// has failed: the runs it could not store are missing from it.
+BatchProgress batch_progress(const storage::BatchRecord& b, const std::vector<storage::BatchCount>& counts,
+                             const std::function<std::optional<std::string>()>& storage_failure = {});
 
 // the summary table, one row per combination (docs/BATCHES.md), and the same as CSV
 nlohmann::json summary_rows(const std::vector<storage::BatchRow>& rows);
@@ -73,6 +78,8 @@ class Batches {
 
  private:
   storage::BatchRecord find(std::int64_t id);
+  std::optional<std::string> storage_failure(std::int64_t id);
+  BatchProgress progress(const storage::BatchRecord& b);
   nlohmann::json document(const storage::BatchRecord& b);
 
   storage::JobStore& jobs_;
