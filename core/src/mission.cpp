@@ -65,6 +65,34 @@ void require(bool ok, const std::string& field, const std::string& reason) {
   if (!ok) throw ModelError(field, reason);
 }
 
+// the components' indices k on the grid k * grid_hz: at most `components`, spread log-uniformly
+// over [low_hz, band_hz)
+std::set<int> grid_indices(const RandomPathParams& p) {
+  require(std::isfinite(p.band_hz) && p.band_hz > 0, "/mission/band_hz", "must be a positive frequency [Hz]");
+  require(std::isfinite(p.low_hz) && p.low_hz >= 0 && p.low_hz < p.band_hz, "/mission/low_hz",
+          "must lie in [0, band_hz)");
+  require(p.components >= 1 && p.components <= 64, "/mission/components", "must be between 1 and 64");
+  require(std::isfinite(p.grid_hz) && p.grid_hz > 0 && p.grid_hz <= p.band_hz, "/mission/grid_hz",
+          "must be a positive frequency step [Hz] no larger than band_hz");
+  // frequencies on the fixed grid k * grid_hz strictly below the band, spread log-uniformly. The
+  // grid does not depend on the duration, so neither do the spectrum, the excursion and the
+  // target's speed: a 40 s trial moves the target as fast as a 400 s one (with the default
+  // grid 1/400 Hz a 400 s path is the one the grid k/duration gave before)
+  const double df = p.grid_hz;
+  const int k_lo = std::max(1, int(std::ceil(p.low_hz / df - 1e-9)));
+  const int k_hi = int(std::ceil(p.band_hz / df - 1e-9)) - 1;
+  require(k_hi >= k_lo, "/mission/band_hz", "leaves no frequency on the grid grid_hz below the band");
+  std::set<int> ks;
+  const int m = std::min(p.components, k_hi - k_lo + 1);
+  for (int i = 0; i < m; ++i) {
+    const double r = m == 1 ? 0.0 : double(i) / double(m - 1);
+    ks.insert(int(std::lround(std::exp(std::log(double(k_lo)) + r * (std::log(double(k_hi)) - std::log(double(k_lo)))))));
+  }
+  // fill in if rounding merged some
+  for (int k = k_lo; int(ks.size()) < m && k <= k_hi; ++k) ks.insert(k);
+  return ks;
+}
+
 }  // namespace
 
 IntendedPath build_marks_path(const MarksMissionParams& p) {
@@ -155,28 +183,12 @@ IntendedPath build_marks_path(const MarksMissionParams& p) {
 IntendedPath build_random_path(const RandomPathParams& p) {
   require(std::isfinite(p.duration) && p.duration > 0 && p.duration <= 7200, "/duration",
           "must be between 0 and 7200 s for a random path");
-  require(std::isfinite(p.band_hz) && p.band_hz > 0, "/mission/band_hz", "must be a positive frequency [Hz]");
-  require(std::isfinite(p.low_hz) && p.low_hz >= 0 && p.low_hz < p.band_hz, "/mission/low_hz",
-          "must lie in [0, band_hz)");
-  require(p.components >= 1 && p.components <= 64, "/mission/components", "must be between 1 and 64");
+  const std::set<int> ks = grid_indices(p);
   require(p.amplitude.allFinite() && (p.amplitude.array() >= 0).all(), "/mission/amplitude",
           "must be finite and non-negative");
   require(p.drift.allFinite(), "/mission/drift", "must be finite");
   require(std::isfinite(p.dt) && p.dt > 0, "/mission/dt", "must be positive");
-  // frequencies on the grid k/T strictly below the band, spread log-uniformly
-  const double T = p.duration;
-  const int k_lo = std::max(1, int(std::ceil(p.low_hz * T)));
-  const int k_hi = int(std::ceil(p.band_hz * T)) - 1;
-  require(k_hi >= k_lo, "/mission/band_hz", "leaves no frequency on the grid 1/duration below the band");
-  std::set<int> ks;
-  const int m = std::min(p.components, k_hi - k_lo + 1);
-  for (int i = 0; i < m; ++i) {
-    const double r = m == 1 ? 0.0 : double(i) / double(m - 1);
-    ks.insert(int(std::lround(std::exp(std::log(double(k_lo)) + r * (std::log(double(k_hi)) - std::log(double(k_lo)))))));
-  }
-  // fill in if rounding merged some
-  for (int k = k_lo; int(ks.size()) < m && k <= k_hi; ++k) ks.insert(k);
-
+  const double df = p.grid_hz;
   Rng rng(p.seed);
   struct Component {
     double omega, a, phase;
@@ -185,7 +197,7 @@ IntendedPath build_random_path(const RandomPathParams& p) {
   for (int mode = 0; mode < 3; ++mode) {
     double power = 0;
     for (int k : ks) {
-      const double f = double(k) / T;
+      const double f = double(k) * df;
       const double a = 1.0 / f;  // amplitude falling as 1/f: rates stay bounded
       comps[mode].push_back({2 * kPi * f, a, 2 * kPi * rng.uniform()});
       power += 0.5 * a * a;
@@ -194,7 +206,7 @@ IntendedPath build_random_path(const RandomPathParams& p) {
     const double scale = power > 0 ? p.amplitude(mode) / std::sqrt(power) : 0.0;
     for (auto& c : comps[mode]) c.a *= scale;
   }
-  const auto n = static_cast<std::size_t>(std::floor(T / p.dt)) + 1;
+  const auto n = static_cast<std::size_t>(std::floor(p.duration / p.dt)) + 1;
   std::vector<PathPoint> samples(n);
   for (std::size_t i = 0; i < n; ++i) {
     const double t = double(i) * p.dt;
@@ -210,6 +222,14 @@ IntendedPath build_random_path(const RandomPathParams& p) {
     }
   }
   return IntendedPath(p.dt, std::move(samples), p.depth);
+}
+
+Vec3 random_path_rms_rate(const RandomPathParams& p) {
+  double inv_f2 = 0;
+  const std::set<int> ks = grid_indices(p);
+  for (int k : ks) inv_f2 += 1.0 / std::pow(double(k) * p.grid_hz, 2);
+  // a component of amplitude c/f moves at 2 pi c: sum 0.5 (c/f_k)^2 = A^2 fixes c
+  return p.amplitude * (2 * kPi * std::sqrt(double(ks.size())) / std::sqrt(inv_f2));
 }
 
 Vec6 open_loop_tau(const std::vector<OpenLoopStep>& schedule, double t) {

@@ -379,6 +379,7 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
       rp.duration = s.duration;
       rp.band_hz = m.number("band_hz", rp.band_hz);
       rp.low_hz = m.number("low_hz", rp.low_hz);
+      rp.grid_hz = m.number("grid_hz", rp.grid_hz);
       const double comps = m.number("components", rp.components);
       if (comps != std::floor(comps)) throw DocumentError("/mission/components", "must be an integer");
       rp.components = int(std::clamp(comps, -1.0, 1e6));
@@ -478,7 +479,8 @@ json scenario_to_json(const Scenario& s) {
   } else if (s.mission == MissionKind::kRandom) {
     const auto& rp = s.random_mission;
     doc["mission"] = {{"type", "random"},         {"band_hz", rp.band_hz},
-                      {"low_hz", rp.low_hz},      {"components", rp.components},
+                      {"low_hz", rp.low_hz},      {"grid_hz", rp.grid_hz},
+                      {"components", rp.components},
                       {"amplitude", {rp.amplitude(0), rp.amplitude(1)}},
                       {"amplitude_psi_deg", rp.amplitude(2) / kDeg},
                       {"drift", {rp.drift(0), rp.drift(1)}},

@@ -78,7 +78,7 @@ TEST(MarksPath, RefusesAMarkInsideTheTurningCircle) {
 
 TEST(RandomPath, IsBandLimitedSeededAndHasItsRms) {
   RandomPathParams p;
-  p.duration = 200;
+  p.duration = 400;  // one period of the default grid, 1/400 Hz
   p.drift = Vec3::Zero();
   p.amplitude = Vec3(2, 1, 0.3);
   p.seed = 5;
@@ -103,9 +103,78 @@ TEST(RandomPath, IsBandLimitedSeededAndHasItsRms) {
     for (std::size_t i = 0; i < n; ++i) acc += (s[i].pose(0) - mean) * std::polar(1.0, -2 * kPi * f * double(i) * a.dt());
     return std::abs(acc) / double(n);
   };
-  EXPECT_GT(power_at(1.0 / 200), 0.01);   // the first bin carries the largest amplitude
+  EXPECT_GT(power_at(1.0 / 400), 0.01);   // the first bin carries the largest amplitude
   EXPECT_LT(power_at(0.3), 1e-9);          // nothing at or above the band
   EXPECT_LT(power_at(0.35), 1e-9);
+}
+
+// the paper presets' random mission (paper_random_*.json) without its drift
+RandomPathParams paper_random(double duration, std::uint64_t seed) {
+  RandomPathParams p;
+  p.duration = duration;
+  p.components = 16;
+  p.amplitude = Vec3(2, 2, 20 * kDeg);
+  p.drift = Vec3::Zero();
+  p.seed = seed;
+  return p;
+}
+
+// the spectrum is fixed, so a short trial is the beginning of a long one with the same seed: the
+// target moves as fast at 40 s as at 400 s (the grid k/duration made it ten times faster)
+TEST(RandomPath, ShortPathIsTheStartOfALongOne) {
+  const IntendedPath short_path = build_random_path(paper_random(40, 3));
+  const IntendedPath long_path = build_random_path(paper_random(400, 3));
+  ASSERT_EQ(short_path.samples().size(), 801u);
+  for (std::size_t i = 0; i < short_path.samples().size(); ++i) {
+    EXPECT_NEAR((short_path.samples()[i].pose - long_path.samples()[i].pose).norm(), 0.0, 1e-9) << i;
+    EXPECT_NEAR((short_path.samples()[i].rate - long_path.samples()[i].rate).norm(), 0.0, 1e-9) << i;
+  }
+}
+
+TEST(RandomPath, SpeedRmsDoesNotDependOnTheDurationAndStaysBelowItsBound) {
+  // rms rate per mode, averaged over seeds (the phases are random: one short run sees the slow
+  // components at one phase only)
+  auto rms_rate = [](double duration) {
+    Vec3 ms = Vec3::Zero();
+    std::size_t n = 0;
+    for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+      const IntendedPath path = build_random_path(paper_random(duration, seed));
+      for (const PathPoint& q : path.samples()) {
+        ms += q.rate.cwiseProduct(q.rate);
+        ++n;
+      }
+    }
+    return Vec3((ms / double(n)).cwiseSqrt());
+  };
+  const Vec3 at40 = rms_rate(40), at400 = rms_rate(400);
+  const Vec3 theory = random_path_rms_rate(paper_random(40, 1));
+  EXPECT_EQ(theory, random_path_rms_rate(paper_random(400, 1)));
+  for (int m = 0; m < 3; ++m) {
+    EXPECT_NEAR(at40(m) / at400(m), 1.0, 0.05) << "mode " << m;
+    EXPECT_NEAR(at400(m) / theory(m), 1.0, 0.05) << "mode " << m;
+  }
+  // the documented figures (mission.hpp, core/IDENTIFICATION.md): 0.101 m/s and 1.01 deg/s
+  EXPECT_NEAR(theory(0), 0.101, 0.001);
+  EXPECT_NEAR(theory(2) / kDeg, 1.01, 0.01);
+  // the documented bound: below 0.15 m/s and 1.5 deg/s at every duration
+  for (const Vec3& v : {at40, at400}) {
+    EXPECT_LT(v(0), 0.15);
+    EXPECT_LT(v(1), 0.15);
+    EXPECT_LT(v(2) / kDeg, 1.5);
+  }
+}
+
+TEST(RandomPath, RefusesABadGrid) {
+  RandomPathParams p = paper_random(100, 1);
+  p.grid_hz = 0;
+  try {
+    build_random_path(p);
+    FAIL();
+  } catch (const ModelError& e) {
+    EXPECT_EQ(e.field(), "/mission/grid_hz");
+  }
+  p.grid_hz = 0.5;  // past the band
+  EXPECT_THROW(build_random_path(p), ModelError);
 }
 
 TEST(OpenLoop, ScheduleIsPiecewiseConstant) {

@@ -57,8 +57,9 @@ IntendedPath build_marks_path(const MarksMissionParams& p);
 struct RandomPathParams {
   double duration = 300.0;       // [s]
   double band_hz = 0.3;          // highest frequency in the path [Hz] (excludes it)
-  double low_hz = 0.0;           // lowest frequency (0: the first bin 1/duration) [Hz]
-  int components = 12;           // sinusoids per mode, on the FFT grid k/duration (at most 64)
+  double low_hz = 0.0;           // lowest frequency (0: the first grid step grid_hz) [Hz]
+  double grid_hz = 1.0 / 400.0;  // step of the frequency grid k * grid_hz (fixed, not 1/duration) [Hz]
+  int components = 12;           // sinusoids per mode, on the grid k * grid_hz (at most 64)
   Vec3 amplitude = Vec3(2.0, 2.0, 20 * kDeg);  // rms of each mode's excursion [m, m, rad]
   Vec3 drift = Vec3(0.1, 0.0, 0.0);            // constant rate added (a slow cruise) [m/s, m/s, rad/s]
   double depth = 5.0;            // [m]
@@ -66,9 +67,17 @@ struct RandomPathParams {
   std::uint64_t seed = 1;
 };
 
-// at most 7200 s; a sum of sinusoids per mode with seeded random phases, amplitudes falling as 1/f so that the
-// rates stay bounded; every frequency is below band_hz and on the grid of the duration.
+// at most 7200 s; a sum of sinusoids per mode with seeded random phases, amplitudes falling as 1/f
+// so that every component moves the target at the same speed; every frequency is below band_hz
+// and on the fixed grid k * grid_hz. The spectrum (frequencies and amplitudes) does not depend on
+// the duration: the rms excursion is `amplitude` and the rms speed of mode m is
+// amplitude_m * 2 pi sqrt(n) / sqrt(sum_k 1/f_k^2) (n components), whatever the duration
+// (0.101 m/s, 1.01 deg/s for the paper presets: 2 m, 20 deg, 16 components below 0.3 Hz).
 IntendedPath build_random_path(const RandomPathParams& p);
+
+// the rms rate of each mode of a random path from its spectrum alone, drift excluded
+// [m/s, m/s, rad/s]: the speed the target moves at, the same for every duration
+Vec3 random_path_rms_rate(const RandomPathParams& p);
 
 // open-loop schedule: tau(t) piecewise constant in the body frame, controller and operator off
 struct OpenLoopStep {
