@@ -247,12 +247,13 @@ paths:
                     type: array
                     items:
                       type: object
-                      required: [seq, t_client, t_server, t_sim, axes]
+                      required: [seq, t_client, t_server, t_sim, tick, axes]
                       properties:
                         seq: {type: integer}
                         t_client: {type: number}
                         t_server: {type: number}
                         t_sim: {type: number}
+                        tick: {type: integer, nullable: true, minimum: 0, description: "the control tick n that applied the input (sampled at n h); null when superseded before any tick or after the last"}
                         axes: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}

@@ -37,6 +37,7 @@ set(ROVLAB_MIGRATIONS
 list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0002_jobs.sql)  # issue 5: the job queue
 list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0003_batches.sql)  # issue 5: batches, job timeouts
 list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0004_experiments.sql)  # issue 5: experiments
+list(APPEND ROVLAB_MIGRATIONS ${PROJECT_SOURCE_DIR}/migrations/0005_input_tick.sql)  # issue 12: the tick that applied an input
 rovlab_embed(migrations_cpp embedded_migrations ${ROVLAB_MIGRATIONS})
 set(ROVLAB_API_DOCS
   ${PROJECT_SOURCE_DIR}/api/openapi.yaml

@@ -32,6 +32,10 @@ TEST(LiveMessages, EachClientTypeParsesToItsFields) {
   const auto ping = parse(R"({"type":"ping","t_client":12.5})");
   ASSERT_TRUE(ping.ok());
   EXPECT_EQ(std::get<PingMessage>(ping.message()).t_client, 12.5);
+  EXPECT_FALSE(std::get<PingMessage>(ping.message()).t_pong.has_value());
+  const auto ntp = parse(R"({"type":"ping","t_client":12.5,"t_pong":10.25})");
+  ASSERT_TRUE(ntp.ok());
+  EXPECT_EQ(std::get<PingMessage>(ntp.message()).t_pong, std::optional<double>(10.25));
   const auto in = parse(R"({"type":"input","seq":7,"t_client":1000,"axes":[0.5,-1,1]})");
   ASSERT_TRUE(in.ok());
   const auto& i = std::get<InputMessage>(in.message());
@@ -102,6 +106,7 @@ TEST(LiveMessages, FrameAckAndPingFieldErrors) {
   expect_error(R"({"type":"frame_ack","k":1})", "invalid_message", "/t_client");
   expect_error(R"({"type":"ping"})", "invalid_message", "/t_client");
   expect_error(R"({"type":"ping","t_client":"now"})", "invalid_message", "/t_client");
+  expect_error(R"({"type":"ping","t_client":1,"t_pong":"later"})", "invalid_message", "/t_pong");
 }
 
 // found by reading (fuzz_ws_messages serialises every refusal too): an unknown type is echoed cut to 64 bytes; a cut

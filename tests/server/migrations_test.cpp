@@ -150,6 +150,8 @@ TEST(MigrationsForward, EverySavedVersionMigratesWithItsRowsIntactAndUsable) {
                            " progress, error, result_json, created_at, started_at, ended_at FROM jobs ORDER BY id", 14),
                   jobs_before);
       }
+      // inputs stored before 0005 did not record the tick that applied them
+      EXPECT_EQ(count(db, "SELECT count(*) FROM run_inputs WHERE tick IS NOT NULL"), 0);
       // runs from before batches belong to none
       EXPECT_EQ(count(db, "SELECT count(*) FROM runs WHERE batch_id IS NOT NULL AND batch_id NOT IN"
                           " (SELECT id FROM batches)"), 0);
@@ -195,8 +197,21 @@ TEST(MigrationsForward, EverySavedVersionMigratesWithItsRowsIntactAndUsable) {
     a.samples = fixture_chunk(0);
     a.summary_json = "{}";
     a.duration = 0.3;
+    InputRecord applied, superseded;
+    applied.seq = 0;
+    applied.tick = 2;
+    superseded.seq = 1;  // never applied: no tick
+    a.inputs = {applied, superseded};
     st.finish_run(std::move(a), {"completed", 3e12, std::nullopt, "{}"});
     ASSERT_TRUE(st.flush(10s));
+    const auto new_inputs = reader.inputs("new-human");
+    ASSERT_EQ(new_inputs.size(), 2u);
+    EXPECT_EQ(new_inputs[0].tick, std::optional<std::int64_t>(2));
+    EXPECT_FALSE(new_inputs[1].tick.has_value());
+    for (const auto& h : reader.list_runs(all_runs, total)) {
+      if (h.id == "new-human") continue;
+      for (const auto& in : reader.inputs(h.id)) EXPECT_FALSE(in.tick.has_value()) << h.id;
+    }
     const auto auto_jobs = jobs.for_run("new-human", false);
     ASSERT_EQ(auto_jobs.size(), 2u);
     EXPECT_EQ(auto_jobs[0].origin, "auto");
@@ -248,7 +263,8 @@ void insert_run(Db& db, const std::string& id, const std::string& status, const 
   }
   if (op == "human")
     for (int k = 0; k < 2; ++k)
-      db.statement("fx_input", "INSERT INTO run_inputs VALUES (?1, ?2, 1.7e12, 1.7e12 + 5, ?3, 0.5, -0.25, 0.125)")
+      db.statement("fx_input", "INSERT INTO run_inputs (run_id, seq, t_client, t_server, t_sim, surge, sway, yaw)"
+                   " VALUES (?1, ?2, 1.7e12, 1.7e12 + 5, ?3, 0.5, -0.25, 0.125)")
           .bind(1, id)
           .bind(2, std::int64_t(k))
           .bind(3, 0.1 * k)

@@ -72,7 +72,9 @@ RunAppend append(const std::string& id, std::int64_t chunk, std::int64_t first, 
   a.first_tick = first;
   for (std::int64_t i = first; i < first + n; ++i) a.samples.push_back(sample(i));
   for (std::int64_t i = first_seq; i < first_seq + n_inputs; ++i)
-    a.inputs.push_back({i, 5000.0 + double(i), 6000.0 + double(i), 0.033 * double(i), {0.1, -0.2, 1.0}});
+    // every third input superseded before a tick (no tick), the others applied by tick i / 3
+    a.inputs.push_back({i, 5000.0 + double(i), 6000.0 + double(i), 0.033 * double(i), {0.1, -0.2, 1.0},
+                        i % 3 == 2 ? std::nullopt : std::optional<std::int64_t>(i / 3)});
   a.summary_json = R"({"ticks":)" + std::to_string(first + n) + "}";
   a.duration = 0.1 * double(first + n);
   return a;
@@ -187,6 +189,8 @@ TEST(Storage, ARunWrittenInChunksReadsBackExactly) {
     EXPECT_EQ(inputs[i].seq, std::int64_t(i));
     EXPECT_EQ(inputs[i].t_server, 6000.0 + double(i));
     EXPECT_EQ(inputs[i].axes[2], 1.0);
+    // the tick that applied it comes back, and none where there was none
+    EXPECT_EQ(inputs[i].tick, i % 3 == 2 ? std::nullopt : std::optional<std::int64_t>(std::int64_t(i) / 3)) << i;
   }
   EXPECT_FALSE(r.get_run("nope").has_value());
 }

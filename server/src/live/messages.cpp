@@ -91,7 +91,13 @@ ParsedMessage parse_client_message(std::string_view text, bool binary, std::size
     const auto t = m.find("t_client");
     if (t == m.end() || !finite_number(*t))
       return refuse("invalid_message", "\"t_client\" is required and is a finite number", "/t_client");
-    return {ClientMessage{PingMessage{t->get<double>()}}};
+    PingMessage ping{t->get<double>(), std::nullopt};
+    if (const auto tp = m.find("t_pong"); tp != m.end()) {
+      if (!finite_number(*tp))
+        return refuse("invalid_message", "\"t_pong\" must be a finite number (the client's clock when the last pong came) [Unix ms]", "/t_pong");
+      ping.t_pong = tp->get<double>();
+    }
+    return {ClientMessage{ping}};
   }
   return refuse("unknown_type", "unknown message type \"" + utf8_prefix(type, 64) + "\"");
 }

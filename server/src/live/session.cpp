@@ -183,7 +183,13 @@ void LiveSession::on_message(const std::string& text, bool binary) {
   } else if (std::holds_alternative<StopMessage>(m)) {
     finish(state_.load() == State::kRunning ? "completed" : "aborted", std::nullopt);
   } else if (const auto* ping = std::get_if<PingMessage>(&m)) {
-    send(nlohmann::json({{"type", "pong"}, {"t_client", ping->t_client}, {"t_server", unix_ms()}}).dump());
+    const double t2 = unix_ms();
+    // the previous exchange completes with its pong's arrival on the client (NTP); this ping's
+    // own arrival bounds the offset from above
+    if (ping->t_pong && last_pong_) clock_.add_exchange((*last_pong_)[0], (*last_pong_)[1], *ping->t_pong);
+    clock_.add_upper_bound(t2 - ping->t_client);
+    last_pong_ = {ping->t_client, t2};
+    send(nlohmann::json({{"type", "pong"}, {"t_client", ping->t_client}, {"t_server", t2}}).dump());
   }
 }
 
@@ -218,6 +224,7 @@ void LiveSession::on_input(const InputMessage& m) {
                 ? std::max(0.0, std::chrono::duration<double>(now - t0_).count())
                 : 0.0;
   inputs_.push_back(r);
+  input_unapplied_ = true;  // the next tick applies it, unless a later one supersedes it
   ++inputs_total_;
   have_seq_ = true;
   last_seq_ = n;
@@ -228,10 +235,13 @@ void LiveSession::on_frame_ack(const FrameAckMessage& m) {
   const std::int64_t kk = m.k;
   const SentFrame& f = sent_[std::size_t(kk) % sent_.size()];
   if (f.k != kk) return;  // too old, or never sent: nothing to measure
-  // effective delay = simulated -> displayed: the send lateness plus half the round trip
-  // from the send to the ack's arrival (the display is taken as midway)
+  // effective delay = simulated -> displayed, the display read on the server's clock from the
+  // client's t_client and the clock offset (live_clock.hpp); the ack itself bounds the offset
   const double arrival = unix_ms();
-  const double eff = (f.sent_ms - f.sim_wall_ms) + 0.5 * (arrival - f.sent_ms);
+  clock_.add_upper_bound(arrival - m.t_client);
+  clock_.add_lower_bound(f.sent_ms - m.t_client);
+  const double display = std::clamp(m.t_client + clock_.offset().value_or(arrival - m.t_client), f.sent_ms, arrival);
+  const double eff = display - f.sim_wall_ms;
   last_delay_ms_ = eff;
   if (delays_ms_.size() < kMaxDelays) delays_ms_.push_back(eff);
 }
@@ -309,6 +319,9 @@ void LiveSession::on_timer() {
 }
 
 void LiveSession::tick() {
+  // tick n samples the held joystick: the latest input, if no tick has applied it yet
+  if (input_unapplied_ && !inputs_.empty()) inputs_.back().tick = n_;
+  input_unapplied_ = false;
   bool more = false;
   try {
     more = sim_->step();
@@ -409,9 +422,15 @@ std::string LiveSession::live_json() const {
     delay = {{"count", d.size()}, {"mean", sum / double(d.size())}, {"p50", q(0.5)},
              {"p95", q(0.95)},    {"max", d.back()}};
   }
+  const auto theta = clock_.offset();
+  const auto rtt = clock_.rtt();
+  const char* method = clock_.method();
   return nlohmann::json({{"frame_rate", svc_.config.frame_rate},
                          {"video_delay_ms", scenario_.video_delay * 1000.0},
                          {"effective_delay_ms", delay},
+                         {"clock_offset", {{"offset_ms", theta ? nlohmann::json(*theta) : nlohmann::json(nullptr)},
+                                           {"rtt_ms", rtt ? nlohmann::json(*rtt) : nlohmann::json(nullptr)},
+                                           {"method", method ? nlohmann::json(method) : nlohmann::json(nullptr)}}},
                          {"frames_sent", frames_sent_},
                          {"frames_dropped", frames_dropped_.load()},
                          {"resyncs", resyncs_},

@@ -139,6 +139,7 @@ json inputs_json(const std::vector<storage::InputRecord>& inputs) {
                    {"t_client", in.t_client},
                    {"t_server", in.t_server},
                    {"t_sim", in.t_sim},
+                   {"tick", in.tick ? json(*in.tick) : json(nullptr)},
                    {"axes", {in.axes[0], in.axes[1], in.axes[2]}}});
   return arr;
 }

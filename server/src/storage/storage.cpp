@@ -25,8 +25,8 @@ constexpr const char* kInsertLinkedRun =
 constexpr const char* kInsertChunk =
     "INSERT INTO run_samples (run_id, chunk, first_tick, count, data) VALUES (?1, ?2, ?3, ?4, ?5)";
 constexpr const char* kInsertInput =
-    "INSERT INTO run_inputs (run_id, seq, t_client, t_server, t_sim, surge, sway, yaw)"
-    " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)";
+    "INSERT INTO run_inputs (run_id, seq, t_client, t_server, t_sim, surge, sway, yaw, tick)"
+    " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)";
 constexpr const char* kUpdateProgress =
     "UPDATE runs SET summary_json = ?2, duration = ?3 WHERE id = ?1";
 constexpr const char* kUpdateEnd =
@@ -54,7 +54,7 @@ constexpr const char* kGetRun =
 constexpr const char* kGetChunks =
     "SELECT first_tick, count, data FROM run_samples WHERE run_id = ?1 ORDER BY chunk";
 constexpr const char* kGetInputs =
-    "SELECT seq, t_client, t_server, t_sim, surge, sway, yaw FROM run_inputs WHERE run_id = ?1"
+    "SELECT seq, t_client, t_server, t_sim, surge, sway, yaw, tick FROM run_inputs WHERE run_id = ?1"
     " ORDER BY seq";
 }  // namespace sql
 
@@ -81,6 +81,7 @@ void write_append(Db& db, const RunAppend& a) {
         .bind(6, in.axes[0])
         .bind(7, in.axes[1])
         .bind(8, in.axes[2])
+        .bind(9, in.tick)
         .run();
   }
   db.statement("update_progress", sql::kUpdateProgress)
@@ -322,6 +323,7 @@ std::vector<InputRecord> StorageReader::inputs(const std::string& id) {
     r.t_server = s.real(2);
     r.t_sim = s.real(3);
     r.axes = {s.real(4), s.real(5), s.real(6)};
+    if (!s.is_null(7)) r.tick = s.int64(7);
     out.push_back(r);
   }
   return out;

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "rovlab/core/simulation.hpp"
+#include "rovlab/server/live_clock.hpp"
 #include "rovlab/server/live_messages.hpp"
 #include "rovlab/server/storage.hpp"
 
@@ -253,6 +254,9 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   std::array<SentFrame, 256> sent_{};
   std::vector<double> delays_ms_;  // measured effective delays
   std::optional<double> last_delay_ms_;
+  ClockOffset clock_;                  // server - client wall clock, for frame_ack's t_client
+  std::optional<std::array<double, 2>> last_pong_;  // the last pong's t_client, t_server [Unix ms]
+  bool input_unapplied_ = false;       // inputs_.back() not yet sampled by a tick
 
   Clock::time_point t0_;            // the schedule: tick n at t0 + n h
   double t_start_ms_ = 0;           // t0 on the wall clock [Unix ms]

@@ -7,6 +7,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <variant>
@@ -17,6 +18,9 @@ struct StartMessage {};
 struct StopMessage {};
 struct PingMessage {
   double t_client = 0;  // echoed in the pong [Unix ms]
+  // the client's clock when the previous pong arrived [Unix ms], optional: with it the server
+  // completes an NTP exchange for the clock offset (live_clock.hpp)
+  std::optional<double> t_pong;
 };
 struct InputMessage {
   std::int64_t seq = 0;        // >= 0; its order against earlier inputs is the session's to check

@@ -148,6 +148,9 @@ struct InputRecord {
   double t_server = 0;  // arrival at the server [Unix ms]
   double t_sim = 0;     // simulated time at arrival [s]
   std::array<double, 3> axes{};  // surge, sway, yaw in [-1, 1]
+  // the control tick n that applied it (sampled at t = n h, stepped to (n + 1) h); none when a
+  // later input superseded it before a tick, it came after the last tick, or it predates 0005
+  std::optional<std::int64_t> tick;
 };
 
 // the fields a run starts with
