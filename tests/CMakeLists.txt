@@ -35,7 +35,7 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(ident_identify_test core/ident_identify_test.cpp rovlab_core rovlab_io)
   rovlab_test(cli_identify_test server/cli_identify_test.cpp rovlab_cli)
   # the identification result held to api/identification.schema.json (ident_json is in rovlab_cli)
-  target_link_libraries(schema_test PRIVATE rovlab_cli)
+  target_link_libraries(schema_test PRIVATE rovlab_cli rovlab_server)  # frames and hello too
   target_include_directories(schema_test PRIVATE core)
   # server integration tests (issue 4) go here
   rovlab_test(storage_test server/storage_test.cpp rovlab_storage SQLite::SQLite3)

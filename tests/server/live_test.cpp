@@ -60,6 +60,55 @@ TEST(RateLimiter, AllowsTheBurstThenTheRate) {
   EXPECT_EQ(n, 5);
 }
 
+// the clock offset server - client from NTP exchanges (the minimum round trip) and the bounds the
+// arrivals give (live_clock.hpp): a client clock 10 s behind, asymmetric and jittery links
+TEST(ClockOffset, MinimumRoundTripExchangeClampedToTheBounds) {
+  const double theta = 10000.0;  // server - client [ms]
+  live::ClockOffset c;
+  EXPECT_FALSE(c.offset().has_value());
+  EXPECT_EQ(c.method(), nullptr);
+  // pings with up/down latencies; the quickest exchange is symmetric (4 ms each way)
+  const double up[] = {30, 4, 12, 60, 9}, down[] = {25, 4, 40, 5, 9};
+  double t1 = 1.7e12;
+  for (int i = 0; i < 5; ++i) {
+    const double t2 = t1 + theta + up[i];   // server clock
+    const double t4 = t2 - theta + down[i];  // client clock
+    c.add_exchange(t1, t2, t4);
+    t1 += 2000;
+  }
+  ASSERT_TRUE(c.offset().has_value());
+  EXPECT_NEAR(*c.offset(), theta, 1e-9);  // the 8 ms exchange: exact when it is symmetric
+  EXPECT_NEAR(*c.rtt(), 8.0, 1e-9);
+  EXPECT_STREQ(c.method(), "ntp");
+  // an asymmetric minimum (1 ms up, 7 ms down) is off by half the asymmetry, then the bounds of
+  // the frame acks clamp it: a frame sent at s shown 30 ms later (client clock)
+  live::ClockOffset d;
+  d.add_exchange(0, theta + 1, 8);  // theta_ntp = theta + 1 - 4 = theta - 3
+  EXPECT_NEAR(*d.offset(), theta - 3, 1e-9);
+  const double s = 5000;              // server clock
+  d.add_lower_bound(s - (s - theta + 30.0) + 0.0);  // s - t_c <= theta: t_c = s - theta + 30
+  EXPECT_NEAR(*d.offset(), theta - 3, 1e-9);        // the bound theta - 30 does not bind
+  d.add_lower_bound(theta - 1);                     // a tighter one does
+  EXPECT_NEAR(*d.offset(), theta - 1, 1e-9);
+  // without exchanges (a client that sends no t_pong): the upper bound from the arrivals
+  live::ClockOffset b;
+  b.add_upper_bound(theta + 20);
+  b.add_upper_bound(theta + 3);  // the quickest uplink
+  b.add_upper_bound(theta + 50);
+  EXPECT_NEAR(*b.offset(), theta + 3, 1e-9);
+  EXPECT_STREQ(b.method(), "bound");
+  EXPECT_FALSE(b.rtt().has_value());
+  // nonsense is ignored: a pong before its ping, NaN
+  b.add_exchange(100, 50, 90);
+  b.add_exchange(std::nan(""), 1, 2);
+  EXPECT_STREQ(b.method(), "bound");
+  // only the last kWindow exchanges count: an old quick one ages out
+  live::ClockOffset w;
+  w.add_exchange(0, theta + 1, 2);  // rtt 2, theta_ntp = theta
+  for (std::size_t i = 0; i < live::ClockOffset::kWindow; ++i) w.add_exchange(10, theta + 30, 50);  // rtt 40
+  EXPECT_NEAR(*w.rtt(), 40.0, 1e-9);
+}
+
 TEST(FrameSampler, FramesAtTheDisplayRateInterpolatedBetweenSubsteps) {
   // sub-steps every 0.025 s of a pose moving linearly: x = 2 t, psi from 170 deg at 40 deg/s
   Vec6 eta0 = Vec6::Zero();
@@ -125,6 +174,40 @@ TEST(FrameMessage, MarksInTheBodyFrameAndValidJson) {
   EXPECT_TRUE(with_nan["pose"]["x"].is_null());
 }
 
+// `target` is the intended point eta_h,r(t_sim) the identification assumes the person tracks: on
+// the path of marks the pacer at the cruise speed, on the random path the moving target
+TEST(FrameMessage, CarriesTheTrackedReferenceAtItsTSim) {
+  for (const char* name : {"paper_marks_external", "paper_random_inboard"}) {
+    const Scenario s = parse_scenario(Catalog::builtin().scenario_document(name));
+    live::FrameExtras x;
+    for (const std::int64_t k : {0, 1, 451, 3000, 6001}) {
+      live::FramePose f;
+      f.k = k;
+      f.t = double(k) / 30.0;
+      f.eta = Vec6::Zero();
+      const nlohmann::json t = nlohmann::json::parse(live::frame_message(s, f, x))["target"];
+      const PathPoint p = s.path->at(f.t);
+      EXPECT_NEAR(t["x"].get<double>(), p.pose[0], 1e-4) << name << " k " << k;
+      EXPECT_NEAR(t["y"].get<double>(), p.pose[1], 1e-4) << name << " k " << k;
+      EXPECT_NEAR(wrap_angle(t["psi_deg"].get<double>() * kDeg - p.pose[2]), 0.0, 1e-4) << name << " k " << k;
+      EXPECT_LE(std::abs(t["psi_deg"].get<double>()), 180.0);
+      EXPECT_NEAR(t["vx"].get<double>(), p.rate[0], 1e-4) << name << " k " << k;
+      EXPECT_NEAR(t["vy"].get<double>(), p.rate[1], 1e-4) << name << " k " << k;
+      EXPECT_NEAR(t["r_dps"].get<double>(), p.rate[2] / kDeg, 1e-3) << name << " k " << k;
+    }
+  }
+  // the pacer of the path of marks moves at the cruise speed, with the heading of its run
+  const Scenario m = parse_scenario(Catalog::builtin().scenario_document("paper_marks_external"));
+  live::FramePose f;
+  f.k = 30;
+  f.t = 1.0;
+  const nlohmann::json t = nlohmann::json::parse(live::frame_message(m, f, {}))["target"];
+  EXPECT_NEAR(std::hypot(t["vx"].get<double>(), t["vy"].get<double>()), m.marks_mission.cruise_speed, 1e-4);
+  EXPECT_NEAR(t["psi_deg"].get<double>() * kDeg,
+              std::atan2(m.marks[1].y - m.marks[0].y, m.marks[1].x - m.marks[0].x), 1e-4);
+  EXPECT_NEAR(t["r_dps"].get<double>(), 0.0, 1e-9);
+}
+
 TEST(ScenarioView, HasWhatHelloPromises) {
   const Scenario s = parse_scenario(Catalog::builtin().scenario_document("paper_marks_external"));
   const nlohmann::json v = live::scenario_view(s, 30.0);
@@ -134,6 +217,11 @@ TEST(ScenarioView, HasWhatHelloPromises) {
   EXPECT_EQ(v["camera"], "external");
   EXPECT_LE(v["path"].size(), 1001u);
   EXPECT_GT(v["path"].size(), 10u);
+  // each point [x, y, psi_deg]: the intended heading with the position
+  const PathPoint p0 = s.path->samples().front();
+  ASSERT_EQ(v["path"][0].size(), 3u);
+  EXPECT_NEAR(v["path"][0][0].get<double>(), p0.pose[0], 1e-9);
+  EXPECT_NEAR(v["path"][0][2].get<double>() * kDeg, wrap_angle(p0.pose[2]), 1e-9);
 }
 
 struct WebRoot {

@@ -13,6 +13,7 @@
 #include "ident_test_util.hpp"
 #include "rovlab/server/documents.hpp"
 #include "rovlab/server/ident_json.hpp"
+#include "rovlab/server/live.hpp"
 
 namespace rovlab {
 namespace {
@@ -202,6 +203,42 @@ TEST(Schemas, TheIdentificationSchemaRefusesWhatTheResultNeverHolds) {
   with([](json& d) { d["frequency_complex"]["fit"] = "phase"; });
   with([](json& d) { d["frequency_magnitude"]["minima"] = json::array(); });
   for (const auto& d : bad) EXPECT_NE(v.check(v.identification(), d), "") << d.dump().substr(0, 200);
+}
+
+// the WebSocket messages the server writes by hand: every frame, with its `target`, and the
+// hello's scenario view (path points [x, y, psi_deg]) validate against api/ws/*.schema.json
+TEST(Schemas, FramesAndHelloValidateWithTheTrackedTarget) {
+  const Validator v;
+  const json frame_schema = load("ws/frame.schema.json");
+  const json hello_schema = load("ws/hello.schema.json");
+  for (const char* name : {"paper_marks_inboard", "paper_random_external", "open_loop_surge"}) {
+    const Scenario s = parse_scenario(Catalog::builtin().scenario_document(name));
+    live::FramePose f;
+    f.k = 95;
+    f.t = 95.0 / 30.0;
+    f.eta = Vec6::Zero();
+    live::FrameExtras x;
+    x.t_server = 1.7e12;
+    x.delay_ms = 512.5;
+    const json frame = json::parse(live::frame_message(s, f, x));
+    EXPECT_EQ(v.check(frame_schema, frame), "") << name;
+    EXPECT_EQ(frame["target"].is_null(), s.mission == MissionKind::kOpenLoop) << name;
+    const json hello = {{"type", "hello"}, {"v", 1}, {"session", "s"}, {"state", "ready"},
+                        {"scenario", live::scenario_view(s, 30.0)}};
+    EXPECT_EQ(v.check(hello_schema, hello), "") << name;
+    // the schema refuses a frame without its target, or a target without its heading
+    json bad = frame;
+    bad.erase("target");
+    EXPECT_NE(v.check(frame_schema, bad), "") << name;
+    if (!frame["target"].is_null()) {
+      bad = frame;
+      bad["target"].erase("psi_deg");
+      EXPECT_NE(v.check(frame_schema, bad), "") << name;
+      bad = hello;
+      bad["scenario"]["path"][0] = json::array({1.0, 2.0});
+      EXPECT_NE(v.check(hello_schema, bad), "") << name;
+    }
+  }
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <deque>
 #include <thread>
 
 #include "live_driver.hpp"
@@ -71,6 +72,90 @@ void check_inputs(unsigned short port, const std::string& run_id, const LiveDriv
   }
 }
 
+// each stored input names the control tick that applied it: ticks increase with seq, a tick
+// applies at most one input, and the deflection of every tick is delta_max times the axes of the
+// last input applied at or before it (none before the first: zero)
+void check_input_ticks(const json& doc, std::size_t ticks) {
+  const double delta_max = doc["scenario"]["operator"]["delta_max"].get<double>();
+  const json& inputs = doc["inputs"];
+  std::vector<int> applied(ticks, -1);  // the input each tick applied
+  std::int64_t last_tick = -1;
+  std::size_t with_tick = 0;
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
+    const json& t = inputs[i]["tick"];
+    if (t.is_null()) continue;
+    ++with_tick;
+    const std::int64_t n = t.get<std::int64_t>();
+    ASSERT_GT(n, last_tick) << "input " << i << ": ticks must increase, one input per tick";
+    last_tick = n;
+    ASSERT_LT(n, std::int64_t(ticks));
+    applied[std::size_t(n)] = int(i);
+  }
+  EXPECT_GT(with_tick, ticks / 2) << "inputs are sent at 30 Hz and ticks run at 10 Hz";
+  int held = -1;
+  const char* cols[3] = {"delta_x_deg", "delta_y_deg", "delta_psi_deg"};
+  for (std::size_t n = 0; n < ticks; ++n) {
+    if (applied[n] >= 0) held = applied[n];
+    for (int a = 0; a < 3; ++a) {
+      const double want = held < 0 ? 0.0 : delta_max * inputs[std::size_t(held)]["axes"][a].get<double>();
+      EXPECT_NEAR(doc["samples"][cols[a]][n].get<double>(), want, 1e-6) << "tick " << n << " axis " << a;
+    }
+  }
+}
+
+// the measured delay reads the client's display time on the server's clock: a client whose
+// clock is 5 s behind and that shows each frame 200 ms after it arrives (a slow renderer) is
+// measured at video_delay + ~200 ms, not at the midway guess (video_delay + ~100 ms)
+TEST(ServeLive, TheMeasuredDelayUsesTheClientsDisplayTimeAndClockOffset) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--admin-key", kKey});
+  const double skew = -5000.0, render = 200.0;  // client clock - server clock; display lag [ms]
+  const json created = create_session(server.port(), short_scenario(server.port(), "paper_marks_external", 3.0));
+  LiveDriver d(server.port(), created);
+  d.ack = false;  // acknowledged below, late and on the skewed clock
+  d.begin();
+  ASSERT_FALSE(HasFatalFailure());
+  auto client_now = [&] { return now_ms() + skew; };
+  std::deque<std::pair<double, json>> shown;  // (display time, frame k) in arrival order
+  std::optional<double> pong_at;  // client clock when the pong of the last ping came
+  double last_ping = 0, last_ping_sent = 0;
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (!d.end && std::chrono::steady_clock::now() < deadline) {
+    for (const json& m : d.ws.poll()) {
+      const std::string type = m.value("type", "");
+      if (type == "frame") shown.emplace_back(client_now() + render, m["k"]);
+      if (type == "pong" && m["t_client"].get<double>() == last_ping) pong_at = client_now();
+      d.handle(m);
+    }
+    while (!shown.empty() && shown.front().first <= client_now()) {
+      if (d.ws.is_open()) d.ws.send({{"type", "frame_ack"}, {"k", shown.front().second}, {"t_client", shown.front().first}});
+      shown.pop_front();
+    }
+    if (now_ms() - last_ping_sent > 100 && d.ws.is_open() && !d.ended) {
+      json ping = {{"type", "ping"}, {"t_client", client_now()}};
+      if (pong_at) ping["t_pong"] = *pong_at;
+      pong_at.reset();
+      last_ping = ping["t_client"].get<double>();
+      last_ping_sent = now_ms();
+      d.ws.send(ping);
+    }
+    std::this_thread::sleep_for(2ms);
+  }
+  ASSERT_TRUE(d.end.has_value());
+  const HttpResult run = http(server.port(), "GET", "/api/runs/" + (*d.end)["run_id"].get<std::string>(), {}, kAdmin);
+  ASSERT_EQ(run.status, 200);
+  const json live = run.body_json()["live"];
+  EXPECT_EQ(live["clock_offset"]["method"], "ntp") << live.dump();
+  // on loopback the offset comes back within a few ms
+  EXPECT_NEAR(live["clock_offset"]["offset_ms"].get<double>(), -skew, 5.0) << live.dump();
+  const json& eff = live["effective_delay_ms"];
+  ASSERT_TRUE(eff.is_object()) << live.dump();
+  EXPECT_GT(eff["count"].get<int>(), 30);
+  // video delay 500 ms + the 200 ms render lag (+ the send lateness, a few ms)
+  EXPECT_GE(eff["p50"].get<double>(), 500.0 + render - 5.0) << live.dump();
+  EXPECT_LE(eff["p50"].get<double>(), 500.0 + render + 40.0) << live.dump();
+}
+
 TEST(ServeLive, TwoSessionsRunToTheEndWithDelayedFramesAndEveryInputStored) {
   TempDir dir;
   ServerProcess server(dir.path(), {"--admin-key", kKey});
@@ -133,6 +218,9 @@ TEST(ServeLive, TwoSessionsRunToTheEndWithDelayedFramesAndEveryInputStored) {
     // the joystick moved the vehicle: the deflection recorded is the one sent, scaled
     const auto& delta = doc["samples"]["delta_x_deg"];
     EXPECT_TRUE(std::any_of(delta.begin(), delta.end(), [](const json& v) { return std::abs(v.get<double>()) > 1.0; }));
+    check_input_ticks(doc, ticks);
+    // every frame carries the tracked reference, as of its t_sim
+    for (const json& f : d->frames) ASSERT_TRUE(f["target"].is_object()) << f.dump();
 
     const HttpResult csv = http(server.port(), "GET", "/api/runs/" + run_id + "/samples.csv", {}, kAdmin);
     ASSERT_EQ(csv.status, 200);

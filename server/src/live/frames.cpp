@@ -93,8 +93,10 @@ nlohmann::json scenario_view(const Scenario& s, double frame_rate) {
     // decimated to at most ~1000 points
     const auto& pts = s.path->samples();
     const std::size_t step = std::max<std::size_t>(1, (pts.size() + 999) / 1000);
-    for (std::size_t i = 0; i < pts.size(); i += step) path.push_back({pts[i].pose[0], pts[i].pose[1]});
-    if ((pts.size() - 1) % step != 0) path.push_back({pts.back().pose[0], pts.back().pose[1]});
+    // [x, y, psi_deg]: the intended heading too (wrapped to (-180, 180]); [x, y] pairs still read
+    auto point = [](const PathPoint& p) { return nlohmann::json::array({p.pose[0], p.pose[1], deg(p.pose[2])}); };
+    for (std::size_t i = 0; i < pts.size(); i += step) path.push_back(point(pts[i]));
+    if ((pts.size() - 1) % step != 0) path.push_back(point(pts.back()));
   }
   const char* mission = s.mission == MissionKind::kMarks    ? "marks"
                         : s.mission == MissionKind::kRandom ? "random"
@@ -114,7 +116,7 @@ nlohmann::json scenario_view(const Scenario& s, double frame_rate) {
 
 std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtras& x) {
   std::string out;
-  out.reserve(256 + 120 * (s.marks.size() + 1));
+  out.reserve(360 + 120 * (s.marks.size() + 1));
   out += "{\"type\":\"frame\",";
   key(out, "k");
   out += std::to_string(f.k);
@@ -190,7 +192,34 @@ std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtr
     const PathPoint p = s.path->at(f.t);
     mark(0, p.pose[0], p.pose[1], false);
   }
-  out += "],\"hud\":{";
+  // the reference the identification assumes the person tracks: eta_h,r(t_sim) and its rate
+  // (NED); on a path of marks the pacer moving at the cruise speed, on a random path the target
+  out += "],\"target\":";
+  if (s.path) {
+    const PathPoint p = s.path->at(f.t);
+    out += '{';
+    key(out, "x");
+    num(out, p.pose[0], 4);
+    out += ',';
+    key(out, "y");
+    num(out, p.pose[1], 4);
+    out += ',';
+    key(out, "psi_deg");
+    num(out, deg(p.pose[2]), 3);
+    out += ',';
+    key(out, "vx");
+    num(out, p.rate[0], 4);
+    out += ',';
+    key(out, "vy");
+    num(out, p.rate[1], 4);
+    out += ',';
+    key(out, "r_dps");
+    num(out, p.rate[2] / kDeg, 3);
+    out += '}';
+  } else {
+    out += "null";  // open loop: nothing to track
+  }
+  out += ",\"hud\":{";
   key(out, "t");
   num(out, f.t, 2);
   out += ',';
