@@ -99,6 +99,6 @@ test('scripted gamepad: the server records the scripted axes; unplugging holds z
   const firstKey = after.findIndex((a) => a[1] > 0);
   assert.ok(firstKey > 20, 'zero input was streamed while the pad was gone');
   assert.ok(after.slice(0, firstKey).every((a) => a.every((v) => v === 0)), 'the unplugged pad sends exactly zero');
-  assert.ok(after.some((a) => a[1] > 0.5), 'the keyboard takes over once the participant presses a key');
+  assert.ok(after.some((a) => a[1] > 0.3), 'the keyboard takes over once the participant presses a key (0.8 s held: 0.38 by the keyboard law)');
   assert.deepEqual(page.errors, []);
 });

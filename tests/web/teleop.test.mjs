@@ -88,9 +88,11 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
   for (let i = 1; i < inputs.length; i++) assert.ok(inputs[i].seq > inputs[i - 1].seq, 'seq increases strictly');
   const span = (inputs[inputs.length - 1].t_client - inputs[0].t_client) / 1000;
   assert.ok(inputs.length / span >= 30, `input rate ${(inputs.length / span).toFixed(1)} Hz >= 30 Hz`);
-  assert.ok(inputs.some((r) => r.axes[0] === 1), 'holding W reaches full surge');
-  assert.ok(inputs.some((r) => r.axes[0] > 0 && r.axes[0] < 1), 'surge ramps up smoothly');
-  assert.ok(inputs.some((r) => r.axes[2] > 0.9), 'holding E yaws clockwise');
+  // the keyboard law (input.js): a held key approaches 0.6 of full stick, never beyond
+  assert.ok(inputs.some((r) => r.axes[0] > 0.5), 'holding W approaches the keyboard level 0.6');
+  assert.ok(inputs.every((r) => r.axes[0] <= 0.6 + 1e-9), 'never full stick from a key');
+  assert.ok(inputs.some((r) => r.axes[0] > 0 && r.axes[0] < 0.3), 'surge grows smoothly with the hold');
+  assert.ok(inputs.some((r) => r.axes[2] > 0.5), 'holding E yaws clockwise');
 
   // the runs list shows it; the camera filter keeps it, the other camera hides it
   await page.goto(`${server.url}/runs.html`);

@@ -102,7 +102,7 @@ async function startTrial() {
   $('#trial-progress').setAttribute('aria-valuenow', String(pct));
   $('#trial-progress').setAttribute('aria-valuetext', `${completed()} of ${P.trials.length} trials done`);
   $('#trial-progress > div').style.width = `${pct}%`;
-  $('#trial-hint').textContent = `${t.camera === 'external' ? 'External camera: a fixed view of the vehicle and the marks.' : 'Inboard camera: the view from the bow of the vehicle.'} ${fmtDuration(t.duration)}. Press Start when you are ready; follow the marks in order.`;
+  $('#trial-hint').textContent = `${t.camera === 'external' ? 'External camera: a fixed view of the vehicle and the marks.' : 'Inboard camera: the view from the bow of the vehicle.'} ${fmtDuration(t.duration)}. Press Start when you are ready, then keep the vehicle with the magenta pacer (or target) and its heading.`;
   // this tab's own live session of the trial (the page was reloaded mid-trial): join it again,
   // as teleop.html does, rather than start a second one
   const mine = remembered(t.index);

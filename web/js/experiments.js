@@ -3,6 +3,7 @@
 // its participants with their trial statuses, and new participants with their links.
 import { api, ApiError, describeError } from './api.js';
 import { Messages, $, h, fmt, fmtTime, fmtDuration, serverBadge, params, adminKeyBox, authActions } from './ui.js';
+import { DEFAULT_INSTRUCTIONS, MIN_TRIAL_S, IDENT_WINDOW_S, VALIDATION_S } from './tracking.js';
 
 const msgs = new Messages($('#messages'));
 const pmsgs = new Messages($('#p-messages'));  // next to the participant form
@@ -132,8 +133,33 @@ function addTrialRow(t = {}) {
       h('option', { value: '' }, 'as the scenario says'), h('option', { value: 'inboard', selected: t.camera === 'inboard' }, 'inboard'), h('option', { value: 'external', selected: t.camera === 'external' }, 'external'))),
     h('td', {}, h('label', { for: id('label'), class: 'visually-hidden' }, `Trial ${n + 1} label`), h('input', { type: 'text', id: id('label'), name: 'label', maxlength: '100', value: t.label || '' })),
     h('td', {}, h('label', { for: id('duration'), class: 'visually-hidden' }, `Trial ${n + 1} duration in seconds`), h('input', { type: 'number', id: id('duration'), name: 'duration', min: '1', step: '1', value: t.duration || '' })),
-    h('td', {}, h('button', { type: 'button', 'aria-label': `Remove trial ${n + 1}`, onclick: () => { row.remove(); renumber(); } }, 'Remove')));
+    h('td', {}, h('button', { type: 'button', 'aria-label': `Remove trial ${n + 1}`, onclick: () => { row.remove(); renumber(); checkTrials(); } }, 'Remove')));
+  row.addEventListener('input', checkTrials);
+  row.addEventListener('change', checkTrials);
   tbody.append(row);
+  checkTrials();
+}
+
+// the experimenter is told which trials cannot give an identifiable run (too short: under the
+// identification window plus the validation interval, tracking.js), and what the devices give
+function checkTrials() {
+  const box = $('#trial-warnings');
+  if (!box) return;
+  const short = [];
+  [...$('#trial-rows tbody').children].forEach((r, i) => {
+    const name = r.querySelector('[name=scenario]').value;
+    const sc = scenarios.find((x) => x.name === name);
+    const d = r.querySelector('[name=duration]').value;
+    const duration = d !== '' ? Number(d) : sc?.duration;
+    const tooShort = sc?.mission !== 'open_loop' && Number.isFinite(duration) && duration < MIN_TRIAL_S;
+    r.querySelector('[name=duration]').toggleAttribute('data-too-short', tooShort);
+    if (tooShort) short.push(`trial ${i + 1} (${Math.round(duration)} s)`);
+  });
+  box.replaceChildren(
+    ...(short.length ? [h('div', { class: 'message', dataset: { tone: 'warn' }, role: 'status' },
+      h('strong', {}, `Too short to be identified: ${short.join(', ')}`),
+      h('div', {}, `A trial needs at least ${MIN_TRIAL_S} s for its run to be identified: the ${IDENT_WINDOW_S} s identification window (the paper's) and ${VALIDATION_S} s after it for Table 2's non-identified interval. Shorter runs are stored, but their identification is flagged.`))] : []),
+    h('p', { class: 'hint' }, 'Devices: a gamepad or the on-screen stick (mouse or touch) give proportional input a model can be fitted to; the keyboard gives ramped steps (web/README.md, "Input devices") and participants who use it are warned before each trial.'));
 }
 
 function renumber() {
@@ -186,6 +212,8 @@ async function loadScenarios() {
     return;
   }
   msgs.clear('scenarios');
+  // what the participant is to track, said the way the runner says it (tracking.js)
+  if (!$('#x-instructions').value.trim()) $('#x-instructions').value = DEFAULT_INSTRUCTIONS;
   $('#trial-rows tbody').replaceChildren();
   // the paper's pair by default: the marks with the inboard camera, then with the external one
   const pick = (cam) => (scenarios.find((s) => s.camera === cam && s.name.startsWith('paper_marks')) || scenarios.find((s) => s.camera === cam))?.name;

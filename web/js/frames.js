@@ -25,8 +25,13 @@ export function interpolate(a, b, f) {
     phi_deg: lerpDeg(pa.phi_deg, pb.phi_deg, f), theta_deg: lerpDeg(pa.theta_deg, pb.theta_deg, f),
     psi_deg: lerpDeg(pa.psi_deg, pb.psi_deg, f),
   };
+  // the tracked reference (pacer / target) moves smoothly between frames, like the pose
+  const ta = a.target, tb = b.target;
+  const target = ta && tb ? {
+    ...ta, x: lerp(ta.x, tb.x, f), y: lerp(ta.y, tb.y, f), psi_deg: lerpDeg(ta.psi_deg, tb.psi_deg, f),
+  } : ta;
   // marks: positions are fixed; reached flips at a frame, never in between
-  return { ...a, t_sim: lerp(a.t_sim, b.t_sim, f), pose, interpolated: true };
+  return { ...a, t_sim: lerp(a.t_sim, b.t_sim, f), pose, target, interpolated: true };
 }
 
 export class FrameBuffer {

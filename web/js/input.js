@@ -1,5 +1,5 @@
-// The joystick: Gamepad API with a keyboard fallback. One InputController turns whatever device
-// is in use into axes [surge, sway, yaw], each in [-1, 1] (forward, starboard/right, clockwise
+// The joystick: Gamepad API, an on-screen pointer/touch stick, and a keyboard fallback. One
+// InputController turns whatever device is in use into axes [surge, sway, yaw], each in [-1, 1] (forward, starboard/right, clockwise
 // positive, as api/PROTOCOL.md says). The gamepad is polled through navigator.getGamepads()
 // only, so a test that stubs that function drives exactly this code.
 
@@ -72,15 +72,31 @@ export function padAxes(rawAxes, cal) {
   });
 }
 
-// Keyboard: W/S (or arrow up/down) surge, A/D sway, Q/E (or arrow left/right) yaw. Held keys ramp
-// the axis towards +-1; released keys ramp it back to 0 faster, like a sprung stick.
+// Keyboard: W/S (or arrow up/down) surge, A/D sway, Q/E (or arrow left/right) yaw. The keys give
+// a proportional deflection, not an on/off one (a model cannot be fitted to full-stick steps):
+// while a key is held its axis approaches KEY_LEVEL (a fraction of full stick) as a first-order
+// lag with time constant KEY_TAU_HOLD, so the deflection grows with the length of the hold,
+//   a(t) = a0 + (s KEY_LEVEL - a0) (1 - exp(-t / KEY_TAU_HOLD))     (s = +-1, the key's sign),
+// and once released it returns to centre as a first-order decay with KEY_TAU_RELEASE,
+//   a(t) = a0 exp(-t / KEY_TAU_RELEASE).
+// Both keys of an axis held cancel (target 0). A tap of 0.2 s gives 0.13, a hold of 1 s 0.43, and
+// the deflection never exceeds KEY_LEVEL: no instant full stick (web/README.md, "Input devices").
 const KEYMAP = {
   KeyW: [0, 1], ArrowUp: [0, 1], KeyS: [0, -1], ArrowDown: [0, -1],
   KeyD: [1, 1], KeyA: [1, -1],
   KeyE: [2, 1], ArrowRight: [2, 1], KeyQ: [2, -1], ArrowLeft: [2, -1],
 };
-export const KEY_RAMP_UP = 2.5;    // 1/s: full deflection after 0.4 s
-export const KEY_RAMP_DOWN = 5.0;  // 1/s: back to centre after 0.2 s
+export const KEY_LEVEL = 0.6;         // the deflection a held key approaches (fraction of full stick)
+export const KEY_TAU_HOLD = 0.8;      // s: time constant of the approach while held
+export const KEY_TAU_RELEASE = 0.25;  // s: time constant of the return to centre once released
+
+// one step of the keyboard law for one axis: deflection a, key target t in {-1, 0, 1}, dt [s]
+export function keyStep(a, t, dt) {
+  const goal = t * KEY_LEVEL;
+  const tau = t === 0 ? KEY_TAU_RELEASE : KEY_TAU_HOLD;
+  const next = goal + (a - goal) * Math.exp(-dt / tau);
+  return Math.abs(next - goal) < 1e-4 ? goal : next;
+}
 
 export class KeyboardInput {
   constructor(target = window) {
@@ -118,18 +134,84 @@ export class KeyboardInput {
     for (const code of this.down) { const [i, s] = KEYMAP[code]; t[i] += s; }
     return t.map(clamp1);
   }
-  // advances the ramps by dt seconds and returns the axes
+  // advances the keyboard law by dt seconds and returns the axes
   update(dt) {
     const t = this.targets();
-    for (let i = 0; i < 3; i++) {
-      const a = this.axes[i];
-      const towardsZero = t[i] === 0 || Math.sign(t[i]) !== Math.sign(a);
-      const rate = (towardsZero && a !== 0 ? KEY_RAMP_DOWN : KEY_RAMP_UP) * dt;
-      const d = t[i] - a;
-      this.axes[i] = Math.abs(d) <= rate ? t[i] : a + Math.sign(d) * rate;
-    }
+    for (let i = 0; i < 3; i++) this.axes[i] = keyStep(this.axes[i], t[i], dt);
     return this.axes.slice();
   }
+}
+
+// The on-screen analog stick, for a mouse or a touch screen: a square pad whose knob is dragged
+// (surge up/down, sway left/right) and a horizontal strip for yaw. The deflection is the knob's
+// offset from the centre over the pad's half-width, clamped to the unit circle (the strip: to
+// [-1, 1]); it is proportional, and returns to centre the moment the pointer is released (like
+// a sprung stick). Pointer events with pointer capture: each pad follows its own finger, so both
+// can be held at once on a touch screen.
+export class PointerStick {
+  // pad: the element for surge/sway, strip: the element for yaw (either may be missing)
+  constructor(pad, strip) {
+    this.pad = pad;
+    this.strip = strip;
+    this.axes = [0, 0, 0];
+    this.lastUsed = 0;
+    this.active = new Map();  // pointerId -> 'pad' | 'strip'
+    this.handlers = [];
+  }
+  attach() {
+    for (const [el, kind] of [[this.pad, 'pad'], [this.strip, 'strip']]) {
+      if (!el) continue;
+      const down = (e) => {
+        e.preventDefault();
+        try { el.setPointerCapture(e.pointerId); } catch { /* a synthetic pointer */ }
+        this.active.set(e.pointerId, kind);
+        this.move(el, kind, e);
+      };
+      const move = (e) => { if (this.active.get(e.pointerId) === kind) this.move(el, kind, e); };
+      const up = (e) => {
+        if (this.active.get(e.pointerId) !== kind) return;
+        this.active.delete(e.pointerId);
+        this.release(kind);
+      };
+      const list = [['pointerdown', down], ['pointermove', move], ['pointerup', up], ['pointercancel', up], ['lostpointercapture', up]];
+      for (const [ev, f] of list) el.addEventListener(ev, f);
+      this.handlers.push([el, list]);
+    }
+  }
+  detach() {
+    for (const [el, list] of this.handlers) for (const [ev, f] of list) el.removeEventListener(ev, f);
+    this.handlers = [];
+  }
+  move(el, kind, e) {
+    const r = el.getBoundingClientRect();
+    const dx = (e.clientX - (r.left + r.width / 2)) / (r.width / 2);
+    const dy = (e.clientY - (r.top + r.height / 2)) / (r.height / 2);
+    if (kind === 'pad') {
+      let sway = dx, surge = -dy;  // up is forward
+      const n = Math.hypot(sway, surge);
+      if (n > 1) { sway /= n; surge /= n; }
+      this.axes[0] = surge;
+      this.axes[1] = sway;
+    } else {
+      this.axes[2] = clamp1(dx);
+    }
+    this.lastUsed = performance.now();
+    this.draw();
+  }
+  release(kind) {
+    if (kind === 'pad') { this.axes[0] = 0; this.axes[1] = 0; } else this.axes[2] = 0;
+    this.draw();
+  }
+  // the knobs where the deflection is (their CSS centres them with translate(-50%, -50%))
+  draw() {
+    const place = (el, x, y) => {
+      const k = el?.querySelector('.knob');
+      if (k) { k.style.left = `${50 + 50 * x}%`; k.style.top = `${50 - 50 * y}%`; }
+    };
+    place(this.pad, this.axes[1], this.axes[0]);
+    place(this.strip, this.axes[2], 0);
+  }
+  sample() { return this.axes.slice(); }
 }
 
 function padList() {
@@ -146,11 +228,12 @@ export function connectedPads() {
 // Chooses the device and produces samples. Events (EventTarget): 'padconnected' {pad},
 // 'paddisconnected' {pad, wasActive}, 'change' (anything the input panel shows changed).
 export class InputController extends EventTarget {
-  constructor({ store = new CalibrationStore(), keyboardTarget = window } = {}) {
+  constructor({ store = new CalibrationStore(), keyboardTarget = window, stickPad = null, stickStrip = null } = {}) {
     super();
     this.store = store;
     this.keyboard = new KeyboardInput(keyboardTarget);
-    this.preference = 'auto';   // auto | gamepad | keyboard
+    this.stick = stickPad || stickStrip ? new PointerStick(stickPad, stickStrip) : null;
+    this.preference = 'auto';   // auto | gamepad | keyboard | stick
     this.pad = null;            // {index, id} of the pad in use
     this.cal = null;
     this.lostPad = null;        // the pad that was unplugged while in use (until a pad is back)
@@ -162,16 +245,18 @@ export class InputController extends EventTarget {
   }
   attach() {
     this.keyboard.attach();
+    if (this.stick) this.stick.attach();
     window.addEventListener('gamepadconnected', this.onConnected);
     window.addEventListener('gamepaddisconnected', this.onDisconnected);
     this.poll();
   }
   detach() {
     this.keyboard.detach();
+    if (this.stick) this.stick.detach();
     window.removeEventListener('gamepadconnected', this.onConnected);
     window.removeEventListener('gamepaddisconnected', this.onDisconnected);
   }
-  setPreference(p) { this.preference = p; if (p === 'keyboard') this.lostPad = null; this.poll(); this.dispatchEvent(new Event('change')); }
+  setPreference(p) { this.preference = p; if (p === 'keyboard' || p === 'stick') this.lostPad = null; this.poll(); this.dispatchEvent(new Event('change')); }
   setCapture(on) { this.keyboard.capture = on; }
   reloadCalibration() { if (this.pad) this.cal = this.store.get(this.pad.id); this.dispatchEvent(new Event('change')); }
 
@@ -188,7 +273,7 @@ export class InputController extends EventTarget {
       this.dispatchEvent(Object.assign(new Event('paddisconnected'), { pad: gone, wasActive: true }));
       this.dispatchEvent(new Event('change'));
     }
-    if (!this.pad && pads.length && this.preference !== 'keyboard') {
+    if (!this.pad && pads.length && this.preference !== 'keyboard' && this.preference !== 'stick') {
       live = pads[0];
       this.pad = { index: live.index, id: live.id };
       this.cal = this.store.get(live.id);
@@ -199,13 +284,17 @@ export class InputController extends EventTarget {
     return live || null;
   }
 
-  // the source the next sample comes from: 'gamepad', 'keyboard', or 'none' (a pad was unplugged
-  // mid-trial and the participant has not chosen the keyboard: the axes are held at zero)
+  // the source the next sample comes from: 'gamepad', 'keyboard', 'stick' (the on-screen stick),
+  // or 'none' (a pad was unplugged mid-trial and the participant has not chosen another device:
+  // the axes are held at zero). Without a pad, 'auto' takes whichever of the keyboard and the
+  // on-screen stick was used last.
   source() {
     if (this.preference === 'keyboard') return 'keyboard';
+    if (this.preference === 'stick') return this.stick ? 'stick' : 'none';
     if (this.pad) return 'gamepad';
     if (this.lostPad) return 'none';
-    return this.preference === 'gamepad' ? 'none' : 'keyboard';
+    if (this.preference === 'gamepad') return 'none';
+    return this.stick && this.stick.lastUsed > this.keyboard.lastUsed ? 'stick' : 'keyboard';
   }
 
   // one sample at time nowMs (performance.now()): {axes, source, raw}
@@ -216,7 +305,7 @@ export class InputController extends EventTarget {
     const kb = this.keyboard.update(dt);
     // a pad unplugged mid-trial holds exactly zero until the participant decides; pressing a
     // driving key after the unplug is that decision (in auto mode): the keyboard takes over
-    if (this.lostPad && !this.pad && this.preference === 'auto' && this.keyboard.lastUsed > this.lostAt) {
+    if (this.lostPad && !this.pad && this.preference === 'auto' && Math.max(this.keyboard.lastUsed, this.stick?.lastUsed || 0) > this.lostAt) {
       this.lostPad = null;
       this.dispatchEvent(new Event('change'));
     }
@@ -228,8 +317,12 @@ export class InputController extends EventTarget {
       axes = padAxes(raw, this.cal);
     } else if (source === 'keyboard') {
       axes = kb;
+    } else if (source === 'stick') {
+      axes = this.stick.sample();
     }
+    const changed = source !== this.last.source;
     this.last = { axes, source, raw };
+    if (changed) this.dispatchEvent(new Event('change'));
     return this.last;
   }
 }

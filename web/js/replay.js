@@ -36,6 +36,8 @@ export function framesFromSamples(s, view) {
       k: i, t_sim: s.t[i],
       pose: { x: s.x[i], y: s.y[i], z: s.z[i], phi_deg: s.phi_deg[i], theta_deg: s.theta_deg[i], psi_deg: s.psi_deg[i] },
       marks,
+      // the tracked reference eta_h,r as recorded (the pacer / target the live view drew)
+      target: s.x_hr && s.y_hr ? { x: s.x_hr[i], y: s.y_hr[i], psi_deg: s.psi_hr_deg ? s.psi_hr_deg[i] : 0 } : null,
       hud: { t: s.t[i], marks_reached: view.mission === 'marks' ? reached : 0, marks_total: view.mission === 'marks' ? view.marks.length : 0, saturated: s.saturated ? s.saturated[i] !== 0 : false },
     });
   }

@@ -162,6 +162,47 @@ function pathRibbon(path, y, width, material) {
   return new THREE.Mesh(geo, material);
 }
 
+export const REFERENCE_COLOR = '#e040fb';  // the tracked reference (pacer / target): magenta, unlike the marks
+
+// an arrow in the horizontal plane pointing along three's -Z (body forward), length L
+function arrowShape(L) {
+  const sh = new THREE.Shape();
+  sh.moveTo(0, L * 0.5);            // the tip (shape y maps to -Z below)
+  sh.lineTo(L * 0.32, -L * 0.5);
+  sh.lineTo(0, -L * 0.25);
+  sh.lineTo(-L * 0.32, -L * 0.5);
+  sh.closePath();
+  const geo = new THREE.ShapeGeometry(sh);
+  geo.rotateX(-Math.PI / 2);  // shape plane XY -> XZ, shape +y -> -Z
+  return geo;
+}
+
+// the tracked reference: a sphere at the point itself (the working depth), a ring and a heading
+// arrow on a plate 0.6 m below it (seen from above also from the bow camera at the same depth),
+// and a pole down to the seabed; the group's rotation.y is the heading
+function referenceModel(poleLength) {
+  const g = new THREE.Group();
+  const mat = new THREE.MeshBasicMaterial({ color: REFERENCE_COLOR, transparent: true, opacity: 0.85, side: THREE.DoubleSide, depthWrite: false, fog: true });
+  const plate = new THREE.Group();
+  plate.position.y = -0.6;
+  const ring = new THREE.Mesh(new THREE.RingGeometry(0.42, 0.5, 48), mat);
+  ring.rotation.x = -Math.PI / 2;
+  const arrow = new THREE.Mesh(arrowShape(0.8), mat);
+  arrow.position.y = 0.01;
+  plate.add(ring, arrow);
+  const pole = new THREE.Mesh(new THREE.CylinderGeometry(0.025, 0.025, poleLength, 8), mat);
+  pole.position.y = -poleLength / 2;
+  const ball = new THREE.Mesh(new THREE.SphereGeometry(0.15, 16, 10), mat);
+  g.add(plate, pole, ball);
+  g.userData.parts = { plate, ball };
+  return g;
+}
+
+function referenceShadow() {
+  const mat = new THREE.MeshBasicMaterial({ color: REFERENCE_COLOR, transparent: true, opacity: 0.45, side: THREE.DoubleSide, depthWrite: false, fog: true });
+  return new THREE.Mesh(arrowShape(1.6), mat);
+}
+
 // the GPU the browser draws with; software renderers (SwiftShader, llvmpipe) are slow
 export function rendererInfo() {
   try {
@@ -262,19 +303,23 @@ export class RovScene {
       return { grp, buoy, label };
     });
 
-    // a random mission has no fixed marks: the frames carry one moving target, eta_h,r(t)
+    // the reference the identification assumes the person tracks (frames' `target`, the
+    // intended point eta_h,r(t_sim) with its heading): on a path of marks the pacer moving
+    // along the path at the cruise speed, on a random path the target. Drawn in magenta, unlike
+    // any mark: a ring with a heading arrow at the working depth, a pole down to the seabed
+    // (visible from afar in the inboard view) and the arrow's shadow on the seabed.
     this.mission = scenario.mission || (this.marks.length ? 'marks' : 'random');
-    this.target = null;
-    if (this.mission === 'random') {
-      this.target = new THREE.Group();
-      const buoy = new THREE.Mesh(new THREE.SphereGeometry(0.32, 20, 14), this.markMats.next);
-      buoy.position.y = -0.3;
-      const post = new THREE.Mesh(new THREE.CylinderGeometry(0.05, 0.07, postH, 10), postMat);
-      post.position.y = -0.3 - postH / 2;
-      this.target.add(buoy, post);
-      this.target.visible = false;
-      this.scene.add(this.target);
+    this.reference = null;
+    if (this.mission !== 'open_loop') this.reference = referenceModel(postH + 0.3);
+    if (this.reference) {
+      this.reference.visible = false;
+      this.scene.add(this.reference);
+      this.referenceShadow = referenceShadow();
+      this.referenceShadow.visible = false;
+      this.scene.add(this.referenceShadow);
     }
+    this.target = this.reference;  // the older name (random missions)
+    this.shownReference = null;     // {x, y, psi_deg} as drawn (NED), for the page and its tests
 
     // vehicle (external view only), its shadow and a plumb line to the seabed
     this.vehicle = vehicleModel();
@@ -330,6 +375,12 @@ export class RovScene {
     this.vehicle.visible = this.shadow.visible = this.plumb.visible = this.mode === 'external';
     const k = this.mode === 'external' ? EXTERNAL_MARK_SCALE : 1;
     for (const o of this.markObjs) { o.buoy.scale.setScalar(k); o.label.scale.setScalar(0.55 * k); o.label.position.y = -0.3 + 0.55 * k; }
+    if (this.reference) {
+      // larger from the external camera's distance (the pole keeps its length)
+      const r = this.mode === 'external' ? 2.5 : 1;
+      for (const part of Object.values(this.reference.userData.parts)) part.scale.setScalar(r);
+      this.referenceShadow.scale.setScalar(this.mode === 'external' ? 2 : 1);
+    }
   }
 
   resize(size = this.size) {
@@ -355,10 +406,20 @@ export class RovScene {
       this.shadow.position.set(pos.x, this.seabedY + 0.02, pos.z);
       this.plumb.position.copy(pos);
       this.plumb.scale.set(1, pos.y - this.seabedY, 1);
-      if (this.target) {
-        const m = (state.marks || [])[0];
-        this.target.visible = !!m;
-        if (m) this.target.position.copy(nedToThree(m.x, m.y, this.depth));
+      if (this.reference) {
+        // the frame's target; a server before `target` sent the random mission's one mark
+        const m = state.target || (this.mission === 'random' ? (state.marks || [])[0] : null);
+        this.reference.visible = this.referenceShadow.visible = !!m;
+        if (m) {
+          const psi = Number.isFinite(m.psi_deg) ? m.psi_deg : 0;
+          this.reference.position.copy(nedToThree(m.x, m.y, this.depth));
+          this.reference.rotation.set(0, -psi * DEG, 0);  // NED heading psi (clockwise from north) about three's +Y
+          this.referenceShadow.position.copy(nedToThree(m.x, m.y, this.depth + SEABED_BELOW - 0.04));
+          this.referenceShadow.rotation.set(0, -psi * DEG, 0);
+          this.shownReference = { x: m.x, y: m.y, psi_deg: psi };
+        } else {
+          this.shownReference = null;
+        }
       }
       const reached = new Set((state.marks || []).filter((m) => m.reached).map((m) => m.i));
       let next = -1;

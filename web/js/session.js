@@ -73,11 +73,21 @@ export class LiveSession extends EventTarget {
     return true;
   }
 
-  ping() { return this.send({ type: 'ping', t_client: Math.round(nowMs()) }); }
+  // t_pong: when the pong of the previous ping arrived, so that the server completes the NTP
+  // exchange and reads frame_ack.t_client on its own clock (api/PROTOCOL.md, "The measured delay")
+  ping() {
+    const msg = { type: 'ping', t_client: Math.round(nowMs()) };
+    if (this.pongArrived !== null && this.pongArrived !== undefined) msg.t_pong = Math.round(this.pongArrived);
+    this.pongArrived = null;
+    const ok = this.send(msg);
+    if (ok) this.lastPing = msg.t_client;
+    return ok;
+  }
 
   onPong(msg) {
     const t1 = nowMs();
     if (!Number.isFinite(msg.t_client) || !Number.isFinite(msg.t_server)) return;
+    if (msg.t_client === this.lastPing) this.pongArrived = t1;  // the answer to the last ping
     const rtt = t1 - msg.t_client;
     this.pongs.push({ rtt, offset: msg.t_server - (msg.t_client + t1) / 2 });
     if (this.pongs.length > 20) this.pongs.shift();

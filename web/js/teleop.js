@@ -17,6 +17,7 @@ import { CameraView } from './view.js';
 import { Messages, $, h, fmt, fmtDuration, serverBadge, params } from './ui.js';
 import { openCalibration } from './calibrate.js';
 import { summaryTable } from './summary.js';
+import { trackingInstruction, trialWarnings, referenceText } from './tracking.js';
 
 const RECONNECT_MAX_ATTEMPTS = 12;
 const PING_EVERY_MS = 2000;
@@ -26,7 +27,7 @@ const msgs = new Messages($('#messages'));
 // startTeleop's options: embedded (no session form, no address rewriting), onEnd(endMessage),
 // newSessionActions() -> the actions offered when a session is gone (default: start a new one)
 let OPTS = {};
-const input = new InputController();
+const input = new InputController({ stickPad: $('#stick'), stickStrip: $('#stick-yaw') });
 const el = {
   scenario: $('#scenario'), camera: $('#camera'), participant: $('#participant'), create: $('#create'),
   form: $('#setup-form'), desc: $('#scenario-desc'), linkNote: $('#link-note'),
@@ -73,6 +74,7 @@ function setState(state) {
   };
   const [t, tone] = labels[state] || [state, ''];
   setConn(t, tone);
+  showIdentWarnings();
 }
 
 function showSessionInfo() {
@@ -210,6 +212,8 @@ function onHello(m) {
   showSessionInfo();
   if (first) buildScene(m.scenario);
   else S.frames.reset();  // frames restart after a reconnect; the clock mapping is re-learnt
+  $('#track-text').textContent = trackingInstruction(m.scenario.mission);
+  showIdentWarnings();
   setState(m.state === 'running' ? 'running' : m.state === 'ended' ? 'ended' : 'ready');
   clearInterval(S.pingTimer);
   S.live.ping();
@@ -236,6 +240,14 @@ function buildScene(scn) {
   el.note.textContent = `Press Start when you are ready. The camera view appears with the first frame, one video delay (${Math.round(scn.video_delay * 1000)} ms) after the start.`;
   el.hud.hidden = false;
   $('#hud-camera').textContent = scn.camera === 'external' ? `EXTERNAL CAM · model ×${EXTERNAL_MODEL_SCALE}` : 'INBOARD CAM';
+}
+
+// before a trial: what would keep this run from being identified (the device, the duration)
+function showIdentWarnings() {
+  const scn = S.hello?.scenario;
+  const ws = scn && S.state === 'ready' ? trialWarnings({ device: input.source(), duration: scn.duration, mission: scn.mission }) : [];
+  if (!ws.length) { msgs.clear('ident'); return; }
+  msgs.show('ident', { tone: 'warn', title: ws.map((w) => w.title).join(' · '), text: ws.map((w) => w.text).join(' ') });
 }
 
 function onFrame(f) {
@@ -456,6 +468,7 @@ function drawHud(f, view, now) {
   $('#hud-marks').textContent = hud.marks_total ? `${hud.marks_reached} / ${hud.marks_total}` : '—';
   const next = (f.marks || []).find((m) => !m.reached);
   $('#hud-next').textContent = next ? `next #${next.i + 1}: ${fmt(next.range, 1)} m, ${next.bearing_deg >= 0 ? '+' : ''}${fmt(next.bearing_deg, 0)}°` : '';
+  $('#hud-ref').textContent = referenceText(view.state, scn.mission);
   $('#hud-delay').textContent = Number.isFinite(hud.delay_ms) ? `${Math.round(hud.delay_ms)} ms` : 'measuring…';
   $('#hud-delay-own').textContent = Number.isFinite(S.delayOwn) ? `this screen: ${Math.round(S.delayOwn)} ms` : '';
   const p = view.state.pose;
@@ -469,7 +482,7 @@ function drawHud(f, view, now) {
   const alert = $('#hud-alert');
   const problem = S.state === 'lost' ? 'CONNECTION LOST — joystick input paused, reconnecting…'
     : S.state === 'gone' ? 'SESSION CLOSED — see the message above the view'
-      : src === 'none' && S.state === 'running' ? 'GAMEPAD UNPLUGGED — zero input is sent; plug it back in, or press W/A/S/D/Q/E to drive with the keyboard' : '';
+      : src === 'none' && S.state === 'running' ? 'GAMEPAD UNPLUGGED — zero input is sent; plug it back in, use the on-screen stick, or press W/A/S/D/Q/E to drive with the keyboard' : '';
   alert.hidden = !problem;
   alert.textContent = problem;
   const age = S.frames.lastArrival ? now - S.frames.lastArrival : 0;
@@ -500,11 +513,12 @@ function updatePadMessage() {
   } else if (!input.pad && el.source.value === 'auto' && !msgs.has('pad-info')) {
     msgs.clear('pad');
     msgs.show('pad-info', { tone: 'info', title: 'No gamepad detected — the keyboard drives',
-      text: 'To use a gamepad, plug it in and press one of its buttons. Keyboard: W/S surge, A/D sway, Q/E yaw.' });
+      text: 'To use a gamepad, plug it in and press one of its buttons. Or drag the on-screen stick (mouse or touch). Keyboard: W/S surge, A/D sway, Q/E yaw.' });
   } else {
     msgs.clear('pad');
   }
-  if (input.pad || el.source.value === 'keyboard') msgs.clear('pad-info');
+  if (input.pad || el.source.value === 'keyboard' || el.source.value === 'stick') msgs.clear('pad-info');
+  showIdentWarnings();
 }
 
 // ---- the host's handles (experiment runner) ----

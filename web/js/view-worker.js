@@ -18,7 +18,7 @@ function loop(now) {
   lastT = now;
   if (msg.k !== undefined && msg.k > lastK) {
     lastK = msg.k;
-    postMessage({ type: 'shown', k: msg.k, t: performance.timeOrigin + performance.now(), scale: scene.scale });
+    postMessage({ type: 'shown', k: msg.k, t: performance.timeOrigin + performance.now(), scale: scene.scale, reference: scene.shownReference });
   }
 }
 

@@ -18,7 +18,7 @@ export class CameraView {
       const off = canvas.transferControlToOffscreen();
       this.worker = new Worker(new URL('./view-worker.js', import.meta.url), { type: 'module' });
       this.worker.onmessage = (e) => {
-        if (e.data.type === 'shown') { this.scale = e.data.scale; this.onShown(e.data.k, e.data.t); }
+        if (e.data.type === 'shown') { this.scale = e.data.scale; this.noteReference(e.data.k, e.data.reference); this.onShown(e.data.k, e.data.t); }
         else if (e.data.type === 'error') this.onError(e.data.message);
       };
       this.worker.onerror = (e) => { this.onError(e.message || 'the drawing worker failed'); };
@@ -53,7 +53,14 @@ export class CameraView {
     if (this.lastT !== null) this.scene.adapt(now - this.lastT);
     this.lastT = now;
     this.scale = this.scene.scale;
-    if (k !== undefined && k > this.lastK) { this.lastK = k; this.onShown(k, performance.timeOrigin + now); }
+    if (k !== undefined && k > this.lastK) { this.lastK = k; this.noteReference(k, this.scene.shownReference); this.onShown(k, performance.timeOrigin + now); }
+  }
+
+  // the tracked reference as the scene drew it with frame k ({x, y, psi_deg} NED, or null): kept
+  // on the view and on the canvas (data-reference) for the page and its tests
+  noteReference(k, reference) {
+    this.shownReference = reference ? { k, ...reference } : null;
+    this.canvas.dataset.reference = JSON.stringify(this.shownReference);
   }
 
   rewind() {
