@@ -117,7 +117,7 @@ TEST(ServeLive, TheMeasuredDelayUsesTheClientsDisplayTimeAndClockOffset) {
   ASSERT_FALSE(HasFatalFailure());
   auto client_now = [&] { return now_ms() + skew; };
   std::deque<std::pair<double, json>> shown;  // (display time, frame k) in arrival order
-  std::optional<double> pong_at;  // client clock when the pong of the last ping came
+  double pong_at = -1;  // client clock when the pong of the last ping came (< 0: none yet)
   double last_ping = 0, last_ping_sent = 0;
   const auto deadline = std::chrono::steady_clock::now() + 20s;
   while (!d.end && std::chrono::steady_clock::now() < deadline) {
@@ -133,8 +133,8 @@ TEST(ServeLive, TheMeasuredDelayUsesTheClientsDisplayTimeAndClockOffset) {
     }
     if (now_ms() - last_ping_sent > 100 && d.ws.is_open() && !d.ended) {
       json ping = {{"type", "ping"}, {"t_client", client_now()}};
-      if (pong_at) ping["t_pong"] = *pong_at;
-      pong_at.reset();
+      if (pong_at >= 0) ping["t_pong"] = pong_at;
+      pong_at = -1;
       last_ping = ping["t_client"].get<double>();
       last_ping_sent = now_ms();
       d.ws.send(ping);

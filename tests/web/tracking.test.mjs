@@ -156,6 +156,7 @@ test('the on-screen stick gives analog deflection that reaches the server', asyn
   await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
   await page.click('#start');
   await page.locator('#conn').filter({ hasText: 'running' }).waitFor({ timeout: 5000 });
+  await page.locator('#stick').evaluate((e) => e.scrollIntoView({ block: 'center' }));
   const pad = await page.locator('#stick').boundingBox();
   const cx = pad.x + pad.width / 2, cy = pad.y + pad.height / 2, r = pad.width / 2;
   const vals = async () => [0, 1, 2].map(async (i) => Number(await page.locator(`#val-${i}`).textContent()));
