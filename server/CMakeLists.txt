@@ -22,7 +22,8 @@ set(ROVLAB_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/0001_init.sql
   ${PROJECT_SOURCE_DIR}/migrations/0002_jobs.sql
   ${PROJECT_SOURCE_DIR}/migrations/0003_batches.sql
-  ${PROJECT_SOURCE_DIR}/migrations/0004_experiments.sql)
+  ${PROJECT_SOURCE_DIR}/migrations/0004_experiments.sql
+  ${PROJECT_SOURCE_DIR}/migrations/0005_input_tick.sql)
 rovlab_embed(migrations_cpp embedded_migrations ${ROVLAB_MIGRATIONS})
 # the API documents the server serves
 set(ROVLAB_API_DOCS

@@ -36,6 +36,7 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(ident_person_test core/ident_person_test.cpp rovlab_core rovlab_io)
   rovlab_test(cli_identify_test server/cli/cli_identify_test.cpp rovlab_cli)
   # the identification result held to api/identification.schema.json
+  target_link_libraries(schema_test PRIVATE rovlab_live)  # frames and hello too
   target_include_directories(schema_test PRIVATE core)
   # server integration tests (issue 4) go here
   rovlab_test(storage_test server/storage/storage_test.cpp rovlab_storage SQLite::SQLite3)
