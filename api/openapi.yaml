@@ -281,7 +281,7 @@ paths:
               properties:
                 run_id: {type: string}
                 method: {type: string, enum: [time, frequency, both], default: both}
-                window: {type: number, exclusiveMinimum: 0, description: "identified length [s]; default min(250, the run after window_start)"}
+                window: {type: number, minimum: 0, exclusiveMinimum: true, description: "identified length [s]; default min(250, the run after window_start)"}
                 window_start: {type: number, minimum: 0, default: 0}
                 modes:
                   oneOf:
@@ -388,7 +388,7 @@ paths:
                           - {type: object, description: "a scenario document (scenario.schema.json)"}
                       camera: {type: string, enum: [inboard, external], description: "overrides the scenario's"}
                       label: {type: string, maxLength: 100}
-                      duration: {type: number, exclusiveMinimum: 0, maximum: 3600, description: "overrides the scenario's [s]"}
+                      duration: {type: number, minimum: 0, exclusiveMinimum: true, maximum: 3600, description: "overrides the scenario's [s]"}
             example:
               name: cameras
               instructions: Follow the marks as closely as you can.
@@ -822,7 +822,7 @@ components:
                      duplicate_participant, trial_out_of_order, trial_running, experiments_unavailable,
                      invalid_batch, batch_too_large, batch_ended]
             message: {type: string}
-            field: {type: string, description: JSON pointer into the body, or the query parameter}
+            field: {type: string, description: "JSON pointer into the body, or the query parameter"}
     Session:
       type: object
       required: [id, state, scenario_name, camera, t_sim, duration, created_at]
