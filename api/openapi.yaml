@@ -581,7 +581,7 @@ paths:
         again; any other index is 409 trial_out_of_order, a trial being run in another session 409
         trial_running. The body is empty (or {}). Driving the session is as for POST /api/sessions.
       responses:
-        "201": {description: "as POST /api/sessions: id, token, ws_url, state, scenario"}
+        "201": {description: "as POST /api/sessions: id, token, ws_url, state, scenario", content: {application/json: {schema: {$ref: "#/paths/~1api~1sessions/post/responses/201/content/application~1json/schema"}}}}
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}

@@ -58,6 +58,7 @@ async function load() {
 }
 
 export const violations = [];
+export const checked = { http: 0, ws: 0 };  // how many responses and messages were checked
 
 function record(text) {
   violations.push(text);
@@ -67,7 +68,7 @@ function record(text) {
 }
 
 const describeErrors = (errors) => (errors || []).slice(0, 6)
-  .map((e) => `${e.instancePath || '/'} ${e.message}${e.params && Object.keys(e.params).length ? ` ${JSON.stringify(e.params)}` : ''}`).join('; ');
+  .map((e) => `${e.instancePath || '/'} ${e.message}${e.params && Object.keys(e.params).length && !e.params.allowedValues ? ` ${JSON.stringify(e.params)}` : ''}`).join('; ');
 const brief = (body) => { const s = typeof body === 'string' ? body : JSON.stringify(body); return s.length > 300 ? `${s.slice(0, 300)}…` : s; };
 
 // checks one HTTP response of an /api/ route; returns the violation text or null.
@@ -76,6 +77,7 @@ export async function checkHttp({ method, url, status, contentType = '', body })
   const { routes, ajv, compiled } = await load();
   const path = new URL(url).pathname;
   if (!path.startsWith('/api/')) return null;
+  checked.http++;
   const m = method.toLowerCase();
   const where = `${method.toUpperCase()} ${path} → ${status}`;
   const route = routes.find((r) => r.re.test(path));
@@ -107,6 +109,7 @@ export async function checkHttp({ method, url, status, contentType = '', body })
 // checks one WebSocket text message; direction 'sent' (client -> server) or 'received'
 export async function checkWs(direction, payload, url = '') {
   const { messages } = await load();
+  checked.ws++;
   const text = typeof payload === 'string' ? payload : Buffer.from(payload).toString('utf8');
   const where = `WebSocket ${direction} ${url ? new URL(url).pathname : ''}`.trim();
   let msg;
@@ -121,6 +124,7 @@ export async function checkWs(direction, payload, url = '') {
 
 // the file fails when any check failed, whether or not a test looked at the result
 process.on('exit', () => {
+  if (checked.http || checked.ws) console.log(`contract: ${checked.http} /api/ responses and ${checked.ws} WebSocket messages checked, ${violations.length} violation(s)`);
   if (!violations.length) return;
   console.error(`\n${violations.length} contract violation(s) in ${process.argv[1] || 'this file'}:\n${[...new Set(violations)].map((v) => `  ${v}`).join('\n')}`);
   process.exitCode = 1;

@@ -8,6 +8,7 @@ import { join, resolve, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { inflateSync } from 'node:zlib';
 import { createRequire } from 'node:module';
+import { checkHttp, checkWs } from './contract.mjs';
 
 const here = dirname(fileURLToPath(import.meta.url));
 export const ROOT = resolve(here, '..', '..');
@@ -91,8 +92,31 @@ export async function openPage(context, url) {
   page.on('worker', (w) => w.on('console', (m) => { if (m.type() === 'error') page.errors.push(`worker: ${m.text()}`); }));
   context.on('weberror', (e) => { if (!e.page() || e.page() === page) page.errors.push(`weberror: ${e.error()}`); });
   page.on('console', (m) => page.consoleLines.push(`${m.type()}: ${m.text()}`));
+  watchContract(page);
   await page.goto(url);
   return page;
+}
+
+// every /api/ response and WebSocket message the page sees, checked against api/openapi.yaml
+// and api/ws/*.schema.json (tests/web/contract.mjs); a violation lands in page.errors too
+function watchContract(page) {
+  const fail = (v) => { if (v) page.errors.push(`contract: ${v}`); };
+  page.on('response', async (res) => {
+    const u = new URL(res.url());
+    if (!u.pathname.startsWith('/api/')) return;
+    const contentType = res.headers()['content-type'] || '';
+    let body = null;
+    if (/application\/json/.test(contentType)) {
+      let text;
+      try { text = await res.text(); } catch { return; }  // the page went away before the body
+      try { body = JSON.parse(text); } catch { body = text; }
+    }
+    fail(await checkHttp({ method: res.request().method(), url: res.url(), status: res.status(), contentType, body }));
+  });
+  page.on('websocket', (ws) => {
+    ws.on('framesent', (f) => checkWs('sent', f.payload, ws.url()).then(fail));
+    ws.on('framereceived', (f) => checkWs('received', f.payload, ws.url()).then(fail));
+  });
 }
 
 export async function shot(pageOrLocator, name, opts = {}) {
@@ -102,7 +126,8 @@ export async function shot(pageOrLocator, name, opts = {}) {
   return buf;
 }
 
-// fetch + JSON; init.key: sent as Authorization: Bearer (a body object is sent as JSON)
+// fetch + JSON; init.key: sent as Authorization: Bearer (a body object is sent as JSON). The
+// answer of an /api/ route is checked against api/openapi.yaml (a violation fails the file)
 export async function json(url, init = {}) {
   const { key, body: sent, headers = {}, ...rest } = init;
   const h = { ...headers };
@@ -113,6 +138,8 @@ export async function json(url, init = {}) {
   const text = await res.text();
   let body = null;
   try { body = JSON.parse(text); } catch { body = text; }
+  const contentType = res.headers.get('content-type') || '';
+  await checkHttp({ method: rest.method || 'GET', url, status: res.status, contentType, body });
   return { status: res.status, body };
 }
 

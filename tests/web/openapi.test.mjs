@@ -7,7 +7,7 @@ import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { createRequire } from 'node:module';
-import { ROOT_DIR, OPENAPI_PATH, validateOpenApi } from './contract.mjs';
+import { ROOT_DIR, OPENAPI_PATH, validateOpenApi, checkHttp, checkWs, violations } from './contract.mjs';
 
 const require = createRequire(join(ROOT_DIR, 'web', 'package.json'));
 const yaml = require('js-yaml');
@@ -32,4 +32,22 @@ test('api/openapi.yaml has no key without a value (a comma in an unquoted flow-m
   };
   walk(doc, '#');
   assert.deepEqual(nulls, []);
+});
+
+// the checks the browser tests run on every response and message can fail: a drifted body, an
+// undocumented route or status and a malformed message are each reported (and then forgotten,
+// so this file still passes)
+test('the response and message checks report a drift', async () => {
+  const err = (code) => ({ error: { code, message: 'm' } });
+  assert.equal(await checkHttp({ method: 'GET', url: 'http://h/api/runs/x', status: 404, contentType: 'application/json', body: err('not_found') }), null);
+  assert.match(await checkHttp({ method: 'GET', url: 'http://h/api/runs/x', status: 404, contentType: 'application/json', body: err('no_such_code') }), /error\/code must be equal to one of the allowed values/);
+  assert.match(await checkHttp({ method: 'GET', url: 'http://h/api/jobs/1', status: 200, contentType: 'application/json', body: { id: 1 } }), /must have required property 'kind'/);
+  assert.match(await checkHttp({ method: 'GET', url: 'http://h/api/nowhere', status: 200, contentType: 'application/json', body: {} }), /not in api\/openapi.yaml/);
+  assert.match(await checkHttp({ method: 'GET', url: 'http://h/api/health', status: 418, contentType: 'application/json', body: {} }), /documents no 418/);
+  assert.equal(await checkWs('sent', JSON.stringify({ type: 'stop' })), null);
+  assert.match(await checkWs('received', JSON.stringify({ type: 'stop' })), /client -> server message/);
+  assert.match(await checkWs('sent', JSON.stringify({ type: 'ping' })), /ping.schema.json/);
+  assert.match(await checkWs('received', 'not json'), /not JSON/);
+  assert.match(await checkWs('received', JSON.stringify({ type: 'nonsense' })), /no api\/ws schema/);
+  violations.length = 0;
 });
