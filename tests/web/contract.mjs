@@ -59,6 +59,7 @@ async function load() {
 
 export const violations = [];
 export const checked = { http: 0, ws: 0 };  // how many responses and messages were checked
+export const exercised = new Set();  // 'METHOD /template' of every documented operation answered
 
 function record(text) {
   violations.push(text);
@@ -88,6 +89,7 @@ export async function checkHttp({ method, url, status, contentType = '', body })
     if (status === 405) return null;
     return record(`${where}: ${route.template} documents no ${method.toUpperCase()}`);
   }
+  exercised.add(`${method.toUpperCase()} ${route.template}`);
   const key = [String(status), `${String(status)[0]}XX`, 'default'].find((k) => op.responses[k]);
   if (!key) return record(`${where}: ${method.toUpperCase()} ${route.template} documents no ${status} response (documented: ${Object.keys(op.responses).join(', ')})`);
   const response = op.responses[key];
@@ -107,6 +109,12 @@ export async function checkHttp({ method, url, status, contentType = '', body })
 }
 
 // checks one WebSocket text message; direction 'sent' (client -> server) or 'received'
+// every documented operation as 'METHOD /template'
+export async function operations() {
+  const { routes } = await load();
+  return routes.flatMap((r) => ['get', 'post', 'put', 'delete', 'patch'].filter((m) => r.item[m]).map((m) => `${m.toUpperCase()} ${r.template}`));
+}
+
 export async function checkWs(direction, payload, url = '') {
   const { messages } = await load();
   checked.ws++;

@@ -109,6 +109,9 @@ function watchContract(page) {
     if (/application\/json/.test(contentType)) {
       let text;
       try { text = await res.text(); } catch { return; }  // the page went away before the body
+      // an empty text is a body Chromium no longer holds (a navigation dropped it, or it came
+      // from the cache); the json() helper sees every body the server sends
+      if (text === '') return;
       try { body = JSON.parse(text); } catch { body = text; }
     }
     fail(await checkHttp({ method: res.request().method(), url: res.url(), status: res.status(), contentType, body }));
