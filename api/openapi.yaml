@@ -307,7 +307,7 @@ paths:
               properties:
                 run_id: {type: string}
                 method: {type: string, enum: [time, frequency, both], default: both}
-                window: {type: number, exclusiveMinimum: 0, description: "identified length [s]; default min(250, the run after window_start)"}
+                window: {type: number, minimum: 0, exclusiveMinimum: true, description: "identified length [s]; default min(250, the run after window_start)"}
                 window_start: {type: number, minimum: 0, default: 0}
                 modes:
                   oneOf:
@@ -415,7 +415,7 @@ paths:
                           - {type: object, description: "a scenario document (scenario.schema.json)"}
                       camera: {type: string, enum: [inboard, external], description: "overrides the scenario's"}
                       label: {type: string, maxLength: 100}
-                      duration: {type: number, exclusiveMinimum: 0, maximum: 3600, description: "overrides the scenario's [s]"}
+                      duration: {type: number, minimum: 0, exclusiveMinimum: true, maximum: 3600, description: "overrides the scenario's [s]"}
             example:
               name: cameras
               instructions: Follow the marks as closely as you can.
@@ -608,7 +608,7 @@ paths:
         again; any other index is 409 trial_out_of_order, a trial being run in another session 409
         trial_running. The body is empty (or {}). Driving the session is as for POST /api/sessions.
       responses:
-        "201": {description: "as POST /api/sessions: id, token, ws_url, state, scenario"}
+        "201": {description: "as POST /api/sessions: id, token, ws_url, state, scenario", content: {application/json: {schema: {$ref: "#/paths/~1api~1sessions/post/responses/201/content/application~1json/schema"}}}}
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
@@ -851,7 +851,7 @@ components:
                      invalid_batch, batch_too_large, batch_ended, too_many_connections, server_busy,
                      storage_full, storage_unavailable, storage_corrupt, run_damaged]
             message: {type: string}
-            field: {type: string, description: JSON pointer into the body, or the query parameter}
+            field: {type: string, description: "JSON pointer into the body, or the query parameter"}
     Session:
       type: object
       required: [id, state, scenario_name, camera, t_sim, duration, created_at]
