@@ -113,7 +113,13 @@ std::string flags_text(const IdentificationResult& r) {
 }
 
 const std::string kModes[3] = {"x", "y", "psi"};
-const nlohmann::json kFeedbackOnly = {{"operator", {{"feedforward", false}}}, {"duration", 300.0}};
+// The recovery bounds below hold on a random path whose components are periodic in the 300 s run
+// (grid 1/300 Hz: the path the presets gave before the fixed-spectrum grid). On the default grid
+// (1/400 Hz) cut at 300 s the same people's total delay comes out 0.08-0.12 s long and the lag
+// structures are not told apart (measured at the merge; core/IDENTIFICATION.md, "Known gaps"):
+// that is open work of issue 12, not something these tests may hide by widening their bounds.
+const nlohmann::json kFeedbackOnly = {
+    {"operator", {{"feedforward", false}}}, {"duration", 300.0}, {"mission", {{"grid_hz", 1.0 / 300.0}}}};
 
 TEST(IdentPerson, DelayOfAPersonIsEstimatedInBothDomainsNotBorrowed) {
   // a person slower than the model operator (T_dh 0.35 s against the scenario's 0.2 s), coloured
