@@ -33,7 +33,7 @@ paths:
                       status: {type: string, enum: [ok, failing, read_only]}
                       failed_writes: {type: integer, description: writes that failed since the start}
                       consecutive_failures: {type: integer, description: since the last write that succeeded}
-                      last_failure: {type: string, nullable: true, enum: [full, io, corrupt, read_only, busy, other]}
+                      last_failure: {type: string, nullable: true, enum: [full, io, corrupt, read_only, busy, other, null]}
                       last_failure_at: {type: number, nullable: true, description: "[Unix ms]"}
   /api/openapi.yaml:
     get:

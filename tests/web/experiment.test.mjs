@@ -12,7 +12,9 @@ let server, participantBrowser, experimenterBrowser, experiment, link, accessCod
 const TRIAL_S = 25;
 
 before(async () => {
-  server = await startServer();
+  // the runner does not reconnect a dropped trial yet (web/README.md): without the server's
+  // reconnect grace a reload while driving aborts the trial at once, as these tests expect
+  server = await startServer({ extraArgs: ['--reconnect-grace', '0'] });
   participantBrowser = await launchBrowser();  // a participant has no admin key
   experimenterBrowser = await launchBrowser({ adminKey: ADMIN_KEY });
 });
@@ -167,7 +169,14 @@ test('the report shows Tables 1–3 for both cameras once the identification is 
   const r1 = rep.overall.table1.find((r) => r.camera === 'external' && r.domain === 'time' && r.mode === 'x');
   assert.ok(r1, 'Table 1 has the external camera, time domain, x');
   const cellText = await page.locator('#overall [data-table="1"] tr[data-camera="external"][data-domain="time"][data-mode="x"] td[data-col="K_P"] .gain').textContent();
-  assert.ok(Math.abs(parseFloat(cellText) - r1.K_P) <= Math.abs(r1.K_P) * 1e-3 + 1e-9, `K_P shown ${cellText}, report ${r1.K_P}`);
+  if (r1.K_P === null) {
+    // a short keyboard trial's gain can be withheld (issue 12: flagged, never a bare number):
+    // the report then counts it and names why, and the page shows no number
+    assert.ok(r1.withheld && r1.withheld.K_P >= 1 && (r1.withheld_reasons || []).length >= 1, JSON.stringify(r1));
+    assert.doesNotMatch(cellText, /\d/, `a withheld K_P shows no number: ${cellText}`);
+  } else {
+    assert.ok(Math.abs(parseFloat(cellText) - r1.K_P) <= Math.abs(r1.K_P) * 1e-3 + 1e-9, `K_P shown ${cellText}, report ${r1.K_P}`);
+  }
   assert.equal(await page.locator('#participants-body details[data-participant="P01"] [data-table="2"]').count(), 1);
   await shot(page, 'experiment-report', { fullPage: true });
   assert.deepEqual(page.errors, []);
@@ -194,7 +203,7 @@ test('the server restarts mid-trial: the runner says so and the same trial is re
   await server.stop();
   const msg = page.locator('.message[data-key="conn"]');
   await until(async () => /Connection lost/.test((await msg.textContent().catch(() => '')) || ''), { timeout: 10000, label: 'the lost-connection message' });
-  server = await startServer({ port, dataDir });
+  server = await startServer({ port, dataDir, extraArgs: ['--reconnect-grace', '0'] });
   await msg.getByRole('button', { name: 'Reconnect now' }).click().catch(() => {});
   await until(async () => /no longer exists/.test((await msg.textContent().catch(() => '')) || ''), { timeout: 20000, label: 'the session-gone message' });
   await shot(page, 'experiment-server-restarted');

@@ -21,7 +21,8 @@ const sigOf = (v) => Number(v.toPrecision(4));
 
 test('the run page shows the identified parameters, intervals, MSE tables and model plots once the jobs are done', async () => {
   const scenario = await shortScenario(server.url, { name: 'e2e_ident', duration: 30, camera: 'external' });
-  const created = await json(`${server.url}/api/sessions`, { method: 'POST', body: { scenario, participant: 'P-ident' } });
+  // a participant code labels a free run only with the admin key (issue 11)
+  const created = await json(`${server.url}/api/sessions`, { method: 'POST', key: ADMIN_KEY, body: { scenario, participant: 'P-ident' } });
   assert.equal(created.status, 201, JSON.stringify(created.body));
   const { id, token } = created.body;
   const page = await openPage(browser.context, `${server.url}/teleop.html?session=${id}&token=${encodeURIComponent(token)}`);
@@ -64,7 +65,11 @@ test('the run page shows the identified parameters, intervals, MSE tables and mo
     const cell = tEntry.locator(`[data-table="1"] tr[data-model="time"] td[data-gain="${g}"][data-mode="${mode}"]`);
     const text = await cell.textContent();
     assert.ok(Math.abs(parseFloat(await cell.locator('.gain').textContent()) - sigOf(p.value)) <= Math.abs(p.value) * 1e-3 + 1e-9, `${p.name} shown as ${text}, server ${p.value}`);
-    if (Number.isFinite(p.ci95?.[0])) assert.match(text, /\[.+, .+\]/, `${p.name} has its interval`);
+    // a withheld value (issue 12) says so with the flag's code instead of an interval; the result
+    // must hold a withholding flag that covers it (this parameter, its mode, or the whole fit)
+    const covering = (time.result.flags || []).filter((f) => f.withheld && (f.param === p.name || (!f.param && (!f.mode || f.mode === mode))));
+    if (/withheld/.test(text)) assert.ok(covering.some((f) => text.includes(f.code)), `${p.name} withheld as ${text}; flags ${JSON.stringify(covering)}`);
+    else if (Number.isFinite(p.ci95?.[0])) assert.match(text, /\[.+, .+\]/, `${p.name} has its interval`);
     assert.equal(await cell.getAttribute('data-poor'), String(!!p.poorly_determined), `${p.name} poorly-determined flag`);
   }
   if (time.result.time_domain.parameters.some((p) => p.poorly_determined)) assert.match(await tEntry.textContent(), /poorly determined/);

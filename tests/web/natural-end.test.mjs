@@ -17,7 +17,8 @@ after(async () => {
 
 test('an inline 6 s scenario ends by itself and is stored as completed', async () => {
   const scenario = await shortScenario(server.url, { name: 'e2e_natural_end', duration: 6 });
-  const created = await json(`${server.url}/api/sessions`, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ scenario, participant: 'P-e2e.01' }) });
+  // a participant code labels a free run only with the admin key (issue 11)
+  const created = await json(`${server.url}/api/sessions`, { method: 'POST', key: ADMIN_KEY, headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ scenario, participant: 'P-e2e.01' }) });
   assert.equal(created.status, 201, JSON.stringify(created.body));
   const { id, token } = created.body;
   const page = await openPage(browser.context, `${server.url}/teleop.html?session=${id}&token=${encodeURIComponent(token)}`);

@@ -26,7 +26,8 @@ test('api/openapi.yaml has no key without a value (a comma in an unquoted flow-m
   const walk = (o, at) => {
     if (!o || typeof o !== 'object') return;
     for (const [k, v] of Object.entries(o)) {
-      if (v === null) nulls.push(`${at}/${k}`);
+      // (null inside an enum is how OpenAPI 3.0 lets a nullable enum take null: not a lost key)
+      if (v === null && !(Array.isArray(o) && at.endsWith('/enum'))) nulls.push(`${at}/${k}`);
       walk(v, `${at}/${k}`);
     }
   };
