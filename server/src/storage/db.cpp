@@ -48,15 +48,23 @@ Db::Db(const std::string& path, bool read_only) {
     db_ = nullptr;
     throw Error("cannot open database " + path + ": " + msg, rc);
   }
-  check(sqlite3_extended_result_codes(db_, 1), "extended result codes");
-  // a concurrent writer (checkpointing) makes readers wait briefly instead of failing
-  check(sqlite3_busy_timeout(db_, 5000), "busy timeout");
-  if (!read_only) {
-    // WAL: readers never block the one writer and the writer never blocks readers
-    exec("PRAGMA journal_mode = WAL;", "journal mode");
-    exec("PRAGMA synchronous = NORMAL;", "synchronous");
+  try {
+    check(sqlite3_extended_result_codes(db_, 1), "extended result codes");
+    // a concurrent writer (checkpointing) makes readers wait briefly instead of failing
+    check(sqlite3_busy_timeout(db_, 5000), "busy timeout");
+    if (!read_only) {
+      // WAL: readers never block the one writer and the writer never blocks readers
+      exec("PRAGMA journal_mode = WAL;", "journal mode");
+      exec("PRAGMA synchronous = NORMAL;", "synchronous");
+    }
+    exec("PRAGMA foreign_keys = ON;", "foreign keys");
+  } catch (...) {
+    // a damaged file fails here, after the open: the destructor will not run, so close now
+    stmts_.clear();
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw;
   }
-  exec("PRAGMA foreign_keys = ON;", "foreign keys");
 }
 
 Db::~Db() {
