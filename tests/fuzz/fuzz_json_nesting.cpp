@@ -33,13 +33,13 @@ void check(bool ok) {
 // levels of objects and arrays, counted without recursion
 std::size_t depth_of(const nlohmann::json& j) {
   std::size_t deepest = 0;
-  std::vector<std::pair<const nlohmann::json*, std::size_t>> todo{{&j, 1}};
-  while (!todo.empty()) {
-    const auto [v, d] = todo.back();
-    todo.pop_back();
+  std::vector<std::pair<const nlohmann::json*, std::size_t>> stack{{&j, 1}};  // (value, its level) still to visit
+  while (!stack.empty()) {
+    const auto [v, d] = stack.back();
+    stack.pop_back();
     if (!v->is_structured()) continue;
     deepest = std::max(deepest, d);
-    for (const auto& child : *v) todo.push_back({&child, d + 1});
+    for (const auto& child : *v) stack.push_back({&child, d + 1});
   }
   return deepest;
 }
