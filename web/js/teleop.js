@@ -409,6 +409,7 @@ function inputTick() {
   const now = performance.now();
   const sample = input.sample(now);
   drawAxes(sample);
+  drawInputLabel(sample.source);
   if (S.state !== 'running' || !S.live || !S.live.open) return;
   const msg = { type: 'input', seq: S.seq + 1, t_client: Math.round(nowMs()), axes: sample.axes.map((v) => Math.round(v * 1e4) / 1e4) };
   if (S.live.send(msg)) {
@@ -419,6 +420,15 @@ function inputTick() {
     $('#d-inputs').textContent = String(S.inputsSent);
     $('#d-rate').textContent = `${(S.rateWindow.length / 2).toFixed(0)} Hz`;
   }
+}
+
+// the HUD names the input device from the input loop, not the display loop: it is right from the
+// first sample, before the first (delayed) frame reaches the screen
+function drawInputLabel(src) {
+  const paused = S.state !== 'running' || !S.live?.open;
+  const text = `INPUT ${src === 'none' ? 'NONE (pad unplugged)' : String(src).toUpperCase()}${paused && S.state !== 'ready' && S.state !== 'ended' ? ' · PAUSED' : ''}`;
+  const el = $('#hud-input');
+  if (el.textContent !== text) el.textContent = text;
 }
 
 function drawAxes(sample) {
@@ -475,8 +485,6 @@ function drawHud(f, view, now) {
   $('#hud-heading').textContent = `HDG ${String(Math.round(((p.psi_deg % 360) + 360) % 360)).padStart(3, '0')}°`;
   $('#hud-depth').textContent = `DEPTH ${fmt(p.z, 2)} m`;
   const src = input.last.source;
-  const paused = S.state !== 'running' || !S.live?.open;
-  $('#hud-input').textContent = `INPUT ${src === 'none' ? 'NONE (pad unplugged)' : src.toUpperCase()}${paused && S.state !== 'ready' && S.state !== 'ended' ? ' · PAUSED' : ''}`;
   $('#hud-sat').dataset.on = String(!!hud.saturated);
   // the problems that matter while driving also show inside the view (it may be full screen)
   const alert = $('#hud-alert');
