@@ -315,6 +315,43 @@ TEST(IdentPerson, AModeTheRunNeverExcitedIsFlagged) {
   EXPECT_TRUE(r.withheld_modes & mode_bit(2));
 }
 
+// The default random path: the preset's grid 1/400 Hz, run for the preset's 400 s and cut at 300 s
+// (not periodic in the run). The person (T_dh 0.35 s, remnant 0.2 deg, seed 11) and the
+// six people above: the total delay within 0.05 s and K_P within 15 %. Before the delay was held
+// at its output-error estimate through the prediction-error stage, that stage drifted it along
+// the flat delay/K_D ridge: 0.967 s against 0.850 s for the person on the 300 s cut,
+// +0.31 s for one remnant seed of 12 (core/IDENTIFICATION.md, "Known gaps")
+const nlohmann::json kDefaultPaths[2] = {{{"operator", {{"feedforward", false}}}},
+                                         {{"operator", {{"feedforward", false}}}, {"duration", 300.0}}};
+
+TEST(IdentPerson, TotalDelayOnTheDefaultRandomPath) {
+  for (const auto& path : kDefaultPaths) {
+    const double dur = path.value("duration", 400.0);
+    PersonSpec spec;
+    const PersonRun pr = person_run("paper_random_external", spec, 11, path);
+    const IdentificationResult r = identify(pr.run, person_options(pr));
+    ASSERT_TRUE(r.time);
+    EXPECT_NEAR(r.time->pid.T_dh, spec.T_dh, 0.05) << dur << " s run";
+    for (int i = 0; i < 3; ++i) EXPECT_LT(rel(r.time->pid.K_P(i), pr.truth.K_P(i)), 0.15) << dur << " s " << kModes[i];
+    int delay_close = 0, delay_covered = 0;
+    for (int k = 0; k < 6; ++k) {
+      PersonSpec sk;
+      sk.T_dh = 0.15 + 0.06 * k;
+      sk.remnant = 0.12 + 0.03 * k;
+      const PersonRun pk = person_run("paper_random_external", sk, 40 + std::uint64_t(k), path);
+      const IdentificationResult rk = identify(pk.run, person_options(pk));
+      ASSERT_TRUE(rk.time);
+      delay_close += std::abs(rk.time->pid.T_dh - sk.T_dh) < 0.05;
+      const auto& d = param(rk.time->params, "T_dh");
+      delay_covered += d.lo95 <= sk.T_dh && sk.T_dh <= d.hi95;
+      for (int i = 0; i < 3; ++i)
+        EXPECT_LT(rel(rk.time->pid.K_P(i), pk.truth.K_P(i)), 0.15) << dur << " s, person " << k << " " << kModes[i];
+    }
+    EXPECT_GE(delay_close, 5) << dur << " s run";
+    EXPECT_GE(delay_covered, 5) << dur << " s run";
+  }
+}
+
 TEST(IdentPerson, ADelayOnItsBoundIsFlagged) {
   // the search bound below the person's delay: T_dh ends on it and says so
   PersonSpec spec;

@@ -540,8 +540,17 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   const int T_white = ne - nb - kMaxAr;
   if (o.prewhiten && o.plant == Plant::kLinear && T_white > 20) {
     Eigen::VectorXd rw;
+    // the delay (and a free prediction) stays at its output-error estimate: in the whitened cost
+    // it lies on a nearly flat ridge with K_D and K_I, along which the stage drifted it long
+    // (+0.01-0.03 s on average, +0.3 s for one remnant seed of 12 at a cost 7 lower in 7400 on
+    // the default random path; IDENTIFICATION.md, "Known gaps"). Its interval still comes from
+    // the whitened Jacobian below, which has the delay's column
+    ParamLayout pel = layout;
+    pel.delay = false, pel.prediction = false;
+    VecX plo, phi;
+    pel.bounds(o.bounds, plo, phi);
     Residuals fw = [&](const VecX& xv, VecX& r) {
-      ev.simulate(layout.unpack(xv, seed), Plant::kLinear, kAllModes);
+      ev.simulate(pel.unpack(xv, best), Plant::kLinear, kAllModes);
       whitened_residuals(run, ev.data, layout.modes, nb, ne, noise, r);
     };
     OptimOptions pe = optim;
@@ -554,8 +563,8 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
       // a perfect fit leaves nothing to model: the output-error optimum stands
       if (sum_sq(rbuf) <= optim.stopval) break;
       noise = noise_model(run, ev.data, layout.modes, nb, ne);
-      const OptimResult r2 = minimize_least_squares(fw, layout.pack(best), lo, hi, pe);
-      best = layout.unpack(r2.x, seed);
+      const OptimResult r2 = minimize_least_squares(fw, pel.pack(best), plo, phi, pe);
+      best = pel.unpack(r2.x, best);
       res.evaluations += r2.evaluations;
       out.prewhitened = true;
       if (pass == 1) {
