@@ -539,38 +539,59 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   NoiseModel noise;
   const int T_white = ne - nb - kMaxAr;
   if (o.prewhiten && o.plant == Plant::kLinear && T_white > 20) {
-    Eigen::VectorXd rw;
-    // the delay (and a free prediction) stays at its output-error estimate: in the whitened cost
-    // it lies on a nearly flat ridge with K_D and K_I, along which the stage drifted it long
-    // (+0.01-0.03 s on average, +0.3 s for one remnant seed of 12 at a cost 7 lower in 7400 on
-    // the default random path; IDENTIFICATION.md, "Known gaps"). Its interval still comes from
-    // the whitened Jacobian below, which has the delay's column
-    ParamLayout pel = layout;
-    pel.delay = false, pel.prediction = false;
-    VecX plo, phi;
-    pel.bounds(o.bounds, plo, phi);
-    Residuals fw = [&](const VecX& xv, VecX& r) {
-      ev.simulate(pel.unpack(xv, best), Plant::kLinear, kAllModes);
-      whitened_residuals(run, ev.data, layout.modes, nb, ne, noise, r);
-    };
     OptimOptions pe = optim;
     pe.starts = 1;
     pe.local_evals = 30 * (layout.size() + 1);
     pe.stopval = -1;
-    for (int pass = 0; pass < 2; ++pass) {
-      ev.simulate(best, Plant::kLinear, kAllModes);
-      residuals(run, ev.data, layout.modes, nb, ne, w, rbuf);
-      // a perfect fit leaves nothing to model: the output-error optimum stands
-      if (sum_sq(rbuf) <= optim.stopval) break;
-      noise = noise_model(run, ev.data, layout.modes, nb, ne);
-      const OptimResult r2 = minimize_least_squares(fw, pel.pack(best), plo, phi, pe);
-      best = pel.unpack(r2.x, best);
-      res.evaluations += r2.evaluations;
-      out.prewhitened = true;
-      if (pass == 1) {
-        res.converged = res.converged && r2.converged;
-        if (!r2.converged) res.message = "prediction-error stage: " + r2.message;
+    // two passes on the parameters of lay from p, the noise model re-estimated before each
+    auto stage = [&](const ParamLayout& lay, PidParams p, OptimResult& last) {
+      VecX l, u;
+      lay.bounds(o.bounds, l, u);
+      for (int pass = 0; pass < 2; ++pass) {
+        ev.simulate(p, Plant::kLinear, kAllModes);
+        residuals(run, ev.data, layout.modes, nb, ne, w, rbuf);
+        // a perfect fit leaves nothing to model: the output-error optimum stands
+        if (sum_sq(rbuf) <= optim.stopval) break;
+        noise = noise_model(run, ev.data, layout.modes, nb, ne);
+        Residuals fw = [&](const VecX& xv, VecX& r) {
+          ev.simulate(lay.unpack(xv, p), Plant::kLinear, kAllModes);
+          whitened_residuals(run, ev.data, layout.modes, nb, ne, noise, r);
+        };
+        last = minimize_least_squares(fw, lay.pack(p), l, u, pe);
+        p = lay.unpack(last.x, p);
+        res.evaluations += last.evaluations;
+        out.prewhitened = true;
       }
+      return p;
+    };
+    // a fitted delay (and a free prediction) first stays at its output-error estimate and the
+    // gains are refined. In the whitened cost the delay lies on a nearly flat ridge with K_D and
+    // K_I, along which a free stage drifted it long (+0.01-0.03 s on average, +0.3 s for one
+    // remnant seed of 12 for a cost only 7 lower; IDENTIFICATION.md, "Known gaps"). So the
+    // delay moves only when the whitened data ask for it: a likelihood-ratio test of the held
+    // delay against the free one (both under the free stage's noise model; the whitened cost is
+    // chi-squared with unit innovation variance), at the 0.1 % level of chi-squared with one
+    // degree of freedom (two with a free prediction). The
+    // delay's interval comes from the whitened Jacobian below either way
+    ParamLayout held = layout;
+    held.delay = false, held.prediction = false;
+    OptimResult last;
+    best = stage(held, best, last);
+    if (out.prewhitened && (layout.delay || layout.prediction)) {
+      const double chi2_999 = layout.delay && layout.prediction ? 13.82 : 10.83;
+      OptimResult last_free;
+      const PidParams moved = stage(layout, best, last_free);
+      Eigen::VectorXd r_held, r_moved;
+      ev.simulate(best, Plant::kLinear, kAllModes);
+      whitened_residuals(run, ev.data, layout.modes, nb, ne, noise, r_held);
+      ev.simulate(moved, Plant::kLinear, kAllModes);
+      whitened_residuals(run, ev.data, layout.modes, nb, ne, noise, r_moved);
+      const double lr = r_held.squaredNorm() - r_moved.squaredNorm();
+      if (lr > chi2_999) best = moved, last = last_free;
+    }
+    if (out.prewhitened) {
+      res.converged = res.converged && last.converged;
+      if (!last.converged) res.message = "prediction-error stage: " + last.message;
     }
     if (out.prewhitened)
       for (int i = 0; i < 3; ++i) out.ar_order[i] = int(noise.a[i].size());
