@@ -277,8 +277,7 @@ void Router::handle(HttpRequest req, Reply reply) {
   // GET /api/health: the database's write health besides; while writes fail, each request
   // tries a small write (on the pool), so health turns ok again once they succeed
   if (n == 2 && seg[1] == "health") {
-    auto answer = [&svc, version = ctx_.version]() {
-      const storage::WriteHealth h = svc.storage.health();
+    auto answer = [&svc, version = ctx_.version](const storage::WriteHealth& h) {
       json db = {{"status", h.status},
                  {"failed_writes", h.failed_writes},
                  {"consecutive_failures", h.consecutive_failures},
@@ -296,11 +295,12 @@ void Router::handle(HttpRequest req, Reply reply) {
     } catch (...) {
       return reply(error_for(std::current_exception()));
     }
-    if (svc.storage.health().status == "ok") return reply(answer());
+    // one read of the health per answer: the status and the figures come from the same snapshot
+    if (const storage::WriteHealth h = svc.storage.health(); h.status == "ok") return reply(answer(h));
     return blocking(
         [&svc, answer] {
           svc.storage.probe_write(std::chrono::seconds(2));
-          return answer();
+          return answer(svc.storage.health());
         },
         std::move(reply));
   }
