@@ -19,6 +19,8 @@ target_sources(rovlab_core PRIVATE
   src/ident/optimize.cpp
   src/ident/equation_error.cpp
   src/ident/time_domain.cpp
+  src/ident/time_domain_stages.cpp
+  src/ident/time_domain_noise.cpp
   src/ident/frequency_domain.cpp
   src/ident/identify.cpp
 )

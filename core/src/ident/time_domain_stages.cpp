@@ -1,0 +1,330 @@
+// The stages of the time-domain output-error fit; see time_domain_stages.hpp. The noise model and
+// the residual statistics (AR fits, whitening, Ljung-Box, covariance) are in time_domain_noise.cpp.
+#include "time_domain_stages.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+namespace rovlab::ident::stages {
+namespace {
+
+constexpr const char* kModeName[3] = {"x", "y", "psi"};
+
+double sum_sq(const std::vector<double>& r) {
+  double c = 0;
+  for (double v : r) c += v * v;
+  return c;
+}
+
+}  // namespace
+
+void OutputErrorProblem::simulate(const PidParams& p, Plant plant, unsigned simulated) {
+  ++evaluations;
+  // the model only as far as the fit needs it: the window's end
+  if (plant == Plant::kNonlinear) nonlinear->simulate(p, data, ne);
+  else linear->simulate(p, data, simulated, ne);
+}
+
+double OutputErrorProblem::cost(const PidParams& p, Plant plant, unsigned simulated, unsigned modes) {
+  simulate(p, plant, simulated);
+  residuals(run, data, modes, nb, ne, w, r);
+  return sum_sq(r);
+}
+
+void check_options(const TimeDomainOptions& o) {
+  using K = IdentError::Kind;
+  if ((o.modes & kAllModes) == 0) throw IdentError(K::kBadOption, "no mode to identify");
+  if (o.plant == Plant::kNonlinear && o.filter.cutoff_hz > 0)
+    throw IdentError(K::kBadOption, "the low-pass reference filter is available with the linear plant only");
+  if (o.lag < 0 || o.lag > 2) throw IdentError(K::kBadOption, "the neuromuscular lag is of order 0, 1 or 2");
+  if (o.plant == Plant::kNonlinear && o.lag != 0)
+    throw IdentError(K::kBadOption, "the neuromuscular-lag structures are fitted on the linear plant only");
+}
+
+Vec3 mode_weights(const PreparedRun& run, int nb, int ne) {
+  Vec3 sum = Vec3::Zero(), sq = Vec3::Zero();
+  for (int n = nb; n < ne; ++n) {
+    const Sample& s = run.samples[std::size_t(n)];
+    // the tracking error eta - eta_h,r
+    const Vec3 e = table_units(run.pose(n)) - table_units(s.eta_hr);
+    sum += e;
+    sq += e.cwiseProduct(e);
+  }
+  const double k = double(ne - nb);
+  Vec3 var = sq / k - (sum / k).cwiseProduct(sum / k);
+  const Vec3 floor(1e-6, 1e-6, 1e-2);
+  return var.cwiseMax(floor).cwiseInverse();
+}
+
+void residuals(const PreparedRun& run, const LoopData& d, unsigned modes, int nb, int ne, const Vec3& w,
+               std::vector<double>& r) {
+  r.clear();
+  for (int i = 0; i < 3; ++i) {
+    if (!(modes & mode_bit(i))) continue;
+    const double sw = std::sqrt(w(i));
+    for (int n = nb; n < ne; ++n)
+      r.push_back(sw * (table_units(run.pose(n))(i) - table_units(d.pose[std::size_t(n)])(i)));
+  }
+}
+
+EquationErrorOptions seed_options(const TimeDomainOptions& o) {
+  EquationErrorOptions eo;
+  eo.modes = o.modes;
+  eo.window_start = o.window_start;
+  eo.window_end = o.window_end;
+  eo.base = o.base;
+  eo.estimate_delay = o.estimate_delays;
+  eo.tie_prediction = o.tie_prediction;
+  eo.delay_min = o.bounds.T_dh_lo;
+  eo.delay_max = o.bounds.T_dh_hi;
+  eo.estimate_feedforward_gain = o.estimate_feedforward_gain;
+  eo.g_min = o.bounds.g_lo;
+  eo.g_max = o.bounds.g_hi;
+  return eo;
+}
+
+ParamLayout free_parameters(const TimeDomainOptions& o, double video_delay) {
+  ParamLayout layout;
+  layout.modes = o.modes & kAllModes;
+  layout.delay = o.estimate_delays;
+  layout.prediction = o.estimate_delays && !o.tie_prediction;
+  layout.feedforward_gain = o.estimate_feedforward_gain && o.base.feedforward;
+  layout.lag = o.lag;
+  layout.video_delay = video_delay;
+  return layout;
+}
+
+void seed_lag(PidParams& seed, const TimeDomainOptions& o, double video_delay) {
+  seed.lag = o.lag;
+  if (o.lag == 2) seed.omega_nm = 6.0, seed.zeta_nm = 0.7;
+  // the delay less the lag's low-frequency equivalent: T_n, or 2 zeta / omega
+  if (o.lag && o.estimate_delays) {
+    const double eq = o.lag == 1 ? seed.T_n : 2.0 * seed.zeta_nm / seed.omega_nm;
+    seed.T_dh = std::max(o.bounds.T_dh_lo, seed.T_dh - eq);
+    // T^ = T_d + T_dh (§2.5)
+    if (o.tie_prediction) seed.T_hat = video_delay + seed.T_dh;
+  }
+}
+
+OptimOptions fit_options(const TimeDomainOptions& o, int window_ticks) {
+  OptimOptions optim = o.optim;
+  if (o.lag) optim.starts = std::max(optim.starts, 6);
+  if (optim.stopval < 0) optim.stopval = 1e-12 * double(window_ticks);
+  return optim;
+}
+
+namespace {
+
+// minimise J(theta) over the parameters of `lay` (the rest from base) on one plant
+OptimResult fit(OutputErrorProblem& pb, const ParamLayout& lay, const VecX& start, const VecX& l, const VecX& u,
+                Plant plant, unsigned simulated, const OptimOptions& opt, const PidParams& base) {
+  Objective f = [&](const VecX& x) { return pb.cost(lay.unpack(x, base), plant, simulated, lay.modes); };
+  return minimize(f, start, l, u, opt);
+}
+
+}  // namespace
+
+OptimResult fit_joint(OutputErrorProblem& pb, const ParamLayout& layout, const VecX& x0, const VecX& lo,
+                      const VecX& hi, const OptimOptions& optim, const PidParams& seed, PidParams& best) {
+  OptimResult res = fit(pb, layout, x0, lo, hi, Plant::kLinear, kAllModes, optim, seed);
+  best = layout.unpack(res.x, seed);
+  return res;
+}
+
+OptimResult fit_per_mode(OutputErrorProblem& pb, const ParamLayout& layout, const ParamBounds& bounds,
+                         const VecX& lo, const VecX& hi, const OptimOptions& optim, PidParams& best) {
+  OptimResult res;
+  res.converged = true;
+  for (int i = 0; i < 3; ++i) {
+    if (!(layout.modes & mode_bit(i))) continue;
+    // mode i's gains (and g, the lag), its delay held
+    ParamLayout one;
+    one.modes = mode_bit(i);
+    one.feedforward_gain = layout.feedforward_gain;
+    one.lag = layout.lag;
+    one.video_delay = layout.video_delay;
+    VecX l1, u1;
+    one.bounds(bounds, l1, u1);
+    const OptimResult r1 =
+        fit(pb, one, one.pack(best).cwiseMax(l1).cwiseMin(u1), l1, u1, Plant::kLinear, mode_bit(i), optim, best);
+    best = one.unpack(r1.x, best);
+    res.converged = res.converged && r1.converged;
+    res.evaluations += r1.evaluations;
+    for (const auto& m : r1.minima) res.minima.push_back(m);
+    if (!r1.converged) res.message = std::string("mode ") + kModeName[i] + ": " + r1.message;
+  }
+  // the delays polished jointly, every mode simulated
+  if (layout.delay) {
+    OptimOptions polish = optim;
+    polish.starts = 1;
+    const OptimResult r2 = fit(pb, layout, layout.pack(best), lo, hi, Plant::kLinear, kAllModes, polish, best);
+    best = layout.unpack(r2.x, best);
+    res.converged = res.converged && r2.converged;
+    res.evaluations += r2.evaluations;
+    if (!r2.converged) res.message = "delay polish: " + r2.message;
+  }
+  if (res.message.empty()) res.message = "converged";
+  return res;
+}
+
+void fit_nonlinear_local(OutputErrorProblem& pb, const ParamLayout& layout, const VecX& x0, const VecX& lo,
+                         const VecX& hi, const OptimOptions& optim, int evals, const PidParams& seed,
+                         PidParams& best, OptimResult& res) {
+  OptimOptions nl = optim;
+  nl.starts = 1;
+  nl.initial_step = 0.01;
+  nl.local_evals = evals;
+  Objective f = [&](const VecX& xv) {
+    return pb.cost(layout.unpack(xv, seed), Plant::kNonlinear, kAllModes, layout.modes);
+  };
+  VecX start = layout.pack(best);
+  if (f(x0) < f(start)) start = x0;
+  const OptimResult r2 = minimize(f, start, lo, hi, nl);
+  best = layout.unpack(r2.x, seed);
+  res.converged = res.converged && r2.converged;
+  if (!r2.converged) res.message = "nonlinear local stage: " + r2.message;
+  res.evaluations += r2.evaluations;
+}
+
+bool fit_prediction_error(OutputErrorProblem& pb, const ParamLayout& layout, const VecX& lo, const VecX& hi,
+                          const OptimOptions& optim, const PidParams& seed, PidParams& best, OptimResult& res,
+                          int ar_order[3]) {
+  NoiseModel noise;
+  bool ran = false;
+  // the whitened residuals under the noise model of the pass
+  Residuals fw = [&](const VecX& xv, VecX& r) {
+    pb.simulate(layout.unpack(xv, seed), Plant::kLinear, kAllModes);
+    whitened_residuals(pb.run, pb.data, layout.modes, pb.nb, pb.ne, noise, r);
+  };
+  OptimOptions pe = optim;
+  pe.starts = 1;
+  pe.local_evals = 30 * (layout.size() + 1);
+  pe.stopval = -1;
+  for (int pass = 0; pass < 2; ++pass) {
+    // a perfect fit leaves nothing to model: the output-error optimum stands
+    if (pb.cost(best, Plant::kLinear, kAllModes, layout.modes) <= optim.stopval) break;
+    noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
+    const OptimResult r2 = minimize_least_squares(fw, layout.pack(best), lo, hi, pe);
+    best = layout.unpack(r2.x, seed);
+    res.evaluations += r2.evaluations;
+    ran = true;
+    if (pass == 1) {
+      res.converged = res.converged && r2.converged;
+      if (!r2.converged) res.message = "prediction-error stage: " + r2.message;
+    }
+  }
+  if (ran)
+    for (int i = 0; i < 3; ++i) ar_order[i] = int(noise.a[i].size());
+  return ran;
+}
+
+Eigen::MatrixXd difference_jacobian(const Residuals& f, const VecX& x, const Eigen::VectorXd& r0, const VecX& lo,
+                                    const VecX& hi, double rel_step, bool central) {
+  Eigen::MatrixXd J(r0.size(), x.size());
+  Eigen::VectorXd rp, rm;
+  for (Eigen::Index k = 0; k < x.size(); ++k) {
+    const double step = rel_step * (hi(k) - lo(k));
+    VecX xp = x, xm = x;
+    xp(k) += step;
+    xm(k) -= step;
+    f(xp, rp);
+    if (central) {
+      f(xm, rm);
+      J.col(k) = (rp - rm) / (2 * step);
+    } else {
+      J.col(k) = (rp - r0) / step;
+    }
+  }
+  return J;
+}
+
+Linearisation output_error_linearisation(OutputErrorProblem& pb, const ParamLayout& layout, const PidParams& best,
+                                         const VecX& lo, const VecX& hi, Plant plant, double& cost) {
+  Linearisation lin;
+  cost = pb.cost(best, plant, kAllModes, layout.modes);
+  lin.r = Eigen::Map<const Eigen::VectorXd>(pb.r.data(), Eigen::Index(pb.r.size()));
+  lin.series = pb.ne - pb.nb;
+  Residuals f = [&](const VecX& xv, VecX& r) {
+    pb.cost(layout.unpack(xv, best), plant, kAllModes, layout.modes);
+    r = Eigen::Map<const Eigen::VectorXd>(pb.r.data(), Eigen::Index(pb.r.size()));
+  };
+  const bool central = plant == Plant::kLinear;
+  lin.J = difference_jacobian(f, layout.pack(best), lin.r, lo, hi, central ? 1e-4 : 1e-5, central);
+  return lin;
+}
+
+Linearisation whitened_linearisation(OutputErrorProblem& pb, const ParamLayout& layout, const PidParams& best,
+                                     const VecX& lo, const VecX& hi, int ar_order[3], double& whitened_cost) {
+  Linearisation lin;
+  pb.simulate(best, Plant::kLinear, kAllModes);
+  // the noise model of the final point's own residual, so the innovations have unit variance
+  const NoiseModel noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
+  for (int i = 0; i < 3; ++i) ar_order[i] = int(noise.a[i].size());
+  whitened_residuals(pb.run, pb.data, layout.modes, pb.nb, pb.ne, noise, lin.r);
+  whitened_cost = lin.r.squaredNorm();
+  lin.series = pb.ne - pb.nb - kMaxAr;
+  Residuals f = [&](const VecX& xv, VecX& r) {
+    pb.simulate(layout.unpack(xv, best), Plant::kLinear, kAllModes);
+    whitened_residuals(pb.run, pb.data, layout.modes, pb.nb, pb.ne, noise, r);
+  };
+  lin.J = difference_jacobian(f, layout.pack(best), lin.r, lo, hi, 1e-4, true);
+  return lin;
+}
+
+double information_rcond(const Eigen::MatrixXd& J) {
+  const Eigen::Index p = J.cols();
+  Eigen::MatrixXd Js = J;
+  double cmax = 0;
+  for (Eigen::Index k = 0; k < p; ++k) cmax = std::max(cmax, J.col(k).norm());
+  bool dead = false;
+  for (Eigen::Index k = 0; k < p; ++k) {
+    const double c = J.col(k).norm();
+    if (!(c > 1e-12 * cmax) || !std::isfinite(c)) dead = true;
+    else Js.col(k) /= c;
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Js.transpose() * Js);
+  const double emax = es.eigenvalues().maxCoeff(), emin = es.eigenvalues().minCoeff();
+  return dead || !(emax > 0) ? 0.0 : std::max(0.0, emin / emax);
+}
+
+Eigen::MatrixXd correlation(const Eigen::MatrixXd& cov) {
+  const Eigen::VectorXd se = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
+  Eigen::MatrixXd rho = cov;
+  for (Eigen::Index a = 0; a < cov.rows(); ++a)
+    for (Eigen::Index b = 0; b < cov.cols(); ++b)
+      rho(a, b) = se(a) > 0 && se(b) > 0 ? cov(a, b) / (se(a) * se(b)) : (a == b ? 1.0 : 0.0);
+  return rho;
+}
+
+double bic(const Vec3& innovation_var, unsigned modes, int T, int k) {
+  double b = 0;
+  int M = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (!(modes & mode_bit(i))) continue;
+    b += double(T) * std::log(std::max(innovation_var(i), 1e-300));
+    ++M;
+  }
+  return b + double(k) * std::log(double(M) * double(T));
+}
+
+void residual_diagnostics(OutputErrorProblem& pb, const ParamLayout& layout, const PidParams& best, Plant plant,
+                          TimeDomainResult& out) {
+  const int T = pb.ne - pb.nb - kMaxAr;
+  if (T <= 4 * kMaxAr) return;
+  pb.simulate(best, plant, kAllModes);
+  const NoiseModel nm = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
+  Eigen::VectorXd wr;
+  whitened_residuals(pb.run, pb.data, layout.modes, pb.nb, pb.ne, nm, wr);
+  out.residual_samples = T;
+  int j = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (!(layout.modes & mode_bit(i))) continue;
+    out.whiteness[i] = ljung_box(wr.segment(Eigen::Index(j) * T, T));
+    out.innovation_var(i) = nm.sigma[i] * nm.sigma[i];
+    ++j;
+  }
+  out.bic = bic(out.innovation_var, layout.modes, T, layout.size());
+}
+
+}  // namespace rovlab::ident::stages
