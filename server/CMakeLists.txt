@@ -79,6 +79,7 @@ add_library(rovlab_live STATIC
   src/live/token.cpp
   src/live/frames.cpp
   src/live/session.cpp
+  src/live/session_state.cpp
   src/live/registry.cpp
   src/live/messages.cpp)
 target_include_directories(rovlab_live PUBLIC include)

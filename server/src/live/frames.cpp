@@ -44,15 +44,6 @@ double deg(double rad) { return wrap_angle(rad) / kDeg; }
 
 }  // namespace
 
-const char* to_string(State s) {
-  switch (s) {
-    case State::kReady: return "ready";
-    case State::kRunning: return "running";
-    case State::kEnded: return "ended";
-  }
-  return "ended";
-}
-
 FrameSampler::FrameSampler(double rate, const Vec6& eta0) : rate_(rate) {
   prev_.t = 0;
   prev_.eta = eta0;

@@ -52,6 +52,9 @@ LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scena
       timer_(strand_),
       operator_(scenario_.model_operator.delta_max),
       sampler_(svc.config.frame_rate, Vec6::Zero()),
+      machine_({svc.config.limits.idle_timeout, svc.config.limits.reconnect_grace,
+                svc.config.limits.stall_timeout},
+               *this, Clock::now()),
       input_limit_(svc.config.limits.input_rate, svc.config.limits.input_rate),
       message_limit_(2 * svc.config.limits.input_rate, 2 * svc.config.limits.input_rate) {
   // validates the scenario (throws ModelError) and pre-allocates the record
@@ -59,7 +62,6 @@ LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scena
   sampler_ = FrameSampler(svc.config.frame_rate, sim_->eta());
   // the schedule runs on the scaled clock: h simulated seconds are h / k wall seconds
   h_ns_ = std::llround(scenario_.controller.h * 1e9 / time_scale_);
-  last_client_msg_ = Clock::now();
 }
 
 LiveSession::~LiveSession() = default;
@@ -68,7 +70,7 @@ LiveSession::~LiveSession() = default;
 
 void LiveSession::open() {
   net::post(strand_, [self = shared_from_this()] {
-    self->last_client_msg_ = Clock::now();
+    self->machine_.open(Clock::now());
     self->arm();
   });
 }
@@ -83,7 +85,7 @@ void LiveSession::release_peer() { peer_reserved_.store(false); }
 
 void LiveSession::attach(std::shared_ptr<Peer> peer) {
   net::post(strand_, [self = shared_from_this(), peer = std::move(peer)]() mutable {
-    if (self->finishing_) {
+    if (!self->machine_.attach(Clock::now(), self->sim_->time())) {
       peer->send(std::make_shared<const std::string>(
                      error_message("session_ended", "the session has ended")),
                  false);
@@ -91,14 +93,6 @@ void LiveSession::attach(std::shared_ptr<Peer> peer) {
       return;
     }
     self->peer_ = std::move(peer);
-    self->refusing_ = false;
-    self->last_client_msg_ = Clock::now();
-    self->acks_seen_ = false;
-    if (self->grace_until_) {
-      // the same client (its token) is back within the grace: the gap ends here
-      self->grace_until_.reset();
-      if (!self->gaps_.empty() && !self->gaps_.back().t_end) self->gaps_.back().t_end = self->sim_->time();
-    }
     nlohmann::json hello = {{"type", "hello"},
                             {"v", 1},
                             {"session", self->id_},
@@ -116,41 +110,25 @@ void LiveSession::detach(const Peer* peer) {
   net::post(strand_, [self = shared_from_this(), peer] {
     if (self->peer_.get() != peer) return;
     self->peer_.reset();
-    if (self->state_.load() == State::kRunning && !self->finishing_ && self->refusing_) {
-      // closed by the server for a policy violation (rate abuse, a message too big): no grace
-      self->peer_reserved_.store(false);
-      self->finish("aborted", "the client disconnected");
-    } else if (self->state_.load() == State::kRunning && !self->finishing_) {
-      self->lose_peer("disconnected");
-    } else {
-      self->peer_reserved_.store(false);
-    }
+    self->machine_.detach(Clock::now(), self->sim_->time());
+    self->arm();
   });
 }
 
-void LiveSession::lose_peer(const char* reason) {
-  // a run needs its person: without one the stick holds at zero and the stretch is recorded as
-  // a gap; the client may come back within the grace, else the run ends as aborted
+void LiveSession::lose_peer(bool drop) {
+  // the run goes on without its person: the stick holds at zero
+  auto p = std::move(peer_);
   peer_.reset();
   operator_.set_axes(Vec3::Zero());
-  // the gap begins at the last message the client sent (after it, nobody drove the run), at
-  // most at the present
-  const auto last_heard = acks_seen_ ? std::max(last_client_msg_, last_ack_) : last_client_msg_;
-  const double since_msg = std::chrono::duration<double>(Clock::now() - last_heard).count();
-  gaps_.push_back({std::clamp(sim_->time() - since_msg, 0.0, sim_->time()), std::nullopt, reason});
-  const double grace = svc_.config.limits.reconnect_grace;
-  if (grace <= 0) {
-    peer_reserved_.store(false);
-    finish("aborted", std::string("the client ") + (std::string(reason) == "stalled" ? "stalled" : "disconnected"));
-    return;
-  }
-  grace_until_ = Clock::now() + seconds_ns(grace);
-  peer_reserved_.store(false);  // from now on a reconnect may take the slot
-  arm();
+  if (drop && p) p->drop();
+}
+
+void LiveSession::close(std::uint16_t code, const char* reason) {
+  if (peer_) peer_->close(code, reason);
 }
 
 void LiveSession::gaps(std::function<void(std::vector<Gap>)> cb) {
-  net::post(strand_, [self = shared_from_this(), cb = std::move(cb)] { cb(self->gaps_); });
+  net::post(strand_, [self = shared_from_this(), cb = std::move(cb)] { cb(self->machine_.gaps()); });
 }
 
 void LiveSession::receive(std::string text, bool binary) {
@@ -161,21 +139,17 @@ void LiveSession::receive(std::string text, bool binary) {
 
 void LiveSession::abort(EndCallback cb) {
   net::post(strand_, [self = shared_from_this(), cb = std::move(cb)]() mutable {
-    if (self->end_sent_) return cb(self->result_);
+    if (self->machine_.phase() == Phase::kEnded) return cb(self->result_);
     self->end_callbacks_.push_back(std::move(cb));
-    self->finish("aborted", std::nullopt);
+    self->machine_.abort();
   });
 }
 
 void LiveSession::interrupt(EndCallback cb) {
   net::post(strand_, [self = shared_from_this(), cb = std::move(cb)]() mutable {
-    if (self->end_sent_) return cb(self->result_);
+    if (self->machine_.phase() == Phase::kEnded) return cb(self->result_);
     self->end_callbacks_.push_back(std::move(cb));
-    if (!self->finishing_) {
-      // told first: inputs that arrive while the run is stored get session_ended after this
-      self->send(error_message("shutting_down", "the server is shutting down; the run is stored as interrupted"));
-      self->finish("interrupted", std::nullopt, kCloseRestart);
-    } else if (self->draining_) {
+    if (self->machine_.interrupt()) {
       // a completed session showing its last frames: stored as completed, now
       self->pending_.clear();
       self->store();
@@ -186,20 +160,20 @@ void LiveSession::interrupt(EndCallback cb) {
 // ---- messages from the client --------------------------------------------------------------
 
 void LiveSession::on_message(const std::string& text, bool binary) {
-  if (refusing_) return;
+  if (machine_.refusing()) return;
   const auto now = Clock::now();
   if (!message_limit_.allow(now)) {
     send(error_message("input_rate_exceeded", "too many messages: the limit is " +
                                                   std::to_string(int(2 * svc_.config.limits.input_rate)) +
                                                   " per second"));
-    refuse(kClosePolicy, "message rate exceeded");
+    machine_.refuse(kClosePolicy, "message rate exceeded");
     return;
   }
   const ParsedMessage parsed = parse_client_message(text, binary, svc_.config.limits.max_message);
   if (!parsed.ok()) {
     const MessageError& e = parsed.error();
     send(error_message(e.code, e.message, e.field));
-    if (e.close) refuse(kCloseTooBig, "message too big");
+    if (e.close) machine_.refuse(kCloseTooBig, "message too big");
     return;
   }
   const ClientMessage& m = parsed.message();
@@ -208,25 +182,15 @@ void LiveSession::on_message(const std::string& text, bool binary) {
     return;
   }
   const auto* input = std::get_if<InputMessage>(&m);
-  if (finishing_) {
-    // while the last frames of a completed run are shown, inputs are still recorded
-    if (draining_ && input) return on_input(*input);
-    if (draining_ && std::holds_alternative<StopMessage>(m)) return;
-    send(error_message("session_ended", "the session has ended"));
-    return;
-  }
-  last_client_msg_ = now;
+  const auto* ping = std::get_if<PingMessage>(&m);
+  using M = SessionMachine::Message;
+  const M kind = input ? M::kInput : ping ? M::kPing : std::holds_alternative<StartMessage>(m) ? M::kStart : M::kStop;
+  if (!machine_.message(now, kind)) return;  // refused, answered or ended there
   if (input) {
     on_input(*input);
-  } else if (std::holds_alternative<StartMessage>(m)) {
-    if (state_.load() != State::kReady) {
-      send(error_message("invalid_message", "the session has already started", "/type"));
-      return;
-    }
+  } else if (kind == M::kStart) {
     start();
-  } else if (std::holds_alternative<StopMessage>(m)) {
-    finish(state_.load() == State::kRunning ? "completed" : "aborted", std::nullopt);
-  } else if (const auto* ping = std::get_if<PingMessage>(&m)) {
+  } else if (ping) {
     const double t2 = unix_ms();
     // the previous exchange completes with its pong's arrival on the client (NTP); this ping's
     // own arrival bounds the offset from above
@@ -237,18 +201,13 @@ void LiveSession::on_message(const std::string& text, bool binary) {
   }
 }
 
-void LiveSession::refuse(std::uint16_t code, const char* reason) {
-  refusing_ = true;
-  if (peer_) peer_->close(code, reason);
-}
-
 void LiveSession::on_input(const InputMessage& m) {
   const auto now = Clock::now();
   if (!input_limit_.allow(now)) {
     send(error_message("input_rate_exceeded",
                        "too many inputs: the limit is " +
                            std::to_string(int(svc_.config.limits.input_rate)) + " per second"));
-    refuse(kClosePolicy, "input rate exceeded");
+    machine_.refuse(kClosePolicy, "input rate exceeded");
     return;
   }
   const std::int64_t n = m.seq;
@@ -276,8 +235,7 @@ void LiveSession::on_input(const InputMessage& m) {
 }
 
 void LiveSession::on_frame_ack(const FrameAckMessage& m) {
-  acks_seen_ = true;
-  last_ack_ = Clock::now();
+  machine_.ack(Clock::now());
   const std::int64_t kk = m.k;
   const SentFrame& f = sent_[std::size_t(kk) % sent_.size()];
   if (f.k != kk) return;  // too old, or never sent: nothing to measure
@@ -296,7 +254,7 @@ void LiveSession::on_frame_ack(const FrameAckMessage& m) {
 // ---- the schedule --------------------------------------------------------------------------
 
 void LiveSession::start() {
-  state_.store(State::kRunning);
+  state_.store(State::kRunning);  // the machine is running already
   t0_ = Clock::now();
   t_start_ms_ = unix_ms();
   n_ = 0;
@@ -317,14 +275,11 @@ void LiveSession::start() {
 }
 
 void LiveSession::arm() {
-  if (end_sent_) return;
+  if (machine_.phase() == Phase::kEnded) return;
   Clock::time_point next = Clock::time_point::max();
-  if (!finishing_) {
-    next = grace_until_ ? *grace_until_ : last_client_msg_ + seconds_ns(svc_.config.limits.idle_timeout);
-    if (state_.load() == State::kRunning) {
-      next = std::min(next, t0_ + std::chrono::nanoseconds(n_ * h_ns_));
-      if (checkpoint_retry_at_) next = std::min(next, *checkpoint_retry_at_);
-    }
+  if (const auto d = machine_.deadline()) {
+    next = *d;  // the timeouts and the checkpoint retry
+    if (machine_.state() == State::kRunning) next = std::min(next, t0_ + std::chrono::nanoseconds(n_ * h_ns_));
   }
   if (!pending_.empty()) next = std::min(next, pending_.front().send_at);
   if (next == Clock::time_point::max()) return;
@@ -336,30 +291,11 @@ void LiveSession::arm() {
 }
 
 void LiveSession::on_timer() {
-  if (end_sent_) return;
+  if (machine_.phase() == Phase::kEnded) return;
   const auto now = Clock::now();
-  if (!finishing_ && grace_until_) {
-    if (now >= *grace_until_) {
-      finish("aborted", "the client did not reconnect within " +
-                            std::to_string(int(std::lround(svc_.config.limits.reconnect_grace))) + " s");
-      return;
-    }
-  } else if (!finishing_ && peer_ && acks_seen_ && state_.load() == State::kRunning &&
-             now - std::max(last_client_msg_, last_ack_) >= seconds_ns(svc_.config.limits.stall_timeout)) {
-    // frames go out and nothing comes back from a client that acknowledged them: it has
-    // stopped (a frozen tab, a stopped process). Dropped like a lost connection.
-    auto p = peer_;
-    lose_peer("stalled");
-    p->drop();
-    if (finishing_) return;
-  } else if (!finishing_ && now - last_client_msg_ >= seconds_ns(svc_.config.limits.idle_timeout)) {
-    send(error_message("idle_timeout", "no message from the client for " +
-                                           std::to_string(int(svc_.config.limits.idle_timeout)) +
-                                           " s"));
-    finish("aborted", "idle timeout", kCloseIdle);
-    return;
-  }
-  if (state_.load() == State::kRunning && !finishing_) {
+  // the grace, the stall and the idle timeouts; an end there stored or drains the run already
+  if (machine_.timer(now, sim_->time())) return;
+  if (machine_.state() == State::kRunning) {
     const auto due = t0_ + std::chrono::nanoseconds(n_ * h_ns_);
     const auto late = now - due;
     if (late > std::chrono::nanoseconds(kResyncPeriods * h_ns_)) {
@@ -371,13 +307,13 @@ void LiveSession::on_timer() {
       ++resyncs_;
       send_status();
     }
-    for (int steps = 0; steps < kMaxCatchUp && state_.load() == State::kRunning && !finishing_ &&
+    for (int steps = 0; steps < kMaxCatchUp && machine_.state() == State::kRunning &&
                         t0_ + std::chrono::nanoseconds(n_ * h_ns_) <= now;
          ++steps)
       tick();
   }
   send_due_frames(now);
-  if (draining_ && pending_.empty()) store();
+  if (machine_.phase() == Phase::kDraining && pending_.empty()) store();
   maybe_end();
   arm();
 }
@@ -391,7 +327,7 @@ void LiveSession::tick() {
     more = sim_->step();
   } catch (const SimulationError& e) {
     send(error_message("numerical_failure", e.what()));
-    finish("failed", std::string(e.what()), kCloseNormal);
+    machine_.finish("failed", std::string(e.what()), kCloseNormal);
     return;
   }
   ++n_;
@@ -411,18 +347,15 @@ void LiveSession::tick() {
     const Summary s = sim_->summary();
     if (s.failed) {
       send(error_message("numerical_failure", s.error));
-      finish("failed", s.error);
+      machine_.finish("failed", s.error);
     } else {
-      finish("completed", std::nullopt);
+      machine_.finish("completed", std::nullopt);
     }
     return;
   }
-  if (sim_->time() + 1e-9 >= next_checkpoint_) {
-    next_checkpoint_ += svc_.config.checkpoint_interval;
-    if (!checkpoint_retry_at_) checkpoint();  // a retry pending carries these samples too
-  } else if (checkpoint_retry_at_ && Clock::now() >= *checkpoint_retry_at_) {
-    checkpoint();
-  }
+  const bool interval = sim_->time() + 1e-9 >= next_checkpoint_;
+  if (interval) next_checkpoint_ += svc_.config.checkpoint_interval;
+  if (machine_.checkpoint_due(Clock::now(), interval)) checkpoint();
 }
 
 void LiveSession::send_due_frames(Clock::time_point now) {
@@ -449,7 +382,7 @@ void LiveSession::send(std::string text, bool droppable) {
 
 void LiveSession::send_status() {
   nlohmann::json st = {{"type", "status"},
-                       {"state", finishing_ ? "ended" : to_string(state_.load())},
+                       {"state", to_string(machine_.state())},
                        {"t_sim", sim_->time()}};
   if (run_started_) st["t_start"] = t_start_ms_;
   send(st.dump());
@@ -472,33 +405,31 @@ storage::RunAppend LiveSession::make_append() const {
 }
 
 void LiveSession::checkpoint() {
-  if (!run_started_ || checkpoint_in_flight_ || finishing_) return;
-  checkpoint_retry_at_.reset();
+  if (!machine_.begin_checkpoint()) return;  // not running, or one in flight
   storage::RunAppend a = make_append();
   const std::size_t upto = samples_stored_ + a.samples.size();
   const std::size_t n_inputs = a.inputs.size();
-  checkpoint_in_flight_ = true;
   svc_.storage.append_run(std::move(a), [self = shared_from_this(), upto, n_inputs](bool ok) {
     net::post(self->strand_, [self, ok, upto, n_inputs] { self->on_checkpoint(ok, upto, n_inputs); });
   });
 }
 
 void LiveSession::on_checkpoint(bool ok, std::size_t upto, std::size_t n_inputs) {
-  checkpoint_in_flight_ = false;
-  if (ok) {
-    // now, and only now, these count as stored
-    samples_stored_ = upto;
-    ++chunk_;
-    inputs_.erase(inputs_.begin(), inputs_.begin() + std::ptrdiff_t(std::min(n_inputs, inputs_.size())));
-    checkpoint_failures_ = 0;
-  } else if (++checkpoint_failures_ < kCheckpointAttempts) {
-    // kept in hand: the retry (after a short, doubling delay) carries them with what came since
-    checkpoint_retry_at_ =
-        Clock::now() + seconds_ns(kCheckpointRetryDelay * double(1 << (checkpoint_failures_ - 1)));
-    arm();
-  } else if (!finishing_) {
-    storage_failed("a checkpoint of the run failed " + std::to_string(kCheckpointAttempts) + " times");
-    return;
+  switch (machine_.checkpoint_done(Clock::now(), ok)) {
+    case SessionMachine::Checkpoint::kStored:
+      // now, and only now, these count as stored
+      samples_stored_ = upto;
+      ++chunk_;
+      inputs_.erase(inputs_.begin(), inputs_.begin() + std::ptrdiff_t(std::min(n_inputs, inputs_.size())));
+      break;
+    case SessionMachine::Checkpoint::kRetry:  // kept in hand until machine_.retry_at()
+      arm();
+      break;
+    case SessionMachine::Checkpoint::kFailed:  // the run ended failed (storage_failed)
+      storage_failed_ = true;
+      return;
+    case SessionMachine::Checkpoint::kGaveUp:  // the final write carries them
+      break;
   }
   if (store_waiting_) {
     store_waiting_ = false;
@@ -506,16 +437,9 @@ void LiveSession::on_checkpoint(bool ok, std::size_t upto, std::size_t n_inputs)
   }
 }
 
-void LiveSession::storage_failed(const std::string& what) {
-  storage_failed_ = true;
-  send(error_message("storage_failed", "the server cannot store this run (" + what +
-                                           "); it ends as failed with what was stored"));
-  finish("failed", "storage failed: " + what, kCloseServerError);
-}
-
 std::string LiveSession::live_json() const {
   nlohmann::json gaps_json = nlohmann::json::array();
-  for (const Gap& g : gaps_)
+  for (const Gap& g : machine_.gaps())
     gaps_json.push_back({{"t_start", g.t_start},
                          {"t_end", g.t_end ? nlohmann::json(*g.t_end) : nlohmann::json(nullptr)},
                          {"reason", g.reason}});
@@ -550,39 +474,35 @@ std::string LiveSession::live_json() const {
 
 // ---- the end -------------------------------------------------------------------------------
 
-void LiveSession::finish(const std::string& status, std::optional<std::string> error,
-                         std::uint16_t close_code) {
-  if (finishing_) return;
-  finishing_ = true;
-  close_code_ = close_code;
-  result_.status = status;
-  end_error_ = std::move(error);
+bool LiveSession::ended(const Ending& e) {
+  close_code_ = e.close_code;
+  result_.status = e.status;
+  end_error_ = e.error;
   // a completed run still shows its last video_delay of frames (and records the inputs that
   // come meanwhile) before it is stored; any other end drops them and stores at once
-  if (status != "completed") pending_.clear();
+  if (e.status != "completed") pending_.clear();
   state_.store(State::kEnded);
   send_status();
-  if (pending_.empty())
-    store();
-  else
-    draining_ = true;
+  const bool draining = !pending_.empty();
+  if (!draining) store();
   arm();
+  return draining;
 }
 
 void LiveSession::store() {
-  draining_ = false;
+  machine_.storing();
   if (!run_started_) {
     stored_ = true;
     result_.stored = true;
     maybe_end();
     return;
   }
-  if (checkpoint_in_flight_) {
+  if (machine_.checkpoint_in_flight()) {
     // the final chunk starts where that one ends, if it succeeds: wait for its outcome
     store_waiting_ = true;
     return;
   }
-  checkpoint_retry_at_.reset();
+  machine_.cancel_retry();
   if (!final_append_) {
     if (result_.status == "failed" && end_error_) sim_->fail(*end_error_);
     final_append_ = make_append();
@@ -643,8 +563,8 @@ void LiveSession::on_stored(bool ok) {
 }
 
 void LiveSession::maybe_end() {
-  if (!finishing_ || end_sent_ || !stored_ || !pending_.empty()) return;
-  end_sent_ = true;
+  if (!machine_.ending() || machine_.phase() == Phase::kEnded || !stored_ || !pending_.empty()) return;
+  machine_.done();
   timer_.cancel();
   if (peer_) {
     if (result_.status == "interrupted") {

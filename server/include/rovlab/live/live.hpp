@@ -27,11 +27,10 @@
 #include "rovlab/core/simulation.hpp"
 #include "rovlab/live/clock.hpp"
 #include "rovlab/live/messages.hpp"
+#include "rovlab/live/session_state.hpp"
 #include "rovlab/storage/storage.hpp"
 
 namespace rovlab::live {
-
-using Clock = std::chrono::steady_clock;
 
 // ---- tokens and ids ------------------------------------------------------------------------
 
@@ -94,9 +93,7 @@ struct FrameExtras {
 nlohmann::json scenario_view(const Scenario& s, double frame_rate);
 // {"type":"frame",...} (PROTOCOL.md): marks as the session's camera sees them
 std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtras& x);
-// {"type":"error","code":...,"message":...}
-std::string error_message(std::string_view code, std::string_view message,
-                          std::string_view field = {});
+// error_message(code, message, field): session_state.hpp
 
 // ---- configuration -------------------------------------------------------------------------
 
@@ -114,11 +111,7 @@ struct Limits {
   double stall_timeout = 5;
 };
 
-// checkpoint writes tried at most this many times (the first and the retries) before the run
-// ends as failed with storage_failed; the samples and inputs stay in hand until one succeeds
-inline constexpr int kCheckpointAttempts = 3;
-// the first retry's delay; each further one doubles it [s]
-inline constexpr double kCheckpointRetryDelay = 0.25;
+// kCheckpointAttempts, kCheckpointRetryDelay: session_state.hpp
 
 struct LiveConfig {
   double frame_rate = 30;           // frames per second of simulated time
@@ -141,13 +134,7 @@ class Peer {
   virtual void drop() = 0;
 };
 
-// WebSocket close codes used (PROTOCOL.md)
-inline constexpr std::uint16_t kCloseNormal = 1000;
-inline constexpr std::uint16_t kClosePolicy = 1008;
-inline constexpr std::uint16_t kCloseTooBig = 1009;
-inline constexpr std::uint16_t kCloseServerError = 1011;
-inline constexpr std::uint16_t kCloseRestart = 1012;
-inline constexpr std::uint16_t kCloseIdle = 4000;
+// the WebSocket close codes (kCloseNormal ...): session_state.hpp
 
 class Registry;
 
@@ -159,9 +146,6 @@ struct Services {
   LiveConfig config;
 };
 
-enum class State { kReady, kRunning, kEnded };
-const char* to_string(State s);
-
 // the outcome of an abort or a shutdown, once stored
 struct EndResult {
   std::optional<std::string> run_id;  // none when the session never started
@@ -169,15 +153,10 @@ struct EndResult {
   bool stored = false;                // the final write succeeded
 };
 
-// a stretch of a live run in which no client drove it: [t_start, t_end] of simulated time, the
-// stick held at zero from the moment the loss was noticed (run document: live.gaps)
-struct Gap {
-  double t_start = 0;              // the last client message before the loss [s]
-  std::optional<double> t_end;     // the reconnect; none if the run ended first [s]
-  std::string reason;              // "disconnected" | "stalled"
-};
-
-class LiveSession : public std::enable_shared_from_this<LiveSession> {
+// The Asio side of a session: the strand, the timer, the Simulation, frames and the storage
+// writes. Its lifecycle (state, connection timeouts, checkpoint retry) is the SessionMachine's;
+// LiveSession is that machine's SessionActions.
+class LiveSession : public std::enable_shared_from_this<LiveSession>, private SessionActions {
  public:
   using EndCallback = std::function<void(const EndResult&)>;
 
@@ -205,7 +184,7 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   void open();
   // one connection at a time: true if this caller may attach (then attach() follows)
   bool reserve_peer();
-  void release_peer();  // the reserved upgrade failed before attach
+  void release_peer() override;  // the reserved upgrade failed before attach (also an action)
   // the connection is up: sends hello (posted onto the strand)
   void attach(std::shared_ptr<Peer> peer);
   // the connection went away (posted)
@@ -235,30 +214,28 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
     double sent_ms = 0;
   };
 
+  // SessionActions
+  void send(std::string text) override { send(std::move(text), false); }
+  void close(std::uint16_t code, const char* reason) override;
+  void lose_peer(bool drop) override;
+  bool ended(const Ending& e) override;
+
   void on_message(const std::string& text, bool binary);
   void on_input(const InputMessage& m);
-  // closes the connection for a policy reason; the session ends when it is gone
-  void refuse(std::uint16_t code, const char* reason);
   void on_frame_ack(const FrameAckMessage& m);
   void start();
   void arm();
   void on_timer();
   void tick();
   void send_due_frames(Clock::time_point now);
-  void send(std::string text, bool droppable = false);
+  void send(std::string text, bool droppable);
   void send_status();
   void checkpoint();
   void on_checkpoint(bool ok, std::size_t upto, std::size_t n_inputs);
   // the samples and inputs not yet stored, with the summary so far (nothing is moved out: they
   // count as stored only once the write succeeded)
   storage::RunAppend make_append() const;
-  // the connection is gone while running: the reconnect grace begins (or the run ends)
-  void lose_peer(const char* reason);
   void on_final_write(bool ok);
-  void storage_failed(const std::string& what);
-  // ends the session: stores the run (status), tells the client (an error first, if any)
-  void finish(const std::string& status, std::optional<std::string> error,
-              std::uint16_t close_code = kCloseNormal);
   void store();  // the final write of the run
   void on_stored(bool ok);
   void maybe_end();
@@ -303,7 +280,7 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   double resync_ms_ = 0;            // wall time skipped by re-syncs [ms]
   std::int64_t frames_sent_ = 0;
 
-  Clock::time_point last_client_msg_;
+  SessionMachine machine_;  // the lifecycle
   RateLimiter input_limit_, message_limit_;
   std::int64_t last_seq_ = -1;
   bool have_seq_ = false;
@@ -315,28 +292,15 @@ class LiveSession : public std::enable_shared_from_this<LiveSession> {
   std::vector<storage::InputRecord> inputs_;  // not yet stored
   std::int64_t inputs_total_ = 0;
   double next_checkpoint_ = 0;
-  bool checkpoint_in_flight_ = false;
-  int checkpoint_failures_ = 0;               // consecutive
-  std::optional<Clock::time_point> checkpoint_retry_at_;
   bool store_waiting_ = false;                // the final write waits for a checkpoint in flight
   int final_attempts_ = 0;
   std::optional<storage::RunAppend> final_append_;
   std::optional<storage::RunEnd> final_end_;
   bool storage_failed_ = false;               // the run could not be stored whole
 
-  // the connection: lost while running, the reconnect grace
-  std::vector<Gap> gaps_;
-  std::optional<Clock::time_point> grace_until_;   // set while no client is attached
-  Clock::time_point last_ack_;                 // the last frame_ack on this connection
-  bool acks_seen_ = false;                     // this connection acknowledges frames
-
   // ending
-  bool finishing_ = false;
-  bool draining_ = false;  // completed: the last frames are still being sent
   std::optional<std::string> end_error_;
-  bool refusing_ = false;  // a policy close was asked: later messages are ignored
   bool stored_ = false;
-  bool end_sent_ = false;
   EndResult result_;
   std::uint16_t close_code_ = kCloseNormal;
   std::string end_summary_json_ = "null";
