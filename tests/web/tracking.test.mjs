@@ -56,12 +56,14 @@ async function drive(scenario, camera, shotName) {
   await page.locator('#conn').filter({ hasText: 'running' }).waitFor({ timeout: 5000 });
   // the pacer moves away from the vehicle at rest: after a few seconds it is ahead in the view
   await until(async () => (await reference(page))?.k > 150, { timeout: 20000, label: 'frame 150 shown' });
-  const checks = [];
-  for (let i = 0; i < 5; i++) {
+  // the references drawn over 1.5 s of the run (45 frames at 30 Hz), counted in frames rather than
+  // wall time: on a loaded machine the page may draw less often, never the wrong place
+  const checks = [await reference(page)];
+  await until(async () => {
     const r = await reference(page);
-    checks.push(r);
-    await sleep(300);
-  }
+    if (r && r.k !== checks[checks.length - 1]?.k) checks.push(r);
+    return checks.length >= 5 && r.k - checks[0].k >= 45;
+  }, { timeout: 30000, every: 300, label: '1.5 s of the run drawn' });
   const png = await shot(page.locator('#view'), shotName);
   await shot(page, `${shotName}-page`);
   const hudRef = await page.locator('#hud-ref').textContent();
@@ -84,7 +86,7 @@ function assertFollowsFrames(frames, checks, label) {
     const dpsi = Math.abs((((r.psi_deg - a.target.psi_deg) % 360) + 540) % 360 - 180);
     assert.ok(dpsi < 1, `${label}: heading drawn ${r.psi_deg}, frame ${a.target.psi_deg}`);
   }
-  // it moves: the references over ~1.5 s are not all at one place
+  // it moves: the references over 1.5 s of the run are not all at one place
   const first = checks[0], last = checks[checks.length - 1];
   return Math.hypot(last.x - first.x, last.y - first.y);
 }
@@ -92,7 +94,7 @@ function assertFollowsFrames(frames, checks, label) {
 test('the tracked reference is drawn in both views and follows the frames', async () => {
   const inboard = await drive('paper_marks_inboard', 'inboard', 'tracking-pacer-inboard');
   const moved = assertFollowsFrames(inboard.frames, inboard.checks, 'marks, inboard');
-  assert.ok(moved > 0.2, `the pacer moves at the cruise speed (0.3 m/s): moved ${moved} m in ~1.5 s`);
+  assert.ok(moved > 0.2, `the pacer moves at the cruise speed (0.3 m/s): moved ${moved} m in 1.5 s`);
   // the pacer moves at the cruise speed along the first leg, its heading the leg's
   const f = inboard.frames.get(150);
   assert.ok(Math.abs(Math.hypot(f.target.vx, f.target.vy) - 0.3) < 1e-3, `pacer speed ${JSON.stringify(f.target)}`);
