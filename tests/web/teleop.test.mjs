@@ -140,3 +140,29 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
   assert.match(await page.locator('#r-time').textContent(), /^\d+\.\d s$/);
   assert.deepEqual(page.errors, [], 'no uncaught errors in the pages');
 });
+
+test('teleop.html and the experiment runner show the one view template, with their own slots', async () => {
+  const ids = async (url) => {
+    const page = await openPage(browser.context, url);
+    await page.locator('[data-teleop-view][data-mounted="true"] #view').waitFor({ state: 'attached', timeout: 10000 });
+    const r = await page.evaluate(() => ({
+      ids: [...document.querySelectorAll('[data-teleop-view] [id]')].map((e) => e.id),
+      hint: document.querySelector('#run-title').parentElement.querySelector('p.hint:last-of-type').textContent,
+      label: document.querySelector('#controls').getAttribute('aria-label'),
+    }));
+    await page.close();
+    return r;
+  };
+  const teleop = await ids(`${server.url}/teleop.html`);
+  const runner = await ids(`${server.url}/experiment.html`);
+  // the same elements, in the same order, but for teleop.html's session form and run summary
+  const own = new Set(['setup-panel', 'setup-title', 'setup-form', 'scenario', 'scenario-desc', 'camera', 'participant',
+    'participant-hint', 'link-note', 'create', 'summary-panel', 'summary-title', 'summary', 'run-link', 'again']);
+  assert.deepEqual(teleop.ids.filter((id) => !own.has(id)), runner.ids);
+  assert.ok(runner.ids.includes('hud-input') && runner.ids.includes('cal-dialog') && runner.ids.includes('stick'));
+  assert.equal(runner.ids.filter((id) => own.has(id)).length, 0, 'the runner has no session form or summary of its own');
+  assert.match(teleop.hint, /stores it as completed/);
+  assert.match(runner.hint, /counts as done/);
+  assert.equal(teleop.label, 'Session controls');
+  assert.equal(runner.label, 'Trial controls');
+});

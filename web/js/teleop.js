@@ -8,6 +8,7 @@
 // The experiment runner (experiment.js) drives the same code: startTeleop({embedded: true,
 // onEnd, newSessionActions}) on a page with the same view, HUD, run and joystick panels but no
 // session form, then joinSession() for each trial's session and resetTeleop() between trials.
+import './teleop-view.js';  // first: it fills the page's view before the lookups below
 import { api, ApiError, describeError } from './api.js';
 import { LiveSession, nowMs, CLOSE_CODES } from './session.js';
 import { InputController, INPUT_RATE_HZ, connectedPads } from './input.js';
