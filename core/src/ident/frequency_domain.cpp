@@ -102,19 +102,7 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
   FrequencyResult out;
   out.fit = o.fit;
   // start: the caller's, or the equation-error estimate (then also among the multi-starts)
-  EquationErrorOptions eo;
-  eo.modes = o.modes;
-  eo.window_start = o.window_start;
-  eo.window_end = o.window_end;
-  eo.base = o.base;
-  eo.estimate_delay = o.estimate_delays;
-  eo.tie_prediction = o.tie_prediction;
-  eo.delay_min = o.bounds.T_dh_lo;
-  eo.delay_max = o.bounds.T_dh_hi;
-  eo.estimate_feedforward_gain = o.estimate_feedforward_gain;
-  eo.g_min = o.bounds.g_lo;
-  eo.g_max = o.bounds.g_hi;
-  const PidParams seed = equation_error(run, eo).pid;
+  const PidParams seed = equation_error(run, seed_options(o)).pid;
   out.start = o.start ? *o.start : seed;
 
   LinearLoop loop(run, o.filter);

@@ -68,22 +68,6 @@ void residuals(const PreparedRun& run, const LoopData& d, unsigned modes, int nb
   }
 }
 
-EquationErrorOptions seed_options(const TimeDomainOptions& o) {
-  EquationErrorOptions eo;
-  eo.modes = o.modes;
-  eo.window_start = o.window_start;
-  eo.window_end = o.window_end;
-  eo.base = o.base;
-  eo.estimate_delay = o.estimate_delays;
-  eo.tie_prediction = o.tie_prediction;
-  eo.delay_min = o.bounds.T_dh_lo;
-  eo.delay_max = o.bounds.T_dh_hi;
-  eo.estimate_feedforward_gain = o.estimate_feedforward_gain;
-  eo.g_min = o.bounds.g_lo;
-  eo.g_max = o.bounds.g_hi;
-  return eo;
-}
-
 ParamLayout free_parameters(const TimeDomainOptions& o, double video_delay) {
   ParamLayout layout;
   layout.modes = o.modes & kAllModes;

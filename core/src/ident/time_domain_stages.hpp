@@ -54,8 +54,8 @@ void residuals(const PreparedRun& run, const LoopData& d, unsigned modes, int nb
 
 // ---- step 1: the seed ---------------------------------------------------------------------
 
-// the equation-error regression that seeds the fit: same modes, window, delays and bounds
-EquationErrorOptions seed_options(const TimeDomainOptions& o);
+// the seed itself: equation_error(run, seed_options(o)), shared with the frequency domain
+// (equation_error.hpp)
 
 // the free parameters: the modes' gains, T_dh when delays are estimated, T^ when it is not tied
 // to T_d + T_dh (§2.5), g with a feed-forward, the lag structure's constants

@@ -42,4 +42,24 @@ struct EquationErrorResult {
 // A mode the regression cannot estimate keeps base's gains and is named in unestimated_modes.
 EquationErrorResult equation_error(const PreparedRun& run, const EquationErrorOptions& o);
 
+// The equation-error options that seed a fit with options o (TimeDomainOptions or
+// FrequencyOptions: the modes, window, base, which delays and feed-forward gain are estimated,
+// and their bounds), so both domains start from the same estimate.
+template <class FitOptions>
+EquationErrorOptions seed_options(const FitOptions& o) {
+  EquationErrorOptions eo;
+  eo.modes = o.modes;
+  eo.window_start = o.window_start;
+  eo.window_end = o.window_end;
+  eo.base = o.base;
+  eo.estimate_delay = o.estimate_delays;
+  eo.tie_prediction = o.tie_prediction;
+  eo.delay_min = o.bounds.T_dh_lo;
+  eo.delay_max = o.bounds.T_dh_hi;
+  eo.estimate_feedforward_gain = o.estimate_feedforward_gain;
+  eo.g_min = o.bounds.g_lo;
+  eo.g_max = o.bounds.g_hi;
+  return eo;
+}
+
 }  // namespace rovlab::ident
