@@ -23,7 +23,9 @@ set(ROVLAB_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/0002_jobs.sql
   ${PROJECT_SOURCE_DIR}/migrations/0003_batches.sql
   ${PROJECT_SOURCE_DIR}/migrations/0004_experiments.sql
-  ${PROJECT_SOURCE_DIR}/migrations/0005_input_tick.sql)
+  ${PROJECT_SOURCE_DIR}/migrations/0005_input_tick.sql
+  ${PROJECT_SOURCE_DIR}/migrations/0006_auto_jobs_from_cpp.sql
+  ${PROJECT_SOURCE_DIR}/migrations/0007_job_headline.sql)
 rovlab_embed(migrations_cpp embedded_migrations ${ROVLAB_MIGRATIONS})
 # the API documents the server serves
 set(ROVLAB_API_DOCS

@@ -410,14 +410,17 @@ json summary_rows(const std::vector<storage::BatchRow>& batch_rows) {
                         {"saturation_fraction", sum.value("saturation_fraction", json(nullptr))}};
     }
     if (r.ident_job) {
+      const json head = parsed(r.ident_headline_json);
+      auto field = [&](const char* name) { return head.is_object() ? head.value(name, json(nullptr)) : json(nullptr); };
+      const json model = field("model");
       row["identification"] = {{"job_id", *r.ident_job},
                                {"status", r.ident_status ? json(*r.ident_status) : json(nullptr)},
                                {"error", r.ident_error ? json(*r.ident_error) : json(nullptr)},
-                               {"model", r.model ? json(*r.model) : json(nullptr)},
-                               {"K_P", modes_array(parsed(r.K_P))},
-                               {"K_I", modes_array(parsed(r.K_I))},
-                               {"K_D", modes_array(parsed(r.K_D))},
-                               {"mse_identified", modes_array(parsed(r.mse_identified))}};
+                               {"model", model.is_string() ? model : json(nullptr)},
+                               {"K_P", modes_array(field("K_P"))},
+                               {"K_I", modes_array(field("K_I"))},
+                               {"K_D", modes_array(field("K_D"))},
+                               {"mse_identified", modes_array(field("mse_identified"))}};
     }
     rows.push_back(std::move(row));
   }

@@ -20,4 +20,9 @@ double parse_timeout(const nlohmann::json& v, const std::string& field) {
   return t;
 }
 
+std::vector<storage::QueuedJob> jobs_on_end(const std::string& operator_kind, const std::string& status) {
+  if (operator_kind != "human" || status != "completed") return {};
+  return {{"identify", R"({"method":"time"})", "auto"}, {"identify", R"({"method":"frequency"})", "auto"}};
+}
+
 }  // namespace rovlab::app

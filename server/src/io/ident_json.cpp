@@ -232,4 +232,19 @@ json identification_to_json(const ident::IdentificationResult& r, bool series) {
   return doc;
 }
 
+nlohmann::json identification_headline(const nlohmann::json& doc) {
+  json head = {{"model", nullptr}, {"K_P", nullptr}, {"K_I", nullptr}, {"K_D", nullptr}, {"mse_identified", nullptr}};
+  if (!doc.is_object() || !doc.contains("models") || !doc["models"].is_array() || doc["models"].empty())
+    return head;
+  const json& m = doc["models"][0];
+  if (!m.is_object()) return head;
+  if (m.contains("label")) head["model"] = m["label"];
+  if (m.contains("pid") && m["pid"].is_object())
+    for (const char* g : {"K_P", "K_I", "K_D"})
+      if (m["pid"].contains(g)) head[g] = m["pid"][g];
+  if (m.contains("metrics") && m["metrics"].is_object() && m["metrics"].contains("mse_identified"))
+    head["mse_identified"] = m["metrics"]["mse_identified"];
+  return head;
+}
+
 }  // namespace rovlab

@@ -116,14 +116,14 @@ std::string normalise_identify_options(const std::string& options_json) {
   return out.dump();
 }
 
-std::string run_identify_job(storage::StorageReader& reader, const storage::JobRecord& job,
-                             const std::function<bool(double)>& progress) {
+std::optional<IdentifyOutcome> run_identify_job(storage::StorageReader& reader, const storage::JobRecord& job,
+                                                const std::function<bool(double)>& progress) {
   const json j = parse_json_or_discarded(job.options_json);
   if (j.is_discarded()) throw BadJobOptions("/", "the job's options are not valid JSON");
   Parsed p = parse_options(j);
   auto run = reader.get_run(job.run_id);
   if (!run) throw BadJobOptions("/run_id", "the run '" + job.run_id + "' no longer exists");
-  if (!progress(0.1)) return {};
+  if (!progress(0.1)) return std::nullopt;
   const json scenario = parse_json_or_discarded(run->scenario_json);
   if (!scenario.is_object()) throw BadJobOptions("/run_id", "the run's stored scenario is not readable");
   auto sc = std::make_shared<const Scenario>(parse_scenario(scenario));
@@ -138,10 +138,11 @@ std::string run_identify_job(storage::StorageReader& reader, const storage::JobR
   const double duration = run->samples.empty() ? 0.0 : run->samples.back().t - run->samples.front().t;
   p.o.window = p.window ? *p.window : std::min(kDefaultWindow, duration - p.o.window_start);
   const ident::PreparedRun prepared = ident::prepare_run(std::move(run->samples), std::move(setup));
-  if (!progress(0.2)) return {};
+  if (!progress(0.2)) return std::nullopt;
   const ident::IdentificationResult r = ident::identify(prepared, p.o);
-  if (!progress(0.95)) return {};
-  return identification_to_json(r).dump();
+  if (!progress(0.95)) return std::nullopt;
+  const json doc = identification_to_json(r);
+  return IdentifyOutcome{doc.dump(), identification_headline(doc).dump()};
 }
 
 }  // namespace rovlab::jobs

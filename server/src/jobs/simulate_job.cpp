@@ -108,6 +108,7 @@ std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, cons
                           {"summary", summary_json},
                           {"wall_time_s", wall}})
                         .dump();
+  out.headline_json = summary_json.dump();
   // a failed run has nothing to identify
   if (!summary.failed && o.contains("identify") && o["identify"].is_object())
     out.identify_options = o["identify"].dump();

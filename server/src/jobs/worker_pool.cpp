@@ -152,10 +152,10 @@ void WorkerPool::loop(int index) {
       };
       if (job->kind == "identify") {
         if (!reader) reader = std::make_unique<storage::StorageReader>(db_path_);
-        const std::string result = run_identify_job(*reader, *job, progress);
+        const auto out = run_identify_job(*reader, *job, progress);
         // the identification itself has no progress hook: its end is checked against the limit
-        if (!result.empty() && std::chrono::steady_clock::now() > deadline) throw JobTimedOut(timeout_reason(limit));
-        if (result.empty() || !store_.complete(job->id, result, now_ms()))
+        if (out && std::chrono::steady_clock::now() > deadline) throw JobTimedOut(timeout_reason(limit));
+        if (!out || !store_.complete(job->id, out->result_json, now_ms(), out->headline_json))
           std::cerr << "rovlab: job " << job->id << " was cancelled while it ran" << std::endl;
       } else if (job->kind == "simulate") {
         if (!writer_) {
@@ -164,7 +164,7 @@ void WorkerPool::loop(int index) {
         }
         const auto out = run_simulate_job(*writer_, *job, progress);
         if (!out || !store_.complete_simulation(job->id, out->run_id, out->result_json, out->identify_options,
-                                                now_ms()))
+                                                now_ms(), out->headline_json))
           std::cerr << "rovlab: job " << job->id << " was cancelled while it ran" << std::endl;
       } else {
         permanent = true;

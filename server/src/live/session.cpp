@@ -28,6 +28,8 @@ constexpr int kResyncPeriods = 3;
 constexpr int kMaxCatchUp = 2;
 // measured delays kept per run (a 400 s run at 30 Hz has 12000)
 constexpr std::size_t kMaxDelays = 200000;
+// a live session's run has a person at the joystick (the runs table's operator)
+constexpr const char* kOperatorKind = "human";
 
 std::chrono::nanoseconds seconds_ns(double s) {
   return std::chrono::nanoseconds(std::llround(s * 1e9));
@@ -265,7 +267,7 @@ void LiveSession::start() {
   r.id = id_;
   r.scenario_name = scenario_.name;
   r.camera = camera_name(scenario_.camera);
-  r.operator_kind = "human";
+  r.operator_kind = kOperatorKind;
   r.participant = participant_;
   r.scenario_json = scenario_to_json(scenario_).dump();
   r.created_at = created_at_;
@@ -511,6 +513,7 @@ void LiveSession::store() {
     e.status = result_.status;
     e.ended_at = unix_ms();
     e.error = result_.status == "failed" ? end_error_ : std::nullopt;
+    if (svc_.jobs_on_end) e.jobs = svc_.jobs_on_end(kOperatorKind, e.status);
     final_end_ = std::move(e);
     result_.run_id = id_;
   }

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "listener.hpp"
+#include "rovlab/app/job_options.hpp"
 #include "rovlab/storage/experiments.hpp"
 #include "rovlab/jobs/jobs.hpp"
 #include "rovlab/net/server.hpp"
@@ -50,7 +51,7 @@ struct Server::Impl {
         readers(std::make_unique<storage::StorageReaders>(storage->path())),
         blocking(std::size_t(std::max(1, cfg.blocking_threads))),
         registry(cfg.live.limits.max_sessions),
-        services{ioc, *storage, registry, cfg.live},
+        services{ioc, *storage, registry, cfg.live, app::jobs_on_end},
         signals(ioc, SIGINT, SIGTERM),
         deadline(ioc),
         grace(ioc) {

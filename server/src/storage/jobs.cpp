@@ -20,8 +20,8 @@ constexpr const char* kClaim =
 constexpr const char* kProgress =
     "UPDATE jobs SET progress = ?2 WHERE id = ?1 AND status = 'running'";
 constexpr const char* kComplete =
-    "UPDATE jobs SET status = 'done', progress = 1, result_json = ?2, error = NULL, ended_at = ?3"
-    " WHERE id = ?1 AND status = 'running'";
+    "UPDATE jobs SET status = 'done', progress = 1, result_json = ?2, error = NULL, ended_at = ?3,"
+    " headline_json = ?4 WHERE id = ?1 AND status = 'running'";
 constexpr const char* kFailAttempt =
     "UPDATE jobs SET error = ?2,"
     " status = CASE WHEN ?3 OR attempts >= max_attempts THEN 'failed' ELSE 'queued' END,"
@@ -44,7 +44,7 @@ constexpr const char* kCount =
 // a simulate job's end: done, with the run it stored
 constexpr const char* kCompleteSimulation =
     "UPDATE jobs SET status = 'done', progress = 1, run_id = ?2, result_json = ?3, error = NULL,"
-    " ended_at = ?4 WHERE id = ?1 AND status = 'running'";
+    " ended_at = ?4, headline_json = ?5 WHERE id = ?1 AND status = 'running'";
 // its run's identification, in the same batch, with the simulate job's time limit
 constexpr const char* kEnqueueBatchIdentify =
     "INSERT INTO jobs (kind, run_id, origin, options_json, max_attempts, created_at, timeout_s, batch_id)"
@@ -62,14 +62,11 @@ constexpr const char* kCountBatches = "SELECT count(*) FROM batches";
 constexpr const char* kBatchCounts =
     "SELECT kind, status, count(*), total(progress) FROM jobs WHERE batch_id = ?1 GROUP BY kind, status"
     " ORDER BY kind, status";
-// one row per combination: the simulate job and its run's identification in the batch; only the
-// summary table's fields of the (large) identification result are read, by json_extract
+// one row per combination: the simulate job and its run's identification in the batch; their
+// headlines, never the (large) result documents (migration 0007)
 constexpr const char* kBatchRows =
-    "SELECT s.id, s.status, s.error, s.options_json, s.run_id, json_extract(s.result_json, '$.summary'),"
-    " i.id, i.status, i.error, json_extract(i.result_json, '$.models[0].label'),"
-    " json_extract(i.result_json, '$.models[0].pid.K_P'), json_extract(i.result_json, '$.models[0].pid.K_I'),"
-    " json_extract(i.result_json, '$.models[0].pid.K_D'),"
-    " json_extract(i.result_json, '$.models[0].metrics.mse_identified')"
+    "SELECT s.id, s.status, s.error, s.options_json, s.run_id, s.headline_json,"
+    " i.id, i.status, i.error, i.headline_json"
     " FROM jobs s LEFT JOIN jobs i ON i.run_id = s.run_id AND i.kind = 'identify' AND i.batch_id = s.batch_id"
     " WHERE s.batch_id = ?1 AND s.kind = 'simulate' ORDER BY s.id, i.id";
 constexpr const char* kBatchExists = "SELECT count(*) FROM batches WHERE id = ?1";
@@ -157,14 +154,21 @@ bool JobStore::set_progress(std::int64_t id, double progress) {
   return sqlite3_changes(db_.handle()) > 0;
 }
 
-bool JobStore::complete(std::int64_t id, const std::string& result_json, double now_ms) {
+bool JobStore::complete(std::int64_t id, const std::string& result_json, double now_ms,
+                        const std::optional<std::string>& headline_json) {
   std::lock_guard lock(mutex_);
-  db_.statement("job_complete", sql::kComplete).bind(1, id).bind(2, result_json).bind(3, now_ms).run();
+  db_.statement("job_complete", sql::kComplete)
+      .bind(1, id)
+      .bind(2, result_json)
+      .bind(3, now_ms)
+      .bind(4, headline_json)
+      .run();
   return sqlite3_changes(db_.handle()) > 0;
 }
 
 bool JobStore::complete_simulation(std::int64_t id, const std::string& run_id, const std::string& result_json,
-                                   const std::optional<std::string>& identify_options, double now_ms) {
+                                   const std::optional<std::string>& identify_options, double now_ms,
+                                   const std::optional<std::string>& headline_json) {
   std::lock_guard lock(mutex_);
   Db::Transaction tx(db_);
   db_.statement("job_complete_simulation", sql::kCompleteSimulation)
@@ -172,6 +176,7 @@ bool JobStore::complete_simulation(std::int64_t id, const std::string& run_id, c
       .bind(2, run_id)
       .bind(3, result_json)
       .bind(4, now_ms)
+      .bind(5, headline_json)
       .run();
   if (sqlite3_changes(db_.handle()) == 0) {  // cancelled meanwhile: nothing queued
     db_.statement("job_note_cancelled_run", sql::kNoteCancelledRun).bind(1, id).bind(2, run_id).run();
@@ -335,11 +340,7 @@ std::vector<BatchRow> JobStore::batch_rows(std::int64_t id) {
     row.ident_job = int64_or_null(s, 6);
     row.ident_status = s.text_or_null(7);
     row.ident_error = s.text_or_null(8);
-    row.model = s.text_or_null(9);
-    row.K_P = s.text_or_null(10);
-    row.K_I = s.text_or_null(11);
-    row.K_D = s.text_or_null(12);
-    row.mse_identified = s.text_or_null(13);
+    row.ident_headline_json = s.text_or_null(9);
     out.push_back(std::move(row));
   }
   return out;

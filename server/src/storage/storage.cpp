@@ -29,6 +29,11 @@ constexpr const char* kInsertInput =
     " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)";
 constexpr const char* kUpdateProgress =
     "UPDATE runs SET summary_json = ?2, duration = ?3 WHERE id = ?1";
+constexpr const char* kRunStatus = "SELECT status FROM runs WHERE id = ?1";
+// the columns a job queued with a run's end sets (the rest keep migration 0002/0003's defaults)
+constexpr const char* kInsertEndJob =
+    "INSERT INTO jobs (kind, run_id, origin, options_json, max_attempts, created_at)"
+    " VALUES (?1, ?2, ?3, ?4, ?5, ?6)";
 constexpr const char* kUpdateEnd =
     "UPDATE runs SET status = ?2, ended_at = ?3, error = ?4, live_json = ?5 WHERE id = ?1";
 // a run whose record could not be stored whole (its checkpoint or its final write failed)
@@ -353,6 +358,12 @@ void Storage::finish_run(RunAppend a, RunEnd e, Done done) {
       [a = std::move(a), e = std::move(e)](Db& db) {
         Db::Transaction tx(db);
         write_append(db, a);
+        bool was_completed = false;
+        if (!e.jobs.empty()) {
+          Stmt& st = db.statement("run_status", sql::kRunStatus).bind(1, a.id);
+          Released released(st);
+          was_completed = st.step() && st.text(0) == "completed";
+        }
         db.statement("update_end", sql::kUpdateEnd)
             .bind(1, a.id)
             .bind(2, e.status)
@@ -360,6 +371,16 @@ void Storage::finish_run(RunAppend a, RunEnd e, Done done) {
             .bind(4, e.error)
             .bind(5, e.live_json)
             .run();
+        if (!was_completed)
+          for (const QueuedJob& j : e.jobs)
+            db.statement("insert_end_job", sql::kInsertEndJob)
+                .bind(1, j.kind)
+                .bind(2, a.id)
+                .bind(3, j.origin)
+                .bind(4, j.options_json)
+                .bind(5, std::int64_t(j.max_attempts))
+                .bind(6, e.ended_at)
+                .run();
         tx.commit();
       },
       std::move(done));

@@ -182,6 +182,28 @@ TEST(Schemas, TheIdentificationResultValidatesInFullAndAsASummary) {
   EXPECT_EQ(v.check(v.identification(), time_only), "");
 }
 
+TEST(Headline, TheFirstModelsLabelGainsAndIdentifiedMseFromAResultOfEitherForm) {
+  const json full = identification_to_json(both_domains());
+  const json head = identification_headline(full);
+  const json& m = full["models"][0];
+  EXPECT_EQ(head["model"], m["label"]);
+  EXPECT_EQ(head["K_P"], m["pid"]["K_P"]);
+  EXPECT_EQ(head["K_I"], m["pid"]["K_I"]);
+  EXPECT_EQ(head["K_D"], m["pid"]["K_D"]);
+  EXPECT_EQ(head["mse_identified"], m["metrics"]["mse_identified"]);
+  EXPECT_EQ(head.size(), 5u);
+  EXPECT_TRUE(head["K_P"]["x"].is_number());
+  // the summary form (no series) has the same headline
+  EXPECT_EQ(identification_headline(identification_to_json(both_domains(), false)), head);
+  // a document without models (or not one at all): every field null
+  for (const json& none : {json::object(), json::parse(R"({"models":[]})"), json::parse(R"({"models":[3]})"),
+                           json::array(), json(nullptr)}) {
+    const json h = identification_headline(none);
+    ASSERT_EQ(h.size(), 5u) << none.dump();
+    for (const auto& [k, v] : h.items()) EXPECT_TRUE(v.is_null()) << k << " of " << none.dump();
+  }
+}
+
 TEST(Schemas, APersonsIdentificationWithFlagsAndStructuresValidates) {
   // a person's defaults: delays fitted in both domains, the structures compared; a 40 s window
   // (window_too_short) and psi not requested (mode_status not_fitted, its gains null)

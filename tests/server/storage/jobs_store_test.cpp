@@ -1,6 +1,6 @@
 // The job queue's storage: claims are atomic and in order; failures retry up to the limit;
-// cancelled jobs keep no result; jobs left running go back to the queue; a completed human run
-// gets its two identification jobs in the same transaction as its end; a batch's simulate jobs
+// cancelled jobs keep no result; jobs left running go back to the queue; the jobs a run's end
+// carries are queued in the same transaction as the end, once; a batch's simulate jobs
 // queue their runs' identifications as they end, and a batch cancels as one. (Migrating older
 // databases forward: migrations_test.cpp.)
 #include "rovlab/storage/jobs.hpp"
@@ -8,11 +8,13 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <future>
 #include <random>
 #include <set>
 #include <thread>
 
 #include "../temp_db.hpp"
+#include "rovlab/io/ident_json.hpp"
 
 namespace rovlab::storage {
 namespace {
@@ -25,7 +27,7 @@ struct TempDb : test::TempDb {
 };
 
 void store_run(Storage& st, const std::string& id, const std::string& op, const std::string& status,
-               std::optional<std::int64_t> batch = std::nullopt) {
+               std::optional<std::int64_t> batch = std::nullopt, std::vector<QueuedJob> jobs = {}) {
   st.start_run({id, "s", "inboard", op, std::nullopt, "{}", 1.0, batch});
   Sample s;
   RunAppend a;
@@ -33,15 +35,20 @@ void store_run(Storage& st, const std::string& id, const std::string& op, const 
   a.samples = {s};
   a.summary_json = "{}";
   a.duration = 0.1;
-  st.finish_run(std::move(a), {status, 2.0, std::nullopt, "{}"});
+  st.finish_run(std::move(a), {status, 1.7e12, std::nullopt, "{}", std::move(jobs)});
   ASSERT_TRUE(st.flush(10s));
 }
 
-TEST(JobStore, CompletedHumanRunsAreQueuedTwiceOthersNot) {
+// what app::jobs_on_end gives a person's completed run (the rule itself: job_options_test)
+std::vector<QueuedJob> identify_twice() {
+  return {{"identify", R"({"method":"time"})", "auto"}, {"identify", R"({"method":"frequency"})", "auto"}};
+}
+
+TEST(JobStore, ARunsEndQueuesTheJobsItCarriesOnceAndNoOthers) {
   TempDb t;
   Storage st(t.path());
-  store_run(st, "human-ok", "human", "completed");
-  store_run(st, "human-aborted", "human", "aborted");
+  store_run(st, "human-ok", "human", "completed", std::nullopt, identify_twice());
+  store_run(st, "human-bare", "human", "completed");  // no trigger queues anything behind the code
   store_run(st, "model-ok", "model", "completed");
   JobStore jobs(t.path());
   const auto h = jobs.for_run("human-ok", false);
@@ -49,10 +56,48 @@ TEST(JobStore, CompletedHumanRunsAreQueuedTwiceOthersNot) {
   EXPECT_EQ(h[0].options_json, R"({"method":"time"})");
   EXPECT_EQ(h[1].options_json, R"({"method":"frequency"})");
   EXPECT_EQ(h[0].origin, "auto");
+  EXPECT_EQ(h[0].kind, "identify");
   EXPECT_EQ(h[0].status, "queued");
-  EXPECT_GT(h[0].created_at, 1.6e12);  // Unix ms
-  EXPECT_TRUE(jobs.for_run("human-aborted", false).empty());
+  EXPECT_EQ(h[0].max_attempts, 3);
+  EXPECT_EQ(h[0].created_at, 1.7e12);  // the end's time [Unix ms]
+  EXPECT_FALSE(h[0].timeout_s.has_value());
+  EXPECT_TRUE(jobs.for_run("human-bare", false).empty());
   EXPECT_TRUE(jobs.for_run("model-ok", false).empty());
+  // the final write repeated (a retry after a lost answer): the run is already completed, so its
+  // jobs are not queued twice
+  RunAppend again;
+  again.id = "human-ok";
+  again.summary_json = "{}";
+  again.duration = 0.1;
+  st.finish_run(std::move(again), {"completed", 1.8e12, std::nullopt, "{}", identify_twice()});
+  ASSERT_TRUE(st.flush(10s));
+  EXPECT_EQ(jobs.for_run("human-ok", false).size(), 2u);
+}
+
+TEST(JobStore, ARunsEndAndItsJobsCommitTogetherOrNotAtAll) {
+  TempDb t;
+  Storage st(t.path());
+  // the second job breaks the jobs table's CHECK on kind: the whole end is rolled back
+  std::vector<QueuedJob> bad = identify_twice();
+  bad[1].kind = "no-such-kind";
+  st.start_run({"r", "s", "inboard", "human", std::nullopt, "{}", 1.0});
+  RunAppend a;
+  a.id = "r";
+  a.samples = {Sample{}};
+  a.summary_json = "{}";
+  a.duration = 0.1;
+  std::promise<bool> outcome;
+  st.finish_run(std::move(a), {"completed", 1.7e12, std::nullopt, "{}", bad},
+                [&](bool ok) { outcome.set_value(ok); });
+  EXPECT_FALSE(outcome.get_future().get());
+  ASSERT_TRUE(st.flush(10s));
+  StorageReader reader(t.path());
+  const auto run = reader.get_run("r");
+  ASSERT_TRUE(run.has_value());
+  EXPECT_EQ(run->header.status, "running");  // not completed without its jobs
+  EXPECT_TRUE(run->samples.empty());          // nor the final chunk
+  JobStore jobs(t.path());
+  EXPECT_TRUE(jobs.for_run("r", false).empty());
 }
 
 TEST(JobStore, ClaimsAreAtomicAndInOrder) {
@@ -163,7 +208,8 @@ TEST(JobStore, BatchesQueueIdentificationsAsSimulationsEndAndCancelAsOne) {
   ASSERT_TRUE(s0.has_value());
   EXPECT_EQ(s0->options_json, options[0]);
   store_run(st, "run-0", "model", "completed", b);
-  EXPECT_TRUE(jobs.complete_simulation(s0->id, "run-0", R"({"summary":{"duration":1}})", R"({"method":"time"})", 3.0));
+  EXPECT_TRUE(jobs.complete_simulation(s0->id, "run-0", R"({"summary":{"duration":1}})", R"({"method":"time"})", 3.0,
+                                       R"({"duration":1})"));
   const auto for_run = jobs.for_run("run-0", false);
   ASSERT_EQ(for_run.size(), 2u);  // the simulate job (its run) and the identification
   EXPECT_EQ(for_run[1].kind, "identify");
@@ -180,18 +226,22 @@ TEST(JobStore, BatchesQueueIdentificationsAsSimulationsEndAndCancelAsOne) {
   const auto ident = jobs.claim(4.0);
   ASSERT_TRUE(ident.has_value());
   ASSERT_EQ(ident->kind, "identify");
-  EXPECT_TRUE(jobs.complete(ident->id,
-                            R"({"models":[{"label":"time","pid":{"K_P":{"x":1,"y":2,"psi":3},"K_I":{"x":0,"y":0,"psi":0},)"
-                            R"("K_D":{"x":4,"y":5,"psi":6}},"metrics":{"mse_identified":{"x":0.1,"y":0.2,"psi":0.3}}}]})",
-                            5.0));
+  const std::string result =
+      R"({"models":[{"label":"time","pid":{"K_P":{"x":1,"y":2,"psi":3},"K_I":{"x":0,"y":0,"psi":0},)"
+      R"("K_D":{"x":4,"y":5,"psi":6}},"metrics":{"mse_identified":{"x":0.1,"y":0.2,"psi":0.3}}}]})";
+  EXPECT_TRUE(jobs.complete(ident->id, result, 5.0, identification_headline(nlohmann::json::parse(result)).dump()));
   auto rows = jobs.batch_rows(b);
   ASSERT_EQ(rows.size(), 3u);
   EXPECT_EQ(rows[0].run_id, "run-0");
   EXPECT_EQ(rows[0].summary_json, R"({"duration":1})");
   EXPECT_EQ(rows[0].ident_status, "done");
-  EXPECT_EQ(rows[0].model, "time");
-  EXPECT_EQ(rows[0].K_P, R"({"x":1,"y":2,"psi":3})");
-  EXPECT_EQ(rows[0].K_D, R"({"x":4,"y":5,"psi":6})");
+  // the identification's headline, not its document
+  ASSERT_TRUE(rows[0].ident_headline_json.has_value());
+  const auto head = nlohmann::json::parse(*rows[0].ident_headline_json);
+  EXPECT_EQ(head["model"], "time");
+  EXPECT_EQ(head["K_P"], nlohmann::json::parse(R"({"x":1,"y":2,"psi":3})"));
+  EXPECT_EQ(head["K_D"], nlohmann::json::parse(R"({"x":4,"y":5,"psi":6})"));
+  EXPECT_EQ(head["mse_identified"]["psi"], 0.3);
   EXPECT_EQ(rows[1].sim_status, "running");
   EXPECT_FALSE(rows[1].ident_job.has_value());
   EXPECT_EQ(rows[2].sim_status, "running");

@@ -2,8 +2,9 @@
 // schema_vN.sql, text dumps made by applying migrations 1..N and inserting rows) is migrated to
 // the newest version, and its rows (runs, samples, inputs, jobs) are intact and usable: runs left
 // live become interrupted with their data, jobs left running are queued again and can be
-// claimed and completed, new job ids follow the old ones, the identification trigger still
-// fires on a newly completed human run, and batches work on the migrated database.
+// claimed and completed, new job ids follow the old ones, a newly completed human run gets the
+// jobs its end carries (and no more: the identification trigger of 0002/0003 is gone, 0006), and
+// batches work on the migrated database.
 //
 // A new schema version adds its fixture by adding a file schema_vN.sql; to make one from the
 // generator below (which builds each version with the real migrations):
@@ -19,6 +20,7 @@
 #include <regex>
 #include <sstream>
 
+#include "rovlab/io/ident_json.hpp"
 #include "rovlab/storage/jobs.hpp"
 #include "../temp_db.hpp"
 
@@ -150,6 +152,25 @@ TEST(MigrationsForward, EverySavedVersionMigratesWithItsRowsIntactAndUsable) {
                            " progress, error, result_json, created_at, started_at, ended_at FROM jobs ORDER BY id", 14),
                   jobs_before);
       }
+      // every result finished before 0007 has the headline the worker would now write with it
+      Stmt& h = db.statement("headlines", "SELECT id, kind, result_json, headline_json FROM jobs"
+                                          " WHERE result_json IS NOT NULL ORDER BY id");
+      Released released(h);
+      int headlines = 0;
+      while (h.step()) {
+        SCOPED_TRACE("job " + std::to_string(h.int64(0)));
+        const auto result = nlohmann::json::parse(h.text(2));
+        const auto stored = h.text_or_null(3);
+        const auto head = stored ? nlohmann::json::parse(*stored) : nlohmann::json(nullptr);
+        if (h.text(1) == "identify") {
+          ASSERT_TRUE(stored.has_value());
+          EXPECT_EQ(head, identification_headline(result));
+        } else {  // a simulation's: its run's summary (none in a result without one)
+          EXPECT_EQ(head, result.is_object() ? result.value("summary", nlohmann::json(nullptr)) : nlohmann::json(nullptr));
+        }
+        ++headlines;
+      }
+      EXPECT_EQ(headlines > 0, fx.version >= 2) << "the fixture has finished jobs from version 2";
       // inputs stored before 0005 did not record the tick that applied them
       EXPECT_EQ(count(db, "SELECT count(*) FROM run_inputs WHERE tick IS NOT NULL"), 0);
       // runs from before batches belong to none
@@ -190,7 +211,12 @@ TEST(MigrationsForward, EverySavedVersionMigratesWithItsRowsIntactAndUsable) {
     }
     for (const auto id : left_running)
       EXPECT_NE(std::find(claimed.begin(), claimed.end(), id), claimed.end()) << "job " << id << " was not run";
-    // a new human run completed: the trigger queues its two identifications, with new ids
+    // no trigger is left to queue jobs behind the code's back (0006)
+    {
+      Db db(t.path());
+      EXPECT_EQ(count(db, "SELECT count(*) FROM sqlite_master WHERE type = 'trigger'"), 0);
+    }
+    // a new human run completed: its end queues the two identifications it carries, with new ids
     st.start_run({"new-human", "s", "external", "human", std::string("p9"), "{}", 3e12});
     RunAppend a;
     a.id = "new-human";
@@ -202,7 +228,9 @@ TEST(MigrationsForward, EverySavedVersionMigratesWithItsRowsIntactAndUsable) {
     applied.tick = 2;
     superseded.seq = 1;  // never applied: no tick
     a.inputs = {applied, superseded};
-    st.finish_run(std::move(a), {"completed", 3e12, std::nullopt, "{}"});
+    st.finish_run(std::move(a), {"completed", 3e12, std::nullopt, "{}",
+                                 {{"identify", R"({"method":"time"})", "auto"},
+                                  {"identify", R"({"method":"frequency"})", "auto"}}});
     ASSERT_TRUE(st.flush(10s));
     const auto new_inputs = reader.inputs("new-human");
     ASSERT_EQ(new_inputs.size(), 2u);
@@ -282,15 +310,28 @@ TEST(MigrationsForward, DISABLED_WriteFixtures) {
     Db db(path.string());
     ASSERT_EQ(migrate(db, all.subspan(0, v)), int(v));
     const bool batches = v >= 3;
-    // runs: a completed human run (queued twice by the v2 trigger), a model run, one left live
+    // runs: a completed human run (queued twice: by the trigger in v2-v5, by its end from v6), a
+    // model run, one left live
     insert_run(db, "v-old-model", "completed", "model", std::nullopt, batches, std::nullopt);
     insert_run(db, "v-old-live", "running", "human", std::string("p02"), batches, std::nullopt);
     insert_run(db, "v-old-human", "running", "human", std::string("p01"), batches, std::nullopt);
     db.exec("UPDATE runs SET status = 'completed', ended_at = 1.7e12 + 700 WHERE id = 'v-old-human';", "end");
+    if (v >= 6)  // from 0006 the server's code queues them with the end, as Storage::finish_run does
+      db.exec("INSERT INTO jobs (kind, run_id, origin, options_json, created_at) VALUES"
+              " ('identify', 'v-old-human', 'auto', '{\"method\":\"time\"}', 1.7e12 + 700),"
+              " ('identify', 'v-old-human', 'auto', '{\"method\":\"frequency\"}', 1.7e12 + 700);",
+              "auto jobs");
     if (v >= 2) {
-      // the trigger's two jobs: one done, one left running by a crash; an API job failed, one
+      // the two automatic jobs: one done, one left running by a crash; an API job failed, one
       // cancelled, and one deleted (the counter stays past it)
-      db.exec("UPDATE jobs SET status = 'done', attempts = 1, progress = 1, result_json = '{\"models\":[]}',"
+      // (fixtures from v5 on carry a result with a model, so the headline of 0007 has fields to read)
+      const std::string result =
+          v < 5 ? R"({"models":[]})"
+                : R"({"models":[{"label":"time","pid":{"K_P":{"x":1.5,"y":2.5,"psi":null},)"
+                  R"("K_I":{"x":0,"y":0.1,"psi":null},"K_D":{"x":3,"y":4,"psi":null}},)"
+                  R"("metrics":{"mse_identified":{"x":0.01,"y":0.02,"psi":null}}}]})";
+      db.statement("fx_result", "UPDATE jobs SET result_json = ?1 WHERE id = 1").bind(1, result).run();
+      db.exec("UPDATE jobs SET status = 'done', attempts = 1, progress = 1,"
               " started_at = 1.7e12 + 800, ended_at = 1.7e12 + 900 WHERE id = 1;"
               "UPDATE jobs SET status = 'running', attempts = 1, progress = 0.4, started_at = 1.7e12 + 800 WHERE id = 2;"
               "INSERT INTO jobs (kind, run_id, origin, options_json, status, attempts, error, created_at, ended_at)"
@@ -318,6 +359,26 @@ TEST(MigrationsForward, DISABLED_WriteFixtures) {
               "INSERT INTO jobs (kind, run_id, batch_id, origin, options_json, timeout_s, created_at)"
               " VALUES ('identify', 'b1-0-6-1', 1, 'batch', '{\"method\":\"time\"}', 60, 1.7e12 + 2002);",
               "batch jobs");
+      if (v >= 5)  // a simulation's result with its run's summary (the headline 0007 reads)
+        db.exec("UPDATE jobs SET result_json = '{\"run_id\":\"b1-0-6-1\",\"status\":\"completed\","
+                "\"summary\":{\"duration\":0.3,\"marks_reached\":0}}' WHERE kind = 'simulate' AND status = 'done';",
+                "simulate result");
+    }
+    if (v >= 7) {
+      // from 0007 the worker writes each result's headline with it
+      std::vector<std::pair<std::int64_t, std::string>> heads;
+      {
+        Stmt& h = db.statement("fx_results", "SELECT id, kind, result_json FROM jobs WHERE result_json IS NOT NULL");
+        Released released(h);
+        while (h.step()) {
+          const auto result = nlohmann::json::parse(h.text(2));
+          const auto head = h.text(1) == "identify" ? identification_headline(result)
+                                                    : result.value("summary", nlohmann::json(nullptr));
+          if (!head.is_null()) heads.emplace_back(h.int64(0), head.dump());
+        }
+      }
+      for (const auto& [id, head] : heads)
+        db.statement("fx_headline", "UPDATE jobs SET headline_json = ?2 WHERE id = ?1").bind(1, id).bind(2, head).run();
     }
   }
 }

@@ -92,14 +92,19 @@ struct BadJobOptions : std::runtime_error {
 };
 // checks an identify job's options alone (types, names, ranges); returns them normalised
 std::string normalise_identify_options(const std::string& options_json);
-// runs one identification; progress(p) returns false to abandon (cancelled); returns ident_json
-std::string run_identify_job(storage::StorageReader& reader, const storage::JobRecord& job,
-                             const std::function<bool(double)>& progress);
+// an identification's result (ident_json) and its headline (io::identification_headline)
+struct IdentifyOutcome {
+  std::string result_json, headline_json;
+};
+// runs one identification; progress(p) returns false to abandon (cancelled: nullopt)
+std::optional<IdentifyOutcome> run_identify_job(storage::StorageReader& reader, const storage::JobRecord& job,
+                                                const std::function<bool(double)>& progress);
 
 // the simulate job (a batch's combination): options {index, scenario, parameters, identify}
 struct SimulationOutcome {
   std::string run_id;
   std::string result_json;                      // {run_id, status, summary, wall_time_s}
+  std::string headline_json;                    // the job's headline: the run's summary
   std::optional<std::string> identify_options;  // queue the run's identification with these
 };
 // runs the scenario with the model operator at full speed and stores the run (operator "model",

@@ -144,6 +144,10 @@ struct Services {
   storage::Storage& storage;
   Registry& registry;
   LiveConfig config;
+  // the jobs a run's end queues in its transaction, given the run's operator kind and end status
+  // (the app layer's rule, app::jobs_on_end); unset: none
+  std::function<std::vector<storage::QueuedJob>(const std::string& operator_kind, const std::string& status)>
+      jobs_on_end;
 };
 
 // the outcome of an abort or a shutdown, once stored

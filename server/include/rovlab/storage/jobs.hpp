@@ -69,17 +69,18 @@ struct BatchCount {
 };
 
 // one combination of a batch: its simulate job and, once queued, its identify job; the large
-// result documents stay in the database (only the fields of the summary table are read)
+// result documents stay in the database (only the jobs' headlines are read, migration 0007)
 struct BatchRow {
   std::int64_t sim_job = 0;
   std::string sim_status;
   std::optional<std::string> sim_error;
   std::string options_json;                  // the simulate job's options (index, parameters, ...)
   std::optional<std::string> run_id;
-  std::optional<std::string> summary_json;   // the run's summary (simulate result)
+  std::optional<std::string> summary_json;   // the simulate job's headline: the run's summary
   std::optional<std::int64_t> ident_job;
   std::optional<std::string> ident_status, ident_error;
-  std::optional<std::string> model, K_P, K_I, K_D, mse_identified;  // JSON texts of the first model
+  // the identify job's headline, io::identification_headline: {model, K_P, K_I, K_D, mse_identified}
+  std::optional<std::string> ident_headline_json;
 };
 
 // what became of a cancel request
@@ -100,13 +101,18 @@ class JobStore {
   std::optional<JobRecord> claim(double now_ms);
   // false when the job is no longer running (cancelled): the worker should stop
   bool set_progress(std::int64_t id, double progress);
-  // stores the result of a running job; false if it was cancelled meanwhile (result dropped)
-  bool complete(std::int64_t id, const std::string& result_json, double now_ms);
+  // stores the result of a running job and its headline (what a listing shows of it: for an
+  // identification io::identification_headline); false if it was cancelled meanwhile (result
+  // dropped)
+  bool complete(std::int64_t id, const std::string& result_json, double now_ms,
+                const std::optional<std::string>& headline_json = std::nullopt);
   // a simulate job's end, in one transaction: the job done with the run it stored, and (with
   // identify options) the run's identification queued in the same batch; false if cancelled
-  // (the job then still names the run it stored, and nothing is queued)
+  // (the job then still names the run it stored, and nothing is queued). Its headline: the
+  // run's summary
   bool complete_simulation(std::int64_t id, const std::string& run_id, const std::string& result_json,
-                           const std::optional<std::string>& identify_options, double now_ms);
+                           const std::optional<std::string>& identify_options, double now_ms,
+                           const std::optional<std::string>& headline_json = std::nullopt);
   // a failed attempt: back to queued while attempts < max_attempts, else failed (permanent: at
   // once); returns the new status ("" if the job was no longer running)
   std::string fail_attempt(std::int64_t id, const std::string& error, bool permanent, double now_ms);

@@ -215,11 +215,24 @@ struct RunAppend {
   double duration = 0;            // simulated time so far [s]
 };
 
+// a job queued in the transaction of a run's end (the app layer's automatic identification of a
+// person's completed run, app::automatic_identification): a crash never leaves the run stored
+// without it. Storage only writes it; what to queue is the caller's rule.
+struct QueuedJob {
+  std::string kind;               // identify
+  std::string options_json;       // what to do, as POST /api/jobs takes it
+  std::string origin;             // auto | api
+  int max_attempts = 3;
+};
+
 struct RunEnd {
   std::string status;             // completed | aborted | interrupted | failed
   double ended_at = 0;            // [Unix ms]
   std::optional<std::string> error;
   std::string live_json;          // live-session statistics (measured delay, frames dropped, ...)
+  // queued with the end, each once: none when the run had already ended completed (a repeated
+  // final write); their created_at is ended_at
+  std::vector<QueuedJob> jobs = {};
 };
 
 struct RunHeader {
