@@ -15,8 +15,8 @@ set(ROVLAB_SCENARIO_PRESETS
   ${CMAKE_CURRENT_SOURCE_DIR}/presets/scenarios/paper_random_inboard.json
   ${CMAKE_CURRENT_SOURCE_DIR}/presets/scenarios/paper_random_external.json
   ${CMAKE_CURRENT_SOURCE_DIR}/presets/scenarios/open_loop_surge.json)
-rovlab_embed(vehicles_cpp embedded_vehicles ${ROVLAB_VEHICLE_PRESETS})
-rovlab_embed(scenarios_cpp embedded_scenarios ${ROVLAB_SCENARIO_PRESETS})
+rovlab_embed(vehicles_cpp rovlab::io embedded_vehicles ${ROVLAB_VEHICLE_PRESETS})
+rovlab_embed(scenarios_cpp rovlab::io embedded_scenarios ${ROVLAB_SCENARIO_PRESETS})
 # the migrations, applied in order (each once, in a transaction)
 set(ROVLAB_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/0001_init.sql
@@ -26,7 +26,7 @@ set(ROVLAB_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/0005_input_tick.sql
   ${PROJECT_SOURCE_DIR}/migrations/0006_auto_jobs_from_cpp.sql
   ${PROJECT_SOURCE_DIR}/migrations/0007_job_headline.sql)
-rovlab_embed(migrations_cpp embedded_migrations ${ROVLAB_MIGRATIONS})
+rovlab_embed(migrations_cpp rovlab::io embedded_migrations ${ROVLAB_MIGRATIONS})
 # the API documents the server serves
 set(ROVLAB_API_DOCS
   ${PROJECT_SOURCE_DIR}/api/openapi.yaml
@@ -44,8 +44,8 @@ set(ROVLAB_WS_SCHEMAS
   ${PROJECT_SOURCE_DIR}/api/ws/end.schema.json
   ${PROJECT_SOURCE_DIR}/api/ws/pong.schema.json
   ${PROJECT_SOURCE_DIR}/api/ws/error.schema.json)
-rovlab_embed(api_docs_cpp embedded_api_docs ${ROVLAB_API_DOCS})
-rovlab_embed(ws_schemas_cpp embedded_ws_schemas ${ROVLAB_WS_SCHEMAS})
+rovlab_embed(api_docs_cpp rovlab::net embedded_api_docs ${ROVLAB_API_DOCS})
+rovlab_embed(ws_schemas_cpp rovlab::net embedded_ws_schemas ${ROVLAB_WS_SCHEMAS})
 
 # rovlab_asio: Asio and Beast compiled once; everything that includes them links this
 add_library(rovlab_asio STATIC src/net/asio_beast.cpp)
@@ -60,6 +60,7 @@ add_library(rovlab_io STATIC
   src/io/run_io.cpp
   src/io/ident_json.cpp
   ${vehicles_cpp}
+  ${migrations_cpp}
   ${scenarios_cpp})
 target_include_directories(rovlab_io PUBLIC include)
 target_link_libraries(rovlab_io PUBLIC rovlab_core nlohmann_json::nlohmann_json PRIVATE rovlab_options)
@@ -71,8 +72,7 @@ add_library(rovlab_storage STATIC
   src/storage/sample_codec.cpp
   src/storage/storage.cpp
   src/storage/jobs.cpp
-  src/storage/experiments.cpp
-  ${migrations_cpp})
+  src/storage/experiments.cpp)
 target_include_directories(rovlab_storage PUBLIC include)
 target_link_libraries(rovlab_storage PUBLIC rovlab_io SQLite::SQLite3 Threads::Threads PRIVATE rovlab_options)
 

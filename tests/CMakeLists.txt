@@ -11,6 +11,12 @@ function(rovlab_test name source)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ROVLAB_TEST_LABEL}")
 endfunction()
 
+# a Beast client and the `rovlab serve` child process, built once for the integration tests, the
+# soak and the load and job benchmarks
+add_library(rovlab_test_client STATIC server/test_client.cpp)
+target_link_libraries(rovlab_test_client PUBLIC rovlab_asio nlohmann_json::nlohmann_json PRIVATE rovlab_options)
+target_compile_definitions(rovlab_test_client PRIVATE ROVLAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
 if(ROVLAB_BUILD_TESTS)
   set(ROVLAB_TEST_LABEL unit)
   rovlab_test(kinematics_test core/kinematics_test.cpp rovlab_core)
@@ -46,10 +52,6 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(live_test server/live/live_test.cpp rovlab_net)
   rovlab_test(jobs_store_test server/storage/jobs_store_test.cpp rovlab_storage)
   rovlab_test(migrations_test server/storage/migrations_test.cpp rovlab_storage)
-  # a Beast client and the `rovlab serve` child process, built once for the integration tests
-  add_library(rovlab_test_client STATIC server/test_client.cpp)
-  target_link_libraries(rovlab_test_client PUBLIC rovlab_asio nlohmann_json::nlohmann_json PRIVATE rovlab_options)
-  target_compile_definitions(rovlab_test_client PRIVATE ROVLAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
   set(ROVLAB_TEST_LABEL integration)
   rovlab_test(serve_live_test server/net/serve_live_test.cpp rovlab_test_client)
   rovlab_test(serve_errors_test server/net/serve_errors_test.cpp rovlab_test_client)
@@ -102,7 +104,7 @@ if(ROVLAB_BUILD_TESTS)
   endforeach()
   # the soak (scripts/soak runs it for minutes); ctest runs a short version of it
   add_executable(rovlab_soak fault/soak.cpp)
-  target_link_libraries(rovlab_soak PRIVATE rovlab_asio nlohmann_json::nlohmann_json rovlab_options)
+  target_link_libraries(rovlab_soak PRIVATE rovlab_test_client rovlab_options)
   target_compile_definitions(rovlab_soak PRIVATE ROVLAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
   add_dependencies(rovlab_soak rovlab)
   add_test(NAME soak_short COMMAND rovlab_soak --sessions 100 --seconds 50 --session-seconds 10 --every 1 --check)

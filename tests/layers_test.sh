@@ -5,8 +5,9 @@
 #
 # A file of a layer (server/src/<layer>/, server/include/rovlab/<layer>/) may include its own
 # layer's headers and those of any layer below it, never one above it or beside it (live and
-# jobs do not know each other). core includes no server header at all. Prints every backwards
-# include and exits 1 if there is one. Usage: layers_test.sh [SOURCE_DIR]
+# jobs do not know each other). core includes no server header at all. Each server layer's
+# files are in its namespace, rovlab::<layer>. Prints every backwards include or stray namespace
+# and exits 1 if there is one. Usage: layers_test.sh [SOURCE_DIR]
 set -uo pipefail
 root=${1:-$(dirname "$0")/..}
 cd "$root" || exit 2
@@ -26,6 +27,18 @@ check_file() {  # FILE LAYER
       bad=1
     fi
   done < <(grep -hoE '^[[:space:]]*#[[:space:]]*include[[:space:]]*[<"]rovlab/[^">]+' "$file" | sed -E 's/.*[<"]//')
+  # one folder = one namespace: a server layer's file declares rovlab::<layer> (nested ones such
+  # as rovlab::<layer>::detail too), never the bare rovlab namespace; forward declarations of a
+  # lower layer's classes (namespace rovlab::storage { class JobStore; }) are allowed
+  if [[ $layer != core ]] && grep -qE '^[[:space:]]*namespace[[:space:]]+rovlab' "$file"; then
+    if grep -qE '^[[:space:]]*namespace[[:space:]]+rovlab[[:space:]]*\{' "$file"; then
+      echo "$file: declares the bare namespace rovlab (its layer's is rovlab::$layer)"
+      bad=1
+    elif ! grep -qE "^[[:space:]]*namespace[[:space:]]+rovlab::$layer([[:space:]]|::|\{)" "$file"; then
+      echo "$file: declares no namespace rovlab::$layer"
+      bad=1
+    fi
+  fi
   checked=$((checked + 1))
 }
 for layer in "${!rank[@]}"; do
@@ -45,5 +58,5 @@ if [[ -d server/include/rovlab/server ]]; then
   echo "server/include/rovlab/server/: headers belong under server/include/rovlab/<layer>/"
   bad=1
 fi
-echo "layers: $checked files checked, $([[ $bad == 0 ]] && echo "no backwards include" || echo "backwards includes above")"
+echo "layers: $checked files checked, $([[ $bad == 0 ]] && echo "no backwards include, every layer in its namespace" || echo "faults above")"
 exit $bad

@@ -10,13 +10,11 @@ target_link_libraries(ident_bench PRIVATE rovlab_core rovlab_io benchmark::bench
 
 # load benchmark of live sessions (issue 4): starts `rovlab serve` itself; see server/README.md
 add_executable(load_bench load_bench.cpp)
-target_link_libraries(load_bench PRIVATE rovlab_asio nlohmann_json::nlohmann_json rovlab_options)
+target_link_libraries(load_bench PRIVATE rovlab_test_client rovlab_options)
 target_compile_definitions(load_bench PRIVATE ROVLAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(load_bench rovlab)
 
 # job throughput (issue 5): starts `rovlab serve --workers N` itself; see server/README.md
-if(TARGET rovlab_test_client)
-  add_executable(jobs_bench jobs_bench.cpp)
-  target_link_libraries(jobs_bench PRIVATE rovlab_test_client rovlab_storage rovlab_io rovlab_options)
-  add_dependencies(jobs_bench rovlab)
-endif()
+add_executable(jobs_bench jobs_bench.cpp)
+target_link_libraries(jobs_bench PRIVATE rovlab_test_client rovlab_storage rovlab_io rovlab_options)
+add_dependencies(jobs_bench rovlab)

@@ -38,14 +38,14 @@ namespace {
 using namespace rovlab;
 
 Scenario paper(const char* name, double duration) {
-  nlohmann::json doc = Catalog::builtin().scenario_document(name);
+  nlohmann::json doc = io::Catalog::builtin().scenario_document(name);
   doc["duration"] = duration;
-  return parse_scenario(doc);
+  return io::parse_scenario(doc);
 }
 
 // one evaluation of (1)-(2): eta_dot = J(eta) nu and nu_dot with current
 void BM_PlantDerivative(benchmark::State& state) {
-  const auto m = Catalog::builtin().vehicle("bluerov2_heavy");
+  const auto m = io::Catalog::builtin().vehicle("bluerov2_heavy");
   Vec6 eta, nu, tau;
   eta << 1, 2, 5, 0.05, -0.03, 0.7;
   nu << 0.3, 0.05, 0.01, 0.02, -0.01, 0.1;

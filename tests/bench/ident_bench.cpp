@@ -22,7 +22,7 @@ const Fixture& fixture(const std::string& preset) {
   static std::map<std::string, Fixture> made;
   auto it = made.find(preset);
   if (it != made.end()) return it->second;
-  Scenario s = parse_scenario(Catalog::builtin().scenario_document(preset));
+  Scenario s = io::parse_scenario(io::Catalog::builtin().scenario_document(preset));
   s.duration = 300.0;
   s.model_operator.remnant_std = 0.2;
   Fixture f;

@@ -71,19 +71,19 @@ int main(int argc, char** argv) {
     return failed == 0 ? 0 : 1;
   }
   {
-    const Catalog& cat = Catalog::builtin();
+    const io::Catalog& cat = io::Catalog::builtin();
     json doc = cat.scenario_document("paper_marks_inboard");
     doc["duration"] = duration;
-    const Scenario sc = parse_scenario(doc, cat);
+    const Scenario sc = io::parse_scenario(doc, cat);
     ModelOperator op(sc.model_operator, sc.controller.h);
     Simulation sim(sc, &op);
     const Summary sum = sim.run();
     storage::Storage st((dir.path() / "rovlab.db").string());
-    st.start_run({"bench", sc.name, "inboard", "model", std::nullopt, scenario_to_json(sc).dump(), now_ms()});
+    st.start_run({"bench", sc.name, "inboard", "model", std::nullopt, io::scenario_to_json(sc).dump(), now_ms()});
     storage::RunAppend a;
     a.id = "bench";
     a.samples = sim.record();
-    a.summary_json = summary_to_json(sum).dump();
+    a.summary_json = io::summary_to_json(sum).dump();
     a.duration = duration;
     st.finish_run(std::move(a), {"completed", now_ms(), std::nullopt, "{}"});
     if (!st.flush(30s)) return 1;

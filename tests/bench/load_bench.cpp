@@ -52,6 +52,8 @@
 #include <string>
 #include <vector>
 
+#include "../server/test_client.hpp"
+
 namespace {
 
 namespace asio = boost::asio;
@@ -74,54 +76,6 @@ double now_ms() {
 // the runs need the admin key (PROTOCOL.md, "Authorisation"); every request carries it
 const std::string kAdminKey = "load-bench-admin-key-0123456789";
 
-struct Server {
-  pid_t pid = -1;
-  unsigned short port = 0;
-};
-
-Server start_server(const std::string& exe, const fs::path& data, int sessions, int io_threads, int workers,
-                    const std::string& sched, int io_priority) {
-  int out[2];
-  if (pipe(out) != 0) throw std::runtime_error("pipe");
-  Server s;
-  s.pid = fork();
-  if (s.pid == 0) {
-    dup2(out[1], 1);
-    const int err = open((data / "server.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (err >= 0) dup2(err, 2);
-    close(out[0]);
-    std::vector<std::string> a = {exe, "serve", "--host", "127.0.0.1", "--port", "0", "--data-dir", data.string(),
-                                  "--max-sessions", std::to_string(sessions + 10), "--io-threads",
-                                  std::to_string(io_threads), "--idle-timeout", "600", "--workers",
-                                  std::to_string(workers), "--worker-sched", sched, "--admin-key", kAdminKey,
-                                  "--io-priority", std::to_string(io_priority)};
-    std::vector<char*> argv;
-    for (auto& x : a) argv.push_back(x.data());
-    argv.push_back(nullptr);
-    execv(exe.c_str(), argv.data());
-    _exit(127);
-  }
-  close(out[1]);
-  std::string buf;
-  const auto deadline = Clock::now() + 30s;
-  while (Clock::now() < deadline) {
-    pollfd p{out[0], POLLIN, 0};
-    if (::poll(&p, 1, 1000) <= 0) continue;
-    char tmp[256];
-    const ssize_t n = read(out[0], tmp, sizeof tmp);
-    if (n <= 0) break;
-    buf.append(tmp, std::size_t(n));
-    const auto at = buf.find("listening on http://");
-    if (at != std::string::npos && buf.find('\n', at) != std::string::npos) {
-      const auto colon = buf.find(':', at + 20);
-      s.port = static_cast<unsigned short>(std::stoi(buf.substr(colon + 1)));
-      break;
-    }
-  }
-  close(out[0]);
-  if (s.port == 0) throw std::runtime_error("the server did not start; see " + (data / "server.log").string());
-  return s;
-}
 
 // user+system CPU seconds of a process
 double process_cpu(pid_t pid) {
@@ -410,7 +364,12 @@ int main(int argc, char** argv) {
   std::random_device rd;
   const fs::path data = fs::temp_directory_path() / ("rovlab-load-" + std::to_string(rd()));
   fs::create_directories(data);
-  Server server = start_server(exe, data, sessions, io_threads, workers, sched, io_priority);
+  rovlab::test::ServerProcess server(
+      data,
+      {"--max-sessions", std::to_string(sessions + 10), "--io-threads", std::to_string(io_threads), "--idle-timeout",
+       "600", "--workers", std::to_string(workers), "--worker-sched", sched, "--admin-key", kAdminKey,
+       "--io-priority", std::to_string(io_priority)},
+      exe);
   std::cout << "rovlab load: " << sessions << " sessions, " << seconds << " s (" << warmup
             << " s warm-up), server io threads " << io_threads << ", " << std::thread::hardware_concurrency()
             << " cores";
@@ -420,9 +379,8 @@ int main(int argc, char** argv) {
   std::cout << "\n";
   std::array<double, 3> busy_jitter{NAN, NAN, NAN};
   if (workers > 0) {
-    if (!keep_workers_busy(server.port, busy_jobs)) {
-      kill(server.pid, SIGTERM);
-      return 1;
+    if (!keep_workers_busy(server.port(), busy_jobs)) {
+      return 1;  // the server stops with `server`
     }
     std::this_thread::sleep_for(1s);  // the workers have claimed their first jobs
     busy_jitter = wake_jitter(3.0);
@@ -430,7 +388,7 @@ int main(int argc, char** argv) {
 
   // the sessions: a marks scenario long enough not to end by itself
   int status = 0;
-  json scenario = http_json(server.port, http::verb::get, "/api/scenarios/paper_marks_inboard", "", status);
+  json scenario = http_json(server.port(), http::verb::get, "/api/scenarios/paper_marks_inboard", "", status);
   scenario["duration"] = seconds + warmup + 30;
   const double T_d = scenario.value("video_delay", 0.5);
   const std::string body = json({{"scenario", scenario}}).dump();
@@ -438,12 +396,12 @@ int main(int argc, char** argv) {
   Stats st;
   std::vector<std::shared_ptr<Session>> all;
   for (int i = 0; i < sessions; ++i) {
-    const json c = http_json(server.port, http::verb::post, "/api/sessions", body, status);
+    const json c = http_json(server.port(), http::verb::post, "/api/sessions", body, status);
     if (status != 201) {
       std::cerr << "POST /api/sessions #" << i << ": " << status << " " << c.dump() << "\n";
       break;
     }
-    all.push_back(std::make_shared<Session>(ioc, server.port, c["id"], c["ws_url"], T_d, st));
+    all.push_back(std::make_shared<Session>(ioc, server.port(), c["id"], c["ws_url"], T_d, st));
   }
   int open = 0;
   for (auto& s : all) s->connect([&open] { ++open; });
@@ -457,17 +415,17 @@ int main(int argc, char** argv) {
 
   // measure CPU over the window after the warm-up
   ioc.run_until(warm);
-  const double srv0 = process_cpu(server.pid), cli0 = self_cpu();
+  const double srv0 = process_cpu(server.pid()), cli0 = self_cpu();
   ioc.run_until(until);
-  const double srv1 = process_cpu(server.pid), cli1 = self_cpu();
+  const double srv1 = process_cpu(server.pid()), cli1 = self_cpu();
   for (auto& s : all) s->stop();
   const auto end_deadline = Clock::now() + 30s;
   while (Clock::now() < end_deadline &&
          std::any_of(all.begin(), all.end(), [](const auto& s) { return !s->ended; }))
     ioc.run_one_for(100ms);
 
-  const int jobs_running = workers > 0 ? jobs_with_status(server.port, "running") : 0;
-  const int jobs_done = workers > 0 ? jobs_with_status(server.port, "done") : 0;
+  const int jobs_running = workers > 0 ? jobs_with_status(server.port(), "running") : 0;
+  const int jobs_done = workers > 0 ? jobs_with_status(server.port(), "done") : 0;
   // every input sent must be stored
   std::int64_t sent = 0, stored = 0, not_ended = 0;
   for (auto& s : all) {
@@ -476,12 +434,10 @@ int main(int argc, char** argv) {
       ++not_ended;
       continue;
     }
-    const json in = http_json(server.port, http::verb::get, "/api/runs/" + s->run_id + "/inputs", "", status);
+    const json in = http_json(server.port(), http::verb::get, "/api/runs/" + s->run_id + "/inputs", "", status);
     stored += std::int64_t(in.value("inputs", json::array()).size());
   }
-  kill(server.pid, SIGTERM);
-  int wst = 0;
-  waitpid(server.pid, &wst, 0);
+  server.stop(30s);
   std::error_code ec;
   fs::remove_all(data, ec);
 

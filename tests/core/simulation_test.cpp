@@ -38,7 +38,7 @@ TEST(Simulation, TwoIdenticalRunsAreBitwiseEqual) {
 TEST(Simulation, SteadySurgeSpeedBalancesThrustAgainstDamping) {
   // open_loop_surge: X = 20 N for 60 s; steady u solves 20 = 13.7 u + 141 u^2. The vehicle is made
   // neutrally buoyant, so it does not sink and no Munk moment couples heave into surge.
-  nlohmann::json vehicle = Catalog::builtin().vehicle_document("bluerov2_heavy");
+  nlohmann::json vehicle = io::Catalog::builtin().vehicle_document("bluerov2_heavy");
   vehicle["rigid_body"]["volume"] = 13.5 / 1000.0;
   Scenario s = test::preset_patched("open_loop_surge", {{"vehicle", vehicle}});
   Simulation sim(s, nullptr);

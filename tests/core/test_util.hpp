@@ -8,19 +8,19 @@
 
 namespace rovlab::test {
 
-inline std::shared_ptr<const VehicleModel> default_vehicle() { return Catalog::builtin().vehicle("bluerov2_heavy"); }
+inline std::shared_ptr<const VehicleModel> default_vehicle() { return io::Catalog::builtin().vehicle("bluerov2_heavy"); }
 
 inline VehicleParams default_params() { return default_vehicle()->params(); }
 
 inline Scenario preset(const std::string& name) {
-  return parse_scenario(Catalog::builtin().scenario_document(name));
+  return io::parse_scenario(io::Catalog::builtin().scenario_document(name));
 }
 
 // a preset document with fields replaced (JSON merge patch)
 inline Scenario preset_patched(const std::string& name, const nlohmann::json& patch) {
-  nlohmann::json doc = Catalog::builtin().scenario_document(name);
+  nlohmann::json doc = io::Catalog::builtin().scenario_document(name);
   doc.merge_patch(patch);
-  return parse_scenario(doc);
+  return io::parse_scenario(doc);
 }
 
 // one classical RK4 step of the plant (1)-(2) alone, tau and the current held over dt

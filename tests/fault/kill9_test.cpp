@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "../server/live_driver.hpp"
+#include "../server/http_expect.hpp"
 #include "fault_util.hpp"
 
 namespace rovlab::test {
@@ -26,22 +27,7 @@ HttpResult api(unsigned short port, const std::string& method, const std::string
 
 json poll_until(unsigned short port, const std::string& target, const std::function<bool(const json&)>& pred,
                 std::chrono::seconds bound) {
-  const auto deadline = std::chrono::steady_clock::now() + bound;
-  json last;
-  while (std::chrono::steady_clock::now() < deadline) {
-    const HttpResult r = api(port, "GET", target);
-    if (r.status == 200) {
-      last = r.body_json();
-      if (pred(last)) return last;
-    }
-    std::this_thread::sleep_for(100ms);
-  }
-  return last;
-}
-
-bool job_ended(const json& j) {
-  const std::string s = j.value("status", "");
-  return s == "done" || s == "failed" || s == "cancelled";
+  return test::poll_until(port, kKey, target, pred, bound);
 }
 
 struct LiveAtKill {

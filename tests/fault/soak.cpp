@@ -35,6 +35,8 @@
 #include <string>
 #include <vector>
 
+#include "../server/test_client.hpp"
+
 namespace {
 
 namespace asio = boost::asio;
@@ -52,52 +54,6 @@ double now_ms() {
   return double(duration_cast<microseconds>(system_clock::now().time_since_epoch()).count()) / 1000.0;
 }
 
-struct Server {
-  pid_t pid = -1;
-  unsigned short port = 0;
-};
-
-Server start_server(const std::string& exe, const fs::path& data, int sessions) {
-  int out[2];
-  if (pipe(out) != 0) throw std::runtime_error("pipe");
-  Server s;
-  s.pid = fork();
-  if (s.pid == 0) {
-    dup2(out[1], 1);
-    const int err = open((data / "server.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (err >= 0) dup2(err, 2);
-    close(out[0]);
-    // no job workers: each completed run queues its identification jobs, which would measure
-    // the identification's memory, not the sessions'
-    std::vector<std::string> a = {exe, "serve", "--host", "127.0.0.1", "--port", "0", "--data-dir", data.string(),
-                                  "--max-sessions", std::to_string(sessions + 10), "--workers", "0"};
-    std::vector<char*> argv;
-    for (auto& x : a) argv.push_back(x.data());
-    argv.push_back(nullptr);
-    execv(exe.c_str(), argv.data());
-    _exit(127);
-  }
-  close(out[1]);
-  std::string buf;
-  const auto deadline = Clock::now() + 30s;
-  while (Clock::now() < deadline) {
-    pollfd p{out[0], POLLIN, 0};
-    if (::poll(&p, 1, 1000) <= 0) continue;
-    char tmp[256];
-    const ssize_t n = read(out[0], tmp, sizeof tmp);
-    if (n <= 0) break;
-    buf.append(tmp, std::size_t(n));
-    const auto at = buf.find("listening on http://");
-    if (at != std::string::npos && buf.find('\n', at) != std::string::npos) {
-      const auto colon = buf.find(':', at + 20);
-      s.port = static_cast<unsigned short>(std::stoi(buf.substr(colon + 1)));
-      break;
-    }
-  }
-  close(out[0]);
-  if (s.port == 0) throw std::runtime_error("the server did not start; see " + (data / "server.log").string());
-  return s;
-}
 
 long rss_kib(pid_t pid) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");
@@ -266,11 +222,13 @@ int main(int argc, char** argv) {
   std::random_device rd;
   const fs::path data = fs::temp_directory_path() / ("rovlab-soak-" + std::to_string(rd()));
   fs::create_directories(data);
-  Server server = start_server(exe, data, sessions);
+  // no job workers: each completed run queues its identification jobs, which would measure
+  // the identification's memory, not the sessions'
+  rovlab::test::ServerProcess server(data, {"--max-sessions", std::to_string(sessions + 10), "--workers", "0"}, exe);
   std::printf("rovlab soak: %d sessions of %.0f s each, replaced as they end, for %.0f s; RSS every %.1f s\n",
               sessions, session_seconds, seconds, every);
   int status = 0;
-  json scenario = http_json(server.port, http::verb::get, "/api/scenarios/paper_marks_inboard", "", status);
+  json scenario = http_json(server.port(), http::verb::get, "/api/scenarios/paper_marks_inboard", "", status);
   scenario["duration"] = session_seconds;
   const std::string body = json({{"scenario", scenario}}).dump();
 
@@ -282,12 +240,12 @@ int main(int argc, char** argv) {
   auto top_up = [&] {
     live.erase(std::remove_if(live.begin(), live.end(), [](const auto& s) { return s->done; }), live.end());
     for (int n = 0; n < 8 && int(live.size()) < sessions; ++n) {
-      const json created = http_json(server.port, http::verb::post, "/api/sessions", body, status);
+      const json created = http_json(server.port(), http::verb::post, "/api/sessions", body, status);
       if (status != 201) {  // the ended session's slot is not free yet: next round
         ++refused;
         break;
       }
-      live.push_back(std::make_shared<Session>(ioc, server.port, created["ws_url"], c));
+      live.push_back(std::make_shared<Session>(ioc, server.port(), created["ws_url"], c));
       live.back()->connect();
       ioc.poll();
     }
@@ -308,7 +266,7 @@ int main(int argc, char** argv) {
     top_up();
     ioc.run_for(100ms);
     if (Clock::now() >= next_sample) {
-      const long rss = rss_kib(server.pid);
+      const long rss = rss_kib(server.pid());
       samples.emplace_back(t, rss);
       std::printf("%8.1f %9zu %10ld %9ld %7ld %10ld\n", t, live.size(), rss, c.completed, c.errors, c.frames);
       std::fflush(stdout);
@@ -316,9 +274,7 @@ int main(int argc, char** argv) {
     }
   }
   // the sessions still live end as the server stops (stored as interrupted)
-  kill(server.pid, SIGTERM);
-  int wst = 0;
-  waitpid(server.pid, &wst, 0);
+  server.stop(30s);
   std::error_code ec;
   fs::remove_all(data, ec);
 

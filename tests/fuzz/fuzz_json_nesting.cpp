@@ -1,8 +1,8 @@
 // libFuzzer target: deep nesting, which the other targets cannot reach within -max_len (a
 // 58,000-level body inside a field once crashed the server). A small input is expanded into a
 // document nested up to 200,000 levels deep, and the result goes through every parser of JSON
-// text: parse_json (the shared depth limit), parse_json_text + parse_scenario / parse_vehicle
-// (scenario and vehicle files, inline documents), run_from_text (run import, its JSON path), parse_client_message
+// text: io::parse_json (the shared depth limit), io::parse_json_text + io::parse_scenario / io::parse_vehicle
+// (scenario and vehicle files, inline documents), io::run_from_text (run import, its JSON path), parse_client_message
 // (WebSocket) and parse_json_body (HTTP bodies).
 //
 // Input: byte 0 the kind of nesting (0 {"k": ...} with k from the input, 1 [...], 2 both in turn,
@@ -10,7 +10,7 @@
 // mapped log-uniformly onto 0 to 200,000 levels: floor(exp(v / (2^24 - 1) * ln 200,001)) - 1);
 // then "prefix|inner|suffix": prefix + N openings + inner + N closings + suffix.
 // Findings besides a sanitizer report: an exception but the documented one; an accepted value
-// deeper than kMaxJsonDepth; a valid deep nesting that is not refused as too deep.
+// deeper than io::kMaxJsonDepth; a valid deep nesting that is not refused as too deep.
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -109,29 +109,29 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // the limit (nothing before it) is refused as too deep
   bool accepted = false;
   try {
-    const nlohmann::json v = rovlab::parse_json(text);
+    const nlohmann::json v = rovlab::io::parse_json(text);
     accepted = true;
-    check(depth_of(v) <= rovlab::kMaxJsonDepth);
+    check(depth_of(v) <= rovlab::io::kMaxJsonDepth);
     // what the routes do with a value: copy it, serialise it, walk it
     const nlohmann::json copy = v;
     (void)copy.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
-  } catch (const rovlab::JsonParseError& e) {
-    if (prefix.empty() && levels > rovlab::kMaxJsonDepth) check(e.too_deep());
+  } catch (const rovlab::io::JsonParseError& e) {
+    if (prefix.empty() && levels > rovlab::io::kMaxJsonDepth) check(e.too_deep());
   }
-  if (prefix.empty() && levels > rovlab::kMaxJsonDepth) check(!accepted);
+  if (prefix.empty() && levels > rovlab::io::kMaxJsonDepth) check(!accepted);
 
   // scenario and vehicle documents (files, inline documents of POST /api/sessions)
   try {
-    const nlohmann::json doc = rovlab::parse_json_text(text);
+    const nlohmann::json doc = rovlab::io::parse_json_text(text);
     try {
-      (void)rovlab::parse_scenario(doc);
-    } catch (const rovlab::DocumentError&) {
+      (void)rovlab::io::parse_scenario(doc);
+    } catch (const rovlab::io::DocumentError&) {
     }
     try {
-      (void)rovlab::parse_vehicle(doc);
-    } catch (const rovlab::DocumentError&) {
+      (void)rovlab::io::parse_vehicle(doc);
+    } catch (const rovlab::io::DocumentError&) {
     }
-  } catch (const rovlab::DocumentError&) {
+  } catch (const rovlab::io::DocumentError&) {
   }
   // run import (rovlab identify), where it reads JSON: a text that does not open with '{' is read
   // as CSV, which fuzz_run_import covers; here a 200,000-level '[1,' nesting would only be a
@@ -139,8 +139,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto first = text.find_first_not_of(" \t\r\n");
   if (first != std::string::npos && text[first] == '{') {
     try {
-      (void)rovlab::run_from_text(text);
-    } catch (const rovlab::DocumentError&) {
+      (void)rovlab::io::run_from_text(text);
+    } catch (const rovlab::io::DocumentError&) {
     }
   }
   // a WebSocket message, with no size limit in the way

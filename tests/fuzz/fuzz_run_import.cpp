@@ -8,11 +8,11 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
-    const rovlab::RunData run = rovlab::run_from_text(text);
+    const rovlab::io::RunData run = rovlab::io::run_from_text(text);
     // an accepted run writes back to both forms
-    (void)rovlab::run_to_csv(run);
-    (void)rovlab::run_to_json(run);
-  } catch (const rovlab::DocumentError&) {
+    (void)rovlab::io::run_to_csv(run);
+    (void)rovlab::io::run_to_json(run);
+  } catch (const rovlab::io::DocumentError&) {
   }
   return 0;
 }

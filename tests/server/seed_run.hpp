@@ -19,19 +19,19 @@ namespace rovlab::test {
 
 // paper_marks_inboard shortened to `duration` s, run and stored as `completed`; returns id
 inline std::string seed_completed_run(const std::filesystem::path& dir, const std::string& id, double duration) {
-  const Catalog& cat = Catalog::builtin();
+  const io::Catalog& cat = io::Catalog::builtin();
   nlohmann::json doc = cat.scenario_document("paper_marks_inboard");
   doc["duration"] = duration;
-  const Scenario sc = parse_scenario(doc, cat);
+  const Scenario sc = io::parse_scenario(doc, cat);
   ModelOperator op(sc.model_operator, sc.controller.h);
   Simulation sim(sc, &op);
   const Summary sum = sim.run();
   storage::Storage st((dir / "rovlab.db").string());
-  st.start_run({id, sc.name, "inboard", "model", std::nullopt, scenario_to_json(sc).dump(), now_ms()});
+  st.start_run({id, sc.name, "inboard", "model", std::nullopt, io::scenario_to_json(sc).dump(), now_ms()});
   storage::RunAppend a;
   a.id = id;
   a.samples = sim.record();
-  a.summary_json = summary_to_json(sum).dump();
+  a.summary_json = io::summary_to_json(sum).dump();
   a.duration = duration;
   st.finish_run(std::move(a), {"completed", now_ms(), std::nullopt, "{}"});
   if (!st.flush(std::chrono::seconds(10))) throw std::runtime_error("the seeded run " + id + " was not stored in 10 s");

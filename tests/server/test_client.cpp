@@ -53,8 +53,8 @@ TempDir::~TempDir() {
 
 // ---- ServerProcess -----------------------------------------------------------------------------
 
-ServerProcess::ServerProcess(const fs::path& data_dir, std::vector<std::string> args) {
-  const std::string exe = std::string(ROVLAB_BINARY_DIR) + "/server/rovlab";
+ServerProcess::ServerProcess(const fs::path& data_dir, std::vector<std::string> args, std::string exe) {
+  if (exe.empty()) exe = std::string(ROVLAB_BINARY_DIR) + "/server/rovlab";
   log_ = data_dir / ("server-" + std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()) + ".log");
   std::vector<std::string> argv_s = {exe, "serve", "--host", "127.0.0.1", "--port", "0",
                                      "--data-dir", data_dir.string()};

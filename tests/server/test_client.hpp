@@ -30,15 +30,17 @@ class TempDir {
 };
 
 // `rovlab serve --host 127.0.0.1 --port 0 --data-dir DIR ARGS...`, started and waited for (its
-// printed URL); stopped with SIGTERM on stop() or destruction
+// printed URL); stopped with SIGTERM on stop() or destruction. exe: the rovlab binary (empty: the
+// build's). Also the server of the soak and the load benchmark (rovlab_soak, load_bench).
 class ServerProcess {
  public:
-  ServerProcess(const std::filesystem::path& data_dir, std::vector<std::string> args = {});
+  ServerProcess(const std::filesystem::path& data_dir, std::vector<std::string> args = {}, std::string exe = {});
   ~ServerProcess();
   ServerProcess(const ServerProcess&) = delete;
   ServerProcess& operator=(const ServerProcess&) = delete;
 
   unsigned short port() const { return port_; }
+  int pid() const { return pid_; }  // -1 once stopped
   const std::string& url() const { return url_; }
   // SIGTERM, then waits (SIGKILL after timeout); the exit status, or -1 if it had to be killed
   int stop(std::chrono::milliseconds timeout = 20s);

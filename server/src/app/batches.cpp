@@ -134,7 +134,7 @@ Param parse_param(const std::string& name, const json& v) {
 
 struct BaseScenario {
   json doc;             // as given (a preset's document, or inline), with the batch's duration
-  json resolved;        // scenario_to_json of it: the values a per-mode gain starts from
+  json resolved;        // io::scenario_to_json of it: the values a per-mode gain starts from
   std::string field;    // /scenarios/<i>
   bool inline_doc = false;
 };
@@ -195,7 +195,7 @@ BatchPlan plan_batch(const json& b) {
   }
   if (plan.identify.is_object()) {
     try {
-      plan.identify = parse_json(jobs::normalise_identify_options(plan.identify.dump()));
+      plan.identify = io::parse_json(jobs::normalise_identify_options(plan.identify.dump()));
     } catch (const jobs::BadJobOptions& e) {
       const std::string field = "/identify" + (e.field == "/" ? std::string() : e.field);
       throw invalid("invalid_option", e.what(), field);
@@ -214,7 +214,7 @@ BatchPlan plan_batch(const json& b) {
     if (!b["duration"].is_number()) throw bad("/duration", "duration is a number of seconds");
     duration = b["duration"];
   }
-  const Catalog& cat = Catalog::builtin();
+  const io::Catalog& cat = io::Catalog::builtin();
   const auto presets = cat.scenario_names();
   for (std::size_t i = 0; i < scs.size(); ++i) {
     BaseScenario base;
@@ -232,8 +232,8 @@ BatchPlan plan_batch(const json& b) {
     }
     if (duration) base.doc["duration"] = *duration;
     try {
-      base.resolved = scenario_to_json(parse_scenario(base.doc, cat));
-    } catch (const DocumentError& e) {
+      base.resolved = io::scenario_to_json(io::parse_scenario(base.doc, cat));
+    } catch (const io::DocumentError& e) {
       throw map_scenario_error(base, {}, {}, e.field(), e.reason(), bool(duration));
     } catch (const ModelError& e) {
       throw map_scenario_error(base, {}, {}, e.field(), model_reason(e), bool(duration));
@@ -284,8 +284,8 @@ BatchPlan plan_batch(const json& b) {
         }
       }
       try {
-        (void)parse_scenario(doc, cat);
-      } catch (const DocumentError& e) {
+        (void)io::parse_scenario(doc, cat);
+      } catch (const io::DocumentError& e) {
         throw map_scenario_error(base, sweep, at, e.field(), e.reason(), bool(duration));
       } catch (const ModelError& e) {
         throw map_scenario_error(base, sweep, at, e.field(), model_reason(e), bool(duration));
@@ -328,7 +328,7 @@ namespace {
 
 json parsed(const std::optional<std::string>& text) {
   if (!text) return nullptr;
-  json j = parse_json_or_discarded(*text);
+  json j = io::parse_json_or_discarded(*text);
   return j.is_discarded() ? json(nullptr) : j;
 }
 

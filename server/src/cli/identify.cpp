@@ -11,7 +11,7 @@
 #include "rovlab/io/ident_json.hpp"
 #include "rovlab/io/run_io.hpp"
 
-namespace rovlab {
+namespace rovlab::cli {
 namespace {
 
 using namespace ident;
@@ -220,10 +220,10 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     if (path.empty()) throw IdentError(IdentError::Kind::kBadOption, "no run given (rovlab identify RUN.csv|RUN.json)");
 
     // the run, and how it was made: from its scenario (JSON), else from the options (CSV)
-    RunData data = run_from_text(read_file(path));
+    io::RunData data = io::run_from_text(read_file(path));
     RunSetup setup;
     if (data.scenario.is_object()) {
-      auto sc = std::make_shared<const Scenario>(parse_scenario(data.scenario));
+      auto sc = std::make_shared<const Scenario>(io::parse_scenario(data.scenario));
       setup = setup_from_scenario(sc);
       o.base = pid_from_operator(sc->model_operator, sc->video_delay);
       if (camera && *camera != setup.camera)
@@ -312,7 +312,7 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     if (!out_path.empty()) {
       std::ofstream f(out_path, std::ios::binary);
       if (!f) throw IdentError(IdentError::Kind::kBadOption, "--out: cannot write '" + out_path + "'");
-      f << identification_to_json(r).dump() << "\n";
+      f << io::identification_to_json(r).dump() << "\n";
       if (!f) throw IdentError(IdentError::Kind::kBadOption, "--out: writing '" + out_path + "' failed");
     }
     if (!r.converged) {
@@ -323,7 +323,7 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
   } catch (const IdentError& e) {
     err << "rovlab identify: " << e.what() << "\n";
     return 2;
-  } catch (const DocumentError& e) {
+  } catch (const io::DocumentError& e) {
     err << "rovlab identify: " << e.what() << "\n";
     return 2;
   } catch (const ModelError& e) {
@@ -335,4 +335,4 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
   }
 }
 
-}  // namespace rovlab
+}  // namespace rovlab::cli

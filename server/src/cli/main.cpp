@@ -26,12 +26,12 @@ int main(int argc, char** argv) {
     return argc < 2 ? 2 : 0;
   }
   const std::string command = argv[1];
-  const rovlab::Args args(argv + 2, argv + argc);
+  const rovlab::cli::Args args(argv + 2, argv + argc);
   try {
-    if (command == "simulate") return rovlab::cmd_simulate(args, std::cout, std::cerr);
-    if (command == "identify") return rovlab::cmd_identify(args, std::cout, std::cerr);
-    if (command == "reproduce") return rovlab::cmd_reproduce(args, std::cout, std::cerr);
-    if (command == "serve") return rovlab::cmd_serve(args, std::cout, std::cerr);
+    if (command == "simulate") return rovlab::cli::cmd_simulate(args, std::cout, std::cerr);
+    if (command == "identify") return rovlab::cli::cmd_identify(args, std::cout, std::cerr);
+    if (command == "reproduce") return rovlab::cli::cmd_reproduce(args, std::cout, std::cerr);
+    if (command == "serve") return rovlab::cli::cmd_serve(args, std::cout, std::cerr);
   } catch (const std::exception& e) {
     std::cerr << "rovlab " << command << ": " << e.what() << "\n";
     return 1;

@@ -12,7 +12,7 @@
 #include "rovlab/io/documents.hpp"
 #include "rovlab/io/ident_json.hpp"
 
-namespace rovlab {
+namespace rovlab::cli {
 namespace {
 
 using namespace ident;
@@ -77,7 +77,7 @@ double parse_number(const std::string& flag, const std::string& v) {
 // simulate a preset with the model operator (remnant set) and prepare the run
 std::unique_ptr<PreparedRun> run_preset(const std::string& name, double remnant, std::uint64_t seed,
                                         std::shared_ptr<const Scenario>& out_scenario) {
-  Scenario s = parse_scenario(Catalog::builtin().scenario_document(name));
+  Scenario s = io::parse_scenario(io::Catalog::builtin().scenario_document(name));
   s.model_operator.remnant_std = remnant;
   s.model_operator.remnant_seed = seed;
   auto sc = std::make_shared<const Scenario>(s);
@@ -424,9 +424,9 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
                  spectra_csv(c.freq.frequency_complex->spectra, c.freq_lp.frequency_complex->spectra));
       const ModelFit& tm = model(c.time, "time");
       write_text(d / ("fig7_8_9_" + c.camera + ".csv"), time_series_csv(c.time, {&tm}));
-      figs[c.camera] = {{"time_domain", identification_to_json(c.time)},
-                        {"frequency_domain", identification_to_json(c.freq)},
-                        {"frequency_domain_lowpass", identification_to_json(c.freq_lp)}};
+      figs[c.camera] = {{"time_domain", io::identification_to_json(c.time)},
+                        {"frequency_domain", io::identification_to_json(c.freq)},
+                        {"frequency_domain_lowpass", io::identification_to_json(c.freq_lp)}};
     }
     {
       std::ostringstream o;
@@ -467,4 +467,4 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
   }
 }
 
-}  // namespace rovlab
+}  // namespace rovlab::cli

@@ -14,7 +14,7 @@
 #include "rovlab/net/server.hpp"
 #include "rovlab/storage/storage.hpp"
 
-namespace rovlab {
+namespace rovlab::cli {
 
 namespace {
 
@@ -322,4 +322,4 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
   return rc;
 }
 
-}  // namespace rovlab
+}  // namespace rovlab::cli

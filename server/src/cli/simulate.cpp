@@ -12,7 +12,7 @@
 #include "rovlab/io/documents.hpp"
 #include "rovlab/io/run_io.hpp"
 
-namespace rovlab {
+namespace rovlab::cli {
 namespace {
 
 constexpr const char* kHelp =
@@ -45,7 +45,7 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 
 std::string read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw DocumentError("", "cannot read '" + path + "'");
+  if (!in) throw io::DocumentError("", "cannot read '" + path + "'");
   std::ostringstream os;
   os << in.rdbuf();
   return os.str();
@@ -58,7 +58,7 @@ double parse_number(const std::string& flag, const std::string& v) {
     if (pos != v.size()) throw std::invalid_argument(v);
     return d;
   } catch (const std::exception&) {
-    throw DocumentError(flag, "'" + v + "' is not a number");
+    throw io::DocumentError(flag, "'" + v + "' is not a number");
   }
 }
 
@@ -69,12 +69,12 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
   std::optional<double> duration;
   std::optional<std::uint64_t> seed;
   bool as_json = false;
-  const Catalog& catalog = Catalog::builtin();
+  const io::Catalog& catalog = io::Catalog::builtin();
   try {
     for (std::size_t i = 0; i < args.size(); ++i) {
       const std::string& a = args[i];
       auto value = [&]() -> const std::string& {
-        if (i + 1 >= args.size()) throw DocumentError(a, "needs a value");
+        if (i + 1 >= args.size()) throw io::DocumentError(a, "needs a value");
         return args[++i];
       };
       if (a == "--help" || a == "-h") {
@@ -87,25 +87,25 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
       } else if (a == "--out") {
         out_path = value();
         if (!ends_with(out_path, ".csv") && !ends_with(out_path, ".json"))
-          throw DocumentError("--out", "'" + out_path + "' must end in .csv or .json");
+          throw io::DocumentError("--out", "'" + out_path + "' must end in .csv or .json");
       } else if (a == "--camera") {
         camera = value();
         if (camera != "inboard" && camera != "external")
-          throw DocumentError("--camera", "must be inboard or external");
+          throw io::DocumentError("--camera", "must be inboard or external");
       } else if (a == "--duration") {
         duration = parse_number(a, value());
       } else if (a == "--seed") {
         const double s = parse_number(a, value());
-        if (s < 0 || s != std::floor(s)) throw DocumentError("--seed", "must be a non-negative integer");
+        if (s < 0 || s != std::floor(s)) throw io::DocumentError("--seed", "must be a non-negative integer");
         seed = std::uint64_t(s);
       } else if (a == "--json") {
         as_json = true;
       } else if (!a.empty() && a[0] == '-') {
-        throw DocumentError(a, "is not an option of rovlab simulate (see --help)");
+        throw io::DocumentError(a, "is not an option of rovlab simulate (see --help)");
       } else if (source.empty()) {
         source = a;
       } else {
-        throw DocumentError(a, "only one scenario may be given");
+        throw io::DocumentError(a, "only one scenario may be given");
       }
     }
     if (source.empty()) source = catalog.default_scenario();
@@ -113,7 +113,7 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
     // the scenario: a file, or a preset by name
     nlohmann::json doc;
     if (ends_with(source, ".json") || source.find('/') != std::string::npos) {
-      doc = parse_json_text(read_file(source));
+      doc = io::parse_json_text(read_file(source));
     } else {
       doc = catalog.scenario_document(source);
     }
@@ -123,7 +123,7 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
       if (!doc.contains("disturbances")) doc["disturbances"] = nlohmann::json::object();
       doc["disturbances"]["seed"] = *seed;
     }
-    const Scenario scenario = parse_scenario(doc, catalog);
+    const Scenario scenario = io::parse_scenario(doc, catalog);
 
     // run it with the model operator
     ModelOperator op(scenario.model_operator, scenario.controller.h);
@@ -133,16 +133,16 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
     if (!out_path.empty()) {
-      RunData run{scenario_to_json(scenario), "model", sim.record(), summary, {}, scenario.vehicle->thruster_count()};
+      io::RunData run{io::scenario_to_json(scenario), "model", sim.record(), summary, {}, scenario.vehicle->thruster_count()};
       std::ofstream f(out_path, std::ios::binary);
-      if (!f) throw DocumentError("--out", "cannot write '" + out_path + "'");
-      if (ends_with(out_path, ".csv")) f << run_to_csv(run);
-      else f << run_to_json(run).dump();
-      if (!f) throw DocumentError("--out", "writing '" + out_path + "' failed");
+      if (!f) throw io::DocumentError("--out", "cannot write '" + out_path + "'");
+      if (ends_with(out_path, ".csv")) f << io::run_to_csv(run);
+      else f << io::run_to_json(run).dump();
+      if (!f) throw io::DocumentError("--out", "writing '" + out_path + "' failed");
     }
 
     if (as_json) {
-      nlohmann::json j = summary_to_json(summary);
+      nlohmann::json j = io::summary_to_json(summary);
       j["scenario"] = scenario.name;
       j["wall_time"] = wall;
       out << j.dump(1) << "\n";
@@ -171,7 +171,7 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
       if (summary.failed) out << "FAILED         " << summary.error << "\n";
     }
     return summary.failed ? 1 : 0;
-  } catch (const DocumentError& e) {
+  } catch (const io::DocumentError& e) {
     err << "rovlab simulate: " << e.what() << "\n";
     return 2;
   } catch (const ModelError& e) {
@@ -180,4 +180,4 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
   }
 }
 
-}  // namespace rovlab
+}  // namespace rovlab::cli

@@ -9,7 +9,7 @@
 #include "rovlab/io/embedded.hpp"
 #include "rovlab/io/json_parse.hpp"
 
-namespace rovlab {
+namespace rovlab::io {
 
 using nlohmann::json;
 
@@ -499,4 +499,4 @@ json scenario_to_json(const Scenario& s) {
   return doc;
 }
 
-}  // namespace rovlab
+}  // namespace rovlab::io

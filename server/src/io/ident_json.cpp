@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-namespace rovlab {
+namespace rovlab::io {
 namespace {
 
 using nlohmann::json;
@@ -247,4 +247,4 @@ nlohmann::json identification_headline(const nlohmann::json& doc) {
   return head;
 }
 
-}  // namespace rovlab
+}  // namespace rovlab::io

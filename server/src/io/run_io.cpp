@@ -10,7 +10,7 @@
 
 #include "rovlab/core/types.hpp"
 
-namespace rovlab {
+namespace rovlab::io {
 
 using nlohmann::json;
 
@@ -300,4 +300,4 @@ RunData run_from_text(const std::string& text) {
   return run_from_csv(text);
 }
 
-}  // namespace rovlab
+}  // namespace rovlab::io

@@ -99,7 +99,7 @@ const char* method_name(ident::Method m) {
 }  // namespace
 
 std::string normalise_identify_options(const std::string& options_json) {
-  const json j = parse_json_or_discarded(options_json);
+  const json j = io::parse_json_or_discarded(options_json);
   if (j.is_discarded()) throw BadJobOptions("/", "the options are not valid JSON");
   const Parsed p = parse_options(j);
   json out = {{"method", method_name(p.o.method)},
@@ -118,15 +118,15 @@ std::string normalise_identify_options(const std::string& options_json) {
 
 std::optional<IdentifyOutcome> run_identify_job(storage::StorageReader& reader, const storage::JobRecord& job,
                                                 const std::function<bool(double)>& progress) {
-  const json j = parse_json_or_discarded(job.options_json);
+  const json j = io::parse_json_or_discarded(job.options_json);
   if (j.is_discarded()) throw BadJobOptions("/", "the job's options are not valid JSON");
   Parsed p = parse_options(j);
   auto run = reader.get_run(job.run_id);
   if (!run) throw BadJobOptions("/run_id", "the run '" + job.run_id + "' no longer exists");
   if (!progress(0.1)) return std::nullopt;
-  const json scenario = parse_json_or_discarded(run->scenario_json);
+  const json scenario = io::parse_json_or_discarded(run->scenario_json);
   if (!scenario.is_object()) throw BadJobOptions("/run_id", "the run's stored scenario is not readable");
-  auto sc = std::make_shared<const Scenario>(parse_scenario(scenario));
+  auto sc = std::make_shared<const Scenario>(io::parse_scenario(scenario));
   ident::RunSetup setup = ident::setup_from_scenario(sc);
   p.o.base = ident::pid_from_operator(sc->model_operator, sc->video_delay);
   const bool person = run->header.operator_kind == "human";
@@ -141,8 +141,8 @@ std::optional<IdentifyOutcome> run_identify_job(storage::StorageReader& reader, 
   if (!progress(0.2)) return std::nullopt;
   const ident::IdentificationResult r = ident::identify(prepared, p.o);
   if (!progress(0.95)) return std::nullopt;
-  const json doc = identification_to_json(r);
-  return IdentifyOutcome{doc.dump(), identification_headline(doc).dump()};
+  const json doc = io::identification_to_json(r);
+  return IdentifyOutcome{doc.dump(), io::identification_headline(doc).dump()};
 }
 
 }  // namespace rovlab::jobs

@@ -32,13 +32,13 @@ constexpr std::int64_t kReportEvery = 200;
 
 std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, const storage::JobRecord& job,
                                                   const std::function<bool(double)>& progress) {
-  const json o = parse_json_or_discarded(job.options_json);
+  const json o = io::parse_json_or_discarded(job.options_json);
   if (!o.is_object() || !o.contains("scenario") || !o["scenario"].is_object() || !o.contains("index") ||
       !o["index"].is_number_integer())
     throw BadJobOptions("/", "a simulate job's options are {index, scenario, parameters, identify}");
   if (!job.batch_id) throw BadJobOptions("/batch_id", "a simulate job belongs to a batch");
   const std::int64_t index = o["index"].get<std::int64_t>();
-  const Scenario sc = parse_scenario(o["scenario"]);  // checked when the batch was accepted
+  const Scenario sc = io::parse_scenario(o["scenario"]);  // checked when the batch was accepted
 
   ModelOperator op(sc.model_operator, sc.controller.h);
   Simulation sim(sc, &op);
@@ -60,13 +60,13 @@ std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, cons
   // crash between storing and recording never collides with what the first attempt stored)
   const std::string run_id = "b" + std::to_string(*job.batch_id) + "-" + std::to_string(index) + "-" +
                              std::to_string(job.id) + "-" + std::to_string(job.attempts);
-  const json summary_json = summary_to_json(summary);
+  const json summary_json = io::summary_to_json(summary);
   storage::RunStart start;
   start.id = run_id;
   start.scenario_name = sc.name;
   start.camera = sc.camera == Camera::kInboard ? "inboard" : "external";
   start.operator_kind = "model";
-  start.scenario_json = scenario_to_json(sc).dump();
+  start.scenario_json = io::scenario_to_json(sc).dump();
   start.created_at = unix_ms();
   start.batch_id = job.batch_id;
   storage::RunAppend a;

@@ -183,7 +183,7 @@ void WorkerPool::loop(int index) {
     } catch (const ident::IdentError& e) {
       error = std::string("identification: ") + e.what();
       permanent = true;  // the same run and options fail the same way again
-    } catch (const DocumentError& e) {
+    } catch (const io::DocumentError& e) {
       error = std::string("the run's scenario: ") + e.what();
       permanent = true;
     } catch (const ModelError& e) {

@@ -78,7 +78,7 @@ ParsedMessage parse_client_message(std::string_view text, bool binary, std::size
                   "a message may have at most " + std::to_string(max_bytes) + " bytes", {}, true);
   if (binary) return refuse("invalid_message", "binary messages are not accepted: send JSON text", "/");
   std::string why;
-  const nlohmann::json m = parse_json_or_discarded(text, &why);
+  const nlohmann::json m = io::parse_json_or_discarded(text, &why);
   if (m.is_discarded())
     return refuse("invalid_json", why.starts_with("it nests") ? "the message " + why.substr(3)
                                                               : std::string("the message is not valid JSON"));

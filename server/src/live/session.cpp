@@ -269,7 +269,7 @@ void LiveSession::start() {
   r.camera = camera_name(scenario_.camera);
   r.operator_kind = kOperatorKind;
   r.participant = participant_;
-  r.scenario_json = scenario_to_json(scenario_).dump();
+  r.scenario_json = io::scenario_to_json(scenario_).dump();
   r.created_at = created_at_;
   svc_.storage.start_run(std::move(r), link_);
   send_status();
@@ -401,7 +401,7 @@ storage::RunAppend LiveSession::make_append() const {
   a.samples.assign(rec.begin() + std::ptrdiff_t(samples_stored_), rec.end());
   a.inputs = inputs_;
   // Simulation keeps the summary's sums as it steps: O(1) here, not a scan of the record
-  a.summary_json = summary_to_json(sim_->summary()).dump();
+  a.summary_json = io::summary_to_json(sim_->summary()).dump();
   a.duration = sim_->time();
   return a;
 }

@@ -56,7 +56,7 @@ HttpResponse error_for(const std::exception_ptr& e) {
     return r;
   } catch (const app::ServiceError& x) {
     return error_response(status_of(x.kind()), x.code(), x.what(), x.field());
-  } catch (const DocumentError& x) {
+  } catch (const io::DocumentError& x) {
     return error_response(400, "invalid_document", x.what(), x.field());
   } catch (const ModelError& x) {
     return error_response(400, "invalid_document", x.what(), x.field());

@@ -22,7 +22,7 @@ void no_query(const Target& t);
 void require_method(const HttpRequest& req, std::initializer_list<const char*> allowed);
 
 // the error document of an exception: HttpError as it says (405 with its Allow header),
-// app::ServiceError by its kind, DocumentError and ModelError 400 invalid_document; anything
+// app::ServiceError by its kind, io::DocumentError and ModelError 400 invalid_document; anything
 // else 500 internal, its text logged and never sent
 HttpResponse error_for(const std::exception_ptr& e);
 

@@ -119,7 +119,7 @@ json session_snapshot(const live::LiveSession& s) {
 
 json parsed_or_null(const std::optional<std::string>& text) {
   if (!text) return nullptr;
-  json j = parse_json_or_discarded(*text);
+  json j = io::parse_json_or_discarded(*text);
   return j.is_discarded() ? json(nullptr) : j;
 }
 
@@ -150,18 +150,18 @@ json inputs_json(const std::vector<storage::InputRecord>& inputs) {
   return arr;
 }
 
-RunData run_data(const storage::StoredRun& run) {
-  RunData d;
-  d.scenario = parse_json_or_discarded(run.scenario_json);
+io::RunData run_data(const storage::StoredRun& run) {
+  io::RunData d;
+  d.scenario = io::parse_json_or_discarded(run.scenario_json);
   if (d.scenario.is_discarded()) d.scenario = nullptr;
   d.operator_kind = run.header.operator_kind;
   d.samples = run.samples;
   return d;
 }
 
-// GET /api/runs/{id}: run_to_json of the samples, with the stored summary and the run's fields
+// GET /api/runs/{id}: io::run_to_json of the samples, with the stored summary and the run's fields
 json run_document(const storage::StoredRun& run, const std::vector<storage::InputRecord>& inputs) {
-  json doc = run_to_json(run_data(run));
+  json doc = io::run_to_json(run_data(run));
   const json h = header_json(run.header);
   for (const auto& [k, v] : h.items())
     if (k != "summary") doc[k] = v;
@@ -200,8 +200,8 @@ HttpResponse open_session(live::Services& svc, const json& doc, const std::strin
                           std::optional<std::string> participant, storage::RunLink link, double time_scale) {
   Scenario s;
   try {
-    s = parse_scenario(doc, Catalog::builtin());
-  } catch (const DocumentError& e) {
+    s = io::parse_scenario(doc, io::Catalog::builtin());
+  } catch (const io::DocumentError& e) {
     // the pointer is into the scenario document, which is at `field` of the request
     const std::string at = field.empty() ? e.field() : field + (e.field() == "/" ? std::string() : e.field());
     throw HttpError(400, "invalid_document", at + ": " + e.reason(), at);
@@ -332,7 +332,7 @@ void Router::handle(HttpRequest req, Reply reply) {
         [&] {
           require_method(req, {"GET"});
           no_query(t);
-          const Catalog& cat = Catalog::builtin();
+          const io::Catalog& cat = io::Catalog::builtin();
           const bool vehicles = seg[1] == "vehicles";
           const auto names = vehicles ? cat.vehicle_names() : cat.scenario_names();
           if (n == 3) {
@@ -382,7 +382,7 @@ void Router::handle(HttpRequest req, Reply reply) {
               if (k != "scenario" && k != "camera" && k != "participant" && k != "time_scale")
                 throw HttpError(400, "invalid_document", "unknown field '" + k + "'", "/" + k);
             const double time_scale = session_time_scale(b, admin);
-            const Catalog& cat = Catalog::builtin();
+            const io::Catalog& cat = io::Catalog::builtin();
             json doc;
             bool inline_doc = false;
             const json sc = b.value("scenario", json(cat.default_scenario()));
@@ -560,7 +560,7 @@ void Router::handle(HttpRequest req, Reply reply) {
             if (what == "samples.csv") {
               HttpResponse resp;
               resp.content_type = "text/csv; charset=utf-8";
-              resp.body = run_to_csv(run_data(*run));
+              resp.body = io::run_to_csv(run_data(*run));
               resp.headers.emplace_back("Content-Disposition",
                                         "attachment; filename=\"run-" + id + ".csv\"");
               return resp;

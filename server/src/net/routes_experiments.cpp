@@ -89,7 +89,7 @@ storage::ExperimentTrial parse_trial(const json& t, int index) {
   const std::string at = "/trials/" + std::to_string(index);
   if (!t.is_object()) throw HttpError(400, "invalid_document", "a trial is an object", at);
   only_fields(t, {"scenario", "camera", "label", "duration"}, at);
-  const Catalog& cat = Catalog::builtin();
+  const io::Catalog& cat = io::Catalog::builtin();
   if (!t.contains("scenario"))
     throw HttpError(400, "invalid_document", "scenario (a preset name or a scenario document) is required",
                     at + "/scenario");
@@ -121,8 +121,8 @@ storage::ExperimentTrial parse_trial(const json& t, int index) {
   Scenario s;
   const std::string base = at + "/scenario";
   try {
-    s = parse_scenario(doc, cat);
-  } catch (const DocumentError& e) {
+    s = io::parse_scenario(doc, cat);
+  } catch (const io::DocumentError& e) {
     // a preset's own fields are not in the request: the error is the trial's scenario then
     const std::string field = inline_doc ? base + (e.field() == "/" ? std::string() : e.field()) : base;
     throw HttpError(400, "invalid_document", field + ": " + e.reason(), field);
@@ -140,7 +140,7 @@ storage::ExperimentTrial parse_trial(const json& t, int index) {
   out.scenario_name = s.name;
   out.camera = camera_name(s.camera);
   out.duration = s.duration;
-  out.scenario = scenario_to_json(s);
+  out.scenario = io::scenario_to_json(s);
   return out;
 }
 
@@ -247,13 +247,13 @@ json build_report(const RouterContext& ctx, const storage::ExperimentRecord& e) 
     if (r.status == "completed" && ctx.jobs) {
       for (const auto& j : ctx.jobs->for_run(r.run_id, true)) {
         if (j.kind != "identify") continue;
-        const json opts = parse_json_or_discarded(j.options_json);
+        const json opts = io::parse_json_or_discarded(j.options_json);
         app::ReportJob rj;
         rj.id = j.id;
         rj.status = j.status;
         rj.domain = opts.is_object() ? opts.value("method", "both") : "both";
         if (j.result_json) {
-          rj.result = parse_json_or_discarded(*j.result_json);
+          rj.result = io::parse_json_or_discarded(*j.result_json);
           if (rj.result.is_discarded()) rj.result = nullptr;
         }
         if (rj.domain == "both") {

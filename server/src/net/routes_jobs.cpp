@@ -26,7 +26,7 @@ double now_ms() {
 
 json parsed_or_null(const std::optional<std::string>& text) {
   if (!text) return nullptr;
-  json j = parse_json_or_discarded(*text);
+  json j = io::parse_json_or_discarded(*text);
   return j.is_discarded() ? json(nullptr) : j;
 }
 
@@ -92,7 +92,7 @@ HttpResponse create_job(const RouterContext& ctx, const std::string& body) {
   if (header->status == "running")
     throw HttpError(409, "run_not_ended", "the run '" + run_id + "' is still running; identify it once it ends",
                     "/run_id");
-  const json n = parse_json(normalised);
+  const json n = io::parse_json(normalised);
   const double start = n.value("window_start", 0.0);
   if (start >= header->duration)
     throw HttpError(400, "invalid_option",

@@ -73,7 +73,7 @@ struct Server::Impl {
   }
 
   static std::unique_ptr<storage::Storage> make_storage(const ServerConfig& cfg) {
-    return std::make_unique<storage::Storage>((cfg.data_dir / "rovlab.db").string(), embedded_migrations(),
+    return std::make_unique<storage::Storage>((cfg.data_dir / "rovlab.db").string(), io::embedded_migrations(),
                                               cfg.check_db_full ? storage::Check::kFull : storage::Check::kQuick);
   }
 

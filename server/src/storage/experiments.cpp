@@ -50,7 +50,7 @@ ExperimentRecord read_experiment(const Stmt& s) {
   e.instructions = s.text(2);
   e.consent = s.text(3);
   e.break_seconds = s.real(4);
-  const nlohmann::json trials = parse_json_or_discarded(s.text(5));
+  const nlohmann::json trials = io::parse_json_or_discarded(s.text(5));
   if (trials.is_discarded()) throw Error("experiment " + e.id + ": trials_json is not JSON");
   e.trials = trials_from_json(trials);
   e.created_at = s.real(6);

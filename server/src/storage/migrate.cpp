@@ -20,7 +20,7 @@ constexpr const char* kInsertVersion =
     "INSERT INTO schema_migrations (version, name, applied_at) VALUES (?1, ?2, ?3)";
 }  // namespace sql
 
-int migration_number(const EmbeddedFile& f) {
+int migration_number(const io::EmbeddedFile& f) {
   const std::string_view n = f.name;
   std::size_t digits = 0;
   while (digits < n.size() && n[digits] >= '0' && n[digits] <= '9') ++digits;
@@ -39,9 +39,9 @@ int schema_version(Db& db) {
   return max.step() ? int(max.int64(0)) : 0;
 }
 
-int migrate(Db& db, std::span<const EmbeddedFile> migrations) {
+int migrate(Db& db, std::span<const io::EmbeddedFile> migrations) {
   // the scripts must be numbered 1..N in order, no gaps, no repeats
-  std::vector<const EmbeddedFile*> files;
+  std::vector<const io::EmbeddedFile*> files;
   for (const auto& f : migrations) files.push_back(&f);
   std::sort(files.begin(), files.end(),
             [](auto* a, auto* b) { return migration_number(*a) < migration_number(*b); });
@@ -61,7 +61,7 @@ int migrate(Db& db, std::span<const EmbeddedFile> migrations) {
                          "); use a newer rovlab or another --data-dir");
 
   for (int v = current + 1; v <= latest; ++v) {
-    const EmbeddedFile& f = *files[std::size_t(v - 1)];
+    const io::EmbeddedFile& f = *files[std::size_t(v - 1)];
     Db::Transaction tx(db);
     try {
       db.exec(std::string(f.contents), "migration");

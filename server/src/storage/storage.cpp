@@ -146,7 +146,7 @@ std::vector<std::string> check_integrity(Db& db, Check check) {
   return lines;
 }
 
-Storage::Storage(const std::string& path, std::span<const EmbeddedFile> migrations, Check check)
+Storage::Storage(const std::string& path, std::span<const io::EmbeddedFile> migrations, Check check)
     : path_(path) {
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty()) {

@@ -15,7 +15,7 @@
 #include "rovlab/cli/commands.hpp"
 #include "rovlab/io/documents.hpp"
 
-namespace rovlab {
+namespace rovlab::cli {
 namespace {
 
 struct Result {
@@ -254,4 +254,4 @@ TEST(CliReproduce, PrintsTheTablesWithVerdictsAndWritesTheFigures) {
 }
 
 }  // namespace
-}  // namespace rovlab
+}  // namespace rovlab::cli

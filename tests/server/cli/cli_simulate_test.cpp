@@ -9,7 +9,7 @@
 #include "rovlab/cli/commands.hpp"
 #include "rovlab/io/run_io.hpp"
 
-namespace rovlab {
+namespace rovlab::cli {
 namespace {
 
 struct Result {
@@ -53,8 +53,8 @@ TEST(CliSimulate, WritesCsvAndJsonRuns) {
   std::stringstream sa, sb;
   sa << a.rdbuf();
   sb << b.rdbuf();
-  const RunData from_csv = run_from_text(sa.str());
-  const RunData from_json = run_from_text(sb.str());
+  const io::RunData from_csv = io::run_from_text(sa.str());
+  const io::RunData from_json = io::run_from_text(sb.str());
   EXPECT_EQ(from_csv.samples.size(), 300u);
   EXPECT_EQ(from_json.samples.size(), 300u);
   EXPECT_EQ(from_json.scenario["camera"], "external");
@@ -63,7 +63,7 @@ TEST(CliSimulate, WritesCsvAndJsonRuns) {
 TEST(CliSimulate, BadInputExitsTwoAndNamesTheField) {
   const auto bad = temp_file("bad.json");
   {
-    nlohmann::json doc = Catalog::builtin().scenario_document("paper_marks_inboard");
+    nlohmann::json doc = io::Catalog::builtin().scenario_document("paper_marks_inboard");
     doc["controller"]["K_v"] = 30;
     std::ofstream(bad) << doc.dump();
   }
@@ -93,7 +93,7 @@ TEST(CliSimulate, BadInputExitsTwoAndNamesTheField) {
 TEST(CliSimulate, NumericalFailureExitsOne) {
   const auto f = temp_file("flip.json");
   {
-    nlohmann::json doc = Catalog::builtin().scenario_document("open_loop_surge");
+    nlohmann::json doc = io::Catalog::builtin().scenario_document("open_loop_surge");
     doc["mission"]["schedule"] = {{{"t", 0}, {"tau", {0, 0, 0, 0, 8, 0}}}};
     std::ofstream(f) << doc.dump();
   }
@@ -103,4 +103,4 @@ TEST(CliSimulate, NumericalFailureExitsOne) {
 }
 
 }  // namespace
-}  // namespace rovlab
+}  // namespace rovlab::cli

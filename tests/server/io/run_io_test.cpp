@@ -6,17 +6,17 @@
 namespace rovlab {
 namespace {
 
-RunData short_run() {
-  nlohmann::json doc = Catalog::builtin().scenario_document("paper_marks_external");
+io::RunData short_run() {
+  nlohmann::json doc = io::Catalog::builtin().scenario_document("paper_marks_external");
   doc["duration"] = 20.0;
-  const Scenario s = parse_scenario(doc);
+  const Scenario s = io::parse_scenario(doc);
   ModelOperator op(s.model_operator, s.controller.h);
   Simulation sim(s, &op);
   const Summary sum = sim.run();
-  return RunData{scenario_to_json(s), "model", sim.record(), sum, {}, 8};
+  return io::RunData{io::scenario_to_json(s), "model", sim.record(), sum, {}, 8};
 }
 
-void expect_same_samples(const RunData& a, const RunData& b, double tol) {
+void expect_same_samples(const io::RunData& a, const io::RunData& b, double tol) {
   ASSERT_EQ(a.samples.size(), b.samples.size());
   for (std::size_t i = 0; i < a.samples.size(); ++i) {
     const Sample &x = a.samples[i], &y = b.samples[i];
@@ -31,8 +31,8 @@ void expect_same_samples(const RunData& a, const RunData& b, double tol) {
 }
 
 TEST(RunIo, JsonRoundTripKeepsEverySample) {
-  const RunData run = short_run();
-  const RunData back = run_from_json(run_to_json(run));
+  const io::RunData run = short_run();
+  const io::RunData back = io::run_from_json(io::run_to_json(run));
   expect_same_samples(run, back, 1e-12);
   EXPECT_EQ(back.operator_kind, "model");
   EXPECT_EQ(back.summary.ticks, run.summary.ticks);
@@ -40,25 +40,25 @@ TEST(RunIo, JsonRoundTripKeepsEverySample) {
 }
 
 TEST(RunIo, CsvRoundTripKeepsEverySample) {
-  const RunData run = short_run();
-  const std::string csv = run_to_csv(run);
+  const io::RunData run = short_run();
+  const std::string csv = io::run_to_csv(run);
   EXPECT_EQ(csv.substr(0, 8), "t,x,y,z,");
-  const RunData back = run_from_text(csv);
+  const io::RunData back = io::run_from_text(csv);
   expect_same_samples(run, back, 1e-12);
   EXPECT_EQ(back.thrusters, 8);
 }
 
 TEST(RunIo, RefusesNonUniformTimeGapsNaNAndMissingColumns) {
-  const RunData run = short_run();
+  const io::RunData run = short_run();
   auto refused = [](const std::string& text) {
     try {
-      run_from_text(text);
-    } catch (const DocumentError& e) {
+      io::run_from_text(text);
+    } catch (const io::DocumentError& e) {
       return e.field() + " " + e.reason();
     }
     return std::string("(accepted)");
   };
-  std::string csv = run_to_csv(run);
+  std::string csv = io::run_to_csv(run);
   // a gap: drop the 11th data row
   {
     std::string gap = csv;
@@ -80,7 +80,7 @@ TEST(RunIo, RefusesNonUniformTimeGapsNaNAndMissingColumns) {
   }
   // a missing required column
   {
-    nlohmann::json doc = run_to_json(run);
+    nlohmann::json doc = io::run_to_json(run);
     doc["samples"].erase("psi_deg");
     EXPECT_NE(refused(doc.dump()).find("/samples/psi_deg"), std::string::npos);
   }

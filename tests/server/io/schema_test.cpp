@@ -118,18 +118,18 @@ class Validator {
 
 TEST(Schemas, EveryPresetValidates) {
   const Validator v;
-  const Catalog& c = Catalog::builtin();
+  const io::Catalog& c = io::Catalog::builtin();
   for (const auto& n : c.scenario_names()) {
     EXPECT_EQ(v.check(v.scenario(), c.scenario_document(n)), "") << n;
     // the resolved document stored with each run, too
-    EXPECT_EQ(v.check(v.scenario(), scenario_to_json(parse_scenario(c.scenario_document(n)))), "") << n;
+    EXPECT_EQ(v.check(v.scenario(), io::scenario_to_json(io::parse_scenario(c.scenario_document(n)))), "") << n;
   }
   for (const auto& n : c.vehicle_names()) EXPECT_EQ(v.check(v.vehicle(), c.vehicle_document(n)), "") << n;
 }
 
 TEST(Schemas, WhatTheParserRefusesForItsShapeTheSchemaRefuses) {
   const Validator v;
-  const json base = Catalog::builtin().scenario_document("paper_marks_inboard");
+  const json base = io::Catalog::builtin().scenario_document("paper_marks_inboard");
   std::vector<json> bad;
   auto with = [&](const std::function<void(json&)>& f) {
     json d = base;
@@ -146,7 +146,7 @@ TEST(Schemas, WhatTheParserRefusesForItsShapeTheSchemaRefuses) {
   with([](json& d) { d["video_delay"] = -1; });
   with([](json& d) { d["controller"]["substeps"] = 0; });
   for (const auto& d : bad) {
-    EXPECT_THROW(parse_scenario(d), DocumentError) << d.dump();
+    EXPECT_THROW(io::parse_scenario(d), io::DocumentError) << d.dump();
     EXPECT_NE(v.check(v.scenario(), d), "") << d.dump();
   }
 }
@@ -167,24 +167,24 @@ const ident::IdentificationResult& both_domains() {
 
 TEST(Schemas, TheIdentificationResultValidatesInFullAndAsASummary) {
   const Validator v;
-  const json full = identification_to_json(both_domains());
+  const json full = io::identification_to_json(both_domains());
   ASSERT_TRUE(full.contains("time_domain") && full.contains("frequency_magnitude") && full.contains("series"));
   EXPECT_EQ(v.check(v.identification(), full), "");
-  EXPECT_EQ(v.check(v.identification(), identification_to_json(both_domains(), false)), "");
+  EXPECT_EQ(v.check(v.identification(), io::identification_to_json(both_domains(), false)), "");
   // the time-domain-only form of a run that the window covers (no non-identified interval)
   const auto syn = test::synthetic("paper_marks_external", {{"duration", 60.0}});
   ident::IdentifyOptions o;
   o.window = 60.0;
   o.base = syn.truth;
   o.estimate_feedforward_gain = true;  // parameter "g" too
-  const json time_only = identification_to_json(ident::identify(syn.run, o));
+  const json time_only = io::identification_to_json(ident::identify(syn.run, o));
   EXPECT_TRUE(time_only["models"][0]["metrics"]["mse_non_identified"].is_null());
   EXPECT_EQ(v.check(v.identification(), time_only), "");
 }
 
 TEST(Headline, TheFirstModelsLabelGainsAndIdentifiedMseFromAResultOfEitherForm) {
-  const json full = identification_to_json(both_domains());
-  const json head = identification_headline(full);
+  const json full = io::identification_to_json(both_domains());
+  const json head = io::identification_headline(full);
   const json& m = full["models"][0];
   EXPECT_EQ(head["model"], m["label"]);
   EXPECT_EQ(head["K_P"], m["pid"]["K_P"]);
@@ -194,11 +194,11 @@ TEST(Headline, TheFirstModelsLabelGainsAndIdentifiedMseFromAResultOfEitherForm) 
   EXPECT_EQ(head.size(), 5u);
   EXPECT_TRUE(head["K_P"]["x"].is_number());
   // the summary form (no series) has the same headline
-  EXPECT_EQ(identification_headline(identification_to_json(both_domains(), false)), head);
+  EXPECT_EQ(io::identification_headline(io::identification_to_json(both_domains(), false)), head);
   // a document without models (or not one at all): every field null
   for (const json& none : {json::object(), json::parse(R"({"models":[]})"), json::parse(R"({"models":[3]})"),
                            json::array(), json(nullptr)}) {
-    const json h = identification_headline(none);
+    const json h = io::identification_headline(none);
     ASSERT_EQ(h.size(), 5u) << none.dump();
     for (const auto& [k, v] : h.items()) EXPECT_TRUE(v.is_null()) << k << " of " << none.dump();
   }
@@ -217,7 +217,7 @@ TEST(Schemas, APersonsIdentificationWithFlagsAndStructuresValidates) {
   o.person = true;
   o.estimate_delays = true;
   o.structure = ident::Structure::kAuto;
-  const json doc = identification_to_json(ident::identify(syn.run, o), false);
+  const json doc = io::identification_to_json(ident::identify(syn.run, o), false);
   ASSERT_EQ(doc["structures"].size(), 3u);
   ASSERT_FALSE(doc["flags"].empty());
   EXPECT_EQ(doc["mode_status"]["psi"], "not_fitted");
@@ -234,7 +234,7 @@ TEST(Schemas, APersonsIdentificationWithFlagsAndStructuresValidates) {
 TEST(Schemas, TheIdentificationSchemaRefusesWhatTheResultNeverHolds) {
   // the schema is strict: a field the result does not write, or one it always writes gone, fails
   const Validator v;
-  const json base = identification_to_json(both_domains(), false);
+  const json base = io::identification_to_json(both_domains(), false);
   std::vector<json> bad;
   auto with = [&](const std::function<void(json&)>& f) {
     json d = base;
@@ -261,7 +261,7 @@ TEST(Schemas, FramesAndHelloValidateWithTheTrackedTarget) {
   const json frame_schema = load("ws/frame.schema.json");
   const json hello_schema = load("ws/hello.schema.json");
   for (const char* name : {"paper_marks_inboard", "paper_random_external", "open_loop_surge"}) {
-    const Scenario s = parse_scenario(Catalog::builtin().scenario_document(name));
+    const Scenario s = io::parse_scenario(io::Catalog::builtin().scenario_document(name));
     live::FramePose f;
     f.k = 95;
     f.t = 95.0 / 30.0;

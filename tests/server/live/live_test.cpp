@@ -141,7 +141,7 @@ TEST(FrameSampler, FramesAtTheDisplayRateInterpolatedBetweenSubsteps) {
 }
 
 TEST(FrameMessage, MarksInTheBodyFrameAndValidJson) {
-  const Scenario s = parse_scenario(Catalog::builtin().scenario_document("paper_marks_inboard"));
+  const Scenario s = io::parse_scenario(io::Catalog::builtin().scenario_document("paper_marks_inboard"));
   ASSERT_GE(s.marks.size(), 2u);
   live::FramePose f;
   f.k = 7;
@@ -180,7 +180,7 @@ TEST(FrameMessage, MarksInTheBodyFrameAndValidJson) {
 // the path of marks the pacer at the cruise speed, on the random path the moving target
 TEST(FrameMessage, CarriesTheTrackedReferenceAtItsTSim) {
   for (const char* name : {"paper_marks_external", "paper_random_inboard"}) {
-    const Scenario s = parse_scenario(Catalog::builtin().scenario_document(name));
+    const Scenario s = io::parse_scenario(io::Catalog::builtin().scenario_document(name));
     live::FrameExtras x;
     for (const std::int64_t k : {0, 1, 451, 3000, 6001}) {
       live::FramePose f;
@@ -199,7 +199,7 @@ TEST(FrameMessage, CarriesTheTrackedReferenceAtItsTSim) {
     }
   }
   // the pacer of the path of marks moves at the cruise speed, with the heading of its run
-  const Scenario m = parse_scenario(Catalog::builtin().scenario_document("paper_marks_external"));
+  const Scenario m = io::parse_scenario(io::Catalog::builtin().scenario_document("paper_marks_external"));
   live::FramePose f;
   f.k = 30;
   f.t = 1.0;
@@ -211,7 +211,7 @@ TEST(FrameMessage, CarriesTheTrackedReferenceAtItsTSim) {
 }
 
 TEST(ScenarioView, HasWhatHelloPromises) {
-  const Scenario s = parse_scenario(Catalog::builtin().scenario_document("paper_marks_external"));
+  const Scenario s = io::parse_scenario(io::Catalog::builtin().scenario_document("paper_marks_external"));
   const nlohmann::json v = live::scenario_view(s, 30.0);
   for (const char* k : {"name", "camera", "mission", "duration", "h", "video_delay", "frame_rate", "depth", "marks",
                         "reach_radius", "path"})
@@ -274,7 +274,7 @@ TEST(Targets, PathAndQueryAreDecoded) {
 // checkpoint of a run it equals the summary recomputed from the whole record (the O(N) scan it
 // replaced), to the last bit: the same sums in the same order
 TEST(IncrementalSummary, EqualsAScanOfTheRecordAtEveryCheckpoint) {
-  Scenario sc = parse_scenario(Catalog::builtin().scenario_document("paper_marks_inboard"));
+  Scenario sc = io::parse_scenario(io::Catalog::builtin().scenario_document("paper_marks_inboard"));
   sc.duration = 60;
   ModelOperator op(sc.model_operator, sc.controller.h);
   Simulation sim(sc, &op);

@@ -15,7 +15,7 @@
 #include "rovlab/io/run_io.hpp"
 #include "rovlab/storage/storage.hpp"
 #include "../seed_run.hpp"
-#include "../test_client.hpp"
+#include "../http_expect.hpp"
 
 namespace rovlab::test {
 namespace {
@@ -31,28 +31,7 @@ HttpResult api(unsigned short port, const std::string& method, const std::string
 
 json poll_until(unsigned short port, const std::string& target, const std::function<bool(const json&)>& pred,
                 std::chrono::seconds bound = 120s) {
-  const auto deadline = std::chrono::steady_clock::now() + bound;
-  json last;
-  while (std::chrono::steady_clock::now() < deadline) {
-    const HttpResult r = api(port, "GET", target);
-    if (r.status == 200) {
-      last = r.body_json();
-      if (pred(last)) return last;
-    }
-    std::this_thread::sleep_for(100ms);
-  }
-  return last;
-}
-
-void expect_error(const HttpResult& r, int status, const std::string& code, const std::string& field) {
-  EXPECT_EQ(r.status, status) << r.body;
-  const json b = r.body_json();
-  ASSERT_TRUE(b.is_object() && b.contains("error")) << r.body;
-  EXPECT_EQ(b["error"]["code"], code) << r.body;
-  if (!field.empty()) {
-    EXPECT_EQ(b["error"].value("field", ""), field) << r.body;
-  }
-  EXPECT_FALSE(b["error"].value("message", "").empty());
+  return test::poll_until(port, kKey, target, pred, bound);
 }
 
 bool batch_over(const json& b) { return b.value("status", "") == "done" || b.value("status", "") == "cancelled"; }

@@ -10,7 +10,7 @@
 #include <thread>
 
 #include "../live_driver.hpp"
-#include "../test_client.hpp"
+#include "../http_expect.hpp"
 
 namespace rovlab::test {
 namespace {
@@ -18,18 +18,6 @@ namespace {
 // the runs need the admin key (PROTOCOL.md, "Authorisation")
 const std::string kKey = "test-admin-key-0123456789";
 const std::vector<std::pair<std::string, std::string>> kAdmin = {{"Authorization", "Bearer " + kKey}};
-
-// the error document of an HTTP answer: status, code and (when given) field
-void expect_error(const HttpResult& r, int status, const std::string& code, const std::string& field = {}) {
-  EXPECT_EQ(r.status, status) << r.body;
-  const json j = r.body_json();
-  ASSERT_TRUE(j.is_object() && j.contains("error")) << r.body;
-  EXPECT_EQ(j["error"]["code"], code) << r.body;
-  EXPECT_FALSE(j["error"].value("message", "").empty());
-  if (!field.empty()) {
-    EXPECT_EQ(j["error"].value("field", ""), field) << r.body;
-  }
-}
 
 // the next error message of a WebSocket: its code and (when given) field
 void expect_ws_error(WsClient& ws, const std::string& code, const std::string& field = {}) {

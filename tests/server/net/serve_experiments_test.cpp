@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "../live_driver.hpp"
-#include "../test_client.hpp"
+#include "../http_expect.hpp"
 
 namespace rovlab::test {
 namespace {
@@ -26,17 +26,6 @@ HttpResult call(unsigned short port, const std::string& method, const std::strin
 HttpResult admin(unsigned short port, const std::string& method, const std::string& target,
                  const std::string& body = {}) {
   return call(port, method, target, kKey, body);
-}
-
-void expect_error(const HttpResult& r, int status, const std::string& code, const std::string& field) {
-  EXPECT_EQ(r.status, status) << r.body;
-  const json b = r.body_json();
-  ASSERT_TRUE(b.is_object() && b.contains("error")) << r.body;
-  EXPECT_EQ(b["error"]["code"], code) << r.body;
-  if (!field.empty()) {
-    EXPECT_EQ(b["error"].value("field", ""), field) << r.body;
-  }
-  EXPECT_FALSE(b["error"].value("message", "").empty());
 }
 
 json two_trials(double duration) {

@@ -17,7 +17,7 @@
 #include "rovlab/io/documents.hpp"
 #include "rovlab/io/run_io.hpp"
 #include "rovlab/storage/storage.hpp"
-#include "../test_client.hpp"
+#include "../http_expect.hpp"
 
 namespace rovlab::test {
 namespace {
@@ -36,33 +36,7 @@ HttpResult api(unsigned short port, const std::string& method, const std::string
 // GET until pred(body) or the bound passes; the last body
 json poll_until(unsigned short port, const std::string& target, const std::function<bool(const json&)>& pred,
                 std::chrono::seconds bound = 60s) {
-  const auto deadline = std::chrono::steady_clock::now() + bound;
-  json last;
-  while (std::chrono::steady_clock::now() < deadline) {
-    const HttpResult r = api(port, "GET", target);
-    if (r.status == 200) {
-      last = r.body_json();
-      if (pred(last)) return last;
-    }
-    std::this_thread::sleep_for(100ms);
-  }
-  return last;
-}
-
-bool ended(const json& job) {
-  const std::string s = job.value("status", "");
-  return s == "done" || s == "failed" || s == "cancelled";
-}
-
-void expect_error(const HttpResult& r, int status, const std::string& code, const std::string& field) {
-  EXPECT_EQ(r.status, status) << r.body;
-  const json b = r.body_json();
-  ASSERT_TRUE(b.is_object() && b.contains("error")) << r.body;
-  EXPECT_EQ(b["error"]["code"], code) << r.body;
-  if (!field.empty()) {
-    EXPECT_EQ(b["error"].value("field", ""), field) << r.body;
-  }
-  EXPECT_FALSE(b["error"].value("message", "").empty());
+  return test::poll_until(port, kKey, target, pred, bound);
 }
 
 TEST(ServeJobs, HumanRunIsIdentifiedAutomatically) {
@@ -84,7 +58,7 @@ TEST(ServeJobs, HumanRunIsIdentifiedAutomatically) {
     for (const auto& e : b["identification"]) statuses_seen.insert(e.value("status", ""));
     if (b["identification"].size() != 2) return false;
     for (const auto& e : b["identification"])
-      if (!ended(e)) return false;
+      if (!job_ended(e)) return false;
     return true;
   });
   ASSERT_TRUE(doc.contains("identification")) << doc.dump().substr(0, 500);
@@ -152,7 +126,7 @@ TEST(ServeJobs, QueueReadListAndCancel) {
   EXPECT_EQ(job["timeout_s"], 600.0);  // the default time limit per attempt
   EXPECT_TRUE(job["batch_id"].is_null());
   const std::string target = "/api/jobs/" + std::to_string(job["id"].get<std::int64_t>());
-  const json done = poll_until(server.port(), target, ended);
+  const json done = poll_until(server.port(), target, job_ended);
   ASSERT_EQ(done["status"], "done") << done.dump().substr(0, 1000);
   EXPECT_EQ(done["result"]["request"]["method"], "both");
   EXPECT_EQ(done["result"]["request"]["window"][1], 50.0);
@@ -181,7 +155,7 @@ TEST(ServeJobs, QueueReadListAndCancel) {
   const HttpResult c = api(server.port(), "DELETE", last);
   if (c.status == 200) {
     EXPECT_EQ(c.body_json()["status"], "cancelled");
-    const json after = poll_until(server.port(), "/api/jobs/" + std::to_string(ids[2]), ended);
+    const json after = poll_until(server.port(), "/api/jobs/" + std::to_string(ids[2]), job_ended);
     EXPECT_EQ(after["status"], "done");
     const json cancelled = api(server.port(), "GET", last).body_json();
     EXPECT_EQ(cancelled["status"], "cancelled");
@@ -283,7 +257,7 @@ TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
 
   ServerProcess server(dir.path(), {"--workers", "2", "--admin-key", kKey});
   for (const auto id : ids) {
-    const json j = poll_until(server.port(), "/api/jobs/" + std::to_string(id), ended);
+    const json j = poll_until(server.port(), "/api/jobs/" + std::to_string(id), job_ended);
     EXPECT_EQ(j["status"], "done") << j.dump().substr(0, 500);
     if (id == left_running[0]) {
       EXPECT_EQ(j["attempts"], 2);  // claimed again after the restart

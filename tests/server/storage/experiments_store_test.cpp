@@ -151,7 +151,7 @@ TEST(ExperimentStore, RunsCarryTheirTrial) {
 TEST(ExperimentStore, ADatabaseFromBeforeExperimentsKeepsItsRunsAsFreeRuns) {
   // a database at the version just before the experiments migration (whatever its number), with
   // a completed human run and its queued jobs, migrates forward with nothing lost
-  const auto all = embedded_migrations();  // in file-name order
+  const auto all = io::embedded_migrations();  // in file-name order
   std::size_t before = all.size();
   for (std::size_t i = 0; i < all.size(); ++i)
     if (std::string_view(all[i].name).ends_with("_experiments.sql")) before = i;

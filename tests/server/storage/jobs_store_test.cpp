@@ -229,7 +229,7 @@ TEST(JobStore, BatchesQueueIdentificationsAsSimulationsEndAndCancelAsOne) {
   const std::string result =
       R"({"models":[{"label":"time","pid":{"K_P":{"x":1,"y":2,"psi":3},"K_I":{"x":0,"y":0,"psi":0},)"
       R"("K_D":{"x":4,"y":5,"psi":6}},"metrics":{"mse_identified":{"x":0.1,"y":0.2,"psi":0.3}}}]})";
-  EXPECT_TRUE(jobs.complete(ident->id, result, 5.0, identification_headline(nlohmann::json::parse(result)).dump()));
+  EXPECT_TRUE(jobs.complete(ident->id, result, 5.0, io::identification_headline(nlohmann::json::parse(result)).dump()));
   auto rows = jobs.batch_rows(b);
   ASSERT_EQ(rows.size(), 3u);
   EXPECT_EQ(rows[0].run_id, "run-0");

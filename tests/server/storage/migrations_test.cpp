@@ -96,7 +96,7 @@ std::string read(const fs::path& p) {
 }
 
 TEST(MigrationsForward, ThereIsAFixtureForEveryEarlierVersion) {
-  const int latest = int(embedded_migrations().size());
+  const int latest = int(io::embedded_migrations().size());
   std::vector<int> have;
   for (const auto& f : fixtures()) have.push_back(f.version);
   for (int v = 1; v < latest; ++v)
@@ -105,7 +105,7 @@ TEST(MigrationsForward, ThereIsAFixtureForEveryEarlierVersion) {
 }
 
 TEST(MigrationsForward, EverySavedVersionMigratesWithItsRowsIntactAndUsable) {
-  const int latest = int(embedded_migrations().size());
+  const int latest = int(io::embedded_migrations().size());
   const auto all = fixtures();
   ASSERT_FALSE(all.empty());
   for (const auto& fx : all) {
@@ -164,7 +164,7 @@ TEST(MigrationsForward, EverySavedVersionMigratesWithItsRowsIntactAndUsable) {
         const auto head = stored ? nlohmann::json::parse(*stored) : nlohmann::json(nullptr);
         if (h.text(1) == "identify") {
           ASSERT_TRUE(stored.has_value());
-          EXPECT_EQ(head, identification_headline(result));
+          EXPECT_EQ(head, io::identification_headline(result));
         } else {  // a simulation's: its run's summary (none in a result without one)
           EXPECT_EQ(head, result.is_object() ? result.value("summary", nlohmann::json(nullptr)) : nlohmann::json(nullptr));
         }
@@ -303,7 +303,7 @@ TEST(MigrationsForward, DISABLED_WriteFixtures) {
   const char* out = std::getenv("ROVLAB_FIXTURE_OUT");
   ASSERT_NE(out, nullptr) << "set ROVLAB_FIXTURE_OUT to a folder";
   fs::create_directories(out);
-  const auto all = embedded_migrations();
+  const auto all = io::embedded_migrations();
   for (std::size_t v = 1; v <= all.size(); ++v) {
     const fs::path path = fs::path(out) / ("schema_v" + std::to_string(v) + ".db");
     fs::remove(path);
@@ -372,7 +372,7 @@ TEST(MigrationsForward, DISABLED_WriteFixtures) {
         Released released(h);
         while (h.step()) {
           const auto result = nlohmann::json::parse(h.text(2));
-          const auto head = h.text(1) == "identify" ? identification_headline(result)
+          const auto head = h.text(1) == "identify" ? io::identification_headline(result)
                                                     : result.value("summary", nlohmann::json(nullptr));
           if (!head.is_null()) heads.emplace_back(h.int64(0), head.dump());
         }

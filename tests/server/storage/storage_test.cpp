@@ -94,7 +94,7 @@ TEST(SampleCodec, RoundTripIsExactAndMalformedChunksAreRefused) {
 
 TEST(Migrations, NewDatabaseGetsEveryMigrationOnceAndTheVersionRecorded) {
   TempDb t;
-  const int latest = int(embedded_migrations().size());
+  const int latest = int(io::embedded_migrations().size());
   ASSERT_GE(latest, 1);
   {
     Storage s(t.path());
@@ -108,12 +108,12 @@ TEST(Migrations, NewDatabaseGetsEveryMigrationOnceAndTheVersionRecorded) {
   ASSERT_TRUE(mode.step());
   EXPECT_EQ(mode.text(0), "wal");
   // opening again applies nothing
-  EXPECT_EQ(migrate(db, embedded_migrations()), latest);
+  EXPECT_EQ(migrate(db, io::embedded_migrations()), latest);
   EXPECT_EQ(count(db, "SELECT count(*) FROM schema_migrations"), latest);
 }
 
 TEST(Migrations, EveryEarlierVersionMigratesForward) {
-  const auto all = embedded_migrations();
+  const auto all = io::embedded_migrations();
   for (std::size_t k = 0; k < all.size(); ++k) {
     TempDb t;
     {
@@ -146,17 +146,17 @@ TEST(Migrations, ADatabaseNewerThanTheCodeIsRefusedWithAClearMessage) {
 
 TEST(Migrations, AFailingMigrationRollsBackWholeAndGapsAreRefused) {
   TempDb t;
-  const EmbeddedFile ok{"0001_a.sql", "CREATE TABLE a (x INTEGER);"};
-  const EmbeddedFile bad{"0002_b.sql", "CREATE TABLE b (x INTEGER); INSERT INTO nowhere VALUES (1);"};
-  const EmbeddedFile gap{"0003_c.sql", "CREATE TABLE c (x INTEGER);"};
+  const io::EmbeddedFile ok{"0001_a.sql", "CREATE TABLE a (x INTEGER);"};
+  const io::EmbeddedFile bad{"0002_b.sql", "CREATE TABLE b (x INTEGER); INSERT INTO nowhere VALUES (1);"};
+  const io::EmbeddedFile gap{"0003_c.sql", "CREATE TABLE c (x INTEGER);"};
   Db db(t.path());
-  const EmbeddedFile two[] = {ok, bad};
+  const io::EmbeddedFile two[] = {ok, bad};
   EXPECT_THROW(migrate(db, two), MigrationError);
   EXPECT_EQ(schema_version(db), 1);
   EXPECT_EQ(count(db, "SELECT count(*) FROM sqlite_master WHERE name = 'b'"), 0);  // rolled back
-  const EmbeddedFile gapped[] = {ok, gap};
+  const io::EmbeddedFile gapped[] = {ok, gap};
   EXPECT_THROW(migrate(db, gapped), MigrationError);
-  const EmbeddedFile misnamed[] = {{"init.sql", "SELECT 1;"}};
+  const io::EmbeddedFile misnamed[] = {{"init.sql", "SELECT 1;"}};
   EXPECT_THROW(migrate(db, misnamed), MigrationError);
 }
 
@@ -352,7 +352,7 @@ TEST(Storage, FailuresAreClassifiedAndADamagedFileIsRefusedAtOpen) {
   } catch (const DamagedDatabase& e) {
     EXPECT_NE(std::string(e.what()).find(t.path()), std::string::npos) << e.what();
   }
-  EXPECT_THROW(Storage(t.path(), embedded_migrations(), Check::kFull), DamagedDatabase);
+  EXPECT_THROW(Storage(t.path(), io::embedded_migrations(), Check::kFull), DamagedDatabase);
 }
 
 // issue 11: a write that fails turns the health to failing, a later one that succeeds back to ok

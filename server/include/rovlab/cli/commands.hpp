@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-namespace rovlab {
+namespace rovlab::cli {
 
 using Args = std::vector<std::string>;  // the arguments after the subcommand name
 
@@ -15,4 +15,4 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err);
 int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err);
 int cmd_serve(const Args& args, std::ostream& out, std::ostream& err);
 
-}  // namespace rovlab
+}  // namespace rovlab::cli

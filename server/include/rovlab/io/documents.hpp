@@ -12,7 +12,7 @@
 #include "rovlab/core/simulation.hpp"
 #include "rovlab/core/vehicle.hpp"
 
-namespace rovlab {
+namespace rovlab::io {
 
 // A bad document: field is a JSON pointer into it, message says why. The CLI exits 2 on it; the
 // HTTP layer answers 400 {"error": {"code": "invalid_document", "field": ..., "message": ...}}.
@@ -62,4 +62,4 @@ Scenario parse_scenario(const nlohmann::json& doc, const Catalog& catalog = Cata
 // the scenario back as a document (for storing with a run): inline vehicle, resolved fields
 nlohmann::json scenario_to_json(const Scenario& s);
 
-}  // namespace rovlab
+}  // namespace rovlab::io

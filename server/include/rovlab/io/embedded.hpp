@@ -4,7 +4,7 @@
 #include <span>
 #include <string_view>
 
-namespace rovlab {
+namespace rovlab::io {
 
 struct EmbeddedFile {
   std::string_view name;      // base file name, e.g. "bluerov2_heavy.json"
@@ -15,4 +15,4 @@ std::span<const EmbeddedFile> embedded_vehicles();   // server/presets/vehicles/
 std::span<const EmbeddedFile> embedded_scenarios();  // server/presets/scenarios/*.json
 std::span<const EmbeddedFile> embedded_migrations(); // migrations/*.sql, in file-name order
 
-}  // namespace rovlab
+}  // namespace rovlab::io

@@ -7,7 +7,7 @@
 
 #include "rovlab/core/ident/identify.hpp"
 
-namespace rovlab {
+namespace rovlab::io {
 
 // the gains of the modes outside `fitted` are null (not fitted: not shown as if they were)
 nlohmann::json pid_to_json(const ident::PidParams& p, unsigned fitted = ident::kAllModes);
@@ -21,4 +21,4 @@ nlohmann::json identification_to_json(const ident::IdentificationResult& r, bool
 // result, series or not), so it serves results of earlier versions alike.
 nlohmann::json identification_headline(const nlohmann::json& doc);
 
-}  // namespace rovlab
+}  // namespace rovlab::io

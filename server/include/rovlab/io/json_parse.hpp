@@ -12,7 +12,7 @@
 #include <string>
 #include <string_view>
 
-namespace rovlab {
+namespace rovlab::io {
 
 // The deepest nesting of objects and arrays accepted [levels]. The deepest real document, a
 // batch or experiment request with inline vehicles (/trials/0/scenario/vehicle/thrusters/0/position),
@@ -68,4 +68,4 @@ inline nlohmann::json parse_json_or_discarded(std::string_view text, std::string
   }
 }
 
-}  // namespace rovlab
+}  // namespace rovlab::io

@@ -9,7 +9,7 @@
 #include "rovlab/core/simulation.hpp"
 #include "rovlab/io/documents.hpp"
 
-namespace rovlab {
+namespace rovlab::io {
 
 // a run as stored: the scenario document, the samples and the summary
 struct RunData {
@@ -35,4 +35,4 @@ RunData run_from_csv(const std::string& text);
 // by content: '{' -> JSON, otherwise CSV
 RunData run_from_text(const std::string& text);
 
-}  // namespace rovlab
+}  // namespace rovlab::io

@@ -1,5 +1,5 @@
 // Errors over HTTP (PROTOCOL.md): {"error": {"code", "message", "field"?}} with a fitting status.
-// Handlers throw HttpError; the router maps it (and DocumentError, ModelError) to the document.
+// Handlers throw HttpError; the router maps it (and io::DocumentError, ModelError) to the document.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -51,13 +51,13 @@ struct ErrorAnswer {
 };
 ErrorAnswer answer_for(const std::exception& e);
 
-// A request body as JSON (rovlab::parse_json: at most kMaxJsonDepth levels); otherwise 400
+// A request body as JSON (rovlab::io::parse_json: at most io::kMaxJsonDepth levels); otherwise 400
 // invalid_json saying why: "the body is not valid JSON (...)" or "the body nests ... deeper
 // than 64 levels (the limit)".
 inline nlohmann::json parse_json_body(std::string_view body) {
   try {
-    return parse_json(body);
-  } catch (const JsonParseError& e) {
+    return io::parse_json(body);
+  } catch (const io::JsonParseError& e) {
     const std::string why = e.what();  // "it ...": the body is its subject
     throw HttpError(400, "invalid_json",
                     e.too_deep() ? "the body " + why.substr(3) : std::string("the body is not valid JSON"));

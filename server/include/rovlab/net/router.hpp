@@ -16,11 +16,11 @@
 #include "rovlab/live/live.hpp"
 #include "rovlab/storage/storage.hpp"
 
-namespace rovlab {
+namespace rovlab::net {
 // the API documents served under /api/ (api/openapi.yaml, api/run.schema.json) and /api/ws/
-std::span<const EmbeddedFile> embedded_api_docs();
-std::span<const EmbeddedFile> embedded_ws_schemas();
-}  // namespace rovlab
+std::span<const io::EmbeddedFile> embedded_api_docs();
+std::span<const io::EmbeddedFile> embedded_ws_schemas();
+}  // namespace rovlab::net
 
 namespace rovlab::storage {
 class JobStore;         // rovlab/storage/jobs.hpp

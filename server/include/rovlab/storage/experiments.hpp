@@ -25,7 +25,7 @@ struct ExperimentTrial {
   std::string scenario_name;
   std::string camera;          // "inboard" | "external"
   double duration = 0;         // [s]
-  nlohmann::json scenario;     // scenario_to_json of what the trial runs (camera, duration applied)
+  nlohmann::json scenario;     // io::scenario_to_json of what the trial runs (camera, duration applied)
 };
 
 struct ExperimentRecord {

@@ -161,11 +161,11 @@ class Db {
 // the schema version recorded in the database (0 for a new database)
 int schema_version(Db& db);
 // the number of a migration file ("0001_init.sql" -> 1); throws MigrationError if malformed
-int migration_number(const EmbeddedFile& f);
+int migration_number(const io::EmbeddedFile& f);
 // Applies every migration newer than the database's version, each with its version bump in one
 // transaction. Refuses (MigrationError) a database newer than the migrations, and migrations that
 // are not numbered 1..N without gaps. Returns the version now recorded.
-int migrate(Db& db, std::span<const EmbeddedFile> migrations);
+int migrate(Db& db, std::span<const io::EmbeddedFile> migrations);
 
 // ---- records -------------------------------------------------------------------------------
 
@@ -188,7 +188,7 @@ struct RunStart {
   std::string camera;         // "inboard" | "external"
   std::string operator_kind;  // "human" | "model"
   std::optional<std::string> participant;
-  std::string scenario_json;  // scenario_to_json of what runs
+  std::string scenario_json;  // io::scenario_to_json of what runs
   double created_at = 0;      // [Unix ms]
   std::optional<std::int64_t> batch_id = std::nullopt;  // a batch's run (migration 0003)
 };
@@ -303,7 +303,7 @@ class Storage {
   // opens (creating the file and its folder's database), checks (DamagedDatabase when the check
   // fails), migrates; throws MigrationError/Error
   explicit Storage(const std::string& path,
-                   std::span<const EmbeddedFile> migrations = embedded_migrations(),
+                   std::span<const io::EmbeddedFile> migrations = io::embedded_migrations(),
                    Check check = Check::kQuick);
   ~Storage();  // drains the queue, then stops the thread
   Storage(const Storage&) = delete;

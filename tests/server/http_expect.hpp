@@ -1,0 +1,52 @@
+// What the server tests of the REST API share beyond the client (test_client.hpp): the error
+// document of an answer, polling a resource until it reaches a state, and a job's final states.
+// Header-only, with GoogleTest's assertions.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <functional>
+#include <string>
+#include <thread>
+
+#include "test_client.hpp"
+
+namespace rovlab::test {
+
+// the error document of an HTTP answer: status, code, a message, and (when given) the field
+inline void expect_error(const HttpResult& r, int status, const std::string& code, const std::string& field = {}) {
+  EXPECT_EQ(r.status, status) << r.body;
+  const json b = r.body_json();
+  ASSERT_TRUE(b.is_object() && b.contains("error")) << r.body;
+  EXPECT_EQ(b["error"]["code"], code) << r.body;
+  EXPECT_FALSE(b["error"].value("message", "").empty());
+  if (!field.empty()) {
+    EXPECT_EQ(b["error"].value("field", ""), field) << r.body;
+  }
+}
+
+// GET target (with `Authorization: Bearer key`) every 100 ms until pred(its 200 body) holds or the
+// bound passes; the last 200 body (null if none came)
+inline json poll_until(unsigned short port, const std::string& key, const std::string& target,
+                       const std::function<bool(const json&)>& pred, std::chrono::seconds bound) {
+  const auto deadline = std::chrono::steady_clock::now() + bound;
+  json last;
+  while (std::chrono::steady_clock::now() < deadline) {
+    const HttpResult r = http(port, "GET", target, {}, {{"Authorization", "Bearer " + key}});
+    if (r.status == 200) {
+      last = r.body_json();
+      if (pred(last)) return last;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return last;
+}
+
+// a job that will not change any more: done, failed or cancelled
+inline bool job_ended(const json& job) {
+  const std::string s = job.value("status", "");
+  return s == "done" || s == "failed" || s == "cancelled";
+}
+
+}  // namespace rovlab::test
