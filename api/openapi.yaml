@@ -974,6 +974,8 @@ components:
         mse: {type: number, nullable: true}
         unit: {type: string, enum: ["m^2", "deg^2"]}
         runs: {type: integer}
+        withheld: {type: integer, description: "runs whose mode the identification withheld (a data flag: the mode was not fitted, so its model has no MSE), kept out of the mean"}
+        withheld_reasons: {type: array, items: {type: string}, description: "the codes of those flags, e.g. mode_not_excited"}
   responses:
     BadRequest: {description: "invalid_json (also a body nested deeper than 64 levels), invalid_document or invalid_parameter (field names what)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     Unauthorized: {description: unauthorized, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}

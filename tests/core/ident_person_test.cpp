@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <set>
@@ -324,6 +325,18 @@ TEST(IdentPerson, AModeTheRunNeverExcitedIsFlagged) {
   EXPECT_TRUE(codes(r, "psi").count("mode_not_excited")) << flags_text(r);
   EXPECT_FALSE(codes(r, "x").count("mode_not_excited")) << flags_text(r);
   EXPECT_TRUE(r.withheld_modes & mode_bit(2));
+  // the withheld mode is no unknown of the fit: no psi parameter, so no zero-width interval, no
+  // singular information matrix and no stalled search from directions the data do not determine;
+  // its metrics are not a model's (NaN, null in the JSON)
+  EXPECT_EQ(r.fitted_modes, mode_bit(0) | mode_bit(1));
+  ASSERT_TRUE(r.time);
+  for (const auto& p : r.time->params) EXPECT_EQ(p.name.find("_psi"), std::string::npos) << p.name;
+  EXPECT_TRUE(r.time->converged);
+  for (const char* c : {"zero_width_interval", "singular_information", "not_converged"})
+    EXPECT_FALSE(codes(r).count(c)) << c << ": " << flags_text(r);
+  ASSERT_FALSE(r.models.empty());
+  EXPECT_TRUE(std::isnan(r.models[0].metrics.mse_identified(2)));
+  EXPECT_TRUE(std::isfinite(r.models[0].metrics.mse_identified(0)));
 }
 
 TEST(IdentPerson, TotalDelayOnTheDefaultRandomPath) {

@@ -59,6 +59,7 @@ struct Options {
   double min_share = 1.0;  // share of the K_P and delay checks that must hold (the bar: all)
   bool require_flags = false;
   std::string subset;  // "external-held": only the external camera on a random path, heading held
+  std::string keep_db;  // --keep-db FILE: a copy of the server's database at the end (the runs, to re-fit)
 };
 
 [[noreturn]] void usage(const std::string& why) {
@@ -66,7 +67,7 @@ struct Options {
             << "usage: person_validation [--people N] [--time-scale K] [--seed S] [--duration D] [--parallel P]\n"
             << "                         [--no-unidentifiable] [--json OUT] [--check] [--max-kp-error R]\n"
             << "                         [--max-delay-error S] [--min-coverage C] [--require-flags]\n"
-            << "                         [--min-share F] [--subset external-held]\n";
+            << "                         [--min-share F] [--subset external-held] [--keep-db FILE]\n";
   std::exit(2);
 }
 
@@ -93,6 +94,7 @@ Options parse(int argc, char** argv) {
       else if (a == "--min-share") o.min_share = std::stod(val());
       else if (a == "--require-flags") o.require_flags = true;
       else if (a == "--subset") o.subset = val();
+      else if (a == "--keep-db") o.keep_db = val();
       else if (a == "--help" || a == "-h") usage("the synthetic-person validation of the identification");
       else usage("unknown option " + a);
     } catch (const std::invalid_argument&) {
@@ -158,11 +160,30 @@ struct JobView {
   double T_d = 0.5;
   bool delay_fitted = false, nm_fitted = false;
   std::vector<std::string> flags, warnings;
+  // the result's flags as the document gives them ({code, fit, mode, param, withheld}), those of
+  // the fit this view reads ("time" or "frequency_complex") or of no fit (the data's)
+  std::vector<json> own_flags;
+  std::string fit_name;
   // the whole result is flagged: failed, not converged, any flag, the delay at its bound
   bool flagged_run() const { return status != "done" || !converged || !flags.empty() || T_dh.at_bound; }
-  // mode m is flagged: the whole result, or its K_P at a bound
-  bool flagged_mode(int m) const { return flagged_run() || K_P[std::size_t(m)].at_bound; }
   bool flagged() const { return flagged_run() || K_P[0].at_bound || K_P[1].at_bound || K_P[2].at_bound; }
+  // is this value not a result as reported: the job failed or did not converge, the value sits on a
+  // bound, or a flag of its fit names it (param), withholds its mode, or withholds the whole fit.
+  // Flags on other parameters (a poorly determined K_I, say) or on another mode leave it standing.
+  bool questioned(const std::string& param, const std::string& mode, bool at_bound) const {
+    if (status != "done" || !converged || at_bound) return true;
+    for (const json& f : own_flags) {
+      const std::string fp = f["param"].is_string() ? f["param"].get<std::string>() : "";
+      const std::string fm = f["mode"].is_string() ? f["mode"].get<std::string>() : "";
+      const bool withheld = f.value("withheld", false);
+      if (fp == param) return true;
+      if (withheld && fp.empty() && (fm.empty() || fm == mode)) return true;
+      if (f.value("code", "") == "not_converged") return true;
+    }
+    return false;
+  }
+  bool kp_questioned(int m) const { return questioned(std::string("K_P_") + kModes[m], kModes[m], K_P[std::size_t(m)].at_bound); }
+  bool delay_questioned() const { return questioned("T_dh", "", T_dh.at_bound) || questioned("T_hat", "", false); }
   std::string reasons() const {
     std::string r;
     auto add = [&r](const std::string& s) { r += (r.empty() ? "" : ", ") + s; };
@@ -250,6 +271,10 @@ JobView view_job(const json& job) {
     }
   }
   collect(r, "", v.flags, v.warnings);
+  v.fit_name = v.domain == "frequency" ? "frequency_complex" : "time";
+  if (r.contains("flags") && r["flags"].is_array())
+    for (const json& f : r["flags"])
+      if (f.is_object() && (!f["fit"].is_string() || f["fit"] == v.fit_name)) v.own_flags.push_back(f);
   // warnings repeat between the document and the fit: keep each once
   std::set<std::string> seen;
   std::vector<std::string> w;
@@ -438,9 +463,10 @@ int main(int argc, char** argv) {
           std::cout << " " << fmt(e.value) << " (" << pct(rel) << (has_ci ? covers ? " in" : " OUT" : "")
                     << (e.at_bound ? " BOUND" : "") << (ex[m] ? "" : " n/a") << ")";
           if (ex[m]) {
-            // a flagged run's K_P counts as reported, within the bar only if not flagged
+            // a K_P the result questions (a flag of its own, its mode or the fit withheld, no
+            // convergence, a bound) counts as a miss; within the bar only if it stands
             ++t.kp_n;
-            t.kp_ok += !j.flagged_mode(m) && std::abs(rel) <= opt.max_kp_error;
+            t.kp_ok += !j.kp_questioned(m) && std::abs(rel) <= opt.max_kp_error;
             if (has_ci) {
               ++t.cov_n;
               t.cov_ok += covers;
@@ -459,7 +485,7 @@ int main(int argc, char** argv) {
         std::cout << "\n";
         if (ex[0]) {
           ++t.delay_n;
-          t.delay_ok += !j.flagged_run() && std::abs(T_id - T_true) <= opt.max_delay_error;
+          t.delay_ok += !j.delay_questioned() && std::abs(T_id - T_true) <= opt.max_delay_error;
           if (j.delay_fitted && std::isfinite(j.T_dh.lo)) {
             ++t.cov_n;
             const double dh = T_true - j.T_d;
@@ -536,6 +562,12 @@ int main(int argc, char** argv) {
       << "\n";
   }
   server->stop();
+  if (!opt.keep_db.empty()) {
+    std::error_code ec;
+    std::filesystem::copy_file(dir.path() / "rovlab.db", opt.keep_db, std::filesystem::copy_options::overwrite_existing,
+                               ec);
+    std::cout << "database " << (ec ? "not kept: " + ec.message() : "kept in " + opt.keep_db) << "\n";
+  }
   if (infra_error) return 2;
   if (opt.check && !pass) {
     std::cout << "person_validation: --check FAILED\n";

@@ -2,6 +2,7 @@
 #include "rovlab/core/ident/identify.hpp"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace rovlab::ident {
@@ -258,10 +259,10 @@ FitMetrics fit_metrics(const PreparedRun& run, const std::vector<Vec3>& model, i
 }
 
 ModelFit evaluate_model(const PreparedRun& run, const PidParams& p, Plant plant, const ReferenceFilter& filter,
-                        int nb, int ne, std::string label) {
+                        int nb, int ne, std::string label, unsigned simulated) {
   LoopData d;
   if (plant == Plant::kNonlinear) NonlinearLoop(run).simulate(p, d);
-  else LinearLoop(run, filter).simulate(p, d);
+  else LinearLoop(run, filter).simulate(p, d, simulated);
   ModelFit f;
   f.label = std::move(label);
   f.pid = p;
@@ -269,6 +270,14 @@ ModelFit evaluate_model(const PreparedRun& run, const PidParams& p, Plant plant,
   for (const Vec3& q : d.pose) f.pose.push_back(deg_pose(q));
   f.delta = d.delta;
   f.metrics = fit_metrics(run, f.pose, nb, ne);
+  if (plant == Plant::kLinear)
+    for (int i = 0; i < 3; ++i)
+      if (!(simulated & mode_bit(i))) {
+        constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
+        for (Vec3* v : {&f.metrics.mse_identified, &f.metrics.mse_validation, &f.metrics.mse_run, &f.metrics.vaf,
+                        &f.metrics.vaf_tracking})
+          (*v)(i) = kNone;
+      }
   return f;
 }
 
@@ -301,6 +310,14 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
   r.T_hat_fixed = o.base.T_hat;
   r.structure = o.structure;
   judge_data(run, o, nb, ne, r);
+  // in a person's run a mode the data withhold is left out of the fits: its gains would be
+  // directions the data do not determine (zero-width intervals, singular information, a search
+  // that does not converge) and would drag the fitted modes' shared parameters (delay, g) with
+  // them. A model operator's run (no remnant) keeps them: its weakly excited mode still comes back
+  // exactly, withheld by the flag as before (a batch compares it across a sweep)
+  const unsigned usable = o.modes & ~r.withheld_modes;
+  const unsigned fitted = o.person && usable ? usable : o.modes;
+  r.fitted_modes = fitted;
   for (int n = 0; n < run.size(); ++n) {
     const Sample& s = run.samples[std::size_t(n)];
     r.t.push_back(s.t);
@@ -316,7 +333,7 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     TimeDomainOptions to;
     to.plant = o.plant;
     to.coupling = o.coupling;
-    to.modes = o.modes;
+    to.modes = fitted;
     to.window_start = start;
     to.window_end = end;
     to.estimate_delays = o.estimate_delays;
@@ -326,12 +343,12 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     to.base = o.base;
     to.lag = o.structure == Structure::kPidLag1 ? 1 : o.structure == Structure::kPidLag2 ? 2 : 0;
     r.time = identify_time_domain(run, to);
-    r.models.push_back(evaluate_model(run, r.time->pid, o.plant, {}, nb, ne, "time"));
+    r.models.push_back(evaluate_model(run, r.time->pid, o.plant, {}, nb, ne, "time", fitted));
     r.converged = r.converged && r.time->converged;
     for (const auto& w : r.time->warnings) r.warnings.push_back("time domain: " + w);
     judge_params(r, "time", r.time->params, r.time->info_rcond, r.time->converged, o.judge);
-    judge_model(r, r.models.back(), o.modes, o.judge);
-    judge_whiteness(r, *r.time, o.modes, o.judge);
+    judge_model(r, r.models.back(), fitted, o.judge);
+    judge_whiteness(r, *r.time, fitted, o.judge);
     // the structure comparison: the PID (the headline) beside the PID with each lag
     if (o.structure == Structure::kAuto && o.plant == Plant::kLinear) {
       StructureFit pid{Structure::kPid, *r.time, r.models.back().metrics.vaf_tracking, r.time->bic, false};
@@ -341,7 +358,8 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
         StructureFit sf;
         sf.structure = st;
         sf.fit = identify_time_domain(run, to);
-        sf.vaf_tracking = evaluate_model(run, sf.fit.pid, Plant::kLinear, {}, nb, ne, "").metrics.vaf_tracking;
+        sf.vaf_tracking =
+            evaluate_model(run, sf.fit.pid, Plant::kLinear, {}, nb, ne, "", fitted).metrics.vaf_tracking;
         sf.bic = sf.fit.bic;
         r.structures.push_back(std::move(sf));
       }
@@ -355,7 +373,7 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
   }
   if (o.method != Method::kTime) {
     FrequencyOptions fo;
-    fo.modes = o.modes;
+    fo.modes = fitted;
     fo.window_start = start;
     fo.window_end = end;
     fo.band_hz = o.band_hz;
@@ -373,9 +391,9 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     fo.fit = SpectrumFit::kMagnitude;
     r.frequency_magnitude = identify_frequency_domain(run, fo);
     r.models.push_back(evaluate_model(run, r.frequency_complex->pid, Plant::kLinear, o.filter, nb, ne,
-                                      "frequency_complex"));
+                                      "frequency_complex", fitted));
     r.models.push_back(evaluate_model(run, r.frequency_magnitude->pid, Plant::kLinear, o.filter, nb, ne,
-                                      "frequency_magnitude"));
+                                      "frequency_magnitude", fitted));
     r.converged = r.converged && r.frequency_complex->converged && r.frequency_magnitude->converged;
     for (const auto& w : r.frequency_complex->warnings) r.warnings.push_back("frequency (complex): " + w);
     for (const auto& w : r.frequency_magnitude->warnings) r.warnings.push_back("frequency (magnitude): " + w);
@@ -383,7 +401,7 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     const auto& fm = *r.frequency_magnitude;
     judge_params(r, "frequency_complex", fc.params, fc.info_rcond, fc.converged, o.judge);
     judge_params(r, "frequency_magnitude", fm.params, fm.info_rcond, fm.converged, o.judge);
-    for (std::size_t k = r.models.size() - 2; k < r.models.size(); ++k) judge_model(r, r.models[k], o.modes, o.judge);
+    for (std::size_t k = r.models.size() - 2; k < r.models.size(); ++k) judge_model(r, r.models[k], fitted, o.judge);
     if (fm.phase_mismatch)
       flag(r, "phase_mismatch", "frequency_magnitude", "", "", false,
            "frequency_magnitude: the optimum matches the amplitudes but not the phases (a wrong minimum, or a "

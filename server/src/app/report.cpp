@@ -231,10 +231,20 @@ Tables participant_tables(const std::vector<std::string>& cameras, const std::ve
     for (int i = 0; i < 3; ++i) {
       const std::string mode = kModes[i];
       std::vector<double> v;
-      for (const Fit& f : fits)
-        if (auto x = number_at(*f.model, {"metrics", "mse_run", kModes[i]})) v.push_back(*x);
+      std::int64_t withheld3 = 0;
+      std::set<std::string> reasons3;
+      for (const Fit& f : fits) {
+        if (auto x = number_at(*f.model, {"metrics", "mse_run", kModes[i]})) {
+          v.push_back(*x);
+        } else if (auto why = withheld_by(*f.result, *f.model, "K_P", mode)) {
+          // a mode the data withheld is not fitted: the model has no MSE of it
+          ++withheld3;
+          reasons3.insert(*why);
+        }
+      }
       json row3 = {{"camera", camera}, {"mode", mode}, {"domain", "time"}, {"mse", mean_or_null(summarise(v))},
-                   {"unit", mse_unit(mode)}, {"runs", fits.size()}};
+                   {"unit", mse_unit(mode)}, {"runs", fits.size()}, {"withheld", withheld3},
+                   {"withheld_reasons", std::vector<std::string>(reasons3.begin(), reasons3.end())}};
       if (!fits.empty()) {
         Pooled& p3 = pool3[camera + "/" + mode];
         add_value(p3, "mse", row3["mse"]);

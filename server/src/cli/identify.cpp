@@ -89,7 +89,7 @@ void print_fit_table(std::ostream& out, const IdentificationResult& r) {
     out << "\n" << m.label << " model: MSE (x, y [m^2], psi [deg^2]) and VAF [%]\n";
     out << "  mode   identified   non-identified   whole run    VAF traj   VAF tracking\n";
     for (int i = 0; i < 3; ++i) {
-      if (!(r.modes & mode_bit(i))) continue;
+      if (!(r.fitted_modes & mode_bit(i))) continue;
       out << "  " << std::left << std::setw(5) << names[i] << std::right << std::scientific << std::setprecision(3)
           << std::setw(12) << m.metrics.mse_identified(i) << "   ";
       if (m.metrics.has_validation) out << std::setw(14) << m.metrics.mse_validation(i);
@@ -266,14 +266,14 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     if (r.frequency_complex) {
       print_pid(out, (std::string("frequency domain, complex spectrum (") +
                       (r.frequency_complex->converged ? "converged" : "NOT CONVERGED - best point") + "):").c_str(),
-                r.frequency_complex->pid, r.modes, r.estimate_feedforward_gain);
+                r.frequency_complex->pid, r.fitted_modes, r.estimate_feedforward_gain);
       print_params(out, r, "frequency_complex", r.frequency_complex->params);
     }
     if (r.frequency_magnitude) {
       const auto& f = *r.frequency_magnitude;
       print_pid(out, (std::string("frequency domain, magnitude only (") + (f.converged ? "converged" : "NOT CONVERGED - best point") +
                       "; minimum " + std::to_string(f.chosen) + " of " + std::to_string(f.minima.size()) + " starts):").c_str(),
-                f.pid, r.modes, r.estimate_feedforward_gain);
+                f.pid, r.fitted_modes, r.estimate_feedforward_gain);
       print_params(out, r, "frequency_magnitude", f.params);
     }
     out << "\ndelays         T_d = " << std::setprecision(3) << r.video_delay << " s (known); "
@@ -288,7 +288,7 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
         out << "  " << std::left << std::setw(10) << structure_name(st.structure) << std::right << std::setw(14)
             << std::setprecision(1) << st.bic << "   ";
         for (int i = 0; i < 3; ++i)
-          out << std::setw(8) << std::setprecision(1) << ((r.modes & mode_bit(i)) ? st.vaf_tracking(i) : 0.0);
+          out << std::setw(8) << std::setprecision(1) << ((r.fitted_modes & mode_bit(i)) ? st.vaf_tracking(i) : 0.0);
         out << "    ";
         for (int i = 0; i < 3; ++i) out << std::setw(8) << std::setprecision(3) << st.fit.whiteness[i].p;
         if (st.fit.pid.lag == 1) out << "   T_n = " << std::setprecision(3) << st.fit.pid.T_n << " s";

@@ -161,8 +161,8 @@ json identification_to_json(const ident::IdentificationResult& r, bool series) {
                     {"bic", num(s.bic)},
                     {"vaf_tracking_percent", modes3(s.vaf_tracking)},
                     {"innovation_var", modes3(s.fit.innovation_var)},
-                    {"whiteness", whiteness_to_json(s.fit, r.modes)},
-                    {"pid", pid_to_json(s.fit.pid, r.modes)},
+                    {"whiteness", whiteness_to_json(s.fit, r.fitted_modes)},
+                    {"pid", pid_to_json(s.fit.pid, r.fitted_modes)},
                     {"parameters", params_to_json(s.fit.params)},
                     {"converged", s.fit.converged}});
     doc["structures"] = st;
@@ -176,16 +176,16 @@ json identification_to_json(const ident::IdentificationResult& r, bool series) {
       for (Eigen::Index b = 0; b < t.correlation.cols(); ++b) row.push_back(num(t.correlation(a, b)));
       corr.push_back(row);
     }
-    doc["time_domain"] = {{"pid", pid_to_json(t.pid, r.modes)},
+    doc["time_domain"] = {{"pid", pid_to_json(t.pid, r.fitted_modes)},
                           {"parameters", params},
                           {"correlation", corr},
-                          {"equation_error_seed", pid_to_json(t.seed.pid, r.modes)},
+                          {"equation_error_seed", pid_to_json(t.seed.pid, r.fitted_modes)},
                           {"equation_error_fit", modes3(t.seed.fit)},
                           {"cost", num(t.cost)},
                           {"prewhitened", t.prewhitened},
                           {"ar_order", {{"x", t.ar_order[0]}, {"y", t.ar_order[1]}, {"psi", t.ar_order[2]}}},
                           {"whitened_cost", num(t.whitened_cost)},
-                          {"whiteness", whiteness_to_json(t, r.modes)},
+                          {"whiteness", whiteness_to_json(t, r.fitted_modes)},
                           {"bic", num(t.bic)},
                           {"info_rcond", num(t.info_rcond)},
                           {"converged", t.converged},
@@ -196,8 +196,8 @@ json identification_to_json(const ident::IdentificationResult& r, bool series) {
   }
   auto freq = [&](const ident::FrequencyResult& f) {
     json j = {{"fit", f.fit == ident::SpectrumFit::kComplex ? "complex" : "magnitude"},
-              {"pid", pid_to_json(f.pid, r.modes)},
-              {"start", pid_to_json(f.start, r.modes)},
+              {"pid", pid_to_json(f.pid, r.fitted_modes)},
+              {"start", pid_to_json(f.start, r.fitted_modes)},
               {"parameters", params_to_json(f.params)},
               {"info_rcond", num(f.info_rcond)},
               {"cost", num(f.cost)},
@@ -218,7 +218,7 @@ json identification_to_json(const ident::IdentificationResult& r, bool series) {
   if (r.frequency_magnitude) doc["frequency_magnitude"] = freq(*r.frequency_magnitude);
   json models = json::array();
   for (const auto& m : r.models) {
-    json j = {{"label", m.label}, {"pid", pid_to_json(m.pid, r.modes)}, {"metrics", metrics_to_json(m.metrics)}};
+    json j = {{"label", m.label}, {"pid", pid_to_json(m.pid, r.fitted_modes)}, {"metrics", metrics_to_json(m.metrics)}};
     if (series) j["pose"] = series3(m.pose), j["delta_deg"] = series3(m.delta);
     models.push_back(j);
   }

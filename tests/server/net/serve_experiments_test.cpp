@@ -373,7 +373,10 @@ TEST(ServeExperiments, TwoParticipantsRunTheirTrialsAndTheReportComparesTheCamer
       }
       const json* t3 = report_row(part["table3"], camera, "", "y");
       ASSERT_NE(t3, nullptr);
-      EXPECT_TRUE((*t3)["mse"].is_number()) << t3->dump();
+      // a number, or the mode withheld with the flags named (a 12 s trial may not excite y)
+      EXPECT_TRUE((*t3)["mse"].is_number() ||
+                  ((*t3)["withheld"].get<int>() > 0 && !(*t3)["withheld_reasons"].empty()))
+          << t3->dump();
       EXPECT_EQ((*t3)["unit"], "m^2");
     }
   }

@@ -85,7 +85,12 @@ TEST(ServeJobs, HumanRunIsIdentifiedAutomatically) {
     EXPECT_EQ(w["K_P"][0], w["models"][0]["pid"]["K_P"]["x"]);
     EXPECT_EQ(w["K_P"][2], w["models"][0]["pid"]["K_P"]["psi"]);
     EXPECT_TRUE(w["mse"]["identified"].is_array());
-    for (const auto& k : w["K_P"]) EXPECT_TRUE(k.is_number()) << w["K_P"];
+    // a fitted mode's gain is a number; a mode the data withheld is not fitted: null
+    for (int i = 0; i < 3; ++i) {
+      const char* mode = i == 0 ? "x" : i == 1 ? "y" : "psi";
+      if (w["mode_status"][mode] == "fitted") EXPECT_TRUE(w["K_P"][std::size_t(i)].is_number()) << w["K_P"];
+      else EXPECT_TRUE(w["K_P"][std::size_t(i)].is_null()) << mode << " " << w["mode_status"] << w["K_P"];
+    }
     EXPECT_EQ(w["K_D"].size(), 3u);
     EXPECT_EQ(w["mse"]["identified"].size(), 3u);
     EXPECT_EQ(w["window"]["t1"], w["request"]["window"][1]);

@@ -78,7 +78,7 @@ struct IdentifyOptions {
   double band_hz = 0.3;            // frequency domain band [Hz]
   ReferenceFilter filter;          // frequency domain: §3.1 low-pass after the references
   PidParams base;                  // delays assumed when not estimated, feed-forward on/off
-  OptimOptions time_optim;         // time-domain optimiser
+  OptimOptions time_optim{3, 60, 1500};  // time-domain optimiser (multi-start, final local stage)
   OptimOptions frequency_optim{8, 30, 300};  // frequency-domain optimiser (multi-start, LM evaluations)
 };
 
@@ -120,6 +120,11 @@ struct IdentificationResult {
   std::vector<StructureFit> structures;  // the comparison (kAuto), pid first
   std::vector<Flag> flags;        // what the result is worth: see Flag
   unsigned withheld_modes = 0;    // modes the data flags withhold from every fit
+  // the modes the fits estimated: for a person's run those requested less the ones the data
+  // withhold (a mode with no input, not excited or clamped is no unknown of the fit: it follows
+  // the recording, its gains and metrics are null); all requested for a model operator's run, or
+  // when the data withhold every one
+  unsigned fitted_modes = kAllModes;
   // the recorded run, for plotting
   std::vector<double> t;          // [s]
   std::vector<Vec3> recorded;     // x, y [m], psi [deg]
@@ -140,9 +145,10 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o);
 // the metrics of a model trajectory against the run (window in ticks [nb, ne))
 FitMetrics fit_metrics(const PreparedRun& run, const std::vector<Vec3>& model_pose_deg, int n_begin, int n_end);
 
-// the model fit of p over the whole run on the given plant
+// the model fit of p over the whole run on the given plant; on the linear plant the modes outside
+// `simulated` follow the recording, as in the fit, and their metrics are NaN (not a model's)
 ModelFit evaluate_model(const PreparedRun& run, const PidParams& p, Plant plant, const ReferenceFilter& filter,
-                        int n_begin, int n_end, std::string label);
+                        int n_begin, int n_end, std::string label, unsigned simulated = kAllModes);
 
 // "x,y,psi" <-> mode mask; throws IdentError(kBadOption) on an unknown name
 unsigned parse_modes(const std::string& list);
