@@ -50,6 +50,35 @@ TEST(IdentIdentify, BothMethodsGiveThreeModels) {
   EXPECT_EQ(r.models[2].label, "frequency_magnitude");
 }
 
+// the interrupt (a job's time limit or cancel) is asked all through both domains' fits, and its
+// exception ends identify() where it is thrown
+TEST(IdentIdentify, TheInterruptIsAskedAllThroughAndItsExceptionEndsTheFit) {
+  struct Stop {};
+  const auto syn = synthetic("paper_random_external", feedback_only(), 0.41);
+  for (const Method m : {Method::kTime, Method::kFrequency}) {
+    IdentifyOptions o;
+    o.base = syn.truth;
+    o.method = m;
+    o.window = 100;
+    int asked = 0;
+    o.interrupt = [&] { ++asked; };
+    const IdentificationResult r = identify(syn.run, o);
+    const int evaluations = m == Method::kTime ? r.time->evaluations
+                                               : r.frequency_complex->evaluations + r.frequency_magnitude->evaluations;
+    // every search's evaluation (those of the intervals' finite differences after them are not)
+    EXPECT_GE(asked, 0.8 * evaluations) << int(m);
+    EXPECT_LE(asked, evaluations + 10) << int(m);  // and between the stages
+    ASSERT_GT(asked, 10) << int(m);
+    const int stop_at = asked / 2;
+    asked = 0;
+    o.interrupt = [&] {
+      if (++asked == stop_at) throw Stop{};
+    };
+    EXPECT_THROW(identify(syn.run, o), Stop) << int(m);
+    EXPECT_EQ(asked, stop_at) << int(m);
+  }
+}
+
 TEST(IdentIdentify, NamesARunTooShortForTheWindow) {
   const auto syn = synthetic("paper_marks_external", {{"duration", 100.0}});
   IdentifyOptions o;  // 250 s window

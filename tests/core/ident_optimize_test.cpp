@@ -65,6 +65,37 @@ TEST(IdentOptimize, RethrowsTheObjectivesException) {
   EXPECT_THROW(minimize(f, VecX::Zero(1), VecX::Constant(1, 1), VecX::Constant(1, -1)), std::invalid_argument);
 }
 
+// a caller's interrupt (a job's time limit, a cancel) is asked before every evaluation, and its
+// exception stops the search there: no evaluation after it, rethrown to the caller
+TEST(IdentOptimize, AnInterruptIsAskedBeforeEveryEvaluationAndItsExceptionStopsTheSearch) {
+  struct Stop {};
+  int evaluations = 0, asked = 0;
+  Objective f = [&](const VecX& x) { return ++evaluations, (x.array() - 0.3).square().sum(); };
+  Residuals r = [&](const VecX& x, VecX& out) { ++evaluations, out = x.array() - 0.3; };
+  const VecX lo = VecX::Constant(2, -1), hi = VecX::Constant(2, 1);
+  OptimOptions o;
+  o.interrupt = [&] { ++asked; };
+  const OptimResult free_run = minimize(f, VecX::Zero(2), lo, hi, o);
+  EXPECT_EQ(asked, evaluations);
+  EXPECT_EQ(free_run.evaluations, evaluations);
+  evaluations = asked = 0;
+  const OptimResult free_lsq = minimize_least_squares(r, VecX::Zero(2), lo, hi, o);
+  EXPECT_EQ(asked, evaluations);
+  EXPECT_EQ(free_lsq.evaluations, evaluations);
+  // stopped half-way: no evaluation after the one it refused, whichever stage it falls in
+  for (const bool lsq : {false, true}) {
+    const int stop_at = (lsq ? free_lsq : free_run).evaluations / 2 + 1;
+    ASSERT_GT(stop_at, 3);
+    o.interrupt = [&] {
+      if (++asked == stop_at) throw Stop{};
+    };
+    evaluations = asked = 0;
+    if (lsq) EXPECT_THROW(minimize_least_squares(r, VecX::Zero(2), lo, hi, o), Stop);
+    else EXPECT_THROW(minimize(f, VecX::Zero(2), lo, hi, o), Stop);
+    EXPECT_EQ(evaluations, stop_at - 1) << (lsq ? "least squares" : "minimize");
+  }
+}
+
 // Rosenbrock as least squares: r = (10 (x1 - x0^2), 1 - x0), minimum 0 at (1, 1)
 const Residuals kRosenbrock = [](const VecX& x, VecX& r) {
   r.resize(2);

@@ -183,6 +183,14 @@ void judge_whiteness(IdentificationResult& r, const TimeDomainResult& t, unsigne
   }
 }
 
+// opt with the identification's interrupt called before its own (if any)
+OptimOptions interruptible(OptimOptions opt, const std::function<void()>& outer) {
+  if (!outer) return opt;
+  if (!opt.interrupt) opt.interrupt = outer;
+  else opt.interrupt = [outer, inner = opt.interrupt] { outer(), inner(); };
+  return opt;
+}
+
 }  // namespace
 
 const char* structure_name(Structure s) {
@@ -338,11 +346,12 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     to.window_end = end;
     to.estimate_delays = o.estimate_delays;
     to.estimate_feedforward_gain = o.estimate_feedforward_gain;
-    to.optim = o.time_optim;
+    to.optim = interruptible(o.time_optim, o.interrupt);
     to.bounds = o.bounds;
     to.base = o.base;
     to.lag = o.structure == Structure::kPidLag1 ? 1 : o.structure == Structure::kPidLag2 ? 2 : 0;
     r.time = identify_time_domain(run, to);
+    if (o.interrupt) o.interrupt();
     r.models.push_back(evaluate_model(run, r.time->pid, o.plant, {}, nb, ne, "time", fitted));
     r.converged = r.converged && r.time->converged;
     for (const auto& w : r.time->warnings) r.warnings.push_back("time domain: " + w);
@@ -358,6 +367,7 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
         StructureFit sf;
         sf.structure = st;
         sf.fit = identify_time_domain(run, to);
+        if (o.interrupt) o.interrupt();
         sf.vaf_tracking =
             evaluate_model(run, sf.fit.pid, Plant::kLinear, {}, nb, ne, "", fitted).metrics.vaf_tracking;
         sf.bic = sf.fit.bic;
@@ -372,13 +382,15 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     }
   }
   if (o.method != Method::kTime) {
+    if (o.interrupt) o.interrupt();
     FrequencyOptions fo;
     fo.modes = fitted;
     fo.window_start = start;
     fo.window_end = end;
     fo.band_hz = o.band_hz;
     fo.filter = o.filter;
-    fo.optim = o.frequency_optim;
+    const OptimOptions frequency_optim = interruptible(o.frequency_optim, o.interrupt);
+    fo.optim = frequency_optim;
     fo.bounds = o.bounds;
     fo.base = o.base;
     fo.estimate_delays = o.estimate_delays;
@@ -387,7 +399,8 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     fo.fit = SpectrumFit::kComplex;
     fo.optim.starts = 1;
     r.frequency_complex = identify_frequency_domain(run, fo);
-    fo.optim = o.frequency_optim;
+    if (o.interrupt) o.interrupt();
+    fo.optim = frequency_optim;
     fo.fit = SpectrumFit::kMagnitude;
     r.frequency_magnitude = identify_frequency_domain(run, fo);
     r.models.push_back(evaluate_model(run, r.frequency_complex->pid, Plant::kLinear, o.filter, nb, ne,

@@ -21,6 +21,7 @@ namespace {
 // search is stopped (an exception must not cross the C library)
 struct Scaled {
   const Objective* f = nullptr;
+  const std::function<void()>* interrupt = nullptr;  // OptimOptions::interrupt (may be empty)
   VecX lower, width;
   nlopt_opt opt = nullptr;
   int evaluations = 0;
@@ -41,6 +42,7 @@ double scaled_objective(unsigned n, const double* z, double* /*grad*/, void* dat
   const VecX x = s->unscale(z, n);
   double c = 0.0;
   try {
+    if (*s->interrupt) (*s->interrupt)();
     c = (*s->f)(x);
   } catch (...) {
     s->error = std::current_exception();
@@ -102,12 +104,14 @@ LocalMinimum search(Scaled& s, nlopt_algorithm alg, const VecX& z0, int evals, c
 // one Levenberg-Marquardt search in unit-box coordinates from z0 with a budget of evals
 struct Lsq {
   const Residuals* f = nullptr;
+  const std::function<void()>* interrupt = nullptr;  // OptimOptions::interrupt (may be empty)
   VecX lower, width;
   int evaluations = 0;
 
   VecX unscale(const VecX& z) const { return lower + z.cwiseProduct(width); }
   // cost of z, residuals into r; a non-finite residual makes the point infeasible (+inf)
   double eval(const VecX& z, VecX& r) {
+    if (*interrupt) (*interrupt)();
     (*f)(unscale(z), r);
     ++evaluations;
     const double c = r.squaredNorm();
@@ -228,6 +232,7 @@ OptimResult minimize_least_squares(const Residuals& f, const VecX& x0, const Vec
   const Eigen::Index n = x0.size();
   Lsq s;
   s.f = &f;
+  s.interrupt = &o.interrupt;
   s.lower = lower;
   s.width = upper - lower;
   auto to_unit = [&](const VecX& x) { return VecX(((x - lower).cwiseQuotient(s.width)).cwiseMax(0.0).cwiseMin(1.0)); };
@@ -292,6 +297,7 @@ OptimResult minimize(const Objective& f, const VecX& x0, const VecX& lower, cons
 
   Scaled s;
   s.f = &f;
+  s.interrupt = &o.interrupt;
   s.lower = lower;
   s.width = upper - lower;
   auto to_unit = [&](const VecX& x) { return VecX(((x - lower).cwiseQuotient(s.width)).cwiseMax(0.0).cwiseMin(1.0)); };

@@ -1,5 +1,6 @@
 // The identification job: a stored run -> PreparedRun -> IdentificationResult -> ident_json,
 // as `rovlab identify` does for a file (server/src/cli/identify.cpp).
+#include <chrono>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -16,6 +17,7 @@ using nlohmann::json;
 namespace {
 
 constexpr double kDefaultWindow = 250.0;  // the paper's; shortened to the run when longer
+constexpr std::chrono::milliseconds kInterruptEvery{200};  // how often a running fit checks its job
 
 struct Parsed {
   ident::IdentifyOptions o;
@@ -139,7 +141,23 @@ std::optional<IdentifyOutcome> run_identify_job(storage::StorageReader& reader, 
   p.o.window = p.window ? *p.window : std::min(kDefaultWindow, duration - p.o.window_start);
   const ident::PreparedRun prepared = ident::prepare_run(std::move(run->samples), std::move(setup));
   if (!progress(0.2)) return std::nullopt;
-  const ident::IdentificationResult r = ident::identify(prepared, p.o);
+  // the identification asks between its evaluations, at most every 0.2 s: the time limit (the
+  // hook throws JobTimedOut) and a cancel (false) end it mid-way, not only once it has ended
+  struct Abandoned {};
+  auto next_check = std::chrono::steady_clock::now() + kInterruptEvery;
+  p.o.interrupt = [&] {
+    const auto now = std::chrono::steady_clock::now();
+    if (now < next_check) return;
+    next_check = now + kInterruptEvery;
+    if (!progress(0.2)) throw Abandoned{};
+  };
+  std::optional<ident::IdentificationResult> identified;
+  try {
+    identified = ident::identify(prepared, p.o);
+  } catch (const Abandoned&) {
+    return std::nullopt;
+  }
+  const ident::IdentificationResult& r = *identified;
   if (!progress(0.95)) return std::nullopt;
   const json doc = io::identification_to_json(r);
   return IdentifyOutcome{doc.dump(), io::identification_headline(doc).dump()};

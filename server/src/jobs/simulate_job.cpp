@@ -61,6 +61,7 @@ std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, cons
   const std::string run_id = "b" + std::to_string(*job.batch_id) + "-" + std::to_string(index) + "-" +
                              std::to_string(job.id) + "-" + std::to_string(job.attempts);
   const json summary_json = io::summary_to_json(summary);
+  const std::string summary_text = summary_json.dump();  // the run's summary and the job's headline
   storage::RunStart start;
   start.id = run_id;
   start.scenario_name = sc.name;
@@ -72,7 +73,7 @@ std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, cons
   storage::RunAppend a;
   a.id = run_id;
   a.samples = sim.record();
-  a.summary_json = summary_json.dump();
+  a.summary_json = summary_text;
   a.duration = summary.duration;
   storage::RunEnd end;
   end.status = summary.failed ? "failed" : "completed";
@@ -108,7 +109,7 @@ std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, cons
                           {"summary", summary_json},
                           {"wall_time_s", wall}})
                         .dump();
-  out.headline_json = summary_json.dump();
+  out.headline_json = summary_text;
   // a failed run has nothing to identify
   if (!summary.failed && o.contains("identify") && o["identify"].is_object())
     out.identify_options = o["identify"].dump();

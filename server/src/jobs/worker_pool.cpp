@@ -153,7 +153,7 @@ void WorkerPool::loop(int index) {
       if (job->kind == "identify") {
         if (!reader) reader = std::make_unique<storage::StorageReader>(db_path_);
         const auto out = run_identify_job(*reader, *job, progress);
-        // the identification itself has no progress hook: its end is checked against the limit
+        // the identification calls the hook as it goes (at most every 0.2 s); its end is checked too
         if (out && std::chrono::steady_clock::now() > deadline) throw JobTimedOut(timeout_reason(limit));
         if (!out || !store_.complete(job->id, out->result_json, now_ms(), out->headline_json))
           std::cerr << "rovlab: job " << job->id << " was cancelled while it ran" << std::endl;

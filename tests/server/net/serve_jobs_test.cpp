@@ -236,20 +236,20 @@ TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
   std::vector<std::int64_t> ids;
   {
     ServerProcess server(dir.path(), {"--workers", "1", "--admin-key", kKey});
-    // one worker, a queue of slow jobs (nonlinear plant, both domains, delays): at almost every
-    // moment one of them is running
+    // one worker, a queue of jobs back to back (time domain, delays estimated: a third of a second
+    // each in a release build): at almost every moment one of them is running
     for (int i = 0; i < 6; ++i) {
       const HttpResult q = api(server.port(), "POST", "/api/jobs",
-                                json({{"run_id", run_id}, {"method", "both"}, {"plant", "nonlinear"},
-                                      {"estimate_delays", true}})
-                                    .dump());
+                                json({{"run_id", run_id}, {"method", "time"}, {"estimate_delays", true}}).dump());
       ASSERT_EQ(q.status, 201) << q.body;
       ids.push_back(q.body_json()["id"]);
     }
-    // the second job running: the first is done and stored
-    const json second = poll_until(server.port(), "/api/jobs/" + std::to_string(ids[1]),
-                                   [](const json& j) { return j["status"] != "queued"; });
-    ASSERT_EQ(second["status"], "running") << second.dump().substr(0, 300);
+    // the first job done and stored, a later one running
+    const json first = poll_until(server.port(), "/api/jobs/" + std::to_string(ids[0]), job_ended, 300s);
+    ASSERT_EQ(first["status"], "done") << first.dump().substr(0, 300);
+    const json running = poll_until(server.port(), "/api/jobs?status=running",
+                                    [](const json& j) { return j["total"] == 1; }, 300s);
+    ASSERT_EQ(running["total"], 1) << running.dump().substr(0, 300);
     server.kill();
   }
   const auto before = jobs_in_db(dir.path());
@@ -262,7 +262,7 @@ TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
 
   ServerProcess server(dir.path(), {"--workers", "2", "--admin-key", kKey});
   for (const auto id : ids) {
-    const json j = poll_until(server.port(), "/api/jobs/" + std::to_string(id), job_ended);
+    const json j = poll_until(server.port(), "/api/jobs/" + std::to_string(id), job_ended, 300s);
     EXPECT_EQ(j["status"], "done") << j.dump().substr(0, 500);
     if (id == left_running[0]) {
       EXPECT_EQ(j["attempts"], 2);  // claimed again after the restart
@@ -270,7 +270,7 @@ TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
     EXPECT_TRUE(j["result"].is_object());
   }
   EXPECT_NE(server.log().find("jobs left running are queued again"), std::string::npos) << server.log();
-  // the run is still there, complete, with its five identifications
+  // the run is still there, complete, with its six identifications
   const HttpResult run = api(server.port(), "GET", "/api/runs/" + run_id);
   ASSERT_EQ(run.status, 200);
   const json doc = run.body_json();

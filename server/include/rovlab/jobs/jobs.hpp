@@ -96,7 +96,8 @@ std::string normalise_identify_options(const std::string& options_json);
 struct IdentifyOutcome {
   std::string result_json, headline_json;
 };
-// runs one identification; progress(p) returns false to abandon (cancelled: nullopt)
+// runs one identification; progress(p) returns false to abandon (cancelled: nullopt) or throws
+// (JobTimedOut) to fail it; asked before the fit, after it, and from within it at most every 0.2 s
 std::optional<IdentifyOutcome> run_identify_job(storage::StorageReader& reader, const storage::JobRecord& job,
                                                 const std::function<bool(double)>& progress);
 

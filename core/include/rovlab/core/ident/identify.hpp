@@ -5,6 +5,7 @@
 // and spectra.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -80,6 +81,10 @@ struct IdentifyOptions {
   PidParams base;                  // delays assumed when not estimated, feed-forward on/off
   OptimOptions time_optim{3, 60, 1500};  // time-domain optimiser (multi-start, final local stage)
   OptimOptions frequency_optim{8, 30, 300};  // frequency-domain optimiser (multi-start, LM evaluations)
+  // called before every objective evaluation of either domain and between the stages: an
+  // exception it throws ends identify() there and is rethrown (a job's time limit, a cancel);
+  // time_optim's and frequency_optim's own interrupt, if set, are called as well
+  std::function<void()> interrupt;
 };
 
 // how well one fitted model reproduces the run (x, y in m, psi in deg; MSE in m^2 and deg^2)

@@ -27,6 +27,9 @@ struct OptimOptions {
   std::uint64_t seed = 1;         // for the spread of the starting points
   bool global_direct = false;     // use NLopt's DIRECT-L (global) instead of random starts
   double stopval = -1.0;          // a cost at or below this counts as converged (< 0: none)
+  // called before every evaluation of the objective (or the residuals): an exception it throws
+  // stops the search at once and is rethrown, as one of f's is (a caller's time limit or cancel)
+  std::function<void()> interrupt{};
 };
 
 // one local search: where it started, where it ended, and how
