@@ -1,29 +1,21 @@
 // Bad situations a participant can meet, each with a clear message and a way forward: a session
 // link with a wrong token, a link to a session that does not exist, and the server stopping
 // mid-run (then coming back on the same port: the page must offer a new session, which works).
-import { test, before, after } from 'node:test';
+import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, launchBrowser, openPage, shot, json, until, sleep, ADMIN_KEY } from './harness.mjs';
+import { serverAndBrowser, startServer, launchBrowser, openPage, shot, json, until, sleep, ADMIN_KEY } from './harness.mjs';
 
-let server, browser;
-before(async () => {
-  server = await startServer();
-  browser = await launchBrowser({ adminKey: ADMIN_KEY });
-});
-after(async () => {
-  await browser?.close();
-  await server?.stop({ removeData: true });
-});
+const env = serverAndBrowser();
 
 async function createSession(body = { scenario: 'paper_marks_inboard' }) {
-  const r = await json(`${server.url}/api/sessions`, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body) });
+  const r = await json(`${env.server.url}/api/sessions`, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body) });
   assert.equal(r.status, 201, JSON.stringify(r.body));
   return r.body;
 }
 
 test('a wrong token is refused with a message and a way to start anew', async () => {
   const s = await createSession();
-  const page = await openPage(browser.context, `${server.url}/teleop.html?session=${s.id}&token=not-the-token`);
+  const page = await openPage(env.browser.context, `${env.server.url}/teleop.html?session=${s.id}&token=not-the-token`);
   const msg = page.locator('.message[data-key="conn"]');
   await msg.waitFor({ timeout: 10000 });
   assert.match(await msg.textContent(), /refused/);
@@ -35,15 +27,15 @@ test('a wrong token is refused with a message and a way to start anew', async ()
   assert.equal(await page.locator('#create').isDisabled(), false, 'the form is usable again');
   assert.doesNotMatch(page.url(), /token=/);
   // the real session is untouched by the refused attempt
-  const live = await json(`${server.url}/api/sessions/${s.id}`);
+  const live = await json(`${env.server.url}/api/sessions/${s.id}`);
   assert.equal(live.status, 200);
   assert.equal(live.body.state, 'ready');
-  await json(`${server.url}/api/sessions/${s.id}`, { method: 'DELETE', headers: { Authorization: `Bearer ${s.token}` } });
+  await json(`${env.server.url}/api/sessions/${s.id}`, { method: 'DELETE', headers: { Authorization: `Bearer ${s.token}` } });
   await page.close();
 });
 
 test('a link to a session that does not exist says so', async () => {
-  const page = await openPage(browser.context, `${server.url}/teleop.html?session=no-such-session&token=x`);
+  const page = await openPage(env.browser.context, `${env.server.url}/teleop.html?session=no-such-session&token=x`);
   const msg = page.locator('.message[data-key="conn"]');
   await msg.waitFor({ timeout: 10000 });
   assert.match(await msg.textContent(), /does not exist/);
@@ -51,7 +43,7 @@ test('a link to a session that does not exist says so', async () => {
 });
 
 test('server stopped mid-run: the page says so, reconnects when it is back, and offers a new session', async () => {
-  const page = await openPage(browser.context, `${server.url}/teleop.html?scenario=paper_marks_external`);
+  const page = await openPage(env.browser.context, `${env.server.url}/teleop.html?scenario=paper_marks_external`);
   await until(() => page.locator('#scenario option[value="paper_marks_external"]').count(), { label: 'scenarios' });
   await page.click('#create');
   await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
@@ -62,8 +54,8 @@ test('server stopped mid-run: the page says so, reconnects when it is back, and 
   const sessionId = new URL(page.url()).searchParams.get('session');
 
   // graceful stop (SIGTERM): the server closes the socket with "service restart"
-  const { port, dataDir } = server;
-  await server.stop();
+  const { port, dataDir } = env.server;
+  await env.server.stop();
   const msg = page.locator('.message[data-key="conn"]');
   await until(async () => /Connection lost/.test((await msg.textContent().catch(() => '')) || ''), { timeout: 10000, label: 'the lost-connection message' });
   assert.match(await msg.textContent(), /input is paused/);
@@ -76,11 +68,11 @@ test('server stopped mid-run: the page says so, reconnects when it is back, and 
   await page.keyboard.up('KeyW');
 
   // back on the same port and data directory: the old session is gone (stored as interrupted)
-  server = await startServer({ port, dataDir });
+  env.server = await startServer({ port, dataDir });
   await msg.getByRole('button', { name: 'Reconnect now' }).click().catch(() => {});
   await until(async () => /no longer exists/.test((await msg.textContent().catch(() => '')) || ''), { timeout: 20000, label: 'the session-gone message' });
   await shot(page, 'error-server-restarted', { fullPage: true });
-  const runs = await json(`${server.url}/api/runs?status=interrupted`, { key: ADMIN_KEY });
+  const runs = await json(`${env.server.url}/api/runs?status=interrupted`, { key: ADMIN_KEY });
   assert.ok(runs.body.runs.some((r) => r.id === sessionId || r.scenario_name === 'paper_marks_external'), 'the interrupted run is stored');
 
   await msg.getByRole('button', { name: 'Start a new session' }).click();
@@ -95,7 +87,7 @@ test('a full server (503 server_full) says so; Try again works once a place is f
   try {
     const r = await json(`${small.url}/api/sessions`, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ scenario: 'paper_marks_inboard' }) });
     assert.equal(r.status, 201);
-    const page = await openPage(browser.context, `${small.url}/teleop.html?scenario=paper_marks_inboard`);
+    const page = await openPage(env.browser.context, `${small.url}/teleop.html?scenario=paper_marks_inboard`);
     await until(() => page.locator('#scenario option[value="paper_marks_inboard"]').count(), { label: 'scenarios' });
     await page.click('#create');
     const msg = page.locator('.message[data-key="create"]');
@@ -116,7 +108,7 @@ test('a full server (503 server_full) says so; Try again works once a place is f
 });
 
 test('no gamepad: the page says the keyboard drives', async () => {
-  const page = await openPage(browser.context, `${server.url}/teleop.html`);
+  const page = await openPage(env.browser.context, `${env.server.url}/teleop.html`);
   const msg = page.locator('.message[data-key="pad-info"]');
   await msg.waitFor({ timeout: 5000 });
   assert.match(await msg.textContent(), /No gamepad detected — the keyboard drives/);
@@ -127,7 +119,7 @@ test('no gamepad: the page says the keyboard drives', async () => {
 test('the runs list without the admin key says so; a wrong key is refused; the right one opens it', async () => {
   const bare = await launchBrowser();  // no key in sessionStorage
   try {
-    const page = await openPage(bare.context, `${server.url}/runs.html`);
+    const page = await openPage(bare.context, `${env.server.url}/runs.html`);
     const msg = page.locator('.message[data-key="load"]');
     await msg.waitFor({ timeout: 10000 });
     assert.match(await msg.textContent(), /needs the admin key/);

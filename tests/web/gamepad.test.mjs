@@ -1,19 +1,11 @@
 // The gamepad path with a scripted pad: navigator.getGamepads() is replaced before the page loads
 // (page.addInitScript), so the production input code polls it as it would a real pad. The test
 // checks the axes the server recorded (GET /api/runs/{id}/inputs), then unplugs the pad mid-trial.
-import { test, before, after } from 'node:test';
+import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, launchBrowser, openPage, shot, json, until, sleep, shortScenario, ADMIN_KEY } from './harness.mjs';
+import { serverAndBrowser, openPage, shot, json, until, sleep, shortScenario, ADMIN_KEY } from './harness.mjs';
 
-let server, browser;
-before(async () => {
-  server = await startServer();
-  browser = await launchBrowser({ adminKey: ADMIN_KEY });
-});
-after(async () => {
-  await browser?.close();
-  await server?.stop({ removeData: true });
-});
+const env = serverAndBrowser();
 
 // the scripted pad: the test sets window.__pad.axes and window.__pad.connected
 function scriptedGamepad() {
@@ -38,14 +30,14 @@ const expected = (raw) => [r4(-dz(raw[1])), r4(dz(raw[0])), r4(dz(raw[2]))];
 const same = (a, b) => a.every((v, i) => Math.abs(v - b[i]) < 1.5e-4);
 
 test('scripted gamepad: the server records the scripted axes; unplugging holds zero and offers the keyboard', async () => {
-  await browser.context.addInitScript(scriptedGamepad);
+  await env.browser.context.addInitScript(scriptedGamepad);
   // a 30 s inline scenario, created over REST and joined through the page's session link
-  const scenario = await shortScenario(server.url, { name: 'e2e_gamepad', duration: 30, camera: 'external' });
-  const created = await json(`${server.url}/api/sessions`, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ scenario }) });
+  const scenario = await shortScenario(env.server.url, { name: 'e2e_gamepad', duration: 30, camera: 'external' });
+  const created = await json(`${env.server.url}/api/sessions`, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ scenario }) });
   assert.equal(created.status, 201, JSON.stringify(created.body));
   const { id, token } = created.body;
 
-  const page = await openPage(browser.context, `${server.url}/teleop.html?session=${id}&token=${encodeURIComponent(token)}`);
+  const page = await openPage(env.browser.context, `${env.server.url}/teleop.html?session=${id}&token=${encodeURIComponent(token)}`);
   await until(async () => /rovlab scripted pad/.test(await page.locator('#pad-name').textContent()), { label: 'the pad name shown' });
   await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
   assert.match(await page.locator('#hud-camera').textContent(), /EXTERNAL/);
@@ -81,9 +73,9 @@ test('scripted gamepad: the server records the scripted axes; unplugging holds z
   await page.keyboard.up('KeyD');
   await page.click('#stop');
   await page.locator('#summary-panel').waitFor({ state: 'visible', timeout: 10000 });
-  const runId = new URL(await page.locator('#run-link').getAttribute('href'), server.url).searchParams.get('id');
+  const runId = new URL(await page.locator('#run-link').getAttribute('href'), env.server.url).searchParams.get('id');
 
-  const { body } = await json(`${server.url}/api/runs/${runId}/inputs`, { key: ADMIN_KEY });
+  const { body } = await json(`${env.server.url}/api/runs/${runId}/inputs`, { key: ADMIN_KEY });
   const axes = body.inputs.map((r) => r.axes);
   const ea = expected(A), eb = expected(B);
   const iA = axes.findIndex((a) => same(a, ea));

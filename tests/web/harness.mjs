@@ -1,6 +1,7 @@
 // Shared pieces of the end-to-end tests: start and stop the real `rovlab serve` on 127.0.0.1
 // with a temporary data directory, launch Debian's Chromium through playwright-core (never a
 // downloaded browser), save screenshots, and decode PNGs to compare pixels.
+import { before, after } from 'node:test';
 import { spawn } from 'node:child_process';
 import { mkdtempSync, mkdirSync, rmSync, writeFileSync, existsSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -83,6 +84,23 @@ export async function launchBrowser({ adminKey } = {}) {
 }
 
 // a page that fails the test on uncaught errors and keeps the console for the report
+// The server and the browser (with the admin key) that a test file's tests share: started before
+// them, stopped after them (the server's data removed). The tests read env.server and
+// env.browser; a test that restarts the server keeps the new one in env.server, which is then the
+// one stopped.
+export function serverAndBrowser({ server = {}, browser = { adminKey: ADMIN_KEY } } = {}) {
+  const env = { server: null, browser: null };
+  before(async () => {
+    env.server = await startServer(server);
+    env.browser = await launchBrowser(browser);
+  });
+  after(async () => {
+    await env.browser?.close();
+    await env.server?.stop({ removeData: true });
+  });
+  return env;
+}
+
 export async function openPage(context, url) {
   const page = await context.newPage();
   page.errors = [];

@@ -3,35 +3,27 @@
 // run and, once they are done, the parameter table with 95 % intervals (Table 1), the MSE tables
 // (Tables 2, 3), the recorded vs PID-model plots (Figs. 7–9), the spectra (Figs. 5–6) and the
 // model's path in the plane (Fig. 10) — all from the server's result, checked against it.
-import { test, before, after } from 'node:test';
+import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, launchBrowser, openPage, shot, json, until, shortScenario, driveWithKeyboard, writeArtifact, ADMIN_KEY } from './harness.mjs';
+import { serverAndBrowser, openPage, shot, json, until, shortScenario, driveWithKeyboard, writeArtifact, ADMIN_KEY } from './harness.mjs';
 
-let server, browser;
-before(async () => {
-  server = await startServer();
-  browser = await launchBrowser({ adminKey: ADMIN_KEY });
-});
-after(async () => {
-  await browser?.close();
-  await server?.stop({ removeData: true });
-});
+const env = serverAndBrowser();
 
 const sigOf = (v) => Number(v.toPrecision(4));
 
 test('the run page shows the identified parameters, intervals, MSE tables and model plots once the jobs are done', async () => {
-  const scenario = await shortScenario(server.url, { name: 'e2e_ident', duration: 30, camera: 'external' });
+  const scenario = await shortScenario(env.server.url, { name: 'e2e_ident', duration: 30, camera: 'external' });
   // a participant code labels a free run only with the admin key (issue 11)
-  const created = await json(`${server.url}/api/sessions`, { method: 'POST', key: ADMIN_KEY, body: { scenario, participant: 'P-ident' } });
+  const created = await json(`${env.server.url}/api/sessions`, { method: 'POST', key: ADMIN_KEY, body: { scenario, participant: 'P-ident' } });
   assert.equal(created.status, 201, JSON.stringify(created.body));
   const { id, token } = created.body;
-  const page = await openPage(browser.context, `${server.url}/teleop.html?session=${id}&token=${encodeURIComponent(token)}`);
+  const page = await openPage(env.browser.context, `${env.server.url}/teleop.html?session=${id}&token=${encodeURIComponent(token)}`);
   await driveWithKeyboard(page);
-  const runId = new URL(await page.locator('#run-link').getAttribute('href'), server.url).searchParams.get('id');
+  const runId = new URL(await page.locator('#run-link').getAttribute('href'), env.server.url).searchParams.get('id');
   assert.ok(runId);
 
   // straight to the run page: the jobs are queued or running, or (on a fast machine) done
-  await page.goto(`${server.url}/run.html?id=${encodeURIComponent(runId)}`);
+  await page.goto(`${env.server.url}/run.html?id=${encodeURIComponent(runId)}`);
   await page.locator('#content').waitFor({ state: 'visible', timeout: 10000 });
   await until(async () => (await page.locator('#ident-body .ident-entry').count()) === 2, { label: 'two identification entries' });
   const first = await page.locator('#ident-body').textContent();
@@ -42,7 +34,7 @@ test('the run page shows the identified parameters, intervals, MSE tables and mo
 
   // the page polls by itself until both jobs are done (bounded; the API says when)
   const doc = await until(async () => {
-    const r = await json(`${server.url}/api/runs/${runId}`, { key: ADMIN_KEY });
+    const r = await json(`${env.server.url}/api/runs/${runId}`, { key: ADMIN_KEY });
     const ents = r.body.identification || [];
     if (ents.some((e) => e.status === 'failed')) throw new Error(`a job failed: ${JSON.stringify(ents.map((e) => e.error))}`);
     return ents.length === 2 && ents.every((e) => e.status === 'done') ? r.body : null;

@@ -1,22 +1,14 @@
 // End to end: a participant opens the teleop page with a preset from the link, drives with the
 // keyboard, stops the run; the run shows up in the runs list and its page has plots and a replay.
-import { test, before, after } from 'node:test';
+import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
-import { startServer, launchBrowser, openPage, shot, json, pixelDiff, lumaStd, until, sleep, ADMIN_KEY } from './harness.mjs';
+import { serverAndBrowser, openPage, shot, json, pixelDiff, lumaStd, until, sleep, ADMIN_KEY } from './harness.mjs';
 
-let server, browser;
-before(async () => {
-  server = await startServer();
-  browser = await launchBrowser({ adminKey: ADMIN_KEY });
-});
-after(async () => {
-  await browser?.close();
-  await server?.stop({ removeData: true });
-});
+const env = serverAndBrowser();
 
 test('keyboard drive: frames, a changing view, the measured delay, stop, runs list, run page', async () => {
-  const page = await openPage(browser.context, `${server.url}/teleop.html?scenario=paper_marks_inboard&camera=inboard`);
+  const page = await openPage(env.browser.context, `${env.server.url}/teleop.html?scenario=paper_marks_inboard&camera=inboard`);
   await until(() => page.locator('#scenario option[value="paper_marks_inboard"]').count(), { label: 'scenario list' });
   assert.equal(await page.locator('#scenario').inputValue(), 'paper_marks_inboard');
   assert.equal(await page.locator('#scenario').isDisabled(), true, 'a scenario set by the link is locked');
@@ -73,7 +65,7 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
   await page.click('#stop');
   await page.locator('#summary-panel').waitFor({ state: 'visible', timeout: 10000 });
   const href = await page.locator('#run-link').getAttribute('href');
-  const runId = new URL(href, server.url).searchParams.get('id');
+  const runId = new URL(href, env.server.url).searchParams.get('id');
   assert.ok(runId, 'the run link names the run');
   assert.match(await page.locator('#messages').textContent(), /Run completed/);
   assert.ok(await page.locator('#summary tr[data-key="ticks"]').count() === 1, 'the summary lists the ticks');
@@ -81,7 +73,7 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
 
   // no input was dropped: the server recorded every input the page says it sent, in order
   const sent = Number(await page.locator('#d-inputs').textContent());
-  const { status, body } = await json(`${server.url}/api/runs/${runId}/inputs`, { key: ADMIN_KEY });
+  const { status, body } = await json(`${env.server.url}/api/runs/${runId}/inputs`, { key: ADMIN_KEY });
   assert.equal(status, 200);
   const inputs = body.inputs;
   assert.equal(inputs.length, sent, 'every input sent was recorded');
@@ -97,7 +89,7 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
   assert.ok(inputs.some((r) => r.axes[2] > 0.5), 'holding E yaws clockwise');
 
   // the runs list shows it; the camera filter keeps it, the other camera hides it
-  await page.goto(`${server.url}/runs.html`);
+  await page.goto(`${env.server.url}/runs.html`);
   const row = page.locator(`#runs-table tr[data-run="${runId}"]`);
   await row.waitFor({ timeout: 5000 });
   assert.match(await row.textContent(), /completed/);
@@ -115,7 +107,7 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
   assert.match(page.url(), /camera=external/);
 
   // the run page: plots of x, y, psi and the input, the path in the plane, a replay
-  await page.goto(`${server.url}/run.html?id=${encodeURIComponent(runId)}`);
+  await page.goto(`${env.server.url}/run.html?id=${encodeURIComponent(runId)}`);
   await page.locator('#content').waitFor({ state: 'visible', timeout: 10000 });
   await until(async () => (await page.locator('.uplot').count()) >= 4, { label: 'four uPlot charts' });
   assert.equal(await page.locator('#plane canvas').count(), 1);
@@ -143,7 +135,7 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
 
 test('teleop.html and the experiment runner show the one view template, with their own slots', async () => {
   const ids = async (url) => {
-    const page = await openPage(browser.context, url);
+    const page = await openPage(env.browser.context, url);
     await page.locator('[data-teleop-view][data-mounted="true"] #view').waitFor({ state: 'attached', timeout: 10000 });
     const r = await page.evaluate(() => ({
       ids: [...document.querySelectorAll('[data-teleop-view] [id]')].map((e) => e.id),
@@ -153,8 +145,8 @@ test('teleop.html and the experiment runner show the one view template, with the
     await page.close();
     return r;
   };
-  const teleop = await ids(`${server.url}/teleop.html`);
-  const runner = await ids(`${server.url}/experiment.html`);
+  const teleop = await ids(`${env.server.url}/teleop.html`);
+  const runner = await ids(`${env.server.url}/experiment.html`);
   // the same elements, in the same order, but for teleop.html's session form and run summary
   const own = new Set(['setup-panel', 'setup-title', 'setup-form', 'scenario', 'scenario-desc', 'camera', 'participant',
     'participant-hint', 'link-note', 'create', 'summary-panel', 'summary-title', 'summary', 'run-link', 'again']);

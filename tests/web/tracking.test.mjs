@@ -4,19 +4,11 @@
 // (tracking the documented first-order law) and returns on release; the on-screen stick gives an
 // analog deflection that reaches the server; the participant and the experimenter are warned of
 // runs that cannot be identified.
-import { test, before, after } from 'node:test';
+import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, launchBrowser, openPage, shot, json, until, sleep, decodePng, ADMIN_KEY } from './harness.mjs';
+import { serverAndBrowser, openPage, shot, json, until, sleep, decodePng, ADMIN_KEY } from './harness.mjs';
 
-let server, browser;
-before(async () => {
-  server = await startServer();
-  browser = await launchBrowser({ adminKey: ADMIN_KEY });
-});
-after(async () => {
-  await browser?.close();
-  await server?.stop({ removeData: true });
-});
+const env = serverAndBrowser();
 
 // the frames the page receives, by k (read off the WebSocket, not from the page's code)
 function recordFrames(page) {
@@ -44,7 +36,7 @@ function magentaPixels(png) {
 const reference = async (page) => JSON.parse((await page.locator('#view').getAttribute('data-reference')) || 'null');
 
 async function drive(scenario, camera, shotName) {
-  const page = await openPage(browser.context, `${server.url}/teleop.html?scenario=${scenario}&camera=${camera}`);
+  const page = await openPage(env.browser.context, `${env.server.url}/teleop.html?scenario=${scenario}&camera=${camera}`);
   const frames = recordFrames(page);
   await until(() => page.locator(`#scenario option[value="${scenario}"]`).count(), { label: 'scenario list' });
   await page.click('#create');
@@ -112,7 +104,7 @@ test('the tracked reference is drawn in both views and follows the frames', asyn
 });
 
 test('a held key deflects proportionally, by the documented law, and returns when released', async () => {
-  const page = await openPage(browser.context, `${server.url}/teleop.html`);
+  const page = await openPage(env.browser.context, `${env.server.url}/teleop.html`);
   // the law itself (input.js keyStep), stepped as the page's 50 Hz loop does
   const law = await page.evaluate(async () => {
     const m = await import('/js/input.js');
@@ -152,7 +144,7 @@ test('a held key deflects proportionally, by the documented law, and returns whe
 });
 
 test('the on-screen stick gives analog deflection that reaches the server', async () => {
-  const page = await openPage(browser.context, `${server.url}/teleop.html?scenario=paper_marks_external`);
+  const page = await openPage(env.browser.context, `${env.server.url}/teleop.html?scenario=paper_marks_external`);
   await until(() => page.locator('#scenario option[value="paper_marks_external"]').count(), { label: 'scenario list' });
   await page.click('#create');
   await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
@@ -188,8 +180,8 @@ test('the on-screen stick gives analog deflection that reaches the server', asyn
   await sleep(300);
   await page.click('#stop');
   await page.locator('#summary-panel').waitFor({ state: 'visible', timeout: 10000 });
-  const runId = new URL(await page.locator('#run-link').getAttribute('href'), server.url).searchParams.get('id');
-  const { status, body } = await json(`${server.url}/api/runs/${runId}/inputs`, { key: ADMIN_KEY });
+  const runId = new URL(await page.locator('#run-link').getAttribute('href'), env.server.url).searchParams.get('id');
+  const { status, body } = await json(`${env.server.url}/api/runs/${runId}/inputs`, { key: ADMIN_KEY });
   assert.equal(status, 200);
   const surges = body.inputs.map((i) => i.axes[0]);
   assert.ok(surges.some((v) => Math.abs(v - 0.5) < 0.03), 'the half deflection was sent');
@@ -202,11 +194,11 @@ test('the on-screen stick gives analog deflection that reaches the server', asyn
 
 test('the participant and the experimenter are warned of runs that cannot be identified', async () => {
   // a short inline scenario driven with the keyboard: both warnings before Start
-  const scn = await json(`${server.url}/api/scenarios/paper_marks_inboard`);
+  const scn = await json(`${env.server.url}/api/scenarios/paper_marks_inboard`);
   const doc = { ...scn.body, duration: 60 };
-  const created = await json(`${server.url}/api/sessions`, { method: 'POST', body: { scenario: doc } });
+  const created = await json(`${env.server.url}/api/sessions`, { method: 'POST', body: { scenario: doc } });
   assert.equal(created.status, 201);
-  const page = await openPage(browser.context, `${server.url}/teleop.html?session=${created.body.id}&token=${created.body.token}`);
+  const page = await openPage(env.browser.context, `${env.server.url}/teleop.html?session=${created.body.id}&token=${created.body.token}`);
   await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
   await page.locator('#source').selectOption('keyboard');
   const warn = page.locator('#messages .message').filter({ hasText: 'too short to be identified' });
@@ -220,7 +212,7 @@ test('the participant and the experimenter are warned of runs that cannot be ide
   await until(async () => !/coarse/.test(await page.locator('#messages').textContent()), { label: 'the keyboard warning to go' });
   await page.close();
 
-  const form = await openPage(browser.context, `${server.url}/experiments.html`);
+  const form = await openPage(env.browser.context, `${env.server.url}/experiments.html`);
   await until(() => form.locator('#trial-rows tbody tr').count(), { label: 'the trial rows' });
   assert.match(await form.locator('#x-instructions').inputValue(), /magenta pacer/, 'the default instructions say what to follow');
   assert.equal(await form.locator('#trial-warnings .message').count(), 0, 'the 400 s presets need no warning');
