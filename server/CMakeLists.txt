@@ -124,6 +124,7 @@ target_link_libraries(rovlab_net PUBLIC rovlab_app PRIVATE rovlab_options)
 
 # ---- cli: the commands (simulate, identify, reproduce, serve) and the executable -------------
 add_library(rovlab_cli STATIC
+  src/cli/command.cpp
   src/cli/simulate.cpp
   src/cli/identify.cpp
   src/cli/reproduce.cpp

@@ -5,6 +5,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "command.hpp"
 #include "rovlab/core/ident/identify.hpp"
 #include "rovlab/cli/commands.hpp"
 #include "rovlab/io/documents.hpp"
@@ -63,25 +64,6 @@ constexpr const char* kHelp =
     "            marked as such) or the run could not be simulated, 2 bad usage or bad input (a\n"
     "            message names what is wrong: too short for the window, a missing mode, gaps, NaN,\n"
     "            non-uniform time, a window or band outside the data).\n";
-
-double parse_number(const std::string& flag, const std::string& v) {
-  try {
-    std::size_t pos = 0;
-    const double d = std::stod(v, &pos);
-    if (pos != v.size() || !std::isfinite(d)) throw std::invalid_argument(v);
-    return d;
-  } catch (const std::exception&) {
-    throw IdentError(IdentError::Kind::kBadOption, flag + ": '" + v + "' is not a number");
-  }
-}
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IdentError(IdentError::Kind::kBadOption, "cannot read '" + path + "'");
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
 
 void print_fit_table(std::ostream& out, const IdentificationResult& r) {
   static const char* names[3] = {"x", "y", "psi"};
@@ -153,10 +135,7 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     std::optional<Structure> structure;
     for (std::size_t i = 0; i < args.size(); ++i) {
       const std::string& a = args[i];
-      auto value = [&]() -> const std::string& {
-        if (i + 1 >= args.size()) throw IdentError(IdentError::Kind::kBadOption, a + " needs a value");
-        return args[++i];
-      };
+      auto value = [&]() -> const std::string& { return next_value(args, i); };
       if (a == "--help" || a == "-h") {
         out << kHelp;
         return 0;
@@ -320,18 +299,8 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
       return 1;
     }
     return 0;
-  } catch (const IdentError& e) {
-    err << "rovlab identify: " << e.what() << "\n";
-    return 2;
-  } catch (const io::DocumentError& e) {
-    err << "rovlab identify: " << e.what() << "\n";
-    return 2;
-  } catch (const ModelError& e) {
-    err << "rovlab identify: " << e.what() << "\n";
-    return 2;
-  } catch (const SimulationError& e) {
-    err << "rovlab identify: the model could not be simulated: " << e.what() << "\n";
-    return 1;
+  } catch (...) {
+    return command_error("identify", err);
   }
 }
 

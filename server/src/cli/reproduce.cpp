@@ -7,6 +7,7 @@
 #include <optional>
 #include <sstream>
 
+#include "command.hpp"
 #include "rovlab/core/ident/identify.hpp"
 #include "rovlab/cli/commands.hpp"
 #include "rovlab/io/documents.hpp"
@@ -62,17 +63,6 @@ struct Case {
   std::unique_ptr<PreparedRun> marks_run, random_run;
   IdentificationResult time, freq, freq_lp;
 };
-
-double parse_number(const std::string& flag, const std::string& v) {
-  try {
-    std::size_t pos = 0;
-    const double d = std::stod(v, &pos);
-    if (pos != v.size() || !std::isfinite(d)) throw std::invalid_argument(v);
-    return d;
-  } catch (const std::exception&) {
-    throw IdentError(IdentError::Kind::kBadOption, flag + ": '" + v + "' is not a number");
-  }
-}
 
 // simulate a preset with the model operator (remnant set) and prepare the run
 std::unique_ptr<PreparedRun> run_preset(const std::string& name, double remnant, std::uint64_t seed,
@@ -170,10 +160,7 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
     Plant plant = Plant::kLinear;
     for (std::size_t i = 0; i < args.size(); ++i) {
       const std::string& a = args[i];
-      auto value = [&]() -> const std::string& {
-        if (i + 1 >= args.size()) throw IdentError(IdentError::Kind::kBadOption, a + " needs a value");
-        return args[++i];
-      };
+      auto value = [&]() -> const std::string& { return next_value(args, i); };
       if (a == "--help" || a == "-h") {
         out << kHelp;
         return 0;
@@ -458,12 +445,8 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
       return 1;
     }
     return 0;
-  } catch (const IdentError& e) {
-    err << "rovlab reproduce: " << e.what() << "\n";
-    return 2;
-  } catch (const SimulationError& e) {
-    err << "rovlab reproduce: " << e.what() << "\n";
-    return 1;
+  } catch (...) {
+    return command_error("reproduce", err);
   }
 }
 

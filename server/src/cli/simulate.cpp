@@ -8,6 +8,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "command.hpp"
 #include "rovlab/cli/commands.hpp"
 #include "rovlab/io/documents.hpp"
 #include "rovlab/io/run_io.hpp"
@@ -43,25 +44,6 @@ bool ends_with(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw io::DocumentError("", "cannot read '" + path + "'");
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
-
-double parse_number(const std::string& flag, const std::string& v) {
-  try {
-    std::size_t pos = 0;
-    const double d = std::stod(v, &pos);
-    if (pos != v.size()) throw std::invalid_argument(v);
-    return d;
-  } catch (const std::exception&) {
-    throw io::DocumentError(flag, "'" + v + "' is not a number");
-  }
-}
-
 }  // namespace
 
 int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
@@ -73,10 +55,7 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
   try {
     for (std::size_t i = 0; i < args.size(); ++i) {
       const std::string& a = args[i];
-      auto value = [&]() -> const std::string& {
-        if (i + 1 >= args.size()) throw io::DocumentError(a, "needs a value");
-        return args[++i];
-      };
+      auto value = [&]() -> const std::string& { return next_value(args, i); };
       if (a == "--help" || a == "-h") {
         out << kHelp;
         return 0;
@@ -171,12 +150,8 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
       if (summary.failed) out << "FAILED         " << summary.error << "\n";
     }
     return summary.failed ? 1 : 0;
-  } catch (const io::DocumentError& e) {
-    err << "rovlab simulate: " << e.what() << "\n";
-    return 2;
-  } catch (const ModelError& e) {
-    err << "rovlab simulate: " << e.what() << "\n";
-    return 2;
+  } catch (...) {
+    return command_error("simulate", err);
   }
 }
 

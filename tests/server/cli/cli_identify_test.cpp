@@ -147,8 +147,17 @@ TEST(CliIdentify, ACsvRunHasItsFeedForwardShareEstimated) {
 TEST(CliIdentify, BadInputExitsTwoNamingTheProblem) {
   EXPECT_EQ(run(cmd_identify, {}).code, 2);
   EXPECT_EQ(run(cmd_identify, {"--frobnicate"}).code, 2);
-  EXPECT_EQ(run(cmd_identify, {"/nonexistent/run.csv"}).code, 2);
-  Result r = run(cmd_identify, {run_file("json").string(), "--window", "400"});
+  Result r = run(cmd_identify, {"/nonexistent/run.csv"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "rovlab identify: cannot read '/nonexistent/run.csv'\n");
+  r = run(cmd_identify, {run_file("json").string(), "--window", "long"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "rovlab identify: --window: 'long' is not a number\n");
+  // reproduce's options alike
+  r = run(cmd_reproduce, {"--remnant", "1e999"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "rovlab reproduce: --remnant: '1e999' is not a number\n");
+  r = run(cmd_identify, {run_file("json").string(), "--window", "400"});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("too short for the identification window"), std::string::npos) << r.err;
   r = run(cmd_identify, {run_file("json").string(), "--modes", "x,z"});

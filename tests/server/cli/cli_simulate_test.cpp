@@ -77,6 +77,16 @@ TEST(CliSimulate, BadInputExitsTwoAndNamesTheField) {
   EXPECT_EQ(r.code, 2);
   r = run({"--duration", "ten"});
   EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "rovlab simulate: --duration: 'ten' is not a number\n");
+  r = run({"--duration", "inf"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "rovlab simulate: --duration: 'inf' is not a number\n");
+  r = run({"--out"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "rovlab simulate: --out needs a value\n");
+  r = run({"/nonexistent/scenario.json"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "rovlab simulate: cannot read '/nonexistent/scenario.json'\n");
   const auto broken = temp_file("broken.json");
   std::ofstream(broken) << "{\"name\": ";
   r = run({broken.string()});
