@@ -34,7 +34,6 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
-#include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <charconv>
 #include <chrono>
@@ -53,23 +52,19 @@
 #include <vector>
 
 #include "../server/test_client.hpp"
+#include "../server/ws_session.hpp"
 
 namespace {
 
 namespace asio = boost::asio;
 namespace beast = boost::beast;
-namespace http = beast::http;
 namespace websocket = beast::websocket;
 namespace fs = std::filesystem;
+using rovlab::test::now_ms;
 using tcp = asio::ip::tcp;
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
-
-double now_ms() {
-  using namespace std::chrono;
-  return double(duration_cast<microseconds>(system_clock::now().time_since_epoch()).count()) / 1000.0;
-}
 
 // ---- the server process ------------------------------------------------------------------------
 
@@ -100,27 +95,13 @@ double self_cpu() {
 
 // ---- HTTP (setup and checks, synchronous) ------------------------------------------------------
 
-// every request carries the admin key: the runs and the jobs need it
-json http_json(unsigned short port, http::verb verb, const std::string& target, const std::string& body, int& status) {
-  asio::io_context ioc;
-  beast::tcp_stream stream(ioc);
-  stream.expires_after(30s);
-  stream.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
-  http::request<http::string_body> req(verb, target, 11);
-  req.set(http::field::host, "127.0.0.1");
-  req.set(http::field::authorization, "Bearer " + kAdminKey);
-  if (!body.empty()) {
-    req.body() = body;
-    req.set(http::field::content_type, "application/json");
-  }
-  req.prepare_payload();
-  http::write(stream, req);
-  beast::flat_buffer buf;
-  http::response_parser<http::string_body> p;
-  p.body_limit(256u << 20);
-  http::read(stream, buf, p);
-  status = int(p.get().result_int());
-  return json::parse(p.get().body(), nullptr, false);
+// a request with the admin key; the body's JSON (discarded if it is none) and the status
+json api(unsigned short port, const std::string& method, const std::string& target, int& status,
+         const std::string& body = {}) {
+  const rovlab::test::HttpResult r =
+      rovlab::test::http(port, method, target, body, {{"Authorization", "Bearer " + kAdminKey}}, 30s);
+  status = r.status;
+  return r.body_json();
 }
 
 // ---- one session's client ----------------------------------------------------------------------
@@ -140,29 +121,19 @@ struct Stats {
   std::int64_t frames = 0, gaps = 0, resyncs = 0, errors = 0;
 };
 
-class Session : public std::enable_shared_from_this<Session> {
+class Session : public rovlab::test::AsyncWsSession<Session> {
  public:
   Session(asio::io_context& ioc, unsigned short port, std::string id, std::string url, double T_d, Stats& st)
-      : ws_(ioc), timer_(ioc), port_(port), id_(std::move(id)), url_(std::move(url)), T_d_(T_d), st_(st) {}
+      : AsyncWsSession(ioc, port, std::move(url)), timer_(ioc), id_(std::move(id)), T_d_(T_d), st_(st) {}
 
   std::int64_t sent = 0;
   bool ended = false;
   std::string run_id;
 
+  // opens the session (TCP_NODELAY: frames are timed) and starts it; on_open once it is
   void connect(std::function<void()> on_open) {
     on_open_ = std::move(on_open);
-    auto self = shared_from_this();
-    beast::get_lowest_layer(ws_).async_connect(
-        tcp::endpoint(asio::ip::make_address("127.0.0.1"), port_), [self](beast::error_code ec) {
-          if (ec) return self->fail("connect", ec);
-          beast::get_lowest_layer(self->ws_).socket().set_option(tcp::no_delay(true));
-          self->ws_.async_handshake("127.0.0.1", self->url_, [self](beast::error_code ec2) {
-            if (ec2) return self->fail("handshake", ec2);
-            self->read();
-            self->write(R"({"type":"start"})");
-            self->on_open_();
-          });
-        });
+    open(true);
   }
   // inputs at 30 Hz from a phase of the session's own
   void stream(Clock::time_point first, Clock::time_point warm, Clock::time_point until) {
@@ -178,6 +149,11 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 
  private:
+  friend class rovlab::test::AsyncWsSession<Session>;
+  void on_open() {
+    write(R"({"type":"start"})");
+    on_open_();
+  }
   void arm() {
     timer_.expires_at(next_);
     timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
@@ -190,18 +166,6 @@ class Session : public std::enable_shared_from_this<Session> {
       self->write(msg);
       self->next_ += std::chrono::microseconds(33333);
       if (self->next_ < self->until_) self->arm();
-    });
-  }
-  void read() {
-    ws_.async_read(buf_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
-      if (ec) {
-        if (!self->ended) self->fail("read", ec);
-        return;
-      }
-      const std::string msg = beast::buffers_to_string(self->buf_.data());
-      self->buf_.consume(self->buf_.size());
-      self->on_message(msg);
-      self->read();
     });
   }
   void on_message(const std::string& msg) {
@@ -228,42 +192,26 @@ class Session : public std::enable_shared_from_this<Session> {
       t_start_ = j["t_start"].get<double>();
     } else if (type == "end") {
       ended = true;
+      finish();
       run_id = j.value("run_id", "");
     } else if (type == "error") {
       ++st_.errors;
       if (st_.errors < 5) std::cerr << "session " << id_ << ": " << msg << "\n";
     }
   }
-  void write(std::string msg) {
-    out_.push_back(std::move(msg));
-    if (out_.size() == 1) do_write();
-  }
-  void do_write() {
-    ws_.async_write(asio::buffer(out_.front()), [self = shared_from_this()](beast::error_code ec, std::size_t) {
-      if (ec) return self->fail("write", ec);
-      self->out_.pop_front();
-      if (!self->out_.empty()) self->do_write();
-    });
-  }
-  void fail(const char* what, beast::error_code ec) {
-    if (failed_) return;
-    failed_ = true;
+  void on_failure(const char* what, const beast::error_code& ec) {
     ++st_.errors;
     if (st_.errors < 5) std::cerr << "session " << id_ << ": " << what << ": " << ec.message() << "\n";
   }
 
-  websocket::stream<beast::tcp_stream> ws_;
-  beast::flat_buffer buf_;
   asio::steady_timer timer_;
-  unsigned short port_;
-  std::string id_, url_;
+  std::string id_;
   double T_d_;
   Stats& st_;
-  std::deque<std::string> out_;
   std::function<void()> on_open_;
   Clock::time_point warm_, until_, next_;
   double t_start_ = 0, last_k_ = -1;
-  bool stopping_ = false, failed_ = false;
+  bool stopping_ = false;
 };
 
 // the machine's own wake-up jitter: a thread sleeping to a 3 ms schedule for `seconds`; what no
@@ -293,9 +241,8 @@ double quantile(std::vector<float> v, double q) {
 // identifications of it queued; false if the server refused
 bool keep_workers_busy(unsigned short port, int jobs) {
   int status = 0;
-  const json b = http_json(port, http::verb::post, "/api/batches",
-                           json({{"scenarios", {"paper_marks_inboard"}}, {"duration", 300}, {"identify", false}}).dump(),
-                           status);
+  const json b = api(port, "POST", "/api/batches", status,
+                    json({{"scenarios", {"paper_marks_inboard"}}, {"duration", 300}, {"identify", false}}).dump());
   if (status != 201) {
     std::cerr << "POST /api/batches: " << status << " " << b.dump() << "\n";
     return false;
@@ -303,7 +250,7 @@ bool keep_workers_busy(unsigned short port, int jobs) {
   const std::string target = "/api/batches/" + b["id"].dump();
   json done;
   for (int i = 0; i < 300; ++i) {
-    done = http_json(port, http::verb::get, target, "", status);
+    done = api(port, "GET", target, status);
     if (done.value("status", "") == "done") break;
     std::this_thread::sleep_for(100ms);
   }
@@ -314,7 +261,7 @@ bool keep_workers_busy(unsigned short port, int jobs) {
   const std::string run = done["summary"][0]["run_id"];
   const std::string job = json({{"run_id", run}, {"method", "both"}, {"plant", "nonlinear"}, {"estimate_delays", true}}).dump();
   for (int i = 0; i < jobs; ++i) {
-    const json r = http_json(port, http::verb::post, "/api/jobs", job, status);
+    const json r = api(port, "POST", "/api/jobs", status, job);
     if (status != 201) {
       std::cerr << "POST /api/jobs: " << status << " " << r.dump() << "\n";
       return false;
@@ -325,7 +272,7 @@ bool keep_workers_busy(unsigned short port, int jobs) {
 
 int jobs_with_status(unsigned short port, const std::string& s) {
   int status = 0;
-  const json j = http_json(port, http::verb::get, "/api/jobs?limit=1&status=" + s, "", status);
+  const json j = api(port, "GET", "/api/jobs?limit=1&status=" + s, status);
   return j.value("total", -1);
 }
 
@@ -388,7 +335,7 @@ int main(int argc, char** argv) {
 
   // the sessions: a marks scenario long enough not to end by itself
   int status = 0;
-  json scenario = http_json(server.port(), http::verb::get, "/api/scenarios/paper_marks_inboard", "", status);
+  json scenario = api(server.port(), "GET", "/api/scenarios/paper_marks_inboard", status);
   scenario["duration"] = seconds + warmup + 30;
   const double T_d = scenario.value("video_delay", 0.5);
   const std::string body = json({{"scenario", scenario}}).dump();
@@ -396,7 +343,7 @@ int main(int argc, char** argv) {
   Stats st;
   std::vector<std::shared_ptr<Session>> all;
   for (int i = 0; i < sessions; ++i) {
-    const json c = http_json(server.port(), http::verb::post, "/api/sessions", body, status);
+    const json c = api(server.port(), "POST", "/api/sessions", status, body);
     if (status != 201) {
       std::cerr << "POST /api/sessions #" << i << ": " << status << " " << c.dump() << "\n";
       break;
@@ -434,7 +381,7 @@ int main(int argc, char** argv) {
       ++not_ended;
       continue;
     }
-    const json in = http_json(server.port(), http::verb::get, "/api/runs/" + s->run_id + "/inputs", "", status);
+    const json in = api(server.port(), "GET", "/api/runs/" + s->run_id + "/inputs", status);
     stored += std::int64_t(in.value("inputs", json::array()).size());
   }
   server.stop(30s);

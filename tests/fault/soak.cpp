@@ -19,7 +19,6 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
-#include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <chrono>
 #include <cmath>
@@ -36,24 +35,19 @@
 #include <vector>
 
 #include "../server/test_client.hpp"
+#include "../server/ws_session.hpp"
 
 namespace {
 
 namespace asio = boost::asio;
 namespace beast = boost::beast;
-namespace http = beast::http;
 namespace websocket = beast::websocket;
 namespace fs = std::filesystem;
+using rovlab::test::now_ms;
 using tcp = asio::ip::tcp;
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
-
-double now_ms() {
-  using namespace std::chrono;
-  return double(duration_cast<microseconds>(system_clock::now().time_since_epoch()).count()) / 1000.0;
-}
-
 
 long rss_kib(pid_t pid) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");
@@ -63,55 +57,25 @@ long rss_kib(pid_t pid) {
   return -1;
 }
 
-json http_json(unsigned short port, http::verb verb, const std::string& target, const std::string& body, int& status) {
-  asio::io_context ioc;
-  beast::tcp_stream stream(ioc);
-  stream.expires_after(30s);
-  stream.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
-  http::request<http::string_body> req(verb, target, 11);
-  req.set(http::field::host, "127.0.0.1");
-  if (!body.empty()) {
-    req.body() = body;
-    req.set(http::field::content_type, "application/json");
-  }
-  req.prepare_payload();
-  http::write(stream, req);
-  beast::flat_buffer buf;
-  http::response_parser<http::string_body> p;
-  p.body_limit(64u << 20);
-  http::read(stream, buf, p);
-  status = int(p.get().result_int());
-  return json::parse(p.get().body(), nullptr, false);
-}
-
 struct Counters {
   long started = 0, completed = 0, errors = 0, frames = 0;
 };
 
 // one session's client: start, input at 30 Hz, ack every frame, until the end message
-class Session : public std::enable_shared_from_this<Session> {
+class Session : public rovlab::test::AsyncWsSession<Session> {
  public:
   Session(asio::io_context& ioc, unsigned short port, std::string url, Counters& c)
-      : ws_(ioc), timer_(ioc), port_(port), url_(std::move(url)), c_(c) {}
+      : AsyncWsSession(ioc, port, std::move(url)), timer_(ioc), c_(c) {}
   bool done = false;
 
-  void connect() {
-    auto self = shared_from_this();
-    beast::get_lowest_layer(ws_).async_connect(
-        tcp::endpoint(asio::ip::make_address("127.0.0.1"), port_), [self](beast::error_code ec) {
-          if (ec) return self->fail("connect", ec);
-          self->ws_.async_handshake("127.0.0.1", self->url_, [self](beast::error_code ec2) {
-            if (ec2) return self->fail("handshake", ec2);
-            ++self->c_.started;
-            self->read();
-            self->write(R"({"type":"start"})");
-            self->next_ = Clock::now();
-            self->arm();
-          });
-        });
-  }
-
  private:
+  friend class rovlab::test::AsyncWsSession<Session>;
+  void on_open() {
+    ++c_.started;
+    write(R"({"type":"start"})");
+    next_ = Clock::now();
+    arm();
+  }
   void arm() {
     // 30 Hz like a browser: after a stall of this client, go on from now instead of sending the
     // missed inputs in a burst (which the server rightly cuts off as a flood)
@@ -126,18 +90,6 @@ class Session : public std::enable_shared_from_this<Session> {
                     -0.3 * std::cos(0.03 * t));
       self->write(msg);
       self->arm();
-    });
-  }
-  void read() {
-    ws_.async_read(buf_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
-      if (ec) {
-        if (!self->done) self->fail("read", ec);
-        return;
-      }
-      const std::string msg = beast::buffers_to_string(self->buf_.data());
-      self->buf_.consume(self->buf_.size());
-      self->on_message(msg);
-      self->read();
     });
   }
   void on_message(const std::string& msg) {
@@ -155,6 +107,7 @@ class Session : public std::enable_shared_from_this<Session> {
     if (msg.find(R"("state":"ended")") != std::string::npos) ending_ = true;
     if (msg.starts_with(R"({"type":"end")")) {
       done = true;
+      finish();
       timer_.cancel();
       if (msg.find(R"("status":"completed")") != std::string::npos) {
         ++c_.completed;
@@ -166,18 +119,7 @@ class Session : public std::enable_shared_from_this<Session> {
       if (c_.errors < 5) std::cerr << "soak: " << msg << "\n";
     }
   }
-  void write(std::string msg) {
-    out_.push_back(std::move(msg));
-    if (out_.size() == 1) do_write();
-  }
-  void do_write() {
-    ws_.async_write(asio::buffer(out_.front()), [self = shared_from_this()](beast::error_code ec, std::size_t) {
-      if (ec) return self->fail("write", ec);
-      self->out_.pop_front();
-      if (!self->out_.empty()) self->do_write();
-    });
-  }
-  void fail(const char* what, beast::error_code ec) {
+  void on_failure(const char* what, const beast::error_code& ec) {
     if (done) return;
     done = true;
     timer_.cancel();
@@ -185,13 +127,8 @@ class Session : public std::enable_shared_from_this<Session> {
     if (c_.errors < 5) std::cerr << "soak: " << what << ": " << ec.message() << "\n";
   }
 
-  websocket::stream<beast::tcp_stream> ws_;
-  beast::flat_buffer buf_;
   asio::steady_timer timer_;
-  unsigned short port_;
-  std::string url_;
   Counters& c_;
-  std::deque<std::string> out_;
   Clock::time_point next_;
   std::int64_t seq_ = 0;
   bool ending_ = false;
@@ -227,8 +164,7 @@ int main(int argc, char** argv) {
   rovlab::test::ServerProcess server(data, {"--max-sessions", std::to_string(sessions + 10), "--workers", "0"}, exe);
   std::printf("rovlab soak: %d sessions of %.0f s each, replaced as they end, for %.0f s; RSS every %.1f s\n",
               sessions, session_seconds, seconds, every);
-  int status = 0;
-  json scenario = http_json(server.port(), http::verb::get, "/api/scenarios/paper_marks_inboard", "", status);
+  json scenario = rovlab::test::http(server.port(), "GET", "/api/scenarios/paper_marks_inboard").body_json();
   scenario["duration"] = session_seconds;
   const std::string body = json({{"scenario", scenario}}).dump();
 
@@ -240,13 +176,13 @@ int main(int argc, char** argv) {
   auto top_up = [&] {
     live.erase(std::remove_if(live.begin(), live.end(), [](const auto& s) { return s->done; }), live.end());
     for (int n = 0; n < 8 && int(live.size()) < sessions; ++n) {
-      const json created = http_json(server.port(), http::verb::post, "/api/sessions", body, status);
-      if (status != 201) {  // the ended session's slot is not free yet: next round
+      const rovlab::test::HttpResult created = rovlab::test::http(server.port(), "POST", "/api/sessions", body);
+      if (created.status != 201) {  // the ended session's slot is not free yet: next round
         ++refused;
         break;
       }
-      live.push_back(std::make_shared<Session>(ioc, server.port(), created["ws_url"], c));
-      live.back()->connect();
+      live.push_back(std::make_shared<Session>(ioc, server.port(), created.body_json()["ws_url"], c));
+      live.back()->open();
       ioc.poll();
     }
   };
