@@ -83,7 +83,6 @@ export async function launchBrowser({ adminKey } = {}) {
   };
 }
 
-// a page that fails the test on uncaught errors and keeps the console for the report
 // The server and the browser (with the admin key) that a test file's tests share: started before
 // them, stopped after them (the server's data removed). The tests read env.server and
 // env.browser; a test that restarts the server keeps the new one in env.server, which is then the
@@ -101,6 +100,7 @@ export function serverAndBrowser({ server = {}, browser = { adminKey: ADMIN_KEY 
   return env;
 }
 
+// a page that fails the test on uncaught errors and keeps the console for the report
 export async function openPage(context, url) {
   const page = await context.newPage();
   page.errors = [];
