@@ -101,7 +101,8 @@ add_library(rovlab_app STATIC
   src/app/batches.cpp
   src/app/job_options.cpp
   src/app/trials.cpp
-  src/app/report.cpp)
+  src/app/report.cpp
+  src/app/runs.cpp)
 target_include_directories(rovlab_app PUBLIC include)
 target_link_libraries(rovlab_app PUBLIC rovlab_live rovlab_jobs PRIVATE rovlab_options)
 

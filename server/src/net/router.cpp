@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "rovlab/app/access.hpp"
+#include "rovlab/app/runs.hpp"
 #include "rovlab/io/documents.hpp"
 #include "rovlab/net/errors.hpp"
 #include "rovlab/net/routes_jobs.hpp"
@@ -115,61 +116,6 @@ json session_snapshot(const live::LiveSession& s) {
           {"t_sim", s.t_sim()},
           {"duration", s.scenario().duration},
           {"created_at", s.created_at()}};
-}
-
-json parsed_or_null(const std::optional<std::string>& text) {
-  if (!text) return nullptr;
-  json j = io::parse_json_or_discarded(*text);
-  return j.is_discarded() ? json(nullptr) : j;
-}
-
-json header_json(const storage::RunHeader& h) {
-  return {{"id", h.id},
-          {"status", h.status},
-          {"scenario_name", h.scenario_name},
-          {"camera", h.camera},
-          {"operator", h.operator_kind},
-          {"participant", h.participant ? json(*h.participant) : json(nullptr)},
-          {"experiment_id", h.experiment_id ? json(*h.experiment_id) : json(nullptr)},
-          {"trial_index", h.trial_index ? json(*h.trial_index) : json(nullptr)},
-          {"created_at", h.created_at},
-          {"ended_at", h.ended_at ? json(*h.ended_at) : json(nullptr)},
-          {"duration", h.duration},
-          {"summary", parsed_or_null(h.summary_json)}};
-}
-
-json inputs_json(const std::vector<storage::InputRecord>& inputs) {
-  json arr = json::array();
-  for (const auto& in : inputs)
-    arr.push_back({{"seq", in.seq},
-                   {"t_client", in.t_client},
-                   {"t_server", in.t_server},
-                   {"t_sim", in.t_sim},
-                   {"tick", in.tick ? json(*in.tick) : json(nullptr)},
-                   {"axes", {in.axes[0], in.axes[1], in.axes[2]}}});
-  return arr;
-}
-
-io::RunData run_data(const storage::StoredRun& run) {
-  io::RunData d;
-  d.scenario = io::parse_json_or_discarded(run.scenario_json);
-  if (d.scenario.is_discarded()) d.scenario = nullptr;
-  d.operator_kind = run.header.operator_kind;
-  d.samples = run.samples;
-  return d;
-}
-
-// GET /api/runs/{id}: io::run_to_json of the samples, with the stored summary and the run's fields
-json run_document(const storage::StoredRun& run, const std::vector<storage::InputRecord>& inputs) {
-  json doc = io::run_to_json(run_data(run));
-  const json h = header_json(run.header);
-  for (const auto& [k, v] : h.items())
-    if (k != "summary") doc[k] = v;
-  if (run.header.summary_json) doc["summary"] = parsed_or_null(run.header.summary_json);
-  doc["error"] = run.header.error ? json(*run.header.error) : json(nullptr);
-  doc["live"] = parsed_or_null(run.header.live_json);
-  doc["inputs"] = inputs_json(inputs);
-  return doc;
 }
 
 std::string api_doc_type(std::string_view name) {
@@ -514,7 +460,7 @@ void Router::handle(HttpRequest req, Reply reply) {
               std::int64_t total = 0;
               const auto runs = r.list_runs(f, total);
               json list = json::array();
-              for (const auto& h : runs) list.push_back(header_json(h));
+              for (const auto& h : runs) list.push_back(app::run_header_json(h));
               return json_response(200, json({{"runs", list}, {"total", total}}).dump());
             });
           },
@@ -553,19 +499,19 @@ void Router::handle(HttpRequest req, Reply reply) {
             }
             if (what == "inputs") {
               if (!r.get_header(id)) throw HttpError(404, "not_found", "no run '" + id + "'");
-              return json_response(200, json({{"inputs", inputs_json(r.inputs(id))}}).dump());
+              return json_response(200, json({{"inputs", app::run_inputs_json(r.inputs(id))}}).dump());
             }
             const auto run = r.get_run(id);
             if (!run) throw HttpError(404, "not_found", "no run '" + id + "'");
             if (what == "samples.csv") {
               HttpResponse resp;
               resp.content_type = "text/csv; charset=utf-8";
-              resp.body = io::run_to_csv(run_data(*run));
+              resp.body = io::run_to_csv(app::run_data(*run));
               resp.headers.emplace_back("Content-Disposition",
                                         "attachment; filename=\"run-" + id + ".csv\"");
               return resp;
             }
-            json doc = run_document(*run, r.inputs(id));
+            json doc = app::run_document(*run, r.inputs(id));
             if (jobs) doc["identification"] = run_identification(*jobs, id);
             return json_response(200, doc.dump());
           });

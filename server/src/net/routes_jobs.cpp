@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "rovlab/app/job_options.hpp"
+#include "rovlab/io/json_parse.hpp"
 #include "rovlab/net/errors.hpp"
 #include "rovlab/net/routes_jobs.hpp"
 #include "route_util.hpp"
@@ -24,12 +25,6 @@ double now_ms() {
                     .count());
 }
 
-json parsed_or_null(const std::optional<std::string>& text) {
-  if (!text) return nullptr;
-  json j = io::parse_json_or_discarded(*text);
-  return j.is_discarded() ? json(nullptr) : j;
-}
-
 json opt_num(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
 json job_json(const storage::JobRecord& j, bool with_result) {
@@ -38,7 +33,7 @@ json job_json(const storage::JobRecord& j, bool with_result) {
               {"run_id", j.run_id.empty() ? json(nullptr) : json(j.run_id)},
               {"origin", j.origin},
               {"status", j.status},
-              {"options", parsed_or_null(j.options_json)},
+              {"options", io::parsed_or_null(j.options_json)},
               {"progress", j.progress},
               {"attempts", j.attempts},
               {"max_attempts", j.max_attempts},
@@ -48,7 +43,7 @@ json job_json(const storage::JobRecord& j, bool with_result) {
               {"created_at", j.created_at},
               {"started_at", opt_num(j.started_at)},
               {"ended_at", opt_num(j.ended_at)}};
-  if (with_result) out["result"] = parsed_or_null(j.result_json);
+  if (with_result) out["result"] = io::parsed_or_null(j.result_json);
   return out;
 }
 
@@ -159,8 +154,8 @@ json run_identification(storage::JobStore& jobs, const std::string& run_id) {
   json out = json::array();
   for (const auto& j : jobs.for_run(run_id, true)) {
     if (j.kind != "identify") continue;  // a batch's simulate job that stored the run
-    const json opts = parsed_or_null(j.options_json);
-    json result = parsed_or_null(j.result_json);
+    const json opts = io::parsed_or_null(j.options_json);
+    json result = io::parsed_or_null(j.result_json);
     add_web_summary(result);
     json e = {{"job_id", j.id},
               {"domain", opts.is_object() ? opts.value("method", "both") : "both"},

@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -66,6 +67,14 @@ inline nlohmann::json parse_json_or_discarded(std::string_view text, std::string
     if (why) *why = e.what();
     return nlohmann::json(nlohmann::json::value_t::discarded);
   }
+}
+
+// A stored JSON text (a summary, options, a result the server wrote) as a value: null when there
+// is none or it cannot be read.
+inline nlohmann::json parsed_or_null(const std::optional<std::string>& text) {
+  if (!text) return nullptr;
+  nlohmann::json j = parse_json_or_discarded(*text);
+  return j.is_discarded() ? nlohmann::json(nullptr) : j;
 }
 
 }  // namespace rovlab::io
