@@ -3,7 +3,7 @@
 //   person_validation [--people N] [--time-scale K] [--seed S] [--duration D] [--parallel P]
 //                     [--no-unidentifiable] [--json OUT]
 //                     [--check] [--max-kp-error R] [--max-delay-error S] [--min-coverage C]
-//                     [--require-flags]
+//                     [--require-flags] [--remnant-scale S] [--no-lag]
 //
 // Starts the real `rovlab serve` (127.0.0.1, port 0, a temporary data folder, one job worker,
 // an admin key), drives a family of scripted people through it over WebSockets on a session
@@ -60,6 +60,9 @@ struct Options {
   bool require_flags = false;
   std::string subset;  // "external-held": only the external camera on a random path, heading held
   std::string keep_db;  // --keep-db FILE: a copy of the server's database at the end (the runs, to re-fit)
+  // diagnostics: what the identification's misses come from (core/IDENTIFICATION.md, "Known gaps")
+  double remnant_scale = 1.0;  // --remnant-scale S: every person's remnant share times S (0: none)
+  bool no_lag = false;         // --no-lag: people without a neuromuscular lag
 };
 
 [[noreturn]] void usage(const std::string& why) {
@@ -67,7 +70,8 @@ struct Options {
             << "usage: person_validation [--people N] [--time-scale K] [--seed S] [--duration D] [--parallel P]\n"
             << "                         [--no-unidentifiable] [--json OUT] [--check] [--max-kp-error R]\n"
             << "                         [--max-delay-error S] [--min-coverage C] [--require-flags]\n"
-            << "                         [--min-share F] [--subset external-held] [--keep-db FILE]\n";
+            << "                         [--min-share F] [--subset external-held] [--keep-db FILE]\n"
+            << "                         [--remnant-scale S] [--no-lag]\n";
   std::exit(2);
 }
 
@@ -95,6 +99,8 @@ Options parse(int argc, char** argv) {
       else if (a == "--require-flags") o.require_flags = true;
       else if (a == "--subset") o.subset = val();
       else if (a == "--keep-db") o.keep_db = val();
+      else if (a == "--remnant-scale") o.remnant_scale = std::stod(val());
+      else if (a == "--no-lag") o.no_lag = true;
       else if (a == "--help" || a == "-h") usage("the synthetic-person validation of the identification");
       else usage("unknown option " + a);
     } catch (const std::invalid_argument&) {
@@ -108,6 +114,7 @@ Options parse(int argc, char** argv) {
   if (!(o.duration >= 10 && o.duration <= 600)) usage("--duration is 10..600 s");
   if (o.parallel < 1 || o.parallel > 8) usage("--parallel is 1..8");
   if (!o.subset.empty() && o.subset != "external-held") usage("--subset is external-held");
+  if (!(o.remnant_scale >= 0 && o.remnant_scale <= 4)) usage("--remnant-scale is 0..4");
   return o;
 }
 
@@ -336,6 +343,10 @@ int main(int argc, char** argv) {
            (p.camera == "external" && p.mission == "random" && p.heading == Heading::kHeld)) &&
           (p.expect != "identifiable" ? true : int(family.size()) < opt.people))
         family.push_back(p);
+  }
+  for (PersonSpec& p : family) {
+    p.remnant_share *= opt.remnant_scale;
+    if (opt.no_lag) p.nm_order = 0;
   }
   rovlab::test::TempDir dir;
   std::unique_ptr<rovlab::test::ServerProcess> server;
