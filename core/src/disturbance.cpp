@@ -57,6 +57,15 @@ Disturbances::Disturbances(const DisturbanceParams& p, double h) : p_(p), h_(h),
 
 Disturbances::Disturbances(std::vector<DisturbanceSample> recorded) : replay_(std::move(recorded)), replaying_(true) {}
 
+void Disturbances::restart() {
+  if (replaying_) return;
+  rng_ = Rng(p_.seed);
+  gm_current_.setZero();
+  gm_cable_.setZero();
+  current_sample_ = {};
+  tick_ = -1;
+}
+
 void Disturbances::advance() {
   // exact discretisation of x_dot = -x/T + w over h: x+ = a x + sigma sqrt(1 - a^2) n
   auto gm = [&](double x, const GaussMarkovParams& gp, double scale) {

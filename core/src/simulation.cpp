@@ -83,13 +83,29 @@ Simulation::Simulation(const Scenario& s, Operator* op)
       disturbances_(s.disturbances, s.controller.h),
       history_(s.controller.h, history_capacity(s)) {
   total_ticks_ = static_cast<std::int64_t>(std::llround(s_.duration / s_.controller.h));
+  record_.reserve(static_cast<std::size_t>(total_ticks_) + 1);
+  substeps_.reserve(static_cast<std::size_t>(s_.substeps) + 1);
+  reset(op);
+}
+
+void Simulation::reset(Operator* op) {
+  op_ = op;
+  controller_.reset();
+  disturbances_.restart();
+  history_.clear();
+  tick_ = 0;
   eta_ = initial_pose(s_);
   nu_ = s_.nu0;
   eta_r_ = eta_;
   eta_r_hold_ = eta_;
-  record_.reserve(static_cast<std::size_t>(total_ticks_) + 1);
+  next_mark_ = 0;
+  failed_ = false;
+  error_.clear();
+  record_.clear();
+  substeps_.clear();
+  sum_sq_error_.setZero();
+  saturated_time_ = 0;
   thruster_saturated_time_.assign(static_cast<std::size_t>(s_.vehicle->thruster_count()), 0.0);
-  substeps_.reserve(static_cast<std::size_t>(s_.substeps) + 1);
   if (op_) op_->reset();
 }
 

@@ -28,6 +28,28 @@ TEST(IdentLoop, NonlinearLoopReplaysTheRunExactly) {
   EXPECT_LT(mse(syn.run, d).maxCoeff(), 1e-20);
 }
 
+TEST(IdentLoop, NonlinearLoopCalledAgainGivesWhatANewOneGives) {
+  // one Simulation, reset for every call: a call after others with other gains (a longer and a
+  // shorter one) is the call a new loop would make
+  const auto syn = synthetic("paper_marks_external", {{"duration", 60.0}});
+  PidParams other = syn.truth;
+  other.K_P *= 1.7;
+  other.T_dh += 0.15;
+  LoopData fresh, again;
+  NonlinearLoop(syn.run).simulate(other, fresh);
+  NonlinearLoop loop(syn.run);
+  loop.simulate(syn.truth, again);
+  loop.simulate(other, again, 200);
+  loop.simulate(other, again);
+  ASSERT_EQ(fresh.pose.size(), again.pose.size());
+  for (std::size_t n = 0; n < fresh.pose.size(); ++n) {
+    ASSERT_EQ(fresh.pose[n], again.pose[n]) << "tick " << n;
+    ASSERT_EQ(fresh.delta[n], again.delta[n]) << "tick " << n;
+  }
+  loop.simulate(syn.truth, again);
+  EXPECT_LT(mse(syn.run, again).maxCoeff(), 1e-20) << "and the truth still replays the run exactly";
+}
+
 TEST(IdentLoop, LinearPlantIsAFaithfulSurrogateOfTheNestedLoop) {
   // the operator carries the whole tracking (random path, no feed-forward): the tracking error is
   // of the order of a metre, the linear loop's mismatch to the nested loop is of the order of 0.1 mm

@@ -35,6 +35,34 @@ TEST(Simulation, TwoIdenticalRunsAreBitwiseEqual) {
   EXPECT_FALSE(same(a.record().back(), c.record().back()));
 }
 
+TEST(Simulation, AResetSimulationStepsAsANewOne) {
+  // generated disturbances and a remnant: every random stream must start again; the second
+  // operator has other gains, so nothing of the first run may be left in the reset one
+  Scenario s = test::preset_patched("paper_marks_inboard", {{"duration", 90.0},
+                                                            {"disturbances", {{"seed", 7}}},
+                                                            {"operator", {{"remnant_std", 0.5}}}});
+  ModelOperatorParams other = s.model_operator;
+  other.K_P *= 1.5;
+  other.T_dh += 0.1;
+  ModelOperator first(s.model_operator, s.controller.h), second(other, s.controller.h),
+      reference(other, s.controller.h);
+  Simulation a(s, &first);
+  a.run();
+  a.reset(&second);
+  EXPECT_EQ(a.tick(), 0);
+  EXPECT_TRUE(a.record().empty());
+  const Summary sa = a.run();
+  Simulation b(s, &reference);
+  const Summary sb = b.run();
+  ASSERT_EQ(a.record().size(), b.record().size());
+  for (std::size_t i = 0; i < a.record().size(); ++i) ASSERT_TRUE(same(a.record()[i], b.record()[i])) << "tick " << i;
+  EXPECT_EQ(sa.mse, sb.mse);
+  EXPECT_EQ(sa.marks_reached, sb.marks_reached);
+  EXPECT_EQ(sa.saturation_time, sb.saturation_time);
+  EXPECT_EQ(sa.thruster_saturation_time, sb.thruster_saturation_time);
+  EXPECT_EQ(sa.clamped_sqrt, sb.clamped_sqrt);
+}
+
 TEST(Simulation, SteadySurgeSpeedBalancesThrustAgainstDamping) {
   // open_loop_surge: X = 20 N for 60 s; steady u solves 20 = 13.7 u + 141 u^2. The vehicle is made
   // neutrally buoyant, so it does not sink and no Munk moment couples heave into surge.

@@ -218,17 +218,22 @@ NonlinearLoop::NonlinearLoop(const PreparedRun& run) : run_(run) {
   for (const Sample& s : run.samples) disturbances_.push_back({s.v_c, s.tau_c});
 }
 
-void NonlinearLoop::simulate(const PidParams& p, LoopData& d, int ticks) const {
+void NonlinearLoop::simulate(const PidParams& p, LoopData& d, int ticks) {
   if (p.lag != 0)
     throw IdentError(IdentError::Kind::kBadOption,
                      "the neuromuscular-lag structures are fitted on the linear plant only");
   const std::size_t N = run_.samples.size();
   const std::size_t n_stop = ticks < 0 ? N : std::min(N, std::size_t(std::max(ticks, 1)));
-  Scenario s = scenario_;
-  s.model_operator = operator_from_pid(p, s.model_operator, s.video_delay);
-  ModelOperator op(s.model_operator, s.controller.h);
-  Simulation sim(s, &op);
-  sim.replay_disturbances(disturbances_);
+  // the operator being tried; the simulation of the run built once and reset for each try (the
+  // scenario's own operator parameters that Simulation reads, Gamma, do not change between tries)
+  op_.emplace(operator_from_pid(p, scenario_.model_operator, scenario_.video_delay), scenario_.controller.h);
+  if (!sim_) {
+    sim_ = std::make_unique<Simulation>(scenario_, &*op_);
+    sim_->replay_disturbances(disturbances_);
+  } else {
+    sim_->reset(&*op_);
+  }
+  Simulation& sim = *sim_;
   while (sim.record().size() < n_stop && sim.step()) {
   }
   const auto& rec = sim.record();

@@ -66,6 +66,8 @@ class Disturbances {
 
   // the sample for tick n; ticks must be asked in order 0, 1, 2, ... (generated mode)
   const DisturbanceSample& at_tick(std::int64_t n);
+  // from tick 0 again: generated ones from the seed (the same sequence), replayed ones as they are
+  void restart();
 
  private:
   void advance();

@@ -93,6 +93,12 @@ class Simulation {
   Simulation(const Scenario& s, Operator* op);
   // replay recorded disturbances instead of generating them (identification)
   void replay_disturbances(std::vector<DisturbanceSample> recorded);
+  // back to t = 0 as the constructor left it, driven by op from now on (null: open loop): the
+  // initial state, the inner controller's observer, an empty record (its capacity kept) and the
+  // summary's sums; replayed disturbances stay replayed, generated ones restart from the
+  // scenario's seed. A reset simulation steps exactly as a new one of the same scenario would,
+  // without its allocations (identification on the nested loop simulates one run many times).
+  void reset(Operator* op);
 
   // advances one control period h; false once the scenario is over (or failed). Throws
   // SimulationError on a numerical failure (the record up to that tick stays readable).

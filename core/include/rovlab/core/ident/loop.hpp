@@ -9,9 +9,12 @@
 //    operator.
 // Both perceive exactly as ModelOperator does (perceived_error, feedforward_deflection) with
 // fractional delays interpolated in a StateHistory, so a 0.1 s sample period does not quantise
-// the delay. Constant models, mutable LoopData: one LoopData per concurrent caller.
+// the delay. LinearLoop is a constant model with a mutable LoopData (one per concurrent caller);
+// NonlinearLoop keeps one Simulation that it resets for every call, so it serves one caller.
 #pragma once
 
+#include <memory>
+#include <optional>
 #include <vector>
 
 #include "rovlab/core/error_model.hpp"
@@ -101,12 +104,16 @@ class NonlinearLoop {
   explicit NonlinearLoop(const PreparedRun& run);
   // the Simulation of the run's first `ticks` samples (all: < 0) with the model operator p; the
   // pose past them holds the last one. Throws SimulationError if the simulation diverges.
-  void simulate(const PidParams& p, LoopData& d, int ticks = -1) const;
+  // One Simulation, built on the first call and reset (Simulation::reset) on the next ones, serves
+  // every call: no allocation per evaluation, and one caller at a time.
+  void simulate(const PidParams& p, LoopData& d, int ticks = -1);
 
  private:
   const PreparedRun& run_;
   Scenario scenario_;
   std::vector<DisturbanceSample> disturbances_;
+  std::optional<ModelOperator> op_;
+  std::unique_ptr<Simulation> sim_;
 };
 
 }  // namespace rovlab::ident
