@@ -58,6 +58,19 @@ void InnerController::reset() {
   clamped_ = 0;
 }
 
+Vec3 limit_reference_lead(const Vec3& eta_r, const Vec3& eta, double max_lead, double max_lead_psi) {
+  Vec3 out = eta_r;
+  const double lx = eta_r(0) - eta(0), ly = eta_r(1) - eta(1);
+  const double n = std::sqrt(lx * lx + ly * ly);
+  if (n > max_lead) {
+    out(0) = eta(0) + lx * max_lead / n;
+    out(1) = eta(1) + ly * max_lead / n;
+  }
+  const double lead_psi = eta_r(2) - eta(2);
+  if (std::abs(lead_psi) > max_lead_psi) out(2) = eta(2) + std::copysign(max_lead_psi, lead_psi);
+  return out;
+}
+
 ControlOutput InnerController::compute(const Vec6& eta, const Vec6& nu, const InnerReference& ref) {
   const double h = p_.h;
   ControlOutput out;

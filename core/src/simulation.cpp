@@ -226,14 +226,11 @@ void Simulation::advance_reference(const Vec6& eta_r_dot) {
   eta_r_(kRoll) = eta_r_hold_(kRoll);
   eta_r_(kPitch) = eta_r_hold_(kPitch);
   // anti-windup: the reference may lead the vehicle by at most max_lead and max_lead_psi
-  const Eigen::Vector2d lead(eta_r_(kX) - eta_(kX), eta_r_(kY) - eta_(kY));
-  const double n = lead.norm(), lmax = s_.controller.max_lead;
-  if (n > lmax) {
-    eta_r_(kX) = eta_(kX) + lead(0) * lmax / n;
-    eta_r_(kY) = eta_(kY) + lead(1) * lmax / n;
-  }
-  const double lead_psi = eta_r_(kYaw) - eta_(kYaw), pmax = s_.controller.max_lead_psi;
-  if (std::abs(lead_psi) > pmax) eta_r_(kYaw) = eta_(kYaw) + std::copysign(pmax, lead_psi);
+  const Vec3 r = limit_reference_lead(Vec3(eta_r_(kX), eta_r_(kY), eta_r_(kYaw)), Vec3(eta_(kX), eta_(kY), eta_(kYaw)),
+                                      s_.controller.max_lead, s_.controller.max_lead_psi);
+  eta_r_(kX) = r(0);
+  eta_r_(kY) = r(1);
+  eta_r_(kYaw) = r(2);
 }
 
 // ---- the step: a short driver of the stages -----------------------------------------------------

@@ -30,6 +30,22 @@ Vec6 offset_pose() {
   return eta;
 }
 
+TEST(Controller, TheReferencesLeadIsLimitedInThePlaneAndInYaw) {
+  const Vec3 eta(1.0, 2.0, 0.1);
+  // within the bounds: untouched
+  EXPECT_EQ(limit_reference_lead(Vec3(1.3, 2.4, 0.2), eta, 1.0, 0.5), Vec3(1.3, 2.4, 0.2));
+  // 3-4-5 in the plane pulled back to 1 m along the same direction; yaw pulled back to 0.5 rad
+  const Vec3 r = limit_reference_lead(Vec3(4.0, 6.0, -1.0), eta, 1.0, 0.5);
+  EXPECT_NEAR(r(0), 1.6, 1e-12);
+  EXPECT_NEAR(r(1), 2.8, 1e-12);
+  EXPECT_NEAR(r(2), 0.1 - 0.5, 1e-12);
+  // the plane and yaw are limited independently
+  const Vec3 only_yaw = limit_reference_lead(Vec3(1.0, 2.0, 3.0), eta, 1.0, 0.5);
+  EXPECT_EQ(only_yaw(0), 1.0);
+  EXPECT_EQ(only_yaw(1), 2.0);
+  EXPECT_NEAR(only_yaw(2), 0.6, 1e-12);
+}
+
 TEST(Controller, RejectsGainsOutsideTheBounds) {
   ControllerParams p = table1();
   p.K_v(2) = 20.0;  // 2/h = 20: (14) needs K_v < 2/h

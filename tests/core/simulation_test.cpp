@@ -63,6 +63,26 @@ TEST(Simulation, AResetSimulationStepsAsANewOne) {
   EXPECT_EQ(sa.clamped_sqrt, sb.clamped_sqrt);
 }
 
+TEST(Simulation, TheReferenceNeverLeadsTheVehicleByMoreThanItsAntiWindupBound) {
+  // the path of marks leads the vehicle by about a centimetre and 1 deg while it tracks; bounds
+  // of 5 mm and 0.3 deg bind, and the integrated reference stays within them at every tick
+  Scenario s = test::preset_patched("paper_marks_external",
+                                    {{"duration", 120.0}, {"controller", {{"max_lead", 0.005}, {"max_lead_psi_deg", 0.2}}}});
+  ModelOperator op(s.model_operator, s.controller.h);
+  Simulation sim(s, &op);
+  sim.run();
+  ASSERT_EQ(sim.record().size(), 1200u);
+  double most = 0, most_psi = 0;
+  for (const Sample& smp : sim.record()) {
+    most = std::max(most, std::hypot(smp.eta_r(kX) - smp.eta(kX), smp.eta_r(kY) - smp.eta(kY)));
+    most_psi = std::max(most_psi, std::abs(smp.eta_r(kYaw) - smp.eta(kYaw)));
+  }
+  EXPECT_LE(most, 0.005 + 1e-12);
+  EXPECT_GT(most, 0.005 - 1e-9) << "the bound was never reached: the test does not exercise it";
+  EXPECT_LE(most_psi, 0.2 * kDeg + 1e-12);
+  EXPECT_GT(most_psi, 0.2 * kDeg - 1e-9);
+}
+
 TEST(Simulation, SteadySurgeSpeedBalancesThrustAgainstDamping) {
   // open_loop_surge: X = 20 N for 60 s; steady u solves 20 = 13.7 u + 141 u^2. The vehicle is made
   // neutrally buoyant, so it does not sink and no Munk moment couples heave into surge.

@@ -198,8 +198,11 @@ void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated, i
     const Vec3 eta_next = eta + 0.5 * h * (eta_dot + eta_dot_next);
     eta_dot = eta_dot_next;
     eta = eta_next;
-    eta_r = eta_r_next;
-    eta_rf = eta_rf_next;
+    // the reference generator's anti-windup, as Simulation's reference stage applies it after the
+    // plant's period (a stick the vehicle cannot follow does not wind the reference up); without
+    // the filter the inner loop's reference is the generator's
+    eta_r = limit_reference_lead(eta_r_next, eta, r.setup.max_lead, r.setup.max_lead_psi);
+    eta_rf = a == 1.0 ? eta_r : eta_rf_next;
   }
 }
 

@@ -44,6 +44,8 @@ RunSetup setup_from_scenario(std::shared_ptr<const Scenario> s) {
   r.gamma = s->model_operator.gamma;
   r.delta_max = s->model_operator.delta_max;
   r.K_p = Vec3(s->controller.K_p(kX), s->controller.K_p(kY), s->controller.K_p(kYaw));
+  r.max_lead = s->controller.max_lead;
+  r.max_lead_psi = s->controller.max_lead_psi;
   r.path = s->path;
   r.scenario = std::move(s);
   return r;

@@ -51,6 +51,12 @@ struct ControllerParams {
 // throws ModelError naming the bound of (13)-(14) that K_p or K_v violates, or a bad h/gain
 void validate_controller(const ControllerParams& p);
 
+// The reference generator's anti-windup (ControllerParams::max_lead, max_lead_psi): the reference
+// of the teleoperated modes, eta_r = (x, y [m], psi [rad]), pulled back to lead the vehicle's eta
+// by at most max_lead in the plane and max_lead_psi in yaw. Simulation's reference stage and the
+// identification's LinearLoop both apply it after each period.
+Vec3 limit_reference_lead(const Vec3& eta_r, const Vec3& eta, double max_lead, double max_lead_psi);
+
 // references of the inner loop at t_n and t_n+1
 struct InnerReference {
   Vec6 eta_r;           // eta_r(t_n)

@@ -43,6 +43,8 @@ struct RunSetup {
   Vec3 gamma = Vec3(0.033, 0.033, 0.75);      // joystick gain [(m/s)/deg, (m/s)/deg, (deg/s)/deg]
   double delta_max = 30.0;                    // joystick travel [deg]
   Vec3 K_p = Vec3::Ones();                    // inner-loop K_p on x, y, psi (Table 1) [1/s]
+  double max_lead = 1.0;                      // the references' anti-windup (ControllerParams) [m]
+  double max_lead_psi = 30 * kDeg;            // [rad]
   std::shared_ptr<const IntendedPath> path;   // eta_h,r; null: rebuilt from the recorded eta_hr
   std::shared_ptr<const Scenario> scenario;   // the scenario that ran (the nonlinear plant needs it)
 };
