@@ -6,6 +6,7 @@
 #include <future>
 #include <nlohmann/json.hpp>
 
+#include "rovlab/core/clock.hpp"
 #include "rovlab/core/operator.hpp"
 #include "rovlab/core/simulation.hpp"
 #include "rovlab/io/documents.hpp"
@@ -18,12 +19,6 @@ namespace rovlab::jobs {
 using nlohmann::json;
 
 namespace {
-
-double unix_ms() {
-  return double(std::chrono::duration_cast<std::chrono::milliseconds>(
-                    std::chrono::system_clock::now().time_since_epoch())
-                    .count());
-}
 
 // ticks between progress reports (and time-limit checks): a few ms of simulation each
 constexpr std::int64_t kReportEvery = 200;
@@ -68,7 +63,7 @@ std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, cons
   start.camera = sc.camera == Camera::kInboard ? "inboard" : "external";
   start.operator_kind = "model";
   start.scenario_json = io::scenario_to_json(sc).dump();
-  start.created_at = unix_ms();
+  start.created_at = wall_clock_ms();
   start.batch_id = job.batch_id;
   storage::RunAppend a;
   a.id = run_id;
@@ -77,7 +72,7 @@ std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, cons
   a.duration = summary.duration;
   storage::RunEnd end;
   end.status = summary.failed ? "failed" : "completed";
-  end.ended_at = unix_ms();
+  end.ended_at = wall_clock_ms();
   if (summary.failed) end.error = summary.error;
   end.live_json = json({{"batch", {{"batch_id", *job.batch_id},
                                    {"job_id", job.id},
@@ -98,7 +93,7 @@ std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, cons
     // the row, if it was written, must not stay `running` with a part of the record: marked
     // failed with a small write (it may pass where the samples did not)
     const storage::Failure f = writer.health().last_failure.value_or(storage::Failure::kOther);
-    if (started_stored) writer.fail_run(run_id, RunNotStored(f).what(), unix_ms());
+    if (started_stored) writer.fail_run(run_id, RunNotStored(f).what(), wall_clock_ms());
     throw RunNotStored(f);
   }
 

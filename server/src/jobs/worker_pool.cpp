@@ -11,19 +11,12 @@
 #include <cstdio>
 #include <iostream>
 
+#include "rovlab/core/clock.hpp"
 #include "rovlab/core/ident/run.hpp"
 #include "rovlab/io/documents.hpp"
 #include "rovlab/jobs/jobs.hpp"
 
 namespace rovlab::jobs {
-
-namespace {
-double now_ms() {
-  return double(std::chrono::duration_cast<std::chrono::milliseconds>(
-                    std::chrono::system_clock::now().time_since_epoch())
-                    .count());
-}
-}  // namespace
 
 std::string describe(storage::Failure f) {
   switch (f) {
@@ -107,7 +100,7 @@ void WorkerPool::loop(int index) {
     bool refused = !settle(owed, index);
     if (!refused) {
       try {
-        job = store_.claim(now_ms());
+        job = store_.claim(wall_clock_ms());
       } catch (const std::exception& e) {
         refused = true;
         // rate-limited: a full disk refuses every claim, and the log is on that disk too
@@ -155,7 +148,7 @@ void WorkerPool::loop(int index) {
         const auto out = run_identify_job(*reader, *job, progress);
         // the identification calls the hook as it goes (at most every 0.2 s); its end is checked too
         if (out && std::chrono::steady_clock::now() > deadline) throw JobTimedOut(timeout_reason(limit));
-        if (!out || !store_.complete(job->id, out->result_json, now_ms(), out->headline_json))
+        if (!out || !store_.complete(job->id, out->result_json, wall_clock_ms(), out->headline_json))
           std::cerr << "rovlab: job " << job->id << " was cancelled while it ran" << std::endl;
       } else if (job->kind == "simulate") {
         if (!writer_) {
@@ -164,7 +157,7 @@ void WorkerPool::loop(int index) {
         }
         const auto out = run_simulate_job(*writer_, *job, progress);
         if (!out || !store_.complete_simulation(job->id, out->run_id, out->result_json, out->identify_options,
-                                                now_ms(), out->headline_json))
+                                                wall_clock_ms(), out->headline_json))
           std::cerr << "rovlab: job " << job->id << " was cancelled while it ran" << std::endl;
       } else {
         permanent = true;
@@ -209,7 +202,7 @@ bool WorkerPool::settle(std::vector<Owed>& owed, int index) {
   while (!owed.empty()) {
     const Owed& o = owed.front();
     try {
-      const std::string status = store_.fail_attempt(o.job_id, o.error, o.permanent, now_ms());
+      const std::string status = store_.fail_attempt(o.job_id, o.error, o.permanent, wall_clock_ms());
       std::cerr << "rovlab: job " << o.job_id << " now " << (status.empty() ? "cancelled" : status) << std::endl;
     } catch (const std::exception& e) {
       // kept: written again before the next claim (the job stays `running` meanwhile)

@@ -2,25 +2,14 @@
 // POST /api/batches/{id}/cancel: model-operator sweeps run as `simulate` jobs on the workers.
 // Thin: the rules (the sweep's expansion and checks, a batch's status) are app::Batches
 // (server/src/app/batches.cpp); here the HTTP is parsed and the results mapped.
-#include <chrono>
-
 #include "rovlab/app/batches.hpp"
+#include "rovlab/core/clock.hpp"
 #include "rovlab/net/routes_jobs.hpp"
 #include "route_util.hpp"
 
 namespace rovlab::net {
 
 using nlohmann::json;
-
-namespace {
-
-double now_ms() {
-  return double(std::chrono::duration_cast<std::chrono::milliseconds>(
-                    std::chrono::system_clock::now().time_since_epoch())
-                    .count());
-}
-
-}  // namespace
 
 bool route_batches(const RouterContext& ctx, HttpRequest& req, const Target& t, const std::vector<std::string>& seg,
                    const Router::Reply& reply) {
@@ -38,7 +27,7 @@ bool route_batches(const RouterContext& ctx, HttpRequest& req, const Target& t, 
       if (req.method == "POST") {
         no_query(t);
         on_blocking(ctx, [batches, body = std::move(req.body)] {
-          return json_response(201, batches().create(parse_json_body(body), now_ms()).dump());
+          return json_response(201, batches().create(parse_json_body(body), wall_clock_ms()).dump());
         }, reply);
         return true;
       }
@@ -68,7 +57,7 @@ bool route_batches(const RouterContext& ctx, HttpRequest& req, const Target& t, 
     }
     on_blocking(ctx, [batches, id_text = seg[2], what, format]() -> HttpResponse {
       const std::int64_t id = app::parse_batch_id(id_text);
-      if (what == "cancel") return json_response(200, batches().cancel(id, now_ms()).dump());
+      if (what == "cancel") return json_response(200, batches().cancel(id, wall_clock_ms()).dump());
       if (what != "results") return json_response(200, batches().get(id).dump());
       if (format == "json") return json_response(200, batches().results(id).dump());
       HttpResponse r;

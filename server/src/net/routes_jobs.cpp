@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "rovlab/app/job_options.hpp"
+#include "rovlab/core/clock.hpp"
 #include "rovlab/io/json_parse.hpp"
 #include "rovlab/net/errors.hpp"
 #include "rovlab/net/routes_jobs.hpp"
@@ -18,12 +19,6 @@ namespace rovlab::net {
 using nlohmann::json;
 
 namespace {
-
-double now_ms() {
-  return double(std::chrono::duration_cast<std::chrono::milliseconds>(
-                    std::chrono::system_clock::now().time_since_epoch())
-                    .count());
-}
 
 json opt_num(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
@@ -98,7 +93,7 @@ HttpResponse create_job(const RouterContext& ctx, const std::string& body) {
                     "the window (window_start + window) must fit in the run's " +
                         std::to_string(header->duration) + " s",
                     "/window");
-  const std::int64_t id = ctx.jobs->enqueue("identify", run_id, normalised, "api", 3, now_ms(), timeout);
+  const std::int64_t id = ctx.jobs->enqueue("identify", run_id, normalised, "api", 3, wall_clock_ms(), timeout);
   if (ctx.wake_workers) ctx.wake_workers();
   const auto job = ctx.jobs->get(id, true);
   if (!job) throw std::runtime_error("a queued job vanished");
@@ -242,7 +237,7 @@ bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t, con
   run([&ctx, id_text = seg[2], del = req.method == "DELETE"]() -> HttpResponse {
     const std::int64_t id = job_id(id_text);
     if (del) {
-      const auto outcome = ctx.jobs->cancel(id, now_ms());
+      const auto outcome = ctx.jobs->cancel(id, wall_clock_ms());
       if (outcome == storage::CancelOutcome::kNotFound) throw HttpError(404, "not_found", "no job " + id_text);
       if (outcome == storage::CancelOutcome::kAlreadyEnded) {
         const auto j = ctx.jobs->get(id, false);

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <string>
 
+#include "rovlab/core/clock.hpp"
 #include "rovlab/storage/storage.hpp"
 
 namespace rovlab::storage {
@@ -69,9 +70,7 @@ int migrate(Db& db, std::span<const io::EmbeddedFile> migrations) {
       throw MigrationError("migration " + std::string(f.name) + " failed (rolled back): " +
                            e.what());
     }
-    const double now = double(std::chrono::duration_cast<std::chrono::milliseconds>(
-                                  std::chrono::system_clock::now().time_since_epoch())
-                                  .count());
+    const double now = wall_clock_ms();
     db.statement("insert_version", sql::kInsertVersion)
         .bind(1, std::int64_t(v))
         .bind(2, std::string(f.name))

@@ -1,5 +1,6 @@
 // Runs in SQLite: the writer thread and its jobs, and the read connections. All SQL of rovlab's
 // runs is here, as named, parameterised statements.
+#include "rovlab/core/clock.hpp"
 #include "rovlab/storage/storage.hpp"
 
 #include <sqlite3.h>
@@ -243,9 +244,7 @@ void Storage::note_outcome(bool ok, Failure kind) {
   ++health_.failed_writes;
   ++health_.consecutive_failures;
   health_.last_failure = kind;
-  health_.last_failure_at = double(std::chrono::duration_cast<std::chrono::milliseconds>(
-                                       std::chrono::system_clock::now().time_since_epoch())
-                                       .count());
+  health_.last_failure_at = wall_clock_ms();
   health_.status = kind == Failure::kReadOnly ? "read_only" : "failing";
 }
 
