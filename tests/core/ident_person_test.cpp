@@ -202,6 +202,47 @@ TEST(IdentPerson, IntervalsOfKPCoverAPersonsGainsOverSeeds) {
   EXPECT_GE(delay_covered, 5);
 }
 
+TEST(IdentPerson, APersonsIntervalsAreTheBlockJackknifesWhereItIsWider) {
+  // the same fit with and without the jackknife (a person's run, or not): the same estimates;
+  // with a large slow remnant the jackknife's intervals are the wider ones for several
+  // parameters, and never narrower than the Jacobian's
+  PersonSpec spec;
+  spec.remnant = 0.6;
+  spec.remnant_tc = 1.5;
+  const PersonRun pr = person_run("paper_random_external", spec, 44, kFeedbackOnly);
+  IdentifyOptions as_person = person_options(pr);
+  IdentifyOptions as_model = as_person;
+  as_model.person = false;
+  const IdentificationResult jk = identify(pr.run, as_person), plain = identify(pr.run, as_model);
+  ASSERT_TRUE(jk.time && plain.time);
+  ASSERT_EQ(jk.time->params.size(), plain.time->params.size());
+  int from_jackknife = 0;
+  for (std::size_t k = 0; k < jk.time->params.size(); ++k) {
+    const ParamEstimate &a = jk.time->params[k], &b = plain.time->params[k];
+    EXPECT_EQ(a.value, b.value) << a.name;
+    EXPECT_FALSE(b.jackknife) << b.name;
+    EXPECT_GE(a.se, b.se * (1 - 1e-12)) << a.name;
+    if (a.jackknife) {
+      ++from_jackknife;
+      EXPECT_GT(a.se, b.se) << a.name;
+      EXPECT_NEAR(a.hi95 - a.lo95, 2 * 1.96 * a.se, 1e-9 * (1 + a.se)) << a.name;
+    }
+  }
+  EXPECT_GE(from_jackknife, 3) << "measured: K_P_x, K_D_x, three K_I";
+
+  // no remnant: the blocks move the estimate only by the linear plant's mismatch, and the
+  // intervals stay tight (measured: K_P_x +/- 8e-5)
+  PersonSpec clean;
+  clean.remnant = 0.0;
+  const PersonRun exact = person_run("paper_random_external", clean, 44, kFeedbackOnly);
+  const IdentificationResult r = identify(exact.run, person_options(exact));
+  ASSERT_TRUE(r.time);
+  for (const char* m : {"K_P_x", "K_P_y", "K_P_psi"}) {
+    const auto& p = param(r.time->params, m);
+    EXPECT_LT(1.96 * p.se, 0.01 * p.value) << m;
+  }
+}
+
 TEST(IdentPerson, TheLagStructureExplainsALaggedPersonBest) {
   // a person with a slow second-order neuromuscular lag (4 rad/s, damping 0.6): the structure
   // comparison prefers a lag structure by BIC and every structure recovers K_P. In the 0.3 Hz band

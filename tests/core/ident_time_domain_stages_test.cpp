@@ -236,6 +236,15 @@ TEST(IdentTimeDomainStages, InformationRcondIsOneForOrthogonalColumnsAndZeroForA
   EXPECT_EQ(information_rcond(J), 0.0);
 }
 
+TEST(IdentTimeDomainStages, StudentsTAtNinetySevenAndAHalfPercent) {
+  EXPECT_DOUBLE_EQ(student_t_975(1), 12.706);
+  EXPECT_DOUBLE_EQ(student_t_975(7), 2.365);  // the person's jackknife: 8 blocks
+  EXPECT_NEAR(student_t_975(20), 2.086, 2e-3);
+  EXPECT_NEAR(student_t_975(30), 2.042, 2e-3);
+  EXPECT_NEAR(student_t_975(100000), 1.960, 1e-3);
+  EXPECT_TRUE(std::isinf(student_t_975(0)));
+}
+
 TEST(IdentTimeDomainStages, CorrelationOfACovariance) {
   Eigen::MatrixXd cov(3, 3);
   cov << 4, 2, 0, 2, 9, 0, 0, 0, 0;

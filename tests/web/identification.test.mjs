@@ -61,7 +61,13 @@ test('the run page shows the identified parameters, intervals, MSE tables and mo
     // must hold a withholding flag that covers it (this parameter, its mode, or the whole fit)
     const covering = (time.result.flags || []).filter((f) => f.withheld && (f.param === p.name || (!f.param && (!f.mode || f.mode === mode))));
     if (/withheld/.test(text)) assert.ok(covering.some((f) => text.includes(f.code)), `${p.name} withheld as ${text}; flags ${JSON.stringify(covering)}`);
-    else if (Number.isFinite(p.ci95?.[0])) assert.match(text, /\[.+, .+\]/, `${p.name} has its interval`);
+    else if (Number.isFinite(p.ci95?.[0])) {
+      assert.match(text, /\[.+, .+\]/, `${p.name} has its interval`);
+      // where the interval comes from (a person's run: the block jackknife where wider, marked *)
+      const ci = cell.locator('.ci');
+      assert.equal(await ci.getAttribute('data-interval'), p.interval || 'jacobian', `${p.name} interval source`);
+      assert.equal((await ci.textContent()).trim().endsWith('*'), p.interval === 'jackknife', `${p.name} jackknife mark`);
+    }
     assert.equal(await cell.getAttribute('data-poor'), String(!!p.poorly_determined), `${p.name} poorly-determined flag`);
   }
   if (time.result.time_domain.parameters.some((p) => p.poorly_determined)) assert.match(await tEntry.textContent(), /poorly determined/);

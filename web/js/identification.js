@@ -99,7 +99,9 @@ function parameterTable(result) {
         if (!held && p?.at_bound) flags.push('at a search bound');
         return h('td', { class: 'num', dataset: { gain: g, mode: mode.key, poor: p?.poorly_determined ? 'true' : 'false', withheld: held ? held.code : '' } },
           h('span', { class: held ? 'gain withheld' : 'gain', style: held ? 'text-decoration: line-through; opacity: 0.6' : null }, sig(isNum(value) ? value : p?.value)),
-          ci && !held ? h('span', { class: 'ci' }, ci) : null,
+          ci && !held ? h('span', { class: 'ci', dataset: { interval: p.interval || 'jacobian' },
+            title: p.interval === 'jackknife' ? 'the block jackknife\'s interval: wider than the Jacobian\'s, how far the estimate moves with the data' : null },
+          p.interval === 'jackknife' ? `${ci} *` : ci) : null,
           flags.length ? h('span', { class: 'flag', title: held ? held.message : flags.join(', ') }, `⚠ ${flags.join(', ')}`) : null);
       });
       rows.push(h('tr', { dataset: { model: m.label, mode: mode.key } },
@@ -114,7 +116,7 @@ function parameterTable(result) {
     h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'fit'), h('th', { scope: 'col' }, 'mode'),
       ...GAINS.map((g) => h('th', { scope: 'col', class: 'num' }, g)))),
     h('tbody', {}, rows));
-  const notes = [h('p', { class: 'hint' }, `Units — ${unitNote}. Intervals: 95 % from each fit's covariance (time domain: the prediction-error Jacobian; frequency domain: the spectrum Jacobian with the spectral noise estimate).`)];
+  const notes = [h('p', { class: 'hint' }, `Units — ${unitNote}. Intervals: 95 % from each fit's covariance (time domain: the prediction-error Jacobian, or for a person's run the block jackknife where it is wider, marked *; frequency domain: the spectrum Jacobian with the spectral noise estimate).`)];
   const d = result.delays;
   if (d && typeof d === 'object') {
     const fits = models.map((m) => `${modelName(m.label)}: T_dh = ${fmt(m.pid?.T_dh, 3)} s`).join('; ');

@@ -350,6 +350,8 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     to.bounds = o.bounds;
     to.base = o.base;
     to.lag = o.structure == Structure::kPidLag1 ? 1 : o.structure == Structure::kPidLag2 ? 2 : 0;
+    // a person is not the fitted model: intervals that also hold when it is wrong
+    to.jackknife_blocks = o.person ? kPersonJackknifeBlocks : 0;
     r.time = identify_time_domain(run, to);
     if (o.interrupt) o.interrupt();
     r.models.push_back(evaluate_model(run, r.time->pid, o.plant, {}, nb, ne, "time", fitted));

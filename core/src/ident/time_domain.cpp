@@ -231,7 +231,23 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   } else {
     lin = output_error_linearisation(pb, layout, best, lo, hi, o.plant, out.cost);
   }
-  const Eigen::MatrixXd cov = ls_covariance(lin.J, lin.r, o.hac, lin.series);
+  Eigen::MatrixXd cov = ls_covariance(lin.J, lin.r, o.hac, lin.series);
+  // the block jackknife where it is wider (a person's run): cov's row and column k scaled so that
+  // se_k is the jackknife's, the correlations kept
+  std::vector<bool> from_jackknife(std::size_t(layout.size()), false);
+  if (o.jackknife_blocks >= 2 && out.prewhitened) {
+    const Eigen::MatrixXd cj = jackknife_covariance(pb, layout, best, lo, hi, optim, o.jackknife_blocks);
+    const double t = student_t_975(o.jackknife_blocks - 1) / 1.96;
+    for (Eigen::Index k = 0; k < cov.rows(); ++k) {
+      const double vj = cj(k, k) * t * t;
+      if (vj > cov(k, k) && std::isfinite(vj)) {
+        const double scale = std::sqrt(vj / std::max(cov(k, k), 1e-300));
+        cov.row(k) *= scale;
+        cov.col(k) *= scale;
+        from_jackknife[std::size_t(k)] = true;
+      }
+    }
+  }
   out.info_rcond = information_rcond(lin.J);
 
   // the diagnostics: whiteness, innovation variance, BIC (the structure choice's figure)
@@ -241,6 +257,7 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   out.correlation = correlation(cov);
   out.params = param_estimates(layout, layout.pack(best), cov, lo, hi, layout.pack(out.seed.pid),
                                o.window_end - o.window_start, out.warnings);
+  for (std::size_t k = 0; k < out.params.size(); ++k) out.params[k].jackknife = from_jackknife[k];
   if (!out.converged)
     out.warnings.push_back("the optimisation did not converge (" + out.status +
                            "): the parameters are its best point, not a converged estimate");

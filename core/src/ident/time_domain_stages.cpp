@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace rovlab::ident::stages {
 namespace {
@@ -282,6 +283,45 @@ Linearisation whitened_linearisation(OutputErrorProblem& pb, const ParamLayout& 
   };
   lin.J = difference_jacobian(f, layout.pack(best), lin.r, lo, hi, 1e-4, true);
   return lin;
+}
+
+double student_t_975(int dof) {
+  static constexpr double kTable[10] = {12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228};
+  if (dof < 1) return std::numeric_limits<double>::infinity();
+  if (dof <= 10) return kTable[dof - 1];
+  const double z = 1.959964, v = double(dof), z3 = z * z * z, z5 = z3 * z * z;
+  return z + (z3 + z) / (4 * v) + (5 * z5 + 16 * z3 + 3 * z) / (96 * v * v);
+}
+
+Eigen::MatrixXd jackknife_covariance(OutputErrorProblem& pb, const ParamLayout& layout, const PidParams& best,
+                                     const VecX& lo, const VecX& hi, const OptimOptions& optim, int blocks) {
+  const Eigen::Index p = layout.size();
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(p, p);
+  const int series = pb.ne - pb.nb - kMaxAr;
+  if (blocks < 2 || series < 10 * blocks) return cov;
+  pb.simulate(best, Plant::kLinear, kAllModes);
+  const NoiseModel noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
+  int modes = 0;
+  for (int i = 0; i < 3; ++i) modes += (layout.modes & mode_bit(i)) ? 1 : 0;
+  OptimOptions o = optim;
+  o.starts = 1;
+  o.local_evals = 20 * (int(p) + 1);
+  o.stopval = -1;
+  std::vector<VecX> est;
+  for (int k = 0; k < blocks; ++k) {
+    const int b0 = k * series / blocks, b1 = (k + 1) * series / blocks;
+    Residuals f = [&](const VecX& xv, VecX& r) {
+      pb.simulate(layout.unpack(xv, best), Plant::kLinear, kAllModes);
+      whitened_residuals(pb.run, pb.data, layout.modes, pb.nb, pb.ne, noise, r);
+      for (int m = 0; m < modes; ++m) r.segment(Eigen::Index(m) * series + b0, b1 - b0).setZero();
+    };
+    est.push_back(minimize_least_squares(f, layout.pack(best), lo, hi, o).x);
+  }
+  VecX mean = VecX::Zero(p);
+  for (const VecX& e : est) mean += e;
+  mean /= double(blocks);
+  for (const VecX& e : est) cov += (e - mean) * (e - mean).transpose();
+  return cov * (double(blocks - 1) / double(blocks));
 }
 
 double information_rcond(const Eigen::MatrixXd& J) {

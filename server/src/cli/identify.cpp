@@ -103,13 +103,19 @@ const Flag* withholding(const IdentificationResult& r, const std::string& fit, c
 void print_params(std::ostream& out, const IdentificationResult& r, const std::string& fit,
                   const std::vector<ParamEstimate>& ps) {
   out << "  parameter         value        95% interval              unit          seed (equation error)\n";
+  bool jackknife = false;
   for (const auto& p : ps) {
     const Flag* w = withholding(r, fit, p.name);
     out << "  " << std::left << std::setw(10) << p.name << std::right << std::setw(12) << std::fixed
         << std::setprecision(4) << p.value << "   [" << std::setw(9) << p.lo95 << ", " << std::setw(9) << p.hi95
-        << "]   " << std::left << std::setw(13) << p.unit << std::right << std::setw(9) << p.seed
+        << "]" << (p.jackknife ? "*" : " ") << "  " << std::left << std::setw(13) << p.unit << std::right
+        << std::setw(9) << p.seed
         << (w ? "  WITHHELD (" + w->code + ")" : p.poorly_determined ? "  poorly determined" : "") << "\n";
+    jackknife = jackknife || p.jackknife;
   }
+  if (jackknife)
+    out << "  * the block jackknife's interval (" << kPersonJackknifeBlocks
+        << " blocks of the window), wider than the Jacobian's: how far the estimate moves with the data\n";
 }
 
 void print_pid(std::ostream& out, const char* title, const PidParams& p, unsigned modes, bool with_g) {

@@ -57,7 +57,8 @@ json params_to_json(const std::vector<ident::ParamEstimate>& ps) {
   for (const auto& p : ps)
     params.push_back({{"name", p.name}, {"unit", p.unit}, {"value", num(p.value)}, {"se", num(p.se)},
                       {"ci95", {num(p.lo95), num(p.hi95)}}, {"seed", num(p.seed)},
-                      {"at_bound", p.at_bound}, {"poorly_determined", p.poorly_determined}});
+                      {"at_bound", p.at_bound}, {"poorly_determined", p.poorly_determined},
+                      {"interval", p.jackknife ? "jackknife" : "jacobian"}});
   return params;
 }
 

@@ -63,6 +63,9 @@ struct StructureFit {
   double bic = 0;                    // TimeDomainResult::bic: lower is better
   bool best = false;                 // the lowest BIC of the comparison
 };
+// the blocks of the time-domain jackknife for a person's run (TimeDomainOptions::jackknife_blocks)
+inline constexpr int kPersonJackknifeBlocks = 8;
+
 struct IdentifyOptions {
   Method method = Method::kTime;
   unsigned modes = kAllModes;      // x, y, psi

@@ -84,6 +84,13 @@ struct TimeDomainOptions {
   // the neuromuscular lag between the PID and the stick, fitted with the gains (PidParams::lag:
   // 0 the paper's PID, 1 first order, 2 second order); linear plant only
   int lag = 0;
+  // after the prediction-error stage: the delete-a-block jackknife over this many blocks of the
+  // window (0: off). Each parameter's interval is then the wider of the Jacobian's and the
+  // jackknife's (the latter with Student's t of blocks - 1 degrees of freedom). The Jacobian's is
+  // right when the model and its noise model are; for a person they are not, and it covered the
+  // truth in about half of the cases (IDENTIFICATION.md, "Known gaps"). identify() sets 8 for a
+  // person's run. Linear plant with the prediction-error stage only.
+  int jackknife_blocks = 0;
 };
 
 // the Ljung-Box portmanteau test of a residual series: Q = T (T + 2) sum_k=1..L rho_k^2 / (T - k),
@@ -105,6 +112,7 @@ struct ParamEstimate {
   double seed = 0;           // the equation-error estimate it started from
   bool at_bound = false;     // the optimum sits on a bound
   bool poorly_determined = false;
+  bool jackknife = false;    // se and the interval are the block jackknife's (wider than the Jacobian's)
 };
 
 struct TimeDomainResult {
