@@ -236,7 +236,7 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   // se_k is the jackknife's, the correlations kept
   std::vector<bool> from_jackknife(std::size_t(layout.size()), false);
   if (o.jackknife_blocks >= 2 && out.prewhitened) {
-    const Eigen::MatrixXd cj = jackknife_covariance(pb, layout, best, lo, hi, optim, o.jackknife_blocks);
+    const Eigen::MatrixXd cj = jackknife_covariance(pb, layout, best, lin.noise, lo, hi, optim, o.jackknife_blocks);
     const double t = student_t_975(o.jackknife_blocks - 1) / 1.96;
     for (Eigen::Index k = 0; k < cov.rows(); ++k) {
       const double vj = cj(k, k) * t * t;

@@ -272,7 +272,8 @@ Linearisation whitened_linearisation(OutputErrorProblem& pb, const ParamLayout& 
   Linearisation lin;
   pb.simulate(best, Plant::kLinear, kAllModes);
   // the noise model of the final point's own residual, so the innovations have unit variance
-  const NoiseModel noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
+  lin.noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
+  const NoiseModel& noise = lin.noise;
   for (int i = 0; i < 3; ++i) ar_order[i] = int(noise.a[i].size());
   whitened_residuals(pb.run, pb.data, layout.modes, pb.nb, pb.ne, noise, lin.r);
   whitened_cost = lin.r.squaredNorm();
@@ -294,13 +295,12 @@ double student_t_975(int dof) {
 }
 
 Eigen::MatrixXd jackknife_covariance(OutputErrorProblem& pb, const ParamLayout& layout, const PidParams& best,
-                                     const VecX& lo, const VecX& hi, const OptimOptions& optim, int blocks) {
+                                     const NoiseModel& noise, const VecX& lo, const VecX& hi,
+                                     const OptimOptions& optim, int blocks) {
   const Eigen::Index p = layout.size();
   Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(p, p);
   const int series = pb.ne - pb.nb - kMaxAr;
   if (blocks < 2 || series < 10 * blocks) return cov;
-  pb.simulate(best, Plant::kLinear, kAllModes);
-  const NoiseModel noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
   int modes = 0;
   for (int i = 0; i < 3; ++i) modes += (layout.modes & mode_bit(i)) ? 1 : 0;
   OptimOptions o = optim;

@@ -136,6 +136,7 @@ struct Linearisation {
   Eigen::MatrixXd J;  // rows: residuals, columns: the layout's parameters
   Eigen::VectorXd r;  // residuals at the optimum
   int series = 0;     // the length of each mode's series in r (for the AR sandwich)
+  NoiseModel noise;   // whitened_linearisation: the noise model of best's residual that whitens r
 };
 
 // the weighted output residuals at best and their Jacobian on the chosen plant: central
@@ -153,7 +154,7 @@ Linearisation whitened_linearisation(OutputErrorProblem& pb, const ParamLayout& 
 // The delete-a-block jackknife of the prediction-error estimate: the window cut into `blocks`
 // contiguous blocks; for each, the fit re-run from best on the whitened residuals (best's noise
 // model) with that block's residuals left out; returns (K - 1)/K sum_k (theta_k - mean)(theta_k -
-// mean)^T over the layout's parameters. It measures how far the estimate moves with the data
+// mean)^T over the layout's parameters; `noise` is best's (Linearisation::noise). It measures how far the estimate moves with the data
 // (the remnant slides it along the K_P / K_D / T_dh ridge), which the Jacobian's covariance,
 // exact only for the right model and noise model, does not.
 // the 97.5 % point of Student's t with `dof` degrees of freedom (exact to 3 decimals up to 10,
@@ -161,7 +162,8 @@ Linearisation whitened_linearisation(OutputErrorProblem& pb, const ParamLayout& 
 double student_t_975(int dof);
 
 Eigen::MatrixXd jackknife_covariance(OutputErrorProblem& pb, const ParamLayout& layout, const PidParams& best,
-                                     const VecX& lo, const VecX& hi, const OptimOptions& optim, int blocks);
+                                     const NoiseModel& noise, const VecX& lo, const VecX& hi,
+                                     const OptimOptions& optim, int blocks);
 
 // how well posed the fit is: the reciprocal condition of J^T J with J's columns scaled to unit
 // norm (0 when a column is dead: below 1e-12 of the largest, or not finite)

@@ -54,10 +54,10 @@ io::RunData run_data(const storage::StoredRun& run) {
 
 json run_document(const storage::StoredRun& run, const std::vector<storage::InputRecord>& inputs) {
   json doc = io::run_to_json(run_data(run));
+  // the header's fields; its summary (the stored one) only when there is one, else the samples'
   const json h = run_header_json(run.header);
   for (const auto& [k, v] : h.items())
-    if (k != "summary") doc[k] = v;
-  if (run.header.summary_json) doc["summary"] = io::parsed_or_null(run.header.summary_json);
+    if (k != "summary" || run.header.summary_json) doc[k] = v;
   doc["error"] = or_null(run.header.error);
   doc["live"] = io::parsed_or_null(run.header.live_json);
   doc["inputs"] = run_inputs_json(inputs);
