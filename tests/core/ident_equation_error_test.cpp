@@ -23,6 +23,27 @@ TEST(IdentEquationError, RecoversTheOperatorOfANoiseFreeRunExactly) {
   }
 }
 
+TEST(IdentEquationError, AHeldDerivativeLeavesEDotOutOfThatModesRegression) {
+  // EquationErrorOptions::fixed_derivative: K_D of x is exactly 0 and x's other gains absorb what
+  // e_dot explained; y and psi are the exact regression as before
+  const auto syn = synthetic("paper_marks_external");
+  EquationErrorOptions o;
+  o.base = syn.truth;
+  o.fixed_derivative = mode_bit(0);
+  const EquationErrorResult r = equation_error(syn.run, o);
+  EXPECT_EQ(r.pid.K_D(0), 0.0);
+  EXPECT_GT(rel(r.pid.K_P(0), syn.truth.K_P(0)) + rel(r.pid.K_I(0), syn.truth.K_I(0)), 1e-4);
+  EXPECT_LT(r.fit(0), 0.999999);
+  for (int i : {1, 2}) {
+    EXPECT_LT(rel(r.pid.K_P(i), syn.truth.K_P(i)), 1e-6);
+    EXPECT_LT(rel(r.pid.K_D(i), syn.truth.K_D(i)), 1e-5);
+  }
+  // the seed of a reduced fit is the reduced regression
+  TimeDomainOptions to;
+  to.fixed_derivative = mode_bit(2);
+  EXPECT_EQ(seed_options(to).fixed_derivative, mode_bit(2));
+}
+
 TEST(IdentEquationError, EstimatesTheFeedForwardShareWithTheGains) {
   // the paper preset feeds 90% of the cruise forward; assumed 1, estimated from the record
   const auto syn = synthetic("paper_marks_external");

@@ -420,5 +420,98 @@ TEST(IdentPerson, ADelayOnItsBoundIsFlagged) {
   EXPECT_TRUE(found) << flags_text(r);
 }
 
+
+// A derivative gain on its search bound is the remnant's, not the person's: through the vehicle's
+// rate in e_dot a slow remnant pulls K_D (negative here) and drags K_P with it. The bounds are
+// narrowed so that the remnant reaches them on this short in-process run (the synthetic people of
+// scripts/person-validation reach +/-5 by themselves: core/IDENTIFICATION.md, "A person's run")
+TEST(IdentPerson, ADerivativeGainOnItsBoundIsHeldAtZeroAndTheReducedPidReported) {
+  PersonSpec spec;
+  spec.remnant = 1.0;
+  spec.remnant_tc = 1.5;
+  auto run_with = [&](const nlohmann::json& op) {
+    nlohmann::json patch = kDefaultPaths[1];
+    patch["operator"].update(op);
+    return person_run("paper_random_external", spec, 51, patch);
+  };
+  auto options = [](const PersonRun& pr, double kd_bound) {
+    IdentifyOptions o = person_options(pr, Method::kBoth);
+    o.estimate_feedforward_gain = true;
+    o.bounds.K_D_lo = Vec3::Constant(-kd_bound);
+    o.bounds.K_D_hi = Vec3::Constant(kd_bound);
+    return o;
+  };
+  auto held = [](const IdentificationResult& r, const std::string& fit, int i) {
+    for (const auto& f : r.flags)
+      if (f.code == "derivative_fixed" && f.fit == fit && f.mode == kModes[i])
+        return f.withheld && f.param == "K_D_" + kModes[i];
+    return false;
+  };
+  auto has_param = [](const std::vector<ParamEstimate>& ps, const std::string& name) {
+    return std::any_of(ps.begin(), ps.end(), [&](const ParamEstimate& e) { return e.name == name; });
+  };
+
+  // a person without a derivative term: the time-domain K_D of x and y end on -0.2
+  {
+    const PersonRun pr = run_with({{"K_D", {0.0, 0.0, 0.0}}});
+    IdentifyOptions o = options(pr, 0.2);
+    o.reduce_derivative = false;
+    const IdentificationResult full = identify(pr.run, o);
+    ASSERT_TRUE(full.time);
+    EXPECT_EQ(derivatives_on_bound(full.time->params) & 3u, 3u) << flags_text(full);
+    o.reduce_derivative = true;
+    const IdentificationResult r = identify(pr.run, o);
+    ASSERT_TRUE(r.time);
+    EXPECT_EQ(r.time->fixed_derivative & 3u, 3u) << flags_text(r);
+    EXPECT_LE(r.time->bic, full.time->bic);
+    EXPECT_GT(r.time->evaluations, full.time->evaluations) << "both fits are counted";
+    for (int i : {0, 1}) {
+      EXPECT_TRUE(held(r, "time", i)) << kModes[i] << "\n" << flags_text(r);
+      EXPECT_EQ(r.time->pid.K_D(i), 0.0);
+      EXPECT_EQ(r.models[0].pid.K_D(i), 0.0);
+      EXPECT_FALSE(has_param(r.time->params, "K_D_" + kModes[i]));
+      EXPECT_TRUE(has_param(r.time->params, "K_P_" + kModes[i]));
+      EXPECT_LT(rel(r.time->pid.K_P(i), pr.truth.K_P(i)), 0.15) << kModes[i];
+    }
+    // a model operator's run is never reduced: its K_D stays on the bound, flagged and withheld
+    IdentifyOptions model = o;
+    model.person = false;
+    const IdentificationResult m = identify(pr.run, model);
+    ASSERT_TRUE(m.time);
+    EXPECT_EQ(m.time->fixed_derivative, 0u);
+    EXPECT_FALSE(codes(m).count("derivative_fixed")) << flags_text(m);
+    EXPECT_TRUE(codes(m, "x").count("param_at_bound")) << flags_text(m);
+  }
+  // the preset's derivative gains: the spectrum fit's K_D end on the bound, and both spectrum
+  // fits are reported without them
+  {
+    const PersonRun pr = run_with(nlohmann::json::object());
+    const IdentificationResult r = identify(pr.run, options(pr, 0.2));
+    ASSERT_TRUE(r.frequency_complex && r.frequency_magnitude);
+    const unsigned d = r.frequency_complex->fixed_derivative;
+    EXPECT_NE(d, 0u) << flags_text(r);
+    for (int i = 0; i < 3; ++i) {
+      if (!(d & mode_bit(i))) continue;
+      EXPECT_TRUE(held(r, "frequency_complex", i) && held(r, "frequency_magnitude", i)) << flags_text(r);
+      EXPECT_EQ(r.frequency_complex->pid.K_D(i), 0.0);
+      EXPECT_EQ(r.frequency_magnitude->pid.K_D(i), 0.0);
+      EXPECT_FALSE(has_param(r.frequency_magnitude->params, "K_D_" + kModes[i]));
+    }
+  }
+  // a person whose derivative gain matters (three times the preset's, a small remnant), bounded
+  // below it: holding K_D at 0 explains the run worse (higher BIC), so the full fit stands
+  {
+    spec.remnant = 0.05;
+    const PersonRun pr = run_with({{"K_D", {1.5, 1.5, 0.3}}});
+    const IdentificationResult r = identify(pr.run, options(pr, 0.3));
+    ASSERT_TRUE(r.time);
+    EXPECT_NE(derivatives_on_bound(r.time->params), 0u) << flags_text(r);
+    EXPECT_EQ(r.time->fixed_derivative, 0u) << flags_text(r);
+    EXPECT_FALSE(std::any_of(r.flags.begin(), r.flags.end(),
+                             [](const Flag& f) { return f.code == "derivative_fixed" && f.fit == "time"; }))
+        << flags_text(r);
+  }
+}
+
 }  // namespace
 }  // namespace rovlab::ident

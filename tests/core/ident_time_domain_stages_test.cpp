@@ -96,6 +96,35 @@ TEST(IdentTimeDomainStages, FreeParametersFollowTheOptions) {
   EXPECT_DOUBLE_EQ(l.video_delay, 0.7);
 }
 
+TEST(IdentTimeDomainStages, AHeldDerivativeIsNoFreeParameterAndUnpacksToZero) {
+  // the reduced PID (TimeDomainOptions::fixed_derivative): K_D of the held modes is not in the
+  // vector, bounds, names or units, and unpacks to 0 whatever the base holds; a held mode that is
+  // not fitted changes nothing
+  TimeDomainOptions o;
+  o.modes = mode_bit(0) | mode_bit(2);
+  o.estimate_delays = true;
+  o.fixed_derivative = mode_bit(0) | mode_bit(1);
+  const ParamLayout l = free_parameters(o, 0.5);
+  EXPECT_EQ(l.fixed_derivative, mode_bit(0));
+  EXPECT_EQ(l.names(), (std::vector<std::string>{"K_P_x", "K_I_x", "K_P_psi", "K_I_psi", "K_D_psi", "T_dh"}));
+  EXPECT_EQ(l.units().size(), 6u);
+  VecX lo, hi;
+  l.bounds(o.bounds, lo, hi);
+  ASSERT_EQ(lo.size(), 6);
+  EXPECT_DOUBLE_EQ(lo(4), o.bounds.K_D_lo(2));
+  EXPECT_DOUBLE_EQ(hi(5), o.bounds.T_dh_hi);
+  PidParams base;
+  base.K_D = Vec3(0.7, 0.8, 0.9);
+  base.K_P = Vec3(1.1, 1.2, 1.3);
+  const VecX x = l.pack(base);
+  EXPECT_EQ(x.size(), 6);
+  const PidParams p = l.unpack(x, base);
+  EXPECT_EQ(p.K_D(0), 0.0);
+  EXPECT_EQ(p.K_D(1), 0.8);  // not fitted: base's
+  EXPECT_EQ(p.K_D(2), 0.9);
+  EXPECT_EQ(p.K_P, base.K_P);
+}
+
 TEST(IdentTimeDomainStages, TheSeedOfALagStructureTakesTheLagOutOfTheDelay) {
   TimeDomainOptions o;
   o.estimate_delays = true;

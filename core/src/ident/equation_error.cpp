@@ -49,7 +49,9 @@ Pass accumulate(const PreparedRun& run, const StateHistory& hist, const Equation
         ++pass.clamped;
         continue;
       }
-      const Eigen::Vector4d psi(pe.e(i), integral(i), pe.e_dot(i), ff(i));
+      // a mode without the derivative term: e_dot left out of its regression (K_D = 0)
+      const double e_dot = (o.fixed_derivative & mode_bit(i)) ? 0.0 : pe.e_dot(i);
+      const Eigen::Vector4d psi(pe.e(i), integral(i), e_dot, ff(i));
       const double y = s.delta(i);
       Regression& r = pass.reg[i];
       r.A += psi * psi.transpose();
@@ -60,6 +62,9 @@ Pass accumulate(const PreparedRun& run, const StateHistory& hist, const Equation
       ++r.n;
     }
   }
+  // the regressor left out: a unit pivot with a zero right-hand side solves K_D = 0
+  for (int i = 0; i < 3; ++i)
+    if (o.fixed_derivative & mode_bit(i)) pass.reg[i].A(2, 2) = 1.0;
   return pass;
 }
 

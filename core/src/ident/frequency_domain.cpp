@@ -113,6 +113,8 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
   layout.feedforward_gain = o.estimate_feedforward_gain && o.base.feedforward;
   layout.delay = o.estimate_delays;
   layout.prediction = o.estimate_delays && !o.tie_prediction;
+  layout.fixed_derivative = o.fixed_derivative & layout.modes;
+  out.fixed_derivative = layout.fixed_derivative;
   VecX lo, hi;
   layout.bounds(o.bounds, lo, hi);
 
@@ -164,6 +166,10 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
   {
     const VecX r0 = o.fit == SpectrumFit::kComplex ? rc_buf : rm_buf;
     const int p = layout.size();
+    {
+      const double N = double(r0.size());
+      out.bic = N * std::log(std::max(r0.squaredNorm(), 1e-300) / N) + double(p) * std::log(N);
+    }
     const int per_bin = o.fit == SpectrumFit::kComplex ? 2 : 1;
     const int M = int(r0.size()) / (per_bin * B);
     Eigen::MatrixXd J(r0.size(), p);

@@ -151,6 +151,36 @@ void judge_params(IdentificationResult& r, const std::string& fit, const std::ve
          fit + ": the optimisation did not converge; the parameters are its best point");
 }
 
+// a person's run (IdentifyOptions::reduce_derivative): the reduced PID, the full fit's K_D that sit
+// on a bound held at 0, fitted by `refit` and kept when its BIC is no higher; then each held K_D
+// is flagged on `fits`. Returns whether the reduced fit was kept (`full` is replaced by it).
+template <class Fit, class Refit>
+bool reduce_derivative(IdentificationResult& r, Fit& full, unsigned fitted, std::initializer_list<const char*> fits,
+                       Refit refit) {
+  const unsigned d = derivatives_on_bound(full.params) & fitted;
+  if (!d) return false;
+  Fit reduced = refit(d);
+  reduced.evaluations += full.evaluations;
+  if (!(reduced.bic <= full.bic)) {
+    full.evaluations = reduced.evaluations;
+    return false;
+  }
+  for (const ParamEstimate& e : full.params) {
+    int i = 0;
+    while (i < 3 && e.name != std::string("K_D_") + kModeName[i]) ++i;
+    if (i == 3 || !(d & mode_bit(i))) continue;
+    for (const char* fit : fits)
+      flag(r, "derivative_fixed", fit, kModeName[i], e.name, true,
+           std::string(fit) + ": " + e.name + " is not identified by this run (the PID fit gave " +
+               num_text(e.value, 3) + " +/- " + num_text(1.96 * e.se, 3) + " " + e.unit +
+               ", on its search bound, and the fit without it explains the run as well or better: BIC " +
+               num_text(reduced.bic, 6) + " against " + num_text(full.bic, 6) +
+               "); it is held at 0 (withheld: 0 is no estimate) and the other gains are that reduced PID's");
+  }
+  full = std::move(reduced);
+  return true;
+}
+
 // after a fit: how its model reproduces the run
 void judge_model(IdentificationResult& r, const ModelFit& f, unsigned modes, const JudgeOptions& j) {
   for (int i = 0; i < 3; ++i) {
@@ -354,6 +384,16 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     to.jackknife_blocks = o.person ? kPersonJackknifeBlocks : 0;
     r.time = identify_time_domain(run, to);
     if (o.interrupt) o.interrupt();
+    if (o.person && o.reduce_derivative) {
+      const bool kept = reduce_derivative(r, *r.time, fitted, {"time"}, [&](unsigned d) {
+        TimeDomainOptions reduced = to;
+        reduced.fixed_derivative = d;
+        return identify_time_domain(run, reduced);
+      });
+      // the structure comparison holds the same K_D at 0
+      if (kept) to.fixed_derivative = r.time->fixed_derivative;
+      if (o.interrupt) o.interrupt();
+    }
     r.models.push_back(evaluate_model(run, r.time->pid, o.plant, {}, nb, ne, "time", fitted));
     r.converged = r.converged && r.time->converged;
     for (const auto& w : r.time->warnings) r.warnings.push_back("time domain: " + w);
@@ -402,6 +442,17 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     fo.optim.starts = 1;
     r.frequency_complex = identify_frequency_domain(run, fo);
     if (o.interrupt) o.interrupt();
+    // the reduced PID where the complex fit's K_D sit on a bound, for both spectrum fits
+    if (o.person && o.reduce_derivative) {
+      const bool kept = reduce_derivative(r, *r.frequency_complex, fitted, {"frequency_complex", "frequency_magnitude"},
+                                          [&](unsigned d) {
+                                            FrequencyOptions reduced = fo;
+                                            reduced.fixed_derivative = d;
+                                            return identify_frequency_domain(run, reduced);
+                                          });
+      if (kept) fo.fixed_derivative = r.frequency_complex->fixed_derivative;
+      if (o.interrupt) o.interrupt();
+    }
     fo.optim = frequency_optim;
     fo.fit = SpectrumFit::kMagnitude;
     r.frequency_magnitude = identify_frequency_domain(run, fo);

@@ -24,7 +24,7 @@ constexpr const char* kModeUnitD[3] = {"deg s/m", "deg s/m", "deg s/deg"};
 int ParamLayout::size() const {
   int k = 0;
   for (int i = 0; i < 3; ++i)
-    if (modes & mode_bit(i)) k += 3;
+    if (modes & mode_bit(i)) k += (fixed_derivative & mode_bit(i)) ? 2 : 3;
   return k + (delay ? 1 : 0) + (prediction ? 1 : 0) + (feedforward_gain ? 1 : 0) + (lag == 1 ? 1 : lag == 2 ? 2 : 0);
 }
 
@@ -32,7 +32,10 @@ VecX ParamLayout::pack(const PidParams& p) const {
   VecX x(size());
   int k = 0;
   for (int i = 0; i < 3; ++i)
-    if (modes & mode_bit(i)) x(k++) = p.K_P(i), x(k++) = p.K_I(i), x(k++) = p.K_D(i);
+    if (modes & mode_bit(i)) {
+      x(k++) = p.K_P(i), x(k++) = p.K_I(i);
+      if (!(fixed_derivative & mode_bit(i))) x(k++) = p.K_D(i);
+    }
   if (delay) x(k++) = p.T_dh;
   if (prediction) x(k++) = p.T_hat;
   if (feedforward_gain) x(k++) = p.feedforward_gain;
@@ -44,7 +47,10 @@ VecX ParamLayout::pack(const PidParams& p) const {
 PidParams ParamLayout::unpack(const VecX& x, PidParams p) const {
   int k = 0;
   for (int i = 0; i < 3; ++i)
-    if (modes & mode_bit(i)) p.K_P(i) = x(k++), p.K_I(i) = x(k++), p.K_D(i) = x(k++);
+    if (modes & mode_bit(i)) {
+      p.K_P(i) = x(k++), p.K_I(i) = x(k++);
+      p.K_D(i) = (fixed_derivative & mode_bit(i)) ? 0.0 : x(k++);
+    }
   if (delay) {
     p.T_dh = x(k++);
     if (!prediction) p.T_hat = video_delay + p.T_dh;
@@ -65,7 +71,7 @@ void ParamLayout::bounds(const ParamBounds& b, VecX& lo, VecX& hi) const {
     if (modes & mode_bit(i)) {
       lo(k) = b.K_P_lo(i), hi(k++) = b.K_P_hi(i);
       lo(k) = b.K_I_lo(i), hi(k++) = b.K_I_hi(i);
-      lo(k) = b.K_D_lo(i), hi(k++) = b.K_D_hi(i);
+      if (!(fixed_derivative & mode_bit(i))) lo(k) = b.K_D_lo(i), hi(k++) = b.K_D_hi(i);
     }
   if (delay) lo(k) = b.T_dh_lo, hi(k++) = b.T_dh_hi;
   if (prediction) lo(k) = b.T_hat_lo, hi(k++) = b.T_hat_hi;
@@ -83,7 +89,7 @@ std::vector<std::string> ParamLayout::names() const {
     if (modes & mode_bit(i)) {
       v.push_back(std::string("K_P_") + kModeName[i]);
       v.push_back(std::string("K_I_") + kModeName[i]);
-      v.push_back(std::string("K_D_") + kModeName[i]);
+      if (!(fixed_derivative & mode_bit(i))) v.push_back(std::string("K_D_") + kModeName[i]);
     }
   if (delay) v.push_back("T_dh");
   if (prediction) v.push_back("T_hat");
@@ -99,7 +105,7 @@ std::vector<std::string> ParamLayout::units() const {
     if (modes & mode_bit(i)) {
       v.push_back(kModeUnitP[i]);
       v.push_back(kModeUnitI[i]);
-      v.push_back(kModeUnitD[i]);
+      if (!(fixed_derivative & mode_bit(i))) v.push_back(kModeUnitD[i]);
     }
   if (delay) v.push_back("s");
   if (prediction) v.push_back("s");
@@ -174,6 +180,15 @@ std::vector<ParamEstimate> param_estimates(const ParamLayout& layout, const VecX
     out.push_back(e);
   }
   return out;
+}
+
+unsigned derivatives_on_bound(const std::vector<ParamEstimate>& params) {
+  unsigned m = 0;
+  for (const auto& e : params)
+    for (int i = 0; i < 3; ++i)
+      if (e.name == std::string("K_D_") + kModeName[i] && e.at_bound)
+        m |= mode_bit(i);
+  return m;
 }
 
 TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOptions& o) {
@@ -262,6 +277,7 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
     out.warnings.push_back("the optimisation did not converge (" + out.status +
                            "): the parameters are its best point, not a converged estimate");
   out.evaluations = pb.evaluations;
+  out.fixed_derivative = layout.fixed_derivative;
   return out;
 }
 

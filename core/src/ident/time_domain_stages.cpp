@@ -77,6 +77,7 @@ ParamLayout free_parameters(const TimeDomainOptions& o, double video_delay) {
   layout.feedforward_gain = o.estimate_feedforward_gain && o.base.feedforward;
   layout.lag = o.lag;
   layout.video_delay = video_delay;
+  layout.fixed_derivative = o.fixed_derivative & layout.modes;
   return layout;
 }
 
@@ -129,6 +130,7 @@ OptimResult fit_per_mode(OutputErrorProblem& pb, const ParamLayout& layout, cons
     one.feedforward_gain = layout.feedforward_gain;
     one.lag = layout.lag;
     one.video_delay = layout.video_delay;
+    one.fixed_derivative = layout.fixed_derivative;
     VecX l1, u1;
     one.bounds(bounds, l1, u1);
     const OptimResult r1 =

@@ -25,6 +25,7 @@ struct EquationErrorOptions {
   // the feed-forward share g too (one for all modes, linear in the regression), within [g_min, g_max]
   bool estimate_feedforward_gain = false;
   double g_min = 0.0, g_max = 1.0;
+  unsigned fixed_derivative = 0;  // modes regressed without e_dot: their K_D is 0
 };
 
 struct EquationErrorResult {
@@ -59,6 +60,7 @@ EquationErrorOptions seed_options(const FitOptions& o) {
   eo.estimate_feedforward_gain = o.estimate_feedforward_gain;
   eo.g_min = o.bounds.g_lo;
   eo.g_max = o.bounds.g_hi;
+  eo.fixed_derivative = o.fixed_derivative;
   return eo;
 }
 

@@ -39,6 +39,7 @@ struct FrequencyOptions {
   bool tie_prediction = true;
   PidParams base;              // delays (when not estimated) and feed-forward
   std::optional<PidParams> start;  // start point (default: the equation-error estimate)
+  unsigned fixed_derivative = 0;  // modes whose K_D is held at 0 (see TimeDomainOptions)
 };
 
 // one-sided spectra of a mode, recorded and model, at f_k = k / window
@@ -72,6 +73,10 @@ struct FrequencyResult {
   std::vector<ParamEstimate> params;
   double info_rcond = 1;        // reciprocal condition of the scaled J^T J
   int evaluations = 0;
+  unsigned fixed_derivative = 0;  // modes whose K_D was held at 0
+  // N log(|r|^2 / N) + k log N of the fit's own residuals (N of them, k parameters): lower
+  // explains better (the reduced PID's test, IdentifyOptions::reduce_derivative)
+  double bic = 0;
   std::vector<std::string> warnings;
 };
 

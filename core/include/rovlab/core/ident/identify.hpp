@@ -42,7 +42,8 @@ struct JudgeOptions {
 //  window_too_short, delays_assumed;
 //  after it (fit, and mode or param where it applies): not_converged, param_at_bound,
 //  delay_at_bound, zero_width_interval, singular_information, poorly_determined, negative_vaf,
-//  validation_mse_high, residual_not_white, phase_mismatch, start_basin_worse.
+//  validation_mse_high, residual_not_white, phase_mismatch, start_basin_worse, derivative_fixed
+//  (K_D of the mode held at 0, withheld; see IdentifyOptions::reduce_derivative).
 // withheld: the flagged value(s) - the mode's gains, the parameter, or the whole fit - are not a
 // result and must not be averaged or shown as one.
 struct Flag {
@@ -73,6 +74,12 @@ struct IdentifyOptions {
   double window = 250.0;           // its length [s] (the paper's 250 s)
   bool estimate_delays = false;    // both domains: the reaction delay T_dh too (T^ = T_d + T_dh)
   bool person = false;             // a person drove the run: delays not estimated are flagged
+  // a person's run, both domains: where the PID fit puts a mode's derivative gain on its search
+  // bound, the domain is fitted again with those K_D held at 0, and that reduced PID is the result
+  // when its BIC is no higher (the K_D flagged derivative_fixed and withheld). Such a K_D is the
+  // remnant's: through the vehicle's rate in e_dot the remnant trades K_D against g and K_P, and a
+  // gain on the bound drags K_P with it (core/IDENTIFICATION.md, "A person's run")
+  bool reduce_derivative = true;
   Structure structure = Structure::kPid;  // time domain (kAuto: PID headline + the comparison)
   JudgeOptions judge;
   ParamBounds bounds;              // both domains

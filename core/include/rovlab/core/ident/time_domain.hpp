@@ -48,6 +48,7 @@ struct ParamLayout {
   bool feedforward_gain = false;  // g, the share of the intended cruise fed forward, free
   int lag = 0;                 // neuromuscular lag structure fitted (PidParams::lag): 0, 1 or 2
   double video_delay = 0.5;    // T_d, for the tie
+  unsigned fixed_derivative = 0;  // modes whose K_D is held at 0, not free (the reduced PID)
 
   int size() const;
   VecX pack(const PidParams& p) const;
@@ -91,6 +92,10 @@ struct TimeDomainOptions {
   // truth in about half of the cases (IDENTIFICATION.md, "Known gaps"). identify() sets 8 for a
   // person's run. Linear plant with the prediction-error stage only.
   int jackknife_blocks = 0;
+  // modes whose derivative gain K_D is held at 0 instead of fitted: the reduced PID that
+  // identify() fits for a person's run when the full fit's K_D of a mode sits on a bound
+  // (IdentifyOptions::reduce_derivative)
+  unsigned fixed_derivative = 0;
 };
 
 // the Ljung-Box portmanteau test of a residual series: Q = T (T + 2) sum_k=1..L rho_k^2 / (T - k),
@@ -115,6 +120,10 @@ struct ParamEstimate {
   bool jackknife = false;    // se and the interval are the block jackknife's (wider than the Jacobian's)
 };
 
+// the modes whose K_D estimate sits on a search bound, where the data did not determine it (the
+// reduced PID's candidates; see IdentifyOptions::reduce_derivative)
+unsigned derivatives_on_bound(const std::vector<ParamEstimate>& params);
+
 struct TimeDomainResult {
   PidParams pid;
   EquationErrorResult seed;
@@ -128,6 +137,7 @@ struct TimeDomainResult {
   Vec3 innovation_var = Vec3::Zero();  // per mode: variance of the one-step prediction error [m^2 | deg^2]
   int residual_samples = 0;        // per mode, in the whiteness test and the innovation variance
   double bic = 0;                  // sum_m T log(innovation var_m) + k log(M T): lower explains better
+  unsigned fixed_derivative = 0;   // modes whose K_D was held at 0 (TimeDomainOptions::fixed_derivative)
   double info_rcond = 1;           // reciprocal condition of the scaled information matrix J^T J
   bool converged = false;
   std::string status;              // how the optimiser ended
