@@ -20,15 +20,7 @@ namespace {
 const std::string kKey = "fault-admin-key-0123456789abcdef";
 constexpr double kCheckpoint = 1.0;  // [s] of simulated time, --checkpoint-interval
 
-HttpResult api(unsigned short port, const std::string& method, const std::string& target,
-               const std::string& body = {}) {
-  return http(port, method, target, body, {{"Authorization", "Bearer " + kKey}});
-}
-
-json poll_until(unsigned short port, const std::string& target, const std::function<bool(const json&)>& pred,
-                std::chrono::seconds bound) {
-  return test::poll_until(port, kKey, target, pred, bound);
-}
+const AdminApi api{kKey};
 
 struct LiveAtKill {
   std::string id;
@@ -83,7 +75,7 @@ TEST(FaultKill9, UnderLoadNothingCompletedIsLostAndLiveRunsLoseAtMostOneCheckpoi
       ASSERT_EQ(q.status, 201) << q.body;
       jobs.push_back(q.body_json()["id"]);
     }
-    const json running = poll_until(port, "/api/jobs?status=running",
+    const json running = api.poll_until(port, "/api/jobs?status=running",
                                     [](const json& l) { return l.value("total", 0) > 0; }, 60s);
     ASSERT_GT(running.value("total", 0), 0) << running.dump().substr(0, 300);
     for (auto& d : drivers) {
@@ -144,10 +136,10 @@ TEST(FaultKill9, UnderLoadNothingCompletedIsLostAndLiveRunsLoseAtMostOneCheckpoi
   std::printf("kill -9: worst loss %.2f s of simulated time (checkpoint interval %.1f s)\n", worst, kCheckpoint);
   // the jobs: every one ends done; the one running at the kill is claimed a second time
   for (const auto id : jobs) {
-    const json j = poll_until(port, "/api/jobs/" + std::to_string(id), job_ended, 240s);
+    const json j = api.poll_until(port, "/api/jobs/" + std::to_string(id), job_ended, 240s);
     EXPECT_EQ(j["status"], "done") << j.dump().substr(0, 400);
   }
-  const json requeued = poll_until(port, "/api/jobs/" + std::to_string(left_running[0]), job_ended, 240s);
+  const json requeued = api.poll_until(port, "/api/jobs/" + std::to_string(left_running[0]), job_ended, 240s);
   EXPECT_TRUE(job_ended(requeued)) << requeued.dump().substr(0, 400);
   EXPECT_EQ(requeued["attempts"], left.at(left_running[0]).second + 1) << requeued.dump().substr(0, 400);
   // the completed live run's automatic jobs are still there, and end
@@ -155,7 +147,7 @@ TEST(FaultKill9, UnderLoadNothingCompletedIsLostAndLiveRunsLoseAtMostOneCheckpoi
   ASSERT_EQ(listed.status, 200);
   EXPECT_EQ(listed.body_json()["total"], 2) << listed.body;
   for (const auto& j : listed.body_json()["jobs"]) {
-    const json e = poll_until(port, "/api/jobs/" + std::to_string(j["id"].get<std::int64_t>()), job_ended, 120s);
+    const json e = api.poll_until(port, "/api/jobs/" + std::to_string(j["id"].get<std::int64_t>()), job_ended, 120s);
     EXPECT_TRUE(job_ended(e)) << e.dump().substr(0, 300);
   }
 }

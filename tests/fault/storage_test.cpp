@@ -15,6 +15,7 @@
 #include <fstream>
 #include <thread>
 
+#include "../server/http_expect.hpp"
 #include "../server/live_driver.hpp"
 #include "fault_util.hpp"
 
@@ -24,11 +25,7 @@ namespace {
 namespace fs = std::filesystem;
 
 const std::string kKey = "fault-admin-key-0123456789abcdef";
-const std::vector<std::pair<std::string, std::string>> kAdmin = {{"Authorization", "Bearer " + kKey}};
-
-HttpResult api(unsigned short port, const std::string& method, const std::string& target, const std::string& body = {}) {
-  return http(port, method, target, body, kAdmin);
-}
+const AdminApi api{kKey};
 
 // a tmpfs of `bytes` at DIR/fs, unmounted on destruction
 struct SmallDisk {

@@ -43,6 +43,25 @@ inline json poll_until(unsigned short port, const std::string& key, const std::s
   return last;
 }
 
+// requests with the admin key the test's server was started with (`--admin-key`): api(port,
+// method, target[, body]) and api.poll_until(port, target, pred[, bound])
+struct AdminApi {
+  std::string key;
+  std::chrono::seconds bound{60};  // poll_until's default
+
+  HttpResult operator()(unsigned short port, const std::string& method, const std::string& target,
+                        const std::string& body = {}) const {
+    return http(port, method, target, body, {{"Authorization", "Bearer " + key}});
+  }
+  json poll_until(unsigned short port, const std::string& target, const std::function<bool(const json&)>& pred) const {
+    return test::poll_until(port, key, target, pred, bound);
+  }
+  json poll_until(unsigned short port, const std::string& target, const std::function<bool(const json&)>& pred,
+                  std::chrono::seconds within) const {
+    return test::poll_until(port, key, target, pred, within);
+  }
+};
+
 // a job that will not change any more: done, failed or cancelled
 inline bool job_ended(const json& job) {
   const std::string s = job.value("status", "");

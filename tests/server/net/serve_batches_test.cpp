@@ -24,15 +24,7 @@ namespace fs = std::filesystem;
 
 const std::string kKey = "test-admin-key-0123456789abcdef";
 
-HttpResult api(unsigned short port, const std::string& method, const std::string& target,
-               const std::string& body = {}) {
-  return http(port, method, target, body, {{"Authorization", "Bearer " + kKey}});
-}
-
-json poll_until(unsigned short port, const std::string& target, const std::function<bool(const json&)>& pred,
-                std::chrono::seconds bound = 120s) {
-  return test::poll_until(port, kKey, target, pred, bound);
-}
+const AdminApi api{kKey, 120s};  // poll_until within 120 s unless told
 
 bool batch_over(const json& b) { return b.value("status", "") == "done" || b.value("status", "") == "cancelled"; }
 
@@ -60,7 +52,7 @@ TEST(ServeBatches, ASweepOfTwentyFourRunsCompletesStoredAndIdentified) {
   EXPECT_TRUE(created["status"] == "queued" || created["status"] == "running") << created["status"];
   const std::string target = "/api/batches/" + std::to_string(created["id"].get<std::int64_t>());
 
-  const json b = poll_until(p, target, batch_over, 240s);
+  const json b = api.poll_until(p, target, batch_over, 240s);
   ASSERT_EQ(b["status"], "done") << b.dump().substr(0, 800);
   EXPECT_EQ(b["progress"], 1.0);
   EXPECT_EQ(count_of(b, "simulate", "done"), 24);
@@ -159,7 +151,7 @@ TEST(ServeBatches, CancelStopsABatchMidWay) {
   ASSERT_EQ(r.status, 201) << r.body;
   const std::string target = "/api/batches/" + r.body_json()["id"].dump();
   // some work done, most not
-  const json started = poll_until(p, target, [](const json& b) { return count_of(b, "simulate", "done") >= 1; });
+  const json started = api.poll_until(p, target, [](const json& b) { return count_of(b, "simulate", "done") >= 1; });
   ASSERT_GE(count_of(started, "simulate", "done"), 1);
   const HttpResult c = api(p, "POST", target + "/cancel");
   ASSERT_EQ(c.status, 200) << c.body;
@@ -301,7 +293,7 @@ TEST(ServeBatches, JobsOverTheirTimeLimitFailWithTheReason) {
   EXPECT_EQ(r.body_json()["timeout_s"], 0.05);
   EXPECT_FALSE(r.body_json()["options"].contains("timeout_s"));  // the queue's, not the identification's
   const std::string job = "/api/jobs/" + r.body_json()["id"].dump();
-  const json failed = poll_until(p, job, [](const json& j) { return j["status"] == "failed"; }, 60s);
+  const json failed = api.poll_until(p, job, [](const json& j) { return j["status"] == "failed"; }, 60s);
   ASSERT_EQ(failed["status"], "failed") << failed.dump().substr(0, 500);
   EXPECT_EQ(failed["error"], "timed out after 0.05 s");
   EXPECT_EQ(failed["attempts"], 3);
@@ -310,7 +302,7 @@ TEST(ServeBatches, JobsOverTheirTimeLimitFailWithTheReason) {
   const HttpResult ok = api(p, "POST", "/api/jobs", json({{"run_id", "seeded-300"}, {"method", "time"}, {"window", 100}}).dump());
   ASSERT_EQ(ok.status, 201);
   EXPECT_EQ(ok.body_json()["timeout_s"], 600.0);
-  const json done = poll_until(p, "/api/jobs/" + ok.body_json()["id"].dump(),
+  const json done = api.poll_until(p, "/api/jobs/" + ok.body_json()["id"].dump(),
                                [](const json& j) { return j["status"] == "done" || j["status"] == "failed"; }, 60s);
   EXPECT_EQ(done["status"], "done") << done.dump().substr(0, 300);
   expect_error(api(p, "POST", "/api/jobs", json({{"run_id", "seeded-300"}, {"timeout_s", -1}}).dump()), 400,
@@ -324,7 +316,7 @@ TEST(ServeBatches, JobsOverTheirTimeLimitFailWithTheReason) {
                                  {"timeout_s", 0.05}})
                                .dump());
   ASSERT_EQ(b.status, 201) << b.body;
-  const json over = poll_until(p, "/api/batches/" + b.body_json()["id"].dump(), batch_over, 60s);
+  const json over = api.poll_until(p, "/api/batches/" + b.body_json()["id"].dump(), batch_over, 60s);
   ASSERT_EQ(over["status"], "done");
   EXPECT_EQ(count_of(over, "simulate", "failed"), 1);
   ASSERT_EQ(over["summary"].size(), 1u);

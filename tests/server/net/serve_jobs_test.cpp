@@ -26,18 +26,7 @@ namespace fs = std::filesystem;
 
 const std::string kKey = "test-admin-key-0123456789abcdef";
 
-// a request with the admin key
-HttpResult api(unsigned short port, const std::string& method, const std::string& target,
-               const std::string& body = {}) {
-  return http(port, method, target, body, {{"Authorization", "Bearer " + kKey}});
-}
-
-
-// GET until pred(body) or the bound passes; the last body
-json poll_until(unsigned short port, const std::string& target, const std::function<bool(const json&)>& pred,
-                std::chrono::seconds bound = 60s) {
-  return test::poll_until(port, kKey, target, pred, bound);
-}
+const AdminApi api{kKey};  // poll_until within 60 s unless told
 
 TEST(ServeJobs, HumanRunIsIdentifiedAutomatically) {
   TempDir dir;
@@ -53,7 +42,7 @@ TEST(ServeJobs, HumanRunIsIdentifiedAutomatically) {
 
   // both jobs appear on the run and end done, with their results
   std::set<std::string> statuses_seen;
-  const json doc = poll_until(server.port(), "/api/runs/" + run_id, [&](const json& b) {
+  const json doc = api.poll_until(server.port(), "/api/runs/" + run_id, [&](const json& b) {
     if (!b.contains("identification") || !b["identification"].is_array()) return false;
     for (const auto& e : b["identification"]) statuses_seen.insert(e.value("status", ""));
     if (b["identification"].size() != 2) return false;
@@ -131,7 +120,7 @@ TEST(ServeJobs, QueueReadListAndCancel) {
   EXPECT_EQ(job["timeout_s"], 600.0);  // the default time limit per attempt
   EXPECT_TRUE(job["batch_id"].is_null());
   const std::string target = "/api/jobs/" + std::to_string(job["id"].get<std::int64_t>());
-  const json done = poll_until(server.port(), target, job_ended);
+  const json done = api.poll_until(server.port(), target, job_ended);
   ASSERT_EQ(done["status"], "done") << done.dump().substr(0, 1000);
   EXPECT_EQ(done["result"]["request"]["method"], "both");
   EXPECT_EQ(done["result"]["request"]["window"][1], 50.0);
@@ -160,7 +149,7 @@ TEST(ServeJobs, QueueReadListAndCancel) {
   const HttpResult c = api(server.port(), "DELETE", last);
   if (c.status == 200) {
     EXPECT_EQ(c.body_json()["status"], "cancelled");
-    const json after = poll_until(server.port(), "/api/jobs/" + std::to_string(ids[2]), job_ended);
+    const json after = api.poll_until(server.port(), "/api/jobs/" + std::to_string(ids[2]), job_ended);
     EXPECT_EQ(after["status"], "done");
     const json cancelled = api(server.port(), "GET", last).body_json();
     EXPECT_EQ(cancelled["status"], "cancelled");
@@ -178,8 +167,8 @@ TEST(ServeJobs, QueueReadListAndCancel) {
   const json page2 = api(server.port(), "GET", "/api/jobs?limit=2&offset=4").body_json();
   EXPECT_EQ(page2["jobs"].size(), 1u);
   EXPECT_EQ(page2["jobs"][0]["id"], job["id"]);
-  poll_until(server.port(), "/api/jobs?status=queued", [](const json& b) { return b["total"] == 0; });
-  poll_until(server.port(), "/api/jobs?status=running", [](const json& b) { return b["total"] == 0; });
+  api.poll_until(server.port(), "/api/jobs?status=queued", [](const json& b) { return b["total"] == 0; });
+  api.poll_until(server.port(), "/api/jobs?status=running", [](const json& b) { return b["total"] == 0; });
   const json dn = api(server.port(), "GET", "/api/jobs?status=done").body_json();
   const json cn = api(server.port(), "GET", "/api/jobs?status=cancelled").body_json();
   EXPECT_EQ(dn["total"].get<int>() + cn["total"].get<int>(), 5);
@@ -245,9 +234,9 @@ TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
       ids.push_back(q.body_json()["id"]);
     }
     // the first job done and stored, a later one running
-    const json first = poll_until(server.port(), "/api/jobs/" + std::to_string(ids[0]), job_ended, 300s);
+    const json first = api.poll_until(server.port(), "/api/jobs/" + std::to_string(ids[0]), job_ended, 300s);
     ASSERT_EQ(first["status"], "done") << first.dump().substr(0, 300);
-    const json running = poll_until(server.port(), "/api/jobs?status=running",
+    const json running = api.poll_until(server.port(), "/api/jobs?status=running",
                                     [](const json& j) { return j["total"] == 1; }, 300s);
     ASSERT_EQ(running["total"], 1) << running.dump().substr(0, 300);
     server.kill();
@@ -262,7 +251,7 @@ TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
 
   ServerProcess server(dir.path(), {"--workers", "2", "--admin-key", kKey});
   for (const auto id : ids) {
-    const json j = poll_until(server.port(), "/api/jobs/" + std::to_string(id), job_ended, 300s);
+    const json j = api.poll_until(server.port(), "/api/jobs/" + std::to_string(id), job_ended, 300s);
     EXPECT_EQ(j["status"], "done") << j.dump().substr(0, 500);
     if (id == left_running[0]) {
       EXPECT_EQ(j["attempts"], 2);  // claimed again after the restart
