@@ -105,15 +105,10 @@ void ExperimentStore::create(const ExperimentRecord& e) {
 
 std::vector<ExperimentRecord> ExperimentStore::list(int limit, int offset, std::int64_t& total) {
   std::lock_guard lock(mutex_);
-  Stmt& c = db_.statement("count_experiments", sql::kCountExperiments);
-  Released rc(c);
-  total = c.step() ? c.int64(0) : 0;
+  total = read_count(db_.statement("count_experiments", sql::kCountExperiments));
   Stmt& s = db_.statement("list_experiments", sql::kListExperiments);
-  Released rs(s);
   s.bind(1, std::int64_t(limit)).bind(2, std::int64_t(offset));
-  std::vector<ExperimentRecord> out;
-  while (s.step()) out.push_back(read_experiment(s));
-  return out;
+  return read_rows(s, read_experiment);
 }
 
 std::optional<ExperimentRecord> ExperimentStore::get(const std::string& id) {
@@ -153,11 +148,8 @@ AddParticipant ExperimentStore::add_participant(const ParticipantRecord& p) {
 std::vector<ParticipantRecord> ExperimentStore::participants(const std::string& experiment_id) {
   std::lock_guard lock(mutex_);
   Stmt& s = db_.statement("list_participants", sql::kListParticipants);
-  Released rs(s);
   s.bind(1, experiment_id);
-  std::vector<ParticipantRecord> out;
-  while (s.step()) out.push_back({s.text(0), s.text(1), std::string(), s.real(2)});
-  return out;
+  return read_rows(s, [](const Stmt& r) { return ParticipantRecord{r.text(0), r.text(1), std::string(), r.real(2)}; });
 }
 
 std::optional<ParticipantRecord> ExperimentStore::participant(const std::string& experiment_id,
@@ -173,11 +165,8 @@ std::optional<ParticipantRecord> ExperimentStore::participant(const std::string&
 std::vector<ParticipantRecord> ExperimentStore::candidates(const std::string& selector) {
   std::lock_guard lock(mutex_);
   Stmt& s = db_.statement("participant_candidates", sql::kCandidates);
-  Released rs(s);
   s.bind(1, selector);
-  std::vector<ParticipantRecord> out;
-  while (s.step()) out.push_back({s.text(0), s.text(1), s.text(2), s.real(3)});
-  return out;
+  return read_rows(s, [](const Stmt& r) { return ParticipantRecord{r.text(0), r.text(1), r.text(2), r.real(3)}; });
 }
 
 std::vector<TrialRun> ExperimentStore::trial_runs(const std::string& experiment_id,

@@ -232,29 +232,19 @@ std::optional<JobRecord> JobStore::get(std::int64_t id, bool with_result) {
 std::vector<JobRecord> JobStore::list(const JobFilter& f, std::int64_t& total) {
   std::lock_guard lock(mutex_);
   Stmt& c = db_.statement("job_count", sql::kCount);
-  Released rc(c);
-  c.bind(1, f.status).bind(2, f.run_id);
-  if (f.batch_id) c.bind(3, *f.batch_id);
-  else c.bind_null(3);
-  total = c.step() ? c.int64(0) : 0;
+  c.bind(1, f.status).bind(2, f.run_id).bind(3, f.batch_id);
+  total = read_count(c);
   Stmt& s = db_.statement("job_list", sql::kList);
-  Released rs(s);
   s.bind(1, f.status).bind(2, f.run_id).bind(3, std::int64_t(f.limit)).bind(4, std::int64_t(f.offset));
-  if (f.batch_id) s.bind(5, *f.batch_id);
-  else s.bind_null(5);
-  std::vector<JobRecord> out;
-  while (s.step()) out.push_back(read_job(s, false));
-  return out;
+  s.bind(5, f.batch_id);
+  return read_rows(s, [](const Stmt& r) { return read_job(r, false); });
 }
 
 std::vector<JobRecord> JobStore::for_run(const std::string& run_id, bool with_result) {
   std::lock_guard lock(mutex_);
   Stmt& s = db_.statement("job_for_run", sql::kForRun);
-  Released r(s);
   s.bind(1, run_id);
-  std::vector<JobRecord> out;
-  while (s.step()) out.push_back(read_job(s, with_result));
-  return out;
+  return read_rows(s, [&](const Stmt& r) { return read_job(r, with_result); });
 }
 
 // ---- batches ---------------------------------------------------------------------------------
@@ -299,25 +289,17 @@ std::optional<BatchRecord> JobStore::get_batch(std::int64_t id) {
 
 std::vector<BatchRecord> JobStore::list_batches(int limit, int offset, std::int64_t& total) {
   std::lock_guard lock(mutex_);
-  Stmt& c = db_.statement("batch_count", sql::kCountBatches);
-  Released rc(c);
-  total = c.step() ? c.int64(0) : 0;
+  total = read_count(db_.statement("batch_count", sql::kCountBatches));
   Stmt& s = db_.statement("batch_list", sql::kListBatches);
-  Released rs(s);
   s.bind(1, std::int64_t(limit)).bind(2, std::int64_t(offset));
-  std::vector<BatchRecord> out;
-  while (s.step()) out.push_back(read_batch(s));
-  return out;
+  return read_rows(s, read_batch);
 }
 
 std::vector<BatchCount> JobStore::batch_counts(std::int64_t id) {
   std::lock_guard lock(mutex_);
   Stmt& s = db_.statement("batch_counts", sql::kBatchCounts);
-  Released r(s);
   s.bind(1, id);
-  std::vector<BatchCount> out;
-  while (s.step()) out.push_back({s.text(0), s.text(1), int(s.int64(2)), s.real(3)});
-  return out;
+  return read_rows(s, [](const Stmt& r) { return BatchCount{r.text(0), r.text(1), int(r.int64(2)), r.real(3)}; });
 }
 
 std::vector<BatchRow> JobStore::batch_rows(std::int64_t id) {

@@ -391,17 +391,13 @@ StorageReader::StorageReader(const std::string& path) : db_(path, /*read_only=*/
 
 std::vector<RunHeader> StorageReader::list_runs(const RunFilter& f, std::int64_t& total) {
   Stmt& c = db_.statement("count_runs", sql::kCountRuns);
-  Released rc(c);
   c.bind(1, f.status).bind(2, f.camera).bind(3, f.scenario).bind(6, f.experiment).bind(7, f.participant);
-  total = c.step() ? c.int64(0) : 0;
+  total = read_count(c);
   Stmt& s = db_.statement("list_runs", sql::kListRuns);
-  Released rs(s);
   s.bind(1, f.status).bind(2, f.camera).bind(3, f.scenario)
       .bind(4, std::int64_t(f.limit)).bind(5, std::int64_t(f.offset)).bind(6, f.experiment)
       .bind(7, f.participant);
-  std::vector<RunHeader> out;
-  while (s.step()) out.push_back(read_header(s));
-  return out;
+  return read_rows(s, read_header);
 }
 
 std::optional<RunHeader> StorageReader::get_header(const std::string& id) {

@@ -125,6 +125,22 @@ class Released {
   Stmt& s_;
 };
 
+// every row of a bound statement, each read by read(s); the statement released after
+template <class Read>
+auto read_rows(Stmt& s, Read read) -> std::vector<decltype(read(s))> {
+  Released r(s);
+  std::vector<decltype(read(s))> out;
+  while (s.step()) out.push_back(read(s));
+  return out;
+}
+
+// the integer in the first column of a bound statement's first row (a count), 0 without a row;
+// the statement released after
+inline std::int64_t read_count(Stmt& s) {
+  Released r(s);
+  return s.step() ? s.int64(0) : 0;
+}
+
 // One SQLite connection (WAL, foreign keys on, busy timeout) with named, cached statements.
 class Db {
  public:
