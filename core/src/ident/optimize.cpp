@@ -224,6 +224,36 @@ void check_box(const VecX& x0, const VecX& lower, const VecX& upper) {
       throw std::invalid_argument("minimize: bound " + std::to_string(i) + " is empty or not finite");
 }
 
+// the unit-box point of multi-start k >= 1: the caller's k-th extra start (`more`, in the
+// parameters' units), else a uniform draw
+template <class ToUnit>
+VecX start_point(int k, const std::vector<VecX>& more, Eigen::Index n, const ToUnit& to_unit, Rng& rng) {
+  if (std::size_t(k - 1) < more.size()) {
+    if (more[std::size_t(k - 1)].size() != n) throw std::invalid_argument("minimize: a start of the wrong size");
+    return to_unit(more[std::size_t(k - 1)]);
+  }
+  VecX z(n);
+  for (Eigen::Index i = 0; i < n; ++i) z(i) = rng.uniform();
+  return z;
+}
+
+// the final polish of the best basin: its point when no worse, its convergence either way
+void take_polished(LocalMinimum& fin, const LocalMinimum& polished) {
+  if (polished.cost <= fin.cost) fin.x = polished.x, fin.cost = polished.cost;
+  fin.converged = polished.converged;
+  fin.nlopt_status = polished.nlopt_status;
+}
+
+// the result of both minimisers: the final minimum's point, cost, convergence and status
+OptimResult finished(OptimResult& out, const LocalMinimum& fin, int evaluations) {
+  out.x = fin.x;
+  out.cost = fin.cost;
+  out.converged = fin.converged;
+  out.message = nlopt_status_text(fin.nlopt_status);
+  out.evaluations = evaluations;
+  return out;
+}
+
 }  // namespace
 
 OptimResult minimize_least_squares(const Residuals& f, const VecX& x0, const VecX& lower, const VecX& upper,
@@ -241,14 +271,7 @@ OptimResult minimize_least_squares(const Residuals& f, const VecX& x0, const Vec
   out.minima.push_back(lm_search(s, to_unit(x0), starts > 1 ? o.start_evals : o.local_evals, o));
   Rng rng(o.seed);
   for (int k = 1; k < starts; ++k) {
-    VecX z(n);
-    if (std::size_t(k - 1) < more.size()) {
-      if (more[std::size_t(k - 1)].size() != n) throw std::invalid_argument("minimize: a start of the wrong size");
-      z = to_unit(more[std::size_t(k - 1)]);
-    } else {
-      for (Eigen::Index i = 0; i < n; ++i) z(i) = rng.uniform();
-    }
-    out.minima.push_back(lm_search(s, z, o.start_evals, o));
+    out.minima.push_back(lm_search(s, start_point(k, more, n, to_unit, rng), o.start_evals, o));
   }
   out.chosen = 0;
   for (int k = 1; k < int(out.minima.size()); ++k)
@@ -257,16 +280,9 @@ OptimResult minimize_least_squares(const Residuals& f, const VecX& x0, const Vec
   // polish the best basin unless its search already converged
   if (starts > 1 && !fin.converged) {
     const LocalMinimum polished = lm_search(s, to_unit(fin.x), o.local_evals, o);
-    if (polished.cost <= fin.cost) fin.x = polished.x, fin.cost = polished.cost;
-    fin.converged = polished.converged;
-    fin.nlopt_status = polished.nlopt_status;
+    take_polished(fin, polished);
   }
-  out.x = fin.x;
-  out.cost = fin.cost;
-  out.converged = fin.converged;
-  out.message = nlopt_status_text(fin.nlopt_status);
-  out.evaluations = s.evaluations;
-  return out;
+  return finished(out, fin, s.evaluations);
 }
 
 std::string nlopt_status_text(int status) {
@@ -314,14 +330,7 @@ OptimResult minimize(const Objective& f, const VecX& x0, const VecX& lower, cons
   } else {
     Rng rng(o.seed);
     for (int k = 1; k < starts; ++k) {
-      VecX z(n);
-      if (std::size_t(k - 1) < more.size()) {
-        if (more[std::size_t(k - 1)].size() != n) throw std::invalid_argument("minimize: a start of the wrong size");
-        z = to_unit(more[std::size_t(k - 1)]);
-      } else {
-        for (Eigen::Index i = 0; i < n; ++i) z(i) = rng.uniform();
-      }
-      out.minima.push_back(search(s, NLOPT_LN_BOBYQA, z, o.start_evals, o));
+      out.minima.push_back(search(s, NLOPT_LN_BOBYQA, start_point(k, more, n, to_unit, rng), o.start_evals, o));
     }
   }
   out.chosen = 0;
@@ -333,19 +342,9 @@ OptimResult minimize(const Objective& f, const VecX& x0, const VecX& lower, cons
   if (starts > 1) {
     const VecX z = to_unit(fin.x);
     LocalMinimum polished = search(s, NLOPT_LN_BOBYQA, z, o.local_evals, o);
-    if (polished.cost <= fin.cost) {
-      fin.x = polished.x;
-      fin.cost = polished.cost;
-    }
-    fin.converged = polished.converged;
-    fin.nlopt_status = polished.nlopt_status;
+    take_polished(fin, polished);
   }
-  out.x = fin.x;
-  out.cost = fin.cost;
-  out.converged = fin.converged;
-  out.message = nlopt_status_text(fin.nlopt_status);
-  out.evaluations = s.evaluations;
-  return out;
+  return finished(out, fin, s.evaluations);
 }
 
 }  // namespace rovlab::ident
