@@ -305,11 +305,7 @@ std::string nlopt_status_text(int status) {
 OptimResult minimize(const Objective& f, const VecX& x0, const VecX& lower, const VecX& upper,
                      const OptimOptions& o, const std::vector<VecX>& more) {
   const Eigen::Index n = x0.size();
-  if (n == 0 || lower.size() != n || upper.size() != n)
-    throw std::invalid_argument("minimize: start and bounds must have the same, non-zero size");
-  for (Eigen::Index i = 0; i < n; ++i)
-    if (!(lower(i) < upper(i)) || !std::isfinite(lower(i)) || !std::isfinite(upper(i)))
-      throw std::invalid_argument("minimize: bound " + std::to_string(i) + " is empty or not finite");
+  check_box(x0, lower, upper);
 
   Scaled s;
   s.f = &f;
