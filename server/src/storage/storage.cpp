@@ -303,20 +303,27 @@ std::size_t Storage::queued() const {
   return queue_.size() + (running_job_ ? 1 : 0);
 }
 
+namespace {
+// the columns 1-7 every insert of a run starts with
+Stmt& bind_start(Stmt& s, const RunStart& r) {
+  return s.bind(1, r.id)
+      .bind(2, r.scenario_name)
+      .bind(3, r.camera)
+      .bind(4, r.operator_kind)
+      .bind(5, r.participant)
+      .bind(6, r.scenario_json)
+      .bind(7, r.created_at);
+}
+}  // namespace
+
 void Storage::start_run(RunStart r, Done done) {
   // a run without a link writes only the columns every schema version has (tests write runs
   // into databases of earlier versions with it)
   submit(
       [r = std::move(r)](Db& db) {
-        Stmt& s = r.batch_id ? db.statement("insert_batch_run", sql::kInsertBatchRun)
-                             : db.statement("insert_run", sql::kInsertRun);
-        s.bind(1, r.id)
-            .bind(2, r.scenario_name)
-            .bind(3, r.camera)
-            .bind(4, r.operator_kind)
-            .bind(5, r.participant)
-            .bind(6, r.scenario_json)
-            .bind(7, r.created_at);
+        Stmt& s = bind_start(r.batch_id ? db.statement("insert_batch_run", sql::kInsertBatchRun)
+                                        : db.statement("insert_run", sql::kInsertRun),
+                             r);
         if (r.batch_id) s.bind(8, *r.batch_id);
         s.run();
       },
@@ -326,15 +333,8 @@ void Storage::start_run(RunStart r, Done done) {
 void Storage::start_run(RunStart r, RunLink link, Done done) {
   submit(
       [r = std::move(r), link = std::move(link)](Db& db) {
-        Stmt& s = db.statement("insert_linked_run", sql::kInsertLinkedRun);
-        s.bind(1, r.id)
-            .bind(2, r.scenario_name)
-            .bind(3, r.camera)
-            .bind(4, r.operator_kind)
-            .bind(5, r.participant)
-            .bind(6, r.scenario_json)
-            .bind(7, r.created_at)
-            .bind(8, link.experiment_id)
+        Stmt& s = bind_start(db.statement("insert_linked_run", sql::kInsertLinkedRun), r);
+        s.bind(8, link.experiment_id)
             .bind(9, link.trial_index)
             .bind(10, link.session_token);
         (r.batch_id ? s.bind(11, *r.batch_id) : s.bind_null(11)).run();
