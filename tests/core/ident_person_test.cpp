@@ -202,6 +202,47 @@ TEST(IdentPerson, IntervalsOfKPCoverAPersonsGainsOverSeeds) {
   EXPECT_GE(delay_covered, 5);
 }
 
+TEST(IdentPerson, TheJackknifeDoneAfterTheFitGivesWhatTheFitWithItGives) {
+  // identify() fits a person's PID and reduced PID without the jackknife and widens only the one
+  // it keeps (widen_by_jackknife): the same estimates, intervals, marks and warnings as the fit
+  // that ran it itself, for the PID and for a reduced PID
+  PersonSpec spec;
+  spec.remnant = 0.6;
+  spec.remnant_tc = 1.5;
+  const PersonRun pr = person_run("paper_random_external", spec, 44, kFeedbackOnly);
+  for (unsigned fixed : {0u, mode_bit(0)}) {
+    TimeDomainOptions o;
+    o.base = pid_from_operator(pr.scenario->model_operator, pr.scenario->video_delay);
+    o.estimate_delays = true;
+    o.fixed_derivative = fixed;
+    o.jackknife_blocks = kPersonJackknifeBlocks;
+    const TimeDomainResult direct = identify_time_domain(pr.run, o);
+    TimeDomainOptions plain = o;
+    plain.jackknife_blocks = 0;
+    TimeDomainResult later = identify_time_domain(pr.run, plain);
+    widen_by_jackknife(pr.run, o, later);
+    ASSERT_EQ(direct.params.size(), later.params.size());
+    int wide = 0;
+    for (std::size_t k = 0; k < direct.params.size(); ++k) {
+      const ParamEstimate &a = direct.params[k], &b = later.params[k];
+      EXPECT_EQ(a.value, b.value) << a.name;
+      EXPECT_NEAR(a.se, b.se, 1e-12 * (1 + a.se)) << a.name;
+      EXPECT_NEAR(a.lo95, b.lo95, 1e-9 * (1 + std::abs(a.lo95))) << a.name;
+      EXPECT_EQ(a.jackknife, b.jackknife) << a.name;
+      EXPECT_EQ(a.poorly_determined, b.poorly_determined) << a.name;
+      wide += b.jackknife;
+    }
+    EXPECT_GE(wide, 3) << fixed;
+    std::multiset<std::string> wa(direct.warnings.begin(), direct.warnings.end()),
+        wb(later.warnings.begin(), later.warnings.end());
+    EXPECT_EQ(wa, wb) << fixed;
+    // the options must describe the fit
+    TimeDomainOptions other = o;
+    other.fixed_derivative = fixed ^ mode_bit(1);
+    EXPECT_THROW(widen_by_jackknife(pr.run, other, later), std::invalid_argument);
+  }
+}
+
 TEST(IdentPerson, APersonsIntervalsAreTheBlockJackknifesWhereItIsWider) {
   // the same fit with and without the jackknife (a person's run, or not): the same estimates;
   // with a large slow remnant the jackknife's intervals are the wider ones for several

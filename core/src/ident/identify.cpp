@@ -380,11 +380,13 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     to.bounds = o.bounds;
     to.base = o.base;
     to.lag = o.structure == Structure::kPidLag1 ? 1 : o.structure == Structure::kPidLag2 ? 2 : 0;
-    // a person is not the fitted model: intervals that also hold when it is wrong
-    to.jackknife_blocks = o.person ? kPersonJackknifeBlocks : 0;
+    // a person is not the fitted model: intervals that also hold when it is wrong (the block
+    // jackknife); when the reduced PID may replace the fit, only the kept one is widened
+    const bool reduce = o.person && o.reduce_derivative;
+    to.jackknife_blocks = o.person && !reduce ? kPersonJackknifeBlocks : 0;
     r.time = identify_time_domain(run, to);
     if (o.interrupt) o.interrupt();
-    if (o.person && o.reduce_derivative) {
+    if (reduce) {
       const bool kept = reduce_derivative(r, *r.time, fitted, {"time"}, [&](unsigned d) {
         TimeDomainOptions reduced = to;
         reduced.fixed_derivative = d;
@@ -392,6 +394,9 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
       });
       // the structure comparison holds the same K_D at 0
       if (kept) to.fixed_derivative = r.time->fixed_derivative;
+      if (o.interrupt) o.interrupt();
+      to.jackknife_blocks = kPersonJackknifeBlocks;
+      widen_by_jackknife(run, to, *r.time);
       if (o.interrupt) o.interrupt();
     }
     r.models.push_back(evaluate_model(run, r.time->pid, o.plant, {}, nb, ne, "time", fitted));

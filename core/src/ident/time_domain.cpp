@@ -8,6 +8,8 @@
 #include <cmath>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 
 #include "time_domain_stages.hpp"
 
@@ -18,6 +20,52 @@ constexpr const char* kModeName[3] = {"x", "y", "psi"};
 constexpr const char* kModeUnitP[3] = {"deg/m", "deg/m", "deg/deg"};
 constexpr const char* kModeUnitI[3] = {"deg/(m s)", "deg/(m s)", "deg/(deg s)"};
 constexpr const char* kModeUnitD[3] = {"deg s/m", "deg s/m", "deg s/deg"};
+
+// pb's window [nb, ne), its weights 1/s_m^2 of J(theta) and the linear closed loop
+void window_problem(const PreparedRun& run, const TimeDomainOptions& o, stages::OutputErrorProblem& pb) {
+  window_ticks(run, o.window_start, o.window_end, pb.nb, pb.ne);
+  pb.w = stages::mode_weights(run, pb.nb, pb.ne);
+  pb.linear = std::make_unique<LinearLoop>(run, o.filter);
+}
+
+// the block jackknife of out's prediction-error estimate (TimeDomainOptions::jackknife_blocks):
+// each se_k that the jackknife's (with Student's t) exceeds is replaced by it, the correlations
+// kept, and the estimates and their warnings redone from that covariance
+void widen_intervals(stages::OutputErrorProblem& pb, const ParamLayout& layout, const VecX& lo, const VecX& hi,
+                     const OptimOptions& optim, const TimeDomainOptions& o, TimeDomainResult& out) {
+  using namespace stages;
+  const Eigen::Index p = layout.size();
+  VecX se(p), seed(p);
+  for (Eigen::Index k = 0; k < p; ++k) se(k) = out.params[std::size_t(k)].se, seed(k) = out.params[std::size_t(k)].seed;
+  const Eigen::MatrixXd cov = se.asDiagonal() * out.correlation * se.asDiagonal();
+  // the noise model of the estimate's own residual, as the prediction-error stage's last one
+  pb.simulate(out.pid, Plant::kLinear, kAllModes);
+  const NoiseModel noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
+  const Eigen::MatrixXd cj = jackknife_covariance(pb, layout, out.pid, noise, lo, hi, optim, o.jackknife_blocks);
+  const double t = student_t_975(o.jackknife_blocks - 1) / 1.96;
+  Eigen::MatrixXd wide = cov;
+  std::vector<bool> from_jackknife(std::size_t(p), false);
+  for (Eigen::Index k = 0; k < p; ++k) {
+    const double vj = cj(k, k) * t * t;
+    if (vj > wide(k, k) && std::isfinite(vj)) {
+      const double scale = std::sqrt(vj / std::max(wide(k, k), 1e-300));
+      wide.row(k) *= scale;
+      wide.col(k) *= scale;
+      from_jackknife[std::size_t(k)] = true;
+    }
+  }
+  // the narrow estimates' warnings give way to the wide ones'
+  const double window_s = o.window_end - o.window_start;
+  const VecX x = layout.pack(out.pid);
+  std::vector<std::string> narrow;
+  param_estimates(layout, x, cov, lo, hi, seed, window_s, narrow);
+  for (const std::string& w : narrow) {
+    const auto at = std::find(out.warnings.begin(), out.warnings.end(), w);
+    if (at != out.warnings.end()) out.warnings.erase(at);
+  }
+  out.params = param_estimates(layout, x, wide, lo, hi, seed, window_s, out.warnings);
+  for (std::size_t k = 0; k < out.params.size(); ++k) out.params[k].jackknife = from_jackknife[k];
+}
 
 }  // namespace
 
@@ -196,15 +244,14 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   check_options(o);
   // the window and the weights 1/s_m^2 of J(theta)
   OutputErrorProblem pb(run);
-  window_ticks(run, o.window_start, o.window_end, pb.nb, pb.ne);
-  pb.w = mode_weights(run, pb.nb, pb.ne);
+  window_problem(run, o, pb);
 
   // step 1, the seed: equation error on the recorded perception
   TimeDomainResult out;
   out.seed = equation_error(run, seed_options(o));
 
-  // the closed loop that predicts y^(theta): the controlled-ROV model (15)-(18), or the full nested loop
-  pb.linear = std::make_unique<LinearLoop>(run, o.filter);
+  // the closed loop that predicts y^(theta): the controlled-ROV model (15)-(18) (window_problem),
+  // or the full nested loop
   if (o.plant == Plant::kNonlinear) pb.nonlinear = std::make_unique<NonlinearLoop>(run);
 
   // the free parameters, their bounds and the seed inside them
@@ -246,39 +293,40 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   } else {
     lin = output_error_linearisation(pb, layout, best, lo, hi, o.plant, out.cost);
   }
-  Eigen::MatrixXd cov = ls_covariance(lin.J, lin.r, o.hac, lin.series);
-  // the block jackknife where it is wider (a person's run): cov's row and column k scaled so that
-  // se_k is the jackknife's, the correlations kept
-  std::vector<bool> from_jackknife(std::size_t(layout.size()), false);
-  if (o.jackknife_blocks >= 2 && out.prewhitened) {
-    const Eigen::MatrixXd cj = jackknife_covariance(pb, layout, best, lin.noise, lo, hi, optim, o.jackknife_blocks);
-    const double t = student_t_975(o.jackknife_blocks - 1) / 1.96;
-    for (Eigen::Index k = 0; k < cov.rows(); ++k) {
-      const double vj = cj(k, k) * t * t;
-      if (vj > cov(k, k) && std::isfinite(vj)) {
-        const double scale = std::sqrt(vj / std::max(cov(k, k), 1e-300));
-        cov.row(k) *= scale;
-        cov.col(k) *= scale;
-        from_jackknife[std::size_t(k)] = true;
-      }
-    }
-  }
+  const Eigen::MatrixXd cov = ls_covariance(lin.J, lin.r, o.hac, lin.series);
   out.info_rcond = information_rcond(lin.J);
 
   // the diagnostics: whiteness, innovation variance, BIC (the structure choice's figure)
   residual_diagnostics(pb, layout, best, o.plant, out);
 
-  // the estimates, their intervals and flags
+  // the estimates, their intervals and flags; a person's wider where the jackknife's are
   out.correlation = correlation(cov);
   out.params = param_estimates(layout, layout.pack(best), cov, lo, hi, layout.pack(out.seed.pid),
                                o.window_end - o.window_start, out.warnings);
-  for (std::size_t k = 0; k < out.params.size(); ++k) out.params[k].jackknife = from_jackknife[k];
+  if (o.jackknife_blocks >= 2 && out.prewhitened) widen_intervals(pb, layout, lo, hi, optim, o, out);
   if (!out.converged)
     out.warnings.push_back("the optimisation did not converge (" + out.status +
                            "): the parameters are its best point, not a converged estimate");
   out.evaluations = pb.evaluations;
   out.fixed_derivative = layout.fixed_derivative;
   return out;
+}
+
+void widen_by_jackknife(const PreparedRun& run, const TimeDomainOptions& o, TimeDomainResult& r) {
+  using namespace stages;
+  check_options(o);
+  if (o.jackknife_blocks < 2 || !r.prewhitened) return;
+  OutputErrorProblem pb(run);
+  window_problem(run, o, pb);
+  const ParamLayout layout = free_parameters(o, run.setup.video_delay);
+  if (std::size_t(layout.size()) != r.params.size())
+    throw std::invalid_argument("widen_by_jackknife: the options do not describe the fit (" +
+                                std::to_string(layout.size()) + " parameters against " +
+                                std::to_string(r.params.size()) + ")");
+  VecX lo, hi;
+  layout.bounds(o.bounds, lo, hi);
+  widen_intervals(pb, layout, lo, hi, fit_options(o, pb.ne - pb.nb), o, r);
+  r.evaluations += pb.evaluations;
 }
 
 }  // namespace rovlab::ident

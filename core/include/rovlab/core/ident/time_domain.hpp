@@ -156,6 +156,12 @@ void window_ticks(const PreparedRun& run, double start, double end, int& n_begin
 
 TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOptions& o);
 
+// the block jackknife of a fit made with o but o.jackknife_blocks = 0, done afterwards: r becomes
+// what identify_time_domain(run, o) returns (evaluations aside). identify() fits a person's PID and
+// reduced PID without it and widens the one it keeps. Throws std::invalid_argument when o's
+// parameters are not r's.
+void widen_by_jackknife(const PreparedRun& run, const TimeDomainOptions& o, TimeDomainResult& r);
+
 // the estimates of the layout's parameters x with covariance cov: 95% intervals, at_bound against
 // [lo, hi], poorly_determined (half-width over half the value, or far past the bounds); a warning
 // per weak parameter appended to warnings (window_s: the window's length, for K_I's)
