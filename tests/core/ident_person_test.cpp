@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <random>
 #include <set>
 
 #include "ident_test_util.hpp"
@@ -29,15 +30,28 @@ struct PersonSpec {
   double T_n = 0.12, omega_nm = 8.0, zeta_nm = 0.5;
   bool keyboard = false;     // delta in {-max, 0, +max}
   unsigned idle_modes = 0;   // modes whose stick stays at zero
+  bool hold_heading = false; // yaw: K_P of psi on (initial heading - seen heading), the path's ignored
   double gain_scale = 1.0;   // K_P of the person relative to the preset's
 };
 
 class Person final : public Operator {
  public:
   Person(const ModelOperatorParams& p, const PersonSpec& s, double h)
-      : law_(p, h), spec_(s), lag_(lag_params(s), h), max_(p.delta_max) {}
+      : law_(p, h), spec_(s), lag_(lag_params(s), h), max_(p.delta_max), h_(h), rng_(p.remnant_seed) {}
   Vec3 deflection(const OperatorContext& ctx) override {
-    Vec3 d = lag_.step(law_.deflection(ctx));
+    Vec3 u = law_.deflection(ctx);
+    if (spec_.hold_heading) {
+      // the heading seen T_d + T_dh ago held at where it started
+      Vec6 eta, eta_dot;
+      ctx.history->at(std::max(0.0, ctx.t - ctx.video_delay - spec_.T_dh), eta, eta_dot);
+      Vec6 eta0, eta0_dot;
+      ctx.history->at(0.0, eta0, eta0_dot);
+      // and a remnant of its own (1.5 deg, 0.5 s), so that the stick moves
+      const double a = std::exp(-h_ / 0.5);
+      yaw_remnant_ = a * yaw_remnant_ + std::sqrt(1 - a * a) * 1.5 * normal_(rng_);
+      u(2) = law_.params().K_P(2) * (eta0(kYaw) - eta(kYaw)) / kDeg + yaw_remnant_;
+    }
+    Vec3 d = lag_.step(u);
     for (int i = 0; i < 3; ++i) {
       if (spec_.keyboard) d(i) = std::abs(d(i)) > 1.0 ? std::copysign(max_, d(i)) : 0.0;
       if (spec_.idle_modes & mode_bit(i)) d(i) = 0.0;
@@ -54,7 +68,10 @@ class Person final : public Operator {
   ModelOperator law_;
   PersonSpec spec_;
   NeuromuscularLag lag_;
-  double max_;
+  double max_, h_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+  double yaw_remnant_ = 0.0;
 };
 
 struct PersonRun {
@@ -159,7 +176,7 @@ TEST(IdentPerson, DelayOfAPersonIsEstimatedInBothDomainsNotBorrowed) {
   EXPECT_GT(param(r.frequency_complex->params, "K_P_x").se, 0.0);
   // a clean person run: nothing withheld, no data flag
   for (const auto& f : r.flags) EXPECT_FALSE(f.withheld) << flags_text(r);
-  for (const char* c : {"no_input", "mode_not_excited", "input_clamped", "delay_at_bound", "negative_vaf",
+  for (const char* c : {"no_input", "mode_not_excited", "reference_not_followed", "input_clamped", "delay_at_bound", "negative_vaf",
                         "zero_width_interval", "singular_information", "delays_assumed", "window_too_short"})
     EXPECT_EQ(codes(r).count(c), 0u) << c << "\n" << flags_text(r);
 }
@@ -419,6 +436,35 @@ TEST(IdentPerson, AModeTheRunNeverExcitedIsFlagged) {
   ASSERT_FALSE(r.models.empty());
   EXPECT_TRUE(std::isnan(r.models[0].metrics.mse_identified(2)));
   EXPECT_TRUE(std::isfinite(r.models[0].metrics.mse_identified(0)));
+}
+
+TEST(IdentPerson, AHeadingHeldWhileThePathTurnsIsFlaggedNotFollowed) {
+  // the path of marks turns the intended heading at each mark; a person who holds the heading
+  // steers yaw (against the disturbances) by a rule the PID on the path does not describe: psi is
+  // flagged reference_not_followed and left out of the fit, x and y stay; the person who tracks
+  // the heading is not flagged
+  PersonSpec held;
+  held.hold_heading = true;
+  const nlohmann::json patch = {{"duration", 150.0}};
+  const PersonRun pr = person_run("paper_marks_external", held, 5, patch);
+  IdentifyOptions o = person_options(pr);
+  o.window = 140.0;
+  const IdentificationResult r = identify(pr.run, o);
+  EXPECT_TRUE(codes(r, "psi").count("reference_not_followed")) << flags_text(r);
+  EXPECT_FALSE(codes(r, "psi").count("mode_not_excited")) << flags_text(r);
+  EXPECT_FALSE(codes(r, "x").count("reference_not_followed")) << flags_text(r);
+  EXPECT_FALSE(codes(r, "y").count("reference_not_followed")) << flags_text(r);
+  EXPECT_TRUE(r.withheld_modes & mode_bit(2));
+  EXPECT_EQ(r.fitted_modes, mode_bit(0) | mode_bit(1));
+  ASSERT_TRUE(r.time);
+  for (const auto& p : r.time->params) EXPECT_EQ(p.name.find("_psi"), std::string::npos) << p.name;
+
+  const PersonRun tracked = person_run("paper_marks_external", PersonSpec{}, 5, patch);
+  IdentifyOptions ot = person_options(tracked);
+  ot.window = 140.0;
+  const IdentificationResult rt = identify(tracked.run, ot);
+  EXPECT_FALSE(codes(rt).count("reference_not_followed")) << flags_text(rt);
+  EXPECT_EQ(rt.fitted_modes, kAllModes);
 }
 
 TEST(IdentPerson, TotalDelayOnTheDefaultRandomPath) {

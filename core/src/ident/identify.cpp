@@ -71,17 +71,21 @@ void judge_data(const PreparedRun& run, const IdentifyOptions& o, int nb, int ne
   const double k = double(ne - nb);
   for (int i = 0; i < 3; ++i) {
     if (!(o.modes & mode_bit(i))) continue;
-    double ds = 0, dq = 0, dmax = 0, ts = 0, tq = 0;
+    double ds = 0, dq = 0, dmax = 0, ts = 0, tq = 0, es = 0, eq = 0;
     int clamped = 0;
     for (int n = nb; n < ne; ++n) {
       const Sample& s = run.samples[std::size_t(n)];
       const double d = s.delta(i), t = deg_pose(s.eta_hr)(i);
-      ds += d, dq += d * d, ts += t, tq += t * t;
+      // the tracking error (psi wrapped to +/-180 deg)
+      double e = t - deg_pose(run.pose(n))(i);
+      if (i == 2) e = std::remainder(e, 360.0);
+      ds += d, dq += d * d, ts += t, tq += t * t, es += e, eq += e * e;
       dmax = std::max(dmax, std::abs(d));
       if (std::abs(d) >= j.clamp_level * run.setup.delta_max) ++clamped;
     }
     const double stick_sd = std::sqrt(std::max(0.0, dq / k - (ds / k) * (ds / k)));
     const double target_sd = std::sqrt(std::max(0.0, tq / k - (ts / k) * (ts / k)));
+    const double error_sd = std::sqrt(std::max(0.0, eq / k - (es / k) * (es / k)));
     const std::string m = kModeName[i];
     const char* unit = i == 2 ? "deg" : "m";
     if (dmax <= j.no_input_deg) {
@@ -95,6 +99,16 @@ void judge_data(const PreparedRun& run, const IdentifyOptions& o, int nb, int ne
            "mode " + m + " was not excited: the intended path moved " + num_text(target_sd) + " " + unit +
                " (sd; at least " + num_text(j.target_sd_min(i)) + " needed) and the stick " + num_text(stick_sd) +
                " deg (sd; at least " + num_text(j.stick_sd_min) + "); its gains are withheld");
+    } else if (target_sd >= j.target_sd_min(i) && error_sd >= j.not_followed_ratio * target_sd) {
+      // the path moved and the vehicle did not go with it: the operator steered this mode by
+      // some other rule (a person who holds heading on the path of marks), which the PID on the
+      // intended path does not describe
+      r.withheld_modes |= mode_bit(i);
+      flag(r, "reference_not_followed", "", m, "", true,
+           "mode " + m + ": the run did not follow the intended path: its tracking error varied " +
+               num_text(error_sd) + " " + unit + " (sd) while the path itself moved " + num_text(target_sd) + " " +
+               unit + " (sd; following it leaves less than " + num_text(100.0 * j.not_followed_ratio, 2) +
+               " % of that); the operator steered it by some other rule (held it?), its gains are withheld");
     }
     const double share = double(clamped) / k;
     if (share > j.clamped_share) {

@@ -30,6 +30,9 @@ struct JudgeOptions {
   double stick_sd_min = 1.0;      // ... unless the stick moved at least this much (sd) [deg]
   double no_input_deg = 0.1;      // the stick never left +/- this: no input [deg]
   double clamped_share = 0.5;     // the stick at its limit longer than this share of the window
+  // the intended path moved but the tracking error's sd was at least this share of the path's:
+  // the mode was not steered along it (1: as if not steered at all; people who track: <= 0.44)
+  double not_followed_ratio = 0.8;
   double clamp_level = 0.98;      // "at its limit": |delta| >= this share of delta_max
   double min_window_s = 60.0;     // a shorter window is flagged as too short [s]
   double validation_ratio = 10.0; // validation MSE above this multiple of the fit's
@@ -38,7 +41,8 @@ struct JudgeOptions {
 };
 
 // A judgement on the result: a stable machine-readable code and a message in words. Codes:
-//  before the fit, from the data (mode): no_input, mode_not_excited, input_clamped; (run):
+//  before the fit, from the data (mode): no_input, mode_not_excited, reference_not_followed,
+//  input_clamped; (run):
 //  window_too_short, delays_assumed;
 //  after it (fit, and mode or param where it applies): not_converged, param_at_bound,
 //  delay_at_bound, zero_width_interval, singular_information, poorly_determined, negative_vaf,
