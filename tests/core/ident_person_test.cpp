@@ -1,154 +1,22 @@
 // Identification of person-like operators (issue 12): runs made in-process by an operator that is
-// NOT the fitted model - its own reaction delay, a neuromuscular lag before the stick, a coloured
-// remnant, full-stick "keyboard" input, a mode left alone - then identified as a person's run is
-// (delays estimated in both domains, the structures compared). Asserts recovery bounds and that
-// every flag fires on the run built to trigger it and not on a clean one.
+// NOT the fitted model (ident_person_util.hpp), identified as a person's run is (delays estimated
+// in both domains, the structures compared): recovery bounds, intervals, the lag structures and
+// the reduced PID. The flags each such run must raise: ident_person_flags_test.cpp.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <random>
 #include <set>
 
-#include "ident_test_util.hpp"
+#include "ident_person_util.hpp"
 
 namespace rovlab::ident {
 namespace {
 
+using namespace person;
 using test::rel;
-
-// a scripted person: the model operator's law with its own delay and remnant, then a
-// neuromuscular lag, then an optional keyboard quantiser (full stick or nothing), and modes the
-// person leaves alone
-struct PersonSpec {
-  double T_dh = 0.35;        // reaction delay [s]; the person predicts it (T^ = T_d + T_dh)
-  double remnant = 0.2;      // first-order Gauss-Markov remnant sd [deg]
-  double remnant_tc = 0.5;   // its time constant [s]
-  int lag = 0;               // 0 none, 1 first order, 2 second order
-  double T_n = 0.12, omega_nm = 8.0, zeta_nm = 0.5;
-  bool keyboard = false;     // delta in {-max, 0, +max}
-  unsigned idle_modes = 0;   // modes whose stick stays at zero
-  bool hold_heading = false; // yaw: K_P of psi on (initial heading - seen heading), the path's ignored
-  double gain_scale = 1.0;   // K_P of the person relative to the preset's
-};
-
-class Person final : public Operator {
- public:
-  Person(const ModelOperatorParams& p, const PersonSpec& s, double h)
-      : law_(p, h), spec_(s), lag_(lag_params(s), h), max_(p.delta_max), h_(h), rng_(p.remnant_seed) {}
-  Vec3 deflection(const OperatorContext& ctx) override {
-    Vec3 u = law_.deflection(ctx);
-    if (spec_.hold_heading) {
-      // the heading seen T_d + T_dh ago held at where it started
-      Vec6 eta, eta_dot;
-      ctx.history->at(std::max(0.0, ctx.t - ctx.video_delay - spec_.T_dh), eta, eta_dot);
-      Vec6 eta0, eta0_dot;
-      ctx.history->at(0.0, eta0, eta0_dot);
-      // and a remnant of its own (1.5 deg, 0.5 s), so that the stick moves
-      const double a = std::exp(-h_ / 0.5);
-      yaw_remnant_ = a * yaw_remnant_ + std::sqrt(1 - a * a) * 1.5 * normal_(rng_);
-      u(2) = law_.params().K_P(2) * (eta0(kYaw) - eta(kYaw)) / kDeg + yaw_remnant_;
-    }
-    Vec3 d = lag_.step(u);
-    for (int i = 0; i < 3; ++i) {
-      if (spec_.keyboard) d(i) = std::abs(d(i)) > 1.0 ? std::copysign(max_, d(i)) : 0.0;
-      if (spec_.idle_modes & mode_bit(i)) d(i) = 0.0;
-    }
-    return d.cwiseMax(-max_).cwiseMin(max_);
-  }
-
- private:
-  static PidParams lag_params(const PersonSpec& s) {
-    PidParams p;
-    p.lag = s.lag, p.T_n = s.T_n, p.omega_nm = s.omega_nm, p.zeta_nm = s.zeta_nm;
-    return p;
-  }
-  ModelOperator law_;
-  PersonSpec spec_;
-  NeuromuscularLag lag_;
-  double max_, h_;
-  std::mt19937_64 rng_;
-  std::normal_distribution<double> normal_{0.0, 1.0};
-  double yaw_remnant_ = 0.0;
-};
-
-struct PersonRun {
-  std::shared_ptr<const Scenario> scenario;
-  PreparedRun run;
-  PidParams truth;  // the PID part and the delays of the person
-};
-
-PersonRun person_run(const std::string& preset, const PersonSpec& spec, std::uint64_t seed = 7,
-                     const nlohmann::json& patch = nlohmann::json::object()) {
-  Scenario s = test::preset_patched(preset, patch);
-  ModelOperatorParams op = s.model_operator;
-  op.T_dh = spec.T_dh;
-  op.T_hat_d = s.video_delay;
-  op.T_hat_dh = spec.T_dh;
-  op.K_P *= spec.gain_scale;
-  op.remnant_std = spec.remnant;
-  op.remnant_time_constant = spec.remnant_tc;
-  op.remnant_seed = seed;
-  auto sc = std::make_shared<const Scenario>(s);
-  Person person(op, spec, sc->controller.h);
-  Simulation sim(*sc, &person);
-  sim.run();
-  PersonRun out{sc, prepare_run(sim.record(), setup_from_scenario(sc)), pid_from_operator(op, sc->video_delay)};
-  return out;
-}
-
-// what the server's job does for a person's run: delays estimated, g estimated, the model
-// operator's parameters only as the start
-IdentifyOptions person_options(const PersonRun& pr, Method m = Method::kTime) {
-  IdentifyOptions o;
-  o.base = pid_from_operator(pr.scenario->model_operator, pr.scenario->video_delay);
-  o.person = true;
-  o.estimate_delays = true;
-  o.estimate_feedforward_gain = false;
-  o.method = m;
-  return o;
-}
-
-const ParamEstimate& param(const std::vector<ParamEstimate>& ps, const std::string& name) {
-  for (const auto& p : ps)
-    if (p.name == name) return p;
-  throw std::runtime_error("no parameter " + name);
-}
-
-std::set<std::string> codes(const IdentificationResult& r, const std::string& mode = "*") {
-  std::set<std::string> c;
-  for (const auto& f : r.flags)
-    if (mode == "*" || f.mode == mode) c.insert(f.code);
-  return c;
-}
-
-std::string flags_text(const IdentificationResult& r) {
-  std::string s;
-  for (const auto& f : r.flags) s += f.code + " [" + f.fit + "/" + f.mode + "/" + f.param + "] " + f.message + "\n";
-  return s;
-}
-
-const std::string kModes[3] = {"x", "y", "psi"};
-// The recovery bounds below hold on a random path whose components are periodic in the 300 s run
-// (grid 1/300 Hz: the path the presets gave before the fixed-spectrum grid). On the default grid
-// (1/400 Hz; kDefaultPaths below) the time-domain delay and K_P hold too
-// (TotalDelayOnTheDefaultRandomPath), but the spectrum fit's delay interval is 0.31 s wide, BIC
-// prefers the PID for the second-order lag person (by 8) and the first-order lag's T_dh + T_n
-// comes back 0.08 s short (core/IDENTIFICATION.md, "Known gaps"): open work of issue 12, not
-// something these tests may hide by widening their bounds.
-const nlohmann::json kFeedbackOnly = {
-    {"operator", {{"feedforward", false}}}, {"duration", 300.0}, {"mission", {{"grid_hz", 1.0 / 300.0}}}};
-// The default random path: the preset's grid 1/400 Hz, run for the preset's 400 s and cut at 300 s
-// (not periodic in the run). The issue's person (T_dh 0.35 s, remnant 0.2 deg, seed 11) and the
-// six people of IntervalsOfKPCoverAPersonsGainsOverSeeds: the total delay within 0.05 s and K_P
-// within 15 %. Before the prediction-error stage held the delay at its output-error estimate
-// unless the whitened data reject it, that stage drifted it along the flat delay/K_D ridge:
-// 0.967 s against 0.850 s for the issue's person, +0.31 s for one remnant seed of 12
-// (core/IDENTIFICATION.md, "Known gaps")
-const nlohmann::json kDefaultPaths[2] = {{{"operator", {{"feedforward", false}}}},
-                                         {{"operator", {{"feedforward", false}}}, {"duration", 300.0}}};
 
 TEST(IdentPerson, DelayOfAPersonIsEstimatedInBothDomainsNotBorrowed) {
   // a person slower than the model operator (T_dh 0.35 s against the scenario's 0.2 s), coloured
@@ -179,15 +47,6 @@ TEST(IdentPerson, DelayOfAPersonIsEstimatedInBothDomainsNotBorrowed) {
   for (const char* c : {"no_input", "mode_not_excited", "reference_not_followed", "input_clamped", "delay_at_bound", "negative_vaf",
                         "zero_width_interval", "singular_information", "delays_assumed", "window_too_short"})
     EXPECT_EQ(codes(r).count(c), 0u) << c << "\n" << flags_text(r);
-}
-
-TEST(IdentPerson, BorrowingTheModelOperatorsDelayIsFlagged) {
-  PersonSpec spec;
-  const PersonRun pr = person_run("paper_random_external", spec, 12, kFeedbackOnly);
-  IdentifyOptions o = person_options(pr);
-  o.estimate_delays = false;
-  const IdentificationResult r = identify(pr.run, o);
-  EXPECT_EQ(codes(r).count("delays_assumed"), 1u) << flags_text(r);
 }
 
 TEST(IdentPerson, IntervalsOfKPCoverAPersonsGainsOverSeeds) {
@@ -361,112 +220,6 @@ TEST(IdentPerson, AFirstOrderLagIsRecovered) {
   EXPECT_GT(param(r.time->params, "T_n").se, 0.0);
 }
 
-TEST(IdentPerson, AKeyboardRunIsFlaggedNotFailed) {
-  // full stick or nothing, as a held key: the equation error has (almost) no unclamped tick; the
-  // job ends with a result whose modes are flagged input_clamped and withheld
-  PersonSpec spec;
-  spec.keyboard = true;
-  spec.remnant = 0.3;
-  const PersonRun pr = person_run("paper_random_external", spec, 5, {{"duration", 60.0}});
-  IdentifyOptions o = person_options(pr, Method::kBoth);
-  o.window = 60.0;
-  IdentificationResult r;
-  ASSERT_NO_THROW(r = identify(pr.run, o));
-  const auto c = codes(r);
-  EXPECT_TRUE(c.count("input_clamped")) << flags_text(r);
-  EXPECT_TRUE(c.count("window_too_short") == 0) << flags_text(r);
-  EXPECT_NE(r.withheld_modes, 0u);
-}
-
-TEST(IdentPerson, AModeLeftAloneIsFlaggedNoInputAndAShortWindowToo) {
-  PersonSpec spec;
-  spec.idle_modes = mode_bit(2);
-  const PersonRun pr = person_run("paper_random_external", spec, 6, {{"duration", 45.0}});
-  IdentifyOptions o = person_options(pr);
-  o.window = 45.0;
-  const IdentificationResult r = identify(pr.run, o);
-  EXPECT_TRUE(codes(r, "psi").count("no_input")) << flags_text(r);
-  EXPECT_FALSE(codes(r, "x").count("no_input")) << flags_text(r);
-  EXPECT_TRUE(r.withheld_modes & mode_bit(2));
-  EXPECT_FALSE(r.withheld_modes & mode_bit(0));
-  EXPECT_TRUE(codes(r).count("window_too_short")) << flags_text(r);
-}
-
-TEST(IdentPerson, NoInputAtAllIsNotACleanResult) {
-  // nobody at the stick: the current still moves the vehicle. Every mode is flagged no_input and
-  // withheld; nothing reads as a result with zero standard errors
-  PersonSpec spec;
-  spec.idle_modes = kAllModes;
-  const PersonRun pr = person_run("paper_random_external", spec, 6, {{"duration", 120.0}});
-  IdentifyOptions o = person_options(pr);
-  o.window = 100.0;
-  IdentificationResult r;
-  try {
-    r = identify(pr.run, o);
-  } catch (const IdentError& e) {
-    SUCCEED() << "refused with a reason: " << e.what();
-    return;
-  }
-  EXPECT_EQ(r.withheld_modes, kAllModes) << flags_text(r);
-  for (int i = 0; i < 3; ++i) EXPECT_TRUE(codes(r, kModes[i]).count("no_input")) << flags_text(r);
-}
-
-TEST(IdentPerson, AModeTheRunNeverExcitedIsFlagged) {
-  // a random path whose heading never moves (no yaw excursion), and a steady person holding the
-  // heading barely touches the yaw stick
-  PersonSpec spec;
-  spec.remnant = 0.05;
-  const PersonRun pr = person_run("paper_random_external", spec, 8,
-                                  {{"duration", 120.0}, {"mission", {{"amplitude_psi_deg", 0.001}}}});
-  IdentifyOptions o = person_options(pr);
-  o.window = 100.0;
-  const IdentificationResult r = identify(pr.run, o);
-  EXPECT_TRUE(codes(r, "psi").count("mode_not_excited")) << flags_text(r);
-  EXPECT_FALSE(codes(r, "x").count("mode_not_excited")) << flags_text(r);
-  EXPECT_TRUE(r.withheld_modes & mode_bit(2));
-  // the withheld mode is no unknown of the fit: no psi parameter, so no zero-width interval, no
-  // singular information matrix and no stalled search from directions the data do not determine;
-  // its metrics are not a model's (NaN, null in the JSON)
-  EXPECT_EQ(r.fitted_modes, mode_bit(0) | mode_bit(1));
-  ASSERT_TRUE(r.time);
-  for (const auto& p : r.time->params) EXPECT_EQ(p.name.find("_psi"), std::string::npos) << p.name;
-  EXPECT_TRUE(r.time->converged);
-  for (const char* c : {"zero_width_interval", "singular_information", "not_converged"})
-    EXPECT_FALSE(codes(r).count(c)) << c << ": " << flags_text(r);
-  ASSERT_FALSE(r.models.empty());
-  EXPECT_TRUE(std::isnan(r.models[0].metrics.mse_identified(2)));
-  EXPECT_TRUE(std::isfinite(r.models[0].metrics.mse_identified(0)));
-}
-
-TEST(IdentPerson, AHeadingHeldWhileThePathTurnsIsFlaggedNotFollowed) {
-  // the path of marks turns the intended heading at each mark; a person who holds the heading
-  // steers yaw (against the disturbances) by a rule the PID on the path does not describe: psi is
-  // flagged reference_not_followed and left out of the fit, x and y stay; the person who tracks
-  // the heading is not flagged
-  PersonSpec held;
-  held.hold_heading = true;
-  const nlohmann::json patch = {{"duration", 150.0}};
-  const PersonRun pr = person_run("paper_marks_external", held, 5, patch);
-  IdentifyOptions o = person_options(pr);
-  o.window = 140.0;
-  const IdentificationResult r = identify(pr.run, o);
-  EXPECT_TRUE(codes(r, "psi").count("reference_not_followed")) << flags_text(r);
-  EXPECT_FALSE(codes(r, "psi").count("mode_not_excited")) << flags_text(r);
-  EXPECT_FALSE(codes(r, "x").count("reference_not_followed")) << flags_text(r);
-  EXPECT_FALSE(codes(r, "y").count("reference_not_followed")) << flags_text(r);
-  EXPECT_TRUE(r.withheld_modes & mode_bit(2));
-  EXPECT_EQ(r.fitted_modes, mode_bit(0) | mode_bit(1));
-  ASSERT_TRUE(r.time);
-  for (const auto& p : r.time->params) EXPECT_EQ(p.name.find("_psi"), std::string::npos) << p.name;
-
-  const PersonRun tracked = person_run("paper_marks_external", PersonSpec{}, 5, patch);
-  IdentifyOptions ot = person_options(tracked);
-  ot.window = 140.0;
-  const IdentificationResult rt = identify(tracked.run, ot);
-  EXPECT_FALSE(codes(rt).count("reference_not_followed")) << flags_text(rt);
-  EXPECT_EQ(rt.fitted_modes, kAllModes);
-}
-
 TEST(IdentPerson, TotalDelayOnTheDefaultRandomPath) {
   for (const auto& path : kDefaultPaths) {
     const double dur = path.value("duration", 400.0);
@@ -495,23 +248,6 @@ TEST(IdentPerson, TotalDelayOnTheDefaultRandomPath) {
   }
 }
 
-TEST(IdentPerson, ADelayOnItsBoundIsFlagged) {
-  // the search bound below the person's delay: T_dh ends on it and says so
-  PersonSpec spec;
-  const PersonRun pr = person_run("paper_random_external", spec, 9, kFeedbackOnly);
-  IdentifyOptions o = person_options(pr);
-  o.bounds.T_dh_hi = 0.1;
-  const IdentificationResult r = identify(pr.run, o);
-  bool found = false;
-  for (const auto& f : r.flags) found = found || (f.code == "delay_at_bound" && f.param == "T_dh" && f.withheld);
-  EXPECT_TRUE(found) << flags_text(r);
-}
-
-
-// A derivative gain on its search bound is the remnant's, not the person's: through the vehicle's
-// rate in e_dot a slow remnant pulls K_D (negative here) and drags K_P with it. The bounds are
-// narrowed so that the remnant reaches them on this short in-process run (the synthetic people of
-// scripts/person-validation reach +/-5 by themselves: core/IDENTIFICATION.md, "A person's run")
 TEST(IdentPerson, ADerivativeGainOnItsBoundIsHeldAtZeroAndTheReducedPidReported) {
   PersonSpec spec;
   spec.remnant = 1.0;
