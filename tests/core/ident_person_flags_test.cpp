@@ -88,9 +88,7 @@ TEST(IdentPerson, AModeTheRunNeverExcitedIsFlagged) {
   // the withheld mode is no unknown of the fit: no psi parameter, so no zero-width interval, no
   // singular information matrix and no stalled search from directions the data do not determine;
   // its metrics are not a model's (NaN, null in the JSON)
-  EXPECT_EQ(r.fitted_modes, mode_bit(0) | mode_bit(1));
-  ASSERT_TRUE(r.time);
-  for (const auto& p : r.time->params) EXPECT_EQ(p.name.find("_psi"), std::string::npos) << p.name;
+  ASSERT_NO_FATAL_FAILURE(expect_psi_left_out(r));
   EXPECT_TRUE(r.time->converged);
   for (const char* c : {"zero_width_interval", "singular_information", "not_converged"})
     EXPECT_FALSE(codes(r).count(c)) << c << ": " << flags_text(r);
@@ -116,9 +114,7 @@ TEST(IdentPerson, AHeadingHeldWhileThePathTurnsIsFlaggedNotFollowed) {
   EXPECT_FALSE(codes(r, "x").count("reference_not_followed")) << flags_text(r);
   EXPECT_FALSE(codes(r, "y").count("reference_not_followed")) << flags_text(r);
   EXPECT_TRUE(r.withheld_modes & mode_bit(2));
-  EXPECT_EQ(r.fitted_modes, mode_bit(0) | mode_bit(1));
-  ASSERT_TRUE(r.time);
-  for (const auto& p : r.time->params) EXPECT_EQ(p.name.find("_psi"), std::string::npos) << p.name;
+  ASSERT_NO_FATAL_FAILURE(expect_psi_left_out(r));
 
   const PersonRun tracked = person_run("paper_marks_external", PersonSpec{}, 5, patch);
   IdentifyOptions ot = person_options(tracked);

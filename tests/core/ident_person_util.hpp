@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
+
 #include "ident_test_util.hpp"
 
 namespace rovlab::ident::person {
@@ -147,5 +149,13 @@ inline const nlohmann::json kFeedbackOnly = {
 // (core/IDENTIFICATION.md, "Known gaps")
 inline const nlohmann::json kDefaultPaths[2] = {{{"operator", {{"feedforward", false}}}},
                                          {{"operator", {{"feedforward", false}}}, {"duration", 300.0}}};
+
+// a person's run whose psi the data withheld: psi is no unknown of the fit (x and y are fitted,
+// no psi parameter; call through ASSERT_NO_FATAL_FAILURE)
+inline void expect_psi_left_out(const IdentificationResult& r) {
+  EXPECT_EQ(r.fitted_modes, mode_bit(0) | mode_bit(1));
+  ASSERT_TRUE(r.time);
+  for (const auto& p : r.time->params) EXPECT_EQ(p.name.find("_psi"), std::string::npos) << p.name;
+}
 
 }  // namespace rovlab::ident::person

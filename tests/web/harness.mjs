@@ -257,6 +257,16 @@ export async function shortScenario(base, { name = 'e2e_short', duration = 8, ca
   return doc;
 }
 
+// the run's document once both automatic identification jobs are done (throws when one failed)
+export async function identifiedRun(base, runId, { timeout = 180000 } = {}) {
+  return until(async () => {
+    const r = await json(`${base}/api/runs/${runId}`, { key: ADMIN_KEY });
+    const ents = r.body.identification || [];
+    if (ents.some((e) => e.status === 'failed')) throw new Error(`a job failed: ${JSON.stringify(ents.map((e) => e.error))}`);
+    return ents.length === 2 && ents.every((e) => e.status === 'done') ? r.body : null;
+  }, { timeout, every: 1000, label: 'both identification jobs to finish' });
+}
+
 // a participant drives the teleop page's live session with the keyboard: start, then a varied
 // pattern of surge, sway and yaw keys (so each mode has both moving and resting stretches, which
 // the identification needs) until the run ends (by itself, or with Stop after `stopAfterMs`)

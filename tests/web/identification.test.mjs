@@ -5,7 +5,7 @@
 // model's path in the plane (Fig. 10) — all from the server's result, checked against it.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { serverAndBrowser, openPage, shot, json, until, shortScenario, driveWithKeyboard, writeArtifact, ADMIN_KEY } from './harness.mjs';
+import { serverAndBrowser, openPage, shot, json, until, shortScenario, driveWithKeyboard, writeArtifact, identifiedRun, ADMIN_KEY } from './harness.mjs';
 
 const env = serverAndBrowser();
 
@@ -33,12 +33,7 @@ test('the run page shows the identified parameters, intervals, MSE tables and mo
   }
 
   // the page polls by itself until both jobs are done (bounded; the API says when)
-  const doc = await until(async () => {
-    const r = await json(`${env.server.url}/api/runs/${runId}`, { key: ADMIN_KEY });
-    const ents = r.body.identification || [];
-    if (ents.some((e) => e.status === 'failed')) throw new Error(`a job failed: ${JSON.stringify(ents.map((e) => e.error))}`);
-    return ents.length === 2 && ents.every((e) => e.status === 'done') ? r.body : null;
-  }, { timeout: 180000, every: 1000, label: 'both identification jobs to finish' });
+  const doc = await identifiedRun(env.server.url, runId);
   await until(async () => (await page.locator('#ident-body .ident-entry[data-status="done"]').count()) === 2, { timeout: 15000, label: 'the page to show both jobs done' });
   await until(async () => (await page.locator('#ident-body .uplot').count()) >= 9, { timeout: 15000, label: 'the model and spectrum plots' });
 

@@ -8,7 +8,7 @@
 // its mode is flagged and withheld, as it must be.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { serverAndBrowser, openPage, shot, json, until, sleep, writeArtifact, ADMIN_KEY } from './harness.mjs';
+import { serverAndBrowser, openPage, shot, json, sleep, writeArtifact, identifiedRun, ADMIN_KEY } from './harness.mjs';
 
 const env = serverAndBrowser();
 
@@ -76,12 +76,7 @@ test('a pointer run of the paper\'s length gives identified, unflagged K_P of x 
   const runId = new URL(await page.locator('#run-link').getAttribute('href'), env.server.url).searchParams.get('id');
   assert.ok(runId);
 
-  const doc = await until(async () => {
-    const got = await json(`${env.server.url}/api/runs/${runId}`, { key: ADMIN_KEY });
-    const ents = got.body.identification || [];
-    if (ents.some((e) => e.status === 'failed')) throw new Error(`a job failed: ${JSON.stringify(ents.map((e) => e.error))}`);
-    return ents.length === 2 && ents.every((e) => e.status === 'done') ? got.body : null;
-  }, { timeout: 240000, every: 1000, label: 'both identification jobs to finish' });
+  const doc = await identifiedRun(env.server.url, runId, { timeout: 240000 });
   assert.ok(doc.duration >= DURATION - 1, `the run lasted ${doc.duration} s`);
   const time = doc.identification.find((e) => e.domain === 'time');
   writeArtifact('paper-length-identification.json', JSON.stringify(time.result, (k, v) => (Array.isArray(v) && v.length > 20 ? `[${v.length} values]` : v), 1));

@@ -28,43 +28,27 @@ void window_problem(const PreparedRun& run, const TimeDomainOptions& o, stages::
   pb.linear = std::make_unique<LinearLoop>(run, o.filter);
 }
 
-// the block jackknife of out's prediction-error estimate (TimeDomainOptions::jackknife_blocks):
-// each se_k that the jackknife's (with Student's t) exceeds is replaced by it, the correlations
-// kept, and the estimates and their warnings redone from that covariance
-void widen_intervals(stages::OutputErrorProblem& pb, const ParamLayout& layout, const VecX& lo, const VecX& hi,
-                     const OptimOptions& optim, const TimeDomainOptions& o, TimeDomainResult& out) {
-  using namespace stages;
-  const Eigen::Index p = layout.size();
-  VecX se(p), seed(p);
-  for (Eigen::Index k = 0; k < p; ++k) se(k) = out.params[std::size_t(k)].se, seed(k) = out.params[std::size_t(k)].seed;
-  const Eigen::MatrixXd cov = se.asDiagonal() * out.correlation * se.asDiagonal();
-  // the noise model of the estimate's own residual, as the prediction-error stage's last one
-  pb.simulate(out.pid, Plant::kLinear, kAllModes);
-  const NoiseModel noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
-  const Eigen::MatrixXd cj = jackknife_covariance(pb, layout, out.pid, noise, lo, hi, optim, o.jackknife_blocks);
-  const double t = student_t_975(o.jackknife_blocks - 1) / 1.96;
-  Eigen::MatrixXd wide = cov;
-  std::vector<bool> from_jackknife(std::size_t(p), false);
-  for (Eigen::Index k = 0; k < p; ++k) {
+// the block jackknife of the prediction-error estimate best (TimeDomainOptions::jackknife_blocks)
+// under the noise model of its own residual: cov with each row and column k scaled so that se_k is
+// the jackknife's (with Student's t) where that is wider, the correlations kept; from_jackknife
+// marks those k
+Eigen::MatrixXd jackknife_widened(stages::OutputErrorProblem& pb, const ParamLayout& layout, const PidParams& best,
+                                  const stages::NoiseModel& noise, const VecX& lo, const VecX& hi,
+                                  const OptimOptions& optim, int blocks, Eigen::MatrixXd cov,
+                                  std::vector<bool>& from_jackknife) {
+  const Eigen::MatrixXd cj = stages::jackknife_covariance(pb, layout, best, noise, lo, hi, optim, blocks);
+  const double t = stages::student_t_975(blocks - 1) / 1.96;
+  from_jackknife.assign(std::size_t(layout.size()), false);
+  for (Eigen::Index k = 0; k < cov.rows(); ++k) {
     const double vj = cj(k, k) * t * t;
-    if (vj > wide(k, k) && std::isfinite(vj)) {
-      const double scale = std::sqrt(vj / std::max(wide(k, k), 1e-300));
-      wide.row(k) *= scale;
-      wide.col(k) *= scale;
+    if (vj > cov(k, k) && std::isfinite(vj)) {
+      const double scale = std::sqrt(vj / std::max(cov(k, k), 1e-300));
+      cov.row(k) *= scale;
+      cov.col(k) *= scale;
       from_jackknife[std::size_t(k)] = true;
     }
   }
-  // the narrow estimates' warnings give way to the wide ones'
-  const double window_s = o.window_end - o.window_start;
-  const VecX x = layout.pack(out.pid);
-  std::vector<std::string> narrow;
-  param_estimates(layout, x, cov, lo, hi, seed, window_s, narrow);
-  for (const std::string& w : narrow) {
-    const auto at = std::find(out.warnings.begin(), out.warnings.end(), w);
-    if (at != out.warnings.end()) out.warnings.erase(at);
-  }
-  out.params = param_estimates(layout, x, wide, lo, hi, seed, window_s, out.warnings);
-  for (std::size_t k = 0; k < out.params.size(); ++k) out.params[k].jackknife = from_jackknife[k];
+  return cov;
 }
 
 }  // namespace
@@ -293,17 +277,21 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   } else {
     lin = output_error_linearisation(pb, layout, best, lo, hi, o.plant, out.cost);
   }
-  const Eigen::MatrixXd cov = ls_covariance(lin.J, lin.r, o.hac, lin.series);
+  Eigen::MatrixXd cov = ls_covariance(lin.J, lin.r, o.hac, lin.series);
+  // a person's run: the block jackknife where it is wider
+  std::vector<bool> from_jackknife(std::size_t(layout.size()), false);
+  if (o.jackknife_blocks >= 2 && out.prewhitened)
+    cov = jackknife_widened(pb, layout, best, lin.noise, lo, hi, optim, o.jackknife_blocks, cov, from_jackknife);
   out.info_rcond = information_rcond(lin.J);
 
   // the diagnostics: whiteness, innovation variance, BIC (the structure choice's figure)
   residual_diagnostics(pb, layout, best, o.plant, out);
 
-  // the estimates, their intervals and flags; a person's wider where the jackknife's are
+  // the estimates, their intervals and flags
   out.correlation = correlation(cov);
   out.params = param_estimates(layout, layout.pack(best), cov, lo, hi, layout.pack(out.seed.pid),
                                o.window_end - o.window_start, out.warnings);
-  if (o.jackknife_blocks >= 2 && out.prewhitened) widen_intervals(pb, layout, lo, hi, optim, o, out);
+  for (std::size_t k = 0; k < out.params.size(); ++k) out.params[k].jackknife = from_jackknife[k];
   if (!out.converged)
     out.warnings.push_back("the optimisation did not converge (" + out.status +
                            "): the parameters are its best point, not a converged estimate");
@@ -325,7 +313,28 @@ void widen_by_jackknife(const PreparedRun& run, const TimeDomainOptions& o, Time
                                 std::to_string(r.params.size()) + ")");
   VecX lo, hi;
   layout.bounds(o.bounds, lo, hi);
-  widen_intervals(pb, layout, lo, hi, fit_options(o, pb.ne - pb.nb), o, r);
+  // the fit's covariance again from its intervals and correlations, and the noise model of its
+  // residual as the prediction-error stage's last one
+  const Eigen::Index p = layout.size();
+  VecX se(p), seed(p);
+  for (Eigen::Index k = 0; k < p; ++k) se(k) = r.params[std::size_t(k)].se, seed(k) = r.params[std::size_t(k)].seed;
+  const Eigen::MatrixXd cov = se.asDiagonal() * r.correlation * se.asDiagonal();
+  pb.simulate(r.pid, Plant::kLinear, kAllModes);
+  const NoiseModel noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
+  std::vector<bool> from_jackknife;
+  const Eigen::MatrixXd wide = jackknife_widened(pb, layout, r.pid, noise, lo, hi, fit_options(o, pb.ne - pb.nb),
+                                                 o.jackknife_blocks, cov, from_jackknife);
+  // the estimates from the wide covariance; their warnings replace the narrow ones'
+  const double window_s = o.window_end - o.window_start;
+  const VecX x = layout.pack(r.pid);
+  std::vector<std::string> narrow;
+  param_estimates(layout, x, cov, lo, hi, seed, window_s, narrow);
+  for (const std::string& w : narrow) {
+    const auto at = std::find(r.warnings.begin(), r.warnings.end(), w);
+    if (at != r.warnings.end()) r.warnings.erase(at);
+  }
+  r.params = param_estimates(layout, x, wide, lo, hi, seed, window_s, r.warnings);
+  for (std::size_t k = 0; k < r.params.size(); ++k) r.params[k].jackknife = from_jackknife[k];
   r.evaluations += pb.evaluations;
 }
 
