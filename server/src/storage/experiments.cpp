@@ -93,13 +93,13 @@ ExperimentStore::ExperimentStore(const std::string& path) : db_(path) {}
 void ExperimentStore::create(const ExperimentRecord& e) {
   std::lock_guard lock(mutex_);
   db_.statement("insert_experiment", sql::kInsertExperiment)
-      .bind(1, e.id)
-      .bind(2, e.name)
-      .bind(3, e.instructions)
-      .bind(4, e.consent)
-      .bind(5, e.break_seconds)
-      .bind(6, trials_to_json(e.trials).dump())
-      .bind(7, e.created_at)
+      .bind_all(e.id,
+                e.name,
+                e.instructions,
+                e.consent,
+                e.break_seconds,
+                trials_to_json(e.trials).dump(),
+                e.created_at)
       .run();
 }
 

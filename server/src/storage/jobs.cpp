@@ -158,10 +158,7 @@ bool JobStore::complete(std::int64_t id, const std::string& result_json, double 
                         const std::optional<std::string>& headline_json) {
   std::lock_guard lock(mutex_);
   db_.statement("job_complete", sql::kComplete)
-      .bind(1, id)
-      .bind(2, result_json)
-      .bind(3, now_ms)
-      .bind(4, headline_json)
+      .bind_all(id, result_json, now_ms, headline_json)
       .run();
   return sqlite3_changes(db_.handle()) > 0;
 }
@@ -172,11 +169,7 @@ bool JobStore::complete_simulation(std::int64_t id, const std::string& run_id, c
   std::lock_guard lock(mutex_);
   Db::Transaction tx(db_);
   db_.statement("job_complete_simulation", sql::kCompleteSimulation)
-      .bind(1, id)
-      .bind(2, run_id)
-      .bind(3, result_json)
-      .bind(4, now_ms)
-      .bind(5, headline_json)
+      .bind_all(id, run_id, result_json, now_ms, headline_json)
       .run();
   if (sqlite3_changes(db_.handle()) == 0) {  // cancelled meanwhile: nothing queued
     db_.statement("job_note_cancelled_run", sql::kNoteCancelledRun).bind(1, id).bind(2, run_id).run();
@@ -185,10 +178,7 @@ bool JobStore::complete_simulation(std::int64_t id, const std::string& run_id, c
   }
   if (identify_options)
     db_.statement("job_enqueue_batch_identify", sql::kEnqueueBatchIdentify)
-        .bind(1, id)
-        .bind(2, run_id)
-        .bind(3, *identify_options)
-        .bind(4, now_ms)
+        .bind_all(id, run_id, *identify_options, now_ms)
         .run();
   tx.commit();
   return true;
@@ -255,11 +245,7 @@ std::int64_t JobStore::create_batch(const std::optional<std::string>& name, cons
   std::lock_guard lock(mutex_);
   Db::Transaction tx(db_);
   db_.statement("batch_insert", sql::kInsertBatch)
-      .bind(1, name)
-      .bind(2, request_json)
-      .bind(3, std::int64_t(simulate_options.size()))
-      .bind(4, std::int64_t(identify ? 1 : 0))
-      .bind(5, now_ms)
+      .bind_all(name, request_json, std::int64_t(simulate_options.size()), std::int64_t(identify ? 1 : 0), now_ms)
       .run();
   const std::int64_t batch = sqlite3_last_insert_rowid(db_.handle());
   for (const auto& options : simulate_options) {

@@ -72,9 +72,7 @@ int migrate(Db& db, std::span<const io::EmbeddedFile> migrations) {
     }
     const double now = wall_clock_ms();
     db.statement("insert_version", sql::kInsertVersion)
-        .bind(1, std::int64_t(v))
-        .bind(2, std::string(f.name))
-        .bind(3, now)
+        .bind_all(std::int64_t(v), std::string(f.name), now)
         .run();
     tx.commit();
   }

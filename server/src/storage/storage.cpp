@@ -73,30 +73,17 @@ void write_append(Db& db, const RunAppend& a) {
   if (!a.samples.empty()) {
     const std::string blob = encode_samples(a.samples);
     db.statement("insert_chunk", sql::kInsertChunk)
-        .bind(1, a.id)
-        .bind(2, a.chunk)
-        .bind(3, a.first_tick)
-        .bind(4, std::int64_t(a.samples.size()))
+        .bind_all(a.id, a.chunk, a.first_tick, std::int64_t(a.samples.size()))
         .bind_blob(5, blob.data(), blob.size())
         .run();
   }
   for (const InputRecord& in : a.inputs) {
     db.statement("insert_input", sql::kInsertInput)
-        .bind(1, a.id)
-        .bind(2, in.seq)
-        .bind(3, in.t_client)
-        .bind(4, in.t_server)
-        .bind(5, in.t_sim)
-        .bind(6, in.axes[0])
-        .bind(7, in.axes[1])
-        .bind(8, in.axes[2])
-        .bind(9, in.tick)
+        .bind_all(a.id, in.seq, in.t_client, in.t_server, in.t_sim, in.axes[0], in.axes[1], in.axes[2], in.tick)
         .run();
   }
   db.statement("update_progress", sql::kUpdateProgress)
-      .bind(1, a.id)
-      .bind(2, a.summary_json)
-      .bind(3, a.duration)
+      .bind_all(a.id, a.summary_json, a.duration)
       .run();
 }
 
@@ -364,21 +351,12 @@ void Storage::finish_run(RunAppend a, RunEnd e, Done done) {
           was_completed = st.step() && st.text(0) == "completed";
         }
         db.statement("update_end", sql::kUpdateEnd)
-            .bind(1, a.id)
-            .bind(2, e.status)
-            .bind(3, e.ended_at)
-            .bind(4, e.error)
-            .bind(5, e.live_json)
+            .bind_all(a.id, e.status, e.ended_at, e.error, e.live_json)
             .run();
         if (!was_completed)
           for (const QueuedJob& j : e.jobs)
             db.statement("insert_end_job", sql::kInsertEndJob)
-                .bind(1, j.kind)
-                .bind(2, a.id)
-                .bind(3, j.origin)
-                .bind(4, j.options_json)
-                .bind(5, std::int64_t(j.max_attempts))
-                .bind(6, e.ended_at)
+                .bind_all(j.kind, a.id, j.origin, j.options_json, std::int64_t(j.max_attempts), e.ended_at)
                 .run();
         tx.commit();
       },

@@ -89,6 +89,13 @@ class Stmt {
   Stmt& bind(int i, const std::optional<std::string>& v) { return v ? bind(i, *v) : bind_null(i); }
   Stmt& bind(int i, const std::optional<double>& v) { return v ? bind(i, *v) : bind_null(i); }
   Stmt& bind(int i, const std::optional<std::int64_t>& v) { return v ? bind(i, *v) : bind_null(i); }
+  // binds its arguments to ?1, ?2, ... in order
+  template <class... V>
+  Stmt& bind_all(const V&... v) {
+    int i = 0;
+    (bind(++i, v), ...);
+    return *this;
+  }
   // true while a row is available; false when done
   bool step();
   // step() of a statement that returns no row
