@@ -5,6 +5,7 @@
 #include <ostream>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace rovlab::cli {
@@ -16,6 +17,28 @@ struct BadArgument : std::runtime_error {
 
 // the value after the flag args[i] (i then points at it), or BadArgument "FLAG needs a value"
 const std::string& next_value(const std::vector<std::string>& args, std::size_t& i);
+
+// Walks a command's arguments in order: on(arg, value) for each, where value() takes the
+// argument after it (BadArgument "FLAG needs a value" when there is none). --help or -h prints
+// help to out and ends the walk; so does an on() that returns false (an argument that ends the
+// command, as simulate --list does). Returns false when the walk was ended so: exit 0.
+template <class On>
+bool walk_options(const std::vector<std::string>& args, std::ostream& out, const char* help, On&& on) {
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--help" || a == "-h") {
+      out << help;
+      return false;
+    }
+    auto value = [&]() -> const std::string& { return next_value(args, i); };
+    if constexpr (std::is_same_v<decltype(on(a, value)), bool>) {
+      if (!on(a, value)) return false;
+    } else {
+      on(a, value);
+    }
+  }
+  return true;
+}
 
 // v as a finite number, or BadArgument "FLAG: 'v' is not a number"
 double parse_number(const std::string& flag, const std::string& v);

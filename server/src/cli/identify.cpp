@@ -139,13 +139,8 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     bool estimate_g = false;
     std::optional<bool> delays;
     std::optional<Structure> structure;
-    for (std::size_t i = 0; i < args.size(); ++i) {
-      const std::string& a = args[i];
-      auto value = [&]() -> const std::string& { return next_value(args, i); };
-      if (a == "--help" || a == "-h") {
-        out << kHelp;
-        return 0;
-      } else if (a == "--method") {
+    const bool go_on = walk_options(args, out, kHelp, [&](const std::string& a, auto value) {
+      if (a == "--method") {
         const std::string v = value();
         if (v == "time") o.method = Method::kTime;
         else if (v == "frequency") o.method = Method::kFrequency;
@@ -201,7 +196,8 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
       } else {
         throw IdentError(IdentError::Kind::kBadOption, "only one run may be given");
       }
-    }
+    });
+    if (!go_on) return 0;
     if (path.empty()) throw IdentError(IdentError::Kind::kBadOption, "no run given (rovlab identify RUN.csv|RUN.json)");
 
     // the run, and how it was made: from its scenario (JSON), else from the options (CSV)

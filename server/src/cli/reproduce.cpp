@@ -158,13 +158,8 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
     double remnant = 0.2, lowpass = 0.3;
     std::uint64_t seed = 7;
     Plant plant = Plant::kLinear;
-    for (std::size_t i = 0; i < args.size(); ++i) {
-      const std::string& a = args[i];
-      auto value = [&]() -> const std::string& { return next_value(args, i); };
-      if (a == "--help" || a == "-h") {
-        out << kHelp;
-        return 0;
-      } else if (a == "--out") {
+    const bool go_on = walk_options(args, out, kHelp, [&](const std::string& a, auto value) {
+      if (a == "--out") {
         dir = value();
       } else if (a == "--remnant") {
         remnant = parse_number(a, value());
@@ -183,7 +178,8 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
       } else {
         throw IdentError(IdentError::Kind::kBadOption, a + " is not an option of rovlab reproduce (see --help)");
       }
-    }
+    });
+    if (!go_on) return 0;
     std::filesystem::create_directories(dir);
 
     Case cases[2];

@@ -53,16 +53,11 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
   bool as_json = false;
   const io::Catalog& catalog = io::Catalog::builtin();
   try {
-    for (std::size_t i = 0; i < args.size(); ++i) {
-      const std::string& a = args[i];
-      auto value = [&]() -> const std::string& { return next_value(args, i); };
-      if (a == "--help" || a == "-h") {
-        out << kHelp;
-        return 0;
-      } else if (a == "--list") {
+    const bool go_on = walk_options(args, out, kHelp, [&](const std::string& a, auto value) {
+      if (a == "--list") {
         for (const auto& n : catalog.scenario_names())
           out << n << "\t" << catalog.scenario_document(n).value("description", "") << "\n";
-        return 0;
+        return false;
       } else if (a == "--out") {
         out_path = value();
         if (!ends_with(out_path, ".csv") && !ends_with(out_path, ".json"))
@@ -86,7 +81,9 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
       } else {
         throw io::DocumentError(a, "only one scenario may be given");
       }
-    }
+      return true;
+    });
+    if (!go_on) return 0;
     if (source.empty()) source = catalog.default_scenario();
 
     // the scenario: a file, or a preset by name
