@@ -34,10 +34,18 @@ void num(std::string& out, double v, int precision) {
   out.append(buf, end);
 }
 
+// "k": in an object being written, after a comma where a field came before it
 void key(std::string& out, const char* k) {
+  if (out.back() != '{') out += ',';
   out += '"';
   out += k;
   out += "\":";
+}
+
+// "k":v, v a number with that many decimals (trailing zeros trimmed)
+void field(std::string& out, const char* k, double v, int precision) {
+  key(out, k);
+  num(out, v, precision);
 }
 
 double deg(double rad) { return wrap_angle(rad) / kDeg; }
@@ -108,33 +116,18 @@ nlohmann::json scenario_view(const Scenario& s, double frame_rate) {
 std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtras& x) {
   std::string out;
   out.reserve(360 + 120 * (s.marks.size() + 1));
-  out += "{\"type\":\"frame\",";
+  out += "{\"type\":\"frame\"";
   key(out, "k");
   out += std::to_string(f.k);
-  out += ',';
-  key(out, "t_sim");
-  num(out, f.t, 4);
-  out += ',';
-  key(out, "t_server");
-  num(out, x.t_server, 3);
+  field(out, "t_sim", f.t, 4);
+  field(out, "t_server", x.t_server, 3);
   out += ",\"pose\":{";
-  key(out, "x");
-  num(out, f.eta[kX], 4);
-  out += ',';
-  key(out, "y");
-  num(out, f.eta[kY], 4);
-  out += ',';
-  key(out, "z");
-  num(out, f.eta[kZ], 4);
-  out += ',';
-  key(out, "phi_deg");
-  num(out, deg(f.eta[kRoll]), 3);
-  out += ',';
-  key(out, "theta_deg");
-  num(out, deg(f.eta[kPitch]), 3);
-  out += ',';
-  key(out, "psi_deg");
-  num(out, deg(f.eta[kYaw]), 3);
+  field(out, "x", f.eta[kX], 4);
+  field(out, "y", f.eta[kY], 4);
+  field(out, "z", f.eta[kZ], 4);
+  field(out, "phi_deg", deg(f.eta[kRoll]), 3);
+  field(out, "theta_deg", deg(f.eta[kPitch]), 3);
+  field(out, "psi_deg", deg(f.eta[kYaw]), 3);
   out += "},\"marks\":[";
 
   // the marks in the body frame of the seen pose: rel = R_nb^T (p_mark - p)
@@ -147,30 +140,15 @@ std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtr
     out += '{';
     key(out, "i");
     out += std::to_string(i);
-    out += ',';
-    key(out, "x");
-    num(out, mx, 4);
-    out += ',';
-    key(out, "y");
-    num(out, my, 4);
-    out += ',';
+    field(out, "x", mx, 4);
+    field(out, "y", my, 4);
     key(out, "reached");
     out += reached ? "true" : "false";
-    out += ',';
-    key(out, "rel_x");
-    num(out, rel[0], 4);
-    out += ',';
-    key(out, "rel_y");
-    num(out, rel[1], 4);
-    out += ',';
-    key(out, "rel_z");
-    num(out, rel[2], 4);
-    out += ',';
-    key(out, "bearing_deg");
-    num(out, std::atan2(rel[1], rel[0]) / kDeg, 3);
-    out += ',';
-    key(out, "range");
-    num(out, rel.norm(), 4);
+    field(out, "rel_x", rel[0], 4);
+    field(out, "rel_y", rel[1], 4);
+    field(out, "rel_z", rel[2], 4);
+    field(out, "bearing_deg", std::atan2(rel[1], rel[0]) / kDeg, 3);
+    field(out, "range", rel.norm(), 4);
     out += '}';
   };
   int marks_total = 0;
@@ -189,46 +167,29 @@ std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtr
   if (s.path) {
     const PathPoint p = s.path->at(f.t);
     out += '{';
-    key(out, "x");
-    num(out, p.pose[0], 4);
-    out += ',';
-    key(out, "y");
-    num(out, p.pose[1], 4);
-    out += ',';
-    key(out, "psi_deg");
-    num(out, deg(p.pose[2]), 3);
-    out += ',';
-    key(out, "vx");
-    num(out, p.rate[0], 4);
-    out += ',';
-    key(out, "vy");
-    num(out, p.rate[1], 4);
-    out += ',';
-    key(out, "r_dps");
-    num(out, p.rate[2] / kDeg, 3);
+    field(out, "x", p.pose[0], 4);
+    field(out, "y", p.pose[1], 4);
+    field(out, "psi_deg", deg(p.pose[2]), 3);
+    field(out, "vx", p.rate[0], 4);
+    field(out, "vy", p.rate[1], 4);
+    field(out, "r_dps", p.rate[2] / kDeg, 3);
     out += '}';
   } else {
     out += "null";  // open loop: nothing to track
   }
   out += ",\"hud\":{";
-  key(out, "t");
-  num(out, f.t, 2);
-  out += ',';
+  field(out, "t", f.t, 2);
   key(out, "marks_reached");
   out += std::to_string(s.mission == MissionKind::kMarks ? x.marks_reached : 0);
-  out += ',';
   key(out, "marks_total");
   out += std::to_string(marks_total);
-  out += ',';
   key(out, "camera");
   out += s.camera == Camera::kInboard ? "\"inboard\"" : "\"external\"";
-  out += ',';
   key(out, "delay_ms");
   if (x.delay_ms)
     num(out, *x.delay_ms, 1);
   else
     out += "null";
-  out += ',';
   key(out, "saturated");
   out += x.saturated ? "true" : "false";
   out += "}}";

@@ -2,6 +2,7 @@
 // of the field, as the HTTP errors do (PROTOCOL.md, "Errors").
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "rovlab/io/json_parse.hpp"
@@ -25,16 +26,28 @@ bool count(const nlohmann::json& v) {
   return v.is_number_integer() && v.get<std::int64_t>() >= 0;
 }
 
-ParsedMessage parse_input(const nlohmann::json& m) {
-  InputMessage in;
-  const auto seq = m.find("seq");
-  if (seq == m.end() || !count(*seq))
-    return refuse("invalid_message", "\"seq\" is required and is an integer >= 0", "/seq");
-  in.seq = seq->get<std::int64_t>();
+// m[key], an integer >= 0 (a sequence or frame number), into n; else the refusal naming it
+std::optional<ParsedMessage> read_count(const nlohmann::json& m, const char* key, const char* what, std::int64_t& n) {
+  const auto it = m.find(key);
+  if (it == m.end() || !count(*it))
+    return refuse("invalid_message", "\"" + std::string(key) + "\" is required and is " + what, std::string("/") + key);
+  n = it->get<std::int64_t>();
+  return std::nullopt;
+}
+
+// the client's display clock of an input or a frame_ack into t, or the refusal naming it
+std::optional<ParsedMessage> read_t_client(const nlohmann::json& m, double& t) {
   const auto tc = m.find("t_client");
   if (tc == m.end() || !finite_number(*tc))
     return refuse("invalid_message", "\"t_client\" is required and is a finite number", "/t_client");
-  in.t_client = tc->get<double>();
+  t = tc->get<double>();
+  return std::nullopt;
+}
+
+ParsedMessage parse_input(const nlohmann::json& m) {
+  InputMessage in;
+  if (auto bad = read_count(m, "seq", "an integer >= 0", in.seq)) return *bad;
+  if (auto bad = read_t_client(m, in.t_client)) return *bad;
   const auto axes = m.find("axes");
   if (axes == m.end() || !axes->is_array() || axes->size() != 3)
     return refuse("invalid_message", "\"axes\" is required: [surge, sway, yaw]", "/axes");
@@ -51,14 +64,8 @@ ParsedMessage parse_input(const nlohmann::json& m) {
 
 ParsedMessage parse_frame_ack(const nlohmann::json& m) {
   FrameAckMessage ack;
-  const auto k = m.find("k");
-  if (k == m.end() || !count(*k))
-    return refuse("invalid_message", "\"k\" is required and is a frame number", "/k");
-  ack.k = k->get<std::int64_t>();
-  const auto tc = m.find("t_client");
-  if (tc == m.end() || !finite_number(*tc))
-    return refuse("invalid_message", "\"t_client\" is required and is a finite number", "/t_client");
-  ack.t_client = tc->get<double>();
+  if (auto bad = read_count(m, "k", "a frame number", ack.k)) return *bad;
+  if (auto bad = read_t_client(m, ack.t_client)) return *bad;
   return {ClientMessage{ack}};
 }
 
