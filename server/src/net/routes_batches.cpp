@@ -14,11 +14,7 @@ using nlohmann::json;
 bool route_batches(const RouterContext& ctx, HttpRequest& req, const Target& t, const std::vector<std::string>& seg,
                    const Router::Reply& reply) {
   if (seg.size() < 2 || seg[1] != "batches" || seg.size() > 4) return false;
-  if (!ctx.jobs) {
-    reply(error_response(503, "jobs_unavailable", "this server runs no job queue"));
-    return true;
-  }
-  if (!require_admin(ctx, req, reply)) return true;
+  if (!admit_job_request(ctx, req, reply)) return true;
   auto batches = [&ctx] { return app::Batches(*ctx.jobs, ctx.wake_workers); };
   try {
     // /api/batches

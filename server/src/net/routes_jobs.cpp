@@ -129,7 +129,11 @@ void add_web_summary(json& r) {
 
 }  // namespace
 
-bool require_admin(const RouterContext& ctx, const HttpRequest& req, const Router::Reply& reply) {
+bool admit_job_request(const RouterContext& ctx, const HttpRequest& req, const Router::Reply& reply) {
+  if (!ctx.jobs) {
+    reply(error_response(503, "jobs_unavailable", "this server runs no job queue"));
+    return false;
+  }
   if (ctx.admin_key.empty()) return true;
   constexpr std::string_view kBearer = "Bearer ";
   if (!req.authorization.starts_with(kBearer)) {
@@ -167,12 +171,7 @@ json run_identification(storage::JobStore& jobs, const std::string& run_id) {
 bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t, const std::vector<std::string>& seg,
                 const Router::Reply& reply) {
   if (seg.size() < 2 || seg[1] != "jobs" || seg.size() > 3) return false;
-  if (!ctx.jobs) {
-    reply(error_response(503, "jobs_unavailable", "this server runs no job queue"));
-    return true;
-  }
-  // the admin key (constant-time comparison): 401 without it, 403 with another
-  if (!require_admin(ctx, req, reply)) return true;
+  if (!admit_job_request(ctx, req, reply)) return true;
   // on the blocking pool, every exception mapped to its error document
   auto run = [&ctx, reply](auto fn) { on_blocking(ctx, std::move(fn), reply); };
   // the method check's 405 (with this resource's Allow) replied at once

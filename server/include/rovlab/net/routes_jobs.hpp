@@ -20,9 +20,10 @@ bool route_jobs(const RouterContext& ctx, HttpRequest& req, const Target& t,
 bool route_batches(const RouterContext& ctx, HttpRequest& req, const Target& t,
                    const std::vector<std::string>& seg, const Router::Reply& reply);
 
-// the admin key of the job and batch endpoints: true if the request may go on, else the 401/403
-// has been replied
-bool require_admin(const RouterContext& ctx, const HttpRequest& req, const Router::Reply& reply);
+// what the job and batch endpoints need: a job queue (else 503 jobs_unavailable) and the admin
+// key (constant-time comparison: 401 without it, 403 with another). True if the request may go
+// on, else the error has been replied
+bool admit_job_request(const RouterContext& ctx, const HttpRequest& req, const Router::Reply& reply);
 
 // GET /api/runs/{id}'s "identification": one entry per identification job of the run
 // {job_id, domain, status, progress, attempts, error, result}; result is the ident_json document
