@@ -252,6 +252,14 @@ std::vector<std::string> Catalog::scenario_names() const {
   return v;
 }
 
+namespace {
+// a disturbance's random part (sigma, time_constant) from its object: current and cable alike
+void read_gauss_markov(Obj& o, GaussMarkovParams& p) {
+  p.sigma = o.number("sigma", p.sigma);
+  p.time_constant = o.number("time_constant", p.time_constant);
+}
+}  // namespace
+
 Scenario parse_scenario(const json& doc, const Catalog& catalog) {
   Obj o(doc, "");
   Scenario s;
@@ -322,8 +330,7 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
       Obj cc(*c, "/disturbances/current");
       auto& cur = s.disturbances.current;
       cur.constant_ned = cc.vec<3>("constant_ned", cur.constant_ned);
-      cur.random.sigma = cc.number("sigma", cur.random.sigma);
-      cur.random.time_constant = cc.number("time_constant", cur.random.time_constant);
+      read_gauss_markov(cc, cur.random);
       cur.vertical_ratio = cc.number("vertical_ratio", cur.vertical_ratio);
       cc.finish();
     }
@@ -331,8 +338,7 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
       Obj cc(*c, "/disturbances/cable");
       auto& cab = s.disturbances.cable;
       cab.constant_body = cc.vec<6>("constant_body", cab.constant_body);
-      cab.random.sigma = cc.number("sigma", cab.random.sigma);
-      cab.random.time_constant = cc.number("time_constant", cab.random.time_constant);
+      read_gauss_markov(cc, cab.random);
       cab.moment_ratio = cc.number("moment_ratio", cab.moment_ratio);
       cc.finish();
     }

@@ -32,6 +32,16 @@ struct Parsed {
   std::optional<ident::Structure> structure;
 };
 
+// parse(), an IdentError of it refused as a bad value of the option at f
+template <class Parse>
+auto named_as(const std::string& f, Parse&& parse) {
+  try {
+    return parse();
+  } catch (const ident::IdentError& e) {
+    throw BadJobOptions(f, e.what());
+  }
+}
+
 Parsed parse_options(const json& j) {
   if (!j.is_object()) throw BadJobOptions("/", "the options are a JSON object");
   Parsed p;
@@ -65,21 +75,13 @@ Parsed parse_options(const json& j) {
       } else {
         throw BadJobOptions(f, "modes is an array of \"x\", \"y\", \"psi\"");
       }
-      try {
-        p.o.modes = ident::parse_modes(list);
-      } catch (const ident::IdentError& e) {
-        throw BadJobOptions(f, e.what());
-      }
+      p.o.modes = named_as(f, [&] { return ident::parse_modes(list); });
     } else if (k == "estimate_delays") {
       if (!v.is_boolean()) throw BadJobOptions(f, "estimate_delays is true or false");
       p.estimate_delays = v.get<bool>();
     } else if (k == "structure") {
       if (!v.is_string()) throw BadJobOptions(f, "structure is \"pid\", \"pid+lag1\", \"pid+lag2\" or \"auto\"");
-      try {
-        p.structure = ident::parse_structure(v.get<std::string>());
-      } catch (const ident::IdentError& e) {
-        throw BadJobOptions(f, e.what());
-      }
+      p.structure = named_as(f, [&] { return ident::parse_structure(v.get<std::string>()); });
     } else if (k == "estimate_feedforward_gain") {
       if (!v.is_boolean()) throw BadJobOptions(f, "estimate_feedforward_gain is true or false");
       p.estimate_g = v.get<bool>();
