@@ -166,14 +166,17 @@ void judge_params(IdentificationResult& r, const std::string& fit, const std::ve
 }
 
 // a person's run (IdentifyOptions::reduce_derivative): the reduced PID, the full fit's K_D that sit
-// on a bound held at 0, fitted by `refit` and kept when its BIC is no higher; then each held K_D
-// is flagged on `fits`. Returns whether the reduced fit was kept (`full` is replaced by it).
-template <class Fit, class Refit>
+// on a bound held at 0, fitted by fit_with(run, o with those K_D fixed) and kept when its BIC is no
+// higher; then each held K_D is flagged on `fits`. Returns whether the reduced fit was kept
+// (`full` is replaced by it).
+template <class Fit, class Options>
 bool reduce_derivative(IdentificationResult& r, Fit& full, unsigned fitted, std::initializer_list<const char*> fits,
-                       Refit refit) {
+                       const PreparedRun& run, const Options& o, Fit (*fit_with)(const PreparedRun&, const Options&)) {
   const unsigned d = derivatives_on_bound(full.params) & fitted;
   if (!d) return false;
-  Fit reduced = refit(d);
+  Options reduced_options = o;
+  reduced_options.fixed_derivative = d;
+  Fit reduced = fit_with(run, reduced_options);
   reduced.evaluations += full.evaluations;
   if (!(reduced.bic <= full.bic)) {
     full.evaluations = reduced.evaluations;
@@ -401,11 +404,7 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     r.time = identify_time_domain(run, to);
     if (o.interrupt) o.interrupt();
     if (reduce) {
-      const bool kept = reduce_derivative(r, *r.time, fitted, {"time"}, [&](unsigned d) {
-        TimeDomainOptions reduced = to;
-        reduced.fixed_derivative = d;
-        return identify_time_domain(run, reduced);
-      });
+      const bool kept = reduce_derivative(r, *r.time, fitted, {"time"}, run, to, identify_time_domain);
       // the structure comparison holds the same K_D at 0
       if (kept) to.fixed_derivative = r.time->fixed_derivative;
       if (o.interrupt) o.interrupt();
@@ -464,11 +463,7 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     // the reduced PID where the complex fit's K_D sit on a bound, for both spectrum fits
     if (o.person && o.reduce_derivative) {
       const bool kept = reduce_derivative(r, *r.frequency_complex, fitted, {"frequency_complex", "frequency_magnitude"},
-                                          [&](unsigned d) {
-                                            FrequencyOptions reduced = fo;
-                                            reduced.fixed_derivative = d;
-                                            return identify_frequency_domain(run, reduced);
-                                          });
+                                          run, fo, identify_frequency_domain);
       if (kept) fo.fixed_derivative = r.frequency_complex->fixed_derivative;
       if (o.interrupt) o.interrupt();
     }

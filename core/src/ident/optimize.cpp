@@ -19,10 +19,19 @@ namespace {
 
 // the objective seen by NLopt: unit-box coordinates -> cost; an exception of f is kept and the
 // search is stopped (an exception must not cross the C library)
-struct Scaled {
+// the search box mapped onto the unit cube, where both searches work: x = lower + z .* width
+struct UnitBox {
+  VecX lower, width;
+  void set_box(const VecX& lo, const VecX& hi) {
+    lower = lo;
+    width = hi - lo;
+  }
+  VecX to_unit(const VecX& x) const { return ((x - lower).cwiseQuotient(width)).cwiseMax(0.0).cwiseMin(1.0); }
+};
+
+struct Scaled : UnitBox {
   const Objective* f = nullptr;
   const std::function<void()>* interrupt = nullptr;  // OptimOptions::interrupt (may be empty)
-  VecX lower, width;
   nlopt_opt opt = nullptr;
   int evaluations = 0;
   double best = std::numeric_limits<double>::infinity();
@@ -102,10 +111,9 @@ LocalMinimum search(Scaled& s, nlopt_algorithm alg, const VecX& z0, int evals, c
 }
 
 // one Levenberg-Marquardt search in unit-box coordinates from z0 with a budget of evals
-struct Lsq {
+struct Lsq : UnitBox {
   const Residuals* f = nullptr;
   const std::function<void()>* interrupt = nullptr;  // OptimOptions::interrupt (may be empty)
-  VecX lower, width;
   int evaluations = 0;
 
   VecX unscale(const VecX& z) const { return lower + z.cwiseProduct(width); }
@@ -263,9 +271,8 @@ OptimResult minimize_least_squares(const Residuals& f, const VecX& x0, const Vec
   Lsq s;
   s.f = &f;
   s.interrupt = &o.interrupt;
-  s.lower = lower;
-  s.width = upper - lower;
-  auto to_unit = [&](const VecX& x) { return VecX(((x - lower).cwiseQuotient(s.width)).cwiseMax(0.0).cwiseMin(1.0)); };
+  s.set_box(lower, upper);
+  auto to_unit = [&](const VecX& x) { return s.to_unit(x); };
   OptimResult out;
   const int starts = std::max(1, o.starts);
   out.minima.push_back(lm_search(s, to_unit(x0), starts > 1 ? o.start_evals : o.local_evals, o));
@@ -310,9 +317,8 @@ OptimResult minimize(const Objective& f, const VecX& x0, const VecX& lower, cons
   Scaled s;
   s.f = &f;
   s.interrupt = &o.interrupt;
-  s.lower = lower;
-  s.width = upper - lower;
-  auto to_unit = [&](const VecX& x) { return VecX(((x - lower).cwiseQuotient(s.width)).cwiseMax(0.0).cwiseMin(1.0)); };
+  s.set_box(lower, upper);
+  auto to_unit = [&](const VecX& x) { return s.to_unit(x); };
   const VecX z_seed = to_unit(x0);
 
   // multi-start stage: the seed first, then seeded uniform points in the box (or DIRECT-L)

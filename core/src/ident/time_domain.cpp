@@ -115,35 +115,33 @@ void ParamLayout::bounds(const ParamBounds& b, VecX& lo, VecX& hi) const {
   }
 }
 
+namespace {
+// f(name, unit) of each free parameter of l, in its packing order
+template <class F>
+void each_param(const ParamLayout& l, F&& f) {
+  for (int i = 0; i < 3; ++i)
+    if (l.modes & mode_bit(i)) {
+      f(std::string("K_P_") + kModeName[i], kModeUnitP[i]);
+      f(std::string("K_I_") + kModeName[i], kModeUnitI[i]);
+      if (!(l.fixed_derivative & mode_bit(i))) f(std::string("K_D_") + kModeName[i], kModeUnitD[i]);
+    }
+  if (l.delay) f("T_dh", "s");
+  if (l.prediction) f("T_hat", "s");
+  if (l.feedforward_gain) f("g", "1");
+  if (l.lag == 1) f("T_n", "s");
+  if (l.lag == 2) f("omega_nm", "rad/s"), f("zeta_nm", "1");
+}
+}  // namespace
+
 std::vector<std::string> ParamLayout::names() const {
   std::vector<std::string> v;
-  for (int i = 0; i < 3; ++i)
-    if (modes & mode_bit(i)) {
-      v.push_back(std::string("K_P_") + kModeName[i]);
-      v.push_back(std::string("K_I_") + kModeName[i]);
-      if (!(fixed_derivative & mode_bit(i))) v.push_back(std::string("K_D_") + kModeName[i]);
-    }
-  if (delay) v.push_back("T_dh");
-  if (prediction) v.push_back("T_hat");
-  if (feedforward_gain) v.push_back("g");
-  if (lag == 1) v.push_back("T_n");
-  if (lag == 2) v.push_back("omega_nm"), v.push_back("zeta_nm");
+  each_param(*this, [&](std::string name, const char*) { v.push_back(std::move(name)); });
   return v;
 }
 
 std::vector<std::string> ParamLayout::units() const {
   std::vector<std::string> v;
-  for (int i = 0; i < 3; ++i)
-    if (modes & mode_bit(i)) {
-      v.push_back(kModeUnitP[i]);
-      v.push_back(kModeUnitI[i]);
-      if (!(fixed_derivative & mode_bit(i))) v.push_back(kModeUnitD[i]);
-    }
-  if (delay) v.push_back("s");
-  if (prediction) v.push_back("s");
-  if (feedforward_gain) v.push_back("1");
-  if (lag == 1) v.push_back("s");
-  if (lag == 2) v.push_back("rad/s"), v.push_back("1");
+  each_param(*this, [&](const std::string&, const char* unit) { v.push_back(unit); });
   return v;
 }
 
