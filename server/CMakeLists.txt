@@ -6,6 +6,15 @@
 # A target links only the layers below it, so the link graph has no backwards edge either.
 include(${PROJECT_SOURCE_DIR}/cmake/embed.cmake)
 
+# rovlab_layer(NAME SOURCES src... LINKS target...): one layer's static library, its headers
+# under include/rovlab/<layer>/, linking (publicly) only the targets it names, all below it
+function(rovlab_layer name)
+  cmake_parse_arguments(PARSE_ARGV 1 L "" "" "SOURCES;LINKS")
+  add_library(${name} STATIC ${L_SOURCES})
+  target_include_directories(${name} PUBLIC include)
+  target_link_libraries(${name} PUBLIC ${L_LINKS} PRIVATE rovlab_options)
+endfunction()
+
 # ---- embedded at build time (listed, never globbed) -------------------------------------------
 set(ROVLAB_VEHICLE_PRESETS
   ${CMAKE_CURRENT_SOURCE_DIR}/presets/vehicles/bluerov2_heavy.json)
@@ -55,83 +64,83 @@ target_link_libraries(rovlab_asio PUBLIC Boost::headers Threads::Threads)
 
 # ---- io: documents (vehicles, scenarios, runs, identification results) <-> core structs ------
 # no sockets, no SQL, no threads
-add_library(rovlab_io STATIC
-  src/io/documents.cpp
-  src/io/run_io.cpp
-  src/io/ident_json.cpp
-  ${vehicles_cpp}
-  ${migrations_cpp}
-  ${scenarios_cpp})
-target_include_directories(rovlab_io PUBLIC include)
-target_link_libraries(rovlab_io PUBLIC rovlab_core nlohmann_json::nlohmann_json PRIVATE rovlab_options)
+rovlab_layer(rovlab_io
+  SOURCES
+    src/io/documents.cpp
+    src/io/run_io.cpp
+    src/io/ident_json.cpp
+    ${vehicles_cpp}
+    ${migrations_cpp}
+    ${scenarios_cpp}
+  LINKS rovlab_core nlohmann_json::nlohmann_json)
 
 # ---- storage: the only place SQL lives (runs, samples, inputs, jobs, batches, experiments) ----
-add_library(rovlab_storage STATIC
-  src/storage/db.cpp
-  src/storage/migrate.cpp
-  src/storage/sample_codec.cpp
-  src/storage/storage.cpp
-  src/storage/jobs.cpp
-  src/storage/experiments.cpp)
-target_include_directories(rovlab_storage PUBLIC include)
-target_link_libraries(rovlab_storage PUBLIC rovlab_io SQLite::SQLite3 Threads::Threads PRIVATE rovlab_options)
+rovlab_layer(rovlab_storage
+  SOURCES
+    src/storage/db.cpp
+    src/storage/migrate.cpp
+    src/storage/sample_codec.cpp
+    src/storage/storage.cpp
+    src/storage/jobs.cpp
+    src/storage/experiments.cpp
+  LINKS rovlab_io SQLite::SQLite3 Threads::Threads)
 
 # ---- live: the real-time sessions (ticking on a strand, frames, the run written as it goes) ---
-add_library(rovlab_live STATIC
-  src/live/token.cpp
-  src/live/frames.cpp
-  src/live/session.cpp
-  src/live/session_state.cpp
-  src/live/registry.cpp
-  src/live/messages.cpp)
-target_include_directories(rovlab_live PUBLIC include)
-target_link_libraries(rovlab_live PUBLIC rovlab_storage rovlab_asio PRIVATE rovlab_options)
+rovlab_layer(rovlab_live
+  SOURCES
+    src/live/token.cpp
+    src/live/frames.cpp
+    src/live/session.cpp
+    src/live/session_state.cpp
+    src/live/registry.cpp
+    src/live/messages.cpp
+  LINKS rovlab_storage rovlab_asio)
 
 # ---- jobs: the worker pool and the job kinds (identify, simulate) ----------------------------
-add_library(rovlab_jobs STATIC
-  src/jobs/identify_job.cpp
-  src/jobs/simulate_job.cpp
-  src/jobs/worker_pool.cpp)
-target_include_directories(rovlab_jobs PUBLIC include)
-target_link_libraries(rovlab_jobs PUBLIC rovlab_storage PRIVATE rovlab_options)
+rovlab_layer(rovlab_jobs
+  SOURCES
+    src/jobs/identify_job.cpp
+    src/jobs/simulate_job.cpp
+    src/jobs/worker_pool.cpp
+  LINKS rovlab_storage)
 
 # ---- app: the services' rules (batches, trial order, the report), plain structs in and out --
-add_library(rovlab_app STATIC
-  src/app/access.cpp
-  src/app/batches.cpp
-  src/app/job_options.cpp
-  src/app/trials.cpp
-  src/app/report.cpp
-  src/app/runs.cpp)
-target_include_directories(rovlab_app PUBLIC include)
-target_link_libraries(rovlab_app PUBLIC rovlab_live rovlab_jobs PRIVATE rovlab_options)
+rovlab_layer(rovlab_app
+  SOURCES
+    src/app/access.cpp
+    src/app/batches.cpp
+    src/app/job_options.cpp
+    src/app/trials.cpp
+    src/app/report.cpp
+    src/app/runs.cpp
+  LINKS rovlab_live rovlab_jobs)
 
 # ---- net: listener, HTTP and WebSocket sessions, thin routes, static files --------------------
-add_library(rovlab_net STATIC
-  src/net/static_files.cpp
-  src/net/route_util.cpp
-  src/net/router.cpp
-  src/net/routes_jobs.cpp
-  src/net/routes_batches.cpp
-  src/net/routes_experiments.cpp
-  src/net/listener.cpp
-  src/net/http_session.cpp
-  src/net/websocket_session.cpp
-  src/net/server.cpp
-  ${api_docs_cpp}
-  ${ws_schemas_cpp})
-target_include_directories(rovlab_net PUBLIC include)
-target_link_libraries(rovlab_net PUBLIC rovlab_app PRIVATE rovlab_options)
+rovlab_layer(rovlab_net
+  SOURCES
+    src/net/static_files.cpp
+    src/net/route_util.cpp
+    src/net/router.cpp
+    src/net/routes_jobs.cpp
+    src/net/routes_batches.cpp
+    src/net/routes_experiments.cpp
+    src/net/listener.cpp
+    src/net/http_session.cpp
+    src/net/websocket_session.cpp
+    src/net/server.cpp
+    ${api_docs_cpp}
+    ${ws_schemas_cpp}
+  LINKS rovlab_app)
 
 # ---- cli: the commands (simulate, identify, reproduce, serve) and the executable -------------
-add_library(rovlab_cli STATIC
-  src/cli/command.cpp
-  src/cli/simulate.cpp
-  src/cli/identify.cpp
-  src/cli/reproduce.cpp
-  src/cli/serve.cpp)
-target_include_directories(rovlab_cli PUBLIC include)
-target_link_libraries(rovlab_cli PUBLIC rovlab_net PRIVATE rovlab_options)
+rovlab_layer(rovlab_cli
+  SOURCES
+    src/cli/command.cpp
+    src/cli/simulate.cpp
+    src/cli/identify.cpp
+    src/cli/reproduce.cpp
+    src/cli/serve.cpp
+  LINKS rovlab_net)
 target_compile_definitions(rovlab_cli PRIVATE ROVLAB_DEFAULT_WEB_ROOT="${PROJECT_SOURCE_DIR}/web")
 
 add_executable(rovlab src/cli/main.cpp)
