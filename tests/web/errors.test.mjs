@@ -3,7 +3,7 @@
 // mid-run (then coming back on the same port: the page must offer a new session, which works).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { serverAndBrowser, startServer, launchBrowser, openPage, shot, json, until, sleep, ADMIN_KEY } from './harness.mjs';
+import { serverAndBrowser, startServer, launchBrowser, openPage, shot, json, until, sleep, createFromForm, startRun, ADMIN_KEY } from './harness.mjs';
 
 const env = serverAndBrowser();
 
@@ -44,11 +44,8 @@ test('a link to a session that does not exist says so', async () => {
 
 test('server stopped mid-run: the page says so, reconnects when it is back, and offers a new session', async () => {
   const page = await openPage(env.browser.context, `${env.server.url}/teleop.html?scenario=paper_marks_external`);
-  await until(() => page.locator('#scenario option[value="paper_marks_external"]').count(), { label: 'scenarios' });
-  await page.click('#create');
-  await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
-  await page.click('#start');
-  await page.locator('#conn').filter({ hasText: 'running' }).waitFor({ timeout: 5000 });
+  await createFromForm(page, 'paper_marks_external');
+  await startRun(page);
   await page.keyboard.down('KeyW');
   await sleep(2000);
   const sessionId = new URL(page.url()).searchParams.get('session');

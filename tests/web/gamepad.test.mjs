@@ -3,7 +3,7 @@
 // checks the axes the server recorded (GET /api/runs/{id}/inputs), then unplugs the pad mid-trial.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { serverAndBrowser, openPage, shot, json, until, sleep, shortScenario, ADMIN_KEY } from './harness.mjs';
+import { serverAndBrowser, openPage, shot, json, until, sleep, shortScenario, startRun, ADMIN_KEY } from './harness.mjs';
 
 const env = serverAndBrowser();
 
@@ -41,8 +41,7 @@ test('scripted gamepad: the server records the scripted axes; unplugging holds z
   await until(async () => /rovlab scripted pad/.test(await page.locator('#pad-name').textContent()), { label: 'the pad name shown' });
   await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
   assert.match(await page.locator('#hud-camera').textContent(), /EXTERNAL/);
-  await page.click('#start');
-  await page.locator('#conn').filter({ hasText: 'running' }).waitFor({ timeout: 5000 });
+  await startRun(page);
 
   const A = [0.3, -0.6, -0.5, 0];
   const B = [-0.9, 0.2, 0.95, 0.1];

@@ -286,3 +286,26 @@ export async function driveWithKeyboard(page, { stopAfterMs = null, endTimeout =
     for (const k of keys) await page.keyboard.up(k);
   }
 }
+
+// ---- the teleop page, step by step as a participant takes it ----
+
+// the session set-up form: the scenario the link chose is in the list, Create session, and the
+// page says it is ready to start
+export async function createFromForm(page, scenario) {
+  await until(() => page.locator(`#scenario option[value="${scenario}"]`).count(), { label: 'scenario list' });
+  await page.click('#create');
+  await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
+}
+
+// Start, and the page says the run is running
+export async function startRun(page) {
+  await page.click('#start');
+  await page.locator('#conn').filter({ hasText: 'running' }).waitFor({ timeout: 5000 });
+}
+
+// the on-screen stick's round pad scrolled into view: its centre and half-width in page pixels
+export async function stickPad(page) {
+  await page.locator('#stick').evaluate((e) => e.scrollIntoView({ block: 'center' }));
+  const pad = await page.locator('#stick').boundingBox();
+  return { cx: pad.x + pad.width / 2, cy: pad.y + pad.height / 2, r: pad.width / 2 };
+}

@@ -8,7 +8,7 @@
 // its mode is flagged and withheld, as it must be.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { serverAndBrowser, openPage, shot, json, sleep, writeArtifact, identifiedRun, ADMIN_KEY } from './harness.mjs';
+import { serverAndBrowser, openPage, shot, json, sleep, writeArtifact, identifiedRun, startRun, stickPad, ADMIN_KEY } from './harness.mjs';
 
 const env = serverAndBrowser();
 
@@ -38,11 +38,8 @@ test('a pointer run of the paper\'s length gives identified, unflagged K_P of x 
     } catch { /* not JSON */ }
   }));
   await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 15000 });
-  await page.click('#start');
-  await page.locator('#conn').filter({ hasText: 'running' }).waitFor({ timeout: 5000 });
-  await page.locator('#stick').evaluate((e) => e.scrollIntoView({ block: 'center' }));
-  const pad = await page.locator('#stick').boundingBox();
-  const cx = pad.x + pad.width / 2, cy = pad.y + pad.height / 2, r = pad.width / 2;
+  await startRun(page);
+  const { cx, cy, r } = await stickPad(page);
   await page.mouse.move(cx, cy);
   await page.mouse.down();
 

@@ -3,7 +3,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
-import { serverAndBrowser, openPage, shot, json, pixelDiff, lumaStd, until, sleep, ADMIN_KEY } from './harness.mjs';
+import { serverAndBrowser, openPage, shot, json, pixelDiff, lumaStd, until, sleep, startRun, ADMIN_KEY } from './harness.mjs';
 
 const env = serverAndBrowser();
 
@@ -18,8 +18,7 @@ test('keyboard drive: frames, a changing view, the measured delay, stop, runs li
   await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
   assert.match(await page.locator('#view-note').textContent(), /first frame/);
   await shot(page, 'teleop-ready');
-  await page.click('#start');
-  await page.locator('#conn').filter({ hasText: 'running' }).waitFor({ timeout: 5000 });
+  await startRun(page);
   await until(async () => Number(await page.locator('#d-frames').textContent()) > 0, { label: 'the first frame' });
   assert.equal(await page.locator('#view-note').isHidden(), true, 'the note gives way to the view');
 

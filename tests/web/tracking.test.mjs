@@ -6,7 +6,7 @@
 // runs that cannot be identified.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { serverAndBrowser, openPage, shot, json, until, sleep, decodePng, ADMIN_KEY } from './harness.mjs';
+import { serverAndBrowser, openPage, shot, json, until, sleep, decodePng, createFromForm, startRun, stickPad, ADMIN_KEY } from './harness.mjs';
 
 const env = serverAndBrowser();
 
@@ -38,14 +38,11 @@ const reference = async (page) => JSON.parse((await page.locator('#view').getAtt
 async function drive(scenario, camera, shotName) {
   const page = await openPage(env.browser.context, `${env.server.url}/teleop.html?scenario=${scenario}&camera=${camera}`);
   const frames = recordFrames(page);
-  await until(() => page.locator(`#scenario option[value="${scenario}"]`).count(), { label: 'scenario list' });
-  await page.click('#create');
-  await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
+  await createFromForm(page, scenario);
   // the page says what to follow, for this mission
   const mission = scenario.includes('random') ? 'random' : 'marks';
   assert.match(await page.locator('#track-text').textContent(), mission === 'random' ? /magenta target/ : /magenta pacer/);
-  await page.click('#start');
-  await page.locator('#conn').filter({ hasText: 'running' }).waitFor({ timeout: 5000 });
+  await startRun(page);
   // the pacer moves away from the vehicle at rest: after a few seconds it is ahead in the view
   await until(async () => (await reference(page))?.k > 150, { timeout: 20000, label: 'frame 150 shown' });
   // the references drawn over 1.5 s of the run (45 frames at 30 Hz), counted in frames rather than
@@ -145,14 +142,9 @@ test('a held key deflects proportionally, by the documented law, and returns whe
 
 test('the on-screen stick gives analog deflection that reaches the server', async () => {
   const page = await openPage(env.browser.context, `${env.server.url}/teleop.html?scenario=paper_marks_external`);
-  await until(() => page.locator('#scenario option[value="paper_marks_external"]').count(), { label: 'scenario list' });
-  await page.click('#create');
-  await page.locator('#conn').filter({ hasText: 'ready to start' }).waitFor({ timeout: 10000 });
-  await page.click('#start');
-  await page.locator('#conn').filter({ hasText: 'running' }).waitFor({ timeout: 5000 });
-  await page.locator('#stick').evaluate((e) => e.scrollIntoView({ block: 'center' }));
-  const pad = await page.locator('#stick').boundingBox();
-  const cx = pad.x + pad.width / 2, cy = pad.y + pad.height / 2, r = pad.width / 2;
+  await createFromForm(page, 'paper_marks_external');
+  await startRun(page);
+  const { cx, cy, r } = await stickPad(page);
   const vals = async () => [0, 1, 2].map(async (i) => Number(await page.locator(`#val-${i}`).textContent()));
   const read = async () => Promise.all(await vals());
   // half forward, a quarter right: surge 0.5, sway 0.25
