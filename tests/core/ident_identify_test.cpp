@@ -10,14 +10,7 @@ using test::feedback_only;
 using test::synthetic;
 
 IdentError::Kind kind_of(const PreparedRun& run, const IdentifyOptions& o, std::string* msg = nullptr) {
-  try {
-    identify(run, o);
-  } catch (const IdentError& e) {
-    if (msg) *msg = e.what();
-    return e.kind();
-  }
-  ADD_FAILURE() << "identify accepted the request";
-  return IdentError::Kind::kBadOption;
+  return test::error_kind([&] { identify(run, o); }, msg, "identify accepted the request");
 }
 
 TEST(IdentIdentify, NoOverfittingIdentifiedAndNonIdentifiedMseAreClose) {

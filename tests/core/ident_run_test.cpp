@@ -15,14 +15,7 @@ std::vector<Sample> record(double duration = 60) {
 }
 
 IdentError::Kind kind_of(std::vector<Sample> s, std::string* message = nullptr) {
-  try {
-    prepare_run(std::move(s), RunSetup{});
-  } catch (const IdentError& e) {
-    if (message) *message = e.what();
-    return e.kind();
-  }
-  ADD_FAILURE() << "prepare_run accepted the record";
-  return IdentError::Kind::kBadOption;
+  return test::error_kind([&] { prepare_run(std::move(s), RunSetup{}); }, message, "prepare_run accepted the record");
 }
 
 TEST(IdentRun, AcceptsASimulatedRunAndRebuildsItsPath) {

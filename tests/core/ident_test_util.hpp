@@ -1,7 +1,10 @@
 // Helpers of the identification tests: synthetic runs of the model operator with known parameters.
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <memory>
+#include <string>
 
 #include "rovlab/core/ident/identify.hpp"
 #include "test_util.hpp"
@@ -34,5 +37,19 @@ inline Synthetic synthetic(const std::string& preset_name, const nlohmann::json&
 inline nlohmann::json feedback_only() { return {{"operator", {{"feedforward", false}}}}; }
 
 inline double rel(double a, double b) { return std::abs(a / b - 1.0); }
+
+// the kind of the IdentError `call` throws (its message in *message when asked); if it throws
+// none, a test failure saying `accepted`
+template <class F>
+ident::IdentError::Kind error_kind(F&& call, std::string* message, const char* accepted) {
+  try {
+    call();
+  } catch (const ident::IdentError& e) {
+    if (message) *message = e.what();
+    return e.kind();
+  }
+  ADD_FAILURE() << accepted;
+  return ident::IdentError::Kind::kBadOption;
+}
 
 }  // namespace rovlab::test
