@@ -47,24 +47,22 @@ TEST(Controller, TheReferencesLeadIsLimitedInThePlaneAndInYaw) {
 }
 
 TEST(Controller, RejectsGainsOutsideTheBounds) {
+  // refused with the field and the bound's equation in the message
+  auto expect_refused = [](const ControllerParams& q, const std::string& field, const std::string& equation) {
+    try {
+      validate_controller(q);
+      FAIL();
+    } catch (const ModelError& e) {
+      EXPECT_EQ(e.field(), field);
+      EXPECT_NE(std::string(e.what()).find(equation), std::string::npos) << e.what();
+    }
+  };
   ControllerParams p = table1();
   p.K_v(2) = 20.0;  // 2/h = 20: (14) needs K_v < 2/h
-  try {
-    validate_controller(p);
-    FAIL();
-  } catch (const ModelError& e) {
-    EXPECT_EQ(e.field(), "/controller/K_v/2");
-    EXPECT_NE(std::string(e.what()).find("(14)"), std::string::npos) << e.what();
-  }
+  expect_refused(p, "/controller/K_v/2", "(14)");
   p = table1();
   p.K_p(0) = -0.1;
-  try {
-    validate_controller(p);
-    FAIL();
-  } catch (const ModelError& e) {
-    EXPECT_EQ(e.field(), "/controller/K_p/0");
-    EXPECT_NE(std::string(e.what()).find("(13)"), std::string::npos) << e.what();
-  }
+  expect_refused(p, "/controller/K_p/0", "(13)");
   p = table1();
   p.h = 0.2;  // now 2/h = 10 < K_v = 12
   EXPECT_THROW(validate_controller(p), ModelError);
