@@ -12,36 +12,16 @@
 
 #include <nlohmann/json.hpp>
 
-#include "rovlab/cli/commands.hpp"
+#include "cli_test_util.hpp"
 #include "rovlab/io/documents.hpp"
 
 namespace rovlab::cli {
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-template <class F>
-Result run(F cmd, const Args& args) {
-  std::ostringstream out, err;
-  const int code = cmd(args, out, err);
-  return {code, out.str(), err.str()};
-}
-
-std::filesystem::path temp_path(const std::string& name) {
-  auto dir = std::filesystem::temp_directory_path() / ("rovlab_cli_identify_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  return dir / name;
-}
-
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::Result;
+using test::run;
+using test::slurp;
+using test::temp_path;
 
 // a 300 s run of the marks preset with the model operator, as JSON and CSV (made once)
 const std::filesystem::path& run_file(const std::string& ext) {

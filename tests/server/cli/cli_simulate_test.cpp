@@ -6,28 +6,16 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "rovlab/cli/commands.hpp"
+#include "cli_test_util.hpp"
 #include "rovlab/io/run_io.hpp"
 
 namespace rovlab::cli {
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
+using test::Result;
+using test::temp_path;
 
-Result run(const Args& args) {
-  std::ostringstream out, err;
-  const int code = cmd_simulate(args, out, err);
-  return {code, out.str(), err.str()};
-}
-
-std::filesystem::path temp_file(const std::string& name) {
-  auto dir = std::filesystem::temp_directory_path() / ("rovlab_cli_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  return dir / name;
-}
+Result run(const Args& args) { return test::run(cmd_simulate, args); }
 
 TEST(CliSimulate, DefaultPresetPrintsTheSummary) {
   const Result r = run({"--duration", "60"});
@@ -46,7 +34,7 @@ TEST(CliSimulate, HelpExplainsEveryOption) {
 }
 
 TEST(CliSimulate, WritesCsvAndJsonRuns) {
-  const auto csv = temp_file("run.csv"), json = temp_file("run.json");
+  const auto csv = temp_path("run.csv"), json = temp_path("run.json");
   ASSERT_EQ(run({"paper_random_external", "--duration", "30", "--out", csv.string()}).code, 0);
   ASSERT_EQ(run({"paper_random_external", "--duration", "30", "--out", json.string()}).code, 0);
   std::ifstream a(csv), b(json);
@@ -61,7 +49,7 @@ TEST(CliSimulate, WritesCsvAndJsonRuns) {
 }
 
 TEST(CliSimulate, BadInputExitsTwoAndNamesTheField) {
-  const auto bad = temp_file("bad.json");
+  const auto bad = temp_path("bad.json");
   {
     nlohmann::json doc = io::Catalog::builtin().scenario_document("paper_marks_inboard");
     doc["controller"]["K_v"] = 30;
@@ -87,13 +75,13 @@ TEST(CliSimulate, BadInputExitsTwoAndNamesTheField) {
   r = run({"/nonexistent/scenario.json"});
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.err, "rovlab simulate: cannot read '/nonexistent/scenario.json'\n");
-  const auto broken = temp_file("broken.json");
+  const auto broken = temp_path("broken.json");
   std::ofstream(broken) << "{\"name\": ";
   r = run({broken.string()});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("not valid JSON"), std::string::npos) << r.err;
   // nesting past the JSON depth limit (a stack overflow once): exit 2 naming the limit
-  const auto deep = temp_file("deep.json");
+  const auto deep = temp_path("deep.json");
   std::ofstream(deep) << "{\"name\": " << std::string(100000, '[') << std::string(100000, ']') << "}";
   r = run({deep.string()});
   EXPECT_EQ(r.code, 2);
@@ -101,7 +89,7 @@ TEST(CliSimulate, BadInputExitsTwoAndNamesTheField) {
 }
 
 TEST(CliSimulate, NumericalFailureExitsOne) {
-  const auto f = temp_file("flip.json");
+  const auto f = temp_path("flip.json");
   {
     nlohmann::json doc = io::Catalog::builtin().scenario_document("open_loop_surge");
     doc["mission"]["schedule"] = {{{"t", 0}, {"tau", {0, 0, 0, 0, 8, 0}}}};
