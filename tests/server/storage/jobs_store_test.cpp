@@ -7,7 +7,6 @@
 
 #include <gtest/gtest.h>
 
-#include <filesystem>
 #include <future>
 #include <random>
 #include <set>
@@ -19,12 +18,8 @@
 namespace rovlab::storage {
 namespace {
 
-namespace fs = std::filesystem;
 using namespace std::chrono_literals;
-
-struct TempDb : test::TempDb {
-  TempDb() : test::TempDb("rovlab-jobs-test-") {}
-};
+using test::TempDb;
 
 void store_run(Storage& st, const std::string& id, const std::string& op, const std::string& status,
                std::optional<std::int64_t> batch = std::nullopt, std::vector<QueuedJob> jobs = {}) {

@@ -18,9 +18,7 @@ namespace {
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
-struct TempDb : test::TempDb {
-  TempDb() : test::TempDb("rovlab-storage-test-") {}
-};
+using test::TempDb;
 
 int count(Db& db, const std::string& sql) {
   Stmt& s = db.statement(sql.c_str(), sql.c_str());
