@@ -78,6 +78,12 @@ RunAppend append(const std::string& id, std::int64_t chunk, std::int64_t first, 
   return a;
 }
 
+// a run started and its first chunk (n ticks, n_inputs inputs) queued, not finished
+void open_run(Storage& s, const std::string& id, std::int64_t n, std::int64_t n_inputs) {
+  s.start_run(start(id));
+  s.append_run(append(id, 0, 0, n, 0, n_inputs));
+}
+
 TEST(SampleCodec, RoundTripIsExactAndMalformedChunksAreRefused) {
   std::vector<Sample> in;
   for (int i = 0; i < 17; ++i) in.push_back(sample(i));
@@ -161,8 +167,7 @@ TEST(Migrations, AFailingMigrationRollsBackWholeAndGapsAreRefused) {
 TEST(Storage, ARunWrittenInChunksReadsBackExactly) {
   TempDb t;
   Storage s(t.path());
-  s.start_run(start("r1"));
-  s.append_run(append("r1", 0, 0, 50, 0, 150));
+  open_run(s, "r1", 50, 150);
   s.append_run(append("r1", 1, 50, 50, 150, 150));
   std::atomic<bool> ok{false};
   RunEnd e{"completed", 2000.0, std::nullopt, R"({"frames_dropped":0})"};
@@ -227,8 +232,7 @@ TEST(Storage, RunsLeftRunningBecomeInterruptedWithTheirData) {
   TempDb t;
   {
     Storage s(t.path());
-    s.start_run(start("live"));
-    s.append_run(append("live", 0, 0, 30, 0, 90));
+    open_run(s, "live", 30, 90);
     ASSERT_TRUE(s.flush(10s));
   }  // a crash: never finished
   Storage s(t.path());
@@ -246,8 +250,7 @@ TEST(Storage, RunsLeftRunningBecomeInterruptedWithTheirData) {
 TEST(Storage, AReaderSeesWhatIsCommittedAfterItsLastRead) {
   TempDb t;
   Storage s(t.path());
-  s.start_run(start("r"));
-  s.append_run(append("r", 0, 0, 10, 0, 3));
+  open_run(s, "r", 10, 3);
   ASSERT_TRUE(s.flush(10s));
   StorageReader r(t.path());  // one connection, reused as the server's pool does
   std::int64_t total = 0;
@@ -282,16 +285,13 @@ TEST(Storage, AFailedWriteIsReportedAndTheWriterGoesOn) {
 TEST(Storage, ChunksThatDoNotJoinAreADamagedRunNotAHole) {
   TempDb t;
   Storage s(t.path());
-  s.start_run(start("hole"));
-  s.append_run(append("hole", 0, 0, 50, 0, 0));
+  open_run(s, "hole", 50, 0);
   s.append_run(append("hole", 1, 80, 20, 0, 0));  // ticks 50..79 never stored
-  s.start_run(start("overlap"));
-  s.append_run(append("overlap", 0, 0, 50, 0, 0));
+  open_run(s, "overlap", 50, 0);
   s.append_run(append("overlap", 1, 40, 20, 0, 0));
   s.start_run(start("late"));
   s.append_run(append("late", 0, 10, 5, 0, 0));  // the first chunk must start at tick 0
-  s.start_run(start("whole"));
-  s.append_run(append("whole", 0, 0, 50, 0, 0));
+  open_run(s, "whole", 50, 0);
   s.append_run(append("whole", 1, 50, 20, 0, 0));
   ASSERT_TRUE(s.flush(10s));
   StorageReader r(t.path());
@@ -331,10 +331,7 @@ TEST(Storage, FailuresAreClassifiedAndADamagedFileIsRefusedAtOpen) {
   TempDb t;
   {
     Storage s(t.path());
-    for (int i = 0; i < 40; ++i) {
-      s.start_run(start("r" + std::to_string(i)));
-      s.append_run(append("r" + std::to_string(i), 0, 0, 100, 0, 0));
-    }
+    for (int i = 0; i < 40; ++i) open_run(s, "r" + std::to_string(i), 100, 0);
     ASSERT_TRUE(s.flush(10s));
     EXPECT_EQ(s.health().status, "ok");
     EXPECT_FALSE(s.probe_write(5s).has_value());
