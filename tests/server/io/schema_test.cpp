@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <functional>
+#include <initializer_list>
 #include <regex>
 #include <sstream>
 
@@ -127,24 +129,30 @@ TEST(Schemas, EveryPresetValidates) {
   for (const auto& n : c.vehicle_names()) EXPECT_EQ(v.check(v.vehicle(), c.vehicle_document(n)), "") << n;
 }
 
-TEST(Schemas, WhatTheParserRefusesForItsShapeTheSchemaRefuses) {
-  const Validator v;
-  const json base = io::Catalog::builtin().scenario_document("paper_marks_inboard");
-  std::vector<json> bad;
-  auto with = [&](const std::function<void(json&)>& f) {
+// the documents `base` becomes under each edit (one document an edit, each from `base`)
+std::vector<json> edited(const json& base, std::initializer_list<std::function<void(json&)>> edits) {
+  std::vector<json> out;
+  for (const auto& f : edits) {
     json d = base;
     f(d);
-    bad.push_back(d);
-  };
-  with([](json& d) { d["unknown"] = 1; });
-  with([](json& d) { d["controller"]["K_q"] = 1; });
-  with([](json& d) { d.erase("duration"); });
-  with([](json& d) { d["camera"] = "periscope"; });
-  with([](json& d) { d["operator"]["K_P"] = {1, 2}; });
-  with([](json& d) { d["mission"]["type"] = "spiral"; });
-  with([](json& d) { d["mission"]["marks"] = {{0, 0}}; });
-  with([](json& d) { d["video_delay"] = -1; });
-  with([](json& d) { d["controller"]["substeps"] = 0; });
+    out.push_back(d);
+  }
+  return out;
+}
+
+TEST(Schemas, WhatTheParserRefusesForItsShapeTheSchemaRefuses) {
+  const Validator v;
+  const std::vector<json> bad = edited(io::Catalog::builtin().scenario_document("paper_marks_inboard"), {
+      [](json& d) { d["unknown"] = 1; },
+      [](json& d) { d["controller"]["K_q"] = 1; },
+      [](json& d) { d.erase("duration"); },
+      [](json& d) { d["camera"] = "periscope"; },
+      [](json& d) { d["operator"]["K_P"] = {1, 2}; },
+      [](json& d) { d["mission"]["type"] = "spiral"; },
+      [](json& d) { d["mission"]["marks"] = {{0, 0}}; },
+      [](json& d) { d["video_delay"] = -1; },
+      [](json& d) { d["controller"]["substeps"] = 0; }
+  });
   for (const auto& d : bad) {
     EXPECT_THROW(io::parse_scenario(d), io::DocumentError) << d.dump();
     EXPECT_NE(v.check(v.scenario(), d), "") << d.dump();
@@ -234,23 +242,18 @@ TEST(Schemas, APersonsIdentificationWithFlagsAndStructuresValidates) {
 TEST(Schemas, TheIdentificationSchemaRefusesWhatTheResultNeverHolds) {
   // the schema is strict: a field the result does not write, or one it always writes gone, fails
   const Validator v;
-  const json base = io::identification_to_json(both_domains(), false);
-  std::vector<json> bad;
-  auto with = [&](const std::function<void(json&)>& f) {
-    json d = base;
-    f(d);
-    bad.push_back(d);
-  };
-  with([](json& d) { d["unknown"] = 1; });
-  with([](json& d) { d.erase("models"); });
-  with([](json& d) { d["request"]["method"] = "spectral"; });
-  with([](json& d) { d["request"]["modes"] = "x,z"; });
-  with([](json& d) { d["time_domain"]["parameters"][0].erase("ci95"); });
-  with([](json& d) { d["time_domain"]["parameters"][0]["name"] = "K_Q_x"; });
-  with([](json& d) { d["models"][0]["pid"]["K_P"].erase("psi"); });
-  with([](json& d) { d["models"][0]["metrics"]["mse_run"]["x"] = "0.1"; });
-  with([](json& d) { d["frequency_complex"]["fit"] = "phase"; });
-  with([](json& d) { d["frequency_magnitude"]["minima"] = json::array(); });
+  const std::vector<json> bad = edited(io::identification_to_json(both_domains(), false), {
+      [](json& d) { d["unknown"] = 1; },
+      [](json& d) { d.erase("models"); },
+      [](json& d) { d["request"]["method"] = "spectral"; },
+      [](json& d) { d["request"]["modes"] = "x,z"; },
+      [](json& d) { d["time_domain"]["parameters"][0].erase("ci95"); },
+      [](json& d) { d["time_domain"]["parameters"][0]["name"] = "K_Q_x"; },
+      [](json& d) { d["models"][0]["pid"]["K_P"].erase("psi"); },
+      [](json& d) { d["models"][0]["metrics"]["mse_run"]["x"] = "0.1"; },
+      [](json& d) { d["frequency_complex"]["fit"] = "phase"; },
+      [](json& d) { d["frequency_magnitude"]["minima"] = json::array(); }
+  });
   for (const auto& d : bad) EXPECT_NE(v.check(v.identification(), d), "") << d.dump().substr(0, 200);
 }
 
