@@ -9,6 +9,8 @@
 #include <functional>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "test_client.hpp"
 
@@ -61,6 +63,26 @@ struct AdminApi {
     return test::poll_until(port, key, target, pred, within);
   }
 };
+
+// each request ("METHOD /target", with api's key) answered with the same error document
+inline void expect_errors(const AdminApi& api, unsigned short port, int status, const std::string& code,
+                          const std::vector<std::string>& requests) {
+  for (const auto& q : requests) {
+    SCOPED_TRACE(q);
+    const auto sp = q.find(' ');
+    expect_error(api(port, q.substr(0, sp), q.substr(sp + 1)), status, code, "");
+  }
+}
+
+// the same, each error naming its field: {request, field}
+inline void expect_field_errors(const AdminApi& api, unsigned short port, int status, const std::string& code,
+                                const std::vector<std::pair<std::string, std::string>>& requests) {
+  for (const auto& [q, field] : requests) {
+    SCOPED_TRACE(q);
+    const auto sp = q.find(' ');
+    expect_error(api(port, q.substr(0, sp), q.substr(sp + 1)), status, code, field);
+  }
+}
 
 // a job that will not change any more: done, failed or cancelled
 inline bool job_ended(const json& job) {

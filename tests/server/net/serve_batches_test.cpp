@@ -265,14 +265,12 @@ TEST(ServeBatches, BadSweepsGetErrorsNamingTheField) {
   expect_error(post({{"scenarios", {"paper_marks_inboard"}}, {"timeout_s", "long"}}), 400, "invalid_option",
                "/timeout_s");
   // the other routes' bad input
-  expect_error(api(p, "GET", "/api/batches/abc"), 404, "not_found", "");
-  expect_error(api(p, "GET", "/api/batches/99"), 404, "not_found", "");
-  expect_error(api(p, "GET", "/api/batches/99/other"), 404, "not_found", "");
-  expect_error(api(p, "GET", "/api/batches?limit=0"), 400, "invalid_parameter", "limit");
-  expect_error(api(p, "GET", "/api/batches/1/results?format=xml"), 400, "invalid_parameter", "format");
-  expect_error(api(p, "DELETE", "/api/batches"), 405, "method_not_allowed", "");
-  expect_error(api(p, "GET", "/api/batches/1/cancel"), 405, "method_not_allowed", "");
-  expect_error(api(p, "GET", "/api/jobs?batch=x"), 400, "invalid_parameter", "batch");
+  expect_errors(api, p, 404, "not_found", {"GET /api/batches/abc", "GET /api/batches/99", "GET /api/batches/99/other"});
+  expect_field_errors(api, p, 400, "invalid_parameter",
+                      {{"GET /api/batches?limit=0", "limit"},
+                       {"GET /api/batches/1/results?format=xml", "format"},
+                       {"GET /api/jobs?batch=x", "batch"}});
+  expect_errors(api, p, 405, "method_not_allowed", {"DELETE /api/batches", "GET /api/batches/1/cancel"});
   // none of them queued anything
   EXPECT_EQ(api(p, "GET", "/api/batches").body_json()["total"], 0);
   EXPECT_EQ(api(p, "GET", "/api/jobs").body_json()["total"], 0);

@@ -198,13 +198,12 @@ TEST(ServeJobs, BadInputNamesTheField) {
   expect_error(post(with("estimate_feedforward_gain", 1)), 400, "invalid_option", "/estimate_feedforward_gain");
   expect_error(post(with("plant", "quadratic")), 400, "invalid_option", "/plant");
   expect_error(post(with("colour", "red")), 400, "invalid_option", "/colour");
-  expect_error(api(p, "GET", "/api/jobs?status=sleeping"), 400, "invalid_parameter", "status");
-  expect_error(api(p, "GET", "/api/jobs?limit=0"), 400, "invalid_parameter", "limit");
-  expect_error(api(p, "GET", "/api/jobs?colour=red"), 400, "invalid_parameter", "colour");
-  expect_error(api(p, "GET", "/api/jobs/999"), 404, "not_found", "");
-  expect_error(api(p, "GET", "/api/jobs/abc"), 404, "not_found", "");
-  expect_error(api(p, "DELETE", "/api/jobs/999"), 404, "not_found", "");
-  expect_error(api(p, "PUT", "/api/jobs"), 405, "method_not_allowed", "");
+  expect_field_errors(api, p, 400, "invalid_parameter",
+                      {{"GET /api/jobs?status=sleeping", "status"},
+                       {"GET /api/jobs?limit=0", "limit"},
+                       {"GET /api/jobs?colour=red", "colour"}});
+  expect_errors(api, p, 404, "not_found", {"GET /api/jobs/999", "GET /api/jobs/abc", "DELETE /api/jobs/999"});
+  expect_errors(api, p, 405, "method_not_allowed", {"PUT /api/jobs"});
   // none of them queued anything
   EXPECT_EQ(api(p, "GET", "/api/jobs").body_json()["total"], 0);
 }
