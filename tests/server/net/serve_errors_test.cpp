@@ -279,17 +279,31 @@ TEST(ServeErrors, BadMessagesGetErrorsAndTheSessionGoesOn) {
   EXPECT_EQ(ws2.wait_closed(5s), 1009);
 }
 
-TEST(ServeErrors, InputFloodIsCutOffAndOthersAreNotDisturbed) {
+// a server started with `flags` (and the admin key) and on it a well-behaved session of
+// `duration` s, begun (hello, then start): the one a misbehaving client must not disturb
+struct BesideAGoodSession {
   TempDir dir;
-  ServerProcess server(dir.path(), {"--input-rate", "60", "--admin-key", kKey});
-  const auto port = server.port();
+  ServerProcess server;
+  unsigned short port;
+  LiveDriver good;
+  BesideAGoodSession(std::vector<std::string> flags, double duration)
+      : server(dir.path(), with_key(std::move(flags))),
+        port(server.port()),
+        good(port, create_session(port, short_scenario(port, "paper_marks_inboard", duration))) {
+    good.begin();
+  }
+  static std::vector<std::string> with_key(std::vector<std::string> flags) {
+    flags.insert(flags.end(), {"--admin-key", kKey});
+    return flags;
+  }
+};
+
+TEST(ServeErrors, InputFloodIsCutOffAndOthersAreNotDisturbed) {
   const double duration = 3.0;
-  const json good_s = create_session(port, short_scenario(port, "paper_marks_inboard", duration));
-  const json bad_s = create_session(port, "paper_marks_inboard");
-  LiveDriver good(port, good_s);
-  good.begin();
+  BesideAGoodSession g({"--input-rate", "60"}, duration);
   ASSERT_FALSE(HasFatalFailure());
-  WsClient flood(port, bad_s["ws_url"].get<std::string>());
+  const json bad_s = create_session(g.port, "paper_marks_inboard");
+  WsClient flood(g.port, bad_s["ws_url"].get<std::string>());
   ASSERT_TRUE(flood.next_of_type("hello").has_value());
   flood.send({{"type", "start"}});
   // 60/s with a burst of 60: 400 at once is a flood
@@ -304,32 +318,27 @@ TEST(ServeErrors, InputFloodIsCutOffAndOthersAreNotDisturbed) {
   expect_ws_error(flood, "input_rate_exceeded");
   EXPECT_EQ(flood.wait_closed(5s), 1008);
 
-  stream_together({&good}, duration + 2.0);
-  ASSERT_TRUE(good.wait_end(10s));
-  EXPECT_EQ((*good.end)["status"], "completed");
+  stream_together({&g.good}, duration + 2.0);
+  ASSERT_TRUE(g.good.wait_end(10s));
+  EXPECT_EQ((*g.good.end)["status"], "completed");
   const std::size_t expected = std::size_t(duration * 30) + 1;
-  ASSERT_EQ(good.frames.size(), expected);
-  for (std::size_t i = 0; i < good.frames.size(); ++i) ASSERT_EQ(good.frames[i]["k"], i);
-  const json inputs = http(port, "GET", "/api/runs/" + (*good.end)["run_id"].get<std::string>() + "/inputs", {}, kAdmin).body_json();
-  EXPECT_EQ(inputs["inputs"].size(), good.sent.size());
+  ASSERT_EQ(g.good.frames.size(), expected);
+  for (std::size_t i = 0; i < g.good.frames.size(); ++i) ASSERT_EQ(g.good.frames[i]["k"], i);
+  const json inputs = http(g.port, "GET", "/api/runs/" + (*g.good.end)["run_id"].get<std::string>() + "/inputs", {}, kAdmin).body_json();
+  EXPECT_EQ(inputs["inputs"].size(), g.good.sent.size());
   // the flood's accepted inputs are stored with its aborted run: at most the burst
-  const json flood_run = http(port, "GET", "/api/runs/" + bad_s["id"].get<std::string>(), {}, kAdmin).body_json();
+  const json flood_run = http(g.port, "GET", "/api/runs/" + bad_s["id"].get<std::string>(), {}, kAdmin).body_json();
   EXPECT_EQ(flood_run["status"], "aborted");
   EXPECT_LE(flood_run["inputs"].size(), 70u);
   EXPECT_GE(flood_run["inputs"].size(), 1u);
 }
 
 TEST(ServeErrors, AClientThatNeverReadsLosesFramesNotInputsAndOthersGoOn) {
-  TempDir dir;
-  ServerProcess server(dir.path(), {"--write-timeout", "30", "--admin-key", kKey});
-  const auto port = server.port();
   const double duration = 6.0;
-  const json good_s = create_session(port, short_scenario(port, "paper_marks_inboard", duration));
-  const json slow_s = create_session(port, short_scenario(port, "paper_marks_inboard", 60));
-  LiveDriver good(port, good_s);
-  good.begin();
+  BesideAGoodSession g({"--write-timeout", "30"}, duration);
   ASSERT_FALSE(HasFatalFailure());
-  WsClient slow(port, slow_s["ws_url"].get<std::string>(), {.origin = "", .receive_buffer = 2048});
+  const json slow_s = create_session(g.port, short_scenario(g.port, "paper_marks_inboard", 60));
+  WsClient slow(g.port, slow_s["ws_url"].get<std::string>(), {.origin = "", .receive_buffer = 2048});
   ASSERT_EQ(slow.upgrade_status(), 101);
   slow.send({{"type", "start"}});
   // the slow client sends at 30 Hz and never reads; the good one streams as usual
@@ -337,30 +346,30 @@ TEST(ServeErrors, AClientThatNeverReadsLosesFramesNotInputsAndOthersGoOn) {
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(duration + 1.5); ++i) {
     std::this_thread::sleep_until(t0 + i * std::chrono::microseconds(33333));
-    good.drain();
-    if (!good.end && good.ws.is_open()) good.send_input();
+    g.good.drain();
+    if (!g.good.end && g.good.ws.is_open()) g.good.send_input();
     slow.send({{"type", "input"}, {"seq", slow_seq++}, {"t_client", now_ms()}, {"axes", {0.2, 0.1, 0}}});
   }
-  ASSERT_TRUE(good.wait_end(10s));
-  ASSERT_EQ(good.frames.size(), std::size_t(duration * 30) + 1);
-  for (std::size_t i = 0; i < good.frames.size(); ++i) ASSERT_EQ(good.frames[i]["k"], i);
+  ASSERT_TRUE(g.good.wait_end(10s));
+  ASSERT_EQ(g.good.frames.size(), std::size_t(duration * 30) + 1);
+  for (std::size_t i = 0; i < g.good.frames.size(); ++i) ASSERT_EQ(g.good.frames[i]["k"], i);
 
   slow.send({{"type", "stop"}});
   const std::string id = slow_s["id"];
   // dropping a socket with unread data resets it (the stop could be lost): drop once it is seen
   for (int i = 0; i < 100; ++i) {
-    const json st = http(port, "GET", "/api/sessions/" + id).body_json();
+    const json st = http(g.port, "GET", "/api/sessions/" + id).body_json();
     if (!st.contains("state") || st["state"] == "ended") break;
     std::this_thread::sleep_for(50ms);
   }
   slow.drop();
   json run;
   for (int i = 0; i < 100; ++i) {
-    run = http(port, "GET", "/api/runs/" + id, {}, kAdmin).body_json();
+    run = http(g.port, "GET", "/api/runs/" + id, {}, kAdmin).body_json();
     if (run.contains("status") && run["status"] != "running") break;
     std::this_thread::sleep_for(100ms);
   }
-  ASSERT_EQ(run["status"], "completed") << http(port, "GET", "/api/sessions").body << server.log();
+  ASSERT_EQ(run["status"], "completed") << http(g.port, "GET", "/api/sessions").body << g.server.log();
   EXPECT_EQ(run["inputs"].size(), std::size_t(slow_seq));  // every input, although it never read
   ASSERT_TRUE(run["live"].is_object());
   EXPECT_GT(run["live"]["frames_dropped"].get<int>(), 0) << run["live"].dump();
