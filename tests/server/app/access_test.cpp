@@ -4,19 +4,13 @@
 #include <gtest/gtest.h>
 
 #include "../temp_db.hpp"
+#include "trial_run.hpp"
 #include "rovlab/app/access.hpp"
 
 namespace rovlab::app {
 namespace {
 
-storage::RunHeader trial_run() {
-  storage::RunHeader h;
-  h.id = "r1";
-  h.participant = "P01";
-  h.experiment_id = "e1";
-  h.session_token = std::string(64, 't');
-  return h;
-}
+storage::RunHeader trial_run() { return test::trial_run_header('t'); }
 
 storage::ParticipantRecord participant(const std::string& experiment, const std::string& code) {
   return {experiment, code, std::string(64, 'a'), 1};

@@ -4,26 +4,23 @@
 #include <gtest/gtest.h>
 
 #include "rovlab/app/runs.hpp"
+#include "trial_run.hpp"
 
 namespace rovlab::app {
 namespace {
 
 storage::RunHeader header() {
-  storage::RunHeader h;
-  h.id = "r1";
+  storage::RunHeader h = test::trial_run_header('s');
   h.status = "completed";
   h.scenario_name = "paper_random_external";
   h.camera = "external";
   h.operator_kind = "human";
-  h.participant = "P01";
   h.created_at = 1000;
   h.ended_at = 2000;
   h.duration = 12.5;
   h.summary_json = R"({"ticks": 125})";
   h.live_json = R"({"frames_sent": 375})";
-  h.experiment_id = "e1";
   h.trial_index = 2;
-  h.session_token = std::string(64, 's');
   return h;
 }
 
