@@ -4,6 +4,7 @@
 // last message is recorded as a gap, not as driven.
 #include <gtest/gtest.h>
 
+#include <optional>
 #include <thread>
 
 #include "../server/live_driver.hpp"
@@ -25,17 +26,36 @@ json run_doc(unsigned short port, const std::string& id) {
   return http(port, "GET", "/api/runs/" + id, {}, kAdmin).body_json();
 }
 
-TEST(FaultClients, AClientThatDropsReconnectsWithinTheGraceOneRunTheGapRecorded) {
+// each test: a server (the admin key, no job workers, then the test's flags) and one session of
+// a 60 s marks scenario on it, driven for a while by a client that then misbehaves
+class FaultClients : public ::testing::Test {
+ protected:
+  void start(std::vector<std::string> flags) {
+    flags.insert(flags.begin(), {"--admin-key", kKey, "--workers", "0"});
+    server.emplace(dir.path(), flags);
+    p = server->port();
+    created = create_session(p, short_scenario(p, "paper_marks_inboard", 60));
+    id = created["id"];
+  }
+  // hello and start, then inputs at 30 Hz for `seconds`
+  static void drive(LiveDriver& d, double seconds) {
+    d.begin();
+    stream_together({&d}, seconds);
+  }
+
   TempDir dir;
-  ServerProcess server(dir.path(), {"--admin-key", kKey, "--workers", "0", "--reconnect-grace", "3"});
-  const unsigned short p = server.port();
-  const json created = create_session(p, short_scenario(p, "paper_marks_inboard", 60));
-  const std::string id = created["id"];
+  std::optional<ServerProcess> server;
+  unsigned short p = 0;
+  json created;
+  std::string id;
+};
+
+TEST_F(FaultClients, AClientThatDropsReconnectsWithinTheGraceOneRunTheGapRecorded) {
+  start({"--reconnect-grace", "3"});
   std::int64_t last_seq = 0;
   {
     LiveDriver d(p, created);
-    d.begin();
-    stream_together({&d}, 1.5);
+    drive(d, 1.5);
     d.sync();
     last_seq = d.seq - 1;
     d.ws.drop();  // the network goes away
@@ -87,16 +107,11 @@ TEST(FaultClients, AClientThatDropsReconnectsWithinTheGraceOneRunTheGapRecorded)
               doc["inputs"].size());
 }
 
-TEST(FaultClients, AfterTheGraceTheRunIsAbortedAndTheSessionGone) {
-  TempDir dir;
-  ServerProcess server(dir.path(), {"--admin-key", kKey, "--workers", "0", "--reconnect-grace", "1"});
-  const unsigned short p = server.port();
-  const json created = create_session(p, short_scenario(p, "paper_marks_inboard", 60));
-  const std::string id = created["id"];
+TEST_F(FaultClients, AfterTheGraceTheRunIsAbortedAndTheSessionGone) {
+  start({"--reconnect-grace", "1"});
   {
     LiveDriver d(p, created);
-    d.begin();
-    stream_together({&d}, 1.0);
+    drive(d, 1.0);
     d.ws.drop();
   }
   std::this_thread::sleep_for(2500ms);
@@ -113,17 +128,11 @@ TEST(FaultClients, AfterTheGraceTheRunIsAbortedAndTheSessionGone) {
   EXPECT_LT(after, 2.0);
 }
 
-TEST(FaultClients, AFrozenClientIsDroppedWithinTheStallLimitAndItsSilenceIsAGap) {
-  TempDir dir;
-  ServerProcess server(dir.path(), {"--admin-key", kKey, "--workers", "0", "--stall-timeout", "1",
-                                    "--reconnect-grace", "0", "--idle-timeout", "120"});
-  const unsigned short p = server.port();
-  const json created = create_session(p, short_scenario(p, "paper_marks_inboard", 60));
-  const std::string id = created["id"];
+TEST_F(FaultClients, AFrozenClientIsDroppedWithinTheStallLimitAndItsSilenceIsAGap) {
+  start({"--stall-timeout", "1", "--reconnect-grace", "0", "--idle-timeout", "120"});
   // after 1.5 s of driving and acking, no reading nor sending at all (a stopped process)
   LiveDriver d(p, created);
-  d.begin();
-  stream_together({&d}, 1.5);
+  drive(d, 1.5);
   const auto frozen = std::chrono::steady_clock::now();
   // frozen: nothing read, nothing sent; the session must end by itself
   json doc;
