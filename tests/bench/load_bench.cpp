@@ -40,12 +40,10 @@
 #include <cmath>
 #include <cstdio>
 #include <deque>
-#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <random>
 #include <sstream>
 #include <thread>
 #include <string>
@@ -57,11 +55,7 @@
 namespace {
 
 namespace asio = boost::asio;
-namespace beast = boost::beast;
-namespace websocket = beast::websocket;
-namespace fs = std::filesystem;
 using rovlab::test::now_ms;
-using tcp = asio::ip::tcp;
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
@@ -156,14 +150,9 @@ class Session : public rovlab::test::AsyncWsSession<Session> {
   }
   void arm() {
     timer_.expires_at(next_);
-    timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+    timer_.async_wait([self = shared_from_this()](error_code ec) {
       if (ec || self->stopping_ || self->ended) return;
-      const double t = double(self->sent);
-      char msg[160];
-      std::snprintf(msg, sizeof msg, R"({"type":"input","seq":%lld,"t_client":%.3f,"axes":[%.3f,%.3f,%.3f]})",
-                    static_cast<long long>(self->sent), now_ms(), 0.6 * std::sin(0.05 * t), 0.2, -0.3 * std::cos(0.03 * t));
-      ++self->sent;
-      self->write(msg);
+      self->write(rovlab::test::input_message(self->sent++));
       self->next_ += std::chrono::microseconds(33333);
       if (self->next_ < self->until_) self->arm();
     });
@@ -180,9 +169,7 @@ class Session : public rovlab::test::AsyncWsSession<Session> {
         st_.late_send.push_back(float(t_server - due));
         st_.late_recv.push_back(float(recv - due));
       }
-      char ack[96];
-      std::snprintf(ack, sizeof ack, R"({"type":"frame_ack","k":%lld,"t_client":%.3f})", static_cast<long long>(k), recv);
-      write(ack);
+      write(rovlab::test::frame_ack_message(static_cast<long long>(k), recv));
       return;
     }
     const json j = json::parse(msg, nullptr, false);
@@ -199,7 +186,7 @@ class Session : public rovlab::test::AsyncWsSession<Session> {
       if (st_.errors < 5) std::cerr << "session " << id_ << ": " << msg << "\n";
     }
   }
-  void on_failure(const char* what, const beast::error_code& ec) {
+  void on_failure(const char* what, const error_code& ec) {
     ++st_.errors;
     if (st_.errors < 5) std::cerr << "session " << id_ << ": " << what << ": " << ec.message() << "\n";
   }
@@ -308,11 +295,9 @@ int main(int argc, char** argv) {
       std::cerr << "load_bench: SCHED_RR refused for the client\n";
   }
   const auto jitter = wake_jitter(3.0);
-  std::random_device rd;
-  const fs::path data = fs::temp_directory_path() / ("rovlab-load-" + std::to_string(rd()));
-  fs::create_directories(data);
+  const rovlab::test::TempDir data;
   rovlab::test::ServerProcess server(
-      data,
+      data.path(),
       {"--max-sessions", std::to_string(sessions + 10), "--io-threads", std::to_string(io_threads), "--idle-timeout",
        "600", "--workers", std::to_string(workers), "--worker-sched", sched, "--admin-key", kAdminKey,
        "--io-priority", std::to_string(io_priority)},
@@ -385,8 +370,6 @@ int main(int argc, char** argv) {
     stored += std::int64_t(in.value("inputs", json::array()).size());
   }
   server.stop(30s);
-  std::error_code ec;
-  fs::remove_all(data, ec);
 
   std::printf("machine wake-up jitter [ms]  p50 %.2f  p99 %.2f  max %.2f  (a 3 ms sleep loop, before the run)\n",
               jitter[0], jitter[1], jitter[2]);

@@ -21,15 +21,12 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <deque>
-#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -40,11 +37,6 @@
 namespace {
 
 namespace asio = boost::asio;
-namespace beast = boost::beast;
-namespace websocket = beast::websocket;
-namespace fs = std::filesystem;
-using rovlab::test::now_ms;
-using tcp = asio::ip::tcp;
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
@@ -81,14 +73,9 @@ class Session : public rovlab::test::AsyncWsSession<Session> {
     // missed inputs in a burst (which the server rightly cuts off as a flood)
     next_ = std::max(next_ + 33333us, Clock::now());
     timer_.expires_at(next_);
-    timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+    timer_.async_wait([self = shared_from_this()](error_code ec) {
       if (ec || self->done || self->ending_) return;
-      const double t = double(self->seq_);
-      char msg[160];
-      std::snprintf(msg, sizeof msg, R"({"type":"input","seq":%lld,"t_client":%.3f,"axes":[%.3f,%.3f,%.3f]})",
-                    static_cast<long long>(self->seq_++), now_ms(), 0.6 * std::sin(0.05 * t), 0.2,
-                    -0.3 * std::cos(0.03 * t));
-      self->write(msg);
+      self->write(rovlab::test::input_message(self->seq_++));
       self->arm();
     });
   }
@@ -96,12 +83,7 @@ class Session : public rovlab::test::AsyncWsSession<Session> {
     if (msg.starts_with(R"({"type":"frame")")) {
       ++c_.frames;
       const auto at = msg.find("\"k\":");
-      if (at != std::string::npos) {
-        char ack[96];
-        std::snprintf(ack, sizeof ack, R"({"type":"frame_ack","k":%lld,"t_client":%.3f})",
-                      std::atoll(msg.c_str() + at + 4), now_ms());
-        write(ack);
-      }
+      if (at != std::string::npos) write(rovlab::test::frame_ack_message(std::atoll(msg.c_str() + at + 4)));
       return;
     }
     if (msg.find(R"("state":"ended")") != std::string::npos) ending_ = true;
@@ -119,7 +101,7 @@ class Session : public rovlab::test::AsyncWsSession<Session> {
       if (c_.errors < 5) std::cerr << "soak: " << msg << "\n";
     }
   }
-  void on_failure(const char* what, const beast::error_code& ec) {
+  void on_failure(const char* what, const error_code& ec) {
     if (done) return;
     done = true;
     timer_.cancel();
@@ -156,12 +138,10 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  std::random_device rd;
-  const fs::path data = fs::temp_directory_path() / ("rovlab-soak-" + std::to_string(rd()));
-  fs::create_directories(data);
+  const rovlab::test::TempDir data;
   // no job workers: each completed run queues its identification jobs, which would measure
   // the identification's memory, not the sessions'
-  rovlab::test::ServerProcess server(data, {"--max-sessions", std::to_string(sessions + 10), "--workers", "0"}, exe);
+  rovlab::test::ServerProcess server(data.path(), {"--max-sessions", std::to_string(sessions + 10), "--workers", "0"}, exe);
   std::printf("rovlab soak: %d sessions of %.0f s each, replaced as they end, for %.0f s; RSS every %.1f s\n",
               sessions, session_seconds, seconds, every);
   json scenario = rovlab::test::http(server.port(), "GET", "/api/scenarios/paper_marks_inboard").body_json();
@@ -211,8 +191,6 @@ int main(int argc, char** argv) {
   }
   // the sessions still live end as the server stops (stored as interrupted)
   server.stop(30s);
-  std::error_code ec;
-  fs::remove_all(data, ec);
 
   // flat: after two session lifetimes, the last third's peak against the first third's
   std::vector<long> steady;

@@ -3,25 +3,48 @@
 // 127.0.0.1:port, a read loop, and writes sent in order. Derived (CRTP, made a friend) gives
 //   void on_open();                                   after the handshake, the read loop started
 //   void on_message(const std::string& text);         each message read
-//   void on_failure(const char* what, const boost::beast::error_code& ec);  the first error only
+//   void on_failure(const char* what, const error_code& ec);  the first error only (boost::beast's)
 // A read that fails once finish() was called is the session's end, not a failure.
 // (test_client.hpp's WsClient is the synchronous client of the tests; this one never blocks.)
+// input_message and frame_ack_message: what both programs send.
 #pragma once
 
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <deque>
 #include <memory>
 #include <string>
 #include <utility>
 
+#include "test_client.hpp"
+
 namespace rovlab::test {
+
+// the input message number `seq`, stamped now: every axis swept slowly (x and psi) or held (y)
+inline std::string input_message(std::int64_t seq) {
+  const double t = double(seq);
+  char msg[160];
+  std::snprintf(msg, sizeof msg, R"({"type":"input","seq":%lld,"t_client":%.3f,"axes":[%.3f,%.3f,%.3f]})",
+                static_cast<long long>(seq), now_ms(), 0.6 * std::sin(0.05 * t), 0.2, -0.3 * std::cos(0.03 * t));
+  return msg;
+}
+
+// the acknowledgement of frame k, received at t_client [Unix ms]
+inline std::string frame_ack_message(long long k, double t_client = now_ms()) {
+  char ack[96];
+  std::snprintf(ack, sizeof ack, R"({"type":"frame_ack","k":%lld,"t_client":%.3f})", k, t_client);
+  return ack;
+}
 
 template <class Derived>
 class AsyncWsSession : public std::enable_shared_from_this<Derived> {
  public:
+  using error_code = boost::beast::error_code;
   AsyncWsSession(boost::asio::io_context& ioc, unsigned short port, std::string url)
       : ws_(ioc), port_(port), url_(std::move(url)) {}
 
