@@ -25,14 +25,9 @@ TEST(IdentPerson, BorrowingTheModelOperatorsDelayIsFlagged) {
 TEST(IdentPerson, AKeyboardRunIsFlaggedNotFailed) {
   // full stick or nothing, as a held key: the equation error has (almost) no unclamped tick; the
   // job ends with a result whose modes are flagged input_clamped and withheld
-  PersonSpec spec;
-  spec.keyboard = true;
-  spec.remnant = 0.3;
-  const PersonRun pr = person_run("paper_random_external", spec, 5, {{"duration", 60.0}});
-  IdentifyOptions o = person_options(pr, Method::kBoth);
-  o.window = 60.0;
+  const PersonRun pr = person_run("paper_random_external", {.remnant = 0.3, .keyboard = true}, 5, {{"duration", 60.0}});
   IdentificationResult r;
-  ASSERT_NO_THROW(r = identify(pr.run, o));
+  ASSERT_NO_THROW(r = identify(pr.run, person_options(pr, {.method = Method::kBoth, .window = 60.0})));
   const auto c = codes(r);
   EXPECT_TRUE(c.count("input_clamped")) << flags_text(r);
   EXPECT_TRUE(c.count("window_too_short") == 0) << flags_text(r);
@@ -40,15 +35,9 @@ TEST(IdentPerson, AKeyboardRunIsFlaggedNotFailed) {
 }
 
 TEST(IdentPerson, AModeLeftAloneIsFlaggedNoInputAndAShortWindowToo) {
-  PersonSpec spec;
-  spec.idle_modes = mode_bit(2);
-  const PersonRun pr = person_run("paper_random_external", spec, 6, {{"duration", 45.0}});
-  IdentifyOptions o = person_options(pr);
-  o.window = 45.0;
-  const IdentificationResult r = identify(pr.run, o);
-  EXPECT_TRUE(codes(r, "psi").count("no_input")) << flags_text(r);
-  EXPECT_FALSE(codes(r, "x").count("no_input")) << flags_text(r);
-  EXPECT_TRUE(r.withheld_modes & mode_bit(2));
+  const PersonRun pr = person_run("paper_random_external", {.idle_modes = mode_bit(2)}, 6, {{"duration", 45.0}});
+  const IdentificationResult r = identify(pr.run, person_options(pr, {.window = 45.0}));
+  expect_psi_flagged(r, "no_input");
   EXPECT_FALSE(r.withheld_modes & mode_bit(0));
   EXPECT_TRUE(codes(r).count("window_too_short")) << flags_text(r);
 }
@@ -56,14 +45,10 @@ TEST(IdentPerson, AModeLeftAloneIsFlaggedNoInputAndAShortWindowToo) {
 TEST(IdentPerson, NoInputAtAllIsNotACleanResult) {
   // nobody at the stick: the current still moves the vehicle. Every mode is flagged no_input and
   // withheld; nothing reads as a result with zero standard errors
-  PersonSpec spec;
-  spec.idle_modes = kAllModes;
-  const PersonRun pr = person_run("paper_random_external", spec, 6, {{"duration", 120.0}});
-  IdentifyOptions o = person_options(pr);
-  o.window = 100.0;
+  const PersonRun pr = person_run("paper_random_external", {.idle_modes = kAllModes}, 6, {{"duration", 120.0}});
   IdentificationResult r;
   try {
-    r = identify(pr.run, o);
+    r = identify(pr.run, person_options(pr, {.window = 100.0}));
   } catch (const IdentError& e) {
     SUCCEED() << "refused with a reason: " << e.what();
     return;
@@ -75,16 +60,10 @@ TEST(IdentPerson, NoInputAtAllIsNotACleanResult) {
 TEST(IdentPerson, AModeTheRunNeverExcitedIsFlagged) {
   // a random path whose heading never moves (no yaw excursion), and a steady person holding the
   // heading barely touches the yaw stick
-  PersonSpec spec;
-  spec.remnant = 0.05;
-  const PersonRun pr = person_run("paper_random_external", spec, 8,
+  const PersonRun pr = person_run("paper_random_external", {.remnant = 0.05}, 8,
                                   {{"duration", 120.0}, {"mission", {{"amplitude_psi_deg", 0.001}}}});
-  IdentifyOptions o = person_options(pr);
-  o.window = 100.0;
-  const IdentificationResult r = identify(pr.run, o);
-  EXPECT_TRUE(codes(r, "psi").count("mode_not_excited")) << flags_text(r);
-  EXPECT_FALSE(codes(r, "x").count("mode_not_excited")) << flags_text(r);
-  EXPECT_TRUE(r.withheld_modes & mode_bit(2));
+  const IdentificationResult r = identify(pr.run, person_options(pr, {.window = 100.0}));
+  expect_psi_flagged(r, "mode_not_excited");
   // the withheld mode is no unknown of the fit: no psi parameter, so no zero-width interval, no
   // singular information matrix and no stalled search from directions the data do not determine;
   // its metrics are not a model's (NaN, null in the JSON)
@@ -106,20 +85,14 @@ TEST(IdentPerson, AHeadingHeldWhileThePathTurnsIsFlaggedNotFollowed) {
   held.hold_heading = true;
   const nlohmann::json patch = {{"duration", 150.0}};
   const PersonRun pr = person_run("paper_marks_external", held, 5, patch);
-  IdentifyOptions o = person_options(pr);
-  o.window = 140.0;
-  const IdentificationResult r = identify(pr.run, o);
-  EXPECT_TRUE(codes(r, "psi").count("reference_not_followed")) << flags_text(r);
+  const IdentificationResult r = identify(pr.run, person_options(pr, {.window = 140.0}));
+  expect_psi_flagged(r, "reference_not_followed");
   EXPECT_FALSE(codes(r, "psi").count("mode_not_excited")) << flags_text(r);
-  EXPECT_FALSE(codes(r, "x").count("reference_not_followed")) << flags_text(r);
   EXPECT_FALSE(codes(r, "y").count("reference_not_followed")) << flags_text(r);
-  EXPECT_TRUE(r.withheld_modes & mode_bit(2));
   ASSERT_NO_FATAL_FAILURE(expect_psi_left_out(r));
 
   const PersonRun tracked = person_run("paper_marks_external", PersonSpec{}, 5, patch);
-  IdentifyOptions ot = person_options(tracked);
-  ot.window = 140.0;
-  const IdentificationResult rt = identify(tracked.run, ot);
+  const IdentificationResult rt = identify(tracked.run, person_options(tracked, {.window = 140.0}));
   EXPECT_FALSE(codes(rt).count("reference_not_followed")) << flags_text(rt);
   EXPECT_EQ(rt.fitted_modes, kAllModes);
 }

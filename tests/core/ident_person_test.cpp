@@ -165,16 +165,9 @@ TEST(IdentPerson, TheLagStructureExplainsALaggedPersonBest) {
   // comparison prefers a lag structure by BIC and every structure recovers K_P. In the 0.3 Hz band
   // a second-order lag looks much like a delay, so omega_nm, zeta_nm and T_dh trade off: their
   // intervals must say so (cover the truth, or be flagged poorly determined)
-  PersonSpec spec;
-  spec.lag = 2;
-  spec.omega_nm = 4.0;
-  spec.zeta_nm = 0.6;
-  spec.T_dh = 0.25;
-  spec.remnant = 0.2;
+  const PersonSpec spec{.T_dh = 0.25, .remnant = 0.2, .lag = 2, .omega_nm = 4.0, .zeta_nm = 0.6};
   const PersonRun pr = person_run("paper_random_external", spec, 21, kFeedbackOnly);
-  IdentifyOptions o = person_options(pr);
-  o.structure = Structure::kAuto;
-  const IdentificationResult r = identify(pr.run, o);
+  const IdentificationResult r = identify(pr.run, person_options(pr, {.structure = Structure::kAuto}));
   ASSERT_EQ(r.structures.size(), 3u);
   EXPECT_EQ(r.structures[0].structure, Structure::kPid);
   const auto best = std::find_if(r.structures.begin(), r.structures.end(), [](const auto& s) { return s.best; });
@@ -202,15 +195,9 @@ TEST(IdentPerson, TheLagStructureExplainsALaggedPersonBest) {
 }
 
 TEST(IdentPerson, AFirstOrderLagIsRecovered) {
-  PersonSpec spec;
-  spec.lag = 1;
-  spec.T_n = 0.2;
-  spec.T_dh = 0.25;
-  spec.remnant = 0.25;
+  const PersonSpec spec{.T_dh = 0.25, .remnant = 0.25, .lag = 1, .T_n = 0.2};
   const PersonRun pr = person_run("paper_random_external", spec, 22, kFeedbackOnly);
-  IdentifyOptions o = person_options(pr);
-  o.structure = Structure::kPidLag1;
-  const IdentificationResult r = identify(pr.run, o);
+  const IdentificationResult r = identify(pr.run, person_options(pr, {.structure = Structure::kPidLag1}));
   ASSERT_TRUE(r.time);
   EXPECT_EQ(r.time->pid.lag, 1);
   // the lag and the delay trade off along a ridge; their sum, the low-frequency delay, is sharp

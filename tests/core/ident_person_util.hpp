@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <random>
 #include <set>
 #include <stdexcept>
@@ -111,6 +112,19 @@ inline IdentifyOptions person_options(const PersonRun& pr, Method m = Method::kT
   return o;
 }
 
+// what a test changes of those options (unset: as the job has them)
+struct OptionChanges {
+  std::optional<Method> method = std::nullopt;
+  std::optional<double> window = std::nullopt;
+  std::optional<Structure> structure = std::nullopt;
+};
+inline IdentifyOptions person_options(const PersonRun& pr, const OptionChanges& c) {
+  IdentifyOptions o = person_options(pr, c.method.value_or(Method::kTime));
+  if (c.window) o.window = *c.window;
+  if (c.structure) o.structure = *c.structure;
+  return o;
+}
+
 inline const ParamEstimate& param(const std::vector<ParamEstimate>& ps, const std::string& name) {
   for (const auto& p : ps)
     if (p.name == name) return p;
@@ -149,6 +163,13 @@ inline const nlohmann::json kFeedbackOnly = {
 // (core/IDENTIFICATION.md, "Known gaps")
 inline const nlohmann::json kDefaultPaths[2] = {{{"operator", {{"feedforward", false}}}},
                                          {{"operator", {{"feedforward", false}}}, {"duration", 300.0}}};
+
+// psi flagged `code` and withheld, x not flagged it
+inline void expect_psi_flagged(const IdentificationResult& r, const std::string& code) {
+  EXPECT_TRUE(codes(r, "psi").count(code)) << code << "\n" << flags_text(r);
+  EXPECT_FALSE(codes(r, "x").count(code)) << code << "\n" << flags_text(r);
+  EXPECT_TRUE(r.withheld_modes & mode_bit(2)) << code;
+}
 
 // a person's run whose psi the data withheld: psi is no unknown of the fit (x and y are fitted,
 // no psi parameter; call through ASSERT_NO_FATAL_FAILURE)
