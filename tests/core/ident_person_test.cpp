@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <set>
+#include <string>
 
 #include "ident_person_util.hpp"
 
@@ -17,6 +18,33 @@ namespace {
 
 using namespace person;
 using test::rel;
+
+// six people differing in remnant and delay (0.15-0.45 s) on `path`, each fitted as the job fits
+// a person's run: K_P within 15 % of the truth (a failure names `label`, the person and the mode);
+// counted into n, the people whose delay is within 0.05 s and whose delay interval covers the
+// truth, and the intervals of K_P that cover it (of 18). Through ASSERT_NO_FATAL_FAILURE.
+struct SixPeople {
+  int delay_close = 0, delay_covered = 0, kp_covered = 0, kp_total = 0;
+};
+void six_people(const nlohmann::json& path, const std::string& label, SixPeople& n) {
+  for (int k = 0; k < 6; ++k) {
+    PersonSpec spec;
+    spec.T_dh = 0.15 + 0.06 * k;
+    spec.remnant = 0.12 + 0.03 * k;
+    const PersonRun pr = person_run("paper_random_external", spec, 40 + std::uint64_t(k), path);
+    const IdentificationResult r = identify(pr.run, person_options(pr));
+    ASSERT_TRUE(r.time);
+    n.delay_close += std::abs(r.time->pid.T_dh - spec.T_dh) < 0.05;
+    const auto& d = param(r.time->params, "T_dh");
+    n.delay_covered += d.lo95 <= spec.T_dh && spec.T_dh <= d.hi95;
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LT(rel(r.time->pid.K_P(i), pr.truth.K_P(i)), 0.15) << label << "person " << k << " " << kModes[i];
+      const auto& e = param(r.time->params, "K_P_" + kModes[i]);
+      n.kp_covered += e.lo95 <= pr.truth.K_P(i) && pr.truth.K_P(i) <= e.hi95;
+      ++n.kp_total;
+    }
+  }
+}
 
 TEST(IdentPerson, DelayOfAPersonIsEstimatedInBothDomainsNotBorrowed) {
   // a person slower than the model operator (T_dh 0.35 s against the scenario's 0.2 s), coloured
@@ -55,27 +83,11 @@ TEST(IdentPerson, IntervalsOfKPCoverAPersonsGainsOverSeeds) {
   // interval covering the truth for at least five (the linear plant leaves out the vehicle's own
   // lag, which the delay absorbs: up to +0.09 s seen); the 95 % intervals of K_P covering the
   // truth in at least 85 % of the 18 cases
-  int covered = 0, total = 0, delay_close = 0, delay_covered = 0;
-  for (int k = 0; k < 6; ++k) {
-    PersonSpec spec;
-    spec.T_dh = 0.15 + 0.06 * k;
-    spec.remnant = 0.12 + 0.03 * k;
-    const PersonRun pr = person_run("paper_random_external", spec, 40 + std::uint64_t(k), kFeedbackOnly);
-    const IdentificationResult r = identify(pr.run, person_options(pr));
-    ASSERT_TRUE(r.time);
-    delay_close += std::abs(r.time->pid.T_dh - spec.T_dh) < 0.05;
-    const auto& d = param(r.time->params, "T_dh");
-    delay_covered += d.lo95 <= spec.T_dh && spec.T_dh <= d.hi95;
-    for (int i = 0; i < 3; ++i) {
-      EXPECT_LT(rel(r.time->pid.K_P(i), pr.truth.K_P(i)), 0.15) << "person " << k << " " << kModes[i];
-      const auto& e = param(r.time->params, "K_P_" + kModes[i]);
-      covered += e.lo95 <= pr.truth.K_P(i) && pr.truth.K_P(i) <= e.hi95;
-      ++total;
-    }
-  }
-  EXPECT_GE(covered, int(std::ceil(0.85 * total))) << covered << " of " << total;
-  EXPECT_GE(delay_close, 5);
-  EXPECT_GE(delay_covered, 5);
+  SixPeople n;
+  ASSERT_NO_FATAL_FAILURE(six_people(kFeedbackOnly, "", n));
+  EXPECT_GE(n.kp_covered, int(std::ceil(0.85 * n.kp_total))) << n.kp_covered << " of " << n.kp_total;
+  EXPECT_GE(n.delay_close, 5);
+  EXPECT_GE(n.delay_covered, 5);
 }
 
 TEST(IdentPerson, TheJackknifeDoneAfterTheFitGivesWhatTheFitWithItGives) {
@@ -216,22 +228,10 @@ TEST(IdentPerson, TotalDelayOnTheDefaultRandomPath) {
     ASSERT_TRUE(r.time);
     EXPECT_NEAR(r.time->pid.T_dh, spec.T_dh, 0.05) << dur << " s run";
     for (int i = 0; i < 3; ++i) EXPECT_LT(rel(r.time->pid.K_P(i), pr.truth.K_P(i)), 0.15) << dur << " s " << kModes[i];
-    int delay_close = 0, delay_covered = 0;
-    for (int k = 0; k < 6; ++k) {
-      PersonSpec sk;
-      sk.T_dh = 0.15 + 0.06 * k;
-      sk.remnant = 0.12 + 0.03 * k;
-      const PersonRun pk = person_run("paper_random_external", sk, 40 + std::uint64_t(k), path);
-      const IdentificationResult rk = identify(pk.run, person_options(pk));
-      ASSERT_TRUE(rk.time);
-      delay_close += std::abs(rk.time->pid.T_dh - sk.T_dh) < 0.05;
-      const auto& d = param(rk.time->params, "T_dh");
-      delay_covered += d.lo95 <= sk.T_dh && sk.T_dh <= d.hi95;
-      for (int i = 0; i < 3; ++i)
-        EXPECT_LT(rel(rk.time->pid.K_P(i), pk.truth.K_P(i)), 0.15) << dur << " s, person " << k << " " << kModes[i];
-    }
-    EXPECT_GE(delay_close, 5) << dur << " s run";
-    EXPECT_GE(delay_covered, 5) << dur << " s run";
+    SixPeople n;
+    ASSERT_NO_FATAL_FAILURE(six_people(path, std::to_string(int(dur)) + " s, ", n));
+    EXPECT_GE(n.delay_close, 5) << dur << " s run";
+    EXPECT_GE(n.delay_covered, 5) << dur << " s run";
   }
 }
 
