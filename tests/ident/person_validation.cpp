@@ -23,6 +23,7 @@
 #include <functional>
 #include <future>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -77,6 +78,16 @@ struct Options {
 
 Options parse(int argc, char** argv) {
   Options o;
+  // each option's field, by the field's type; a switch sets its field true
+  const std::map<std::string, int*> whole = {{"--people", &o.people}, {"--parallel", &o.parallel}};
+  const std::map<std::string, double*> real = {
+      {"--time-scale", &o.time_scale}, {"--duration", &o.duration}, {"--max-kp-error", &o.max_kp_error},
+      {"--max-delay-error", &o.max_delay_error}, {"--min-coverage", &o.min_coverage},
+      {"--min-share", &o.min_share}, {"--remnant-scale", &o.remnant_scale}};
+  const std::map<std::string, std::string*> text = {
+      {"--json", &o.json_out}, {"--subset", &o.subset}, {"--keep-db", &o.keep_db}};
+  const std::map<std::string, bool*> flag = {
+      {"--check", &o.check}, {"--require-flags", &o.require_flags}, {"--no-lag", &o.no_lag}};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto val = [&]() -> std::string {
@@ -84,23 +95,12 @@ Options parse(int argc, char** argv) {
       return argv[++i];
     };
     try {
-      if (a == "--people") o.people = std::stoi(val());
-      else if (a == "--time-scale") o.time_scale = std::stod(val());
+      if (whole.count(a)) *whole.at(a) = std::stoi(val());
+      else if (real.count(a)) *real.at(a) = std::stod(val());
+      else if (text.count(a)) *text.at(a) = val();
+      else if (flag.count(a)) *flag.at(a) = true;
       else if (a == "--seed") o.seed = std::stoull(val());
-      else if (a == "--duration") o.duration = std::stod(val());
-      else if (a == "--parallel") o.parallel = std::stoi(val());
       else if (a == "--no-unidentifiable") o.unidentifiable = false;
-      else if (a == "--json") o.json_out = val();
-      else if (a == "--check") o.check = true;
-      else if (a == "--max-kp-error") o.max_kp_error = std::stod(val());
-      else if (a == "--max-delay-error") o.max_delay_error = std::stod(val());
-      else if (a == "--min-coverage") o.min_coverage = std::stod(val());
-      else if (a == "--min-share") o.min_share = std::stod(val());
-      else if (a == "--require-flags") o.require_flags = true;
-      else if (a == "--subset") o.subset = val();
-      else if (a == "--keep-db") o.keep_db = val();
-      else if (a == "--remnant-scale") o.remnant_scale = std::stod(val());
-      else if (a == "--no-lag") o.no_lag = true;
       else if (a == "--help" || a == "-h") usage("the synthetic-person validation of the identification");
       else usage("unknown option " + a);
     } catch (const std::invalid_argument&) {
