@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <set>
+#include <string>
 
 #include "ident_person_util.hpp"
 
@@ -17,6 +18,33 @@ namespace {
 
 using namespace person;
 using test::rel;
+
+// six people differing in remnant and delay (0.15-0.45 s) on `path`, each fitted as the job fits
+// a person's run: K_P within 15 % of the truth (a failure names `label`, the person and the mode);
+// counted into n, the people whose delay is within 0.05 s and whose delay interval covers the
+// truth, and the intervals of K_P that cover it (of 18). Through ASSERT_NO_FATAL_FAILURE.
+struct SixPeople {
+  int delay_close = 0, delay_covered = 0, kp_covered = 0, kp_total = 0;
+};
+void six_people(const nlohmann::json& path, const std::string& label, SixPeople& n) {
+  for (int k = 0; k < 6; ++k) {
+    PersonSpec spec;
+    spec.T_dh = 0.15 + 0.06 * k;
+    spec.remnant = 0.12 + 0.03 * k;
+    const PersonRun pr = person_run("paper_random_external", spec, 40 + std::uint64_t(k), path);
+    const IdentificationResult r = identify(pr.run, person_options(pr));
+    ASSERT_TRUE(r.time);
+    n.delay_close += std::abs(r.time->pid.T_dh - spec.T_dh) < 0.05;
+    const auto& d = param(r.time->params, "T_dh");
+    n.delay_covered += d.lo95 <= spec.T_dh && spec.T_dh <= d.hi95;
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LT(rel(r.time->pid.K_P(i), pr.truth.K_P(i)), 0.15) << label << "person " << k << " " << kModes[i];
+      const auto& e = param(r.time->params, "K_P_" + kModes[i]);
+      n.kp_covered += e.lo95 <= pr.truth.K_P(i) && pr.truth.K_P(i) <= e.hi95;
+      ++n.kp_total;
+    }
+  }
+}
 
 TEST(IdentPerson, DelayOfAPersonIsEstimatedInBothDomainsNotBorrowed) {
   // a person slower than the model operator (T_dh 0.35 s against the scenario's 0.2 s), coloured
@@ -55,27 +83,11 @@ TEST(IdentPerson, IntervalsOfKPCoverAPersonsGainsOverSeeds) {
   // interval covering the truth for at least five (the linear plant leaves out the vehicle's own
   // lag, which the delay absorbs: up to +0.09 s seen); the 95 % intervals of K_P covering the
   // truth in at least 85 % of the 18 cases
-  int covered = 0, total = 0, delay_close = 0, delay_covered = 0;
-  for (int k = 0; k < 6; ++k) {
-    PersonSpec spec;
-    spec.T_dh = 0.15 + 0.06 * k;
-    spec.remnant = 0.12 + 0.03 * k;
-    const PersonRun pr = person_run("paper_random_external", spec, 40 + std::uint64_t(k), kFeedbackOnly);
-    const IdentificationResult r = identify(pr.run, person_options(pr));
-    ASSERT_TRUE(r.time);
-    delay_close += std::abs(r.time->pid.T_dh - spec.T_dh) < 0.05;
-    const auto& d = param(r.time->params, "T_dh");
-    delay_covered += d.lo95 <= spec.T_dh && spec.T_dh <= d.hi95;
-    for (int i = 0; i < 3; ++i) {
-      EXPECT_LT(rel(r.time->pid.K_P(i), pr.truth.K_P(i)), 0.15) << "person " << k << " " << kModes[i];
-      const auto& e = param(r.time->params, "K_P_" + kModes[i]);
-      covered += e.lo95 <= pr.truth.K_P(i) && pr.truth.K_P(i) <= e.hi95;
-      ++total;
-    }
-  }
-  EXPECT_GE(covered, int(std::ceil(0.85 * total))) << covered << " of " << total;
-  EXPECT_GE(delay_close, 5);
-  EXPECT_GE(delay_covered, 5);
+  SixPeople n;
+  ASSERT_NO_FATAL_FAILURE(six_people(kFeedbackOnly, "", n));
+  EXPECT_GE(n.kp_covered, int(std::ceil(0.85 * n.kp_total))) << n.kp_covered << " of " << n.kp_total;
+  EXPECT_GE(n.delay_close, 5);
+  EXPECT_GE(n.delay_covered, 5);
 }
 
 TEST(IdentPerson, TheJackknifeDoneAfterTheFitGivesWhatTheFitWithItGives) {
@@ -165,16 +177,9 @@ TEST(IdentPerson, TheLagStructureExplainsALaggedPersonBest) {
   // comparison prefers a lag structure by BIC and every structure recovers K_P. In the 0.3 Hz band
   // a second-order lag looks much like a delay, so omega_nm, zeta_nm and T_dh trade off: their
   // intervals must say so (cover the truth, or be flagged poorly determined)
-  PersonSpec spec;
-  spec.lag = 2;
-  spec.omega_nm = 4.0;
-  spec.zeta_nm = 0.6;
-  spec.T_dh = 0.25;
-  spec.remnant = 0.2;
+  const PersonSpec spec{.T_dh = 0.25, .remnant = 0.2, .lag = 2, .omega_nm = 4.0, .zeta_nm = 0.6};
   const PersonRun pr = person_run("paper_random_external", spec, 21, kFeedbackOnly);
-  IdentifyOptions o = person_options(pr);
-  o.structure = Structure::kAuto;
-  const IdentificationResult r = identify(pr.run, o);
+  const IdentificationResult r = identify(pr.run, person_options(pr, {.structure = Structure::kAuto}));
   ASSERT_EQ(r.structures.size(), 3u);
   EXPECT_EQ(r.structures[0].structure, Structure::kPid);
   const auto best = std::find_if(r.structures.begin(), r.structures.end(), [](const auto& s) { return s.best; });
@@ -202,15 +207,9 @@ TEST(IdentPerson, TheLagStructureExplainsALaggedPersonBest) {
 }
 
 TEST(IdentPerson, AFirstOrderLagIsRecovered) {
-  PersonSpec spec;
-  spec.lag = 1;
-  spec.T_n = 0.2;
-  spec.T_dh = 0.25;
-  spec.remnant = 0.25;
+  const PersonSpec spec{.T_dh = 0.25, .remnant = 0.25, .lag = 1, .T_n = 0.2};
   const PersonRun pr = person_run("paper_random_external", spec, 22, kFeedbackOnly);
-  IdentifyOptions o = person_options(pr);
-  o.structure = Structure::kPidLag1;
-  const IdentificationResult r = identify(pr.run, o);
+  const IdentificationResult r = identify(pr.run, person_options(pr, {.structure = Structure::kPidLag1}));
   ASSERT_TRUE(r.time);
   EXPECT_EQ(r.time->pid.lag, 1);
   // the lag and the delay trade off along a ridge; their sum, the low-frequency delay, is sharp
@@ -229,22 +228,10 @@ TEST(IdentPerson, TotalDelayOnTheDefaultRandomPath) {
     ASSERT_TRUE(r.time);
     EXPECT_NEAR(r.time->pid.T_dh, spec.T_dh, 0.05) << dur << " s run";
     for (int i = 0; i < 3; ++i) EXPECT_LT(rel(r.time->pid.K_P(i), pr.truth.K_P(i)), 0.15) << dur << " s " << kModes[i];
-    int delay_close = 0, delay_covered = 0;
-    for (int k = 0; k < 6; ++k) {
-      PersonSpec sk;
-      sk.T_dh = 0.15 + 0.06 * k;
-      sk.remnant = 0.12 + 0.03 * k;
-      const PersonRun pk = person_run("paper_random_external", sk, 40 + std::uint64_t(k), path);
-      const IdentificationResult rk = identify(pk.run, person_options(pk));
-      ASSERT_TRUE(rk.time);
-      delay_close += std::abs(rk.time->pid.T_dh - sk.T_dh) < 0.05;
-      const auto& d = param(rk.time->params, "T_dh");
-      delay_covered += d.lo95 <= sk.T_dh && sk.T_dh <= d.hi95;
-      for (int i = 0; i < 3; ++i)
-        EXPECT_LT(rel(rk.time->pid.K_P(i), pk.truth.K_P(i)), 0.15) << dur << " s, person " << k << " " << kModes[i];
-    }
-    EXPECT_GE(delay_close, 5) << dur << " s run";
-    EXPECT_GE(delay_covered, 5) << dur << " s run";
+    SixPeople n;
+    ASSERT_NO_FATAL_FAILURE(six_people(path, std::to_string(int(dur)) + " s, ", n));
+    EXPECT_GE(n.delay_close, 5) << dur << " s run";
+    EXPECT_GE(n.delay_covered, 5) << dur << " s run";
   }
 }
 
