@@ -35,10 +35,12 @@ const Fixture& fixture(const std::string& preset) {
   return made.emplace(preset, std::move(f)).first->second;
 }
 
-void BM_TimeDomainLinear(benchmark::State& state) {
+// the time-domain fit of the paper's marks run on a plant, the simulations it took as a counter
+void time_domain(benchmark::State& state, Plant plant) {
   const Fixture& f = fixture("paper_marks_external");
   TimeDomainOptions o;
   o.base = f.truth;
+  o.plant = plant;
   int evals = 0;
   for (auto _ : state) {
     const TimeDomainResult r = identify_time_domain(*f.run, o);
@@ -47,21 +49,11 @@ void BM_TimeDomainLinear(benchmark::State& state) {
   }
   state.counters["simulations"] = evals;
 }
+
+void BM_TimeDomainLinear(benchmark::State& state) { time_domain(state, Plant::kLinear); }
 BENCHMARK(BM_TimeDomainLinear)->Unit(benchmark::kMillisecond);
 
-void BM_TimeDomainNonlinear(benchmark::State& state) {
-  const Fixture& f = fixture("paper_marks_external");
-  TimeDomainOptions o;
-  o.base = f.truth;
-  o.plant = Plant::kNonlinear;
-  int evals = 0;
-  for (auto _ : state) {
-    const TimeDomainResult r = identify_time_domain(*f.run, o);
-    evals = r.evaluations;
-    benchmark::DoNotOptimize(r.pid.K_P);
-  }
-  state.counters["simulations"] = evals;
-}
+void BM_TimeDomainNonlinear(benchmark::State& state) { time_domain(state, Plant::kNonlinear); }
 BENCHMARK(BM_TimeDomainNonlinear)->Unit(benchmark::kMillisecond)->Iterations(2);
 
 void frequency(benchmark::State& state, SpectrumFit fit, int starts) {
