@@ -81,7 +81,8 @@ Parsed parse_options(const json& j) {
       p.estimate_delays = v.get<bool>();
     } else if (k == "structure") {
       if (!v.is_string()) throw BadJobOptions(f, "structure is \"pid\", \"pid+lag1\", \"pid+lag2\" or \"auto\"");
-      p.structure = named_as(f, [&] { return ident::parse_structure(v.get<std::string>()); });
+      const std::string name = v.get<std::string>();  // (a structured binding: not captured)
+      p.structure = named_as(f, [&] { return ident::parse_structure(name); });
     } else if (k == "estimate_feedforward_gain") {
       if (!v.is_boolean()) throw BadJobOptions(f, "estimate_feedforward_gain is true or false");
       p.estimate_g = v.get<bool>();
