@@ -1,6 +1,9 @@
 // Tests of core/src/ident/loop.cpp: the closed loops identification fits.
 #include <gtest/gtest.h>
 
+#include <random>
+#include <utility>
+
 #include "ident_test_util.hpp"
 
 namespace rovlab::ident {
@@ -77,6 +80,37 @@ TEST(IdentLoop, ModesNotSimulatedFollowTheRecording) {
     EXPECT_EQ(d.pose[std::size_t(n)](1), syn.run.pose(n)(1));
     EXPECT_EQ(d.pose[std::size_t(n)](2), syn.run.pose(n)(2));
     EXPECT_EQ(d.delta[std::size_t(n)](2), syn.run.samples[std::size_t(n)].delta(2));
+  }
+}
+
+TEST(IdentLoop, TheSecondOrderLagIsTenSemiImplicitEulerSubstepsATick) {
+  // the lag's composed map against the recurrence IDENTIFICATION.md states, written out: per
+  // tick ten substeps of v += dt (w2 (u - y) - 2 zeta omega v), y += dt v at a constant u
+  for (const auto& [omega, zeta] : {std::pair{2.0, 0.1}, {8.0, 0.5}, {40.0, 2.0}}) {
+    PidParams p;
+    p.lag = 2;
+    p.omega_nm = omega;
+    p.zeta_nm = zeta;
+    const double h = 0.02;
+    NeuromuscularLag lag(p, h);
+    std::mt19937 rng(5);
+    std::normal_distribution<double> n(0.0, 10.0);
+    Vec3 y = Vec3::Zero(), v = Vec3::Zero();
+    for (int k = 0; k < 3000; ++k) {
+      const Vec3 u(n(rng), n(rng), k < 1500 ? 5.0 : -5.0);
+      const Vec3 got = lag.step(u);
+      if (k == 0) {
+        y = u;  // the lag starts at its first input, at rest
+      } else {
+        const double dt = h / 10, w2 = omega * omega;
+        for (int s = 0; s < 10; ++s) {
+          v += dt * (w2 * (u - y) - 2.0 * zeta * omega * v);
+          y += dt * v;
+        }
+      }
+      ASSERT_LT((got - y).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + y.cwiseAbs().maxCoeff()))
+          << "omega " << omega << " zeta " << zeta << " tick " << k;
+    }
   }
 }
 

@@ -67,7 +67,23 @@ ModelOperatorParams operator_from_pid(const PidParams& p, ModelOperatorParams ba
 
 NeuromuscularLag::NeuromuscularLag(const PidParams& p, double h)
     : order_(p.lag), h_(h), a1_(p.lag == 1 ? 1.0 - std::exp(-h / std::max(p.T_n, 1e-6)) : 1.0),
-      omega_(p.omega_nm), zeta_(p.zeta_nm) {}
+      omega_(p.omega_nm), zeta_(p.zeta_nm) {
+  if (order_ != 2) return;
+  // one substep: v' = (1 - c dt) v + dt w2 (u - y), y' = y + dt v', with c = 2 zeta omega
+  constexpr int kSub = 10;
+  const double dt = h_ / kSub, w2 = omega_ * omega_, c = 2.0 * zeta_ * omega_;
+  const double S[2][2] = {{1.0 - c * dt, -dt * w2}, {dt * (1.0 - c * dt), 1.0 - dt * dt * w2}};
+  const double s[2] = {dt * w2, dt * dt * w2};
+  for (int k = 0; k < kSub; ++k) {
+    // [F G] <- S [F G] + [0 s]
+    const double F[2][2] = {{F_[0][0], F_[0][1]}, {F_[1][0], F_[1][1]}}, G[2] = {G_[0], G_[1]};
+    for (int r = 0; r < 2; ++r) {
+      F_[r][0] = S[r][0] * F[0][0] + S[r][1] * F[1][0];
+      F_[r][1] = S[r][0] * F[0][1] + S[r][1] * F[1][1];
+      G_[r] = S[r][0] * G[0] + S[r][1] * G[1] + s[r];
+    }
+  }
+}
 
 Vec3 NeuromuscularLag::step(const Vec3& u) {
   if (order_ == 0) return u;
@@ -81,11 +97,10 @@ Vec3 NeuromuscularLag::step(const Vec3& u) {
     y_ += a1_ * (u - y_);
     return y_;
   }
-  constexpr int kSub = 10;
-  const double dt = h_ / kSub, w2 = omega_ * omega_;
-  for (int k = 0; k < kSub; ++k) {
-    v_ += dt * (w2 * (u - y_) - 2.0 * zeta_ * omega_ * v_);
-    y_ += dt * v_;
+  for (int i = 0; i < 3; ++i) {
+    const double v = v_(i), y = y_(i);
+    v_(i) = F_[0][0] * v + F_[0][1] * y + G_[0] * u(i);
+    y_(i) = F_[1][0] * v + F_[1][1] * y + G_[1] * u(i);
   }
   return y_;
 }

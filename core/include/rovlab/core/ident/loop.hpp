@@ -53,6 +53,9 @@ class NeuromuscularLag {
  private:
   int order_;
   double h_, a1_, omega_, zeta_;
+  // second order: the tick's ten semi-implicit Euler substeps at a constant u composed into one
+  // linear map, [v; y] <- F [v; y] + G u (the same recurrence, one product instead of ten)
+  double F_[2][2] = {{1, 0}, {0, 1}}, G_[2] = {0, 0};
   bool started_ = false;
   Vec3 y_ = Vec3::Zero(), v_ = Vec3::Zero();
 };
