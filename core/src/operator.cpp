@@ -47,9 +47,13 @@ void StateHistory::at(double t, Vec6& eta, Vec6& eta_dot) const {
 PerceivedError perceived_error(Camera camera, const IntendedPath& path, const StateHistory& history, double t,
                                double t_seen, double t_hat) {
   // the intended mark delayed by T^, the pose seen T ago (Fig. 3)
-  const PathPoint intended = path.at(t - t_hat);
+  return perceived_error(camera, path.at(t - t_hat), history, t - t_seen);
+}
+
+PerceivedError perceived_error(Camera camera, const PathPoint& intended, const StateHistory& history,
+                               double t_seen_at) {
   Vec6 eta, eta_dot;
-  history.at(t - t_seen, eta, eta_dot);
+  history.at(t_seen_at, eta, eta_dot);
   const double dx = intended.pose(0) - eta(kX);
   const double dy = intended.pose(1) - eta(kY);
   const double dpsi = wrap_angle(intended.pose(2) - eta(kYaw));
@@ -72,7 +76,10 @@ PerceivedError perceived_error(Camera camera, const IntendedPath& path, const St
 }
 
 Vec3 feedforward_deflection(Camera camera, const IntendedPath& path, double t, const Vec3& gamma) {
-  const PathPoint p = path.at(t);
+  return feedforward_deflection(camera, path.at(t), gamma);
+}
+
+Vec3 feedforward_deflection(Camera camera, const PathPoint& p, const Vec3& gamma) {
   Vec3 rate(p.rate(0), p.rate(1), p.rate(2) / kDeg);
   if (camera == Camera::kInboard) {
     // intended body rates: rotate by the intended heading
@@ -92,13 +99,17 @@ Vec3 commanded_rates(const Vec3& delta_deg, const Vec3& gamma) {
 
 Vec3 operator_law(const ModelOperatorParams& p, Camera camera, const IntendedPath& path, double t,
                   const PerceivedError& pe, const Vec3& integral, double ff_lead) {
+  // the cruise the operator reproduces is the intended one as he places it, delayed by T^ (Fig. 3)
+  const double T_hat = p.T_hat_d + p.T_hat_dh;
+  return operator_law(p, pe, integral,
+                      p.feedforward ? feedforward_deflection(camera, path, t - T_hat + ff_lead, p.gamma) : Vec3::Zero());
+}
+
+Vec3 operator_law(const ModelOperatorParams& p, const PerceivedError& pe, const Vec3& integral,
+                  const Vec3& feedforward) {
   // PID on the perceived error
   Vec3 delta = p.K_P.cwiseProduct(pe.e) + p.K_I.cwiseProduct(integral) + p.K_D.cwiseProduct(pe.e_dot);
-  // the cruise the operator reproduces is the intended one as he places it, delayed by T^ (Fig. 3)
-  if (p.feedforward) {
-    const double T_hat = p.T_hat_d + p.T_hat_dh;
-    delta += p.feedforward_gain * feedforward_deflection(camera, path, t - T_hat + ff_lead, p.gamma);
-  }
+  if (p.feedforward) delta += p.feedforward_gain * feedforward;
   return delta;
 }
 

@@ -69,6 +69,33 @@ TEST(IdentLoop, LinearPlantIsAFaithfulSurrogateOfTheNestedLoop) {
   EXPECT_LT(mse(inb.run, d).maxCoeff(), 1e-4);
 }
 
+TEST(IdentLoop, ALoopDataReusedAcrossPredictionsAndLoopsSimulatesAsAFreshOne) {
+  // LoopData keeps the path per tick for the loop and prediction T^ it was read for: another T^,
+  // another loop of another run, and back, each give what a fresh LoopData gives
+  const auto marks = synthetic("paper_marks_inboard", {{"duration", 60.0}});
+  const auto random = synthetic("paper_random_external", {{"duration", 60.0}});
+  const LinearLoop on_marks(marks.run), on_random(random.run), filtered(marks.run, ReferenceFilter{0.3, -1.0});
+  PidParams later = marks.truth;
+  later.T_hat += 0.2;
+  LoopData reused;
+  const auto same_as_fresh = [&](const LinearLoop& loop, const PidParams& p, const char* what) {
+    loop.simulate(p, reused);
+    LoopData fresh;
+    loop.simulate(p, fresh);
+    ASSERT_EQ(reused.pose.size(), fresh.pose.size()) << what;
+    for (std::size_t n = 0; n < fresh.pose.size(); ++n) {
+      ASSERT_EQ(reused.pose[n], fresh.pose[n]) << what << " tick " << n;
+      ASSERT_EQ(reused.delta[n], fresh.delta[n]) << what << " tick " << n;
+    }
+  };
+  ASSERT_EQ(marks.truth.T_hat, random.truth.T_hat);  // the next step changes only the loop
+  same_as_fresh(on_marks, marks.truth, "first");
+  same_as_fresh(on_random, random.truth, "another loop and run, the same T^ and lead");
+  same_as_fresh(on_random, later, "another T^");
+  same_as_fresh(filtered, later, "another lead");
+  same_as_fresh(on_marks, marks.truth, "back");
+}
+
 TEST(IdentLoop, ModesNotSimulatedFollowTheRecording) {
   const auto syn = synthetic("paper_marks_inboard", {{"duration", 60.0}});
   PidParams wrong = syn.truth;

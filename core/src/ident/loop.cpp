@@ -2,6 +2,7 @@
 #include "rovlab/core/ident/loop.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #include "rovlab/core/kinematics.hpp"
@@ -65,6 +66,14 @@ ModelOperatorParams operator_from_pid(const PidParams& p, ModelOperatorParams ba
   return base;
 }
 
+namespace {
+// the ids of LinearLoops: unique over the process, so a LoopData never reads another loop's path
+std::uint64_t next_loop_id() {
+  static std::atomic<std::uint64_t> next{1};
+  return next.fetch_add(1, std::memory_order_relaxed);
+}
+}  // namespace
+
 NeuromuscularLag::NeuromuscularLag(const PidParams& p, double h)
     : order_(p.lag), h_(h), a1_(p.lag == 1 ? 1.0 - std::exp(-h / std::max(p.T_n, 1e-6)) : 1.0),
       omega_(p.omega_nm), zeta_(p.zeta_nm) {
@@ -111,7 +120,7 @@ double ReferenceFilter::lead() const {
 }
 
 LinearLoop::LinearLoop(const PreparedRun& run, ReferenceFilter filter)
-    : run_(run), filter_(filter), plant_(Mat6::Identity(), controller_of(run)) {
+    : run_(run), filter_(filter), plant_(Mat6::Identity(), controller_of(run)), id_(next_loop_id()) {
   if (!(filter_.cutoff_hz >= 0.0) || !std::isfinite(filter_.cutoff_hz) || filter_.cutoff_hz >= 0.5 / run.h)
     throw IdentError(IdentError::Kind::kBadOption, "low-pass cut-off must lie in [0, " +
                                                        std::to_string(0.5 / run.h) + ") Hz (the Nyquist frequency)");
@@ -156,6 +165,20 @@ void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated, i
     d.history_capacity = N + 2;
   }
   d.history.clear();
+  // the path as this prediction places it, per tick (the same values operator_law and
+  // perceived_error would read from the path)
+  if (d.path_for != id_ || d.path_T_hat != T_hat || d.path_lead != lead || d.intended.size() != N) {
+    d.intended.resize(N);
+    d.feedforward.resize(N);
+    for (std::size_t n = 0; n < N; ++n) {
+      const double t = r.samples[n].t;
+      d.intended[n] = r.path->at(t - T_hat);
+      d.feedforward[n] = feedforward_deflection(camera, *r.path, t - (law.T_hat_d + law.T_hat_dh) + lead, gamma);
+    }
+    d.path_for = id_;
+    d.path_T_hat = T_hat;
+    d.path_lead = lead;
+  }
 
   // initial state: the recorded first pose, its reference and rate
   Vec3 eta = r.pose(0);
@@ -179,11 +202,11 @@ void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated, i
     d.history.push(pose6(eta, depth), rate6(eta_dot));
 
     // the PID-like operator on the delayed, predicted error (Fig. 3)
-    const PerceivedError pe = perceived_error(camera, *r.path, d.history, t, T_seen, T_hat);
+    const PerceivedError pe = perceived_error(camera, d.intended[n], d.history, t - T_seen);
     integral += h * pe.e;
     // the model operator's own law (operator_law); the time lead of §3.1 advances the
     // feed-forward, so that the filtered references are back in time
-    Vec3 delta = lag.step(operator_law(law, camera, *r.path, t, pe, integral, lead));
+    Vec3 delta = lag.step(operator_law(law, pe, integral, d.feedforward[n]));
     delta = delta.cwiseMax(-r.setup.delta_max).cwiseMin(r.setup.delta_max);
     for (int i = 0; i < 3; ++i)
       if (!sim[i]) delta(i) = s.delta(i);

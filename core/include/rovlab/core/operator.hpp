@@ -58,8 +58,15 @@ struct PerceivedError {
 PerceivedError perceived_error(Camera camera, const IntendedPath& path, const StateHistory& history,
                                double t, double t_seen, double t_hat);
 
+// the same with the intended point eta_h,r(t - t_hat) given, and the pose seen at t_seen_at =
+// t - t_seen (a closed loop whose prediction is fixed reads the intended points once)
+PerceivedError perceived_error(Camera camera, const PathPoint& intended, const StateHistory& history,
+                               double t_seen_at);
+
 // deflection [deg] that makes Gamma delta equal the intended rate at t in the camera frame
 Vec3 feedforward_deflection(Camera camera, const IntendedPath& path, double t, const Vec3& gamma);
+// the same for the intended point p = path.at(t)
+Vec3 feedforward_deflection(Camera camera, const PathPoint& p, const Vec3& gamma);
 
 // Gamma delta, with psi converted to rad/s: [m/s, m/s, rad/s]
 Vec3 commanded_rates(const Vec3& delta_deg, const Vec3& gamma);
@@ -111,6 +118,9 @@ void validate_operator(const ModelOperatorParams& p);
 // The model operator and identification's closed loops all call this one function.
 Vec3 operator_law(const ModelOperatorParams& p, Camera camera, const IntendedPath& path, double t,
                   const PerceivedError& pe, const Vec3& integral, double ff_lead = 0.0);
+// the same with delta_ff(t - T^ + ff_lead) given (read only when p.feedforward)
+Vec3 operator_law(const ModelOperatorParams& p, const PerceivedError& pe, const Vec3& integral,
+                  const Vec3& feedforward);
 
 class ModelOperator final : public Operator {
  public:

@@ -13,6 +13,7 @@
 // NonlinearLoop keeps one Simulation that it resets for every call, so it serves one caller.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -79,6 +80,13 @@ struct LoopData {
   std::vector<Vec3> delta;  // joystick deflection [deg] per tick
   StateHistory history{0.1, 2};
   std::size_t history_capacity = 0;  // capacity history was built with
+  // LinearLoop: per tick, the intended point eta_h,r(t_n - T^) and delta_ff(t_n - T^ + lead),
+  // which depend on the prediction T^ being tried, not on the gains; kept for the run, T^ and
+  // lead they were computed with, so a fit whose delays are fixed reads the path once
+  std::vector<PathPoint> intended;
+  std::vector<Vec3> feedforward;
+  std::uint64_t path_for = 0;  // LinearLoop's id; 0: none
+  double path_T_hat = 0, path_lead = 0;
 };
 
 // the bit of mode i (0: x, 1: y, 2: psi) in a mode mask
@@ -99,6 +107,7 @@ class LinearLoop {
   ReferenceFilter filter_;
   ControlledRovModel plant_;
   std::vector<Vec6> rec_eta_dot_;  // recorded earth-frame rates J(eta) nu
+  std::uint64_t id_;               // this loop, for LoopData's per-tick path (never reused)
 };
 
 class NonlinearLoop {
