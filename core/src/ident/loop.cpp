@@ -167,17 +167,16 @@ void LinearLoop::simulate(const PidParams& p, LoopData& d, unsigned simulated, i
   d.history.clear();
   // the path as this prediction places it, per tick (the same values operator_law and
   // perceived_error would read from the path)
-  if (d.path_for != id_ || d.path_T_hat != T_hat || d.path_lead != lead || d.intended.size() != N) {
+  if (d.path_for != id_ || d.path_T_hat != T_hat || d.intended.size() != N) {
     d.intended.resize(N);
     d.feedforward.resize(N);
     for (std::size_t n = 0; n < N; ++n) {
       const double t = r.samples[n].t;
       d.intended[n] = r.path->at(t - T_hat);
-      d.feedforward[n] = feedforward_deflection(camera, *r.path, t - (law.T_hat_d + law.T_hat_dh) + lead, gamma);
+      d.feedforward[n] = feedforward_deflection(camera, *r.path, t - T_hat + lead, gamma);
     }
     d.path_for = id_;
     d.path_T_hat = T_hat;
-    d.path_lead = lead;
   }
 
   // initial state: the recorded first pose, its reference and rate

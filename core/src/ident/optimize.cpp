@@ -27,6 +27,7 @@ struct UnitBox {
     width = hi - lo;
   }
   VecX to_unit(const VecX& x) const { return ((x - lower).cwiseQuotient(width)).cwiseMax(0.0).cwiseMin(1.0); }
+  VecX unscale(const VecX& z) const { return lower + z.cwiseProduct(width); }
 };
 
 struct Scaled : UnitBox {
@@ -116,7 +117,6 @@ struct Lsq : UnitBox {
   const std::function<void()>* interrupt = nullptr;  // OptimOptions::interrupt (may be empty)
   int evaluations = 0;
 
-  VecX unscale(const VecX& z) const { return lower + z.cwiseProduct(width); }
   // cost of z, residuals into r; a non-finite residual makes the point infeasible (+inf)
   double eval(const VecX& z, VecX& r) {
     if (*interrupt) (*interrupt)();

@@ -81,12 +81,13 @@ struct LoopData {
   StateHistory history{0.1, 2};
   std::size_t history_capacity = 0;  // capacity history was built with
   // LinearLoop: per tick, the intended point eta_h,r(t_n - T^) and delta_ff(t_n - T^ + lead),
-  // which depend on the prediction T^ being tried, not on the gains; kept for the run, T^ and
-  // lead they were computed with, so a fit whose delays are fixed reads the path once
+  // which depend on the prediction T^ being tried, not on the gains; kept for the loop (whose
+  // run and lead are its own) and T^ they were computed with, so a fit whose delays are fixed
+  // reads the path once
   std::vector<PathPoint> intended;
   std::vector<Vec3> feedforward;
   std::uint64_t path_for = 0;  // LinearLoop's id; 0: none
-  double path_T_hat = 0, path_lead = 0;
+  double path_T_hat = 0;
 };
 
 // the bit of mode i (0: x, 1: y, 2: psi) in a mode mask
