@@ -19,6 +19,10 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(NLopt REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(SQLite3 REQUIRED)
+# libpq (Debian's libpq-dev) for the PostgreSQL backend, by its pkg-config file: CMake's
+# FindPostgreSQL also wants the server's headers, which libpq-dev does not ship
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
 

@@ -28,10 +28,10 @@ FROM build AS test
 CMD ["scripts/test"]
 
 FROM debian:12-slim AS runtime
-# the binary's shared libraries (ldd: libsqlite3, libnlopt, libstdc++) and curl for HEALTHCHECK;
+# the binary's shared libraries (ldd: libsqlite3, libpq, libnlopt, libstdc++) and curl for HEALTHCHECK;
 # user and group rovlab, both 10001 (a fixed id to chown a bind-mounted folder to)
 RUN apt-get update -qq \
- && apt-get install -y -qq --no-install-recommends libsqlite3-0 libnlopt0 curl ca-certificates \
+ && apt-get install -y -qq --no-install-recommends libsqlite3-0 libpq5 libnlopt0 curl ca-certificates \
  && rm -rf /var/lib/apt/lists/* \
  && groupadd --gid 10001 rovlab \
  && useradd --uid 10001 --gid rovlab --no-create-home --no-log-init --home-dir /data --shell /usr/sbin/nologin rovlab \

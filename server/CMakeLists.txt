@@ -34,8 +34,20 @@ set(ROVLAB_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/0004_experiments.sql
   ${PROJECT_SOURCE_DIR}/migrations/0005_input_tick.sql
   ${PROJECT_SOURCE_DIR}/migrations/0006_auto_jobs_from_cpp.sql
-  ${PROJECT_SOURCE_DIR}/migrations/0007_job_headline.sql)
+  ${PROJECT_SOURCE_DIR}/migrations/0007_job_headline.sql
+  ${PROJECT_SOURCE_DIR}/migrations/0008_job_leases.sql)
 rovlab_embed(migrations_cpp rovlab::io embedded_migrations ${ROVLAB_MIGRATIONS})
+# their PostgreSQL twins, one for one (same numbers, same meaning)
+set(ROVLAB_PG_MIGRATIONS
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0001_init.sql
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0002_jobs.sql
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0003_batches.sql
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0004_experiments.sql
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0005_input_tick.sql
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0006_auto_jobs_from_cpp.sql
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0007_job_headline.sql
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0008_job_leases.sql)
+rovlab_embed(pg_migrations_cpp rovlab::io embedded_pg_migrations ${ROVLAB_PG_MIGRATIONS})
 # the API documents the server serves
 set(ROVLAB_API_DOCS
   ${PROJECT_SOURCE_DIR}/api/openapi.yaml
@@ -71,6 +83,7 @@ rovlab_layer(rovlab_io
     src/io/ident_json.cpp
     ${vehicles_cpp}
     ${migrations_cpp}
+    ${pg_migrations_cpp}
     ${scenarios_cpp}
   LINKS rovlab_core nlohmann_json::nlohmann_json)
 
@@ -83,7 +96,8 @@ rovlab_layer(rovlab_storage
     src/storage/storage.cpp
     src/storage/jobs.cpp
     src/storage/experiments.cpp
-  LINKS rovlab_io SQLite::SQLite3 Threads::Threads)
+    src/storage/pg.cpp
+  LINKS rovlab_io SQLite::SQLite3 PkgConfig::LIBPQ Threads::Threads)
 
 # ---- live: the real-time sessions (ticking on a strand, frames, the run written as it goes) ---
 rovlab_layer(rovlab_live
@@ -140,6 +154,7 @@ rovlab_layer(rovlab_cli
     src/cli/identify.cpp
     src/cli/reproduce.cpp
     src/cli/serve.cpp
+    src/cli/worker.cpp
   LINKS rovlab_net)
 target_compile_definitions(rovlab_cli PRIVATE ROVLAB_DEFAULT_WEB_ROOT="${PROJECT_SOURCE_DIR}/web")
 

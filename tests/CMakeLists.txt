@@ -11,10 +11,18 @@ function(rovlab_test name source)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ROVLAB_TEST_LABEL}")
 endfunction()
 
+# rovlab_postgres_variant(NAME): the test executable registered once more, each test with the
+# suffix .postgres and the label postgres, run with ROVLAB_TEST_BACKEND=postgres: its databases are
+# then PostgreSQL databases on the server ROVLAB_TEST_POSTGRES names (tests/server/test_db.hpp)
+function(rovlab_postgres_variant name)
+  gtest_discover_tests(${name} TEST_SUFFIX .postgres DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS postgres ENVIRONMENT ROVLAB_TEST_BACKEND=postgres)
+endfunction()
+
 # a Beast client and the `rovlab serve` child process, built once for the integration tests, the
 # soak and the load and job benchmarks
 add_library(rovlab_test_client STATIC server/test_client.cpp)
-target_link_libraries(rovlab_test_client PUBLIC rovlab_asio nlohmann_json::nlohmann_json PRIVATE rovlab_options)
+target_link_libraries(rovlab_test_client PUBLIC rovlab_asio nlohmann_json::nlohmann_json PRIVATE rovlab_storage rovlab_options)
 target_compile_definitions(rovlab_test_client PRIVATE ROVLAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
 if(ROVLAB_BUILD_TESTS)
@@ -53,19 +61,25 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(live_test server/live/live_test.cpp rovlab_net)
   rovlab_test(jobs_store_test server/storage/jobs_store_test.cpp rovlab_storage)
   rovlab_test(migrations_test server/storage/migrations_test.cpp rovlab_storage)
+  rovlab_postgres_variant(storage_test)
+  rovlab_postgres_variant(jobs_store_test)
   set(ROVLAB_TEST_LABEL integration)
   rovlab_test(serve_live_test server/net/serve_live_test.cpp rovlab_test_client)
+  rovlab_postgres_variant(serve_live_test)
   rovlab_test(serve_errors_test server/net/serve_errors_test.cpp rovlab_test_client)
   add_dependencies(serve_live_test rovlab)
   add_dependencies(serve_errors_test rovlab)
   # issue 5: the job queue (integration: the real server) and its storage
   rovlab_test(serve_jobs_test server/net/serve_jobs_test.cpp rovlab_test_client rovlab_storage rovlab_io)
+  rovlab_postgres_variant(serve_jobs_test)
   add_dependencies(serve_jobs_test rovlab)
   rovlab_test(serve_batches_test server/net/serve_batches_test.cpp rovlab_test_client rovlab_storage rovlab_io)
+  rovlab_postgres_variant(serve_batches_test)
   add_dependencies(serve_batches_test rovlab)
   # issue 5: experiments, participants and their report (storage, the pure report, the real server)
   set(ROVLAB_TEST_LABEL unit)
   rovlab_test(experiments_store_test server/storage/experiments_store_test.cpp rovlab_storage)
+  rovlab_postgres_variant(experiments_store_test)
   rovlab_test(experiments_report_test server/app/experiments_report_test.cpp rovlab_app)
   rovlab_test(trials_test server/app/trials_test.cpp rovlab_app)
   rovlab_test(batches_test server/app/batches_test.cpp rovlab_app)
@@ -74,8 +88,10 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(runs_test server/app/runs_test.cpp rovlab_app)
   # a running identification job asks its hook as it goes: a cancel or a time limit ends it mid-way
   rovlab_test(identify_job_test server/jobs/identify_job_test.cpp rovlab_jobs rovlab_io rovlab_test_client)
+  rovlab_postgres_variant(identify_job_test)
   set(ROVLAB_TEST_LABEL integration)
   rovlab_test(serve_experiments_test server/net/serve_experiments_test.cpp rovlab_test_client)
+  rovlab_postgres_variant(serve_experiments_test)
   add_dependencies(serve_experiments_test rovlab)
   # issue 12: synthetic people driving the real server, their runs identified by the automatic
   # jobs (scripts/person-validation runs the whole family; ctest a fast subset with the bars the

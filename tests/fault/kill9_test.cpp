@@ -32,8 +32,9 @@ struct LiveAtKill {
 TEST(FaultKill9, UnderLoadNothingCompletedIsLostAndLiveRunsLoseAtMostOneCheckpoint) {
   TempDir dir;
   seed_completed_run(dir.path(), "seeded-300", 300.0);
+  // a short job lease: the restarted server takes the killed one's attempt back 3 s after its last renewal
   const std::vector<std::string> args = {"--workers", "1", "--admin-key", kKey, "--checkpoint-interval",
-                                         std::to_string(kCheckpoint), "--idle-timeout", "600"};
+                                         std::to_string(kCheckpoint), "--idle-timeout", "600", "--job-lease", "3"};
   std::string completed_id;
   std::map<std::string, std::size_t> completed;  // run id -> samples, read before the kill
   std::vector<std::int64_t> jobs;

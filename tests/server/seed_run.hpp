@@ -1,4 +1,5 @@
-// A completed model-operator run stored straight into DIR/rovlab.db before the server starts: a
+// A completed model-operator run stored straight into the data folder's database (DIR/rovlab.db, or
+// its PostgreSQL database in postgres mode) before the server starts: a
 // run to identify (or to find after a crash) without waiting for a live one in real time. Shared
 // by the job, batch and fault tests.
 #pragma once
@@ -26,7 +27,7 @@ inline std::string seed_completed_run(const std::filesystem::path& dir, const st
   ModelOperator op(sc.model_operator, sc.controller.h);
   Simulation sim(sc, &op);
   const Summary sum = sim.run();
-  storage::Storage st((dir / "rovlab.db").string());
+  storage::Storage st(database_target(dir));
   st.start_run({id, sc.name, "inboard", "model", std::nullopt, io::scenario_to_json(sc).dump(), now_ms()});
   storage::RunAppend a;
   a.id = id;

@@ -12,11 +12,14 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
+#include <algorithm>
 #include <fstream>
 #include <random>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+
+#include "test_pg.hpp"
 
 namespace rovlab::test {
 
@@ -46,7 +49,34 @@ TempDir::TempDir() {
   throw std::runtime_error("cannot create a temporary folder");
 }
 
+namespace {
+// postgres mode: the database a data folder's servers share, made at the first start in it (its
+// URI kept in the folder, so a restarted server finds the same data)
+constexpr const char* kPostgresFile = "postgres_uri";
+
+std::string postgres_database_of(const fs::path& data_dir) {
+  fs::create_directories(data_dir);
+  const fs::path f = data_dir / kPostgresFile;
+  std::ifstream in(f);
+  std::string uri;
+  if (in && std::getline(in, uri) && !uri.empty()) return uri;
+  if (postgres_base().empty()) throw std::runtime_error("ROVLAB_TEST_BACKEND=postgres but ROVLAB_TEST_POSTGRES is not set");
+  uri = create_postgres_database(random_database_name("rovlab_s"));
+  std::ofstream(f) << uri << "\n";
+  return uri;
+}
+}  // namespace
+
+std::string database_target(const fs::path& data_dir) {
+  return postgres_mode() ? postgres_database_of(data_dir) : (data_dir / "rovlab.db").string();
+}
+
 TempDir::~TempDir() {
+  {
+    std::ifstream in(path_ / kPostgresFile);
+    std::string uri;
+    if (in && std::getline(in, uri) && !uri.empty()) drop_postgres_database(uri.substr(uri.rfind('/') + 1));
+  }
   std::error_code ec;
   fs::remove_all(path_, ec);
 }
@@ -59,6 +89,12 @@ ServerProcess::ServerProcess(const fs::path& data_dir, std::vector<std::string> 
   std::vector<std::string> argv_s = {exe, "serve", "--host", "127.0.0.1", "--port", "0",
                                      "--data-dir", data_dir.string()};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
+  const bool names_database =
+      std::any_of(args.begin(), args.end(), [](const std::string& a) { return a.starts_with("--database"); });
+  if (postgres_mode() && !names_database) {
+    argv_s.push_back("--database");
+    argv_s.push_back(postgres_database_of(data_dir));
+  }
   int out[2];
   if (pipe(out) != 0) throw std::runtime_error("pipe failed");
   pid_ = fork();

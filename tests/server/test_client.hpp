@@ -29,9 +29,16 @@ class TempDir {
   std::filesystem::path path_;
 };
 
+// the database the servers of a data folder use: DIR/rovlab.db, or in postgres mode
+// (test_db.hpp) the folder's own PostgreSQL database (made at the first call; its URI)
+std::string database_target(const std::filesystem::path& data_dir);
+
 // `rovlab serve --host 127.0.0.1 --port 0 --data-dir DIR ARGS...`, started and waited for (its
 // printed URL); stopped with SIGTERM on stop() or destruction. exe: the rovlab binary (empty: the
 // build's). Also the server of the soak and the load benchmark (rovlab_soak, load_bench).
+// In postgres mode (ROVLAB_TEST_BACKEND=postgres, test_db.hpp) and unless ARGS name a
+// --database, it serves a PostgreSQL database of the data folder's own (made at the first start
+// in it, so a restart finds the same data; dropped with the TempDir).
 class ServerProcess {
  public:
   ServerProcess(const std::filesystem::path& data_dir, std::vector<std::string> args = {}, std::string exe = {});

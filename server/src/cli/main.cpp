@@ -14,6 +14,7 @@ constexpr const char* kUsage =
     "  identify RUN.(csv|json) [options]                          identify the operator's PID from a run\n"
     "  reproduce [--out DIR]                                      the paper's case study end to end\n"
     "  serve [options]                                            the HTTP/WebSocket server\n"
+    "  worker --database TARGET [options]                         a job worker process (no HTTP)\n"
     "\n"
     "`rovlab <command> --help` explains every option of a command.\n";
 
@@ -32,6 +33,7 @@ int main(int argc, char** argv) {
     if (command == "identify") return rovlab::cli::cmd_identify(args, std::cout, std::cerr);
     if (command == "reproduce") return rovlab::cli::cmd_reproduce(args, std::cout, std::cerr);
     if (command == "serve") return rovlab::cli::cmd_serve(args, std::cout, std::cerr);
+    if (command == "worker") return rovlab::cli::cmd_worker(args, std::cout, std::cerr);
   } catch (const std::exception& e) {
     std::cerr << "rovlab " << command << ": " << e.what() << "\n";
     return 1;

@@ -24,7 +24,7 @@ constexpr const char* kHelp =
     "usage: rovlab serve [options]\n"
     "\n"
     "Serves the REST API (/api/...), the live-session WebSockets (/ws/sessions/{id}) and the web\n"
-    "client (web/) on one port, with runs stored in SQLite. Prints\n"
+    "client (web/) on one port, with runs stored in SQLite (or PostgreSQL: --database). Prints\n"
     "  rovlab: listening on http://HOST:PORT\n"
     "once it accepts connections. SIGINT/SIGTERM shut it down gracefully: live runs are stored as\n"
     "`interrupted` and their WebSockets closed with 1012 (service restart); a second signal stops\n"
@@ -33,14 +33,22 @@ constexpr const char* kHelp =
     "\n"
     "  --host ADDR              address to listen on (default 127.0.0.1) [ROVLAB_HOST]\n"
     "  --port N                 port; 0 picks a free one (default 8080) [ROVLAB_PORT]\n"
-    "  --data-dir DIR           data folder; the database is DIR/rovlab.db (default ./data)\n"
-    "                           [ROVLAB_DATA_DIR]\n"
+    "  --data-dir DIR           data folder: the admin key and, unless --database names another, the\n"
+    "                           database DIR/rovlab.db (default ./data) [ROVLAB_DATA_DIR]\n"
+    "  --database TARGET        sqlite:PATH (an SQLite file, the default sqlite:DIR/rovlab.db) or\n"
+    "                           postgresql://USER[:PASSWORD]@HOST[:PORT]/DB[?...] (a PostgreSQL\n"
+    "                           server, libpq's URI; the password better in ~/.pgpass or\n"
+    "                           PGPASSWORD) [ROVLAB_DATABASE]\n"
     "  --io-threads N           threads for I/O and session ticking (default: cores) [ROVLAB_IO_THREADS]\n"
     "  --workers N              job worker threads (identifications, batch simulations), below the\n"
     "                           I/O threads (see --worker-sched); 0 runs no jobs (default 1)\n"
     "                           [ROVLAB_WORKERS]\n"
     "  --worker-sched idle|nice the workers' scheduling: idle (SCHED_IDLE: they run only on a core\n"
     "                           no I/O thread wants) or nice (+10) (default idle) [ROVLAB_WORKER_SCHED]\n"
+    "  --job-lease S            a claimed job's lease: renewed every S/3 while its worker lives; a job\n"
+    "                           whose lease runs out (its worker killed, its host lost) is queued\n"
+    "                           again by the sweeper of any server or worker (default 30)\n"
+    "                           [ROVLAB_JOB_LEASE]\n"
     "  --io-priority N          run the I/O threads (which tick the live sessions) SCHED_RR at\n"
     "                           priority N (1-99), above every normal process of the machine; needs\n"
     "                           CAP_SYS_NICE; 0: normal threads (default 0) [ROVLAB_IO_PRIORITY]\n"
@@ -155,8 +163,15 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
       else if (name == "--data-dir") {
         if (v.empty()) throw UsageError("--data-dir must not be empty");
         cfg.data_dir = v;
+      } else if (name == "--database") {
+        if (v.empty()) throw UsageError("--database must not be empty");
+        if (!storage::is_postgres(v) && !v.starts_with("sqlite:"))
+          throw UsageError("--database is sqlite:PATH or postgresql://..., not '" + storage::redacted(v) + "'");
+        if (v == "sqlite:") throw UsageError("--database sqlite: needs a path (sqlite:PATH)");
+        cfg.database = v;
       } else if (name == "--io-threads") cfg.io_threads = int(integer(name, v, 1, 256));
       else if (name == "--workers") cfg.workers = int(integer(name, v, 0, 256));
+      else if (name == "--job-lease") cfg.job_lease = number(name, v, 0.3, 3600);
       else if (name == "--io-priority") cfg.io_priority = int(integer(name, v, 0, 99));
       else if (name == "--worker-sched") {
         if (v != "idle" && v != "nice") throw UsageError("--worker-sched is idle or nice, not '" + v + "'");
@@ -200,9 +215,11 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         {"ROVLAB_HOST", "--host"},
         {"ROVLAB_PORT", "--port"},
         {"ROVLAB_DATA_DIR", "--data-dir"},
+        {"ROVLAB_DATABASE", "--database"},
         {"ROVLAB_IO_THREADS", "--io-threads"},
         {"ROVLAB_WORKERS", "--workers"},
         {"ROVLAB_WORKER_SCHED", "--worker-sched"},
+        {"ROVLAB_JOB_LEASE", "--job-lease"},
         {"ROVLAB_IO_PRIORITY", "--io-priority"},
         {"ROVLAB_ADMIN_KEY", "--admin-key"},
         {"ROVLAB_WEB_ROOT", "--web-root"},
@@ -296,22 +313,23 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
     }
   }
 
+  const std::string db = storage::redacted(net::database_target(cfg));
   std::unique_ptr<net::Server> server;
   try {
     server = std::make_unique<net::Server>(cfg);
   } catch (const storage::DamagedDatabase& e) {
     err << "rovlab serve: the database is damaged: " << e.what() << "\n"
-        << "rovlab serve: refusing to serve it. Stop here and restore " << (cfg.data_dir / "rovlab.db").string()
+        << "rovlab serve: refusing to serve it. Stop here and restore " << storage::sqlite_path(db)
         << " (with its -wal file, if any) from a backup; `sqlite3 FILE .recover` may save what is left.\n";
     return 3;
   } catch (const storage::MigrationError& e) {
-    err << "rovlab serve: database " << (cfg.data_dir / "rovlab.db").string() << ": " << e.what() << "\n";
+    err << "rovlab serve: database " << db << ": " << e.what() << "\n";
     return 1;
   } catch (const std::exception& e) {
     err << "rovlab serve: cannot start: " << e.what() << "\n";
     return 1;
   }
-  err << "rovlab: database " << (cfg.data_dir / "rovlab.db").string();
+  err << "rovlab: database " << db;
   if (server->recovered_runs() > 0)
     err << " (" << server->recovered_runs() << " runs left running are now interrupted)";
   err << "\n";

@@ -47,12 +47,63 @@ std::string timeout_reason(double timeout_s) {
   return buf;
 }
 
+namespace {
+std::string default_name() {
+  char host[256] = {};
+  if (gethostname(host, sizeof host - 1) != 0) std::snprintf(host, sizeof host, "localhost");
+  return std::string(host) + ":" + std::to_string(getpid());
+}
+}  // namespace
+
 WorkerPool::WorkerPool(storage::JobStore& store, std::string db_path, PoolConfig cfg, storage::Storage* writer)
     : store_(store), db_path_(std::move(db_path)), writer_(writer), cfg_(cfg) {
-  for (int i = 0; i < std::max(0, cfg_.workers); ++i) threads_.emplace_back([this, i] { loop(i); });
+  name_ = cfg_.name.empty() ? default_name() : cfg_.name;
+  const int n = std::max(0, cfg_.workers);
+  held_.resize(std::size_t(n));
+  running_ = n;
+  for (int i = 0; i < n; ++i) threads_.emplace_back([this, i] { loop(i); });
+  if (n > 0 || cfg_.sweep_interval > 0) maintainer_ = std::thread([this] { maintain(); });
 }
 
 WorkerPool::~WorkerPool() { stop(); }
+
+void WorkerPool::maintain() {
+  using clock = std::chrono::steady_clock;
+  const auto renew_every =
+      std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(std::max(0.05, cfg_.lease / 3)));
+  const auto sweep_every = std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(cfg_.sweep_interval));
+  auto next_renew = clock::now() + renew_every;
+  auto next_sweep = clock::now();  // at once: the jobs a crash left behind
+  for (;;) {
+    std::vector<storage::Attempt> in_hand;
+    {
+      std::unique_lock lock(mutex_);
+      const auto next = cfg_.sweep_interval > 0 ? std::min(next_renew, next_sweep) : next_renew;
+      cv_.wait_until(lock, next,
+                     [&] { return stop_ && running_ == 0; });
+      if (stop_ && running_ == 0) return;
+      for (const auto& h : held_)
+        if (h) in_hand.push_back(*h);
+    }
+    const auto now = clock::now();
+    try {
+      if (now >= next_renew) {
+        // the heartbeat: a worker that lives keeps its attempts, however long a fit takes
+        for (const auto& a : in_hand) store_.renew(a, wall_clock_ms() + cfg_.lease * 1000);
+        next_renew = now + renew_every;
+      }
+      if (cfg_.sweep_interval > 0 && now >= next_sweep) {
+        const int n = store_.expire_leases(wall_clock_ms());
+        if (n > 0) std::cerr << "rovlab: " << n << " jobs whose worker stopped answering were taken back" << std::endl;
+        next_sweep = now + sweep_every;
+      }
+    } catch (const std::exception& e) {
+      // the database refuses now: the workers' own back-off says so; try again at the next turn
+      next_renew = now + renew_every;
+      next_sweep = now + sweep_every;
+    }
+  }
+}
 
 void WorkerPool::wake() {
   {
@@ -62,15 +113,20 @@ void WorkerPool::wake() {
   cv_.notify_all();
 }
 
-void WorkerPool::stop() {
-  {
-    std::lock_guard lock(mutex_);
-    stop_ = true;
-  }
+void WorkerPool::stop(std::chrono::duration<double> drain) {
+  std::unique_lock lock(mutex_);
+  stop_ = true;
   cv_.notify_all();
+  if (drain != std::chrono::duration<double>::max()) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(drain);
+    if (!cv_.wait_until(lock, until, [&] { return running_ == 0; })) release_ = true;
+  }
+  lock.unlock();
   for (auto& t : threads_)
     if (t.joinable()) t.join();
   threads_.clear();
+  cv_.notify_all();
+  if (maintainer_.joinable()) maintainer_.join();
 }
 
 void WorkerPool::loop(int index) {
@@ -89,6 +145,15 @@ void WorkerPool::loop(int index) {
   std::chrono::steady_clock::time_point last_log{};
   bool logged = false;  // a failure line since the queue last answered
   int unlogged = 0;
+  struct Exit {
+    WorkerPool* pool;
+    ~Exit() {
+      std::lock_guard lock(pool->mutex_);
+      --pool->running_;
+      pool->cv_.notify_all();
+    }
+  } on_exit{this};
+  const std::string worker = name_ + "/" + std::to_string(index);
   for (;;) {
     std::uint64_t seen = 0;
     {
@@ -100,7 +165,7 @@ void WorkerPool::loop(int index) {
     bool refused = !settle(owed, index);
     if (!refused) {
       try {
-        job = store_.claim(wall_clock_ms());
+        job = store_.claim(wall_clock_ms(), cfg_.lease * 1000, worker);
       } catch (const std::exception& e) {
         refused = true;
         // rate-limited: a full disk refuses every claim, and the log is on that disk too
@@ -133,35 +198,61 @@ void WorkerPool::loop(int index) {
                    [&] { return stop_ || (!refused && wakes_ != seen); });
       continue;
     }
+    const storage::Attempt attempt = storage::held(*job);
+    struct Holding {
+      WorkerPool* pool;
+      int index;
+      Holding(WorkerPool* p, int i, const storage::Attempt& a) : pool(p), index(i) {
+        std::lock_guard lock(pool->mutex_);
+        pool->held_[std::size_t(index)] = a;
+      }
+      ~Holding() {
+        std::lock_guard lock(pool->mutex_);
+        pool->held_[std::size_t(index)].reset();
+      }
+    } holding(this, index, attempt);
     std::string error;
     bool permanent = false;
     const double limit = job->timeout_s.value_or(storage::kDefaultTimeout);
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit);
     try {
       // every progress report checks the time limit (throws JobTimedOut) and the cancel (false)
+      // (and, past a stop's drain, gives the attempt back); each report renews the lease
       auto progress = [&](double p) {
         if (std::chrono::steady_clock::now() > deadline) throw JobTimedOut(timeout_reason(limit));
-        return store_.set_progress(job->id, p);
+        {
+          std::lock_guard lock(mutex_);
+          if (release_) throw AttemptReleased();
+        }
+        return store_.set_progress(attempt, p, wall_clock_ms() + cfg_.lease * 1000);
       };
       if (job->kind == "identify") {
         if (!reader) reader = std::make_unique<storage::StorageReader>(db_path_);
         const auto out = run_identify_job(*reader, *job, progress);
         // the identification calls the hook as it goes (at most every 0.2 s); its end is checked too
         if (out && std::chrono::steady_clock::now() > deadline) throw JobTimedOut(timeout_reason(limit));
-        if (!out || !store_.complete(job->id, out->result_json, wall_clock_ms(), out->headline_json))
-          std::cerr << "rovlab: job " << job->id << " was cancelled while it ran" << std::endl;
+        if (!out || !store_.complete(attempt, out->result_json, wall_clock_ms(), out->headline_json))
+          std::cerr << "rovlab: job " << job->id << " was cancelled (or taken back) while it ran" << std::endl;
       } else if (job->kind == "simulate") {
         if (!writer_) {
           permanent = true;
           throw std::runtime_error("this server's workers cannot store runs");
         }
         const auto out = run_simulate_job(*writer_, *job, progress);
-        if (!out || !store_.complete_simulation(job->id, out->run_id, out->result_json, out->identify_options,
+        if (!out || !store_.complete_simulation(attempt, out->run_id, out->result_json, out->identify_options,
                                                 wall_clock_ms(), out->headline_json))
-          std::cerr << "rovlab: job " << job->id << " was cancelled while it ran" << std::endl;
+          std::cerr << "rovlab: job " << job->id << " was cancelled (or taken back) while it ran" << std::endl;
       } else {
         permanent = true;
         throw std::runtime_error("unknown job kind '" + job->kind + "'");
+      }
+      continue;
+    } catch (const AttemptReleased&) {
+      try {
+        if (store_.release(attempt)) std::cerr << "rovlab: job " << job->id << " given back (shutting down)" << std::endl;
+      } catch (const std::exception& e) {
+        // its lease runs out instead, and the sweeper takes it back
+        std::cerr << "rovlab: job " << job->id << " could not be given back (" << e.what() << ")" << std::endl;
       }
       continue;
     } catch (const JobTimedOut& e) {
@@ -193,7 +284,7 @@ void WorkerPool::loop(int index) {
     }
     std::cerr << "rovlab: job " << job->id << " attempt " << job->attempts << " failed (" << error << ")"
               << std::endl;
-    owed.push_back({job->id, error, permanent});
+    owed.push_back({attempt, error, permanent});
     settle(owed, index);
   }
 }
@@ -202,11 +293,11 @@ bool WorkerPool::settle(std::vector<Owed>& owed, int index) {
   while (!owed.empty()) {
     const Owed& o = owed.front();
     try {
-      const std::string status = store_.fail_attempt(o.job_id, o.error, o.permanent, wall_clock_ms());
-      std::cerr << "rovlab: job " << o.job_id << " now " << (status.empty() ? "cancelled" : status) << std::endl;
+      const std::string status = store_.fail_attempt(o.attempt, o.error, o.permanent, wall_clock_ms());
+      std::cerr << "rovlab: job " << o.attempt.id << " now " << (status.empty() ? "cancelled" : status) << std::endl;
     } catch (const std::exception& e) {
       // kept: written again before the next claim (the job stays `running` meanwhile)
-      std::cerr << "rovlab: worker " << index << ": cannot record job " << o.job_id
+      std::cerr << "rovlab: worker " << index << ": cannot record job " << o.attempt.id
                 << "'s failure yet: " << e.what() << std::endl;
       return false;
     }

@@ -22,6 +22,10 @@ namespace rovlab::net {
 
 namespace asio = boost::asio;
 
+std::string database_target(const ServerConfig& cfg) {
+  return cfg.database.empty() ? "sqlite:" + (cfg.data_dir / "rovlab.db").string() : cfg.database;
+}
+
 struct Server::Impl {
   ServerConfig cfg;
   asio::io_context ioc;
@@ -30,7 +34,6 @@ struct Server::Impl {
   std::unique_ptr<storage::JobStore> jobstore;
   std::unique_ptr<jobs::WorkerPool> workers;
   std::unique_ptr<storage::ExperimentStore> experiments;
-  int requeued = 0;
   asio::thread_pool blocking;
   live::Registry registry;
   live::Services services;
@@ -57,10 +60,12 @@ struct Server::Impl {
         grace(ioc) {
     recovered = storage->recover_interrupted(live::unix_ms());
     jobstore = std::make_unique<storage::JobStore>(storage->path());
-    requeued = jobstore->requeue_running();
-    if (requeued > 0) std::cerr << "rovlab: " << requeued << " jobs left running are queued again" << std::endl;
-    jobs::PoolConfig pool{cfg.workers};
+    // jobs left running by a crash are taken back by the pool's sweeper once their lease runs out
+    // (at once for those without one), whichever process held them
+    jobs::PoolConfig pool;
+    pool.workers = cfg.workers;
     pool.sched_idle = cfg.worker_sched_idle;
+    pool.lease = cfg.job_lease;
     workers = std::make_unique<jobs::WorkerPool>(*jobstore, storage->path(), pool, storage.get());
     experiments = std::make_unique<storage::ExperimentStore>(storage->path());
     router = std::make_unique<Router>(RouterContext{services, *readers, blocking, cfg.web_root, cfg.version,
@@ -73,7 +78,7 @@ struct Server::Impl {
   }
 
   static std::unique_ptr<storage::Storage> make_storage(const ServerConfig& cfg) {
-    return std::make_unique<storage::Storage>((cfg.data_dir / "rovlab.db").string(), io::embedded_migrations(),
+    return std::make_unique<storage::Storage>(database_target(cfg), std::span<const io::EmbeddedFile>{},
                                               cfg.check_db_full ? storage::Check::kFull : storage::Check::kQuick);
   }
 

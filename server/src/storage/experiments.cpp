@@ -1,8 +1,6 @@
-// Experiments and participants in SQLite (migration 0004): all their SQL, as named,
+// Experiments and participants in SQLite or PostgreSQL (migration 0004): all their SQL, as named,
 // parameterised statements; and the trials' status computed from their runs.
 #include "rovlab/storage/experiments.hpp"
-
-#include <sqlite3.h>
 
 #include <algorithm>
 
@@ -88,11 +86,11 @@ std::vector<ExperimentTrial> trials_from_json(const nlohmann::json& j) {
   return out;
 }
 
-ExperimentStore::ExperimentStore(const std::string& path) : db_(path) {}
+ExperimentStore::ExperimentStore(const std::string& target) : db_(open_db(target)) {}
 
 void ExperimentStore::create(const ExperimentRecord& e) {
   std::lock_guard lock(mutex_);
-  db_.statement("insert_experiment", sql::kInsertExperiment)
+  db_->statement("insert_experiment", sql::kInsertExperiment)
       .bind_all(e.id,
                 e.name,
                 e.instructions,
@@ -105,15 +103,15 @@ void ExperimentStore::create(const ExperimentRecord& e) {
 
 std::vector<ExperimentRecord> ExperimentStore::list(int limit, int offset, std::int64_t& total) {
   std::lock_guard lock(mutex_);
-  total = read_count(db_.statement("count_experiments", sql::kCountExperiments));
-  Stmt& s = db_.statement("list_experiments", sql::kListExperiments);
+  total = read_count(db_->statement("count_experiments", sql::kCountExperiments));
+  Stmt& s = db_->statement("list_experiments", sql::kListExperiments);
   s.bind(1, std::int64_t(limit)).bind(2, std::int64_t(offset));
   return read_rows(s, read_experiment);
 }
 
 std::optional<ExperimentRecord> ExperimentStore::get(const std::string& id) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_.statement("get_experiment", sql::kGetExperiment);
+  Stmt& s = db_->statement("get_experiment", sql::kGetExperiment);
   Released rs(s);
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
@@ -123,12 +121,12 @@ std::optional<ExperimentRecord> ExperimentStore::get(const std::string& id) {
 AddParticipant ExperimentStore::add_participant(const ParticipantRecord& p) {
   std::lock_guard lock(mutex_);
   {
-    Stmt& e = db_.statement("experiment_exists", sql::kExperimentExists);
+    Stmt& e = db_->statement("experiment_exists", sql::kExperimentExists);
     Released re(e);
     e.bind(1, p.experiment_id);
     if (!e.step() || e.int64(0) == 0) return AddParticipant::kNoExperiment;
   }
-  Stmt& s = db_.statement("insert_participant", sql::kInsertParticipant);
+  Stmt& s = db_->statement("insert_participant", sql::kInsertParticipant);
   s.bind(1, p.experiment_id)
       .bind(2, p.code)
       .bind(3, p.access_code.substr(0, kSelectorLength))
@@ -136,8 +134,8 @@ AddParticipant ExperimentStore::add_participant(const ParticipantRecord& p) {
       .bind(5, p.created_at);
   try {
     s.run();
-  } catch (const Error&) {
-    const bool taken = sqlite3_extended_errcode(db_.handle()) == SQLITE_CONSTRAINT_UNIQUE;
+  } catch (const Error& e) {
+    const bool taken = e.unique_violation();
     s.release();
     if (taken) return AddParticipant::kDuplicateCode;
     throw;
@@ -147,7 +145,7 @@ AddParticipant ExperimentStore::add_participant(const ParticipantRecord& p) {
 
 std::vector<ParticipantRecord> ExperimentStore::participants(const std::string& experiment_id) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_.statement("list_participants", sql::kListParticipants);
+  Stmt& s = db_->statement("list_participants", sql::kListParticipants);
   s.bind(1, experiment_id);
   return read_rows(s, [](const Stmt& r) { return ParticipantRecord{r.text(0), r.text(1), std::string(), r.real(2)}; });
 }
@@ -155,7 +153,7 @@ std::vector<ParticipantRecord> ExperimentStore::participants(const std::string& 
 std::optional<ParticipantRecord> ExperimentStore::participant(const std::string& experiment_id,
                                                              const std::string& code) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_.statement("participant", sql::kParticipant);
+  Stmt& s = db_->statement("participant", sql::kParticipant);
   Released rs(s);
   s.bind(1, experiment_id).bind(2, code);
   if (!s.step()) return std::nullopt;
@@ -164,7 +162,7 @@ std::optional<ParticipantRecord> ExperimentStore::participant(const std::string&
 
 std::vector<ParticipantRecord> ExperimentStore::candidates(const std::string& selector) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_.statement("participant_candidates", sql::kCandidates);
+  Stmt& s = db_->statement("participant_candidates", sql::kCandidates);
   s.bind(1, selector);
   return read_rows(s, [](const Stmt& r) { return ParticipantRecord{r.text(0), r.text(1), r.text(2), r.real(3)}; });
 }
@@ -172,7 +170,7 @@ std::vector<ParticipantRecord> ExperimentStore::candidates(const std::string& se
 std::vector<TrialRun> ExperimentStore::trial_runs(const std::string& experiment_id,
                                                   const std::optional<std::string>& participant) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_.statement("trial_runs", sql::kTrialRuns);
+  Stmt& s = db_->statement("trial_runs", sql::kTrialRuns);
   Released rs(s);
   s.bind(1, experiment_id).bind(2, participant);
   std::vector<TrialRun> out;

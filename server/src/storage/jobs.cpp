@@ -1,34 +1,57 @@
-// The job queue in SQLite: all the jobs' SQL, as named, parameterised statements.
+// The job queue in SQLite or PostgreSQL: all the jobs' SQL, as named, parameterised statements
+// (one text for both engines but the claim's).
 #include "rovlab/storage/jobs.hpp"
-
-#include <sqlite3.h>
 
 namespace rovlab::storage {
 
 namespace sql {
 constexpr const char* kEnqueue =
     "INSERT INTO jobs (kind, run_id, origin, options_json, max_attempts, created_at, timeout_s, batch_id)"
-    " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)";
+    " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8) RETURNING id";
 #define ROVLAB_JOB_COLUMNS                                                                     \
   "id, kind, run_id, origin, options_json, status, attempts, max_attempts, progress, error," \
-  " created_at, started_at, ended_at, batch_id, timeout_s"
-// one statement: two workers (or two processes) can never claim the same job
+  " created_at, started_at, ended_at, batch_id, timeout_s, lease_until, worker"
+// one statement: two workers (or two processes) can never claim the same job. SQLite serialises
+// writers; on PostgreSQL a claim skips the rows another claim holds locked, so any number of
+// workers on any number of hosts claim at once, never the same job and never waiting in line
 constexpr const char* kClaim =
-    "UPDATE jobs SET status = 'running', attempts = attempts + 1, progress = 0, started_at = ?1"
+    "UPDATE jobs SET status = 'running', attempts = attempts + 1, progress = 0, started_at = ?1,"
+    " lease_until = ?2, worker = ?3"
     " WHERE id = (SELECT id FROM jobs WHERE status = 'queued' ORDER BY id LIMIT 1)"
     " AND status = 'queued' RETURNING " ROVLAB_JOB_COLUMNS;
-constexpr const char* kProgress =
-    "UPDATE jobs SET progress = ?2 WHERE id = ?1 AND status = 'running'";
+constexpr const char* kClaimPostgres =
+    "UPDATE jobs SET status = 'running', attempts = attempts + 1, progress = 0, started_at = ?1,"
+    " lease_until = ?2, worker = ?3"
+    " WHERE id = (SELECT id FROM jobs WHERE status = 'queued' ORDER BY id LIMIT 1 FOR UPDATE SKIP LOCKED)"
+    " RETURNING " ROVLAB_JOB_COLUMNS;
+// every write of an attempt: WHERE id = ?1 AND the attempt (?9) still running
+#define ROVLAB_HELD " WHERE id = ?1 AND attempts = ?9 AND status = 'running'"
+constexpr const char* kProgress = "UPDATE jobs SET progress = ?2, lease_until = ?3" ROVLAB_HELD;
+constexpr const char* kRenew = "UPDATE jobs SET lease_until = ?2" ROVLAB_HELD;
 constexpr const char* kComplete =
     "UPDATE jobs SET status = 'done', progress = 1, result_json = ?2, error = NULL, ended_at = ?3,"
-    " headline_json = ?4 WHERE id = ?1 AND status = 'running'";
+    " headline_json = ?4, lease_until = NULL" ROVLAB_HELD;
 constexpr const char* kFailAttempt =
     "UPDATE jobs SET error = ?2,"
-    " status = CASE WHEN ?3 OR attempts >= max_attempts THEN 'failed' ELSE 'queued' END,"
-    " ended_at = CASE WHEN ?3 OR attempts >= max_attempts THEN ?4 ELSE NULL END, progress = 0"
-    " WHERE id = ?1 AND status = 'running' RETURNING status";
-constexpr const char* kRequeue =
-    "UPDATE jobs SET status = 'queued', progress = 0 WHERE status = 'running'";
+    " status = CASE WHEN ?3 <> 0 OR attempts >= max_attempts THEN 'failed' ELSE 'queued' END,"
+    " ended_at = CASE WHEN ?3 <> 0 OR attempts >= max_attempts THEN ?4 ELSE NULL END, progress = 0,"
+    " lease_until = NULL" ROVLAB_HELD " RETURNING status";
+constexpr const char* kRelease =
+    "UPDATE jobs SET status = 'queued', attempts = attempts - 1, progress = 0, lease_until = NULL" ROVLAB_HELD;
+// the sweeper: a lease run out (or none: a job left running before 0008), or the time limit
+// passed by the grace; the same outcome as a failed attempt
+#define ROVLAB_EXPIRED                                                                         \
+  " WHERE status = 'running' AND (lease_until IS NULL OR lease_until < ?1"                    \
+  " OR started_at + coalesce(timeout_s, ?2) * 1000 + ?3 < ?1)"
+constexpr const char* kExpire =
+    "UPDATE jobs SET"
+    " error = CASE WHEN lease_until IS NOT NULL AND lease_until >= ?1"
+    "   THEN 'timed out: its worker did not stop within the time limit'"
+    "   ELSE 'its worker stopped answering (its lease ran out)' END,"
+    " status = CASE WHEN attempts >= max_attempts THEN 'failed' ELSE 'queued' END,"
+    " ended_at = CASE WHEN attempts >= max_attempts THEN ?1 ELSE NULL END, progress = 0, lease_until = NULL"
+    ROVLAB_EXPIRED;
+#undef ROVLAB_EXPIRED
 constexpr const char* kCancel =
     "UPDATE jobs SET status = 'cancelled', ended_at = ?2"
     " WHERE id = ?1 AND status IN ('queued', 'running')";
@@ -44,7 +67,8 @@ constexpr const char* kCount =
 // a simulate job's end: done, with the run it stored
 constexpr const char* kCompleteSimulation =
     "UPDATE jobs SET status = 'done', progress = 1, run_id = ?2, result_json = ?3, error = NULL,"
-    " ended_at = ?4, headline_json = ?5 WHERE id = ?1 AND status = 'running'";
+    " ended_at = ?4, headline_json = ?5, lease_until = NULL" ROVLAB_HELD;
+#undef ROVLAB_HELD
 // its run's identification, in the same batch, with the simulate job's time limit
 constexpr const char* kEnqueueBatchIdentify =
     "INSERT INTO jobs (kind, run_id, origin, options_json, max_attempts, created_at, timeout_s, batch_id)"
@@ -52,7 +76,8 @@ constexpr const char* kEnqueueBatchIdentify =
 // cancelled while it stored its run: the run is kept, so the job names it (its row shows it)
 constexpr const char* kNoteCancelledRun = "UPDATE jobs SET run_id = ?2 WHERE id = ?1 AND run_id IS NULL";
 constexpr const char* kInsertBatch =
-    "INSERT INTO batches (name, request_json, combinations, identify, created_at) VALUES (?1, ?2, ?3, ?4, ?5)";
+    "INSERT INTO batches (name, request_json, combinations, identify, created_at) VALUES (?1, ?2, ?3, ?4, ?5)"
+    " RETURNING id";
 #define ROVLAB_BATCH_COLUMNS "id, name, request_json, combinations, identify, created_at, cancelled_at"
 constexpr const char* kGetBatch = "SELECT " ROVLAB_BATCH_COLUMNS " FROM batches WHERE id = ?1";
 constexpr const char* kListBatches =
@@ -60,7 +85,7 @@ constexpr const char* kListBatches =
 #undef ROVLAB_BATCH_COLUMNS
 constexpr const char* kCountBatches = "SELECT count(*) FROM batches";
 constexpr const char* kBatchCounts =
-    "SELECT kind, status, count(*), total(progress) FROM jobs WHERE batch_id = ?1 GROUP BY kind, status"
+    "SELECT kind, status, count(*), sum(progress) FROM jobs WHERE batch_id = ?1 GROUP BY kind, status"
     " ORDER BY kind, status";
 // one row per combination: the simulate job and its run's identification in the batch; their
 // headlines, never the (large) result documents (migration 0007)
@@ -97,7 +122,9 @@ JobRecord read_job(const Stmt& s, bool with_result) {
   j.ended_at = s.real_or_null(12);
   if (!s.is_null(13)) j.batch_id = s.int64(13);
   j.timeout_s = s.real_or_null(14);
-  if (with_result) j.result_json = s.text_or_null(15);
+  j.lease_until = s.real_or_null(15);
+  j.worker = s.text_or_null(16);
+  if (with_result) j.result_json = s.text_or_null(17);
   return j;
 }
 
@@ -119,14 +146,14 @@ std::optional<std::int64_t> int64_or_null(const Stmt& s, int col) {
 }
 }  // namespace
 
-JobStore::JobStore(const std::string& path) : db_(path) {}
+JobStore::JobStore(const std::string& target) : db_(open_db(target)) {}
 
 std::int64_t JobStore::enqueue(const std::string& kind, const std::string& run_id,
                                const std::string& options_json, const std::string& origin,
                                int max_attempts, double now_ms, std::optional<double> timeout_s,
                                std::optional<std::int64_t> batch_id) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_.statement("job_enqueue", sql::kEnqueue);
+  Stmt& s = db_->statement("job_enqueue", sql::kEnqueue);
   s.bind(1, kind)
       .bind(2, run_id.empty() ? std::optional<std::string>() : std::optional<std::string>(run_id))
       .bind(3, origin)
@@ -134,77 +161,94 @@ std::int64_t JobStore::enqueue(const std::string& kind, const std::string& run_i
       .bind(5, std::int64_t(max_attempts))
       .bind(6, now_ms)
       .bind(7, timeout_s);
-  (batch_id ? s.bind(8, *batch_id) : s.bind_null(8)).run();
-  return sqlite3_last_insert_rowid(db_.handle());
+  (batch_id ? s.bind(8, *batch_id) : s.bind_null(8, SqlType::kInteger));
+  return returned_id(s);
 }
 
-std::optional<JobRecord> JobStore::claim(double now_ms) {
+std::optional<JobRecord> JobStore::claim(double now_ms, double lease_ms, const std::string& worker) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_.statement("job_claim", sql::kClaim);
-  s.bind(1, now_ms);
+  Stmt& s = db_->statement("job_claim", sql::kClaim, sql::kClaimPostgres);
+  s.bind_all(now_ms, now_ms + lease_ms, worker);
   std::optional<JobRecord> out;
   if (s.step()) out = read_job(s, false);
   s.run();  // the statement runs to its end: the UPDATE is committed
   return out;
 }
 
-bool JobStore::set_progress(std::int64_t id, double progress) {
+bool JobStore::set_progress(const Attempt& a, double progress, double lease_until) {
   std::lock_guard lock(mutex_);
-  db_.statement("job_progress", sql::kProgress).bind(1, id).bind(2, progress).run();
-  return sqlite3_changes(db_.handle()) > 0;
+  db_->statement("job_progress", sql::kProgress).bind_all(a.id, progress, lease_until).bind(9, std::int64_t(a.attempt)).run();
+  return db_->changes() > 0;
 }
 
-bool JobStore::complete(std::int64_t id, const std::string& result_json, double now_ms,
+bool JobStore::renew(const Attempt& a, double lease_until) {
+  std::lock_guard lock(mutex_);
+  db_->statement("job_renew", sql::kRenew).bind_all(a.id, lease_until).bind(9, std::int64_t(a.attempt)).run();
+  return db_->changes() > 0;
+}
+
+bool JobStore::complete(const Attempt& a, const std::string& result_json, double now_ms,
                         const std::optional<std::string>& headline_json) {
   std::lock_guard lock(mutex_);
-  db_.statement("job_complete", sql::kComplete)
-      .bind_all(id, result_json, now_ms, headline_json)
+  db_->statement("job_complete", sql::kComplete)
+      .bind_all(a.id, result_json, now_ms, headline_json)
+      .bind(9, std::int64_t(a.attempt))
       .run();
-  return sqlite3_changes(db_.handle()) > 0;
+  return db_->changes() > 0;
 }
 
-bool JobStore::complete_simulation(std::int64_t id, const std::string& run_id, const std::string& result_json,
+bool JobStore::release(const Attempt& a) {
+  std::lock_guard lock(mutex_);
+  db_->statement("job_release", sql::kRelease).bind(1, a.id).bind(9, std::int64_t(a.attempt)).run();
+  return db_->changes() > 0;
+}
+
+int JobStore::expire_leases(double now_ms) {
+  std::lock_guard lock(mutex_);
+  db_->statement("job_expire", sql::kExpire)
+      .bind_all(now_ms, kDefaultTimeout, kTimeLimitGrace)
+      .run();
+  return int(db_->changes());
+}
+
+bool JobStore::complete_simulation(const Attempt& a, const std::string& run_id, const std::string& result_json,
                                    const std::optional<std::string>& identify_options, double now_ms,
                                    const std::optional<std::string>& headline_json) {
   std::lock_guard lock(mutex_);
-  Db::Transaction tx(db_);
-  db_.statement("job_complete_simulation", sql::kCompleteSimulation)
+  const std::int64_t id = a.id;
+  Db::Transaction tx(*db_);
+  db_->statement("job_complete_simulation", sql::kCompleteSimulation)
       .bind_all(id, run_id, result_json, now_ms, headline_json)
+      .bind(9, std::int64_t(a.attempt))
       .run();
-  if (sqlite3_changes(db_.handle()) == 0) {  // cancelled meanwhile: nothing queued
-    db_.statement("job_note_cancelled_run", sql::kNoteCancelledRun).bind(1, id).bind(2, run_id).run();
+  if (db_->changes() == 0) {  // cancelled meanwhile: nothing queued
+    db_->statement("job_note_cancelled_run", sql::kNoteCancelledRun).bind(1, id).bind(2, run_id).run();
     tx.commit();
     return false;
   }
   if (identify_options)
-    db_.statement("job_enqueue_batch_identify", sql::kEnqueueBatchIdentify)
+    db_->statement("job_enqueue_batch_identify", sql::kEnqueueBatchIdentify)
         .bind_all(id, run_id, *identify_options, now_ms)
         .run();
   tx.commit();
   return true;
 }
 
-std::string JobStore::fail_attempt(std::int64_t id, const std::string& error, bool permanent, double now_ms) {
+std::string JobStore::fail_attempt(const Attempt& a, const std::string& error, bool permanent, double now_ms) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_.statement("job_fail", sql::kFailAttempt);
-  s.bind(1, id).bind(2, error).bind(3, std::int64_t(permanent ? 1 : 0)).bind(4, now_ms);
+  Stmt& s = db_->statement("job_fail", sql::kFailAttempt);
+  s.bind_all(a.id, error, std::int64_t(permanent ? 1 : 0), now_ms).bind(9, std::int64_t(a.attempt));
   std::string status;
   if (s.step()) status = s.text(0);
   s.run();
   return status;
 }
 
-int JobStore::requeue_running() {
-  std::lock_guard lock(mutex_);
-  db_.statement("job_requeue", sql::kRequeue).run();
-  return sqlite3_changes(db_.handle());
-}
-
 CancelOutcome JobStore::cancel(std::int64_t id, double now_ms) {
   std::lock_guard lock(mutex_);
-  db_.statement("job_cancel", sql::kCancel).bind(1, id).bind(2, now_ms).run();
-  if (sqlite3_changes(db_.handle()) > 0) return CancelOutcome::kCancelled;
-  Stmt& e = db_.statement("job_exists", sql::kExists);
+  db_->statement("job_cancel", sql::kCancel).bind(1, id).bind(2, now_ms).run();
+  if (db_->changes() > 0) return CancelOutcome::kCancelled;
+  Stmt& e = db_->statement("job_exists", sql::kExists);
   Released r(e);
   e.bind(1, id);
   return (e.step() && e.int64(0) > 0) ? CancelOutcome::kAlreadyEnded : CancelOutcome::kNotFound;
@@ -212,7 +256,7 @@ CancelOutcome JobStore::cancel(std::int64_t id, double now_ms) {
 
 std::optional<JobRecord> JobStore::get(std::int64_t id, bool with_result) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_.statement("job_get", sql::kGet);
+  Stmt& s = db_->statement("job_get", sql::kGet);
   Released r(s);
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
@@ -221,10 +265,10 @@ std::optional<JobRecord> JobStore::get(std::int64_t id, bool with_result) {
 
 std::vector<JobRecord> JobStore::list(const JobFilter& f, std::int64_t& total) {
   std::lock_guard lock(mutex_);
-  Stmt& c = db_.statement("job_count", sql::kCount);
+  Stmt& c = db_->statement("job_count", sql::kCount);
   c.bind(1, f.status).bind(2, f.run_id).bind(3, f.batch_id);
   total = read_count(c);
-  Stmt& s = db_.statement("job_list", sql::kList);
+  Stmt& s = db_->statement("job_list", sql::kList);
   s.bind(1, f.status).bind(2, f.run_id).bind(3, std::int64_t(f.limit)).bind(4, std::int64_t(f.offset));
   s.bind(5, f.batch_id);
   return read_rows(s, [](const Stmt& r) { return read_job(r, false); });
@@ -232,7 +276,7 @@ std::vector<JobRecord> JobStore::list(const JobFilter& f, std::int64_t& total) {
 
 std::vector<JobRecord> JobStore::for_run(const std::string& run_id, bool with_result) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_.statement("job_for_run", sql::kForRun);
+  Stmt& s = db_->statement("job_for_run", sql::kForRun);
   s.bind(1, run_id);
   return read_rows(s, [&](const Stmt& r) { return read_job(r, with_result); });
 }
@@ -243,15 +287,14 @@ std::int64_t JobStore::create_batch(const std::optional<std::string>& name, cons
                                     bool identify, const std::vector<std::string>& simulate_options,
                                     std::optional<double> timeout_s, double now_ms) {
   std::lock_guard lock(mutex_);
-  Db::Transaction tx(db_);
-  db_.statement("batch_insert", sql::kInsertBatch)
-      .bind_all(name, request_json, std::int64_t(simulate_options.size()), std::int64_t(identify ? 1 : 0), now_ms)
-      .run();
-  const std::int64_t batch = sqlite3_last_insert_rowid(db_.handle());
+  Db::Transaction tx(*db_);
+  const std::int64_t batch = returned_id(
+      db_->statement("batch_insert", sql::kInsertBatch)
+          .bind_all(name, request_json, std::int64_t(simulate_options.size()), std::int64_t(identify ? 1 : 0), now_ms));
   for (const auto& options : simulate_options) {
-    db_.statement("job_enqueue", sql::kEnqueue)
+    db_->statement("job_enqueue", sql::kEnqueue)
         .bind(1, std::string("simulate"))
-        .bind_null(2)
+        .bind_null(2, SqlType::kText)
         .bind(3, std::string("batch"))
         .bind(4, options)
         .bind(5, std::int64_t(3))
@@ -266,7 +309,7 @@ std::int64_t JobStore::create_batch(const std::optional<std::string>& name, cons
 
 std::optional<BatchRecord> JobStore::get_batch(std::int64_t id) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_.statement("batch_get", sql::kGetBatch);
+  Stmt& s = db_->statement("batch_get", sql::kGetBatch);
   Released r(s);
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
@@ -275,15 +318,15 @@ std::optional<BatchRecord> JobStore::get_batch(std::int64_t id) {
 
 std::vector<BatchRecord> JobStore::list_batches(int limit, int offset, std::int64_t& total) {
   std::lock_guard lock(mutex_);
-  total = read_count(db_.statement("batch_count", sql::kCountBatches));
-  Stmt& s = db_.statement("batch_list", sql::kListBatches);
+  total = read_count(db_->statement("batch_count", sql::kCountBatches));
+  Stmt& s = db_->statement("batch_list", sql::kListBatches);
   s.bind(1, std::int64_t(limit)).bind(2, std::int64_t(offset));
   return read_rows(s, read_batch);
 }
 
 std::vector<BatchCount> JobStore::batch_counts(std::int64_t id) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_.statement("batch_counts", sql::kBatchCounts);
+  Stmt& s = db_->statement("batch_counts", sql::kBatchCounts);
   s.bind(1, id);
   return read_rows(s, [](const Stmt& r) { return BatchCount{r.text(0), r.text(1), int(r.int64(2)), r.real(3)}; });
 }
@@ -291,7 +334,7 @@ std::vector<BatchCount> JobStore::batch_counts(std::int64_t id) {
 std::vector<BatchRow> JobStore::batch_rows(std::int64_t id) {
   std::lock_guard lock(mutex_);
   // one statement: the simulate jobs and the identifications of the same moment
-  Stmt& s = db_.statement("batch_rows", sql::kBatchRows);
+  Stmt& s = db_->statement("batch_rows", sql::kBatchRows);
   Released r(s);
   s.bind(1, id);
   std::vector<BatchRow> out;
@@ -316,16 +359,16 @@ std::vector<BatchRow> JobStore::batch_rows(std::int64_t id) {
 
 int JobStore::cancel_batch(std::int64_t id, double now_ms) {
   std::lock_guard lock(mutex_);
-  Db::Transaction tx(db_);
-  Stmt& e = db_.statement("batch_exists", sql::kBatchExists);
+  Db::Transaction tx(*db_);
+  Stmt& e = db_->statement("batch_exists", sql::kBatchExists);
   {
     Released r(e);
     e.bind(1, id);
     if (!e.step() || e.int64(0) == 0) return -1;
   }
-  db_.statement("batch_cancel_jobs", sql::kCancelBatchJobs).bind(1, id).bind(2, now_ms).run();
-  const int n = sqlite3_changes(db_.handle());
-  db_.statement("batch_mark_cancelled", sql::kMarkBatchCancelled).bind(1, id).bind(2, now_ms).run();
+  db_->statement("batch_cancel_jobs", sql::kCancelBatchJobs).bind(1, id).bind(2, now_ms).run();
+  const int n = db_->changes();
+  db_->statement("batch_mark_cancelled", sql::kMarkBatchCancelled).bind(1, id).bind(2, now_ms).run();
   tx.commit();
   return n;
 }

@@ -14,8 +14,18 @@ namespace sql {
 constexpr const char* kCreateVersionTable =
     "CREATE TABLE IF NOT EXISTS schema_migrations ("
     " version INTEGER PRIMARY KEY, name TEXT NOT NULL, applied_at REAL NOT NULL);";
+constexpr const char* kCreateVersionTablePostgres =
+    "CREATE TABLE IF NOT EXISTS schema_migrations ("
+    " version bigint PRIMARY KEY, name text NOT NULL, applied_at double precision NOT NULL);";
 constexpr const char* kHasVersionTable =
     "SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name = 'schema_migrations'";
+constexpr const char* kHasVersionTablePostgres =
+    "SELECT count(*) FROM information_schema.tables WHERE table_schema = current_schema()"
+    " AND table_name = 'schema_migrations'";
+// servers starting at once on one PostgreSQL migrate one after the other (a session lock, any
+// key of rovlab's own: "rovlab" in ASCII)
+constexpr const char* kLockPostgres = "SELECT pg_advisory_lock(491328430700)";
+constexpr const char* kUnlockPostgres = "SELECT pg_advisory_unlock(491328430700)";
 constexpr const char* kMaxVersion = "SELECT coalesce(max(version), 0) FROM schema_migrations";
 constexpr const char* kInsertVersion =
     "INSERT INTO schema_migrations (version, name, applied_at) VALUES (?1, ?2, ?3)";
@@ -32,13 +42,34 @@ int migration_number(const io::EmbeddedFile& f) {
 }
 
 int schema_version(Db& db) {
-  Stmt& has = db.statement("has_version_table", sql::kHasVersionTable);
+  Stmt& has = db.statement("has_version_table", sql::kHasVersionTable, sql::kHasVersionTablePostgres);
   Released r1(has);
   if (!has.step() || has.int64(0) == 0) return 0;
   Stmt& max = db.statement("max_version", sql::kMaxVersion);
   Released r2(max);
   return max.step() ? int(max.int64(0)) : 0;
 }
+
+namespace {
+// holds PostgreSQL's migration lock while it lives (nothing on SQLite, whose BEGIN IMMEDIATE
+// already serialises the migrating writers)
+struct MigrationLock {
+  Db& db;
+  explicit MigrationLock(Db& d) : db(d) {
+    if (db.dialect() == Dialect::kPostgres) db.exec(sql::kLockPostgres, "migration lock");
+  }
+  ~MigrationLock() {
+    if (db.dialect() != Dialect::kPostgres) return;
+    try {
+      db.exec(sql::kUnlockPostgres, "migration unlock");
+    } catch (const Error&) {
+      // a lost connection has released its locks with it
+    }
+  }
+  MigrationLock(const MigrationLock&) = delete;
+  MigrationLock& operator=(const MigrationLock&) = delete;
+};
+}  // namespace
 
 int migrate(Db& db, std::span<const io::EmbeddedFile> migrations) {
   // the scripts must be numbered 1..N in order, no gaps, no repeats
@@ -53,7 +84,9 @@ int migrate(Db& db, std::span<const io::EmbeddedFile> migrations) {
   }
   const int latest = int(files.size());
 
-  db.exec(sql::kCreateVersionTable, "create schema_migrations");
+  MigrationLock lock(db);
+  db.exec(db.dialect() == Dialect::kPostgres ? sql::kCreateVersionTablePostgres : sql::kCreateVersionTable,
+          "create schema_migrations");
   const int current = schema_version(db);
   if (current > latest)
     throw MigrationError("the database is at schema version " + std::to_string(current) +

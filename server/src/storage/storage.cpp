@@ -1,5 +1,5 @@
-// Runs in SQLite: the writer thread and its jobs, and the read connections. All SQL of rovlab's
-// runs is here, as named, parameterised statements.
+// Runs in SQLite or PostgreSQL: the writer thread and its jobs, and the read connections. All SQL
+// of rovlab's runs is here, as named, parameterised statements that run on both engines.
 #include "rovlab/core/clock.hpp"
 #include "rovlab/storage/storage.hpp"
 
@@ -111,7 +111,7 @@ RunHeader read_header(const Stmt& s) {
 
 // ---- Storage (the writer) --------------------------------------------------------------------
 
-std::vector<std::string> check_integrity(Db& db, Check check) {
+std::vector<std::string> check_integrity(SqliteDb& db, Check check) {
   if (check == Check::kNone) return {};
   // at most 20 lines of findings; "ok" alone when the file passes
   const char* sql = check == Check::kFull ? "PRAGMA integrity_check(20)" : "PRAGMA quick_check(20)";
@@ -134,33 +134,39 @@ std::vector<std::string> check_integrity(Db& db, Check check) {
   return lines;
 }
 
-Storage::Storage(const std::string& path, std::span<const io::EmbeddedFile> migrations, Check check)
-    : path_(path) {
-  const auto parent = std::filesystem::path(path).parent_path();
-  if (!parent.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(parent, ec);
-    if (ec) throw Error("cannot create the data directory " + parent.string() + ": " + ec.message());
-  }
-  const char* which = check == Check::kFull ? "integrity_check" : "quick_check";
-  try {
-    db_ = std::make_unique<Db>(path);
-    const std::vector<std::string> findings = check_integrity(*db_, check);
-    if (!findings.empty()) {
-      std::string said;
-      for (const auto& l : findings) said += (said.empty() ? "" : "; ") + l;
-      throw DamagedDatabase(path + " fails PRAGMA " + which + ": " + said, SQLITE_CORRUPT);
+Storage::Storage(const std::string& target, std::span<const io::EmbeddedFile> migrations, Check check)
+    : path_(target) {
+  if (is_postgres(target)) {
+    db_ = open_db(target);
+  } else {
+    const std::string path = sqlite_path(target);
+    const auto parent = std::filesystem::path(path).parent_path();
+    if (!parent.empty()) {
+      std::error_code ec;
+      std::filesystem::create_directories(parent, ec);
+      if (ec) throw Error("cannot create the data directory " + parent.string() + ": " + ec.message());
     }
-  } catch (const DamagedDatabase&) {
-    throw;
-  } catch (const Error& e) {
-    // not a database at all (SQLITE_NOTADB), or pages the open itself cannot read
-    if (e.failure() == Failure::kCorrupt)
-      throw DamagedDatabase(path + " cannot be read as a database (" + which + " not passed): " + e.what(),
-                            e.sqlite_code());
-    throw;
+    const char* which = check == Check::kFull ? "integrity_check" : "quick_check";
+    try {
+      auto db = std::make_unique<SqliteDb>(path);
+      const std::vector<std::string> findings = check_integrity(*db, check);
+      if (!findings.empty()) {
+        std::string said;
+        for (const auto& l : findings) said += (said.empty() ? "" : "; ") + l;
+        throw DamagedDatabase(path + " fails PRAGMA " + which + ": " + said, SQLITE_CORRUPT);
+      }
+      db_ = std::move(db);
+    } catch (const DamagedDatabase&) {
+      throw;
+    } catch (const Error& e) {
+      // not a database at all (SQLITE_NOTADB), or pages the open itself cannot read
+      if (e.failure() == Failure::kCorrupt)
+        throw DamagedDatabase(path + " cannot be read as a database (" + which + " not passed): " + e.what(),
+                              e.sqlite_code());
+      throw;
+    }
   }
-  version_ = migrate(*db_, migrations);
+  version_ = migrate(*db_, migrations.empty() ? migrations_for(target) : migrations);
   thread_ = std::thread([this] { loop(); });
 }
 
@@ -177,7 +183,7 @@ int Storage::recover_interrupted(double now_ms) {
   std::lock_guard lock(mutex_);  // no job may run meanwhile
   Stmt& s = db_->statement("recover_interrupted", sql::kRecoverInterrupted);
   s.bind(1, now_ms).run();
-  return sqlite3_changes(db_->handle());
+  return int(db_->changes());
 }
 
 void Storage::submit(std::function<void(Db&)> job, Done done) {
@@ -250,11 +256,15 @@ std::optional<Failure> Storage::probe_write(std::chrono::milliseconds timeout) {
   auto out = std::make_shared<Outcome>();
   submit(
       [out](Db& db) {
-        // rewriting the header page's user_version (unused by rovlab) is a real write: a
-        // transaction whose commit needs a frame in the WAL, as a run's first row does
+        // SQLite: rewriting the header page's user_version (unused by rovlab) is a real write: a
+        // transaction whose commit needs a frame in the WAL, as a run's first row does.
+        // PostgreSQL: an update of the first migration's row, a real write (WAL, a row lock)
         try {
           Db::Transaction tx(db);
-          db.exec("PRAGMA user_version = 1;", "probe write");
+          db.exec(db.dialect() == Dialect::kPostgres
+                      ? "UPDATE schema_migrations SET applied_at = applied_at WHERE version = 1"
+                      : "PRAGMA user_version = 1;",
+                  "probe write");
           tx.commit();
         } catch (const Error& e) {
           std::lock_guard lock(out->m);
@@ -324,7 +334,7 @@ void Storage::start_run(RunStart r, RunLink link, Done done) {
         s.bind(8, link.experiment_id)
             .bind(9, link.trial_index)
             .bind(10, link.session_token);
-        (r.batch_id ? s.bind(11, *r.batch_id) : s.bind_null(11)).run();
+        (r.batch_id ? s.bind(11, *r.batch_id) : s.bind_null(11, SqlType::kInteger)).run();
       },
       std::move(done));
 }
@@ -365,13 +375,13 @@ void Storage::finish_run(RunAppend a, RunEnd e, Done done) {
 
 // ---- reads -----------------------------------------------------------------------------------
 
-StorageReader::StorageReader(const std::string& path) : db_(path, /*read_only=*/true) {}
+StorageReader::StorageReader(const std::string& target) : db_(open_db(target, /*read_only=*/true)) {}
 
 std::vector<RunHeader> StorageReader::list_runs(const RunFilter& f, std::int64_t& total) {
-  Stmt& c = db_.statement("count_runs", sql::kCountRuns);
+  Stmt& c = db_->statement("count_runs", sql::kCountRuns);
   c.bind(1, f.status).bind(2, f.camera).bind(3, f.scenario).bind(6, f.experiment).bind(7, f.participant);
   total = read_count(c);
-  Stmt& s = db_.statement("list_runs", sql::kListRuns);
+  Stmt& s = db_->statement("list_runs", sql::kListRuns);
   s.bind(1, f.status).bind(2, f.camera).bind(3, f.scenario)
       .bind(4, std::int64_t(f.limit)).bind(5, std::int64_t(f.offset)).bind(6, f.experiment)
       .bind(7, f.participant);
@@ -379,7 +389,7 @@ std::vector<RunHeader> StorageReader::list_runs(const RunFilter& f, std::int64_t
 }
 
 std::optional<RunHeader> StorageReader::get_header(const std::string& id) {
-  Stmt& s = db_.statement("get_run", sql::kGetRun);
+  Stmt& s = db_->statement("get_run", sql::kGetRun);
   Released rs(s);
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
@@ -388,24 +398,24 @@ std::optional<RunHeader> StorageReader::get_header(const std::string& id) {
 
 std::optional<StoredRun> StorageReader::get_run(const std::string& id) {
   // one read transaction: the header and the chunks are of the same moment
-  db_.exec("BEGIN;", "begin read");
+  db_->begin_read();
   struct End {
     Db& db;
     ~End() {
       try {
-        db.exec("COMMIT;", "end read");
+        db.commit();
       } catch (const Error&) {
       }
     }
-  } end{db_};
-  Stmt& s = db_.statement("get_run", sql::kGetRun);
+  } end{*db_};
+  Stmt& s = db_->statement("get_run", sql::kGetRun);
   Released rs(s);
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
   StoredRun run;
   run.header = read_header(s);
   run.scenario_json = s.text(15);
-  Stmt& c = db_.statement("get_chunks", sql::kGetChunks);
+  Stmt& c = db_->statement("get_chunks", sql::kGetChunks);
   Released rc(c);
   c.bind(1, id);
   // the chunks must join: chunk k starts at the tick after chunk k-1's last (a lost checkpoint
@@ -439,7 +449,7 @@ std::optional<StoredRun> StorageReader::get_run(const std::string& id) {
 }
 
 std::vector<InputRecord> StorageReader::inputs(const std::string& id) {
-  Stmt& s = db_.statement("get_inputs", sql::kGetInputs);
+  Stmt& s = db_->statement("get_inputs", sql::kGetInputs);
   Released rs(s);
   s.bind(1, id);
   std::vector<InputRecord> out;

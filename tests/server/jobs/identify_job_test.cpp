@@ -32,7 +32,7 @@ storage::JobRecord slow_job(const std::string& run_id) {
 TEST(IdentifyJob, TheFitAsksAsItGoesAndACancelEndsItMidWay) {
   TempDir dir;
   const std::string run_id = test::seed_completed_run(dir.path(), "seeded-300", 300.0);
-  storage::StorageReader reader((dir.path() / "rovlab.db").string());
+  storage::StorageReader reader(test::database_target(dir.path()));
   // left to run: progress 0.1 and 0.2 before the fit, 0.2 again from within it, 0.95 after it
   std::vector<double> seen;
   const auto done = run_identify_job(reader, slow_job(run_id), [&](double p) {

@@ -210,8 +210,8 @@ TEST(ServeJobs, BadInputNamesTheField) {
 
 // the jobs table as the database holds it (the server is not running)
 std::map<std::int64_t, std::pair<std::string, int>> jobs_in_db(const fs::path& dir) {
-  storage::Db db((dir / "rovlab.db").string(), /*read_only=*/true);
-  storage::Stmt& s = db.statement("t", "SELECT id, status, attempts FROM jobs ORDER BY id");
+  auto db = storage::open_db(database_target(dir), /*read_only=*/true);
+  storage::Stmt& s = db->statement("t", "SELECT id, status, attempts FROM jobs ORDER BY id");
   storage::Released r(s);
   std::map<std::int64_t, std::pair<std::string, int>> out;
   while (s.step()) out[s.int64(0)] = {s.text(1), int(s.int64(2))};
@@ -223,7 +223,7 @@ TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
   const std::string run_id = seed_completed_run(dir.path(), "seeded-300", 300.0);
   std::vector<std::int64_t> ids;
   {
-    ServerProcess server(dir.path(), {"--workers", "1", "--admin-key", kKey});
+    ServerProcess server(dir.path(), {"--workers", "1", "--admin-key", kKey, "--job-lease", "3"});
     // one worker, a queue of jobs back to back (time domain, delays estimated: a third of a second
     // each in a release build): at almost every moment one of them is running
     for (int i = 0; i < 6; ++i) {
@@ -248,16 +248,18 @@ TEST(ServeJobs, KilledWhileAJobRunsThenRequeuedAndFinished) {
     if (st.first == "running") left_running.push_back(id);
   ASSERT_EQ(left_running.size(), 1u);  // one worker: one job in hand when killed
 
-  ServerProcess server(dir.path(), {"--workers", "2", "--admin-key", kKey});
+  // the killed server's attempt is leased for 3 s: the new server's sweeper takes it back after
+  ServerProcess server(dir.path(), {"--workers", "2", "--admin-key", kKey, "--job-lease", "3"});
   for (const auto id : ids) {
     const json j = api.poll_until(server.port(), "/api/jobs/" + std::to_string(id), job_ended, 300s);
     EXPECT_EQ(j["status"], "done") << j.dump().substr(0, 500);
     if (id == left_running[0]) {
-      EXPECT_EQ(j["attempts"], 2);  // claimed again after the restart
+      EXPECT_EQ(j["attempts"], 2);  // claimed again after its lease ran out
     }
     EXPECT_TRUE(j["result"].is_object());
   }
-  EXPECT_NE(server.log().find("jobs left running are queued again"), std::string::npos) << server.log();
+  EXPECT_NE(server.log().find("jobs whose worker stopped answering were taken back"), std::string::npos)
+      << server.log();
   // the run is still there, complete, with its six identifications
   const HttpResult run = api(server.port(), "GET", "/api/runs/" + run_id);
   ASSERT_EQ(run.status, 200);

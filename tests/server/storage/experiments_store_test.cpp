@@ -149,6 +149,7 @@ TEST(ExperimentStore, RunsCarryTheirTrial) {
 }
 
 TEST(ExperimentStore, ADatabaseFromBeforeExperimentsKeepsItsRunsAsFreeRuns) {
+  ROVLAB_SQLITE_ONLY();  // SQLite's history: a database of version 3, whose trigger queued jobs
   // a database at the version just before the experiments migration (whatever its number), with
   // a completed human run and its queued jobs, migrates forward with nothing lost
   const auto all = io::embedded_migrations();  // in file-name order
@@ -158,7 +159,7 @@ TEST(ExperimentStore, ADatabaseFromBeforeExperimentsKeepsItsRunsAsFreeRuns) {
   ASSERT_LT(before, all.size()) << "no *_experiments.sql migration";
   TempDb tmp;
   {
-    Db db(tmp.path());
+    SqliteDb db(tmp.path());
     ASSERT_EQ(migrate(db, all.subspan(0, before)), int(before));
     db.exec("INSERT INTO runs (id, status, scenario_name, camera, operator, participant, scenario_json, created_at)"
             " VALUES ('old', 'running', 's', 'inboard', 'human', 'P01', '{}', 1);"
@@ -175,7 +176,7 @@ TEST(ExperimentStore, ADatabaseFromBeforeExperimentsKeepsItsRunsAsFreeRuns) {
   EXPECT_FALSE(h->experiment_id.has_value());
   EXPECT_FALSE(h->trial_index.has_value());
   EXPECT_FALSE(h->session_token.has_value());
-  Db db(tmp.path(), /*read_only=*/true);
+  SqliteDb db(tmp.path(), /*read_only=*/true);
   Stmt& jobs = db.statement("jobs", "SELECT count(*) FROM jobs WHERE run_id = 'old'");
   Released rj(jobs);
   ASSERT_TRUE(jobs.step());

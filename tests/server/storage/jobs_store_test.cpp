@@ -122,17 +122,23 @@ TEST(JobStore, ClaimsAreAtomicAndInOrder) {
   EXPECT_EQ(all.size(), std::size_t(kJobs));
 }
 
-TEST(JobStore, RetriesThenFailsCancelsAndRequeues) {
+TEST(JobStore, RetriesThenFailsCancelsAndTakesBackExpiredLeases) {
   TempDb t;
   Storage st(t.path());
   store_run(st, "r", "model", "completed");
   JobStore jobs(t.path());
   const auto a = jobs.enqueue("identify", "r", "{}", "api", 2, 1.0);
-  ASSERT_EQ(jobs.claim(2.0)->id, a);
-  EXPECT_TRUE(jobs.set_progress(a, 0.5));
-  EXPECT_EQ(jobs.fail_attempt(a, "boom", false, 3.0), "queued");  // attempt 1 of 2
-  ASSERT_EQ(jobs.claim(4.0)->attempts, 2);
-  EXPECT_EQ(jobs.fail_attempt(a, "boom again", false, 5.0), "failed");
+  const auto a1 = jobs.claim(2.0);
+  ASSERT_EQ(a1->id, a);
+  EXPECT_TRUE(jobs.set_progress(held(*a1), 0.5, 1e6));
+  EXPECT_EQ(jobs.fail_attempt(held(*a1), "boom", false, 3.0), "queued");  // attempt 1 of 2
+  const auto a2 = jobs.claim(4.0);
+  ASSERT_EQ(a2->attempts, 2);
+  // the first attempt's late writes are refused: the second holds the job
+  EXPECT_FALSE(jobs.set_progress(held(*a1), 0.9, 1e6));
+  EXPECT_FALSE(jobs.complete(held(*a1), "{}", 4.5));
+  EXPECT_EQ(jobs.fail_attempt(held(*a1), "late", false, 4.5), "");
+  EXPECT_EQ(jobs.fail_attempt(held(*a2), "boom again", false, 5.0), "failed");
   auto ja = jobs.get(a, true);
   EXPECT_EQ(ja->status, "failed");
   EXPECT_EQ(ja->error, "boom again");
@@ -141,30 +147,43 @@ TEST(JobStore, RetriesThenFailsCancelsAndRequeues) {
 
   // bad input: failed at the first attempt
   const auto b = jobs.enqueue("identify", "r", "{}", "api", 3, 1.0);
-  jobs.claim(2.0);
-  EXPECT_EQ(jobs.fail_attempt(b, "bad window", true, 3.0), "failed");
+  const auto b1 = jobs.claim(2.0);
+  ASSERT_EQ(b1->id, b);
+  EXPECT_EQ(jobs.fail_attempt(held(*b1), "bad window", true, 3.0), "failed");
 
   // cancelled while running: progress and the result are refused
   const auto c = jobs.enqueue("identify", "r", "{}", "api", 3, 1.0);
-  jobs.claim(2.0);
+  const auto c1 = jobs.claim(2.0);
+  ASSERT_EQ(c1->id, c);
   EXPECT_EQ(jobs.cancel(c, 3.0), CancelOutcome::kCancelled);
-  EXPECT_FALSE(jobs.set_progress(c, 0.7));
-  EXPECT_FALSE(jobs.complete(c, "{}", 4.0));
+  EXPECT_FALSE(jobs.set_progress(held(*c1), 0.7, 1e6));
+  EXPECT_FALSE(jobs.complete(held(*c1), "{}", 4.0));
   EXPECT_FALSE(jobs.get(c, true)->result_json.has_value());
   EXPECT_EQ(jobs.cancel(c, 5.0), CancelOutcome::kAlreadyEnded);
   EXPECT_EQ(jobs.cancel(12345, 5.0), CancelOutcome::kNotFound);
 
-  // left running (a crash): back to the queue, attempts kept
+  // left running (a crash): the sweeper takes it back once its lease ran out, attempts kept
   const auto d = jobs.enqueue("identify", "r", "{}", "api", 3, 1.0);
-  jobs.claim(2.0);
-  EXPECT_EQ(jobs.requeue_running(), 1);
-  const auto again = jobs.claim(3.0);
+  const auto d1 = jobs.claim(2.0, 1000.0, "host:1/0");
+  ASSERT_EQ(d1->id, d);
+  EXPECT_EQ(d1->lease_until, 1002.0);
+  EXPECT_EQ(d1->worker, "host:1/0");
+  EXPECT_EQ(jobs.expire_leases(1001.0), 0);  // still leased
+  EXPECT_TRUE(jobs.renew(held(*d1), 5000.0));
+  EXPECT_EQ(jobs.expire_leases(4000.0), 0);  // renewed
+  EXPECT_EQ(jobs.expire_leases(5001.0), 1);
+  EXPECT_EQ(jobs.get(d, false)->status, "queued");
+  EXPECT_EQ(jobs.get(d, false)->error, "its worker stopped answering (its lease ran out)");
+  EXPECT_FALSE(jobs.renew(held(*d1), 9000.0));  // taken back: no longer its holder's
+  const auto again = jobs.claim(6000.0);
   ASSERT_TRUE(again.has_value());
   EXPECT_EQ(again->id, d);
   EXPECT_EQ(again->attempts, 2);
-  EXPECT_TRUE(jobs.complete(d, R"({"ok":true})", 4.0));
+  EXPECT_FALSE(jobs.complete(held(*d1), R"({"late":true})", 6500.0));  // the first holder, back late
+  EXPECT_TRUE(jobs.complete(held(*again), R"({"ok":true})", 7000.0));
   EXPECT_EQ(jobs.get(d, true)->result_json, R"({"ok":true})");
   EXPECT_EQ(jobs.get(d, true)->progress, 1.0);
+  EXPECT_FALSE(jobs.get(d, false)->lease_until.has_value());
 
   JobFilter f;
   f.status = "failed";
@@ -203,7 +222,7 @@ TEST(JobStore, BatchesQueueIdentificationsAsSimulationsEndAndCancelAsOne) {
   ASSERT_TRUE(s0.has_value());
   EXPECT_EQ(s0->options_json, options[0]);
   store_run(st, "run-0", "model", "completed", b);
-  EXPECT_TRUE(jobs.complete_simulation(s0->id, "run-0", R"({"summary":{"duration":1}})", R"({"method":"time"})", 3.0,
+  EXPECT_TRUE(jobs.complete_simulation(held(*s0), "run-0", R"({"summary":{"duration":1}})", R"({"method":"time"})", 3.0,
                                        R"({"duration":1})"));
   const auto for_run = jobs.for_run("run-0", false);
   ASSERT_EQ(for_run.size(), 2u);  // the simulate job (its run) and the identification
@@ -224,7 +243,7 @@ TEST(JobStore, BatchesQueueIdentificationsAsSimulationsEndAndCancelAsOne) {
   const std::string result =
       R"({"models":[{"label":"time","pid":{"K_P":{"x":1,"y":2,"psi":3},"K_I":{"x":0,"y":0,"psi":0},)"
       R"("K_D":{"x":4,"y":5,"psi":6}},"metrics":{"mse_identified":{"x":0.1,"y":0.2,"psi":0.3}}}]})";
-  EXPECT_TRUE(jobs.complete(ident->id, result, 5.0, io::identification_headline(nlohmann::json::parse(result)).dump()));
+  EXPECT_TRUE(jobs.complete(held(*ident), result, 5.0, io::identification_headline(nlohmann::json::parse(result)).dump()));
   auto rows = jobs.batch_rows(b);
   ASSERT_EQ(rows.size(), 3u);
   EXPECT_EQ(rows[0].run_id, "run-0");
@@ -246,7 +265,7 @@ TEST(JobStore, BatchesQueueIdentificationsAsSimulationsEndAndCancelAsOne) {
   EXPECT_EQ(jobs.cancel_batch(b, 6.0), 2);
   EXPECT_EQ(jobs.get_batch(b)->cancelled_at, 6.0);
   store_run(st, "run-1", "model", "completed", b);
-  EXPECT_FALSE(jobs.complete_simulation(id0->id, "run-1", "{}", R"({"method":"time"})", 7.0));
+  EXPECT_FALSE(jobs.complete_simulation(held(*id0), "run-1", "{}", R"({"method":"time"})", 7.0));
   const auto noted = jobs.for_run("run-1", false);  // the run it stored is named, nothing queued
   ASSERT_EQ(noted.size(), 1u);
   EXPECT_EQ(noted[0].kind, "simulate");
@@ -264,6 +283,39 @@ TEST(JobStore, BatchesQueueIdentificationsAsSimulationsEndAndCancelAsOne) {
   std::int64_t nb = 0;
   EXPECT_EQ(jobs.list_batches(10, 0, nb).size(), 1u);
   EXPECT_EQ(nb, 1);
+}
+
+// the last attempt's lease runs out: failed with the reason; an attempt past its time limit by the
+// grace is taken back even while its worker renews the lease (stuck inside a fit); a worker
+// shutting down gives its attempt back uncounted
+TEST(JobStore, LeasesFailTheLastAttemptEndStuckOnesAndReleasesAreUncounted) {
+  TempDb t;
+  Storage st(t.path());
+  store_run(st, "r", "model", "completed");
+  JobStore jobs(t.path());
+  const auto a = jobs.enqueue("identify", "r", "{}", "api", 1, 1.0);
+  const auto a1 = jobs.claim(10.0, 100.0);
+  ASSERT_EQ(a1->id, a);
+  EXPECT_EQ(jobs.expire_leases(200.0), 1);
+  EXPECT_EQ(jobs.get(a, false)->status, "failed");  // its one attempt was spent
+  EXPECT_EQ(jobs.get(a, false)->ended_at, 200.0);
+
+  const auto b = jobs.enqueue("identify", "r", "{}", "api", 3, 1.0, 2.0);  // a 2 s time limit
+  const auto b1 = jobs.claim(1000.0, 1e9);  // leased for ever: its worker renews
+  ASSERT_EQ(b1->id, b);
+  EXPECT_EQ(jobs.expire_leases(1000.0 + 2000.0 + kTimeLimitGrace - 1), 0);
+  EXPECT_EQ(jobs.expire_leases(1000.0 + 2000.0 + kTimeLimitGrace + 1), 1);
+  EXPECT_EQ(jobs.get(b, false)->status, "queued");
+  EXPECT_EQ(jobs.get(b, false)->error, "timed out: its worker did not stop within the time limit");
+
+  const auto b2 = jobs.claim(50000.0);
+  ASSERT_EQ(b2->attempts, 2);
+  EXPECT_TRUE(jobs.release(held(*b2)));
+  EXPECT_FALSE(jobs.release(held(*b2)));
+  const auto b3 = jobs.get(b, false);
+  EXPECT_EQ(b3->status, "queued");
+  EXPECT_EQ(b3->attempts, 1);  // the released attempt does not count
+  EXPECT_FALSE(b3->lease_until.has_value());
 }
 
 TEST(JobStore, TheTimeLimitIsStoredPerJob) {

@@ -1,7 +1,8 @@
 // Migrating forward: a saved database of every earlier schema version (tests/server/storage/data/
 // schema_vN.sql, text dumps made by applying migrations 1..N and inserting rows) is migrated to
 // the newest version, and its rows (runs, samples, inputs, jobs) are intact and usable: runs left
-// live become interrupted with their data, jobs left running are queued again and can be
+// live become interrupted with their data, jobs left running are taken back by the sweeper (they
+// have no lease, 0008) and can be
 // claimed and completed, new job ids follow the old ones, a newly completed human run gets the
 // jobs its end carries (and no more: the identification trigger of 0002/0003 is gone, 0006), and
 // batches work on the migrated database.
@@ -116,7 +117,7 @@ TEST(MigrationsForward, EverySavedVersionMigratesWithItsRowsIntactAndUsable) {
     std::int64_t chunks_before = 0, seq_before = 0;
     std::vector<std::int64_t> left_running;
     {
-      Db db(t.path());
+      SqliteDb db(t.path());
       db.exec(read(fx.path), "load fixture");
       ASSERT_EQ(schema_version(db), fx.version);  // the dump is of the version its name says
       runs_before = rows(db, "SELECT id, status, scenario_name, camera, operator, participant, scenario_json,"
@@ -138,7 +139,7 @@ TEST(MigrationsForward, EverySavedVersionMigratesWithItsRowsIntactAndUsable) {
     Storage st(t.path());
     EXPECT_EQ(st.version(), latest);
     {
-      Db db(t.path());
+      SqliteDb db(t.path());
       EXPECT_EQ(rows(db, "PRAGMA integrity_check", 1), std::vector<std::string>{"ok"});
       EXPECT_TRUE(rows(db, "PRAGMA foreign_key_check", 4).empty());
       // every row as it was
@@ -202,18 +203,19 @@ TEST(MigrationsForward, EverySavedVersionMigratesWithItsRowsIntactAndUsable) {
                                        [](const std::string& r) { return r.find("|running|") != std::string::npos; }));
     EXPECT_EQ(st.recover_interrupted(1e12), live);
     JobStore jobs(t.path());
-    EXPECT_EQ(jobs.requeue_running(), int(left_running.size()));
+    // jobs left running by a version without leases have none: the sweeper takes them back at once
+    EXPECT_EQ(jobs.expire_leases(1e12), int(left_running.size()));
     std::vector<std::int64_t> claimed;
     while (auto j = jobs.claim(2e12)) {
       claimed.push_back(j->id);
-      EXPECT_TRUE(j->kind == "identify" ? jobs.complete(j->id, R"({"ok":true})", 2e12)
-                                        : jobs.complete_simulation(j->id, "v-old-model", "{}", std::nullopt, 2e12));
+      EXPECT_TRUE(j->kind == "identify" ? jobs.complete(held(*j), R"({"ok":true})", 2e12)
+                                        : jobs.complete_simulation(held(*j), "v-old-model", "{}", std::nullopt, 2e12));
     }
     for (const auto id : left_running)
       EXPECT_NE(std::find(claimed.begin(), claimed.end(), id), claimed.end()) << "job " << id << " was not run";
     // no trigger is left to queue jobs behind the code's back (0006)
     {
-      Db db(t.path());
+      SqliteDb db(t.path());
       EXPECT_EQ(count(db, "SELECT count(*) FROM sqlite_master WHERE type = 'trigger'"), 0);
     }
     // a new human run completed: its end queues the two identifications it carries, with new ids
@@ -249,10 +251,10 @@ TEST(MigrationsForward, EverySavedVersionMigratesWithItsRowsIntactAndUsable) {
     st.start_run({"new-batch-run", "s", "inboard", "model", std::nullopt, "{}", 4e12, b});
     ASSERT_TRUE(st.flush(10s));
     std::optional<JobRecord> sim;
-    while ((sim = jobs.claim(5e12)) && sim->kind != "simulate") jobs.complete(sim->id, "{}", 5e12);
+    while ((sim = jobs.claim(5e12)) && sim->kind != "simulate") jobs.complete(held(*sim), "{}", 5e12);
     ASSERT_TRUE(sim.has_value());
     EXPECT_EQ(sim->kind, "simulate");
-    EXPECT_TRUE(jobs.complete_simulation(sim->id, "new-batch-run", "{}", std::nullopt, 5e12));
+    EXPECT_TRUE(jobs.complete_simulation(held(*sim), "new-batch-run", "{}", std::nullopt, 5e12));
     EXPECT_EQ(jobs.batch_rows(b).at(0).run_id, "new-batch-run");
   }
 }
@@ -273,11 +275,11 @@ void insert_run(Db& db, const std::string& id, const std::string& status, const 
                           " '{\"duration\":0.6}', '{}', 1.7e12, ?5, 0.6)";
   Stmt& s = db.statement(with_batch_column ? "fx_run_b" : "fx_run", sql);
   s.bind(1, id).bind(2, status).bind(3, op).bind(4, participant);
-  if (status == "running") s.bind_null(5);
+  if (status == "running") s.bind_null(5, SqlType::kReal);
   else s.bind(5, 1.7e12 + 600.0);
   if (with_batch_column) {
     if (batch) s.bind(6, *batch);
-    else s.bind_null(6);
+    else s.bind_null(6, SqlType::kInteger);
   }
   s.run();
   for (int c = 0; c < 2; ++c) {
@@ -307,7 +309,7 @@ TEST(MigrationsForward, DISABLED_WriteFixtures) {
   for (std::size_t v = 1; v <= all.size(); ++v) {
     const fs::path path = fs::path(out) / ("schema_v" + std::to_string(v) + ".db");
     fs::remove(path);
-    Db db(path.string());
+    SqliteDb db(path.string());
     ASSERT_EQ(migrate(db, all.subspan(0, v)), int(v));
     const bool batches = v >= 3;
     // runs: a completed human run (queued twice: by the trigger in v2-v5, by its end from v6), a

@@ -96,33 +96,42 @@ TEST(SampleCodec, RoundTripIsExactAndMalformedChunksAreRefused) {
   EXPECT_TRUE(decode_samples(encode_samples({})).empty());
 }
 
+// the migrations of the engine the test runs on (SQLite's, or their PostgreSQL twins)
+std::span<const io::EmbeddedFile> migrations(const TempDb& t) { return migrations_for(t.path()); }
+
 TEST(Migrations, NewDatabaseGetsEveryMigrationOnceAndTheVersionRecorded) {
   TempDb t;
-  const int latest = int(io::embedded_migrations().size());
+  const int latest = int(migrations(t).size());
   ASSERT_GE(latest, 1);
+  // both engines know the same versions (each migration has its twin)
+  EXPECT_EQ(io::embedded_migrations().size(), io::embedded_pg_migrations().size());
   {
     Storage s(t.path());
     EXPECT_EQ(s.version(), latest);
   }
-  Db db(t.path());
+  auto dbp = open_db(t.path());
+  Db& db = *dbp;
   EXPECT_EQ(schema_version(db), latest);
   EXPECT_EQ(count(db, "SELECT count(*) FROM schema_migrations"), latest);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM sqlite_master WHERE name IN ('runs','run_samples','run_inputs')"), 3);
-  Stmt& mode = db.statement("mode", "PRAGMA journal_mode");
-  ASSERT_TRUE(mode.step());
-  EXPECT_EQ(mode.text(0), "wal");
+  for (const char* table : {"runs", "run_samples", "run_inputs", "jobs", "batches", "experiments", "participants"})
+    EXPECT_EQ(count(db, std::string("SELECT count(*) FROM ") + table), 0) << table;
+  if (db.dialect() == Dialect::kSqlite) {
+    Stmt& mode = db.statement("mode", "PRAGMA journal_mode");
+    ASSERT_TRUE(mode.step());
+    EXPECT_EQ(mode.text(0), "wal");
+  }
   // opening again applies nothing
-  EXPECT_EQ(migrate(db, io::embedded_migrations()), latest);
+  EXPECT_EQ(migrate(db, migrations(t)), latest);
   EXPECT_EQ(count(db, "SELECT count(*) FROM schema_migrations"), latest);
 }
 
 TEST(Migrations, EveryEarlierVersionMigratesForward) {
-  const auto all = io::embedded_migrations();
-  for (std::size_t k = 0; k < all.size(); ++k) {
+  for (std::size_t k = 0; k < io::embedded_migrations().size(); ++k) {
     TempDb t;
+    const auto all = migrations(t);
     {
-      Db db(t.path());
-      ASSERT_EQ(migrate(db, all.subspan(0, k)), int(k));  // a database of version k
+      auto db = open_db(t.path());
+      ASSERT_EQ(migrate(*db, all.subspan(0, k)), int(k));  // a database of version k
     }
     Storage s(t.path());
     EXPECT_EQ(s.version(), int(all.size())) << "from version " << k;
@@ -135,8 +144,8 @@ TEST(Migrations, ADatabaseNewerThanTheCodeIsRefusedWithAClearMessage) {
     Storage s(t.path());
   }
   {
-    Db db(t.path());
-    db.exec("INSERT INTO schema_migrations (version, name, applied_at) VALUES (99, '0099_future.sql', 0);", "test");
+    auto db = open_db(t.path());
+    db->exec("INSERT INTO schema_migrations (version, name, applied_at) VALUES (99, '0099_future.sql', 0);", "test");
   }
   try {
     Storage s(t.path());
@@ -153,11 +162,13 @@ TEST(Migrations, AFailingMigrationRollsBackWholeAndGapsAreRefused) {
   const io::EmbeddedFile ok{"0001_a.sql", "CREATE TABLE a (x INTEGER);"};
   const io::EmbeddedFile bad{"0002_b.sql", "CREATE TABLE b (x INTEGER); INSERT INTO nowhere VALUES (1);"};
   const io::EmbeddedFile gap{"0003_c.sql", "CREATE TABLE c (x INTEGER);"};
-  Db db(t.path());
+  auto dbp = open_db(t.path());
+  Db& db = *dbp;
   const io::EmbeddedFile two[] = {ok, bad};
   EXPECT_THROW(migrate(db, two), MigrationError);
   EXPECT_EQ(schema_version(db), 1);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM sqlite_master WHERE name = 'b'"), 0);  // rolled back
+  // rolled back: table b does not exist
+  EXPECT_THROW(count(db, "SELECT count(*) FROM b"), Error);
   const io::EmbeddedFile gapped[] = {ok, gap};
   EXPECT_THROW(migrate(db, gapped), MigrationError);
   const io::EmbeddedFile misnamed[] = {{"init.sql", "SELECT 1;"}};
@@ -321,6 +332,7 @@ TEST(Storage, ChunksThatDoNotJoinAreADamagedRunNotAHole) {
 
 // issue 11: the failure kinds the HTTP layer maps; a database file that fails its check is refused
 TEST(Storage, FailuresAreClassifiedAndADamagedFileIsRefusedAtOpen) {
+  ROVLAB_SQLITE_ONLY();
   EXPECT_EQ(classify(SQLITE_FULL), Failure::kFull);
   EXPECT_EQ(classify(SQLITE_IOERR_WRITE), Failure::kIo);
   EXPECT_EQ(classify(SQLITE_CORRUPT), Failure::kCorrupt);
@@ -348,6 +360,40 @@ TEST(Storage, FailuresAreClassifiedAndADamagedFileIsRefusedAtOpen) {
     EXPECT_NE(std::string(e.what()).find(t.path()), std::string::npos) << e.what();
   }
   EXPECT_THROW(Storage(t.path(), io::embedded_migrations(), Check::kFull), DamagedDatabase);
+}
+
+// PostgreSQL's SQLSTATEs map to the same kinds of failure (PROTOCOL.md "Storage errors")
+TEST(Storage, PostgresFailuresAreClassifiedLikeSqlitesAndPasswordsNeverPrinted) {
+  EXPECT_EQ(classify_sqlstate("53100"), Failure::kFull);
+  // a server that does not answer (or cannot now) is transient, retried like SQLite's busy
+  EXPECT_EQ(classify_sqlstate(""), Failure::kBusy);  // no answer: the connection failed
+  EXPECT_EQ(classify_sqlstate("08006"), Failure::kBusy);
+  EXPECT_EQ(classify_sqlstate("57P01"), Failure::kBusy);  // admin_shutdown
+  EXPECT_EQ(classify_sqlstate("53300"), Failure::kBusy);  // too_many_connections
+  EXPECT_EQ(classify_sqlstate("58030"), Failure::kIo);
+  EXPECT_EQ(classify_sqlstate("25006"), Failure::kReadOnly);
+  EXPECT_EQ(classify_sqlstate("XX001"), Failure::kCorrupt);
+  EXPECT_EQ(classify_sqlstate("40001"), Failure::kBusy);
+  EXPECT_EQ(classify_sqlstate("40P01"), Failure::kBusy);
+  EXPECT_EQ(classify_sqlstate("23505"), Failure::kOther);
+  EXPECT_TRUE(Error("x", Failure::kOther, "23505").unique_violation());
+  EXPECT_FALSE(Error("x", Failure::kOther, "23503").unique_violation());
+  EXPECT_EQ(redacted("postgresql://lab:s3cret@db.example:5432/rovlab"), "postgresql://lab:***@db.example:5432/rovlab");
+  EXPECT_EQ(redacted("postgres://db/rovlab?password=s3cret&sslmode=require"),
+            "postgres://db/rovlab?password=***&sslmode=require");
+  EXPECT_EQ(redacted("postgresql://lab@db/rovlab"), "postgresql://lab@db/rovlab");
+  EXPECT_EQ(redacted("sqlite:/data/rovlab.db"), "sqlite:/data/rovlab.db");
+  EXPECT_TRUE(is_postgres("postgresql://x") && is_postgres("postgres://x") && !is_postgres("sqlite:x"));
+  EXPECT_EQ(sqlite_path("sqlite:/a/b.db"), "/a/b.db");
+  EXPECT_EQ(sqlite_path("/a/b.db"), "/a/b.db");
+  // an unreachable server is a transient failure, with the password left out of the message
+  try {
+    open_db("postgresql://lab:s3cret@127.0.0.1:1/none?connect_timeout=2");
+    FAIL() << "connected to port 1";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.failure(), Failure::kBusy);
+    EXPECT_EQ(std::string(e.what()).find("s3cret"), std::string::npos) << e.what();
+  }
 }
 
 // issue 11: a write that fails turns the health to failing, a later one that succeeds back to ok

@@ -14,5 +14,6 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err);
 int cmd_identify(const Args& args, std::ostream& out, std::ostream& err);
 int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err);
 int cmd_serve(const Args& args, std::ostream& out, std::ostream& err);
+int cmd_worker(const Args& args, std::ostream& out, std::ostream& err);
 
 }  // namespace rovlab::cli

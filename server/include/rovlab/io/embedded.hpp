@@ -14,5 +14,6 @@ struct EmbeddedFile {
 std::span<const EmbeddedFile> embedded_vehicles();   // server/presets/vehicles/*.json
 std::span<const EmbeddedFile> embedded_scenarios();  // server/presets/scenarios/*.json
 std::span<const EmbeddedFile> embedded_migrations(); // migrations/*.sql, in file-name order
+std::span<const EmbeddedFile> embedded_pg_migrations(); // migrations/pg/*.sql (their PostgreSQL twins)
 
 }  // namespace rovlab::io

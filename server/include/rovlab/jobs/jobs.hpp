@@ -3,6 +3,7 @@
 // model-operator simulations) on its own threads, never on the I/O threads.
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -25,6 +26,9 @@ struct PoolConfig {
   // SCHED_IDLE (Linux, no privilege needed): the workers run only when no I/O thread wants the
   // CPU, so a busy pool cannot delay a live session's tick; nice alone still shares the core
   bool sched_idle = true;
+  double lease = storage::kDefaultLease / 1000.0;  // [s] a claim's lease, renewed every third of it
+  double sweep_interval = 5.0;  // [s] between the sweeper's looks for leases run out (0: none)
+  std::string name;             // the workers' name in the queue (default host:pid); thread i is name/i
 };
 
 // Threads that claim and run jobs until stopped. A job that throws or passes its time limit is
@@ -39,14 +43,18 @@ class WorkerPool {
   WorkerPool& operator=(const WorkerPool&) = delete;
 
   void wake();  // a job was queued: look now
-  void stop();  // no new claims; waits for the jobs in hand to end
+  // no new claims; waits for the jobs in hand to end, at most `drain` (then each gives its attempt
+  // back, queued again uncounted, at its next progress report); idempotent
+  void stop(std::chrono::duration<double> drain = std::chrono::duration<double>::max());
 
  private:
   void loop(int index);
+  // the heartbeat (renews the leases of the attempts in hand) and the sweeper
+  void maintain();
   // an outcome the store refused (a full disk): kept and written again before the next claim,
   // so a job never stays `running` for good; false while it still cannot be written
   struct Owed {
-    std::int64_t job_id = 0;
+    storage::Attempt attempt;
     std::string error;
     bool permanent = false;
   };
@@ -56,11 +64,21 @@ class WorkerPool {
   std::string db_path_;
   storage::Storage* writer_;
   PoolConfig cfg_;
+  std::string name_;
   std::mutex mutex_;
   std::condition_variable cv_;
   bool stop_ = false;
+  bool release_ = false;  // past the drain: attempts in hand are given back
+  int running_ = 0;       // worker threads not yet returned
   std::uint64_t wakes_ = 0;
+  std::vector<std::optional<storage::Attempt>> held_;  // per worker thread, guarded by mutex_
   std::vector<std::thread> threads_;
+  std::thread maintainer_;
+};
+
+// thrown by a job's progress hook while its pool stops past the drain: the attempt is given back
+struct AttemptReleased : std::runtime_error {
+  AttemptReleased() : std::runtime_error("the worker is shutting down: attempt given back") {}
 };
 
 // a simulate job's run could not be stored: the attempt fails with the reason

@@ -16,11 +16,15 @@ namespace rovlab::net {
 struct ServerConfig {
   std::string host = "127.0.0.1";
   unsigned short port = 8080;                  // 0: an ephemeral port
-  std::filesystem::path data_dir = "data";     // the database is data_dir/rovlab.db
+  std::filesystem::path data_dir = "data";     // the admin key; the default database data_dir/rovlab.db
+  // the database (storage::open_db's target): "sqlite:PATH", "postgresql://..."; empty:
+  // sqlite:data_dir/rovlab.db
+  std::string database;
   int io_threads = 2;                          // threads running the I/O and the sessions
   int blocking_threads = 2;                    // database reads and scenario building
   int workers = 1;                             // job worker threads (identification); 0: none
   bool worker_sched_idle = true;               // workers SCHED_IDLE (else only niced)
+  double job_lease = 30;                       // [s] a claimed job's lease (renewed while held)
   int io_priority = 0;                         // SCHED_RR priority of the I/O threads (0: normal)
   std::string admin_key;                       // required by the job endpoints (Bearer); empty: none
   std::filesystem::path web_root;              // static files (empty: none)
@@ -42,6 +46,9 @@ struct ServerConfig {
 // descriptors that are not connections (the database and its WAL for each reader, writer and
 // worker, the listening socket, the reserve descriptor, epoll, stdio), at least 16, at most 65,536.
 std::size_t default_max_connections(const ServerConfig& cfg);
+
+// the database a configuration names: cfg.database, else data_dir/rovlab.db
+std::string database_target(const ServerConfig& cfg);
 
 class Server {
  public:

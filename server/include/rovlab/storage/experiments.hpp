@@ -60,7 +60,7 @@ inline constexpr std::size_t kSelectorLength = 16;
 // single short statements (WAL, busy timeout), so they never hold up the run writer for long.
 class ExperimentStore {
  public:
-  explicit ExperimentStore(const std::string& path);  // the database must be migrated already
+  explicit ExperimentStore(const std::string& target);  // the database must be migrated already
 
   void create(const ExperimentRecord& e);
   // newest first; total is the count without limit/offset
@@ -82,7 +82,7 @@ class ExperimentStore {
 
  private:
   std::mutex mutex_;
-  Db db_;
+  std::unique_ptr<Db> db_;
 };
 
 // experiment <-> the JSON kept in experiments.trials_json

@@ -1,8 +1,9 @@
 // The job queue (identification of stored runs, batches' model-operator simulations). JobStore
-// is the only place the jobs' SQL lives (server/src/storage/jobs.cpp); the workers that claim
-// and run the jobs are in rovlab/jobs/jobs.hpp. Kept behind these narrow types so a
-// deployment can move the queue to PostgreSQL (claims by SELECT ... FOR UPDATE SKIP LOCKED) and the
-// workers to other hosts without touching the routes or the session code.
+// is the only place the jobs' SQL lives (server/src/storage/jobs.cpp), on SQLite or PostgreSQL
+// (claims by FOR UPDATE SKIP LOCKED); the workers that claim and run the jobs are in
+// rovlab/jobs/jobs.hpp, in the server's process or in `rovlab worker` processes on any host.
+// A claim is a lease, renewed while its worker lives and taken back by the sweeper when it
+// runs out (docs/SCALING.md).
 #pragma once
 
 #include <atomic>
@@ -37,7 +38,17 @@ struct JobRecord {
   std::optional<std::string> result_json;  // only when asked for (with_result)
   double created_at = 0;
   std::optional<double> started_at, ended_at;
+  std::optional<double> lease_until;  // running: the attempt's lease [Unix ms] (migration 0008)
+  std::optional<std::string> worker;  // who made the last claim (host:pid/thread)
 };
+
+// one attempt at a job, as its claim gave it: every write of the attempt names it, so a worker
+// whose lease was taken (and the job claimed again) cannot overwrite the newer attempt
+struct Attempt {
+  std::int64_t id = 0;
+  int attempt = 0;
+};
+inline Attempt held(const JobRecord& j) { return {j.id, j.attempts}; }
 
 struct JobFilter {
   int limit = 50;
@@ -49,6 +60,11 @@ struct JobFilter {
 // a job's time limit when it sets none [s]; and the bounds of one it sets
 constexpr double kDefaultTimeout = 600.0;
 constexpr double kMinTimeout = 0.01, kMaxTimeout = 86400.0;
+// a claim's lease when the worker names none [ms]; the worker renews it every third of it
+constexpr double kDefaultLease = 30000.0;
+// the sweeper also takes back an attempt past its time limit by this much [ms] (a worker stuck
+// inside a fit that never reports progress, while its heartbeat still renews the lease)
+constexpr double kTimeLimitGrace = 30000.0;
 
 // a batch as stored (its status and counts come from its jobs: batch_counts)
 struct BatchRecord {
@@ -87,37 +103,47 @@ struct BatchRow {
 enum class CancelOutcome { kCancelled, kNotFound, kAlreadyEnded };
 
 // One read-write connection for the queue, serialised by a mutex; its writes are single short
-// statements, so they never hold up the run writer for long (WAL, busy timeout).
+// statements, so they never hold up the run writer for long (SQLite: WAL, busy timeout).
 class JobStore {
  public:
-  explicit JobStore(const std::string& path);  // the database must be migrated already
+  explicit JobStore(const std::string& target);  // the database must be migrated already
 
   // run_id "" stores NULL (a simulate job has no run yet)
   std::int64_t enqueue(const std::string& kind, const std::string& run_id, const std::string& options_json,
                        const std::string& origin, int max_attempts, double now_ms,
                        std::optional<double> timeout_s = std::nullopt,
                        std::optional<std::int64_t> batch_id = std::nullopt);
-  // the oldest queued job, now running with one more attempt; atomic across threads and processes
-  std::optional<JobRecord> claim(double now_ms);
-  // false when the job is no longer running (cancelled): the worker should stop
-  bool set_progress(std::int64_t id, double progress);
-  // stores the result of a running job and its headline (what a listing shows of it: for an
-  // identification io::identification_headline); false if it was cancelled meanwhile (result
-  // dropped)
-  bool complete(std::int64_t id, const std::string& result_json, double now_ms,
+  // the oldest queued job, now running with one more attempt, leased to `worker` until
+  // now_ms + lease_ms; atomic across threads, processes and hosts
+  std::optional<JobRecord> claim(double now_ms, double lease_ms = kDefaultLease, const std::string& worker = "");
+  // the attempt's progress, its lease renewed to lease_until; false when the attempt is no longer
+  // running (cancelled, or its lease taken): the worker should stop
+  bool set_progress(const Attempt& a, double progress, double lease_until);
+  // the attempt's lease renewed (its worker's heartbeat); false as set_progress
+  bool renew(const Attempt& a, double lease_until);
+  // stores the result of a running attempt and its headline (what a listing shows of it: for an
+  // identification io::identification_headline); false if it was cancelled or taken back
+  // meanwhile (result dropped)
+  bool complete(const Attempt& a, const std::string& result_json, double now_ms,
                 const std::optional<std::string>& headline_json = std::nullopt);
   // a simulate job's end, in one transaction: the job done with the run it stored, and (with
   // identify options) the run's identification queued in the same batch; false if cancelled
-  // (the job then still names the run it stored, and nothing is queued). Its headline: the
-  // run's summary
-  bool complete_simulation(std::int64_t id, const std::string& run_id, const std::string& result_json,
+  // or taken back (the job then still names the run it stored, and nothing is queued). Its
+  // headline: the run's summary
+  bool complete_simulation(const Attempt& a, const std::string& run_id, const std::string& result_json,
                            const std::optional<std::string>& identify_options, double now_ms,
                            const std::optional<std::string>& headline_json = std::nullopt);
   // a failed attempt: back to queued while attempts < max_attempts, else failed (permanent: at
-  // once); returns the new status ("" if the job was no longer running)
-  std::string fail_attempt(std::int64_t id, const std::string& error, bool permanent, double now_ms);
-  // at start-up: jobs left running go back to the queue; returns how many
-  int requeue_running();
+  // once); returns the new status ("" if the attempt was no longer running)
+  std::string fail_attempt(const Attempt& a, const std::string& error, bool permanent, double now_ms);
+  // a worker shutting down gives its attempt back: queued again, the attempt not counted; false
+  // if it was no longer running
+  bool release(const Attempt& a);
+  // The sweeper (every server, every few seconds, and at start-up): running attempts whose lease
+  // ran out (their worker died or lost the database), or that have none (left by a version
+  // without leases), and attempts past their time limit by kTimeLimitGrace, are queued again
+  // while attempts are left, else failed with the reason; returns how many were taken back.
+  int expire_leases(double now_ms);
   CancelOutcome cancel(std::int64_t id, double now_ms);
 
   std::optional<JobRecord> get(std::int64_t id, bool with_result);
@@ -138,7 +164,7 @@ class JobStore {
 
  private:
   std::mutex mutex_;
-  Db db_;
+  std::unique_ptr<Db> db_;
 };
 
 }  // namespace rovlab::storage

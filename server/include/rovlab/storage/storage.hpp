@@ -1,10 +1,9 @@
-// The storage layer: runs (with all their samples and inputs) in SQLite, WAL mode. This is the
-// only place SQL lives. Writes go through one writer thread with a queue (Storage::submit), so
-// the I/O threads never wait on the database; reads use their own connections (StorageReader),
-// called from the blocking pool, never from an I/O thread.
-//
-// Kept behind these narrow types on purpose: a deployment that outgrows one machine replaces
-// Storage/StorageReader (PostgreSQL) without touching the session code.
+// The storage layer: runs (with all their samples and inputs) in SQLite (a file, WAL mode) or
+// PostgreSQL (a server several rovlab processes share; docs/SCALING.md). This is the only place
+// SQL lives, written once for both engines behind Db/Stmt (SqliteDb here, PgDb in pg.cpp).
+// Writes go through one writer thread with a queue (Storage::submit), so the I/O threads never
+// wait on the database; reads use their own connections (StorageReader), called from the
+// blocking pool, never from an I/O thread.
 #pragma once
 
 #include <array>
@@ -19,6 +18,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -30,31 +30,43 @@ struct sqlite3_stmt;
 
 namespace rovlab::storage {
 
-// What kind of failure a database error is, from SQLite's primary result code: what the HTTP
-// layer answers (PROTOCOL.md "Storage errors") and what /api/health reports.
+// What kind of failure a database error is, from SQLite's primary result code or PostgreSQL's
+// SQLSTATE: what the HTTP layer answers (PROTOCOL.md "Storage errors") and what /api/health
+// reports.
 enum class Failure {
   kOther,     // a logic error, a constraint, a malformed record
-  kFull,      // SQLITE_FULL: the disk (or the file-size limit) is full
-  kIo,        // SQLITE_IOERR, SQLITE_CANTOPEN: the file system fails
-  kCorrupt,   // SQLITE_CORRUPT, SQLITE_NOTADB: the file is damaged
-  kReadOnly,  // SQLITE_READONLY: the file or its folder cannot be written
-  kBusy,      // SQLITE_BUSY, SQLITE_LOCKED past the busy timeout
+  kFull,      // SQLITE_FULL, 53100 disk_full: the disk (or the file-size limit) is full
+  kIo,        // SQLITE_IOERR, SQLITE_CANTOPEN; 58030: the file system fails
+  kCorrupt,   // SQLITE_CORRUPT, SQLITE_NOTADB; XX001, XX002: the file (or a page) is damaged
+  kReadOnly,  // SQLITE_READONLY; 25006: the file or its folder (the server) cannot be written
+  // SQLITE_BUSY, SQLITE_LOCKED past the busy timeout; 40001, 40P01, 55P03, 57014; and a
+  // PostgreSQL server that does not answer or cannot now (08xxx, 57Pxx, 53xxx but 53100): all
+  // transient, retried
+  kBusy,
 };
 // the kind of an SQLite result code (extended codes are reduced to their primary code)
 Failure classify(int sqlite_rc);
+// the kind of a PostgreSQL SQLSTATE ("" when the connection itself failed: kBusy)
+Failure classify_sqlstate(const std::string& sqlstate);
 // "full" | "io" | "corrupt" | "read_only" | "busy" | "other"
 const char* to_string(Failure f);
 
 // A database failure. what() is for the log only; never put it in an HTTP response.
 class Error : public std::runtime_error {
  public:
-  explicit Error(const std::string& what, int sqlite_rc = 0)
-      : std::runtime_error(what), rc_(sqlite_rc) {}
+  explicit Error(const std::string& what, int sqlite_rc = 0);
+  // a PostgreSQL failure: its SQLSTATE ("" when the connection failed)
+  Error(const std::string& what, Failure failure, std::string sqlstate);
   int sqlite_code() const { return rc_; }  // the (extended) SQLite result code; 0 if none
-  Failure failure() const { return classify(rc_); }
+  const std::string& sqlstate() const { return sqlstate_; }  // PostgreSQL's; "" if none
+  Failure failure() const { return failure_; }
+  // a UNIQUE (or primary key) constraint refused the row: SQLITE_CONSTRAINT_UNIQUE or 23505
+  bool unique_violation() const;
 
  private:
   int rc_ = 0;
+  Failure failure_ = Failure::kOther;
+  std::string sqlstate_;
 };
 
 // A damaged run: its chunks do not join (a missing or overlapping checkpoint). The message
@@ -71,24 +83,32 @@ class MigrationError : public Error {
   using Error::Error;
 };
 
-class Db;
+// Which engine a connection speaks to. The stores' SQL is written once with ?N parameters and
+// runs on both; the few statements that differ (the queue's claim, the catalogue) pick theirs.
+enum class Dialect { kSqlite, kPostgres };
 
-// A prepared statement; binds are 1-based like SQLite's. Every sqlite3_* result is checked.
+// the type of a parameter bound NULL: PostgreSQL must know every parameter's type when it
+// prepares (`?1 IS NULL OR status = ?1` alone does not say); SQLite ignores it
+enum class SqlType { kUnknown, kInteger, kReal, kText, kBlob };
+
+// A prepared statement; binds are 1-based (?1, ?2, ...). Every engine result is checked.
 class Stmt {
  public:
-  Stmt(Db& db, const char* name, const char* sql);
-  ~Stmt();
+  virtual ~Stmt() = default;
+  Stmt() = default;
   Stmt(const Stmt&) = delete;
   Stmt& operator=(const Stmt&) = delete;
 
-  Stmt& bind(int i, std::int64_t v);
-  Stmt& bind(int i, double v);
-  Stmt& bind(int i, const std::string& v);
-  Stmt& bind_blob(int i, const void* data, std::size_t size);
-  Stmt& bind_null(int i);
-  Stmt& bind(int i, const std::optional<std::string>& v) { return v ? bind(i, *v) : bind_null(i); }
-  Stmt& bind(int i, const std::optional<double>& v) { return v ? bind(i, *v) : bind_null(i); }
-  Stmt& bind(int i, const std::optional<std::int64_t>& v) { return v ? bind(i, *v) : bind_null(i); }
+  virtual Stmt& bind(int i, std::int64_t v) = 0;
+  virtual Stmt& bind(int i, double v) = 0;
+  virtual Stmt& bind(int i, const std::string& v) = 0;
+  virtual Stmt& bind_blob(int i, const void* data, std::size_t size) = 0;
+  virtual Stmt& bind_null(int i, SqlType type) = 0;
+  Stmt& bind(int i, const std::optional<std::string>& v) { return v ? bind(i, *v) : bind_null(i, SqlType::kText); }
+  Stmt& bind(int i, const std::optional<double>& v) { return v ? bind(i, *v) : bind_null(i, SqlType::kReal); }
+  Stmt& bind(int i, const std::optional<std::int64_t>& v) {
+    return v ? bind(i, *v) : bind_null(i, SqlType::kInteger);
+  }
   // binds its arguments to ?1, ?2, ... in order
   template <class... V>
   Stmt& bind_all(const V&... v) {
@@ -97,27 +117,35 @@ class Stmt {
     return *this;
   }
   // true while a row is available; false when done
-  bool step();
-  // step() of a statement that returns no row
-  void run();
-  void reset();
-  // ends the statement's read (sqlite3_reset): a SELECT left mid-way holds its read transaction,
-  // and in WAL mode an old snapshot, open
-  void release();
+  virtual bool step() = 0;
+  // step() of a statement that returns no row (or runs to the end of its rows)
+  void run() {
+    while (step()) {
+    }
+  }
+  // ready to bind and run again, with no bindings
+  virtual void reset() = 0;
+  // ends the statement's read: a SELECT left mid-way holds its read transaction (SQLite, in WAL
+  // mode an old snapshot) or its result (PostgreSQL) until released
+  virtual void release() = 0;
 
-  bool is_null(int col) const;
-  std::int64_t int64(int col) const;
-  double real(int col) const;
-  std::string text(int col) const;
-  std::optional<std::string> text_or_null(int col) const;
-  std::optional<double> real_or_null(int col) const;
-  std::optional<std::int64_t> int64_or_null(int col) const;
-  std::string blob(int col) const;
-
- private:
-  Db& db_;
-  std::string name_;
-  sqlite3_stmt* stmt_ = nullptr;
+  virtual bool is_null(int col) const = 0;
+  virtual std::int64_t int64(int col) const = 0;
+  virtual double real(int col) const = 0;
+  virtual std::string text(int col) const = 0;
+  virtual std::string blob(int col) const = 0;
+  std::optional<std::string> text_or_null(int col) const {
+    if (is_null(col)) return std::nullopt;
+    return text(col);
+  }
+  std::optional<double> real_or_null(int col) const {
+    if (is_null(col)) return std::nullopt;
+    return real(col);
+  }
+  std::optional<std::int64_t> int64_or_null(int col) const {
+    if (is_null(col)) return std::nullopt;
+    return int64(col);
+  }
 };
 
 // releases a statement when the scope ends
@@ -148,38 +176,105 @@ inline std::int64_t read_count(Stmt& s) {
   return s.step() ? s.int64(0) : 0;
 }
 
-// One SQLite connection (WAL, foreign keys on, busy timeout) with named, cached statements.
+// the id an INSERT ... RETURNING id gives; the statement run to its end (SQLite finishes the
+// insert there) and released
+inline std::int64_t returned_id(Stmt& s) {
+  Released r(s);
+  if (!s.step()) throw Error("an INSERT ... RETURNING returned no row");
+  const std::int64_t id = s.int64(0);
+  s.run();
+  return id;
+}
+
+// One connection with named, cached statements: SQLite (SqliteDb) or PostgreSQL (PgDb, pg.cpp).
 class Db {
  public:
-  explicit Db(const std::string& path, bool read_only = false);
-  ~Db();
+  virtual ~Db() = default;
+  Db() = default;
   Db(const Db&) = delete;
   Db& operator=(const Db&) = delete;
 
-  sqlite3* handle() const { return db_; }
+  virtual Dialect dialect() const = 0;
   // runs a script of statements (migrations, pragmas)
-  void exec(const std::string& sql, const char* what);
+  virtual void exec(const std::string& sql, const char* what) = 0;
   // the cached statement of that name, reset and with its bindings cleared
-  Stmt& statement(const char* name, const char* sql);
-  // throws Error "<what>: <sqlite message>" when rc is not one of the expected codes
-  void check(int rc, const char* what) const;
+  virtual Stmt& statement(const char* name, const char* sql) = 0;
+  // the statement of that name in this connection's dialect
+  Stmt& statement(const char* name, const char* sqlite_sql, const char* postgres_sql) {
+    return statement(name, dialect() == Dialect::kPostgres ? postgres_sql : sqlite_sql);
+  }
+  // the rows the last INSERT, UPDATE or DELETE run on this connection changed
+  virtual std::int64_t changes() const = 0;
+  // a write transaction (SQLite: BEGIN IMMEDIATE, so its writes never deadlock on an upgrade)
+  virtual void begin() = 0;
+  // a read-only transaction of one snapshot (the header and the chunks of a run agree)
+  virtual void begin_read() = 0;
+  virtual void commit() = 0;
+  // never throws: a failed rollback is left to the engine (SQLite rolls back on close, a lost
+  // PostgreSQL connection has rolled back already)
+  virtual void rollback() noexcept = 0;
 
   // a transaction; rolls back unless commit() was called
   class Transaction {
    public:
-    explicit Transaction(Db& db);
-    ~Transaction();
-    void commit();
+    explicit Transaction(Db& db) : db_(db) { db_.begin(); }
+    ~Transaction() {
+      if (!done_) db_.rollback();
+    }
+    void commit() {
+      db_.commit();
+      done_ = true;
+    }
+    Transaction(const Transaction&) = delete;
+    Transaction& operator=(const Transaction&) = delete;
 
    private:
     Db& db_;
     bool done_ = false;
   };
+};
+
+class SqliteStmt;
+
+// One SQLite connection (WAL, foreign keys on, busy timeout).
+class SqliteDb final : public Db {
+ public:
+  explicit SqliteDb(const std::string& path, bool read_only = false);
+  ~SqliteDb() override;
+
+  sqlite3* handle() const { return db_; }
+  Dialect dialect() const override { return Dialect::kSqlite; }
+  void exec(const std::string& sql, const char* what) override;
+  using Db::statement;
+  Stmt& statement(const char* name, const char* sql) override;
+  std::int64_t changes() const override;
+  void begin() override;
+  void begin_read() override;
+  void commit() override;
+  void rollback() noexcept override;
+  // throws Error "<what>: <sqlite message>" when rc is not one of the expected codes
+  void check(int rc, const char* what) const;
 
  private:
   sqlite3* db_ = nullptr;
-  std::vector<std::pair<std::string, std::unique_ptr<Stmt>>> stmts_;
+  std::vector<std::pair<std::string, std::unique_ptr<SqliteStmt>>> stmts_;
 };
+
+// ---- where the data lives ------------------------------------------------------------------
+
+// A database is named by a target string:
+//   sqlite:PATH, or a bare PATH       an SQLite file (created with its folder when missing)
+//   postgresql://... or postgres://...  a PostgreSQL server (libpq's connection URI)
+bool is_postgres(std::string_view target);
+// the file of an SQLite target ("sqlite:PATH" -> PATH; a bare path as it is)
+std::string sqlite_path(std::string_view target);
+// the target with any password in it replaced by "***" (for logs and messages)
+std::string redacted(std::string_view target);
+// a connection to the target (read_only: SQLite opens the file read-only; PostgreSQL sessions
+// are set default_transaction_read_only)
+std::unique_ptr<Db> open_db(const std::string& target, bool read_only = false);
+// the embedded migrations of a target's engine (migrations/ or migrations/pg/)
+std::span<const io::EmbeddedFile> migrations_for(std::string_view target);
 
 // the schema version recorded in the database (0 for a new database)
 int schema_version(Db& db);
@@ -306,8 +401,9 @@ enum class Check {
 };
 
 // The check's verdict: empty when the database passed; else its lines (at most 20). Throws Error
-// when the check itself cannot run.
-std::vector<std::string> check_integrity(Db& db, Check check);
+// when the check itself cannot run. SQLite's own check; a PostgreSQL server checks its pages
+// itself (data checksums, amcheck), so Storage runs this on SQLite files only.
+std::vector<std::string> check_integrity(SqliteDb& db, Check check);
 
 // Whether the writer's writes succeed, as /api/health reports it.
 struct WriteHealth {
@@ -323,15 +419,16 @@ class Storage {
  public:
   using Done = std::function<void(bool ok)>;
 
-  // opens (creating the file and its folder's database), checks (DamagedDatabase when the check
-  // fails), migrates; throws MigrationError/Error
-  explicit Storage(const std::string& path,
-                   std::span<const io::EmbeddedFile> migrations = io::embedded_migrations(),
+  // opens the target (an SQLite file is created with its folder, then checked: DamagedDatabase
+  // when the check fails), migrates (with migrations_for(target) when none are given); throws
+  // MigrationError/Error
+  explicit Storage(const std::string& target, std::span<const io::EmbeddedFile> migrations = {},
                    Check check = Check::kQuick);
   ~Storage();  // drains the queue, then stops the thread
   Storage(const Storage&) = delete;
   Storage& operator=(const Storage&) = delete;
 
+  // the database's target, as given (open_db opens more connections to it)
   const std::string& path() const { return path_; }
   int version() const { return version_; }
 
@@ -382,7 +479,7 @@ class Storage {
 // A read connection. Not thread-safe: one per thread (StorageReaders hands them out).
 class StorageReader {
  public:
-  explicit StorageReader(const std::string& path);
+  explicit StorageReader(const std::string& target);
   // runs matching the filter, newest first; total is the count without limit/offset
   std::vector<RunHeader> list_runs(const RunFilter& f, std::int64_t& total);
   std::optional<StoredRun> get_run(const std::string& id);
@@ -390,7 +487,7 @@ class StorageReader {
   std::vector<InputRecord> inputs(const std::string& id);
 
  private:
-  Db db_;
+  std::unique_ptr<Db> db_;
 };
 
 // a small pool of read connections, handed out one per caller
