@@ -68,7 +68,7 @@ std::string postgres_database_of(const fs::path& data_dir) {
 }  // namespace
 
 std::string database_target(const fs::path& data_dir) {
-  return postgres_mode() ? postgres_database_of(data_dir) : (data_dir / "rovlab.db").string();
+  return postgres_mode() ? postgres_database_of(data_dir) : "sqlite:" + (data_dir / "rovlab.db").string();
 }
 
 TempDir::~TempDir() {
@@ -83,18 +83,10 @@ TempDir::~TempDir() {
 
 // ---- ServerProcess -----------------------------------------------------------------------------
 
-ServerProcess::ServerProcess(const fs::path& data_dir, std::vector<std::string> args, std::string exe) {
-  if (exe.empty()) exe = std::string(ROVLAB_BINARY_DIR) + "/server/rovlab";
-  log_ = data_dir / ("server-" + std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()) + ".log");
-  std::vector<std::string> argv_s = {exe, "serve", "--host", "127.0.0.1", "--port", "0",
-                                     "--data-dir", data_dir.string()};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  const bool names_database =
-      std::any_of(args.begin(), args.end(), [](const std::string& a) { return a.starts_with("--database"); });
-  if (postgres_mode() && !names_database) {
-    argv_s.push_back("--database");
-    argv_s.push_back(postgres_database_of(data_dir));
-  }
+// ---- ChildProcess ------------------------------------------------------------------------------
+
+ChildProcess::ChildProcess(std::vector<std::string> argv_s, const fs::path& log, const std::string& marker)
+    : log_(log) {
   int out[2];
   if (pipe(out) != 0) throw std::runtime_error("pipe failed");
   pid_ = fork();
@@ -108,14 +100,14 @@ ServerProcess::ServerProcess(const fs::path& data_dir, std::vector<std::string> 
     std::vector<char*> argv;
     for (auto& a : argv_s) argv.push_back(a.data());
     argv.push_back(nullptr);
-    execv(exe.c_str(), argv.data());
+    execv(argv_s[0].c_str(), argv.data());
     _exit(127);
   }
   close(out[1]);
-  // read stdout until the URL line, at most 30 s
+  // read stdout until the marker's line, at most 30 s
   std::string buf;
   const auto deadline = std::chrono::steady_clock::now() + 30s;
-  const std::string marker = "rovlab: listening on ";
+  bool found = false;
   while (true) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) break;
@@ -128,23 +120,24 @@ ServerProcess::ServerProcess(const fs::path& data_dir, std::vector<std::string> 
     const auto at = buf.find(marker);
     const auto eol = at == std::string::npos ? std::string::npos : buf.find('\n', at);
     if (eol != std::string::npos) {
-      url_ = buf.substr(at + marker.size(), eol - at - marker.size());
-      port_ = static_cast<unsigned short>(std::stoi(url_.substr(url_.rfind(':') + 1)));
+      line_ = buf.substr(at + marker.size(), eol - at - marker.size());
+      found = true;
       break;
     }
   }
   close(out[0]);
-  if (port_ == 0) {
+  if (!found) {
     kill();
-    throw std::runtime_error("rovlab serve did not print its URL; stderr:\n" + log());
+    throw std::runtime_error(argv_s[0] + " " + (argv_s.size() > 1 ? argv_s[1] : "") + " did not print '" + marker +
+                             "'; stderr:\n" + log_text());
   }
 }
 
-ServerProcess::~ServerProcess() {
+ChildProcess::~ChildProcess() {
   if (pid_ > 0) stop();
 }
 
-int ServerProcess::stop(std::chrono::milliseconds timeout) {
+int ChildProcess::stop(std::chrono::milliseconds timeout) {
   if (pid_ <= 0) return -1;
   ::kill(pid_, SIGTERM);
   const auto deadline = std::chrono::steady_clock::now() + timeout;
@@ -161,7 +154,7 @@ int ServerProcess::stop(std::chrono::milliseconds timeout) {
   return -1;
 }
 
-void ServerProcess::kill() {
+void ChildProcess::kill() {
   if (pid_ <= 0) return;
   ::kill(pid_, SIGKILL);
   int status = 0;
@@ -169,12 +162,56 @@ void ServerProcess::kill() {
   pid_ = -1;
 }
 
-std::string ServerProcess::log() const {
+std::string ChildProcess::log_text() const {
   std::ifstream in(log_);
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
 }
+
+// ---- ServerProcess -----------------------------------------------------------------------------
+
+namespace {
+std::string stamp() { return std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()); }
+std::string exe_or_build(std::string exe) {
+  return exe.empty() ? std::string(ROVLAB_BINARY_DIR) + "/server/rovlab" : exe;
+}
+
+std::vector<std::string> serve_argv(const fs::path& data_dir, const std::vector<std::string>& args, const std::string& exe) {
+  std::vector<std::string> argv_s = {exe_or_build(exe), "serve", "--host", "127.0.0.1", "--port", "0",
+                                     "--data-dir", data_dir.string()};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  const bool names_database =
+      std::any_of(args.begin(), args.end(), [](const std::string& a) { return a.starts_with("--database"); });
+  if (postgres_mode() && !names_database) {
+    argv_s.push_back("--database");
+    argv_s.push_back(postgres_database_of(data_dir));
+  }
+  return argv_s;
+}
+}  // namespace
+
+ServerProcess::ServerProcess(const fs::path& data_dir, std::vector<std::string> args, std::string exe)
+    : child_(serve_argv(data_dir, args, exe), data_dir / ("server-" + stamp() + ".log"), "rovlab: listening on ") {
+  url_ = child_.line();
+  port_ = static_cast<unsigned short>(std::stoi(url_.substr(url_.rfind(':') + 1)));
+}
+
+int ServerProcess::stop(std::chrono::milliseconds timeout) { return child_.stop(timeout); }
+void ServerProcess::kill() { child_.kill(); }
+
+// ---- WorkerProcess -----------------------------------------------------------------------------
+
+WorkerProcess::WorkerProcess(const fs::path& data_dir, std::vector<std::string> args, std::string exe)
+    : child_(
+          [&] {
+            std::vector<std::string> argv_s = {exe_or_build(exe), "worker", "--database", database_target(data_dir)};
+            argv_s.insert(argv_s.end(), args.begin(), args.end());
+            return argv_s;
+          }(),
+          data_dir / ("worker-" + stamp() + ".log"), "rovlab worker: running ") {}
+
+std::string ServerProcess::log() const { return child_.log_text(); }
 
 // ---- HTTP --------------------------------------------------------------------------------------
 

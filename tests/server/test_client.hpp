@@ -29,9 +29,33 @@ class TempDir {
   std::filesystem::path path_;
 };
 
-// the database the servers of a data folder use: DIR/rovlab.db, or in postgres mode
+// the database the servers of a data folder use: sqlite:DIR/rovlab.db, or in postgres mode
 // (test_db.hpp) the folder's own PostgreSQL database (made at the first call; its URI)
 std::string database_target(const std::filesystem::path& data_dir);
+
+// A child process of the rovlab binary, its stderr in a log file: started and waited for (the
+// rest of the line its stdout prints after `marker`); stopped with SIGTERM on stop() or
+// destruction.
+class ChildProcess {
+ public:
+  ChildProcess(std::vector<std::string> argv, const std::filesystem::path& log, const std::string& marker);
+  ~ChildProcess();
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+
+  int pid() const { return pid_; }  // -1 once stopped
+  const std::string& line() const { return line_; }
+  // SIGTERM, then waits (SIGKILL after timeout); the exit status, or -1 if it had to be killed
+  int stop(std::chrono::milliseconds timeout = 20s);
+  // SIGKILL: a crash
+  void kill();
+  std::string log_text() const;  // what it wrote on stderr
+
+ private:
+  int pid_ = -1;
+  std::string line_;
+  std::filesystem::path log_;
+};
 
 // `rovlab serve --host 127.0.0.1 --port 0 --data-dir DIR ARGS...`, started and waited for (its
 // printed URL); stopped with SIGTERM on stop() or destruction. exe: the rovlab binary (empty: the
@@ -42,12 +66,9 @@ std::string database_target(const std::filesystem::path& data_dir);
 class ServerProcess {
  public:
   ServerProcess(const std::filesystem::path& data_dir, std::vector<std::string> args = {}, std::string exe = {});
-  ~ServerProcess();
-  ServerProcess(const ServerProcess&) = delete;
-  ServerProcess& operator=(const ServerProcess&) = delete;
 
   unsigned short port() const { return port_; }
-  int pid() const { return pid_; }  // -1 once stopped
+  int pid() const { return child_.pid(); }  // -1 once stopped
   const std::string& url() const { return url_; }
   // SIGTERM, then waits (SIGKILL after timeout); the exit status, or -1 if it had to be killed
   int stop(std::chrono::milliseconds timeout = 20s);
@@ -56,10 +77,24 @@ class ServerProcess {
   std::string log() const;  // what it wrote on stderr
 
  private:
-  int pid_ = -1;
+  ChildProcess child_;
   unsigned short port_ = 0;
   std::string url_;
-  std::filesystem::path log_;
+};
+
+// `rovlab worker --database DB ARGS...` on the data folder's database (database_target),
+// started and waited for (its "running" line); stopped with SIGTERM on stop() or destruction.
+class WorkerProcess {
+ public:
+  WorkerProcess(const std::filesystem::path& data_dir, std::vector<std::string> args = {}, std::string exe = {});
+
+  int pid() const { return child_.pid(); }
+  int stop(std::chrono::milliseconds timeout = 20s) { return child_.stop(timeout); }
+  void kill() { child_.kill(); }
+  std::string log() const { return child_.log_text(); }
+
+ private:
+  ChildProcess child_;
 };
 
 struct HttpResult {
