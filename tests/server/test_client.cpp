@@ -186,6 +186,12 @@ std::vector<std::string> serve_argv(const fs::path& data_dir, const std::vector<
   if (postgres_mode() && !names_database) {
     argv_s.push_back("--database");
     argv_s.push_back(postgres_database_of(data_dir));
+    // a named server: its restart takes over the runs its crash left running at once, as a
+    // lone SQLite server's does (without a name they wait for its heartbeat to go stale)
+    if (std::none_of(args.begin(), args.end(), [](const std::string& a) { return a.starts_with("--instance"); })) {
+      argv_s.push_back("--instance");
+      argv_s.push_back("t");
+    }
   }
   return argv_s;
 }

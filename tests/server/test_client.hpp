@@ -62,7 +62,8 @@ class ChildProcess {
 // build's). Also the server of the soak and the load benchmark (rovlab_soak, load_bench).
 // In postgres mode (ROVLAB_TEST_BACKEND=postgres, test_db.hpp) and unless ARGS name a
 // --database, it serves a PostgreSQL database of the data folder's own (made at the first start
-// in it, so a restart finds the same data; dropped with the TempDir).
+// in it, so a restart finds the same data; dropped with the TempDir), named `--instance t` unless
+// ARGS name one (so that a restart takes over the runs its crash left, as on SQLite).
 class ServerProcess {
  public:
   ServerProcess(const std::filesystem::path& data_dir, std::vector<std::string> args = {}, std::string exe = {});

@@ -39,6 +39,12 @@ constexpr const char* kHelp =
     "                           postgresql://USER[:PASSWORD]@HOST[:PORT]/DB[?...] (a PostgreSQL\n"
     "                           server, libpq's URI; the password better in ~/.pgpass or\n"
     "                           PGPASSWORD) [ROVLAB_DATABASE]\n"
+    "  --instance NAME          this server's name when several share a --database (1-16 of a-z,\n"
+    "                           0-9): its session and run ids start with NAME-, so a reverse proxy\n"
+    "                           can send /ws/sessions/NAME-* to it (docs/SCALING.md) [ROVLAB_INSTANCE]\n"
+    "  --public-url URL         where clients reach this server's WebSockets (http[s]:// or ws[s]://,\n"
+    "                           e.g. https://lab.example/a): the start of the ws_url of its sessions;\n"
+    "                           default: a path on the host the client used [ROVLAB_PUBLIC_URL]\n"
     "  --io-threads N           threads for I/O and session ticking (default: cores) [ROVLAB_IO_THREADS]\n"
     "  --workers N              job worker threads (identifications, batch simulations), below the\n"
     "                           I/O threads (see --worker-sched); 0 runs no jobs (default 1)\n"
@@ -169,6 +175,19 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
           throw UsageError("--database is sqlite:PATH or postgresql://..., not '" + storage::redacted(v) + "'");
         if (v == "sqlite:") throw UsageError("--database sqlite: needs a path (sqlite:PATH)");
         cfg.database = v;
+      } else if (name == "--instance") {
+        if (v.empty() || v.size() > 16 ||
+            v.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789") != std::string::npos)
+          throw UsageError("--instance is 1 to 16 of a-z and 0-9, not '" + v + "'");
+        cfg.live.instance_name = v;
+      } else if (name == "--public-url") {
+        std::string u = v;
+        while (!u.empty() && u.back() == '/') u.pop_back();
+        if (!(u.starts_with("http://") || u.starts_with("https://") || u.starts_with("ws://") ||
+              u.starts_with("wss://")) ||
+            u.find_first_of(" \t\r\n?#") != std::string::npos)
+          throw UsageError("--public-url is http[s]://HOST[:PORT][/PATH] or ws[s]://..., not '" + v + "'");
+        cfg.live.public_url = u;
       } else if (name == "--io-threads") cfg.io_threads = int(integer(name, v, 1, 256));
       else if (name == "--workers") cfg.workers = int(integer(name, v, 0, 256));
       else if (name == "--job-lease") cfg.job_lease = number(name, v, 0.3, 3600);
@@ -216,6 +235,8 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         {"ROVLAB_PORT", "--port"},
         {"ROVLAB_DATA_DIR", "--data-dir"},
         {"ROVLAB_DATABASE", "--database"},
+        {"ROVLAB_INSTANCE", "--instance"},
+        {"ROVLAB_PUBLIC_URL", "--public-url"},
         {"ROVLAB_IO_THREADS", "--io-threads"},
         {"ROVLAB_WORKERS", "--workers"},
         {"ROVLAB_WORKER_SCHED", "--worker-sched"},

@@ -162,7 +162,7 @@ HttpResponse open_session(live::Services& svc, const json& doc, const std::strin
                               std::string(storage::to_string(*f)) + "); try again later");
   std::shared_ptr<live::LiveSession> session;
   try {
-    session = std::make_shared<live::LiveSession>(svc, live::make_id(), live::make_token(), std::move(s),
+    session = std::make_shared<live::LiveSession>(svc, live::make_session_id(svc.config), live::make_token(), std::move(s),
                                                   std::move(participant), std::move(link), time_scale);
   } catch (const ModelError& e) {
     throw HttpError(400, "invalid_document", e.what(), field + e.field());
@@ -176,7 +176,7 @@ HttpResponse open_session(live::Services& svc, const json& doc, const std::strin
   session->open();
   return json_response(201, json({{"id", session->id()},
                                   {"token", session->token()},
-                                  {"ws_url", "/ws/sessions/" + session->id() + "?token=" + session->token()},
+                                  {"ws_url", svc.config.public_url + "/ws/sessions/" + session->id() + "?token=" + session->token()},
                                   {"state", "ready"},
                                   {"time_scale", session->time_scale()},
                                   {"scenario", session->view()}})

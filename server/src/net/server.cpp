@@ -43,6 +43,7 @@ struct Server::Impl {
   asio::signal_set signals;
   asio::steady_timer deadline;  // the whole shutdown
   asio::steady_timer grace;     // close handshakes, then sockets are closed
+  asio::steady_timer beat;      // this server's heartbeat in the database (storage::kHeartbeat)
   int recovered = 0;
   std::atomic<bool> forced{false};
   std::atomic<int> pending_sessions{0};
@@ -57,7 +58,14 @@ struct Server::Impl {
         services{ioc, *storage, registry, cfg.live, app::jobs_on_end},
         signals(ioc, SIGINT, SIGTERM),
         deadline(ioc),
-        grace(ioc) {
+        grace(ioc),
+        beat(ioc) {
+    // this process in the database's list of servers, so that servers sharing it (PostgreSQL)
+    // leave each other's live runs alone and take over those of one that stopped beating
+    storage->register_instance(live::make_token().substr(0, 24),
+                               cfg.live.instance_name.empty() ? std::nullopt : std::optional(cfg.live.instance_name),
+                               cfg.live.public_url.empty() ? std::nullopt : std::optional(cfg.live.public_url),
+                               live::unix_ms());
     recovered = storage->recover_interrupted(live::unix_ms());
     jobstore = std::make_unique<storage::JobStore>(storage->path());
     // jobs left running by a crash are taken back by the pool's sweeper once their lease runs out
@@ -82,6 +90,19 @@ struct Server::Impl {
                                               cfg.check_db_full ? storage::Check::kFull : storage::Check::kQuick);
   }
 
+  // the heartbeat, through the writer's queue; on PostgreSQL it also interrupts the runs of
+  // servers that stopped beating
+  void heartbeat() {
+    beat.expires_after(std::chrono::milliseconds(std::int64_t(storage::kHeartbeat)));
+    beat.async_wait([this](const boost::system::error_code& ec) {
+      if (ec || state->shutting_down.load()) return;
+      storage->heartbeat(live::unix_ms(), [](int n) {
+        std::cerr << "rovlab: " << n << " runs of a server that stopped answering are now interrupted" << std::endl;
+      });
+      heartbeat();
+    });
+  }
+
   void wait_signal() {
     signals.async_wait([this](const boost::system::error_code& ec, int sig) {
       if (ec) return;
@@ -100,6 +121,7 @@ struct Server::Impl {
 
   void begin_shutdown() {
     if (state->shutting_down.exchange(true)) return;
+    beat.cancel();
     lst->stop();
     registry.close();
     deadline.expires_after(std::chrono::milliseconds(std::int64_t(cfg.shutdown_timeout * 1000)));
@@ -175,6 +197,7 @@ void Server::shutdown() {
 int Server::run() {
   Impl& m = *impl_;
   m.wait_signal();
+  m.heartbeat();
   m.lst->run();
   std::vector<std::thread> threads;
   // the I/O threads (they tick the live sessions) above everything else on the machine when asked:

@@ -43,6 +43,19 @@ constexpr const char* kFailRun =
 constexpr const char* kRecoverInterrupted =
     "UPDATE runs SET status = 'interrupted', ended_at = coalesce(ended_at, ?1)"
     " WHERE status = 'running'";
+// the runs of no server, of one whose last beat is before ?2, or of an earlier start of this
+// server's name ?4 (a restart takes its own runs over at once); never this start's (?3)
+constexpr const char* kRecoverOrphans =
+    "UPDATE runs SET status = 'interrupted', ended_at = coalesce(ended_at, ?1)"
+    " WHERE status = 'running' AND (instance IS NULL OR (instance <> ?3"
+    " AND (instance NOT IN (SELECT id FROM instances WHERE heartbeat_at >= ?2)"
+    " OR instance IN (SELECT id FROM instances WHERE name = ?4))))";
+constexpr const char* kRegisterInstance =
+    "INSERT INTO instances (id, name, public_url, started_at, heartbeat_at) VALUES (?1, ?2, ?3, ?4, ?4)";
+constexpr const char* kBeat = "UPDATE instances SET heartbeat_at = ?2 WHERE id = ?1";
+// a day after their last beat, the servers that are gone are forgotten
+constexpr const char* kForgetInstances = "DELETE FROM instances WHERE heartbeat_at < ?1";
+constexpr const char* kRunInstance = "UPDATE runs SET instance = ?2 WHERE id = ?1";
 // optional filters: a NULL parameter matches everything
 #define ROVLAB_RUN_COLUMNS                                                                        \
   "id, status, scenario_name, camera, operator, participant, created_at, ended_at, duration," \
@@ -181,9 +194,38 @@ Storage::~Storage() {
 
 int Storage::recover_interrupted(double now_ms) {
   std::lock_guard lock(mutex_);  // no job may run meanwhile
-  Stmt& s = db_->statement("recover_interrupted", sql::kRecoverInterrupted);
-  s.bind(1, now_ms).run();
+  if (db_->dialect() == Dialect::kPostgres) {
+    db_->statement("recover_orphans", sql::kRecoverOrphans)
+        .bind_all(now_ms, now_ms - kInstanceStale, instance_, instance_name_)
+        .run();
+  } else {
+    db_->statement("recover_interrupted", sql::kRecoverInterrupted).bind(1, now_ms).run();
+  }
   return int(db_->changes());
+}
+
+void Storage::register_instance(const std::string& key, const std::optional<std::string>& name,
+                                const std::optional<std::string>& public_url, double now_ms) {
+  std::lock_guard lock(mutex_);
+  db_->statement("register_instance", sql::kRegisterInstance).bind_all(key, name, public_url, now_ms).run();
+  instance_ = key;
+  instance_name_ = name;
+}
+
+void Storage::heartbeat(double now_ms, std::function<void(int)> recovered) {
+  submit(
+      [this, now_ms, recovered = std::move(recovered)](Db& db) {
+        if (instance_.empty()) return;
+        db.statement("beat", sql::kBeat).bind_all(instance_, now_ms).run();
+        db.statement("forget_instances", sql::kForgetInstances).bind(1, now_ms - 86400000.0).run();
+        if (db.dialect() != Dialect::kPostgres) return;  // SQLite: one server, recovered at its start
+        db.statement("recover_orphans", sql::kRecoverOrphans)
+            .bind_all(now_ms, now_ms - kInstanceStale, instance_, instance_name_)
+            .run();
+        const int n = int(db.changes());
+        if (n > 0 && recovered) recovered(n);
+      },
+      {});
 }
 
 void Storage::submit(std::function<void(Db&)> job, Done done) {
@@ -328,13 +370,17 @@ void Storage::start_run(RunStart r, Done done) {
 }
 
 void Storage::start_run(RunStart r, RunLink link, Done done) {
+  // a live session's run: it records the server that records it (migration 0009)
   submit(
-      [r = std::move(r), link = std::move(link)](Db& db) {
+      [this, r = std::move(r), link = std::move(link)](Db& db) {
+        Db::Transaction tx(db);
         Stmt& s = bind_start(db.statement("insert_linked_run", sql::kInsertLinkedRun), r);
         s.bind(8, link.experiment_id)
             .bind(9, link.trial_index)
             .bind(10, link.session_token);
         (r.batch_id ? s.bind(11, *r.batch_id) : s.bind_null(11, SqlType::kInteger)).run();
+        if (!instance_.empty()) db.statement("run_instance", sql::kRunInstance).bind_all(r.id, instance_).run();
+        tx.commit();
       },
       std::move(done));
 }

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <atomic>
 #include <random>
 
 #include "../temp_db.hpp"
@@ -256,6 +257,43 @@ TEST(Storage, RunsLeftRunningBecomeInterruptedWithTheirData) {
   EXPECT_EQ(run->header.ended_at, std::optional<double>(5000.0));
   EXPECT_EQ(run->samples.size(), 30u);
   EXPECT_EQ(r.inputs("live").size(), 90u);
+}
+
+// migration 0009: a live run records its server; on PostgreSQL (servers share it) a server's
+// start and its beats interrupt only the runs of servers that stopped beating; on SQLite (one
+// server a file) the start interrupts every run left running
+TEST(Storage, OnlyTheRunsOfAServerThatStoppedBeatingAreInterrupted) {
+  TempDb t;
+  {
+    Storage gone(t.path());
+    gone.register_instance("gone", std::string("a"), std::nullopt, 1000.0);  // its last beat at 1000
+    gone.start_run(start("of-gone"), RunLink{});
+    ASSERT_TRUE(gone.flush(10s));
+  }
+  Storage alive(t.path());
+  const double now = 1000.0 + kInstanceStale - 1;  // gone's beat is not stale yet
+  alive.register_instance("alive", std::string("b"), std::nullopt, now);
+  alive.start_run(start("of-alive"), RunLink{});
+  ASSERT_TRUE(alive.flush(10s));
+  StorageReader r(t.path());
+  if (is_postgres(t.path())) {
+    EXPECT_EQ(alive.recover_interrupted(now), 0);  // both servers count as live
+    std::atomic<int> told{0};
+    alive.heartbeat(1000.0 + kInstanceStale + 1, [&](int n) { told = n; });  // now gone's beat is stale
+    ASSERT_TRUE(alive.flush(10s));
+    EXPECT_EQ(told.load(), 1);
+    EXPECT_EQ(r.get_header("of-gone")->status, "interrupted");
+    EXPECT_EQ(r.get_header("of-alive")->status, "running");  // its own: never
+    // a restart of a server of the same name takes its runs over at once, beat stale or not
+    alive.start_run(start("of-alive-2"), RunLink{});
+    ASSERT_TRUE(alive.flush(10s));
+    Storage again(t.path());
+    again.register_instance("alive-again", std::string("b"), std::nullopt, now + 1);
+    EXPECT_EQ(again.recover_interrupted(now + 1), 2);  // of-alive and of-alive-2
+  } else {
+    EXPECT_EQ(alive.recover_interrupted(now), 2);  // one server a file: all at its start
+    EXPECT_EQ(r.get_header("of-gone")->status, "interrupted");
+  }
 }
 
 TEST(Storage, AReaderSeesWhatIsCommittedAfterItsLastRead) {

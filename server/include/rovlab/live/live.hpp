@@ -117,7 +117,18 @@ struct LiveConfig {
   double frame_rate = 30;           // frames per second of simulated time
   double checkpoint_interval = 5;   // [s] of simulated time between checkpoints
   Limits limits;
+  // several servers on one database (docs/SCALING.md): this server's name, the prefix of its
+  // session (and run) ids, "NAME-<16 hex>", so that a reverse proxy can route
+  // /ws/sessions/NAME-* to it; and where its WebSockets are reached, the start of the ws_url it
+  // answers (else a path on the host the client used). Empty: none.
+  std::string instance_name;
+  std::string public_url;
 };
+
+// a new session's (and its run's) id: "<instance name>-<16 hex>", or the 16 hex alone
+inline std::string make_session_id(const LiveConfig& c) {
+  return c.instance_name.empty() ? make_id() : c.instance_name + "-" + make_id();
+}
 
 // ---- the connection as the session sees it -------------------------------------------------
 

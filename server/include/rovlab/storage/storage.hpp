@@ -414,6 +414,10 @@ struct WriteHealth {
   std::optional<double> last_failure_at;  // [Unix ms]
 };
 
+// a server's beat every kHeartbeat; one silent for kInstanceStale is taken as gone [ms]
+constexpr double kHeartbeat = 5000.0;
+constexpr double kInstanceStale = 3 * kHeartbeat;
+
 // Owns the one writing connection and its thread. Jobs run in submission order.
 class Storage {
  public:
@@ -433,8 +437,19 @@ class Storage {
   int version() const { return version_; }
 
   // at start-up, before serving: runs left `running` become `interrupted` (data kept); returns
-  // how many. Synchronous, on the writer connection, before the thread takes jobs.
+  // how many. Synchronous, on the writer connection, before the thread takes jobs. SQLite (one
+  // server a file): every such run. PostgreSQL (servers share it): only the runs of no server,
+  // of one whose beat is older than kInstanceStale, or of an earlier start of a server of this
+  // one's name (a restart); the others are live (migration 0009).
   int recover_interrupted(double now_ms);
+
+  // The server process this writer belongs to (migration 0009), registered synchronously:
+  // every live run started from now on records its key, and heartbeat() keeps it alive.
+  void register_instance(const std::string& key, const std::optional<std::string>& name,
+                         const std::optional<std::string>& public_url, double now_ms);
+  // a beat of the registered instance (through the queue); on PostgreSQL also the runs of
+  // servers whose beat stopped become interrupted: recovered(n) is told how many (writer thread)
+  void heartbeat(double now_ms, std::function<void(int)> recovered = {});
 
   // asynchronous writes; done (optional) is called on the writer thread with the outcome
   void start_run(RunStart r, Done done = {});
@@ -465,6 +480,8 @@ class Storage {
   std::string path_;
   std::unique_ptr<Db> db_;
   int version_ = 0;
+  std::string instance_;  // the registered server's key ("" : none); set before serving
+  std::optional<std::string> instance_name_;  // and its name
   mutable std::mutex mutex_;
   std::condition_variable wake_, idle_;
   std::deque<std::pair<std::function<void(Db&)>, Done>> queue_;
