@@ -8,6 +8,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "time_domain_stages.hpp"
+
 namespace rovlab::ident {
 namespace {
 
@@ -142,47 +144,18 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
     }
   };
   VecX rc_buf, rm_buf;
+  VecX bin_weight;  // the noise weighting of the complex fit's residuals (empty: none)
   Residuals f = [&](const VecX& x, VecX& r) {
     residuals(x, rc_buf, rm_buf);
     r = o.fit == SpectrumFit::kComplex ? rc_buf : rm_buf;
+    if (bin_weight.size() == r.size()) r = r.cwiseProduct(bin_weight);
   };
-  const VecX x0 = layout.pack(out.start).cwiseMax(lo).cwiseMin(hi);
-  // Levenberg-Marquardt on the spectrum residuals: a handful of iterations where a
-  // derivative-free search spent its whole budget
-  const OptimResult res =
-      minimize_least_squares(f, x0, lo, hi, o.optim, {layout.pack(seed).cwiseMax(lo).cwiseMin(hi)});
-  out.pid = layout.unpack(res.x, out.start);
-  out.cost = res.cost;
-  out.converged = res.converged;
-  out.status = res.message;
-  out.minima = res.minima;
-  out.chosen = res.chosen;
-  residuals(res.x, rc_buf, rm_buf);
-  out.complex_cost = rc_buf.squaredNorm();
-  out.magnitude_cost = rm_buf.squaredNorm();
-
-  // intervals: the residual Jacobian at the optimum (central differences) and the spectral
-  // noise estimate, each bin's residual power smoothed over +/-3 bins of its mode
-  {
-    const VecX r0 = o.fit == SpectrumFit::kComplex ? rc_buf : rm_buf;
-    const int p = layout.size();
-    {
-      const double N = double(r0.size());
-      out.bic = N * std::log(std::max(r0.squaredNorm(), 1e-300) / N) + double(p) * std::log(N);
-    }
-    const int per_bin = o.fit == SpectrumFit::kComplex ? 2 : 1;
+  const int per_bin = o.fit == SpectrumFit::kComplex ? 2 : 1;
+  // each residual's local power: its bin's residual power averaged over +/-3 neighbouring bins of
+  // its mode (the bins of a stationary residual are nearly independent with a variance that
+  // follows its spectrum)
+  auto local_power = [&](const VecX& r0) {
     const int M = int(r0.size()) / (per_bin * B);
-    Eigen::MatrixXd J(r0.size(), p);
-    VecX rp, rm;
-    for (int k = 0; k < p; ++k) {
-      const double step = 1e-5 * (hi(k) - lo(k));
-      VecX xp = res.x, xm = res.x;
-      xp(k) = std::min(hi(k), xp(k) + step);
-      xm(k) = std::max(lo(k), xm(k) - step);
-      f(xp, rp);
-      f(xm, rm);
-      J.col(k) = (rp - rm) / std::max(xp(k) - xm(k), 1e-300);
-    }
     VecX s2(r0.size());
     for (int m = 0; m < M; ++m)
       for (int k = 0; k < B; ++k) {
@@ -195,13 +168,124 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
           }
         for (int c = 0; c < per_bin; ++c) s2(per_bin * (m * B + k) + c) = acc / cnt;
       }
+    return s2;
+  };
+  const VecX x0 = layout.pack(out.start).cwiseMax(lo).cwiseMin(hi);
+  // Levenberg-Marquardt on the spectrum residuals: a handful of iterations where a
+  // derivative-free search spent its whole budget
+  OptimResult res =
+      minimize_least_squares(f, x0, lo, hi, o.optim, {layout.pack(seed).cwiseMax(lo).cwiseMin(hi)});
+  // the noise-weighted complex fit (FrequencyOptions::noise_weighted): each residual divided by
+  // the square root of its local power at the output-error optimum, the weights re-estimated once
+  // (the frequency domain's prediction-error / maximum-likelihood estimate, see the header)
+  const double oe_cost = res.cost;
+  bool weighted = false;
+  if (o.fit == SpectrumFit::kComplex && o.noise_weighted && res.cost > kPerfectSpectrumFit) {
+    OptimOptions wo = o.optim;
+    wo.starts = 1;
+    wo.stopval = -1;
+    for (int pass = 0; pass < 2; ++pass) {
+      bin_weight.resize(0);
+      residuals(res.x, rc_buf, rm_buf);
+      const VecX s2 = local_power(rc_buf);
+      const double floor = 1e-6 * s2.maxCoeff();
+      bin_weight = s2.cwiseMax(floor).cwiseSqrt().cwiseInverse();
+      const OptimResult rw = minimize_least_squares(f, res.x, lo, hi, wo);
+      res.x = rw.x, res.cost = rw.cost, res.converged = res.converged && rw.converged;
+      res.evaluations += rw.evaluations;
+      if (!rw.converged) res.message = "noise-weighted stage: " + rw.message;
+    }
+    weighted = true;
+  }
+  out.noise_weighted = weighted;
+  out.pid = layout.unpack(res.x, out.start);
+  out.converged = res.converged;
+  out.status = res.message;
+  out.minima = res.minima;
+  out.chosen = res.chosen;
+  residuals(res.x, rc_buf, rm_buf);
+  out.complex_cost = rc_buf.squaredNorm();
+  out.magnitude_cost = rm_buf.squaredNorm();
+  out.cost = o.fit == SpectrumFit::kComplex ? out.complex_cost : out.magnitude_cost;
+
+  // intervals: the residual Jacobian at the optimum (central differences) and the spectral
+  // noise estimate, each bin's residual power smoothed over +/-3 bins of its mode
+  {
+    const VecX raw = o.fit == SpectrumFit::kComplex ? rc_buf : rm_buf;
+    const int p = layout.size();
+    {
+      const double N = double(raw.size());
+      if (weighted) {
+        // -2 log L of Gaussian residuals with each one's local power: comparable between the
+        // PID and the reduced PID, each at its own optimum and noise estimate
+        const VecX s2 = local_power(raw).cwiseMax(1e-300);
+        out.bic = s2.array().log().sum() + raw.cwiseAbs2().cwiseQuotient(s2).sum() + double(p) * std::log(N);
+      } else {
+        out.bic = N * std::log(std::max(raw.squaredNorm(), 1e-300) / N) + double(p) * std::log(N);
+      }
+    }
+    VecX r0;
+    f(res.x, r0);
+    Eigen::MatrixXd J(r0.size(), p);
+    VecX rp, rm;
+    for (int k = 0; k < p; ++k) {
+      const double step = 1e-5 * (hi(k) - lo(k));
+      VecX xp = res.x, xm = res.x;
+      xp(k) = std::min(hi(k), xp(k) + step);
+      xm(k) = std::max(lo(k), xm(k) - step);
+      f(xp, rp);
+      f(xm, rm);
+      J.col(k) = (rp - rm) / std::max(xp(k) - xm(k), 1e-300);
+    }
+    const VecX s2 = local_power(r0);
     const double dof = double(r0.size()) / double(std::max<Eigen::Index>(1, r0.size() - p));
     const Eigen::MatrixXd A = J.transpose() * J;
     const Eigen::MatrixXd Ainv = A.completeOrthogonalDecomposition().pseudoInverse();
     const Eigen::MatrixXd S = J.transpose() * s2.asDiagonal() * J;
-    const Eigen::MatrixXd cov = dof * Ainv * S * Ainv;
+    Eigen::MatrixXd cov = dof * Ainv * S * Ainv;
+    // a person's run (FrequencyOptions::jackknife_blocks): the delete-a-group jackknife over the
+    // band's bins in `blocks` interleaved groups (bin k in group k mod blocks, so every group
+    // spans the band), each refit from the optimum under its weights with that group left out of
+    // every mode; its standard error (Student's t) replaces the sandwich's where it is the wider,
+    // the correlations kept. (Contiguous blocks of bins were measured first: leaving out the
+    // band's low end, where K_P and g are read, gave K_P intervals of +/-50-380 %.)
+    std::vector<bool> from_jackknife(std::size_t(p), false);
+    const int blocks = o.jackknife_blocks;
+    if (weighted && blocks >= 2 && B >= 2 * blocks) {
+      const VecX w_opt = bin_weight;
+      OptimOptions jo = o.optim;
+      jo.starts = 1;
+      jo.local_evals = 20 * (p + 1);
+      jo.stopval = -1;
+      const int M = int(r0.size()) / (per_bin * B);
+      std::vector<VecX> est;
+      for (int b = 0; b < blocks; ++b) {
+        bin_weight = w_opt;
+        for (int m = 0; m < M; ++m)
+          for (int k = b; k < B; k += blocks) bin_weight.segment(per_bin * (m * B + k), per_bin).setZero();
+        est.push_back(minimize_least_squares(f, res.x, lo, hi, jo).x);
+      }
+      bin_weight = w_opt;
+      VecX mean = VecX::Zero(p);
+      for (const VecX& e : est) mean += e;
+      mean /= double(blocks);
+      Eigen::MatrixXd cj = Eigen::MatrixXd::Zero(p, p);
+      for (const VecX& e : est) cj += (e - mean) * (e - mean).transpose();
+      cj *= double(blocks - 1) / double(blocks);
+      const double t = stages::student_t_975(blocks - 1) / 1.96;
+      for (int k = 0; k < p; ++k) {
+        const double vj = cj(k, k) * t * t;
+        if (vj > cov(k, k) && std::isfinite(vj)) {
+          const double scale = std::sqrt(vj / std::max(cov(k, k), 1e-300));
+          cov.row(k) *= scale;
+          cov.col(k) *= scale;
+          from_jackknife[std::size_t(k)] = true;
+        }
+      }
+    }
     out.params = param_estimates(layout, res.x, cov, lo, hi, layout.pack(seed), o.window_end - o.window_start,
                                  out.warnings);
+    for (std::size_t k = 0; k < out.params.size(); ++k) out.params[k].jackknife = from_jackknife[k];
     const VecX diag = A.diagonal();
     bool dead = false;
     for (int k = 0; k < p; ++k) dead = dead || !(diag(k) > 1e-24 * diag.maxCoeff());
@@ -217,10 +301,10 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
   // which minimum: did the search from the start alone end in a worse one?
   if (out.minima.size() > 1) {
     const double c0 = out.minima.front().cost;
-    out.start_basin_worse = c0 > 1.5 * res.cost + 1e-12;
+    out.start_basin_worse = c0 > 1.5 * oe_cost + 1e-12;
     if (out.start_basin_worse) {
       std::ostringstream m;
-      m << "the search from the start point ended in a worse local minimum (cost " << c0 << " against " << res.cost
+      m << "the search from the start point ended in a worse local minimum (cost " << c0 << " against " << oe_cost
         << "); the multi-start took minimum " << out.chosen << " of " << out.minima.size();
       out.warnings.push_back(m.str());
     }

@@ -455,6 +455,9 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     fo.base = o.base;
     fo.estimate_delays = o.estimate_delays;
     fo.estimate_feedforward_gain = o.estimate_feedforward_gain;
+    // a person's run: the noise-weighted complex fit, its intervals widened by the jackknife
+    fo.noise_weighted = o.person;
+    fo.jackknife_blocks = o.person ? kPersonJackknifeBlocks : 0;
     // the complex fit is well posed from the equation-error start: one local search
     fo.fit = SpectrumFit::kComplex;
     fo.optim.starts = 1;

@@ -40,7 +40,20 @@ struct FrequencyOptions {
   PidParams base;              // delays (when not estimated) and feed-forward
   std::optional<PidParams> start;  // start point (default: the equation-error estimate)
   unsigned fixed_derivative = 0;  // modes whose K_D is held at 0 (see TimeDomainOptions)
+  // complex fit: after the output-error optimum, refit with each bin's residual divided by the
+  // root of its local residual power (smoothed over +/-3 bins of its mode), the weights
+  // re-estimated once: the remnant's closed-loop response sits at the band's low end, and the
+  // unweighted fit lets it outweigh the bins higher up where the delay and the lead show
+  // (identify() sets it for a person's run; a model operator's run keeps the paper's fit)
+  bool noise_weighted = false;
+  // with noise_weighted, a person's run: the delete-a-group jackknife over this many interleaved
+  // groups of the band's bins widens an interval where it is wider than the sandwich's
+  // (identify() sets kPersonJackknifeBlocks for a person; 0: none)
+  int jackknife_blocks = 0;
 };
+
+// a complex-fit cost at or below this is a perfect fit (no remnant): nothing to weight
+inline constexpr double kPerfectSpectrumFit = 1e-12;
 
 // one-sided spectra of a mode, recorded and model, at f_k = k / window
 struct ModeSpectrum {
@@ -74,6 +87,7 @@ struct FrequencyResult {
   double info_rcond = 1;        // reciprocal condition of the scaled J^T J
   int evaluations = 0;
   unsigned fixed_derivative = 0;  // modes whose K_D was held at 0
+  bool noise_weighted = false;    // the complex fit's result is the noise-weighted refit
   // N log(|r|^2 / N) + k log N of the fit's own residuals (N of them, k parameters): lower
   // explains better (the reduced PID's test, IdentifyOptions::reduce_derivative)
   double bic = 0;
