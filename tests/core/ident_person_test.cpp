@@ -235,6 +235,36 @@ TEST(IdentPerson, TotalDelayOnTheDefaultRandomPath) {
   }
 }
 
+// The spectrum fit's delay of a person (issue 12, session 11): the complex fit weighted by each
+// bin's local residual power (FrequencyOptions::noise_weighted, on for a person's run). The six
+// people of six_people on the default random path (not periodic in the window) and on the
+// periodic one: each delay within 0.1 s, at least five of six within 0.05 s, and the delay's
+// interval covering the truth for at least five. The unweighted (output-error) complex fit gave
+// 4 of 6 within 0.05 s on the default path and 0.744 s for a true 0.45 s on the periodic one.
+TEST(IdentPerson, FrequencyDelayOfSixPeopleFromTheNoiseWeightedFit) {
+  for (const auto& path : {kDefaultPaths[1], kFeedbackOnly}) {
+    int close = 0, covered = 0;
+    for (int k = 0; k < 6; ++k) {
+      PersonSpec spec;
+      spec.T_dh = 0.15 + 0.06 * k;
+      spec.remnant = 0.12 + 0.03 * k;
+      const PersonRun pr = person_run("paper_random_external", spec, 40 + std::uint64_t(k), path);
+      const IdentificationResult r = identify(pr.run, person_options(pr, Method::kFrequency));
+      ASSERT_TRUE(r.frequency_complex);
+      const FrequencyResult& f = *r.frequency_complex;
+      EXPECT_TRUE(f.noise_weighted);
+      EXPECT_NEAR(f.pid.T_dh, spec.T_dh, 0.1) << path.dump() << " person " << k;
+      close += std::abs(f.pid.T_dh - spec.T_dh) < 0.05;
+      const auto& d = param(f.params, "T_dh");
+      covered += d.lo95 <= spec.T_dh && spec.T_dh <= d.hi95;
+      for (int i = 0; i < 3; ++i)
+        EXPECT_LT(rel(f.pid.K_P(i), pr.truth.K_P(i)), 0.15) << path.dump() << " person " << k << " " << kModes[i];
+    }
+    EXPECT_GE(close, 5) << path.dump();
+    EXPECT_GE(covered, 5) << path.dump();
+  }
+}
+
 TEST(IdentPerson, ADerivativeGainOnItsBoundIsHeldAtZeroAndTheReducedPidReported) {
   PersonSpec spec;
   spec.remnant = 1.0;
