@@ -31,7 +31,7 @@ struct FrequencyOptions {
   double plot_hz = 1.0;        // spectra kept for plotting up to this frequency [Hz]
   ParamBounds bounds;
   bool estimate_feedforward_gain = false;  // g too (see TimeDomainOptions)
-  OptimOptions optim{8, 30, 300};  // multi-start (8 starts: magnitude fits need them); LM evaluations
+  OptimOptions optim{8, 30, 1000};  // multi-start (8 starts: magnitude fits need them); LM evaluations
   ReferenceFilter filter;      // §3.1 low-pass after the references, with its time lead
   // the reaction delay T_dh too (fractional: the loop interpolates the delayed pose), seeded by the
   // equation error's delay scan; T^ = T_d + T_dh unless tie_prediction is false

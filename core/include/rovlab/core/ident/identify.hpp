@@ -94,7 +94,7 @@ struct IdentifyOptions {
   ReferenceFilter filter;          // frequency domain: §3.1 low-pass after the references
   PidParams base;                  // delays assumed when not estimated, feed-forward on/off
   OptimOptions time_optim{3, 60, 1500};  // time-domain optimiser (multi-start, final local stage)
-  OptimOptions frequency_optim{8, 30, 300};  // frequency-domain optimiser (multi-start, LM evaluations)
+  OptimOptions frequency_optim{8, 30, 1000};  // frequency-domain optimiser (multi-start, LM evaluations)
   // called before every objective evaluation of either domain and between the stages: an
   // exception it throws ends identify() there and is rethrown (a job's time limit, a cancel);
   // time_optim's and frequency_optim's own interrupt, if set, are called as well
