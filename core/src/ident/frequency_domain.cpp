@@ -177,7 +177,8 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
       minimize_least_squares(f, x0, lo, hi, o.optim, {layout.pack(seed).cwiseMax(lo).cwiseMin(hi)});
   // the noise-weighted complex fit (FrequencyOptions::noise_weighted): each residual divided by
   // the square root of its local power at the output-error optimum, the weights re-estimated once
-  // (the frequency domain's prediction-error / maximum-likelihood estimate, see the header)
+  // (the frequency domain's prediction-error estimate: the remnant's closed-loop response at
+  // the band's low end no longer outweighs the bins where the delay and the lead show)
   const double oe_cost = res.cost;
   bool weighted = false;
   if (o.fit == SpectrumFit::kComplex && o.noise_weighted && res.cost > kPerfectSpectrumFit) {

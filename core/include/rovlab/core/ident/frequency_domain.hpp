@@ -8,7 +8,9 @@
 // error); w_m = 1 / sum |Y_m|^2 over the band. Model: the linear plant (LinearLoop), optionally with
 // the low-pass reference filter and its time lead. Magnitude fits ignore phase and have wrong
 // local minima from poor starts: multi-start, every minimum kept, the chosen one named, and the
-// phase misfit at the optimum reported so a phase-wrong minimum is detected.
+// phase misfit at the optimum reported so a phase-wrong minimum is detected. A person's complex
+// fit is then noise-weighted (FrequencyOptions::noise_weighted): J with each bin's |.|^2 divided
+// by its local residual power, the frequency domain's prediction-error estimate.
 #pragma once
 
 #include <complex>
