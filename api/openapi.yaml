@@ -144,7 +144,7 @@ paths:
                 properties:
                   id: {type: string}
                   token: {type: string, description: 64 hex digits; present it on the WebSocket and to DELETE}
-                  ws_url: {type: string, example: "/ws/sessions/3f2a9c1d0b4e5f6a?token=..."}
+                  ws_url: {type: string, example: "/ws/sessions/3f2a9c1d0b4e5f6a?token=...", description: "a path on the host the client used; absolute (<public URL>/ws/sessions/...) when the server runs with --public-url (docs/SCALING.md)"}
                   state: {type: string, enum: [ready]}
                   time_scale: {type: number, description: "simulated seconds per wall second (1: real time)"}
                   scenario: {type: object, description: "the session's view of its scenario, as in hello (ws/hello.schema.json)"}

@@ -15,6 +15,8 @@ endfunction()
 # suffix .postgres and the label postgres, run with ROVLAB_TEST_BACKEND=postgres: its databases are
 # then PostgreSQL databases on the server ROVLAB_TEST_POSTGRES names (tests/server/test_db.hpp)
 function(rovlab_postgres_variant name)
+  target_sources(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/server/postgres_env.cpp)
+  target_link_libraries(${name} PRIVATE rovlab_storage)
   gtest_discover_tests(${name} TEST_SUFFIX .postgres DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS postgres ENVIRONMENT ROVLAB_TEST_BACKEND=postgres)
 endfunction()
