@@ -12,6 +12,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <cstdlib>
+
 #include "test_pg.hpp"
 
 namespace rovlab::test {
@@ -21,7 +24,12 @@ class PostgresEnvironment : public ::testing::Environment {
  public:
   void SetUp() override {
     if (!postgres_mode() || !postgres_base().empty()) return;
-    if (postgres_required()) FAIL() << "ROVLAB_TEST_BACKEND=postgres but ROVLAB_TEST_POSTGRES is not set";
+    if (postgres_required()) {
+      // not a failure inside the test run: gtest would still print the tests as skipped, and
+      // ctest counts what it prints as skipped as not failed
+      std::fprintf(stderr, "ROVLAB_TEST_BACKEND=postgres but ROVLAB_TEST_POSTGRES is not set\n");
+      std::exit(1);
+    }
     GTEST_SKIP() << "ROVLAB_TEST_POSTGRES is not set (start a server: tests/pg/cluster.sh start DIR)";
   }
 };
