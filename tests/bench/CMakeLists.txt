@@ -18,3 +18,7 @@ add_dependencies(load_bench rovlab)
 add_executable(jobs_bench jobs_bench.cpp)
 target_link_libraries(jobs_bench PRIVATE rovlab_test_client rovlab_storage rovlab_io rovlab_options)
 add_dependencies(jobs_bench rovlab)
+
+# the job queue's claims under contention (issue 16): SQLite, or PostgreSQL with --postgres BASE
+add_executable(claims_bench claims_bench.cpp)
+target_link_libraries(claims_bench PRIVATE rovlab_storage rovlab_options)
