@@ -211,7 +211,9 @@ void ServerProcess::kill() { child_.kill(); }
 WorkerProcess::WorkerProcess(const fs::path& data_dir, std::vector<std::string> args, std::string exe)
     : child_(
           [&] {
-            std::vector<std::string> argv_s = {exe_or_build(exe), "worker", "--database", database_target(data_dir)};
+            std::vector<std::string> argv_s = {exe_or_build(exe), "worker"};
+            if (std::none_of(args.begin(), args.end(), [](const std::string& a) { return a.starts_with("--database"); }))
+              argv_s.insert(argv_s.end(), {"--database", database_target(data_dir)});
             argv_s.insert(argv_s.end(), args.begin(), args.end());
             return argv_s;
           }(),

@@ -83,7 +83,8 @@ class ServerProcess {
   std::string url_;
 };
 
-// `rovlab worker --database DB ARGS...` on the data folder's database (database_target),
+// `rovlab worker --database DB ARGS...` on the data folder's database (database_target) unless
+// ARGS name a --database,
 // started and waited for (its "running" line); stopped with SIGTERM on stop() or destruction.
 class WorkerProcess {
  public:
