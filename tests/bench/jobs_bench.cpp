@@ -4,10 +4,15 @@
 // batch of R combinations (R seeds of paper_marks_inboard, `duration` s each, identified with
 // `method` and `plant`; --method none: not identified) and reports runs simulated, stored and
 // identified per second from the POST until the batch is done.
+// With --worker-processes P the server runs no workers and P `rovlab worker` processes (each
+// --workers N threads) do the jobs; with --postgres BASE (postgresql://USER@HOST:PORT) all of it
+// runs on a new PostgreSQL database made there instead of an SQLite file (issue 16).
 //   jobs_bench [--workers N] [--jobs M] [--duration S] [--method time|frequency|both]
-//              [--plant linear|nonlinear] [--batch R]
+//              [--plant linear|nonlinear] [--batch R] [--worker-processes P] [--postgres BASE]
 #include <chrono>
+#include <cstdlib>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <thread>
 
@@ -22,7 +27,8 @@ using namespace rovlab;
 using namespace rovlab::test;
 
 int main(int argc, char** argv) {
-  int workers = 1, jobs = 20, batch = 0;
+  int workers = 1, jobs = 20, batch = 0, processes = 0;
+  std::string postgres;
   double duration = 300;
   std::string method = "both", plant = "linear";
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -33,16 +39,36 @@ int main(int argc, char** argv) {
     else if (a == "--method") method = v;
     else if (a == "--plant") plant = v;
     else if (a == "--batch") batch = std::stoi(v);
+    else if (a == "--worker-processes") processes = std::stoi(v);
+    else if (a == "--postgres") postgres = v;
     else {
       std::cerr << "jobs_bench: unknown option " << a << "\n";
       return 2;
     }
   }
+  if (!postgres.empty()) {
+    // the test client's postgres mode: the server, the workers and the seeding on a database of
+    // the data folder's own on that server (dropped with the folder)
+    setenv("ROVLAB_TEST_BACKEND", "postgres", 1);
+    setenv("ROVLAB_TEST_POSTGRES", postgres.c_str(), 1);
+  }
   TempDir dir;
   const std::string key = "jobs-bench-admin-key-0123456789";
+  // the server's own workers, or none and P worker processes
+  const std::vector<std::string> serve_args = {"--workers", std::to_string(processes > 0 ? 0 : workers),
+                                               "--admin-key", key};
+  std::vector<std::unique_ptr<WorkerProcess>> pool;
+  auto start_workers = [&] {
+    for (int i = 0; i < processes; ++i)
+      pool.push_back(std::make_unique<WorkerProcess>(
+          dir.path(), std::vector<std::string>{"--workers", std::to_string(workers), "--poll", "0.05"}));
+  };
+  const std::string who = (processes > 0 ? std::to_string(processes) + " worker processes x " : std::string("")) +
+                          std::to_string(workers) + " workers, " + (postgres.empty() ? "SQLite" : "PostgreSQL");
   const std::vector<std::pair<std::string, std::string>> auth{{"Authorization", "Bearer " + key}};
   if (batch > 0) {
-    ServerProcess server(dir.path(), {"--workers", std::to_string(workers), "--admin-key", key});
+    ServerProcess server(dir.path(), serve_args);
+    start_workers();
     json body = {{"scenarios", {"paper_marks_inboard"}},
                  {"duration", duration},
                  {"sweep", {{"seed", {{"from", 1}, {"to", batch}}}}}};
@@ -64,7 +90,7 @@ int main(int argc, char** argv) {
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const int sims = b["counts"]["simulate"]["done"].get<int>(), idents = b["counts"]["identify"]["done"].get<int>();
     const int failed = b["counts"]["simulate"]["failed"].get<int>() + b["counts"]["identify"]["failed"].get<int>();
-    std::cout << "workers " << workers << ", batch of " << batch << " runs (" << duration << " s each, identify "
+    std::cout << who << ", batch of " << batch << " runs (" << duration << " s each, identify "
               << (method == "none" ? std::string("none") : method + ", " + plant + " plant") << "): " << sims
               << " simulated and stored, " << idents << " identified, " << failed << " failed in " << wall
               << " s = " << double(sims) / wall << " runs/s\n";
@@ -78,7 +104,7 @@ int main(int argc, char** argv) {
     ModelOperator op(sc.model_operator, sc.controller.h);
     Simulation sim(sc, &op);
     const Summary sum = sim.run();
-    storage::Storage st((dir.path() / "rovlab.db").string());
+    storage::Storage st(database_target(dir.path()));
     st.start_run({"bench", sc.name, "inboard", "model", std::nullopt, io::scenario_to_json(sc).dump(), now_ms()});
     storage::RunAppend a;
     a.id = "bench";
@@ -88,7 +114,8 @@ int main(int argc, char** argv) {
     st.finish_run(std::move(a), {"completed", now_ms(), std::nullopt, "{}"});
     if (!st.flush(30s)) return 1;
   }
-  ServerProcess server(dir.path(), {"--workers", std::to_string(workers), "--admin-key", key});
+  ServerProcess server(dir.path(), serve_args);
+  start_workers();
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < jobs; ++i) {
     const HttpResult r = http(server.port(), "POST", "/api/jobs",
@@ -106,7 +133,7 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_for(20ms);
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "workers " << workers << ", " << jobs << " jobs (" << method << ", " << plant << " plant, "
+  std::cout << who << ", " << jobs << " jobs (" << method << ", " << plant << " plant, "
             << duration << " s run): " << done << " done, " << failed << " failed in " << wall << " s = "
             << double(done) / wall << " identifications/s\n";
   return failed == 0 ? 0 : 1;
