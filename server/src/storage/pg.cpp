@@ -158,7 +158,7 @@ class PgStmt final : public Stmt {
   std::vector<Param> params_;
   PGresult* res_ = nullptr;
   int row_ = -1, rows_ = 0;
-  // the parameter types it was prepared with (a type fixed at the first run stays)
+  // the parameter types it was prepared with on the connection (fixed at its first run there)
   std::vector<Oid> prepared_types_;
 
   friend class PgDb;
@@ -204,22 +204,25 @@ class PgDb final : public Db {
     PQclear(r);
   }
 
-  // runs a bound statement: prepares it on this connection when needed; the result is its
+  // runs a bound statement (prepared on this connection first when it is not); the result is
+  // the statement's until its next reset or release
   void run(PgStmt& s) {
     ensure_connected();
+    // parameters past the last one bound are NULLs of the prepared types
+    if (s.params_.size() < s.prepared_types_.size() && s.prepared_in == generation_) s.params_.resize(s.prepared_types_.size());
     const std::size_t n = s.params_.size();
-    std::vector<Oid> types(n);
-    for (std::size_t i = 0; i < n; ++i) types[i] = s.params_[i].type ? s.params_[i].type : kText;
     if (s.prepared_in != generation_) {
-      // a parameter bound NULL at the first run is left to the server to infer (0), except one the
-      // SQL never names (the count of a list that shares the list's numbering), typed text
+      // each parameter typed as the C++ value (or the SqlType of a NULL) bound to it; one bound
+      // NULL untyped is left to the server to infer (0), one the SQL never names (the count of a
+      // list that shares the list's numbering) typed text
+      std::vector<Oid> types(n);
       for (std::size_t i = 0; i < n; ++i)
-        if (!s.params_[i].type && names_param(s.sql_, i + 1)) types[i] = 0;
+        types[i] = s.params_[i].type ? s.params_[i].type : names_param(s.sql_, i + 1) ? 0 : kText;
       PGresult* r = PQprepare(conn_, s.prepared_name_.c_str(), s.sql_.c_str(), int(n), types.data());
       check(r, s.name_.c_str());
       PQclear(r);
       s.prepared_in = generation_;
-      s.prepared_types_ = types;
+      s.prepared_types_ = std::move(types);
     }
     std::vector<const char*> values(n);
     std::vector<int> lengths(n), formats(n);
@@ -251,9 +254,14 @@ class PgDb final : public Db {
       conn_ = nullptr;
       throw Error("cannot connect to PostgreSQL at " + redacted(uri_) + ": " + trim(msg), Failure::kBusy, "");
     }
+    configure();
+  }
+
+  // a new session (a first connection, or one made again): its prepared statements are none yet
+  void configure() {
     ++generation_;
-    // doubles printed exactly (the default since PostgreSQL 12; said here so an older
-    // server's setting cannot round them); server notices not printed on stderr
+    // server notices not printed on stderr; doubles printed exactly (the default since
+    // PostgreSQL 12; said here so that an older server's setting cannot round them)
     PQsetNoticeProcessor(conn_, [](void*, const char*) {}, nullptr);
     exec("SET extra_float_digits = 3", "extra_float_digits");
     exec("SET client_min_messages = warning", "client_min_messages");
@@ -265,14 +273,7 @@ class PgDb final : public Db {
     if (conn_ && PQstatus(conn_) == CONNECTION_OK) return;
     if (conn_) {
       PQreset(conn_);
-      if (PQstatus(conn_) == CONNECTION_OK) {
-        ++generation_;
-        PQsetNoticeProcessor(conn_, [](void*, const char*) {}, nullptr);
-        exec("SET extra_float_digits = 3", "extra_float_digits");
-        exec("SET client_min_messages = warning", "client_min_messages");
-        if (read_only_) exec("SET default_transaction_read_only = on", "read only");
-        return;
-      }
+      if (PQstatus(conn_) == CONNECTION_OK) return configure();
       PQfinish(conn_);
       conn_ = nullptr;
     }

@@ -434,6 +434,42 @@ TEST(Storage, PostgresFailuresAreClassifiedLikeSqlitesAndPasswordsNeverPrinted) 
   }
 }
 
+// PostgreSQL: a connection the server dropped fails the statement that finds it (transient),
+// and the next use connects again with its statements prepared anew; doubles come back exact
+TEST(Storage, APostgresConnectionDroppedByTheServerIsMadeAgainOnTheNextUse) {
+  TempDb t;
+  if (!is_postgres(t.path())) GTEST_SKIP() << "about PostgreSQL's connections";
+  Storage st(t.path());
+  auto db = open_db(t.path());
+  auto admin = open_db(t.path());
+  const double third = 1.0 / 3.0, tiny = std::nextafter(0.0, 1.0), big = std::nextafter(1e300, 2e300);
+  auto read_back = [&] {
+    Stmt& s = db->statement("exact", "SELECT ?1 * 1.0, ?2 + 0.0, ?3 - 0.0, ?4");
+    s.bind_all(third, tiny, big, std::string("ok"));
+    Released r(s);
+    EXPECT_TRUE(s.step());
+    EXPECT_EQ(s.real(0), third);
+    EXPECT_EQ(s.real(1), tiny);
+    EXPECT_EQ(s.real(2), big);
+    return s.text(3);
+  };
+  EXPECT_EQ(read_back(), "ok");
+  Stmt& pid = db->statement("pid", "SELECT pg_backend_pid()");
+  const std::int64_t backend = read_count(pid);
+  ASSERT_GT(backend, 0);
+  Stmt& kill = admin->statement("kill", "SELECT pg_terminate_backend(?1::integer)");
+  kill.bind(1, backend);
+  read_count(kill);
+  try {
+    read_back();
+    FAIL() << "a statement on a terminated connection succeeded";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.failure(), Failure::kBusy) << e.what();
+  }
+  EXPECT_EQ(read_back(), "ok");  // connected again, prepared again
+  EXPECT_NE(read_count(db->statement("pid", "SELECT pg_backend_pid()")), backend);
+}
+
 // issue 11: a write that fails turns the health to failing, a later one that succeeds back to ok
 TEST(Storage, HealthFollowsTheWritesOutcome) {
   TempDb t;
