@@ -118,6 +118,19 @@ json session_snapshot(const live::LiveSession& s) {
           {"created_at", s.created_at()}};
 }
 
+// a session another server sharing the database holds (migration 0009), as the list shows it
+json remote_snapshot(const storage::RemoteLiveRun& r) {
+  const json doc = json::parse(r.scenario_json, nullptr, false);
+  return {{"id", r.id},
+          {"state", "running"},
+          {"scenario_name", r.scenario_name},
+          {"camera", r.camera},
+          {"t_sim", r.duration},
+          {"duration", doc.is_object() ? doc.value("duration", json(nullptr)) : json(nullptr)},
+          {"created_at", r.created_at},
+          {"server", r.server ? json(*r.server) : json(nullptr)}};
+}
+
 std::string api_doc_type(std::string_view name) {
   return name.ends_with(".yaml") ? "application/yaml" : "application/json";
 }
@@ -376,21 +389,64 @@ void Router::handle(HttpRequest req, Reply reply) {
           },
           std::move(reply));
     }
-    return guarded(
-        [&] {
-          require_method(req, {"GET", "POST"});
-          no_query(t);
+    // several servers on one PostgreSQL database: the others' live sessions too (from their
+    // runs), each with the name of the server that holds it
+    const bool shared = storage::is_postgres(svc.storage.path());
+    if (!shared)
+      return guarded(
+          [&] {
+            require_method(req, {"GET", "POST"});
+            no_query(t);
+            json list = json::array();
+            for (const auto& s : svc.registry.all()) list.push_back(session_snapshot(*s));
+            return json_response(200, json({{"sessions", list}}).dump());
+          },
+          reply);
+    try {
+      require_method(req, {"GET", "POST"});
+    } catch (...) {
+      return reply(error_for(std::current_exception()));
+    }
+    return blocking(
+        [&svc, &readers = ctx_.readers, query = t.query]() -> HttpResponse {
+          no_query(Target{"", query});
+          const json own = svc.config.instance_name.empty() ? json(nullptr) : json(svc.config.instance_name);
           json list = json::array();
-          for (const auto& s : svc.registry.all()) list.push_back(session_snapshot(*s));
+          for (const auto& s : svc.registry.all()) {
+            json j = session_snapshot(*s);
+            j["server"] = own;
+            list.push_back(std::move(j));
+          }
+          const auto remote = readers.with([&](storage::StorageReader& r) {
+            return r.live_elsewhere(svc.storage.instance(), live::unix_ms() - storage::kInstanceStale);
+          });
+          for (const auto& r : remote) list.push_back(remote_snapshot(r));
           return json_response(200, json({{"sessions", list}}).dump());
         },
-        reply);
+        std::move(reply));
   }
   if (n == 3 && seg[1] == "sessions") {
     try {
       require_method(req, {"GET", "DELETE"});
       no_query(t);
       const auto s = svc.registry.find(seg[2]);
+      if (!s && storage::is_postgres(svc.storage.path())) {
+        // held by another server on the database, perhaps: it answers from its run
+        return blocking(
+            [&svc, &readers = ctx_.readers, id = seg[2], del = req.method == "DELETE"]() -> HttpResponse {
+              const auto remote = readers.with([&](storage::StorageReader& r) {
+                return r.live_elsewhere(svc.storage.instance(), live::unix_ms() - storage::kInstanceStale, id);
+              });
+              if (remote.empty()) throw HttpError(404, "not_found", "no live session '" + id + "'");
+              const auto& r = remote.front();
+              if (del)
+                throw HttpError(421, "other_server",
+                                "session '" + id + "' is held by another server (" + r.server.value_or("unnamed") +
+                                "); send the DELETE to it (the host of the session's ws_url)");
+              return json_response(200, remote_snapshot(r).dump());
+            },
+            std::move(reply));
+      }
       if (!s) throw HttpError(404, "not_found", "no live session '" + seg[2] + "'");
       if (req.method != "DELETE") return reply(json_response(200, session_snapshot(*s).dump()));
       constexpr std::string_view kBearer = "Bearer ";

@@ -56,6 +56,11 @@ constexpr const char* kBeat = "UPDATE instances SET heartbeat_at = ?2 WHERE id =
 // a day after their last beat, the servers that are gone are forgotten
 constexpr const char* kForgetInstances = "DELETE FROM instances WHERE heartbeat_at < ?1";
 constexpr const char* kRunInstance = "UPDATE runs SET instance = ?2 WHERE id = ?1";
+constexpr const char* kLiveElsewhere =
+    "SELECT r.id, r.scenario_name, r.camera, r.created_at, r.duration, r.scenario_json, i.name, i.public_url"
+    " FROM runs r JOIN instances i ON i.id = r.instance"
+    " WHERE r.status = 'running' AND r.instance <> ?1 AND i.heartbeat_at >= ?2 AND (?3 IS NULL OR r.id = ?3)"
+    " ORDER BY r.created_at, r.id";
 // optional filters: a NULL parameter matches everything
 #define ROVLAB_RUN_COLUMNS                                                                        \
   "id, status, scenario_name, camera, operator, participant, created_at, ended_at, duration," \
@@ -510,6 +515,16 @@ std::vector<InputRecord> StorageReader::inputs(const std::string& id) {
     out.push_back(r);
   }
   return out;
+}
+
+std::vector<RemoteLiveRun> StorageReader::live_elsewhere(const std::string& own, double alive_since,
+                                                         const std::optional<std::string>& id) {
+  Stmt& s = db_->statement("live_elsewhere", sql::kLiveElsewhere);
+  s.bind_all(own, alive_since, id);
+  return read_rows(s, [](const Stmt& r) {
+    return RemoteLiveRun{r.text(0), r.text(1), r.text(2), r.real(3), r.real(4), r.text(5), r.text_or_null(6),
+                         r.text_or_null(7)};
+  });
 }
 
 std::unique_ptr<StorageReader> StorageReaders::take() {

@@ -1,7 +1,8 @@
 // Integration: several `rovlab serve` processes on one PostgreSQL database (the .postgres
 // variant; the SQLite variant skips, as an SQLite file has one server). Each answers every
-// REST route for all the data; a session lives on the server that created it, whose name
-// prefixes its id (a reverse proxy's rule) and whose --public-url starts its ws_url; a job
+// REST route for all the data, the session list included; a session lives on the server that
+// created it, whose name prefixes its id (a reverse proxy's rule) and whose --public-url starts
+// its ws_url, and a DELETE sent to another server is answered 421 other_server; a job
 // queued on one is run by another's worker; when one is killed (-9) during live sessions, its
 // runs become `interrupted` with their data once its heartbeat is missed, while the other's
 // session goes on untouched.
@@ -52,6 +53,27 @@ TEST(ServeServers, TwoServersShareOneDatabaseAndAKilledOnesRunsAreInterrupted) {
     }
     EXPECT_EQ(api(p, "GET", "/api/runs?status=running").body_json()["total"], 2);
   }
+  // the session list spans the servers: each lists its own and the other's, with its server
+  for (unsigned short p : {a.port(), b.port()}) {
+    const json list = http(p, "GET", "/api/sessions").body_json()["sessions"];
+    ASSERT_EQ(list.size(), 2u) << list.dump();
+    for (const auto& s : list) {
+      EXPECT_EQ(s["state"], "running") << s.dump();
+      EXPECT_EQ(s["server"], s["id"].get<std::string>().substr(0, 1)) << s.dump();
+      EXPECT_FALSE(s.contains("token")) << s.dump();
+    }
+  }
+  const HttpResult remote = http(b.port(), "GET", "/api/sessions/" + ida);
+  ASSERT_EQ(remote.status, 200) << remote.body;
+  EXPECT_EQ(remote.body_json()["server"], "a");
+  EXPECT_EQ(remote.body_json()["scenario_name"], "paper_marks_inboard");
+  // a DELETE goes to the server that holds the session
+  const HttpResult misdirected = http(b.port(), "DELETE", "/api/sessions/" + ida, {},
+                                      {{"Authorization", "Bearer " + ca["token"].get<std::string>()}});
+  EXPECT_EQ(misdirected.status, 421) << misdirected.body;
+  EXPECT_EQ(misdirected.body_json()["error"]["code"], "other_server") << misdirected.body;
+  EXPECT_EQ(http(b.port(), "GET", "/api/sessions/b-0000000000000000").status, 404);
+
   // queued on a (no workers), run by b's worker
   const HttpResult q = api(a.port(), "POST", "/api/jobs", json({{"run_id", seeded}, {"method", "time"}}).dump());
   ASSERT_EQ(q.status, 201) << q.body;

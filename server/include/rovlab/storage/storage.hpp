@@ -373,6 +373,14 @@ struct StoredRun {
   std::vector<Sample> samples;
 };
 
+// a live run of another server sharing the database (migration 0009)
+struct RemoteLiveRun {
+  std::string id, scenario_name, camera;
+  double created_at = 0, duration = 0;  // duration: simulated time stored so far [s]
+  std::string scenario_json;
+  std::optional<std::string> server, public_url;  // its --instance name and --public-url
+};
+
 struct RunFilter {
   int limit = 50;
   int offset = 0;
@@ -434,6 +442,8 @@ class Storage {
 
   // the database's target, as given (open_db opens more connections to it)
   const std::string& path() const { return path_; }
+  // the registered server's key ("" before register_instance)
+  const std::string& instance() const { return instance_; }
   int version() const { return version_; }
 
   // at start-up, before serving: runs left `running` become `interrupted` (data kept); returns
@@ -502,6 +512,10 @@ class StorageReader {
   std::optional<StoredRun> get_run(const std::string& id);
   std::optional<RunHeader> get_header(const std::string& id);
   std::vector<InputRecord> inputs(const std::string& id);
+  // the runs live on other servers than `own` (an instance key) whose beat is at or after
+  // `alive_since` [Unix ms]: the sessions those servers hold (oldest first; one, if `id` is given)
+  std::vector<RemoteLiveRun> live_elsewhere(const std::string& own, double alive_since,
+                                            const std::optional<std::string>& id = std::nullopt);
 
  private:
   std::unique_ptr<Db> db_;
