@@ -267,22 +267,7 @@ FrequencyResult identify_frequency_domain(const PreparedRun& run, const Frequenc
         est.push_back(minimize_least_squares(f, res.x, lo, hi, jo).x);
       }
       bin_weight = w_opt;
-      VecX mean = VecX::Zero(p);
-      for (const VecX& e : est) mean += e;
-      mean /= double(blocks);
-      Eigen::MatrixXd cj = Eigen::MatrixXd::Zero(p, p);
-      for (const VecX& e : est) cj += (e - mean) * (e - mean).transpose();
-      cj *= double(blocks - 1) / double(blocks);
-      const double t = stages::student_t_975(blocks - 1) / 1.96;
-      for (int k = 0; k < p; ++k) {
-        const double vj = cj(k, k) * t * t;
-        if (vj > cov(k, k) && std::isfinite(vj)) {
-          const double scale = std::sqrt(vj / std::max(cov(k, k), 1e-300));
-          cov.row(k) *= scale;
-          cov.col(k) *= scale;
-          from_jackknife[std::size_t(k)] = true;
-        }
-      }
+      from_jackknife = stages::widen_to_jackknife(cov, stages::jackknife_spread(est, p), blocks);
     }
     out.params = param_estimates(layout, res.x, cov, lo, hi, layout.pack(seed), o.window_end - o.window_start,
                                  out.warnings);

@@ -37,17 +37,7 @@ Eigen::MatrixXd jackknife_widened(stages::OutputErrorProblem& pb, const ParamLay
                                   const OptimOptions& optim, int blocks, Eigen::MatrixXd cov,
                                   std::vector<bool>& from_jackknife) {
   const Eigen::MatrixXd cj = stages::jackknife_covariance(pb, layout, best, noise, lo, hi, optim, blocks);
-  const double t = stages::student_t_975(blocks - 1) / 1.96;
-  from_jackknife.assign(std::size_t(layout.size()), false);
-  for (Eigen::Index k = 0; k < cov.rows(); ++k) {
-    const double vj = cj(k, k) * t * t;
-    if (vj > cov(k, k) && std::isfinite(vj)) {
-      const double scale = std::sqrt(vj / std::max(cov(k, k), 1e-300));
-      cov.row(k) *= scale;
-      cov.col(k) *= scale;
-      from_jackknife[std::size_t(k)] = true;
-    }
-  }
+  from_jackknife = stages::widen_to_jackknife(cov, cj, blocks);
   return cov;
 }
 

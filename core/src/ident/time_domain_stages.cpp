@@ -319,11 +319,33 @@ Eigen::MatrixXd jackknife_covariance(OutputErrorProblem& pb, const ParamLayout& 
     };
     est.push_back(minimize_least_squares(f, layout.pack(best), lo, hi, o).x);
   }
+  return jackknife_spread(est, p);
+}
+
+Eigen::MatrixXd jackknife_spread(const std::vector<VecX>& estimates, Eigen::Index p) {
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(p, p);
+  if (estimates.size() < 2) return cov;
+  const double k = double(estimates.size());
   VecX mean = VecX::Zero(p);
-  for (const VecX& e : est) mean += e;
-  mean /= double(blocks);
-  for (const VecX& e : est) cov += (e - mean) * (e - mean).transpose();
-  return cov * (double(blocks - 1) / double(blocks));
+  for (const VecX& e : estimates) mean += e;
+  mean /= k;
+  for (const VecX& e : estimates) cov += (e - mean) * (e - mean).transpose();
+  return cov * ((k - 1) / k);
+}
+
+std::vector<bool> widen_to_jackknife(Eigen::MatrixXd& cov, const Eigen::MatrixXd& cj, int blocks) {
+  const double t = student_t_975(blocks - 1) / 1.96;
+  std::vector<bool> widened(std::size_t(cov.rows()), false);
+  for (Eigen::Index k = 0; k < cov.rows(); ++k) {
+    const double vj = cj(k, k) * t * t;
+    if (vj > cov(k, k) && std::isfinite(vj)) {
+      const double scale = std::sqrt(vj / std::max(cov(k, k), 1e-300));
+      cov.row(k) *= scale;
+      cov.col(k) *= scale;
+      widened[std::size_t(k)] = true;
+    }
+  }
+  return widened;
 }
 
 double information_rcond(const Eigen::MatrixXd& J) {

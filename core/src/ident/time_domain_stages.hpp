@@ -165,6 +165,15 @@ Eigen::MatrixXd jackknife_covariance(OutputErrorProblem& pb, const ParamLayout& 
                                      const NoiseModel& noise, const VecX& lo, const VecX& hi,
                                      const OptimOptions& optim, int blocks);
 
+// the delete-a-group jackknife's covariance of K estimates, each with one group of the data left
+// out: (K - 1)/K sum_k (theta_k - mean)(theta_k - mean)^T (both domains' jackknife)
+Eigen::MatrixXd jackknife_spread(const std::vector<VecX>& estimates, Eigen::Index p);
+
+// cov with each row and column k scaled so that its standard error is the jackknife's cj (with
+// Student's t of blocks - 1 degrees of freedom) where that is the wider, the correlations kept;
+// the k so widened are marked true in the result (both domains' intervals for a person)
+std::vector<bool> widen_to_jackknife(Eigen::MatrixXd& cov, const Eigen::MatrixXd& cj, int blocks);
+
 // how well posed the fit is: the reciprocal condition of J^T J with J's columns scaled to unit
 // norm (0 when a column is dead: below 1e-12 of the largest, or not finite)
 double information_rcond(const Eigen::MatrixXd& J);
