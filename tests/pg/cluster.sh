@@ -16,6 +16,7 @@ set -euo pipefail
 cmd=${1:-}
 dir=${2:-}
 [[ -n $cmd && -n $dir ]] || { echo "usage: $0 start|stop|restart DIR" >&2; exit 2; }
+dir=$(realpath -m "$dir")  # the commands below run from /
 
 bin=$(ls -d /usr/lib/postgresql/*/bin 2>/dev/null | sort -V | tail -1 || true)
 [[ -x $bin/initdb ]] || { echo "cluster.sh: no PostgreSQL server (install Debian's postgresql)" >&2; exit 1; }
@@ -23,6 +24,15 @@ bin=$(ls -d /usr/lib/postgresql/*/bin 2>/dev/null | sort -V | tail -1 || true)
 as_owner() {
   if [[ $(id -u) -eq 0 ]]; then runuser -u postgres -- "$@"; else "$@"; fi
 }
+# the server's user must reach its programs and its folder: from a folder it may enter, and
+# through a root directory it may search. A root made by `mktemp -d` (a chroot, as
+# ../shared/tools/fresh-debian-check makes one) is mode 0700, which no other user can pass
+# through; a real system's / is 0755. So, as root, the search bit for others is added to /.
+if [[ $(id -u) -eq 0 ]] && ! runuser -u postgres -- test -x "$bin/initdb" 2>/dev/null; then
+  echo "cluster.sh: the postgres user cannot reach $bin (/ is mode $(stat -c %a /)); adding o+x to /" >&2
+  chmod o+x /
+fi
+cd /
 
 case $cmd in
   start)
