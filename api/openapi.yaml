@@ -190,6 +190,7 @@ paths:
                   status: {type: string, description: "aborted (or how it had already ended)"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "421": {description: "other_server: another server on the database holds the session; send the DELETE to it", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
   /api/runs:
     description: >-
       The runs need a credential, `Authorization: Bearer <credential>` (when the server has an
@@ -861,8 +862,9 @@ components:
         scenario_name: {type: string}
         camera: {type: string, enum: [inboard, external]}
         t_sim: {type: number}
-        duration: {type: number}
+        duration: {type: number, nullable: true, description: "the scenario's; null only for another server's session whose scenario has none"}
         created_at: {type: number}
+        server: {type: string, nullable: true, description: "several servers on one PostgreSQL database (docs/SCALING.md): the --instance name of the server that holds the session (null: unnamed); the list then spans the servers"}
     RunHeader:
       type: object
       required: [id, status, scenario_name, camera, operator, created_at, ended_at, duration, summary]
