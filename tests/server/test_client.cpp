@@ -177,18 +177,21 @@ std::string exe_or_build(std::string exe) {
   return exe.empty() ? std::string(ROVLAB_BINARY_DIR) + "/server/rovlab" : exe;
 }
 
+// whether the arguments set that flag (as --flag VALUE or --flag=VALUE)
+bool names_flag(const std::vector<std::string>& args, const std::string& flag) {
+  return std::any_of(args.begin(), args.end(), [&](const std::string& a) { return a.starts_with(flag); });
+}
+
 std::vector<std::string> serve_argv(const fs::path& data_dir, const std::vector<std::string>& args, const std::string& exe) {
   std::vector<std::string> argv_s = {exe_or_build(exe), "serve", "--host", "127.0.0.1", "--port", "0",
                                      "--data-dir", data_dir.string()};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
-  const bool names_database =
-      std::any_of(args.begin(), args.end(), [](const std::string& a) { return a.starts_with("--database"); });
-  if (postgres_mode() && !names_database) {
+  if (postgres_mode() && !names_flag(args, "--database")) {
     argv_s.push_back("--database");
     argv_s.push_back(postgres_database_of(data_dir));
     // a named server: its restart takes over the runs its crash left running at once, as a
     // lone SQLite server's does (without a name they wait for its heartbeat to go stale)
-    if (std::none_of(args.begin(), args.end(), [](const std::string& a) { return a.starts_with("--instance"); })) {
+    if (!names_flag(args, "--instance")) {
       argv_s.push_back("--instance");
       argv_s.push_back("t");
     }
@@ -212,7 +215,7 @@ WorkerProcess::WorkerProcess(const fs::path& data_dir, std::vector<std::string> 
     : child_(
           [&] {
             std::vector<std::string> argv_s = {exe_or_build(exe), "worker"};
-            if (std::none_of(args.begin(), args.end(), [](const std::string& a) { return a.starts_with("--database"); }))
+            if (!names_flag(args, "--database"))
               argv_s.insert(argv_s.end(), {"--database", database_target(data_dir)});
             argv_s.insert(argv_s.end(), args.begin(), args.end());
             return argv_s;

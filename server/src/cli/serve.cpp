@@ -171,9 +171,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         cfg.data_dir = v;
       } else if (name == "--database") {
         if (v.empty()) throw UsageError("--database must not be empty");
-        if (!storage::is_postgres(v) && !v.starts_with("sqlite:"))
-          throw UsageError("--database is sqlite:PATH or postgresql://..., not '" + storage::redacted(v) + "'");
-        if (v == "sqlite:") throw UsageError("--database sqlite: needs a path (sqlite:PATH)");
+        if (const std::string why = storage::target_problem(v); !why.empty()) throw UsageError("--database " + why);
         cfg.database = v;
       } else if (name == "--instance") {
         if (v.empty() || v.size() > 16 ||

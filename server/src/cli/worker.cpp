@@ -68,8 +68,7 @@ int cmd_worker(const Args& args, std::ostream& out, std::ostream& err) {
   try {
     auto apply = [&](const std::string& a, const std::string& v) {
       if (a == "--database") {
-        if (!storage::is_postgres(v) && !v.starts_with("sqlite:"))
-          throw BadArgument("--database is postgresql://... or sqlite:PATH, not '" + storage::redacted(v) + "'");
+        if (const std::string why = storage::target_problem(v); !why.empty()) throw BadArgument("--database " + why);
         database = v;
       } else if (a == "--workers") {
         pool.workers = int(seconds(a, v, 1, 256));

@@ -131,6 +131,25 @@ json remote_snapshot(const storage::RemoteLiveRun& r) {
           {"server", r.server ? json(*r.server) : json(nullptr)}};
 }
 
+// GET /api/sessions: this server's sessions; with `shared` (several servers on one PostgreSQL
+// database) each with its server's name, and the other servers' running sessions after them
+std::string sessions_document(const live::Services& svc, storage::StorageReaders* shared) {
+  const json own = svc.config.instance_name.empty() ? json(nullptr) : json(svc.config.instance_name);
+  json list = json::array();
+  for (const auto& s : svc.registry.all()) {
+    json j = session_snapshot(*s);
+    if (shared) j["server"] = own;
+    list.push_back(std::move(j));
+  }
+  if (shared) {
+    const auto remote = shared->with([&](storage::StorageReader& r) {
+      return r.live_elsewhere(svc.storage.instance(), live::unix_ms() - storage::kInstanceStale);
+    });
+    for (const auto& r : remote) list.push_back(remote_snapshot(r));
+  }
+  return json({{"sessions", list}}).dump();
+}
+
 std::string api_doc_type(std::string_view name) {
   return name.ends_with(".yaml") ? "application/yaml" : "application/json";
 }
@@ -397,9 +416,7 @@ void Router::handle(HttpRequest req, Reply reply) {
           [&] {
             require_method(req, {"GET", "POST"});
             no_query(t);
-            json list = json::array();
-            for (const auto& s : svc.registry.all()) list.push_back(session_snapshot(*s));
-            return json_response(200, json({{"sessions", list}}).dump());
+            return json_response(200, sessions_document(svc, nullptr));
           },
           reply);
     try {
@@ -410,18 +427,7 @@ void Router::handle(HttpRequest req, Reply reply) {
     return blocking(
         [&svc, &readers = ctx_.readers, query = t.query]() -> HttpResponse {
           no_query(Target{"", query});
-          const json own = svc.config.instance_name.empty() ? json(nullptr) : json(svc.config.instance_name);
-          json list = json::array();
-          for (const auto& s : svc.registry.all()) {
-            json j = session_snapshot(*s);
-            j["server"] = own;
-            list.push_back(std::move(j));
-          }
-          const auto remote = readers.with([&](storage::StorageReader& r) {
-            return r.live_elsewhere(svc.storage.instance(), live::unix_ms() - storage::kInstanceStale);
-          });
-          for (const auto& r : remote) list.push_back(remote_snapshot(r));
-          return json_response(200, json({{"sessions", list}}).dump());
+          return json_response(200, sessions_document(svc, &readers));
         },
         std::move(reply));
   }

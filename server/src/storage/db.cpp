@@ -97,6 +97,12 @@ std::string sqlite_path(std::string_view t) {
   return std::string(t);
 }
 
+std::string target_problem(std::string_view t) {
+  if (t == "sqlite:") return "sqlite: needs a path (sqlite:PATH)";
+  if (is_postgres(t) || t.starts_with("sqlite:")) return "";
+  return "is sqlite:PATH or postgresql://..., not '" + redacted(t) + "'";
+}
+
 std::string redacted(std::string_view t) {
   if (!is_postgres(t)) return std::string(t);
   // scheme://user:password@host...: the password, up to the '@' that ends the user part

@@ -53,7 +53,7 @@ constexpr const char* kRecoverOrphans =
 constexpr const char* kRegisterInstance =
     "INSERT INTO instances (id, name, public_url, started_at, heartbeat_at) VALUES (?1, ?2, ?3, ?4, ?4)";
 constexpr const char* kBeat = "UPDATE instances SET heartbeat_at = ?2 WHERE id = ?1";
-// a day after their last beat, the servers that are gone are forgotten
+// a day after their last beat, the servers that are gone are forgotten (at each server's start)
 constexpr const char* kForgetInstances = "DELETE FROM instances WHERE heartbeat_at < ?1";
 constexpr const char* kRunInstance = "UPDATE runs SET instance = ?2 WHERE id = ?1";
 constexpr const char* kLiveElsewhere =
@@ -197,15 +197,17 @@ Storage::~Storage() {
   if (thread_.joinable()) thread_.join();
 }
 
+int Storage::recover_orphans(Db& db, double now_ms) const {
+  db.statement("recover_orphans", sql::kRecoverOrphans)
+      .bind_all(now_ms, now_ms - kInstanceStale, instance_, instance_name_)
+      .run();
+  return int(db.changes());
+}
+
 int Storage::recover_interrupted(double now_ms) {
   std::lock_guard lock(mutex_);  // no job may run meanwhile
-  if (db_->dialect() == Dialect::kPostgres) {
-    db_->statement("recover_orphans", sql::kRecoverOrphans)
-        .bind_all(now_ms, now_ms - kInstanceStale, instance_, instance_name_)
-        .run();
-  } else {
-    db_->statement("recover_interrupted", sql::kRecoverInterrupted).bind(1, now_ms).run();
-  }
+  if (db_->dialect() == Dialect::kPostgres) return recover_orphans(*db_, now_ms);
+  db_->statement("recover_interrupted", sql::kRecoverInterrupted).bind(1, now_ms).run();
   return int(db_->changes());
 }
 
@@ -213,6 +215,7 @@ void Storage::register_instance(const std::string& key, const std::optional<std:
                                 const std::optional<std::string>& public_url, double now_ms) {
   std::lock_guard lock(mutex_);
   db_->statement("register_instance", sql::kRegisterInstance).bind_all(key, name, public_url, now_ms).run();
+  db_->statement("forget_instances", sql::kForgetInstances).bind(1, now_ms - 86400000.0).run();
   instance_ = key;
   instance_name_ = name;
 }
@@ -222,12 +225,8 @@ void Storage::heartbeat(double now_ms, std::function<void(int)> recovered) {
       [this, now_ms, recovered = std::move(recovered)](Db& db) {
         if (instance_.empty()) return;
         db.statement("beat", sql::kBeat).bind_all(instance_, now_ms).run();
-        db.statement("forget_instances", sql::kForgetInstances).bind(1, now_ms - 86400000.0).run();
         if (db.dialect() != Dialect::kPostgres) return;  // SQLite: one server, recovered at its start
-        db.statement("recover_orphans", sql::kRecoverOrphans)
-            .bind_all(now_ms, now_ms - kInstanceStale, instance_, instance_name_)
-            .run();
-        const int n = int(db.changes());
+        const int n = recover_orphans(db, now_ms);
         if (n > 0 && recovered) recovered(n);
       },
       {});

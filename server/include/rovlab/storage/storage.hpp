@@ -268,6 +268,8 @@ class SqliteDb final : public Db {
 bool is_postgres(std::string_view target);
 // the file of an SQLite target ("sqlite:PATH" -> PATH; a bare path as it is)
 std::string sqlite_path(std::string_view target);
+// what is wrong with a --database value ("" when it names an SQLite file or a PostgreSQL server)
+std::string target_problem(std::string_view target);
 // the target with any password in it replaced by "***" (for logs and messages)
 std::string redacted(std::string_view target);
 // a connection to the target (read_only: SQLite opens the file read-only; PostgreSQL sessions
@@ -485,6 +487,9 @@ class Storage {
  private:
   void submit(std::function<void(Db&)> job, Done done);
   void loop();
+  // PostgreSQL: the runs of servers that stopped beating, or of an earlier start of this one's
+  // name, made interrupted; how many
+  int recover_orphans(Db& db, double now_ms) const;
   void note_outcome(bool ok, Failure kind);
 
   std::string path_;
