@@ -131,8 +131,12 @@ if(ROVLAB_BUILD_TESTS)
     target_include_directories(fault_${t}_test PRIVATE server)
     add_dependencies(fault_${t}_test rovlab)
   endforeach()
-  # issue 16: PostgreSQL restarted under load (its own cluster; only the .postgres variant runs it)
-  rovlab_postgres_variant(fault_postgres_test)
+  # issue 16: the kill -9, client and limit faults on PostgreSQL too; PostgreSQL restarted under
+  # load (its own cluster; only the .postgres variant runs it). fault_storage_test is about
+  # SQLite's file (a full disk under it, a truncated file): PostgreSQL's disk is its server's.
+  foreach(t kill9 limits clients postgres)
+    rovlab_postgres_variant(fault_${t}_test)
+  endforeach()
   # the soak (scripts/soak runs it for minutes); ctest runs a short version of it
   add_executable(rovlab_soak fault/soak.cpp)
   target_link_libraries(rovlab_soak PRIVATE rovlab_test_client rovlab_options)

@@ -3,7 +3,6 @@
 #pragma once
 
 #include <dirent.h>
-#include <sqlite3.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -19,6 +18,9 @@
 #include "rovlab/io/documents.hpp"
 #include "rovlab/io/run_io.hpp"
 #include "rovlab/storage/storage.hpp"
+#include "../server/test_client.hpp"
+#include "rovlab/storage/storage.hpp"
+#include "../server/test_client.hpp"
 #include "seed_run.hpp"
 #include "test_client.hpp"
 
@@ -107,22 +109,16 @@ inline long fd_limit_of(int pid) {
   return -1;
 }
 
-// id -> (status, attempts) of every job, read straight from DIR/rovlab.db (the server stopped)
+// id -> (status, attempts) of every job, read straight from the data folder's database (its
+// SQLite file, or in postgres mode its PostgreSQL database: database_target)
 inline std::map<std::int64_t, std::pair<std::string, int>> jobs_in_db(const std::filesystem::path& dir) {
   std::map<std::int64_t, std::pair<std::string, int>> out;
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2((dir / "rovlab.db").c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    sqlite3_close(db);
-    return out;
-  }
-  sqlite3_stmt* st = nullptr;
-  if (sqlite3_prepare_v2(db, "SELECT id, status, attempts FROM jobs", -1, &st, nullptr) == SQLITE_OK) {
-    while (sqlite3_step(st) == SQLITE_ROW)
-      out[sqlite3_column_int64(st, 0)] = {reinterpret_cast<const char*>(sqlite3_column_text(st, 1)),
-                                          sqlite3_column_int(st, 2)};
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(db);
+  auto db = storage::open_db(database_target(dir), /*read_only=*/true);
+  storage::Stmt& st = db->statement("jobs", "SELECT id, status, attempts FROM jobs");
+  for (auto& [id, row] : storage::read_rows(st, [](const storage::Stmt& r) {
+         return std::pair<std::int64_t, std::pair<std::string, int>>(r.int64(0), {r.text(1), int(r.int64(2))});
+       }))
+    out[id] = row;
   return out;
 }
 

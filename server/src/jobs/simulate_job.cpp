@@ -53,8 +53,7 @@ std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, cons
 
   // the run, through the writer like a live session's (the attempt in the id: a retry after a
   // crash between storing and recording never collides with what the first attempt stored)
-  const std::string run_id = "b" + std::to_string(*job.batch_id) + "-" + std::to_string(index) + "-" +
-                             std::to_string(job.id) + "-" + std::to_string(job.attempts);
+  const std::string run_id = storage::batch_run_id(*job.batch_id, index, job.id, job.attempts);
   const json summary_json = io::summary_to_json(summary);
   const std::string summary_text = summary_json.dump();  // the run's summary and the job's headline
   storage::RunStart start;
@@ -99,6 +98,7 @@ std::optional<SimulationOutcome> run_simulate_job(storage::Storage& writer, cons
 
   SimulationOutcome out;
   out.run_id = run_id;
+  out.attempts_prefix = storage::batch_run_prefix(*job.batch_id, index, job.id);
   out.result_json = json({{"run_id", run_id},
                           {"status", summary.failed ? "failed" : "completed"},
                           {"summary", summary_json},

@@ -240,7 +240,7 @@ void WorkerPool::loop(int index) {
         }
         const auto out = run_simulate_job(*writer_, *job, progress);
         if (!out || !store_.complete_simulation(attempt, out->run_id, out->result_json, out->identify_options,
-                                                wall_clock_ms(), out->headline_json))
+                                                wall_clock_ms(), out->headline_json, out->attempts_prefix))
           std::cerr << "rovlab: job " << job->id << " was cancelled (or taken back) while it ran" << std::endl;
       } else {
         permanent = true;

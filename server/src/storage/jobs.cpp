@@ -74,7 +74,16 @@ constexpr const char* kEnqueueBatchIdentify =
     "INSERT INTO jobs (kind, run_id, origin, options_json, max_attempts, created_at, timeout_s, batch_id)"
     " SELECT 'identify', ?2, 'batch', ?3, max_attempts, ?4, timeout_s, batch_id FROM jobs WHERE id = ?1";
 // cancelled while it stored its run: the run is kept, so the job names it (its row shows it)
-constexpr const char* kNoteCancelledRun = "UPDATE jobs SET run_id = ?2 WHERE id = ?1 AND run_id IS NULL";
+// a cancelled job keeps the run its attempt stored (only the attempt that held it at the cancel)
+constexpr const char* kNoteCancelledRun =
+    "UPDATE jobs SET run_id = ?2 WHERE id = ?1 AND run_id IS NULL AND status = 'cancelled' AND attempts = ?3";
+// the runs of a simulate job's other attempts (?3: batch_run_prefix), never recorded as its run
+constexpr const char* kDeleteOtherAttemptsRuns =
+    "DELETE FROM runs WHERE batch_id = (SELECT batch_id FROM jobs WHERE id = ?1) AND id <> ?2"
+    " AND substr(id, 1, length(?3)) = ?3";
+constexpr const char* kDeleteAttemptsRun =
+    "DELETE FROM runs WHERE id = ?2 AND batch_id = (SELECT batch_id FROM jobs WHERE id = ?1)"
+    " AND substr(id, 1, length(?3)) = ?3";
 constexpr const char* kInsertBatch =
     "INSERT INTO batches (name, request_json, combinations, identify, created_at) VALUES (?1, ?2, ?3, ?4, ?5)"
     " RETURNING id";
@@ -146,6 +155,14 @@ std::optional<std::int64_t> int64_or_null(const Stmt& s, int col) {
 }
 }  // namespace
 
+std::string batch_run_prefix(std::int64_t batch_id, std::int64_t index, std::int64_t job_id) {
+  return "b" + std::to_string(batch_id) + "-" + std::to_string(index) + "-" + std::to_string(job_id) + "-";
+}
+
+std::string batch_run_id(std::int64_t batch_id, std::int64_t index, std::int64_t job_id, int attempt) {
+  return batch_run_prefix(batch_id, index, job_id) + std::to_string(attempt);
+}
+
 JobStore::JobStore(const std::string& target) : db_(open_db(target)) {}
 
 std::int64_t JobStore::enqueue(const std::string& kind, const std::string& run_id,
@@ -213,7 +230,8 @@ int JobStore::expire_leases(double now_ms) {
 
 bool JobStore::complete_simulation(const Attempt& a, const std::string& run_id, const std::string& result_json,
                                    const std::optional<std::string>& identify_options, double now_ms,
-                                   const std::optional<std::string>& headline_json) {
+                                   const std::optional<std::string>& headline_json,
+                                   const std::string& attempts_prefix) {
   std::lock_guard lock(mutex_);
   const std::int64_t id = a.id;
   Db::Transaction tx(*db_);
@@ -221,11 +239,21 @@ bool JobStore::complete_simulation(const Attempt& a, const std::string& run_id, 
       .bind_all(id, run_id, result_json, now_ms, headline_json)
       .bind(9, std::int64_t(a.attempt))
       .run();
-  if (db_->changes() == 0) {  // cancelled meanwhile: nothing queued
-    db_->statement("job_note_cancelled_run", sql::kNoteCancelledRun).bind(1, id).bind(2, run_id).run();
+  if (db_->changes() == 0) {  // cancelled or taken back meanwhile: nothing queued
+    db_->statement("job_note_cancelled_run", sql::kNoteCancelledRun)
+        .bind(1, id)
+        .bind(2, run_id)
+        .bind(3, std::int64_t(a.attempt))
+        .run();
+    if (db_->changes() == 0 && !attempts_prefix.empty())  // taken back: never this job's run
+      db_->statement("job_delete_attempts_run", sql::kDeleteAttemptsRun).bind_all(id, run_id, attempts_prefix).run();
     tx.commit();
     return false;
   }
+  if (!attempts_prefix.empty())
+    db_->statement("job_delete_other_attempts_runs", sql::kDeleteOtherAttemptsRuns)
+        .bind_all(id, run_id, attempts_prefix)
+        .run();
   if (identify_options)
     db_->statement("job_enqueue_batch_identify", sql::kEnqueueBatchIdentify)
         .bind_all(id, run_id, *identify_options, now_ms)

@@ -3,11 +3,13 @@
 // batch to the end, each job claimed once; a worker killed (-9) in the middle of an
 // identification loses nothing: its lease runs out, the server's sweeper queues the job again
 // and another worker finishes it, once; a worker stopped by SIGTERM gives its attempt back
-// (queued, uncounted) once its drain is over, and exits 0.
+// (queued, uncounted) once its drain is over, and exits 0; a worker killed in the middle of a
+// simulation leaves one run per combination (the retry stores it again, once).
 #include <gtest/gtest.h>
 
 #include <fstream>
 #include <map>
+#include <set>
 #include <thread>
 
 #include "../http_expect.hpp"
@@ -112,6 +114,67 @@ TEST(ServeWorkers, AWorkerKilledInAFitLosesNothingAndTheJobEndsOnce) {
   const auto by = jobs_by_worker(dir.path());
   EXPECT_EQ(by.size(), 1u);
   EXPECT_TRUE(by.begin()->first.starts_with("rescuer/")) << by.begin()->first;
+}
+
+// the runs a batch stored, read straight from the database
+int batch_runs_in_db(const fs::path& dir, std::int64_t batch) {
+  auto db = storage::open_db(database_target(dir), /*read_only=*/true);
+  storage::Stmt& s = db->statement("n", "SELECT count(*) FROM runs WHERE batch_id = ?1");
+  s.bind(1, batch);
+  return s.step() ? int(s.int64(0)) : -1;
+}
+
+TEST(ServeWorkers, AWorkerKilledInASimulationLeavesOneRunPerCombination) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--workers", "0", "--admin-key", kKey, "--job-lease", "1.5"});
+  // 20-minute runs: about a hundred ms of simulation each, progress reported every 20 s simulated
+  const json body = {{"scenarios", {"paper_random_inboard"}},
+                     {"duration", 1200},
+                     {"sweep", {{"K_P", {{"from", 0.8}, {"to", 1.8}, {"steps", 4}}}}},
+                     {"identify", false}};
+  std::int64_t batch = 0, killed = 0;
+  double progress_at_kill = -1;
+  {
+    WorkerProcess doomed(dir.path(), {"--workers", "1", "--job-lease", "1.5", "--poll", "0.05", "--name", "doomed"});
+    const HttpResult r = api(server.port(), "POST", "/api/batches", body.dump());
+    ASSERT_EQ(r.status, 201) << r.body;
+    batch = r.body_json()["id"].get<std::int64_t>();
+    // killed while a simulation is under way (after its first report, before it stores)
+    const auto until = std::chrono::steady_clock::now() + 60s;
+    while (std::chrono::steady_clock::now() < until && killed == 0) {
+      const json l = api(server.port(), "GET", "/api/jobs?status=running").body_json();
+      for (const auto& j : l.value("jobs", json::array()))
+        if (j.value("kind", "") == "simulate" && j.value("progress", 0.0) > 0.0 && j.value("progress", 1.0) < 0.9) {
+          doomed.kill();
+          killed = j["id"].get<std::int64_t>();
+          progress_at_kill = j["progress"].get<double>();
+          break;
+        }
+    }
+    ASSERT_NE(killed, 0) << "no simulation was seen under way\n" << doomed.log();
+  }
+  std::printf("killed the worker in job %lld at progress %.2f (the last it reported)\n",
+              static_cast<long long>(killed), progress_at_kill);
+  WorkerProcess rescuer(dir.path(), {"--workers", "1", "--poll", "0.05", "--name", "rescuer"});
+  const json done = api.poll_until(server.port(), "/api/batches/" + std::to_string(batch), batch_over, 240s);
+  ASSERT_EQ(done["status"], "done") << done.dump().substr(0, 600) << "\n" << rescuer.log();
+  EXPECT_EQ(done["counts"]["simulate"]["done"], 4);
+  // the killed job was tried twice, every other once; each combination has one run, stored whole
+  const json listed = api(server.port(), "GET", "/api/jobs?batch=" + std::to_string(batch)).body_json();
+  ASSERT_EQ(listed["total"], 4) << listed.dump().substr(0, 400);
+  for (const auto& j : listed["jobs"])
+    EXPECT_EQ(j["attempts"], j["id"] == killed ? 2 : 1) << j.dump().substr(0, 300);
+  std::set<std::string> runs;
+  for (const auto& row : done["summary"]) {
+    const std::string id = row["run_id"].get<std::string>();
+    runs.insert(id);
+    const HttpResult run = api(server.port(), "GET", "/api/runs/" + id);
+    ASSERT_EQ(run.status, 200) << id;
+    EXPECT_EQ(run.body_json()["status"], "completed") << id;
+    EXPECT_NEAR(double(run.body_json()["samples"]["t"].size()), 12000.0, 1.0) << id;
+  }
+  EXPECT_EQ(runs.size(), 4u);
+  EXPECT_EQ(batch_runs_in_db(dir.path(), batch), 4);
 }
 
 TEST(ServeWorkers, SigtermGivesTheAttemptBackAfterTheDrainAndExitsZero) {

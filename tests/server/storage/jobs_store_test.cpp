@@ -318,6 +318,59 @@ TEST(JobStore, LeasesFailTheLastAttemptEndStuckOnesAndReleasesAreUncounted) {
   EXPECT_FALSE(b3->lease_until.has_value());
 }
 
+// a batch's combination has one run however often its simulate job was tried: the run a killed
+// attempt stored and never recorded is deleted with the job's end, and a late attempt taken back
+// deletes the run it stored (nothing else is touched: other jobs' runs, a cancelled job's run)
+TEST(JobStore, ASimulateJobTriedTwiceLeavesOneRun) {
+  TempDb t;
+  Storage st(t.path());
+  JobStore jobs(t.path());
+  const auto b = jobs.create_batch(std::string("twice"), R"({"scenarios":["x"]})", false,
+                                   {R"({"index":0})", R"({"index":1})"}, 30.0, 1.0);
+  StorageReader reader(t.path());
+  const auto exists = [&](const std::string& id) { return reader.get_header(id).has_value(); };
+
+  // attempt 1 of job 0 stores its run and its worker dies before recording it
+  const auto j1 = jobs.claim(2.0, 10.0, "doomed");
+  ASSERT_TRUE(j1.has_value());
+  const std::string prefix = batch_run_prefix(b, 0, j1->id);
+  EXPECT_EQ(batch_run_id(b, 0, j1->id, 1), prefix + "1");
+  store_run(st, batch_run_id(b, 0, j1->id, 1), "model", "completed", b);
+  // job 1 is stored and recorded by another worker (its run must survive job 0's clean-up)
+  const auto k1 = jobs.claim(3.0, 1e9, "other");
+  ASSERT_TRUE(k1.has_value());
+  const std::string other = batch_run_id(b, 1, k1->id, 1);
+  store_run(st, other, "model", "completed", b);
+  EXPECT_TRUE(jobs.complete_simulation(held(*k1), other, "{}", std::nullopt, 4.0, std::nullopt,
+                                       batch_run_prefix(b, 1, k1->id)));
+
+  // the lease runs out; attempt 2 stores and records its run: attempt 1's is gone with the end
+  EXPECT_EQ(jobs.expire_leases(100.0), 1);
+  const auto j2 = jobs.claim(101.0, 1e9, "rescuer");
+  ASSERT_TRUE(j2.has_value());
+  ASSERT_EQ(j2->id, j1->id);
+  ASSERT_EQ(j2->attempts, 2);
+  const std::string second = batch_run_id(b, 0, j2->id, 2);
+  store_run(st, second, "model", "completed", b);
+  EXPECT_TRUE(exists(prefix + "1"));
+  EXPECT_TRUE(jobs.complete_simulation(held(*j2), second, "{}", std::nullopt, 102.0, std::nullopt, prefix));
+  EXPECT_FALSE(exists(prefix + "1"));
+  EXPECT_TRUE(exists(second));
+  EXPECT_TRUE(exists(other));
+  EXPECT_EQ(jobs.get(j2->id, false)->run_id, second);
+
+  // attempt 1 was not dead after all: it stores again (its id) and is refused; its run goes
+  store_run(st, prefix + "1", "model", "completed", b);
+  EXPECT_FALSE(jobs.complete_simulation(held(*j1), prefix + "1", "{}", std::nullopt, 103.0, std::nullopt, prefix));
+  EXPECT_FALSE(exists(prefix + "1"));
+  EXPECT_TRUE(exists(second));
+  EXPECT_EQ(jobs.get(j2->id, false)->run_id, second);  // the job still names attempt 2's run
+  RunFilter f;
+  std::int64_t total = 0;
+  reader.list_runs(f, total);
+  EXPECT_EQ(total, 2);  // one per combination
+}
+
 TEST(JobStore, TheTimeLimitIsStoredPerJob) {
   TempDb t;
   Storage st(t.path());

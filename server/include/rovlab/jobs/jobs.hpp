@@ -122,6 +122,7 @@ std::optional<IdentifyOutcome> run_identify_job(storage::StorageReader& reader, 
 // the simulate job (a batch's combination): options {index, scenario, parameters, identify}
 struct SimulationOutcome {
   std::string run_id;
+  std::string attempts_prefix;                  // storage::batch_run_prefix: the ids of every attempt's run
   std::string result_json;                      // {run_id, status, summary, wall_time_s}
   std::string headline_json;                    // the job's headline: the run's summary
   std::optional<std::string> identify_options;  // queue the run's identification with these

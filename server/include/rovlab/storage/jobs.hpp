@@ -104,6 +104,12 @@ enum class CancelOutcome { kCancelled, kNotFound, kAlreadyEnded };
 
 // One read-write connection for the queue, serialised by a mutex; its writes are single short
 // statements, so they never hold up the run writer for long (SQLite: WAL, busy timeout).
+// The run a batch's simulate job stores: b<batch>-<index>-<job>-<attempt>. The attempt in the id
+// keeps a retry from colliding with what a killed attempt stored; the prefix (without the
+// attempt) names all of one job's attempts (JobStore::complete_simulation).
+std::string batch_run_prefix(std::int64_t batch_id, std::int64_t index, std::int64_t job_id);
+std::string batch_run_id(std::int64_t batch_id, std::int64_t index, std::int64_t job_id, int attempt);
+
 class JobStore {
  public:
   explicit JobStore(const std::string& target);  // the database must be migrated already
@@ -128,11 +134,17 @@ class JobStore {
                 const std::optional<std::string>& headline_json = std::nullopt);
   // a simulate job's end, in one transaction: the job done with the run it stored, and (with
   // identify options) the run's identification queued in the same batch; false if cancelled
-  // or taken back (the job then still names the run it stored, and nothing is queued). Its
-  // headline: the run's summary
+  // (the job then still names the run it stored, and nothing is queued) or taken back. Its
+  // headline: the run's summary.
+  // attempts_prefix (batch_run_prefix): the ids every attempt of this job gives its run. Done,
+  // the runs an earlier attempt stored under it and never recorded (its worker killed between
+  // storing and this call) are deleted with the job's end, so a batch's combination has one
+  // run however often it was tried; taken back (another attempt holds or ended the job), this
+  // attempt's own run is deleted, as it will never be the job's.
   bool complete_simulation(const Attempt& a, const std::string& run_id, const std::string& result_json,
                            const std::optional<std::string>& identify_options, double now_ms,
-                           const std::optional<std::string>& headline_json = std::nullopt);
+                           const std::optional<std::string>& headline_json = std::nullopt,
+                           const std::string& attempts_prefix = {});
   // a failed attempt: back to queued while attempts < max_attempts, else failed (permanent: at
   // once); returns the new status ("" if the attempt was no longer running)
   std::string fail_attempt(const Attempt& a, const std::string& error, bool permanent, double now_ms);
