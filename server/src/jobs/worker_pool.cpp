@@ -1,6 +1,7 @@
 // The workers: threads (SCHED_IDLE or niced below the I/O threads) that claim the oldest queued
 // job, run it, and store its result or its failure. Idle workers look at the queue every
-// poll_interval, or at once when woken (a job was queued through the API). A job past its time
+// poll_interval, or at once when woken: a job queued through this process's API, or (on
+// PostgreSQL) one queued by any process, whose NOTIFY a listening connection hears. A job past its time
 // limit is abandoned at its next progress report and counts as a failed attempt.
 #include <sched.h>
 #include <sys/resource.h>
@@ -63,6 +64,27 @@ WorkerPool::WorkerPool(storage::JobStore& store, std::string db_path, PoolConfig
   running_ = n;
   for (int i = 0; i < n; ++i) threads_.emplace_back([this, i] { loop(i); });
   if (n > 0 || cfg_.sweep_interval > 0) maintainer_ = std::thread([this] { maintain(); });
+  if (n > 0 && storage::is_postgres(db_path_)) listener_ = std::thread([this] { listen(); });
+}
+
+void WorkerPool::listen() {
+  storage::JobWakeups wakeups(db_path_);
+  bool said = false;  // the trouble was logged (once until the connection is back)
+  for (;;) {
+    {
+      std::lock_guard lock(mutex_);
+      if (stop_) return;
+    }
+    // short waits, so that stop() is seen within 0.2 s
+    if (wakeups.wait(std::chrono::milliseconds(200))) wake();
+    if (!wakeups.last_error().empty() && !said) {
+      std::cerr << "rovlab: workers: no wake-ups from the queue (" << wakeups.last_error()
+                << "); polling every " << cfg_.poll_interval << " s until it is back" << std::endl;
+      said = true;
+    } else if (wakeups.last_error().empty()) {
+      said = false;
+    }
+  }
 }
 
 WorkerPool::~WorkerPool() { stop(); }
@@ -127,6 +149,7 @@ void WorkerPool::stop(std::chrono::duration<double> drain) {
   threads_.clear();
   cv_.notify_all();
   if (maintainer_.joinable()) maintainer_.join();
+  if (listener_.joinable()) listener_.join();
 }
 
 void WorkerPool::loop(int index) {

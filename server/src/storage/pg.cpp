@@ -10,7 +10,12 @@
 
 #include <libpq-fe.h>
 
+#include <poll.h>
+
+#include <cerrno>
 #include <charconv>
+#include <chrono>
+#include <thread>
 #include <cstdlib>
 #include <cstring>
 
@@ -324,6 +329,82 @@ bool PgStmt::step() {
 
 std::unique_ptr<Db> open_postgres(const std::string& uri, bool read_only) {
   return std::make_unique<PgDb>(uri, read_only);
+}
+
+
+// ---- JobWakeups ----------------------------------------------------------------------------
+
+namespace {
+constexpr const char* kJobsChannel = "rovlab_jobs";  // migrations/pg/0010_job_wakeups.sql
+}  // namespace
+
+JobWakeups::JobWakeups(std::string target) : target_(std::move(target)), postgres_(is_postgres(target_)) {}
+
+JobWakeups::~JobWakeups() {
+  if (conn_) PQfinish(static_cast<PGconn*>(conn_));
+}
+
+bool JobWakeups::wait(std::chrono::milliseconds timeout) {
+  if (!postgres_) {
+    std::this_thread::sleep_for(timeout);
+    return false;
+  }
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  auto drop = [&](const std::string& why) {
+    error_ = why;
+    if (conn_) PQfinish(static_cast<PGconn*>(conn_));
+    conn_ = nullptr;
+    next_try_ = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+  };
+  if (!conn_) {
+    if (std::chrono::steady_clock::now() < next_try_) {
+      std::this_thread::sleep_for(std::min(timeout, std::chrono::duration_cast<std::chrono::milliseconds>(
+                                                         next_try_ - std::chrono::steady_clock::now())));
+      return false;
+    }
+    PGconn* c = PQconnectdb(target_.c_str());
+    conn_ = c;
+    if (!c || PQstatus(c) != CONNECTION_OK) {
+      drop("cannot connect to PostgreSQL at " + redacted(target_) + (c ? ": " + std::string(PQerrorMessage(c)) : ""));
+      return false;
+    }
+    PQsetNoticeProcessor(c, [](void*, const char*) {}, nullptr);
+    PGresult* r = PQexec(c, (std::string("LISTEN ") + kJobsChannel).c_str());
+    const bool ok = r && PQresultStatus(r) == PGRES_COMMAND_OK;
+    const std::string why = ok ? "" : PQerrorMessage(c);
+    PQclear(r);
+    if (!ok) {
+      drop("LISTEN " + std::string(kJobsChannel) + ": " + why);
+      return false;
+    }
+    error_.clear();
+    return true;  // listening from now: what was queued before is the poll's
+  }
+  PGconn* c = static_cast<PGconn*>(conn_);
+  for (;;) {
+    if (PQconsumeInput(c) == 0 || PQstatus(c) != CONNECTION_OK) {
+      drop(std::string("the wake-up connection was lost: ") + PQerrorMessage(c));
+      return true;  // a wake-up may have been lost with it
+    }
+    bool woken = false;
+    while (PGnotify* n = PQnotifies(c)) {
+      woken = true;
+      PQfreemem(n);
+    }
+    if (woken) return true;
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
+    if (left.count() <= 0) return false;
+    pollfd p{PQsocket(c), POLLIN, 0};
+    if (p.fd < 0) {
+      drop("the wake-up connection has no socket");
+      return true;
+    }
+    const int got = ::poll(&p, 1, int(left.count()));
+    if (got < 0 && errno != EINTR) {
+      drop(std::string("poll: ") + std::strerror(errno));
+      return true;
+    }
+  }
 }
 
 }  // namespace rovlab::storage

@@ -14,6 +14,7 @@
 
 #include "../http_expect.hpp"
 #include "../seed_run.hpp"
+#include "../test_pg.hpp"
 #include "rovlab/storage/storage.hpp"
 
 namespace rovlab::test {
@@ -200,6 +201,46 @@ TEST(ServeWorkers, SigtermGivesTheAttemptBackAfterTheDrainAndExitsZero) {
   const json j = api.poll_until(server.port(), "/api/jobs/" + std::to_string(id), job_ended, 240s);
   EXPECT_EQ(j["status"], "done") << j.dump().substr(0, 300);
   EXPECT_EQ(j["attempts"], 1);
+}
+
+// on PostgreSQL a worker process that polls once a minute starts a job queued through a server
+// at once: the queue's trigger NOTIFYs, its listening connection hears it (and hears it again
+// after PostgreSQL dropped that connection)
+TEST(ServeWorkers, AJobQueuedOnAServerWakesAnIdleWorkerProcess) {
+  if (!postgres_mode()) GTEST_SKIP() << "NOTIFY wake-ups are PostgreSQL's (see the .postgres variant)";
+  TempDir dir;
+  const std::string run_id = seed_completed_run(dir.path(), "seeded-60", 60.0);
+  ServerProcess server(dir.path(), {"--workers", "0", "--admin-key", kKey});
+  WorkerProcess w(dir.path(), {"--workers", "1", "--poll", "60", "--name", "sleepy"});
+  // its first look at the queue (at start) is over, and it listens
+  std::this_thread::sleep_for(1500ms);
+  const auto queue_and_time = [&] {
+    const HttpResult q = api(server.port(), "POST", "/api/jobs",
+                             json({{"run_id", run_id}, {"method", "time"}, {"plant", "linear"}}).dump());
+    EXPECT_EQ(q.status, 201) << q.body;
+    const auto t0 = std::chrono::steady_clock::now();
+    const json j = api.poll_until(server.port(), "/api/jobs/" + std::to_string(q.body_json()["id"].get<std::int64_t>()),
+                                  [](const json& d) { return d["status"] != "queued"; }, 30s);
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_NE(j["status"], "queued") << "not claimed within 30 s (the worker polls every 60 s)\n" << w.log();
+    return waited;
+  };
+  const double first = queue_and_time();
+  std::printf("claimed %.2f s after it was queued (the worker polls every 60 s)\n", first);
+  EXPECT_LT(first, 20.0);
+  // PostgreSQL ends the listening connection (as a restart would): made again, it hears the next
+  {
+    auto db = storage::open_db(database_target(dir.path()));
+    storage::Stmt& k = db->statement(
+        "k", "SELECT count(pg_terminate_backend(pid)) FROM pg_stat_activity WHERE query LIKE 'LISTEN%'");
+    ASSERT_TRUE(k.step());
+    EXPECT_GE(k.int64(0), 1);
+    k.reset();
+  }
+  std::this_thread::sleep_for(2500ms);  // it notices, and connects again within a second or two
+  const double second = queue_and_time();
+  std::printf("after the connection was ended: claimed %.2f s after it was queued\n", second);
+  EXPECT_LT(second, 20.0);
 }
 
 TEST(ServeWorkers, BadWorkerCommandLinesAreUsageErrors) {

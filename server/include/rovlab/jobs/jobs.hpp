@@ -74,6 +74,8 @@ class WorkerPool {
   std::vector<std::optional<storage::Attempt>> held_;  // per worker thread, guarded by mutex_
   std::vector<std::thread> threads_;
   std::thread maintainer_;
+  std::thread listener_;  // PostgreSQL: wakes the workers on the queue's NOTIFY (storage::JobWakeups)
+  void listen();
 };
 
 // thrown by a job's progress hook while its pool stops past the drain: the attempt is given back

@@ -275,6 +275,33 @@ std::string redacted(std::string_view target);
 // a connection to the target (read_only: SQLite opens the file read-only; PostgreSQL sessions
 // are set default_transaction_read_only)
 std::unique_ptr<Db> open_db(const std::string& target, bool read_only = false);
+// Wake-ups of idle job workers across processes. On PostgreSQL a connection of its own LISTENs
+// on the channel a trigger NOTIFYs whenever a job becomes queued (migration 0010: a job queued
+// through any server, a batch's identification queued by a worker, an attempt taken back); on
+// SQLite (one process a file) there is nothing to listen to and wait only sleeps. The workers
+// still poll: a wake-up lost (the connection down) costs at most one poll interval.
+class JobWakeups {
+ public:
+  explicit JobWakeups(std::string target);
+  ~JobWakeups();
+  JobWakeups(const JobWakeups&) = delete;
+  JobWakeups& operator=(const JobWakeups&) = delete;
+  // whether wake-ups come at all (a PostgreSQL target)
+  bool available() const { return postgres_; }
+  // waits at most timeout for a notification; true when one came (or the connection was made
+  // again, when one may have been missed). A lost connection is made again at the next call,
+  // at most once a second; why it failed is in last_error()
+  bool wait(std::chrono::milliseconds timeout);
+  const std::string& last_error() const { return error_; }
+
+ private:
+  std::string target_;
+  bool postgres_ = false;
+  void* conn_ = nullptr;  // PGconn
+  std::chrono::steady_clock::time_point next_try_{};
+  std::string error_;
+};
+
 // the embedded migrations of a target's engine (migrations/ or migrations/pg/)
 std::span<const io::EmbeddedFile> migrations_for(std::string_view target);
 
