@@ -5,7 +5,8 @@
 // its ws_url, and a DELETE sent to another server is answered 421 other_server; a job
 // queued on one is run by another's worker; when one is killed (-9) during live sessions, its
 // runs become `interrupted` with their data once its heartbeat is missed, while the other's
-// session goes on untouched.
+// session goes on untouched. And the deployment at once: two servers, two worker processes, a
+// 1,000-run batch and live sessions.
 #include <gtest/gtest.h>
 
 #include <thread>
@@ -105,6 +106,84 @@ TEST(ServeServers, TwoServersShareOneDatabaseAndAKilledOnesRunsAreInterrupted) {
   ASSERT_TRUE(db.wait_end(20s));
   EXPECT_EQ((*db.end)["status"], "completed");
   EXPECT_EQ(api(b.port(), "GET", "/api/runs/" + idb).body_json()["status"], "completed");
+}
+
+// issue 16's deployment at once: two servers and two worker processes on one PostgreSQL run a
+// 1,000-run batch (posted to one server, followed on the other) while people drive live sessions
+// on both servers; every combination ends with one run, every job is claimed once, both
+// workers share the batch, and the live runs lose no input
+TEST(ServeServers, TwoServersAndTwoWorkersRunAThousandRunBatchBesideLiveSessions) {
+  if (!postgres_mode()) GTEST_SKIP() << "servers share a PostgreSQL database (see the .postgres variant)";
+  TempDir dir;
+  ServerProcess a(dir.path(), {"--instance", "a", "--admin-key", kKey, "--workers", "0"});
+  ServerProcess b(dir.path(), {"--instance", "b", "--admin-key", kKey, "--workers", "0"});
+  WorkerProcess w1(dir.path(), {"--workers", "1", "--name", "w1"});
+  WorkerProcess w2(dir.path(), {"--workers", "1", "--name", "w2"});
+  std::vector<std::unique_ptr<LiveDriver>> live;
+  for (unsigned short p : {a.port(), b.port(), a.port(), b.port()}) {
+    live.push_back(std::make_unique<LiveDriver>(p, test::create_session(p, short_scenario(p, "paper_marks_inboard", 600.0))));
+    live.back()->begin();
+  }
+  std::vector<LiveDriver*> drivers;
+  for (auto& d : live) drivers.push_back(d.get());
+  stream_together(drivers, 1.0);
+  // 500 disturbance seeds x 2 cameras of a 20 s run, each identified in the time domain
+  const json body = {{"name", "thousand"},
+                     {"scenarios", {"paper_marks_inboard"}},
+                     {"duration", 20},
+                     {"sweep", {{"seed", {{"from", 1}, {"to", 500}}}, {"camera", {"inboard", "external"}}}},
+                     {"identify", {{"method", "time"}, {"plant", "linear"}}}};
+  const HttpResult posted = api(a.port(), "POST", "/api/batches", body.dump());
+  ASSERT_EQ(posted.status, 201) << posted.body;
+  const std::string batch = posted.body_json()["id"].dump();
+  const auto t0 = std::chrono::steady_clock::now();
+  json done;
+  while (std::chrono::steady_clock::now() - t0 < 600s) {
+    stream_together(drivers, 2.0);
+    done = api(b.port(), "GET", "/api/batches/" + batch).body_json();
+    if (done.value("status", "") == "done" || done.value("status", "") == "failed") break;
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(done.value("status", ""), "done") << done.dump().substr(0, 600) << w1.log() << w2.log();
+  std::printf("1,000 runs simulated, stored and identified in %.0f s (%.1f runs/s) beside 4 live sessions\n", wall,
+              1000.0 / wall);
+  EXPECT_EQ(done["counts"]["simulate"]["done"], 1000);
+  EXPECT_EQ(done["counts"]["identify"]["done"], 1000);
+  // the live sessions: still running on their servers, listed by both; stopped, every input kept
+  for (unsigned short p : {a.port(), b.port()}) {
+    const json list = http(p, "GET", "/api/sessions").body_json()["sessions"];
+    EXPECT_EQ(list.size(), 4u) << list.dump().substr(0, 400);
+  }
+  for (LiveDriver* d : drivers) {
+    EXPECT_FALSE(d->end.has_value());
+    EXPECT_TRUE(d->errors.empty()) << d->errors.front().dump();
+    d->sync();
+    d->ws.send({{"type", "stop"}});
+    ASSERT_TRUE(d->wait_end(30s));
+    EXPECT_EQ((*d->end)["status"], "completed");
+    const std::string id = d->hello["session"];
+    const json run = api(a.port(), "GET", "/api/runs/" + id).body_json();
+    EXPECT_EQ(run["status"], "completed") << id;
+    EXPECT_EQ(std::int64_t(run["inputs"].size()), d->seq) << id << ": an input was lost";
+    EXPECT_GT(run["samples"]["t"].size(), 10u * std::size_t(wall)) << id;
+  }
+  // one run per combination, every job claimed once, by both workers
+  const auto db = storage::open_db(database_target(dir.path()), /*read_only=*/true);
+  storage::Stmt& runs = db->statement("r", "SELECT count(*), count(DISTINCT id) FROM runs WHERE batch_id = ?1");
+  runs.bind(1, std::int64_t(std::stoll(batch)));
+  ASSERT_TRUE(runs.step());
+  EXPECT_EQ(runs.int64(0), 1000);
+  runs.reset();
+  storage::Stmt& jobs = db->statement(
+      "j", "SELECT count(*), max(attempts), count(DISTINCT split_part(worker, '/', 1)) FROM jobs WHERE batch_id = ?1");
+  jobs.bind(1, std::int64_t(std::stoll(batch)));
+  ASSERT_TRUE(jobs.step());
+  EXPECT_EQ(jobs.int64(0), 2000);
+  EXPECT_EQ(jobs.int64(1), 1);
+  EXPECT_EQ(jobs.int64(2), 2) << "both worker processes took part";
+  jobs.reset();
+  EXPECT_EQ(w1.stop(), 0) << w1.log();
+  EXPECT_EQ(w2.stop(), 0) << w2.log();
 }
 
 TEST(ServeServers, APublicUrlStartsTheWsUrlAndBadNamesAreRefused) {
