@@ -8,6 +8,9 @@
 #                                   /DBNAME), on stdout; the log is DIR/log
 #   tests/pg/cluster.sh stop DIR    stops it (fast shutdown) and removes DIR
 #   tests/pg/cluster.sh restart DIR restarts it on the same port (immediate stop: a crash)
+#   tests/pg/cluster.sh createdb BASE NAME   a new, empty database NAME on the server at BASE
+#                                   (a base URI as start prints); prints BASE/NAME
+#   tests/pg/cluster.sh dropdb BASE NAME     drops it (and ends its connections)
 #
 # PostgreSQL refuses to run as root: as root, the cluster belongs to the `postgres` user that
 # Debian's postgresql package creates (runuser). Needs Debian's postgresql package (initdb,
@@ -15,7 +18,21 @@
 set -euo pipefail
 cmd=${1:-}
 dir=${2:-}
-[[ -n $cmd && -n $dir ]] || { echo "usage: $0 start|stop|restart DIR" >&2; exit 2; }
+[[ -n $cmd && -n $dir ]] || { echo "usage: $0 start|stop|restart DIR | createdb|dropdb BASE NAME" >&2; exit 2; }
+if [[ $cmd == createdb || $cmd == dropdb ]]; then
+  base=$dir name=${3:-}
+  [[ $name =~ ^[a-z_][a-z0-9_]{0,62}$ ]] || { echo "cluster.sh: a database name is [a-z_][a-z0-9_]*" >&2; exit 2; }
+  psql=$(ls -d /usr/lib/postgresql/*/bin/psql 2>/dev/null | sort -V | tail -1 || true)
+  [[ -x $psql ]] || psql=$(command -v psql || true)
+  [[ -x $psql ]] || { echo "cluster.sh: no psql (install Debian's postgresql)" >&2; exit 1; }
+  if [[ $cmd == createdb ]]; then
+    "$psql" -q -X -v ON_ERROR_STOP=1 "$base/postgres" -c "CREATE DATABASE $name" >/dev/null
+    echo "$base/$name"
+  else
+    "$psql" -q -X -v ON_ERROR_STOP=1 "$base/postgres" -c "DROP DATABASE IF EXISTS $name WITH (FORCE)" >/dev/null
+  fi
+  exit 0
+fi
 dir=$(realpath -m "$dir")  # the commands below run from /
 
 bin=$(ls -d /usr/lib/postgresql/*/bin 2>/dev/null | sort -V | tail -1 || true)
@@ -69,5 +86,5 @@ case $cmd in
       -o "-p $port -k $dir -c listen_addresses=127.0.0.1 -c fsync=off -c max_connections=300 -c shared_buffers=64MB" \
       start >/dev/null
     ;;
-  *) echo "usage: $0 start|stop|restart DIR" >&2; exit 2 ;;
+  *) echo "usage: $0 start|stop|restart DIR | createdb|dropdb BASE NAME" >&2; exit 2 ;;
 esac
