@@ -73,8 +73,8 @@ constexpr const char* kCompleteSimulation =
 constexpr const char* kEnqueueBatchIdentify =
     "INSERT INTO jobs (kind, run_id, origin, options_json, max_attempts, created_at, timeout_s, batch_id)"
     " SELECT 'identify', ?2, 'batch', ?3, max_attempts, ?4, timeout_s, batch_id FROM jobs WHERE id = ?1";
-// cancelled while it stored its run: the run is kept, so the job names it (its row shows it)
-// a cancelled job keeps the run its attempt stored (only the attempt that held it at the cancel)
+// cancelled while it stored its run: the run is kept, so the job names it (its row shows it);
+// only the attempt that held the job at the cancel
 constexpr const char* kNoteCancelledRun =
     "UPDATE jobs SET run_id = ?2 WHERE id = ?1 AND run_id IS NULL AND status = 'cancelled' AND attempts = ?3";
 // the runs of a simulate job's other attempts (?3: batch_run_prefix), never recorded as its run

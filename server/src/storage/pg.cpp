@@ -6,6 +6,8 @@
 // A connection that breaks (the server restarted, the network dropped) fails the statement that
 // found it (Failure::kBusy: transient) and is re-established on the next use, its statements prepared again:
 // callers see one failed write or read, then normal service.
+//
+// JobWakeups (storage.hpp) LISTENs on a connection of its own for the queue's NOTIFY.
 #include "pg.hpp"
 
 #include <libpq-fe.h>
@@ -330,7 +332,6 @@ bool PgStmt::step() {
 std::unique_ptr<Db> open_postgres(const std::string& uri, bool read_only) {
   return std::make_unique<PgDb>(uri, read_only);
 }
-
 
 // ---- JobWakeups ----------------------------------------------------------------------------
 

@@ -102,14 +102,14 @@ struct BatchRow {
 // what became of a cancel request
 enum class CancelOutcome { kCancelled, kNotFound, kAlreadyEnded };
 
-// One read-write connection for the queue, serialised by a mutex; its writes are single short
-// statements, so they never hold up the run writer for long (SQLite: WAL, busy timeout).
 // The run a batch's simulate job stores: b<batch>-<index>-<job>-<attempt>. The attempt in the id
 // keeps a retry from colliding with what a killed attempt stored; the prefix (without the
 // attempt) names all of one job's attempts (JobStore::complete_simulation).
 std::string batch_run_prefix(std::int64_t batch_id, std::int64_t index, std::int64_t job_id);
 std::string batch_run_id(std::int64_t batch_id, std::int64_t index, std::int64_t job_id, int attempt);
 
+// One read-write connection for the queue, serialised by a mutex; its writes are single short
+// statements, so they never hold up the run writer for long (SQLite: WAL, busy timeout).
 class JobStore {
  public:
   explicit JobStore(const std::string& target);  // the database must be migrated already

@@ -286,8 +286,6 @@ class JobWakeups {
   ~JobWakeups();
   JobWakeups(const JobWakeups&) = delete;
   JobWakeups& operator=(const JobWakeups&) = delete;
-  // whether wake-ups come at all (a PostgreSQL target)
-  bool available() const { return postgres_; }
   // waits at most timeout for a notification; true when one came (or the connection was made
   // again, when one may have been missed). A lost connection is made again at the next call,
   // at most once a second; why it failed is in last_error()
