@@ -2,13 +2,14 @@
 # two `rovlab serve` (instances a and b), two `rovlab worker` processes and nginx in front, the
 # one address a browser uses. A file of its own beside compose.yaml (whose single `server` it
 # leaves as it is), as it needs two secrets compose.yaml does not:
-#   export ROVLAB_ADMIN_KEY=$(openssl rand -hex 24)     # the admin key, the same on both servers
-#   export ROVLAB_DB_PASSWORD=$(openssl rand -hex 24)   # the role rovlab's, set at PostgreSQL's first start
+#   ROVLAB_ADMIN_KEY    the admin key, the same on both servers (16 characters or more)
+#   ROVLAB_DB_PASSWORD  the role rovlab's, set at PostgreSQL's first start and kept from then on
+# in the shell or in docker/.env beside this file (git ignores it), e.g.
+#   (umask 077; printf 'ROVLAB_ADMIN_KEY=%s\nROVLAB_DB_PASSWORD=%s\n' "$(openssl rand -hex 24)" "$(openssl rand -hex 24)" > docker/.env)
 #   docker-compose -p rovlab-scale -f docker/compose.scale.yaml up -d --build   # http://127.0.0.1:8080
 #   docker-compose -p rovlab-scale -f docker/compose.scale.yaml down            # (-v: the database too)
-# (or `docker compose ...`, v2). Keep the two values (an .env file beside this one, mode 600):
-# the password is the database's from its first start on. docker/compose-check.sh brings this
-# stack up, checks the routing, a batch and the session list through the proxy, and removes it.
+# (or `docker compose ...`, v2). docker/compose-check.sh brings this stack up, checks the routing,
+# a batch and the session list through the proxy, and removes it.
 #
 # Networks: `front` joins the proxy and the servers; `back` (internal: no way out of the host)
 # joins the servers, the workers and PostgreSQL, whose port is published nowhere. Only the
