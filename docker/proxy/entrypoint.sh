@@ -13,7 +13,7 @@ else
   upstreams= any= routes=
   for s in ${ROVLAB_SERVERS:?ROVLAB_SERVERS is NAME=HOST:PORT ...}; do
     name=${s%%=*} addr=${s#*=}
-    case $name in "" | *[!a-z0-9]*) echo "rovlab-proxy: '$name' in ROVLAB_SERVERS is not an --instance name (1-16 of a-z, 0-9)" >&2; exit 78 ;; esac
+    case $name in "" | *[!a-z0-9]* | ?????????????????*) echo "rovlab-proxy: '$name' in ROVLAB_SERVERS is not an --instance name (1-16 of a-z, 0-9)" >&2; exit 78 ;; esac
     [ "$addr" != "$s" ] && [ -n "$addr" ] || { echo "rovlab-proxy: '$s' in ROVLAB_SERVERS is not NAME=HOST:PORT" >&2; exit 78; }
     upstreams="$upstreams    upstream rovlab_$name { zone rovlab_$name 64k; server $addr; keepalive 8; }
 "
