@@ -66,7 +66,7 @@ finish() {
     dc logs --no-color --tail 15 2>&1 | sed 's/^/  /' || true
   fi
   if [[ $keep == 1 && $rc == 0 ]]; then
-    log "left running: http://127.0.0.1:$port (remove: ${compose[*]} -p $project -f $here/compose.scale.yaml down -v)"
+    log "left running: http://127.0.0.1:$port, admin key $ROVLAB_ADMIN_KEY (remove: ${compose[*]} -p $project -f $here/compose.scale.yaml down -v)"
   else
     SECONDS=0
     dc down -v --remove-orphans >"$tmp/down.log" 2>&1 || cat "$tmp/down.log"
