@@ -57,7 +57,7 @@ YAML
 fi
 dc() { "${compose[@]}" -p "$project" "${files[@]}" "$@"; }
 
-stage_names=(); stage_secs=()
+stage_names=(); stage_secs=(); volumes_before=()
 stage() { stage_names+=("$1"); stage_secs+=("$2"); log "$1: ${2}s"; }
 finish() {
   rc=$?
@@ -70,8 +70,10 @@ finish() {
   else
     SECONDS=0
     dc down -v --remove-orphans >"$tmp/down.log" 2>&1 || cat "$tmp/down.log"
-    left=$(docker volume ls -q --filter "label=com.docker.compose.project=$project" | wc -l)
-    log "down -v: ${SECONDS}s, volumes of the project left: $left"
+    # the project's named volumes and any anonymous one its containers made (an image's VOLUME)
+    left=$( (docker volume ls -q --filter "label=com.docker.compose.project=$project"
+             comm -13 <(printf '%s\n' "${volumes_before[@]}" | sort) <(docker volume ls -q | sort)) | sort -u | wc -l)
+    log "down -v: ${SECONDS}s, volumes left: $left"
     ((left == 0)) || rc=1
   fi
   rm -rf "$tmp"
@@ -90,6 +92,7 @@ if [[ $build == 1 ]]; then
   stage build $SECONDS
 fi
 
+mapfile -t volumes_before < <(docker volume ls -q)
 SECONDS=0
 dc up -d --no-build >"$tmp/up.log" 2>&1 || { cat "$tmp/up.log"; log "up failed"; exit 1; }
 for _ in $(seq 1 120); do curl -fsS -o /dev/null "http://$ROVLAB_PUBLISH/api/health" 2>/dev/null && break; sleep 0.5; done

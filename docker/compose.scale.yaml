@@ -95,6 +95,8 @@ services:
       - ROVLAB_DATABASE=postgresql://rovlab@postgres:5432/rovlab?application_name=rovlab-worker-1
       - PGPASSWORD=${ROVLAB_DB_PASSWORD:?set ROVLAB_DB_PASSWORD, the database password (docker/compose.scale.yaml)}
       - ROVLAB_WORKERS=${ROVLAB_WORKER_THREADS:-1}
+    tmpfs:
+      - /data:uid=10001,gid=10001,mode=0700   # unused; else the image's VOLUME leaves a volume behind at each `down`
     networks:
       - back
     healthcheck:
@@ -109,6 +111,8 @@ services:
       - ROVLAB_DATABASE=postgresql://rovlab@postgres:5432/rovlab?application_name=rovlab-worker-2
       - PGPASSWORD=${ROVLAB_DB_PASSWORD:?set ROVLAB_DB_PASSWORD, the database password (docker/compose.scale.yaml)}
       - ROVLAB_WORKERS=${ROVLAB_WORKER_THREADS:-1}
+    tmpfs:
+      - /data:uid=10001,gid=10001,mode=0700
     networks:
       - back
     healthcheck:
