@@ -454,7 +454,13 @@ void Router::handle(HttpRequest req, Reply reply) {
             std::move(reply));
       }
       if (!s) throw HttpError(404, "not_found", "no live session '" + seg[2] + "'");
-      if (req.method != "DELETE") return reply(json_response(200, session_snapshot(*s).dump()));
+      if (req.method != "DELETE") {
+        json doc = session_snapshot(*s);
+        // several servers on one database: which one holds it, as the list and a remote look-up say
+        if (storage::is_postgres(svc.storage.path()))
+          doc["server"] = svc.config.instance_name.empty() ? json(nullptr) : json(svc.config.instance_name);
+        return reply(json_response(200, doc.dump()));
+      }
       constexpr std::string_view kBearer = "Bearer ";
       if (!req.authorization.starts_with(kBearer))
         throw HttpError(401, "unauthorized", "DELETE needs the header Authorization: Bearer <token>");

@@ -67,6 +67,7 @@ TEST(ServeServers, TwoServersShareOneDatabaseAndAKilledOnesRunsAreInterrupted) {
   const HttpResult remote = http(b.port(), "GET", "/api/sessions/" + ida);
   ASSERT_EQ(remote.status, 200) << remote.body;
   EXPECT_EQ(remote.body_json()["server"], "a");
+  EXPECT_EQ(http(a.port(), "GET", "/api/sessions/" + ida).body_json()["server"], "a");  // its own says so too
   EXPECT_EQ(remote.body_json()["scenario_name"], "paper_marks_inboard");
   // a DELETE goes to the server that holds the session
   const HttpResult misdirected = http(b.port(), "DELETE", "/api/sessions/" + ida, {},
