@@ -132,22 +132,26 @@ TEST(IdentPerson, TheJackknifeDoneAfterTheFitGivesWhatTheFitWithItGives) {
 }
 
 TEST(IdentPerson, APersonsIntervalsAreTheBlockJackknifesWhereItIsWider) {
-  // the same fit with and without the jackknife (a person's run, or not): the same estimates;
-  // with a large slow remnant the jackknife's intervals are the wider ones for several
-  // parameters, and never narrower than the Jacobian's
+  // the same fit with and without the jackknife (a person's prediction-error stage, band-limited
+  // to 0.3 Hz as identify() fits it): the same estimates; with a large slow remnant the
+  // jackknife's intervals are the wider ones for several parameters, and never narrower than the
+  // Jacobian's
   PersonSpec spec;
   spec.remnant = 0.6;
   spec.remnant_tc = 1.5;
   const PersonRun pr = person_run("paper_random_external", spec, 44, kFeedbackOnly);
-  IdentifyOptions as_person = person_options(pr);
-  IdentifyOptions as_model = as_person;
-  as_model.person = false;
-  const IdentificationResult jk = identify(pr.run, as_person), plain = identify(pr.run, as_model);
-  ASSERT_TRUE(jk.time && plain.time);
-  ASSERT_EQ(jk.time->params.size(), plain.time->params.size());
+  TimeDomainOptions o;
+  o.base = pid_from_operator(pr.scenario->model_operator, pr.scenario->video_delay);
+  o.estimate_delays = true;
+  o.pe_band_hz = IdentifyOptions{}.band_hz;
+  o.jackknife_blocks = kPersonJackknifeBlocks;
+  TimeDomainOptions no_jackknife = o;
+  no_jackknife.jackknife_blocks = 0;
+  const TimeDomainResult jk = identify_time_domain(pr.run, o), plain = identify_time_domain(pr.run, no_jackknife);
+  ASSERT_EQ(jk.params.size(), plain.params.size());
   int from_jackknife = 0;
-  for (std::size_t k = 0; k < jk.time->params.size(); ++k) {
-    const ParamEstimate &a = jk.time->params[k], &b = plain.time->params[k];
+  for (std::size_t k = 0; k < jk.params.size(); ++k) {
+    const ParamEstimate &a = jk.params[k], &b = plain.params[k];
     EXPECT_EQ(a.value, b.value) << a.name;
     EXPECT_FALSE(b.jackknife) << b.name;
     EXPECT_GE(a.se, b.se * (1 - 1e-12)) << a.name;
@@ -157,7 +161,16 @@ TEST(IdentPerson, APersonsIntervalsAreTheBlockJackknifesWhereItIsWider) {
       EXPECT_NEAR(a.hi95 - a.lo95, 2 * 1.96 * a.se, 1e-9 * (1 + a.se)) << a.name;
     }
   }
-  EXPECT_GE(from_jackknife, 3) << "measured: K_P_x, K_D_x, three K_I";
+  EXPECT_GE(from_jackknife, 3);
+  // identify() fits a person's run band-limited and a model operator's over the whole band: the
+  // jackknife leaves the estimates as they are, so what differs is the band
+  IdentifyOptions as_person = person_options(pr);
+  as_person.structure = Structure::kPid;
+  IdentifyOptions as_model = as_person;
+  as_model.person = false;
+  const IdentificationResult person = identify(pr.run, as_person), model = identify(pr.run, as_model);
+  ASSERT_TRUE(person.time && model.time);
+  EXPECT_GT(std::abs(person.time->pid.K_D(0) - model.time->pid.K_D(0)), 0.01);
 
   // no remnant: the blocks move the estimate only by the linear plant's mismatch, and the
   // intervals stay tight (measured: K_P_x +/- 8e-5)

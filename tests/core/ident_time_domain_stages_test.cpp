@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <tuple>
+#include <vector>
 
 #include "rovlab/core/disturbance.hpp"
 #include "time_domain_stages.hpp"
@@ -313,6 +315,62 @@ TEST(IdentTimeDomainStages, ArLeastSquaresRecoversAnAr2NoiseModelAndWhitensIt) {
   std::vector<double> out(std::size_t(e.size() - kMaxAr));
   whiten(e, (Eigen::VectorXd(2) << 1.5, -0.7).finished(), 0.3, out.data());
   for (Eigen::Index t = kMaxAr; t < e.size(); t += 97) EXPECT_NEAR(out[std::size_t(t - kMaxAr)], w(t), 1e-9) << t;
+}
+
+TEST(IdentTimeDomainStages, BandLimitIsAZeroPhaseLowPassHalvingItsCutOff) {
+  // a person's prediction-error band: 0.3 Hz at h = 0.1 s. Away from the series' ends a sinusoid
+  // well inside the band passes unchanged and unshifted, one at the cut-off comes out halved (the
+  // Butterworth's |H|^2 = 1/2, run both ways), one at 1 Hz is gone
+  const int T = 4000;
+  const double h = 0.1, band = 0.3 * h;
+  for (const auto& [f, gain, tol] : {std::tuple{0.05, 1.0, 1e-3}, std::tuple{0.3, 0.5, 1e-3}, std::tuple{1.0, 0.0, 1e-4}}) {
+    std::vector<double> x(static_cast<std::size_t>(T)), in(static_cast<std::size_t>(T));
+    for (int k = 0; k < T; ++k) in[std::size_t(k)] = x[std::size_t(k)] = std::sin(2 * kPi * f * k * h + 0.4);
+    band_limit(x.data(), T, band);
+    for (int k = 500; k < T - 500; k += 37) EXPECT_NEAR(x[std::size_t(k)], gain * in[std::size_t(k)], tol) << f << " Hz";
+  }
+  // L is symmetric (forwards, then backwards): <L u, v> = <u, L v>
+  Rng rng(3);
+  std::vector<double> u(static_cast<std::size_t>(T)), v(static_cast<std::size_t>(T)), Lu, Lv;
+  for (int k = 0; k < T; ++k) u[std::size_t(k)] = rng.normal(), v[std::size_t(k)] = rng.normal();
+  Lu = u, Lv = v;
+  band_limit(Lu.data(), T, band);
+  band_limit(Lv.data(), T, band);
+  double a = 0, b = 0;
+  for (int k = 0; k < T; ++k) a += Lu[std::size_t(k)] * v[std::size_t(k)], b += u[std::size_t(k)] * Lv[std::size_t(k)];
+  EXPECT_NEAR(a, b, 1e-9 * std::abs(a));
+}
+
+TEST(IdentTimeDomainStages, BandCovarianceIsTheSpreadOfTheBandLimitedEstimate) {
+  // y = X beta + w, w white of unit variance, beta estimated by least squares on the band-limited
+  // residual L (y - X beta): over 400 noise draws the estimates spread as band_covariance says,
+  // where the white-residual formula s^2 (J^T J)^-1 would be far too narrow
+  const int T = 1000;
+  const double h = 0.1, band = 0.3 * h;
+  Eigen::MatrixXd X(T, 2);
+  for (int k = 0; k < T; ++k) X(k, 0) = std::sin(2 * kPi * 0.05 * k * h), X(k, 1) = std::cos(2 * kPi * 0.17 * k * h);
+  Eigen::MatrixXd J = -X;
+  for (int c = 0; c < 2; ++c) band_limit(J.col(c).data(), T, band);
+  const Eigen::MatrixXd predicted = band_covariance(J, T, band);
+  Rng rng(17);
+  const int draws = 400;
+  Eigen::MatrixXd est(draws, 2);
+  Eigen::VectorXd y(T), white_var = Eigen::VectorXd::Zero(2);
+  for (int d = 0; d < draws; ++d) {
+    for (int k = 0; k < T; ++k) y(k) = 0.5 * X(k, 0) - 0.2 * X(k, 1) + rng.normal();
+    Eigen::VectorXd Ly = y;
+    band_limit(Ly.data(), T, band);
+    const Eigen::VectorXd beta = (-J).colPivHouseholderQr().solve(Ly);
+    est.row(d) = beta.transpose();
+    const Eigen::VectorXd r = Ly + J * beta;
+    white_var += (ls_covariance(J, r, false, T).diagonal()) / draws;
+  }
+  const Eigen::RowVectorXd mean = est.colwise().mean();
+  for (int c = 0; c < 2; ++c) {
+    const double var = (est.col(c).array() - mean(c)).square().sum() / (draws - 1);
+    EXPECT_NEAR(predicted(c, c) / var, 1.0, 0.2) << c;
+    EXPECT_LT(white_var(c), 0.6 * var) << c;
+  }
 }
 
 TEST(IdentTimeDomainStages, LjungBoxTellsWhiteFromColouredResiduals) {

@@ -397,6 +397,10 @@ IdentificationResult identify(const PreparedRun& run, const IdentifyOptions& o) 
     to.bounds = o.bounds;
     to.base = o.base;
     to.lag = o.structure == Structure::kPidLag1 ? 1 : o.structure == Structure::kPidLag2 ? 2 : 0;
+    // a person's prediction-error stage weighs only the identification band, as the spectrum
+    // fits do: above it a person's residual is the PID's misfit and the remnant, not information
+    // (IDENTIFICATION.md, "Time domain", step 4); a model operator's run keeps the whole band
+    to.pe_band_hz = o.person ? o.band_hz : 0.0;
     // a person is not the fitted model: intervals that also hold when it is wrong (the block
     // jackknife); when the reduced PID may replace the fit, only the kept one is widened
     const bool reduce = o.person && o.reduce_derivative;

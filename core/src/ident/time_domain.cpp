@@ -26,6 +26,13 @@ void window_problem(const PreparedRun& run, const TimeDomainOptions& o, stages::
   window_ticks(run, o.window_start, o.window_end, pb.nb, pb.ne);
   pb.w = stages::mode_weights(run, pb.nb, pb.ne);
   pb.linear = std::make_unique<LinearLoop>(run, o.filter);
+  pb.pe_band = o.pe_band_hz > 0 ? o.pe_band_hz * run.h : 0.0;
+  if (pb.pe_band >= 0.5) {
+    std::ostringstream m;
+    m << "the prediction-error stage's band " << o.pe_band_hz << " Hz is not below the Nyquist frequency "
+      << 0.5 / run.h << " Hz";
+    throw IdentError(IdentError::Kind::kBand, m.str());
+  }
 }
 
 // the block jackknife of the prediction-error estimate best (TimeDomainOptions::jackknife_blocks)
@@ -265,7 +272,8 @@ TimeDomainResult identify_time_domain(const PreparedRun& run, const TimeDomainOp
   } else {
     lin = output_error_linearisation(pb, layout, best, lo, hi, o.plant, out.cost);
   }
-  Eigen::MatrixXd cov = ls_covariance(lin.J, lin.r, o.hac, lin.series);
+  Eigen::MatrixXd cov = out.prewhitened && pb.pe_band > 0 ? band_covariance(lin.J, lin.series, pb.pe_band)
+                                                           : ls_covariance(lin.J, lin.r, o.hac, lin.series);
   // a person's run: the block jackknife where it is wider
   std::vector<bool> from_jackknife(std::size_t(layout.size()), false);
   if (o.jackknife_blocks >= 2 && out.prewhitened)
@@ -308,7 +316,8 @@ void widen_by_jackknife(const PreparedRun& run, const TimeDomainOptions& o, Time
   for (Eigen::Index k = 0; k < p; ++k) se(k) = r.params[std::size_t(k)].se, seed(k) = r.params[std::size_t(k)].seed;
   const Eigen::MatrixXd cov = se.asDiagonal() * r.correlation * se.asDiagonal();
   pb.simulate(r.pid, Plant::kLinear, kAllModes);
-  const NoiseModel noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
+  NoiseModel noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
+  noise.band = pb.pe_band;
   std::vector<bool> from_jackknife;
   const Eigen::MatrixXd wide = jackknife_widened(pb, layout, r.pid, noise, lo, hi, fit_options(o, pb.ne - pb.nb),
                                                  o.jackknife_blocks, cov, from_jackknife);

@@ -143,8 +143,36 @@ void whitened_residuals(const PreparedRun& run, const LoopData& d, unsigned mode
     if (!(modes & mode_bit(i))) continue;
     mode_residual(run, d, i, nb, ne, e);
     whiten(e, m.a[i], m.sigma[i], r.data() + j);
+    if (m.band > 0) band_limit(r.data() + j, T, m.band);
     j += T;
   }
+}
+
+void band_limit(double* x, int T, double band) {
+  // the Butterworth's two sections, by the bilinear transform with the cut-off prewarped; both
+  // forwards (F = F_2 F_1), then both backwards (F^T): L = F^T F, exactly symmetric
+  const double K = std::tan(kPi * band);
+  for (int dir = 0; dir < 2; ++dir)
+    for (const double Q : {0.54119610014619701, 1.3065629648763766}) {
+      const double norm = 1.0 / (1.0 + K / Q + K * K);
+      const double b0 = K * K * norm, b1 = 2.0 * b0, b2 = b0;
+      const double a1 = 2.0 * (K * K - 1.0) * norm, a2 = (1.0 - K / Q + K * K) * norm;
+      double x1 = 0, x2 = 0, y1 = 0, y2 = 0;
+      for (int k = 0; k < T; ++k) {
+        double& v = x[dir == 0 ? k : T - 1 - k];
+        const double y = b0 * v + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+        x2 = x1, x1 = v, y2 = y1, y1 = y;
+        v = y;
+      }
+    }
+}
+
+Eigen::MatrixXd band_covariance(const Eigen::MatrixXd& J, int T, double band) {
+  const Eigen::MatrixXd Jinv = (J.transpose() * J).completeOrthogonalDecomposition().pseudoInverse();
+  Eigen::MatrixXd G = J;
+  for (Eigen::Index c = 0; c < G.cols(); ++c)
+    for (Eigen::Index m = 0; m + T <= G.rows(); m += T) band_limit(G.col(c).data() + m, T, band);
+  return Jinv * (G.transpose() * G) * Jinv;
 }
 
 }  // namespace stages

@@ -39,6 +39,8 @@ void check_options(const TimeDomainOptions& o) {
   if (o.plant == Plant::kNonlinear && o.filter.cutoff_hz > 0)
     throw IdentError(K::kBadOption, "the low-pass reference filter is available with the linear plant only");
   if (o.lag < 0 || o.lag > 2) throw IdentError(K::kBadOption, "the neuromuscular lag is of order 0, 1 or 2");
+  if (!(o.pe_band_hz >= 0) || !std::isfinite(o.pe_band_hz))
+    throw IdentError(K::kBadOption, "the prediction-error stage's band must be 0 (all of it) or a positive frequency");
   if (o.plant == Plant::kNonlinear && o.lag != 0)
     throw IdentError(K::kBadOption, "the neuromuscular-lag structures are fitted on the linear plant only");
 }
@@ -195,6 +197,7 @@ bool fit_prediction_error(OutputErrorProblem& pb, const ParamLayout& layout, con
       // a perfect fit leaves nothing to model: the output-error optimum stands
       if (pb.cost(p, Plant::kLinear, kAllModes, layout.modes) <= optim.stopval) break;
       noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
+      noise.band = pb.pe_band;
       last = minimize_least_squares(fw, lay.pack(p), l, u, pe);
       p = lay.unpack(last.x, p);
       res.evaluations += last.evaluations;
@@ -210,7 +213,9 @@ bool fit_prediction_error(OutputErrorProblem& pb, const ParamLayout& layout, con
   // against the free one (both under the free stage's noise model; the whitened cost is
   // chi-squared with unit innovation variance), at the 0.1 % level of chi-squared with one
   // degree of freedom (two with a free prediction). The delay's interval comes from the
-  // whitened Jacobian of step 5 either way
+  // whitened Jacobian of step 5 either way. Band-limited (pe_band, a person's run), the residuals
+  // are the innovations low-passed by L (gain at most 1), and to first order the drop is
+  // lambda chi-squared with lambda = a^T L^4 a / a^T L^2 a <= 1: the same threshold, conservative
   ParamLayout held = layout;
   held.delay = false, held.prediction = false;
   OptimResult last;
@@ -275,6 +280,7 @@ Linearisation whitened_linearisation(OutputErrorProblem& pb, const ParamLayout& 
   pb.simulate(best, Plant::kLinear, kAllModes);
   // the noise model of the final point's own residual, so the innovations have unit variance
   lin.noise = noise_model(pb.run, pb.data, layout.modes, pb.nb, pb.ne);
+  lin.noise.band = pb.pe_band;
   const NoiseModel& noise = lin.noise;
   for (int i = 0; i < 3; ++i) ar_order[i] = int(noise.a[i].size());
   whitened_residuals(pb.run, pb.data, layout.modes, pb.nb, pb.ne, noise, lin.r);

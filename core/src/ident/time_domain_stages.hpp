@@ -30,6 +30,7 @@ struct OutputErrorProblem {
   LoopData data;           // the last simulation
   int evaluations = 0;     // closed-loop simulations so far
   std::vector<double> r;   // scratch: the last weighted residuals
+  double pe_band = 0;      // the prediction-error stage's band f_c h (TimeDomainOptions::pe_band_hz; 0: all of it)
 
   // the closed loop under p over the window's ticks into data (modes outside `simulated` follow
   // the recording: linear plant only)
@@ -98,7 +99,19 @@ constexpr int kMaxAr = 24;
 struct NoiseModel {
   Eigen::VectorXd a[3];         // a_1..a_p of each mode (empty: white)
   double sigma[3] = {1, 1, 1};  // innovation standard deviation [m | deg]
+  // the innovations low-passed to f_c h = band (band_limit) before they are residuals; 0: not
+  double band = 0;
 };
+
+// the zero-phase low-pass of the prediction-error stage's band: a fourth-order Butterworth
+// (two biquads) run forwards then backwards over x[0 .. T), cut-off band = f_c h (< 0.5), so
+// |H|^2 is the Butterworth's squared: the series' power kept below f_c, halved at it
+void band_limit(double* x, int T, double band);
+
+// the covariance of an estimate that minimises |L w(theta)|^2 with w white of unit variance
+// and L = band_limit (symmetric): (J^T J)^-1 (L J)^T (L J) (J^T J)^-1, J = d(L w)/d theta with
+// the modes' series of length T one after the other
+Eigen::MatrixXd band_covariance(const Eigen::MatrixXd& J, int T, double band);
 
 // AR(p) of a series by least squares (the covariance method), p <= max_order by BIC
 // (T log sigma_p^2 + p log T on the same T - max_order samples); sets the innovation variance

@@ -96,6 +96,12 @@ struct TimeDomainOptions {
   // identify() fits for a person's run when the full fit's K_D of a mode sits on a bound
   // (IdentifyOptions::reduce_derivative)
   unsigned fixed_derivative = 0;
+  // the prediction-error stage's band [Hz] (0: up to the Nyquist frequency): its whitened
+  // residuals, and so its estimate, its Jacobian covariance and the jackknife, low-passed to this
+  // cut-off by a zero-phase fourth-order Butterworth (run forwards and backwards). identify() sets
+  // the identification band (0.3 Hz) for a person's run: a person's remnant and the PID's misfit
+  // above the band then no longer weigh in. Below the Nyquist frequency
+  double pe_band_hz = 0;
 };
 
 // the Ljung-Box portmanteau test of a residual series: Q = T (T + 2) sum_k=1..L rho_k^2 / (T - k),
