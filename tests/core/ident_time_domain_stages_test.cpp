@@ -200,6 +200,14 @@ TEST(IdentTimeDomainStages, CheckOptionsRefusesWhatNoStageCanHonour) {
   EXPECT_NO_THROW(check_options(o));
   o.filter.cutoff_hz = 0.3;
   EXPECT_THROW(check_options(o), IdentError);
+  // the prediction-error stage's band: 0 (all of it) or a positive frequency
+  o = {};
+  o.pe_band_hz = 0.3;
+  EXPECT_NO_THROW(check_options(o));
+  for (const double bad : {-0.1, std::nan("")}) {
+    o.pe_band_hz = bad;
+    EXPECT_THROW(check_options(o), IdentError) << bad;
+  }
 }
 
 TEST(IdentTimeDomainStages, TheIntervalsOfALinearLeastSquaresProblemAreTheTextbookOnes) {
