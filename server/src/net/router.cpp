@@ -131,10 +131,15 @@ json remote_snapshot(const storage::RemoteLiveRun& r) {
           {"server", r.server ? json(*r.server) : json(nullptr)}};
 }
 
+// this server's --instance name, as a session's "server" (null: unnamed)
+json own_server(const live::Services& svc) {
+  return svc.config.instance_name.empty() ? json(nullptr) : json(svc.config.instance_name);
+}
+
 // GET /api/sessions: this server's sessions; with `shared` (several servers on one PostgreSQL
 // database) each with its server's name, and the other servers' running sessions after them
 std::string sessions_document(const live::Services& svc, storage::StorageReaders* shared) {
-  const json own = svc.config.instance_name.empty() ? json(nullptr) : json(svc.config.instance_name);
+  const json own = own_server(svc);
   json list = json::array();
   for (const auto& s : svc.registry.all()) {
     json j = session_snapshot(*s);
@@ -457,8 +462,7 @@ void Router::handle(HttpRequest req, Reply reply) {
       if (req.method != "DELETE") {
         json doc = session_snapshot(*s);
         // several servers on one database: which one holds it, as the list and a remote look-up say
-        if (storage::is_postgres(svc.storage.path()))
-          doc["server"] = svc.config.instance_name.empty() ? json(nullptr) : json(svc.config.instance_name);
+        if (storage::is_postgres(svc.storage.path())) doc["server"] = own_server(svc);
         return reply(json_response(200, doc.dump()));
       }
       constexpr std::string_view kBearer = "Bearer ";
