@@ -325,7 +325,21 @@ std::string pct(double v) {
 struct Tally {
   int kp_n = 0, kp_ok = 0, delay_n = 0, delay_ok = 0, cov_n = 0, cov_ok = 0;
   int unid_n = 0, unid_flagged = 0, clean_n = 0, clean_flagged = 0, invisible_n = 0, invisible_flagged = 0;
+  // what the intervals say the data allow: the count within the bar that an unbiased estimator
+  // with each result's own standard error (its 95 % half-width / 1.96) would reach on average,
+  // P(|N(0, se^2)| <= bar) summed; and the results whose interval fixes them to within the bar
+  // (half-width <= bar), with how many of those are within it
+  double kp_expected = 0, delay_expected = 0;
+  int kp_precise = 0, kp_precise_ok = 0, delay_precise = 0, delay_precise_ok = 0;
 };
+
+// P(|N(0, se^2)| <= bar) for an estimate with 95 % interval [lo, hi]; 0 without one
+double within_probability(double lo, double hi, double bar) {
+  const double se = (hi - lo) / (2 * 1.96);
+  if (!std::isfinite(se)) return 0.0;
+  if (se <= 0) return 1.0;
+  return std::erf(bar / (se * std::sqrt(2.0)));
+}
 
 }  // namespace
 
@@ -481,6 +495,12 @@ int main(int argc, char** argv) {
             if (has_ci) {
               ++t.cov_n;
               t.cov_ok += covers;
+              const double bar = opt.max_kp_error * s.K_P[m];
+              t.kp_expected += within_probability(e.lo, e.hi, bar);
+              if ((e.hi - e.lo) / 2 <= bar) {
+                ++t.kp_precise;
+                t.kp_precise_ok += std::abs(rel) <= opt.max_kp_error;
+              }
             }
             const Estimate& kd = j.K_D[m];
             if (std::isfinite(kd.lo)) {
@@ -501,6 +521,11 @@ int main(int argc, char** argv) {
             ++t.cov_n;
             const double dh = T_true - j.T_d;
             t.cov_ok += j.T_dh.lo <= dh && dh <= j.T_dh.hi;
+            t.delay_expected += within_probability(j.T_dh.lo, j.T_dh.hi, opt.max_delay_error);
+            if ((j.T_dh.hi - j.T_dh.lo) / 2 <= opt.max_delay_error) {
+              ++t.delay_precise;
+              t.delay_precise_ok += std::abs(T_id - T_true) <= opt.max_delay_error;
+            }
           }
         }
         jj["K_P"] = {j.K_P[0].value, j.K_P[1].value, j.K_P[2].value};
@@ -546,6 +571,11 @@ int main(int argc, char** argv) {
               << fmt(100 * opt.min_share, 0) << "% of them)  " << (kp ? "PASS" : "FAIL") << "\n"
               << "    total delay within " << fmt(opt.max_delay_error, 3) << " s: " << t.delay_ok << " of " << t.delay_n
               << "  " << (dl ? "PASS" : "FAIL") << "\n"
+              << "    what the intervals allow: an unbiased estimate with each result's own standard error would\n"
+              << "      put K_P within the bar " << fmt(t.kp_expected, 1) << " of " << t.kp_n << " times and the delay "
+              << fmt(t.delay_expected, 1) << " of " << t.delay_n << " on average\n"
+              << "    results whose interval claims the bar (half-width within it): K_P " << t.kp_precise_ok << " of "
+              << t.kp_precise << " within it, delay " << t.delay_precise_ok << " of " << t.delay_precise << "\n"
               << "    95% intervals covering the truth (K_P, K_D, T_dh): " << t.cov_ok << " of " << t.cov_n << " ("
               << fmt(100 * share(t.cov_ok, t.cov_n), 0) << "%, bar " << fmt(100 * opt.min_coverage, 0) << "%)  "
               << (t.cov_n == 0 ? "FAIL (no intervals)" : cv ? "PASS" : "FAIL") << "\n"
@@ -555,6 +585,8 @@ int main(int argc, char** argv) {
               << "; runs whose reference frames do not show (marks without `target`, heading without it) flagged: "
               << t.invisible_flagged << " of " << t.invisible_n << "\n";
     overall[name] = {{"kp", {t.kp_ok, t.kp_n}}, {"delay", {t.delay_ok, t.delay_n}}, {"coverage", {t.cov_ok, t.cov_n}},
+                     {"kp_expected", t.kp_expected}, {"delay_expected", t.delay_expected},
+                     {"kp_precise", {t.kp_precise_ok, t.kp_precise}}, {"delay_precise", {t.delay_precise_ok, t.delay_precise}},
                      {"unidentifiable_flagged", {t.unid_flagged, t.unid_n}},
                      {"identifiable_flagged", {t.clean_flagged, t.clean_n}},
                      {"invisible_flagged", {t.invisible_flagged, t.invisible_n}}};
