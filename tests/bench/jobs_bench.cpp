@@ -80,10 +80,18 @@ int main(int argc, char** argv) {
       std::cerr << "jobs_bench: POST /api/batches: " << r.status << " " << r.body << "\n";
       return 1;
     }
-    const std::string target = "/api/batches/" + r.body_json()["id"].dump();
+    // polled through the list (the batch's document and counts, the newest first: this one),
+    // not GET /api/batches/{id}, whose per-combination summary parses every row's JSON: at 50
+    // polls a second that was a quarter of the server's CPU, the observer's cost, not the batch's
+    const std::int64_t id = r.body_json()["id"].get<std::int64_t>();
     json b;
     for (;;) {
-      b = http(server.port(), "GET", target, {}, auth).body_json();
+      const json list = http(server.port(), "GET", "/api/batches?limit=1", {}, auth).body_json();
+      if (list["batches"].empty() || list["batches"][0]["id"].get<std::int64_t>() != id) {
+        std::cerr << "jobs_bench: GET /api/batches?limit=1 does not list batch " << id << "\n";
+        return 1;
+      }
+      b = list["batches"][0];
       if (b.value("status", "") == "done") break;
       std::this_thread::sleep_for(20ms);
     }
