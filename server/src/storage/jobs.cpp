@@ -77,10 +77,8 @@ constexpr const char* kEnqueueBatchIdentify =
 // only the attempt that held the job at the cancel
 constexpr const char* kNoteCancelledRun =
     "UPDATE jobs SET run_id = ?2 WHERE id = ?1 AND run_id IS NULL AND status = 'cancelled' AND attempts = ?3";
-// the runs of a simulate job's other attempts (?3: batch_run_prefix), never recorded as its run
-constexpr const char* kDeleteOtherAttemptsRuns =
-    "DELETE FROM runs WHERE batch_id = (SELECT batch_id FROM jobs WHERE id = ?1) AND id <> ?2"
-    " AND substr(id, 1, length(?3)) = ?3";
+// the run ?2 of one attempt of simulate job ?1 (?3: batch_run_prefix, so only an attempt's run id
+// matches), by its primary key
 constexpr const char* kDeleteAttemptsRun =
     "DELETE FROM runs WHERE id = ?2 AND batch_id = (SELECT batch_id FROM jobs WHERE id = ?1)"
     " AND substr(id, 1, length(?3)) = ?3";
@@ -250,10 +248,16 @@ bool JobStore::complete_simulation(const Attempt& a, const std::string& run_id, 
     tx.commit();
     return false;
   }
+  // the runs of the job's earlier attempts, never recorded as its run (their workers killed
+  // between storing and this call): attempts 1 .. a.attempt - 1, since this attempt still held
+  // the job (a later claim would have made the update above miss). One primary-key delete each;
+  // a condition on the batch's runs instead read every run row of the batch at each completion
   if (!attempts_prefix.empty())
-    db_->statement("job_delete_other_attempts_runs", sql::kDeleteOtherAttemptsRuns)
-        .bind_all(id, run_id, attempts_prefix)
-        .run();
+    for (int k = 1; k < a.attempt; ++k) {
+      const std::string other = attempts_prefix + std::to_string(k);
+      if (other == run_id) continue;
+      db_->statement("job_delete_attempts_run", sql::kDeleteAttemptsRun).bind_all(id, other, attempts_prefix).run();
+    }
   if (identify_options)
     db_->statement("job_enqueue_batch_identify", sql::kEnqueueBatchIdentify)
         .bind_all(id, run_id, *identify_options, now_ms)
