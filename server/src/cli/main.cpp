@@ -1,5 +1,8 @@
 // rovlab: the command-line entry point. Dispatches to the subcommands of commands.hpp.
 #include <cstring>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 #include <iostream>
 
 #include "rovlab/cli/commands.hpp"
@@ -18,9 +21,21 @@ constexpr const char* kUsage =
     "\n"
     "`rovlab <command> --help` explains every option of a command.\n";
 
+// glibc's allocator returns the top of a heap to the kernel as soon as it is free and grows it
+// again page by page: a batch run's record and its sample blob (hundreds of KB, allocated and
+// freed once a run) then cost a trim, fresh zeroed pages and their faults every run. Padding each
+// heap growth by 16 MB (kept when trimming) stops that churn: a one-worker batch of 100 s runs
+// needed about half the CPU (docs/PERFORMANCE.md, "batch runs"), the peak RSS the same
+void tune_allocator() {
+#if defined(__GLIBC__)
+  mallopt(M_TOP_PAD, 16 << 20);
+#endif
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  tune_allocator();
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
       !std::strcmp(argv[1], "help")) {
     std::cout << kUsage;
