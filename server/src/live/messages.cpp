@@ -1,5 +1,6 @@
 // Parsing and validation of client WebSocket messages; the field errors name the JSON pointer
 // of the field, as the HTTP errors do (PROTOCOL.md, "Errors").
+#include <charconv>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -79,7 +80,173 @@ std::string utf8_prefix(const std::string& s, std::size_t n) {
 
 }  // namespace
 
-ParsedMessage parse_client_message(std::string_view text, bool binary, std::size_t max_bytes) {
+// ---- the fast path: input and frame_ack without a DOM ----------------------------------------
+//
+// 60 of a live session's ~60 client messages a second are inputs and frame_acks, in the plain
+// shape the clients write. scan_client_message reads exactly those: an object of the known keys
+// (each once), no escapes, no non-ASCII, numbers in JSON's grammar. It accepts only a message the
+// DOM path would accept, with the same values, and gives up (nullopt) on anything else, which the
+// DOM path then reads: every refusal and every unusual shape keeps its one implementation.
+namespace {
+
+struct Number {
+  double value = 0;
+  bool integer = false;  // no fraction and no exponent, at most 18 digits
+  bool negative = false;
+  std::uint64_t magnitude = 0;  // when integer
+};
+
+class Scanner {
+ public:
+  explicit Scanner(std::string_view s) : p_(s.data()), e_(s.data() + s.size()) {}
+
+  void ws() {
+    while (p_ < e_ && (*p_ == ' ' || *p_ == '\t' || *p_ == '\n' || *p_ == '\r')) ++p_;
+  }
+  bool at_end() {
+    ws();
+    return p_ == e_;
+  }
+  bool eat(char c) {
+    ws();
+    if (p_ < e_ && *p_ == c) {
+      ++p_;
+      return true;
+    }
+    return false;
+  }
+  // a string of printable ASCII without escapes
+  bool string(std::string_view& out) {
+    ws();
+    if (p_ >= e_ || *p_ != '"') return false;
+    const char* s = ++p_;
+    while (p_ < e_ && *p_ != '"') {
+      const auto c = static_cast<unsigned char>(*p_);
+      if (c == '\\' || c < 0x20 || c >= 0x7f) return false;
+      ++p_;
+    }
+    if (p_ >= e_) return false;
+    out = std::string_view(s, std::size_t(p_ - s));
+    ++p_;
+    return true;
+  }
+  // a number in JSON's grammar, read as nlohmann reads it: an integer (to 18 digits) exactly and
+  // then converted, anything else correctly rounded (strtod there, from_chars here); false for
+  // an overflow, an underflow, more digits, or no number
+  bool number(Number& n) {
+    ws();
+    const char* s = p_;
+    n.negative = p_ < e_ && *p_ == '-';
+    if (n.negative) ++p_;
+    const char* d0 = p_;
+    if (p_ >= e_) return false;
+    if (*p_ == '0') {
+      ++p_;
+    } else if (*p_ >= '1' && *p_ <= '9') {
+      while (p_ < e_ && digit(*p_)) ++p_;
+    } else {
+      return false;
+    }
+    const char* int_end = p_;
+    bool real = false;
+    if (p_ < e_ && *p_ == '.') {
+      const char* f = ++p_;
+      while (p_ < e_ && digit(*p_)) ++p_;
+      if (p_ == f) return false;
+      real = true;
+    }
+    if (p_ < e_ && (*p_ == 'e' || *p_ == 'E')) {
+      ++p_;
+      if (p_ < e_ && (*p_ == '+' || *p_ == '-')) ++p_;
+      const char* x = p_;
+      while (p_ < e_ && digit(*p_)) ++p_;
+      if (p_ == x) return false;
+      real = true;
+    }
+    n.integer = !real;
+    if (n.integer) {
+      if (int_end - d0 > 18) return false;
+      std::uint64_t u = 0;
+      for (const char* q = d0; q < int_end; ++q) u = 10 * u + std::uint64_t(*q - '0');
+      n.magnitude = u;
+      n.value = n.negative ? double(-std::int64_t(u)) : double(u);  // "-0" is the integer 0, as there
+      return true;
+    }
+    const auto r = std::from_chars(s, p_, n.value);
+    return r.ec == std::errc() && r.ptr == p_ && std::isfinite(n.value);
+  }
+
+ private:
+  static bool digit(char c) { return c >= '0' && c <= '9'; }
+  const char* p_;
+  const char* e_;
+};
+
+}  // namespace
+
+namespace detail {
+
+std::optional<ClientMessage> scan_client_message(std::string_view text) {
+  Scanner sc(text);
+  if (!sc.eat('{')) return std::nullopt;
+  enum : unsigned { kType = 1, kSeq = 2, kK = 4, kTClient = 8, kAxes = 16 };
+  unsigned seen = 0;
+  std::string_view type;
+  Number seq, k, t_client;
+  std::array<Number, 3> axes;
+  if (!sc.eat('}')) {
+    do {
+      std::string_view key;
+      if (!sc.string(key) || !sc.eat(':')) return std::nullopt;
+      unsigned bit = 0;
+      bool ok = false;
+      if (key == "type") {
+        bit = kType;
+        ok = sc.string(type);
+      } else if (key == "seq") {
+        bit = kSeq;
+        ok = sc.number(seq);
+      } else if (key == "k") {
+        bit = kK;
+        ok = sc.number(k);
+      } else if (key == "t_client") {
+        bit = kTClient;
+        ok = sc.number(t_client);
+      } else if (key == "axes") {
+        bit = kAxes;
+        ok = sc.eat('[') && sc.number(axes[0]) && sc.eat(',') && sc.number(axes[1]) && sc.eat(',') &&
+             sc.number(axes[2]) && sc.eat(']');
+      }
+      if (!ok || (seen & bit)) return std::nullopt;  // another key, another shape, or a key twice
+      seen |= bit;
+    } while (sc.eat(','));
+    if (!sc.eat('}')) return std::nullopt;
+  }
+  if (!sc.at_end()) return std::nullopt;
+  // a count: a non-negative integer (a "-0" goes the long way)
+  auto count = [](const Number& n) { return n.integer && !n.negative; };
+  if (type == "input" && seen == (kType | kSeq | kTClient | kAxes) && count(seq)) {
+    InputMessage in;
+    in.seq = std::int64_t(seq.magnitude);
+    in.t_client = t_client.value;
+    for (std::size_t i = 0; i < 3; ++i) {
+      const double v = axes[i].value;
+      if (!(v >= -1.0 && v <= 1.0)) return std::nullopt;
+      in.axes[i] = v;
+    }
+    return ClientMessage{in};
+  }
+  if (type == "frame_ack" && seen == (kType | kK | kTClient) && count(k)) {
+    FrameAckMessage ack;
+    ack.k = std::int64_t(k.magnitude);
+    ack.t_client = t_client.value;
+    return ClientMessage{ack};
+  }
+  return std::nullopt;
+}
+
+// the DOM path: every message the scanner does not take, and every refusal
+ParsedMessage parse_client_message_dom(std::string_view text, bool binary, std::size_t max_bytes) {
   if (text.size() > max_bytes)
     return refuse("message_too_large",
                   "a message may have at most " + std::to_string(max_bytes) + " bytes", {}, true);
@@ -111,6 +278,14 @@ ParsedMessage parse_client_message(std::string_view text, bool binary, std::size
     return {ClientMessage{ping}};
   }
   return refuse("unknown_type", "unknown message type \"" + utf8_prefix(type, 64) + "\"");
+}
+
+}  // namespace detail
+
+ParsedMessage parse_client_message(std::string_view text, bool binary, std::size_t max_bytes) {
+  if (text.size() <= max_bytes && !binary)
+    if (auto m = detail::scan_client_message(text)) return {std::move(*m)};
+  return detail::parse_client_message_dom(text, binary, max_bytes);
 }
 
 }  // namespace rovlab::live

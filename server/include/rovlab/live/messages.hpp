@@ -56,4 +56,14 @@ struct ParsedMessage {
 // unknown_type. Unknown extra fields are ignored (the schemas allow them).
 ParsedMessage parse_client_message(std::string_view text, bool binary, std::size_t max_bytes);
 
+namespace detail {
+// The two halves of parse_client_message, for the test that holds them together
+// (live_messages_fast_test.cpp). scan_client_message reads input and frame_ack messages in their
+// plain shapes without a DOM and only those it would accept with the DOM path's values (nullopt:
+// anything else); parse_client_message_dom is the nlohmann path, which everything else and
+// every refusal takes.
+std::optional<ClientMessage> scan_client_message(std::string_view text);
+ParsedMessage parse_client_message_dom(std::string_view text, bool binary, std::size_t max_bytes);
+}  // namespace detail
+
 }  // namespace rovlab::live
