@@ -92,13 +92,25 @@ void websocket_session::on_send(Item item) {
   if (!writing_) do_write();
 }
 
-void websocket_session::arm_write_timer(std::chrono::steady_clock::duration after) {
-  write_timer_.expires_after(after);
+// The write watchdog is lazy: armed by the first write for that write's start + first, and not
+// cancelled when a write completes (a cancel and a re-arm per frame was a timer operation and a
+// handler more per message). When it fires it looks at the write in progress now: none, and it
+// lapses until the next write arms it; a later write than the one it was armed for, and it waits
+// for that write's own start + first. A write stalled past first is therefore checked at exactly
+// its start + first, as before, and from then on as before.
+void websocket_session::arm_write_timer(std::chrono::steady_clock::time_point at) {
+  write_timer_armed_ = true;
+  write_timer_.expires_at(at);
   write_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
-    if (ec || !self->writing_) return;
+    self->write_timer_armed_ = false;
+    if (ec || self->gone_ || !self->writing_) return;
     // a write stalled: past --write-timeout the client is gone; past --stall-timeout too, if it
     // has sent nothing meanwhile either (it neither reads nor writes: frozen)
     const auto now = std::chrono::steady_clock::now();
+    if (now < self->write_started_ + self->first_write_check()) {
+      self->arm_write_timer(self->write_started_ + self->first_write_check());  // a newer write
+      return;
+    }
     using sec = std::chrono::duration<double>;
     const double writing = sec(now - self->write_started_).count();
     const double silent = sec(now - self->last_read_).count();
@@ -106,23 +118,26 @@ void websocket_session::arm_write_timer(std::chrono::steady_clock::duration afte
     const double limit = self->state_.config.write_timeout;
     if (writing >= limit || (writing >= stall && silent >= stall)) return self->gone();
     const double next = std::max(0.01, std::min(limit - writing, stall - std::min(writing, silent)));
-    self->arm_write_timer(std::chrono::duration_cast<std::chrono::steady_clock::duration>(sec(next)));
+    self->arm_write_timer(now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(sec(next)));
   });
+}
+
+std::chrono::steady_clock::duration websocket_session::first_write_check() const {
+  const double first = std::min(state_.config.write_timeout, state_.config.live.limits.stall_timeout);
+  return std::chrono::milliseconds(std::int64_t(first * 1000));
 }
 
 void websocket_session::do_write() {
   writing_ = true;
   ws_.text(true);
   write_started_ = std::chrono::steady_clock::now();
-  const double first = std::min(state_.config.write_timeout, state_.config.live.limits.stall_timeout);
-  arm_write_timer(std::chrono::milliseconds(std::int64_t(first * 1000)));
+  if (!write_timer_armed_) arm_write_timer(write_started_ + first_write_check());
   ws_.async_write(asio::buffer(*queue_.front().text),
                   beast::bind_front_handler(&websocket_session::on_write, shared_from_this()));
 }
 
 void websocket_session::on_write(beast::error_code ec, std::size_t) {
-  writing_ = false;
-  write_timer_.cancel();
+  writing_ = false;  // the watchdog stays armed (see arm_write_timer)
   if (ec) return gone();
   queue_.pop_front();
   if (!queue_.empty()) return do_write();

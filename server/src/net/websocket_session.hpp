@@ -46,7 +46,8 @@ class websocket_session : public live::Peer,
   void on_write(boost::beast::error_code ec, std::size_t);
   void do_close();
   void gone();
-  void arm_write_timer(std::chrono::steady_clock::duration after);
+  void arm_write_timer(std::chrono::steady_clock::time_point at);
+  std::chrono::steady_clock::duration first_write_check() const;
 
   boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
   boost::beast::flat_buffer buffer_;
@@ -57,6 +58,7 @@ class websocket_session : public live::Peer,
   std::chrono::steady_clock::time_point write_started_, last_read_;
   std::deque<Item> queue_;
   bool writing_ = false;
+  bool write_timer_armed_ = false;  // a wait of write_timer_ is pending
   bool accepted_ = false;
   bool closing_ = false;
   bool gone_ = false;
