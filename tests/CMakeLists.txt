@@ -120,6 +120,7 @@ if(ROVLAB_BUILD_TESTS)
   # issue 7: hardening (message parsing, security, faults)
   rovlab_test(live_messages_test server/live/live_messages_test.cpp rovlab_live)
   rovlab_test(live_messages_fast_test server/live/live_messages_fast_test.cpp rovlab_live)
+  rovlab_test(live_frames_fast_test server/live/live_frames_fast_test.cpp rovlab_live)
   # issue 13: the session lifecycle as a state machine, driven by the test's clock and fake peer
   rovlab_test(session_state_test server/live/session_state_test.cpp rovlab_live)
   set(ROVLAB_TEST_LABEL integration)

@@ -14,25 +14,7 @@ namespace {
 // the dofs that are angles in eta: interpolated the short way round
 bool is_angle(int i) { return i >= kRoll; }
 
-void num(std::string& out, double v, int precision) {
-  if (!std::isfinite(v)) {  // never emit NaN: it is not JSON
-    out += "null";
-    return;
-  }
-  char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, precision);
-  // trim trailing zeros of the fraction ("1.2500" -> "1.25", "3.000" -> "3")
-  char* end = r.ptr;
-  if (precision > 0) {
-    while (end[-1] == '0') --end;
-    if (end[-1] == '.') --end;
-  }
-  if (end - buf == 2 && buf[0] == '-' && buf[1] == '0') {  // "-0"
-    out += '0';
-    return;
-  }
-  out.append(buf, end);
-}
+void num(std::string& out, double v, int precision) { detail::append_fixed(out, v, precision); }
 
 // "k": in an object being written, after a comma where a field came before it
 void key(std::string& out, const char* k) {
@@ -51,6 +33,80 @@ void field(std::string& out, const char* k, double v, int precision) {
 double deg(double rad) { return wrap_angle(rad) / kDeg; }
 
 }  // namespace
+
+namespace detail {
+
+// "v" with that many decimals, rounded as std::to_chars rounds (correctly, ties to even), then
+// trailing zeros of the fraction trimmed and "-0" written "0"; NaN and infinities as null.
+// The reference: std::to_chars in fixed format (Ryu's printf, ~10 times the cost of the rest of a
+// number; a frame has ~100 of them).
+void append_fixed_to_chars(std::string& out, double v, int precision) {
+  if (!std::isfinite(v)) {  // never emit NaN: it is not JSON
+    out += "null";
+    return;
+  }
+  char buf[400];
+  auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, precision);
+  // trim trailing zeros of the fraction ("1.2500" -> "1.25", "3.000" -> "3")
+  char* end = r.ptr;
+  if (precision > 0) {
+    while (end[-1] == '0') --end;
+    if (end[-1] == '.') --end;
+  }
+  if (end - buf == 2 && buf[0] == '-' && buf[1] == '0') {  // "-0"
+    out += '0';
+    return;
+  }
+  out.append(buf, end);
+}
+
+// The same, fast: |v| = I + F with I = floor(|v|) and F = |v| - I both exact, then F 10^p
+// rounded to an integer. The product's rounding error is below 10^p 2^-53 (~1e-12), so the
+// rounding goes the same way as on the exact value unless F 10^p lies within 1e-9 of a half:
+// those (and |v| >= 1e15, and precisions past 9) take to_chars.
+void append_fixed(std::string& out, double v, int precision) {
+  static constexpr double kPow10[] = {1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9};
+  const double a = std::fabs(v);
+  if (!(a < 1e15) || precision < 1 || precision > 9) return append_fixed_to_chars(out, v, precision);
+  const double whole = std::floor(a);
+  const double scaled = (a - whole) * kPow10[precision];
+  double units = std::floor(scaled);
+  const double rest = scaled - units;
+  if (std::fabs(rest - 0.5) < 1e-9) return append_fixed_to_chars(out, v, precision);
+  if (rest > 0.5) units += 1;
+  auto int_part = std::uint64_t(whole);
+  auto frac = std::uint64_t(units);
+  const auto one = std::uint64_t(kPow10[precision]);
+  if (frac >= one) {  // 0.99996 -> 1
+    frac -= one;
+    ++int_part;
+  }
+  if (int_part == 0 && frac == 0) {  // "0", "-0" and "-0.0000" alike
+    out += '0';
+    return;
+  }
+  char buf[48];
+  char* p = buf;
+  if (std::signbit(v)) *p++ = '-';
+  p = std::to_chars(p, buf + sizeof buf, int_part).ptr;
+  if (frac != 0) {
+    int digits = precision;
+    while (frac % 10 == 0) {  // trailing zeros trimmed
+      frac /= 10;
+      --digits;
+    }
+    *p++ = '.';
+    char* const f = p;
+    p += digits;
+    for (char* q = p; q > f;) {
+      *--q = char('0' + frac % 10);
+      frac /= 10;
+    }
+  }
+  out.append(buf, p);
+}
+
+}  // namespace detail
 
 FrameSampler::FrameSampler(double rate, const Vec6& eta0) : rate_(rate) {
   prev_.t = 0;

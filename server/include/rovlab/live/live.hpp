@@ -93,6 +93,13 @@ struct FrameExtras {
 nlohmann::json scenario_view(const Scenario& s, double frame_rate);
 // {"type":"frame",...} (PROTOCOL.md): marks as the session's camera sees them
 std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtras& x);
+namespace detail {
+// a frame's number: v with that many decimals (at most), trailing zeros trimmed, "-0" as "0",
+// null for NaN and the infinities; append_fixed_to_chars is its reference (std::to_chars),
+// append_fixed the fast one the frames use (live_frames_fast_test.cpp holds them together)
+void append_fixed(std::string& out, double v, int precision);
+void append_fixed_to_chars(std::string& out, double v, int precision);
+}  // namespace detail
 // error_message(code, message, field): session_state.hpp
 
 // ---- configuration -------------------------------------------------------------------------
