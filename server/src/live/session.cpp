@@ -7,6 +7,7 @@
 // clock, at most a few steps per wake; past that, re-synchronise the schedule instead of bursting.
 #include <algorithm>
 #include <boost/asio/bind_executor.hpp>
+#include <boost/asio/dispatch.hpp>
 #include <boost/asio/post.hpp>
 #include <cmath>
 #include <iostream>
@@ -134,7 +135,8 @@ void LiveSession::gaps(std::function<void(std::vector<Gap>)> cb) {
 }
 
 void LiveSession::receive(std::string text, bool binary) {
-  net::post(strand_, [self = shared_from_this(), text = std::move(text), binary] {
+  // the connection reads on this strand: a call, not a post (LiveSession::strand)
+  net::dispatch(strand_, [self = shared_from_this(), text = std::move(text), binary] {
     self->on_message(text, binary);
   });
 }

@@ -1,5 +1,8 @@
 #include "websocket_session.hpp"
 
+#include <unistd.h>
+
+#include <boost/asio/dispatch.hpp>
 #include <iostream>
 
 namespace rovlab::net {
@@ -8,9 +11,32 @@ namespace beast = boost::beast;
 namespace websocket = beast::websocket;
 namespace asio = boost::asio;
 
+namespace {
+
+// the accepted socket moved onto the session's strand, so that the connection and its session
+// share one strand: their messages to each other are calls, not posts (with two I/O threads
+// each post could wake the other). If the socket cannot be moved it stays where it is and the
+// calls between the two are posts, as they were.
+asio::ip::tcp::socket onto(asio::ip::tcp::socket&& socket, const live::LiveSession& session) {
+  beast::error_code ec;
+  const auto protocol = socket.local_endpoint(ec).protocol();
+  if (ec) return std::move(socket);
+  const auto fd = socket.release(ec);
+  if (ec) return std::move(socket);
+  asio::ip::tcp::socket moved(session.strand());
+  moved.assign(protocol, fd, ec);
+  if (ec) {
+    ::close(fd);
+    return moved;  // closed: the accept fails and the connection ends
+  }
+  return moved;
+}
+
+}  // namespace
+
 websocket_session::websocket_session(asio::ip::tcp::socket&& socket, ServerState& state,
                                      std::shared_ptr<live::LiveSession> session)
-    : ws_(std::move(socket)), state_(state), session_(std::move(session)),
+    : ws_(onto(std::move(socket), *session)), state_(state), session_(std::move(session)),
       write_timer_(ws_.get_executor()) {}
 
 websocket_session::~websocket_session() {
@@ -25,7 +51,10 @@ void websocket_session::run(beast::http::request<beast::http::string_body> req) 
     beast::get_lowest_layer(ws_).socket().set_option(
         asio::socket_base::send_buffer_size(state_.config.socket_send_buffer), ec);
   }
-  beast::get_lowest_layer(ws_).socket().set_option(asio::ip::tcp::no_delay(true));
+  {
+    beast::error_code ec;  // (a socket that onto() could not move is closed: the accept fails)
+    beast::get_lowest_layer(ws_).socket().set_option(asio::ip::tcp::no_delay(true), ec);
+  }
   ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
   ws_.set_option(websocket::stream_base::decorator(
       [](websocket::response_type& res) { res.set(beast::http::field::server, "rovlab"); }));
@@ -64,8 +93,10 @@ void websocket_session::gone() {
   if (accepted_) session_->detach(this);
 }
 
+// send, close and drop come from the session, on the strand this connection shares with it
+// (onto): dispatched, they run at once, in the order the session made them, as the posts did
 void websocket_session::send(std::shared_ptr<const std::string> text, bool droppable) {
-  asio::post(ws_.get_executor(), [self = shared_from_this(), item = Item{std::move(text), droppable}]() mutable {
+  asio::dispatch(ws_.get_executor(), [self = shared_from_this(), item = Item{std::move(text), droppable}]() mutable {
     self->on_send(std::move(item));
   });
 }
@@ -145,7 +176,7 @@ void websocket_session::on_write(beast::error_code ec, std::size_t) {
 }
 
 void websocket_session::close(std::uint16_t code, std::string reason) {
-  asio::post(ws_.get_executor(), [self = shared_from_this(), code, reason = std::move(reason)] {
+  asio::dispatch(ws_.get_executor(), [self = shared_from_this(), code, reason = std::move(reason)] {
     if (self->closing_ || self->gone_ || self->close_pending_) return;
     self->close_pending_ = websocket::close_reason(static_cast<websocket::close_code>(code), reason);
     if (!self->writing_ && self->queue_.empty()) self->do_close();
@@ -153,7 +184,7 @@ void websocket_session::close(std::uint16_t code, std::string reason) {
 }
 
 void websocket_session::drop() {
-  asio::post(ws_.get_executor(), [self = shared_from_this()] { self->gone(); });
+  asio::dispatch(ws_.get_executor(), [self = shared_from_this()] { self->gone(); });
 }
 
 void websocket_session::do_close() {

@@ -143,7 +143,7 @@ class Peer {
  public:
   virtual ~Peer() = default;
   // queues a text message; droppable ones (frames) may be dropped when the queue is full.
-  // Thread-safe (posts onto the connection's strand).
+  // Thread-safe (dispatched onto the connection's strand: a call when the caller is on it).
   virtual void send(std::shared_ptr<const std::string> text, bool droppable) = 0;
   // closes with that code once what is queued before it has been written
   virtual void close(std::uint16_t code, std::string reason) = 0;
@@ -194,6 +194,9 @@ class LiveSession : public std::enable_shared_from_this<LiveSession>, private Se
   // immutable after construction: safe from any thread
   const std::string& id() const { return id_; }
   const std::string& token() const { return token_; }
+  // the session's strand: its connection runs on it too (net::websocket_session), so that a
+  // message to or from the client is a call, not a post onto another strand
+  const boost::asio::strand<boost::asio::io_context::executor_type>& strand() const { return strand_; }
   const Scenario& scenario() const { return scenario_; }
   const nlohmann::json& view() const { return view_; }
   double created_at() const { return created_at_; }
