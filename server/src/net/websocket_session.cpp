@@ -37,7 +37,7 @@ asio::ip::tcp::socket onto(asio::ip::tcp::socket&& socket, const live::LiveSessi
 websocket_session::websocket_session(asio::ip::tcp::socket&& socket, ServerState& state,
                                      std::shared_ptr<live::LiveSession> session)
     : ws_(onto(std::move(socket), *session)), state_(state), session_(std::move(session)),
-      write_timer_(ws_.get_executor()) {}
+      write_timer_(ws_.get_executor()), idle_timer_(ws_.get_executor()) {}
 
 websocket_session::~websocket_session() {
   if (!accepted_) session_->release_peer();
@@ -55,7 +55,14 @@ void websocket_session::run(beast::http::request<beast::http::string_body> req) 
     beast::error_code ec;  // (a socket that onto() could not move is closed: the accept fails)
     beast::get_lowest_layer(ws_).socket().set_option(asio::ip::tcp::no_delay(true), ec);
   }
-  ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+  // Beast's suggested server timeouts, its idle timeout kept here instead (watch_idle): Beast
+  // re-arms its timer at the start of every read, a cancelled wait and a new one per message
+  auto timeouts = websocket::stream_base::timeout::suggested(beast::role_type::server);
+  idle_half_ = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      timeouts.keep_alive_pings ? timeouts.idle_timeout / 2 : timeouts.idle_timeout);
+  idle_pings_ = timeouts.keep_alive_pings;
+  timeouts.idle_timeout = websocket::stream_base::none();
+  ws_.set_option(timeouts);
   ws_.set_option(websocket::stream_base::decorator(
       [](websocket::response_type& res) { res.set(beast::http::field::server, "rovlab"); }));
   // messages up to twice the limit are read, so the session can answer message_too_large
@@ -70,6 +77,31 @@ void websocket_session::on_accept(beast::error_code ec) {
   last_read_ = std::chrono::steady_clock::now();
   session_->attach(shared_from_this());
   do_read();
+  watch_idle(last_read_ + idle_half_);
+}
+
+// Beast's idle timeout with keep-alive pings (timeout::suggested for a server), lazily: a timer
+// idle_half_ after the last read started; if a read started since, it waits for idle_half_ after
+// that one (and the ping count starts again); else, the first time a ping, the second the
+// connection closed, as Beast's timeout did (it closed the socket). While the close handshake is
+// under way Beast's own handshake timeout is in charge.
+void websocket_session::watch_idle(std::chrono::steady_clock::time_point at) {
+  idle_timer_.expires_at(at);
+  idle_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+    if (ec || self->gone_ || self->closing_) return;
+    const auto now = std::chrono::steady_clock::now();
+    const auto due = self->last_read_ + self->idle_half_;
+    if (now < due) {  // read since: a new idle period
+      self->idle_pinged_ = false;
+      return self->watch_idle(due);
+    }
+    if (self->idle_pings_ && !self->idle_pinged_) {
+      self->idle_pinged_ = true;
+      self->ws_.async_ping({}, [](beast::error_code) {});
+      return self->watch_idle(now + self->idle_half_);
+    }
+    self->gone();  // timed out
+  });
 }
 
 void websocket_session::do_read() {
@@ -89,6 +121,7 @@ void websocket_session::gone() {
   gone_ = true;
   beast::error_code ec;
   write_timer_.cancel();
+  idle_timer_.cancel();
   beast::get_lowest_layer(ws_).socket().close(ec);
   if (accepted_) session_->detach(this);
 }

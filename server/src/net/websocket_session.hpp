@@ -47,6 +47,7 @@ class websocket_session : public live::Peer,
   void do_close();
   void gone();
   void arm_write_timer(std::chrono::steady_clock::time_point at);
+  void watch_idle(std::chrono::steady_clock::time_point at);
   std::chrono::steady_clock::duration first_write_check() const;
 
   boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
@@ -55,6 +56,9 @@ class websocket_session : public live::Peer,
   std::shared_ptr<live::LiveSession> session_;
   std::shared_ptr<ConnectionSlot> slot_;
   boost::asio::steady_timer write_timer_;  // a write stalled this long closes the connection
+  boost::asio::steady_timer idle_timer_;   // nothing read this long: a ping, then the close
+  std::chrono::steady_clock::duration idle_half_{};
+  bool idle_pings_ = false, idle_pinged_ = false;
   std::chrono::steady_clock::time_point write_started_, last_read_;
   std::deque<Item> queue_;
   bool writing_ = false;
