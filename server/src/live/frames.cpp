@@ -61,13 +61,14 @@ void append_fixed_to_chars(std::string& out, double v, int precision) {
 }
 
 // The same, fast: |v| = I + F with I = floor(|v|) and F = |v| - I both exact, then F 10^p
-// rounded to an integer. The product's rounding error is below 10^p 2^-53 (~1e-12), so the
-// rounding goes the same way as on the exact value unless F 10^p lies within 1e-9 of a half:
-// those (and |v| >= 1e15, and precisions past 9) take to_chars.
+// rounded to an integer. The product's rounding error is at most 10^p 2^-53 (1.1e-10 at p = 6;
+// the frames use 1 to 4), so the rounding goes the same way as on the exact value unless F 10^p
+// lies within 1e-9 of a half: those (and |v| >= 1e15, and precisions past 6, where the error
+// could pass the guard) take to_chars.
 void append_fixed(std::string& out, double v, int precision) {
-  static constexpr double kPow10[] = {1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9};
+  static constexpr double kPow10[] = {1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6};
   const double a = std::fabs(v);
-  if (!(a < 1e15) || precision < 1 || precision > 9) return append_fixed_to_chars(out, v, precision);
+  if (!(a < 1e15) || precision < 1 || precision > 6) return append_fixed_to_chars(out, v, precision);
   const double whole = std::floor(a);
   const double scaled = (a - whole) * kPow10[precision];
   double units = std::floor(scaled);
