@@ -25,10 +25,7 @@ asio::ip::tcp::socket onto(asio::ip::tcp::socket&& socket, const live::LiveSessi
   if (ec) return std::move(socket);
   asio::ip::tcp::socket moved(session.strand());
   moved.assign(protocol, fd, ec);
-  if (ec) {
-    ::close(fd);
-    return moved;  // closed: the accept fails and the connection ends
-  }
+  if (ec) ::close(fd);  // moved stays closed: the accept fails and the connection ends
   return moved;
 }
 
