@@ -23,5 +23,6 @@ target_sources(rovlab_core PRIVATE
   src/ident/time_domain_noise.cpp
   src/ident/frequency_domain.cpp
   src/ident/identify.cpp
+  src/ident/manual_control.cpp
 )
 target_link_libraries(rovlab_core PRIVATE NLopt::nlopt)

@@ -13,12 +13,25 @@
 // e = eta_h,r - eta in the camera's frame (x, y [m], psi [deg]) and the deflection delta [deg];
 // H_p is in deg/m (x, y) or deg/deg (psi), H_ol is dimensionless. The error is the true one, not
 // the one seen on the delayed video: the fitted tau is the total delay T_d + reaction delay.
+// The vehicle's output Y in the camera frame (for H_ol = Y / E and the controlled element
+// H_c = Y / U) is its displacement accumulated in that frame: earth axes for the external camera
+// (the pose itself, less a constant), the body axes of the pose at each step for the inboard one
+// (so that a rotation of a pose far from the origin does not read as motion); the target
+// forcing in the camera frame is then F = Y + E.
+//
+// References: M. M. van Paassen & M. Mulder, "Identification of human operator control
+// behaviour in multiple-loop tracking tasks", IFAC Man-Machine Systems 1998 (the Fourier
+// coefficient method); D. T. McRuer & H. R. Jex, "A review of quasi-linear pilot models", IEEE
+// Trans. Human Factors in Electronics 8(3), 1967 (crossover and precision models); P. M. T. Zaal
+// et al., "Estimating parameters of multichannel human operator models by time-domain maximum
+// likelihood", J. Guidance, Control, and Dynamics 32(3), 2009 (the time-domain fit).
 #pragma once
 
 #include <complex>
 #include <string>
 #include <vector>
 
+#include "rovlab/core/ident/loop.hpp"
 #include "rovlab/core/ident/run.hpp"
 
 namespace rovlab::ident {
@@ -42,6 +55,14 @@ struct ManualControlOptions {
   bool lead_lag = false;        // T_I fitted too (the full precision model); false: T_I = 0
   bool neuromuscular = true;    // w_nm, zeta_nm fitted; false: none
   double confidence = 0.95;     // level of the confidence regions and intervals
+  // the crossover model is McRuer's approximation near crossover only: it is fitted to the
+  // target points within [w_c / r, w_c r] of the measured crossover (at least 3 of them, else
+  // all); 0: every target point
+  double crossover_band = 3.0;
+  // the time-domain filter starts this long before the window (as far as the run allows), from
+  // its steady state for the error there, so its transient is over when the residuals start [s]
+  double run_in = 5.0;
+  int starts = 6;               // multi-start of the frequency-domain precision fit
 };
 
 struct FrfPoint {
@@ -55,6 +76,10 @@ struct FrfPoint {
   bool has_open_loop = false;   // H_ol measured here (target channel)
   std::complex<double> H_ol;    // open loop [-]
   double H_ol_radius = 0;
+  std::complex<double> H_c;     // controlled element Y / U (target channel) [m/deg | deg/deg]
+  // variances E|H - H_true|^2 (the circles are these times the F quantile, rooted)
+  double H_p_var = 0, H_ol_var = 0;
+  std::complex<double> E, U;    // mean Fourier coefficients over the periods (sum over a period)
 };
 
 struct RemnantPoint {
@@ -87,6 +112,7 @@ struct ModeAnalysis {
   std::vector<FrfPoint> points;        // by increasing frequency
   std::vector<RemnantPoint> remnant;   // the bins not excited, up to the highest excited one x 1.5
   double linear_share = 0;   // power of the deflection at the excited bins / its total variance [0, 1]
+  double variance_u = 0;     // total variance of the deflection over the window [deg^2]
   bool crossover_found = false;
   double omega_c = 0;        // crossover frequency of the measured H_ol [rad/s] (|H_ol| = 1, log interpolation)
   double phase_margin = 0;   // 180 + angle H_ol(w_c) [deg]
@@ -102,12 +128,22 @@ struct ManualControlResult {
   double elapsed_s = 0;
 };
 
-// the precision model's H_p at omega for parameter values p (names as in FittedParam)
+// the precision model's H_p at omega [rad/s] for parameter values p (names as in FittedParam);
+// omega_nm <= 0: no neuromuscular term
 std::complex<double> precision_model(double K_p, double T_L, double T_I, double tau, double omega_nm,
                                      double zeta_nm, double omega);
+// the crossover model's H_ol = omega_c e^(-tau_e jw) / (jw)
+std::complex<double> crossover_model(double omega_c, double tau_e, double omega);
+
+// a fitted model's parameter by name (throws std::out_of_range when absent)
+const FittedParam& param(const FittedModel& m, const std::string& name);
+// a mode's fitted model by model and domain (null when not fitted)
+const FittedModel* find_model(const ModeAnalysis& m, const std::string& model, const std::string& domain);
 
 // Throws IdentError (kWindow: the measurement window lies outside the run; kBadOption: no forcing
-// frequency in the requested modes, a frequency past Nyquist, fewer than 2 periods)
+// frequency in the requested modes, a frequency past Nyquist, fewer than 2 periods, a
+// measurement time that is not a whole number of samples, a bin repeated across channels or
+// modes, a confidence outside (0, 1))
 ManualControlResult analyse_manual_control(const PreparedRun& run, const ForcingSpec& forcing,
                                            const ManualControlOptions& o = {});
 
