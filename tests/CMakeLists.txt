@@ -54,6 +54,8 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(ident_identify_test core/ident_identify_test.cpp rovlab_core rovlab_io)
   rovlab_test(ident_person_test core/ident_person_test.cpp rovlab_core rovlab_io)
   rovlab_test(ident_person_flags_test core/ident_person_flags_test.cpp rovlab_core rovlab_io)
+  # issue 14: the manual-control analysis of runs with forcing functions
+  rovlab_test(ident_manual_control_test core/ident_manual_control_test.cpp rovlab_core rovlab_io)
   rovlab_test(cli_identify_test server/cli/cli_identify_test.cpp rovlab_cli)
   # the identification result held to api/identification.schema.json
   target_link_libraries(schema_test PRIVATE rovlab_live)  # frames and hello too
