@@ -7,6 +7,8 @@ target_link_libraries(core_bench PRIVATE rovlab_core rovlab_io benchmark::benchm
 # identification benchmarks (issue 3): time domain (linear, nonlinear plant), frequency domain
 add_executable(ident_bench ident_bench.cpp)
 target_link_libraries(ident_bench PRIVATE rovlab_core rovlab_io benchmark::benchmark rovlab_options)
+# the manual-control case builds its forced run with the test's helpers (manual_control_util.hpp)
+target_include_directories(ident_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/core)
 
 # load benchmark of live sessions (issue 4): starts `rovlab serve` itself; see server/README.md
 add_executable(load_bench load_bench.cpp)

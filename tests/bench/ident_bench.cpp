@@ -1,9 +1,12 @@
 // Identification benchmarks (issue 3): three-mode time-domain identification of a 300 s run with
 // the linear plant (goal <= 0.1 s) and with the full nonlinear loop (goal <= 2 s), and the
-// frequency-domain fits (goal <= 0.05 s). The run is made once, outside the timed loop.
+// frequency-domain fits (goal <= 0.05 s); the manual-control analysis of a 300 s three-mode run
+// with forcing functions (issue 14, goal <= 0.2 s). The run is made once, outside the timed loop.
 #include <benchmark/benchmark.h>
 
+#include "manual_control_util.hpp"
 #include "rovlab/core/ident/identify.hpp"
+#include "rovlab/core/ident/manual_control.hpp"
 #include "rovlab/io/documents.hpp"
 
 namespace {
@@ -107,6 +110,24 @@ void BM_PersonJobBothDomainsAuto(benchmark::State& state) {
   state.counters["simulations"] = evaluations;
 }
 BENCHMARK(BM_PersonJobBothDomainsAuto)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+// issue 14: the FRF, remnant, crossover, crossover model and both precision fits (frequency and
+// time domain) of the three modes of a 300 s run (20 s run-in, 4 periods of 70 s, 10 sinusoids per
+// mode up to 1.1 Hz) with the test's precision-model operator and a 0.5 deg remnant
+void BM_ManualControl300s(benchmark::State& state) {
+  static const test::mc::ForcedRun run = [] {
+    test::mc::PrecisionTruth truth;
+    truth.remnant_std = 0.5;
+    test::mc::PrecisionOperator op(truth, 0.1);
+    return test::mc::forced_run(test::mc::ForcingDesign{}, op);
+  }();
+  const ForcingSpec forcing = test::mc::forcing_spec(test::mc::ForcingDesign{});
+  for (auto _ : state) {
+    const ManualControlResult r = analyse_manual_control(run.run, forcing);
+    benchmark::DoNotOptimize(r.modes.back().omega_c);
+  }
+}
+BENCHMARK(BM_ManualControl300s)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
