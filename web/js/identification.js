@@ -14,8 +14,13 @@
 // The figures and tables follow the paper: Table 1 (parameters), Table 2 (MSE on the identified
 // and the non-identified interval), Table 3 (MSE over the run), Figs. 5–6 (spectra), Figs. 7–9
 // (recorded vs PID-model time evolution), Fig. 10 (the path in the plane).
+// A run flown with multisine forcing functions also has `manual_control` (issue 14): the
+// operator's and the open loop's frequency responses, the crossover, the remnant and the
+// crossover / precision model fits; bode.js draws it (null: that analysis failed, the reason in
+// `warnings`; absent: no forcing, no section).
 import { h, fmt, sig, intervalText } from './ui.js';
 import { timePlot, planePlot, unwrapDeg, COLORS } from './plots.js';
+import { manualControlSection } from './bode.js';
 
 const isNum = (v) => typeof v === 'number' && Number.isFinite(v);
 
@@ -311,7 +316,10 @@ function doneParts(e, ctx) {
   const left = h('div', {}), right = h('div', {});
   figs.append(left, right);
   parts.push(figs);
+  const mc = manualControlSection(r);
+  if (mc) parts.push(mc.el);
   requestAnimationFrame(() => {
+    mc?.draw();
     const anyTime = timePlots(r, left);
     const anySpec = spectraPlots(r, right);
     if (!anySpec) planeOfModels(r, right, ctx);
