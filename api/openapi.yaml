@@ -550,15 +550,15 @@ paths:
       - {name: id, in: path, required: true, schema: {type: string}}
     get:
       security: [{adminKey: []}]
-      summary: "The paper's Tables 1-3 per participant and over participants (docs/EXPERIMENTS.md)"
+      summary: "The paper's Tables 1-3 per participant and over participants, and the manual-control parameters of runs with forcing functions (docs/EXPERIMENTS.md)"
       parameters:
         - {name: format, in: query, schema: {type: string, enum: [json, csv], default: json}}
       responses:
         "200":
           description: >-
-            JSON: the report; CSV (format=csv): one value a line, columns table, participant
-            ("overall" for the overall rows), camera, domain, mode, quantity, value, sd, ci95_lo,
-            ci95_hi, unit, runs, participants
+            JSON: the report; CSV (format=csv): one value a line, columns table (table1, table2,
+            table3, manual_control), participant ("overall" for the overall rows), camera, domain,
+            mode, quantity, value, sd, ci95_lo, ci95_hi, unit, runs, participants
           content:
             application/json: {schema: {$ref: "#/components/schemas/Report"}}
             text/csv: {}
@@ -926,6 +926,7 @@ components:
               table1: {type: array, items: {$ref: "#/components/schemas/Table1Row"}}
               table2: {type: array, items: {$ref: "#/components/schemas/Table2Row"}}
               table3: {type: array, items: {$ref: "#/components/schemas/Table3Row"}}
+              manual_control: {type: array, items: {$ref: "#/components/schemas/ManualControlRow"}, description: "per camera and mode, only where a run's identification carries manual_control (multisine forcing); empty for an experiment without"}
         overall:
           type: object
           description: "the same rows over participants: the mean of their values, with *_sd (sample standard deviation) and *_ci95 (Student-t 95% interval of the mean), null with fewer than two, and participants"
@@ -933,6 +934,7 @@ components:
             table1: {type: array, items: {$ref: "#/components/schemas/Table1Row"}}
             table2: {type: array, items: {$ref: "#/components/schemas/Table2Row"}}
             table3: {type: array, items: {$ref: "#/components/schemas/Table3Row"}}
+            manual_control: {type: array, items: {$ref: "#/components/schemas/ManualControlRow"}}
         pending_jobs: {type: integer, description: identification jobs still queued or running}
         failed_jobs: {type: integer}
     Table1Row:
@@ -978,6 +980,40 @@ components:
         runs: {type: integer}
         withheld: {type: integer, description: "runs whose mode the identification withheld (a data flag: the mode was not fitted, so its model has no MSE), kept out of the mean"}
         withheld_reasons: {type: array, items: {type: string}, description: "the codes of those flags, e.g. mode_not_excited"}
+    ManualControlRow:
+      type: object
+      description: >-
+        Manual control (runs flown with multisine forcing): per participant the mean over their
+        completed runs whose newest done identification job carries a manual_control object;
+        overall the mean of the participants' values with *_sd and *_ci95. omega_c [rad/s] and
+        phase_margin_deg [deg] are the crossover the analysis measured (when found), tau_e [s]
+        the crossover model's, K_p [deg/m, deg/deg], T_L [s], tau [s], omega_nm [rad/s] the
+        frequency-domain precision model's. *_ci95: one run, the fit's own interval (null for the
+        crossover, which has an se); several, the Student-t interval of their mean.
+      required: [camera, mode, domain, omega_c, phase_margin_deg, tau_e, K_p, T_L, tau, omega_nm, units, runs, excluded, excluded_reasons]
+      properties:
+        camera: {type: string, enum: [inboard, external]}
+        mode: {type: string, enum: [x, y, psi]}
+        domain: {type: string, enum: [frequency]}
+        omega_c: {type: number, nullable: true}
+        omega_c_ci95: {type: array, items: {type: number}, nullable: true}
+        phase_margin_deg: {type: number, nullable: true}
+        phase_margin_deg_ci95: {type: array, items: {type: number}, nullable: true}
+        tau_e: {type: number, nullable: true}
+        tau_e_ci95: {type: array, items: {type: number}, nullable: true}
+        K_p: {type: number, nullable: true}
+        K_p_ci95: {type: array, items: {type: number}, nullable: true}
+        T_L: {type: number, nullable: true}
+        T_L_ci95: {type: array, items: {type: number}, nullable: true}
+        tau: {type: number, nullable: true}
+        tau_ci95: {type: array, items: {type: number}, nullable: true}
+        omega_nm: {type: number, nullable: true}
+        omega_nm_ci95: {type: array, items: {type: number}, nullable: true}
+        units: {type: object}
+        runs: {type: integer}
+        participants: {type: integer, description: overall rows only}
+        excluded: {type: object, description: "per quantity: runs whose value is not in the mean (no crossover found, the fit not ok, the parameter at a search bound)"}
+        excluded_reasons: {type: array, items: {type: string, enum: [no_crossover, fit_failed, at_bound, missing]}}
   responses:
     BadRequest: {description: "invalid_json (also a body nested deeper than 64 levels), invalid_document or invalid_parameter (field names what)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
     Unauthorized: {description: unauthorized, content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}

@@ -13,6 +13,14 @@
 // - Table 2 (MSE model vs recorded on the identified and the non-identified interval):
 //   models[].metrics.mse_identified / mse_non_identified (null when the window is the whole run).
 // - Table 3 (MSE per mode and camera, whole run): the time-domain model's metrics.mse_run.
+// - Manual control (issue 14; runs flown with multisine forcing functions): per camera and mode,
+//   the crossover frequency omega_c and phase margin phase_margin_deg the analysis measured
+//   (manual_control.modes[mode].crossover, when found), the crossover model's tau_e and the
+//   frequency-domain precision model's K_p, T_L, tau, omega_nm (models[].params), from the newest
+//   done job whose result has a manual_control object. A value the analysis does not stand
+//   behind (no crossover found, the fit not ok, a parameter at a search bound) is left out of the
+//   mean and counted per quantity (`excluded`, `excluded_reasons`). Rows only where some run has
+//   manual_control; none at all for an experiment without forcing.
 #include <cmath>
 #include <map>
 #include <set>
@@ -138,8 +146,91 @@ std::optional<Fit> fit_of(const ReportRun& r, const std::string& domain) {
 
 // the tables of one participant, and the per-participant values the overall rows summarise
 struct Tables {
-  json table1 = json::array(), table2 = json::array(), table3 = json::array();
+  json table1 = json::array(), table2 = json::array(), table3 = json::array(), manual_control = json::array();
 };
+
+// ---- manual control ----
+
+// the quantities of a manual-control row: where each comes from and its unit
+struct McQuantity {
+  const char* name;
+  const char* model;  // nullptr: the crossover the analysis measured; else the model's params
+  const char* param;
+};
+constexpr McQuantity kMcQuantities[] = {
+    {"omega_c", nullptr, "omega_c"},       {"phase_margin_deg", nullptr, "phase_margin_deg"},
+    {"tau_e", "crossover", "tau_e"},       {"K_p", "precision", "K_p"},
+    {"T_L", "precision", "T_L"},           {"tau", "precision", "tau"},
+    {"omega_nm", "precision", "omega_nm"},
+};
+
+std::string mc_unit(const std::string& q, const std::string& mode) {
+  if (q == "omega_c" || q == "omega_nm") return "rad/s";
+  if (q == "phase_margin_deg") return "deg";
+  if (q == "K_p") return mode == "psi" ? "deg/deg" : "deg/m";
+  return "s";
+}
+
+// the run's manual_control document: the newest done job's whose result has one (null there:
+// the analysis failed, so the run has none)
+const json* manual_control_of(const ReportRun& r) {
+  const ReportJob* best = nullptr;
+  for (const auto& j : r.jobs)
+    if (j.status == "done" && j.result.is_object() && j.result.contains("manual_control") &&
+        j.result["manual_control"].is_object() && (!best || j.id > best->id))
+      best = &j;
+  return best ? &best->result["manual_control"] : nullptr;
+}
+
+// one quantity of a mode of a manual_control document: its value and (a model parameter) the
+// fit's own interval, or why it is not a result
+struct McValue {
+  std::optional<double> value;
+  json ci = nullptr;
+  std::string excluded;  // "" (a value), or no_crossover | fit_failed | at_bound | missing
+};
+
+McValue mc_value(const json& mode, const McQuantity& q) {
+  McValue v;
+  if (!q.model) {
+    const json cr = mode.value("crossover", json(nullptr));
+    if (!cr.is_object() || !cr.value("found", false)) {
+      v.excluded = "no_crossover";
+      return v;
+    }
+    v.value = number_at(cr, {q.param});
+    if (!v.value) v.excluded = "missing";
+    return v;
+  }
+  // (a pointer into the document itself: value() would return a copy that dies with the loop)
+  const json* model = nullptr;
+  if (mode.contains("models") && mode["models"].is_array())
+    for (const auto& m : mode["models"])
+      if (m.is_object() && m.value("model", "") == q.model && m.value("domain", "") == "frequency") model = &m;
+  if (!model) {
+    v.excluded = "missing";
+    return v;
+  }
+  if (!model->value("ok", false)) {
+    v.excluded = "fit_failed";
+    return v;
+  }
+  const json p = model->contains("params") && (*model)["params"].is_object()
+                     ? (*model)["params"].value(q.param, json(nullptr))
+                     : json(nullptr);
+  if (!p.is_object() || !number_at(p, {"value"})) {
+    v.excluded = "missing";
+    return v;
+  }
+  if (p.value("at_bound", false)) {
+    v.excluded = "at_bound";
+    return v;
+  }
+  v.value = number_at(p, {"value"});
+  const json ci = p.value("ci", json(nullptr));
+  if (ci.is_array() && ci.size() == 2 && ci[0].is_number() && ci[1].is_number()) v.ci = ci;
+  return v;
+}
 
 // key of a row across participants: camera/domain/mode (table 3: camera/mode)
 using Key = std::string;
@@ -155,8 +246,62 @@ void add_value(Pooled& p, const std::string& q, const json& v) {
   if (v.is_number()) p.values[q].push_back(v.get<double>());
 }
 
+// the manual-control rows of one participant and camera (camera/mode keys into pool)
+void manual_control_rows(const std::string& camera, const std::vector<const ReportRun*>& cam, json& rows,
+                         std::map<Key, Pooled>& pool) {
+  std::vector<const json*> docs;
+  for (const ReportRun* r : cam)
+    if (const json* mc = manual_control_of(*r)) docs.push_back(mc);
+  for (const char* mode_name : kModes) {
+    const std::string mode = mode_name;
+    std::vector<const json*> modes;
+    for (const json* mc : docs)
+      if (mc->contains("modes") && (*mc)["modes"].is_object() && (*mc)["modes"].contains(mode) &&
+          (*mc)["modes"][mode].is_object())
+        modes.push_back(&(*mc)["modes"][mode]);
+    if (modes.empty()) continue;
+    json row = {{"camera", camera}, {"mode", mode}, {"domain", "frequency"}};
+    json units = json::object(), excluded = json::object();
+    std::set<std::string> reasons;
+    Pooled& p = pool[camera + "/" + mode];
+    for (const McQuantity& q : kMcQuantities) {
+      std::vector<double> v;
+      std::int64_t out = 0;
+      json one_ci = nullptr;
+      for (const json* m : modes) {
+        McValue x = mc_value(*m, q);
+        if (!x.value) {
+          ++out;
+          reasons.insert(x.excluded);
+          continue;
+        }
+        v.push_back(*x.value);
+        one_ci = x.ci;
+      }
+      const Stat st = summarise(v);
+      row[q.name] = mean_or_null(st);
+      // one run: the fit's own interval (the crossover has an se, no interval); several: the t
+      // interval of their mean
+      row[std::string(q.name) + "_ci95"] = st.n == 1 && modes.size() == 1 ? one_ci : ci_or_null(st);
+      units[q.name] = mc_unit(q.name, mode);
+      excluded[q.name] = out;
+      add_value(p, q.name, row[q.name]);
+      p.withheld[q.name] += out;
+    }
+    row["units"] = units;
+    row["runs"] = modes.size();
+    row["excluded"] = excluded;
+    row["excluded_reasons"] = std::vector<std::string>(reasons.begin(), reasons.end());
+    p.reasons.insert(reasons.begin(), reasons.end());
+    p.runs += std::int64_t(modes.size());
+    ++p.participants;
+    rows.push_back(std::move(row));
+  }
+}
+
 Tables participant_tables(const std::vector<std::string>& cameras, const std::vector<const ReportRun*>& runs,
-                          std::map<Key, Pooled>& pool1, std::map<Key, Pooled>& pool2, std::map<Key, Pooled>& pool3) {
+                          std::map<Key, Pooled>& pool1, std::map<Key, Pooled>& pool2, std::map<Key, Pooled>& pool3,
+                          std::map<Key, Pooled>& pool_mc) {
   Tables t;
   for (const auto& camera : cameras) {
     std::vector<const ReportRun*> cam;
@@ -253,6 +398,7 @@ Tables participant_tables(const std::vector<std::string>& cameras, const std::ve
       }
       t.table3.push_back(std::move(row3));
     }
+    manual_control_rows(camera, cam, t.manual_control, pool_mc);
   }
   return t;
 }
@@ -293,14 +439,14 @@ double t975(int df) {
 
 json report(const std::vector<std::string>& cameras, const std::vector<std::string>& participants,
             const std::vector<ReportRun>& runs) {
-  std::map<Key, Pooled> pool1, pool2, pool3;
+  std::map<Key, Pooled> pool1, pool2, pool3, pool_mc;
   json parts = json::array();
   std::int64_t pending = 0, failed = 0;
   for (const auto& code : participants) {
     std::vector<const ReportRun*> mine;
     for (const auto& r : runs)
       if (r.participant == code) mine.push_back(&r);
-    Tables t = participant_tables(cameras, mine, pool1, pool2, pool3);
+    Tables t = participant_tables(cameras, mine, pool1, pool2, pool3, pool_mc);
     json jobs = {{"queued", 0}, {"running", 0}, {"done", 0}, {"failed", 0}, {"cancelled", 0}};
     std::int64_t completed = 0;
     for (const ReportRun* r : mine) {
@@ -317,10 +463,11 @@ json report(const std::vector<std::string>& cameras, const std::vector<std::stri
                      {"jobs", jobs},
                      {"table1", std::move(t.table1)},
                      {"table2", std::move(t.table2)},
-                     {"table3", std::move(t.table3)}});
+                     {"table3", std::move(t.table3)},
+                     {"manual_control", std::move(t.manual_control)}});
   }
 
-  json o1 = json::array(), o2 = json::array(), o3 = json::array();
+  json o1 = json::array(), o2 = json::array(), o3 = json::array(), omc = json::array();
   for (const auto& camera : cameras) {
     for (const char* domain : kDomains) {
       for (const char* mode : kModes) {
@@ -363,9 +510,31 @@ json report(const std::vector<std::string>& cameras, const std::vector<std::stri
       row3["participants"] = p3 ? p3->participants : 0;
       o3.push_back(std::move(row3));
     }
+    for (const char* mode : kModes) {
+      const Pooled* p = find(pool_mc, camera + "/" + mode);
+      if (!p) continue;  // no participant has a run with manual_control here
+      json row = {{"camera", camera}, {"mode", mode}, {"domain", "frequency"}};
+      json units = json::object(), excluded = json::object();
+      for (const McQuantity& q : kMcQuantities) {
+        put_overall(row, p, q.name);
+        units[q.name] = mc_unit(q.name, mode);
+        const auto it = p->withheld.find(q.name);
+        excluded[q.name] = it != p->withheld.end() ? it->second : 0;
+      }
+      row["units"] = units;
+      row["runs"] = p->runs;
+      row["participants"] = p->participants;
+      row["excluded"] = excluded;
+      row["excluded_reasons"] = std::vector<std::string>(p->reasons.begin(), p->reasons.end());
+      omc.push_back(std::move(row));
+    }
   }
   return {{"participants", std::move(parts)},
-          {"overall", {{"table1", std::move(o1)}, {"table2", std::move(o2)}, {"table3", std::move(o3)}}},
+          {"overall",
+           {{"table1", std::move(o1)},
+            {"table2", std::move(o2)},
+            {"table3", std::move(o3)},
+            {"manual_control", std::move(omc)}}},
           {"pending_jobs", pending},
           {"failed_jobs", failed}};
 }
@@ -419,6 +588,14 @@ void csv_rows(std::string& out, const std::string& who, const json& tables, bool
                    overall ? r.value("mse_sd", none) : none, ci_end(ci, 0), ci_end(ci, 1), r["unit"], r["runs"],
                    overall ? r.value("participants", none) : json(1)});
   }
+  for (const auto& r : tables.value("manual_control", json::array()))
+    for (const McQuantity& q : kMcQuantities) {
+      const std::string k = q.name;
+      const json ci = r.value(k + "_ci95", none);
+      csv_line(out, {"manual_control", who, r["camera"], r["domain"], r["mode"], k, r.value(k, none),
+                     overall ? r.value(k + "_sd", none) : none, ci_end(ci, 0), ci_end(ci, 1),
+                     r["units"].value(k, ""), r["runs"], overall ? r.value("participants", none) : json(1)});
+    }
 }
 
 }  // namespace

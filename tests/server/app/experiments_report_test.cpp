@@ -236,3 +236,179 @@ TEST(ExperimentReport, FlaggedGainsAreWithheldFromTheMeansAndNamed) {
 
 }  // namespace
 }  // namespace rovlab::app
+
+namespace rovlab::app {
+namespace {
+
+// a parameter of a manual-control model fit, as the analysis stores it
+json mc_param(double value, const std::string& unit, bool at_bound = false) {
+  return {{"value", value}, {"se", 0.05 * value}, {"ci", {0.9 * value, 1.1 * value}}, {"at_bound", at_bound}, {"unit", unit}};
+}
+
+// a manual_control block of the sample's shape (/work/mc-sample/manual_control.sample.json:
+// forcing, confidence, modes {points, remnant, linear_share, crossover, models, warnings, units},
+// warnings, elapsed_s, method): every mode with crossover omega_c / phase_margin, the crossover
+// model's tau_e, the frequency-domain precision model's K_p (x; 2 K_p for y, 3 K_p for psi) and a
+// time-domain precision fit whose values (all 99) must never enter the report
+json mc_block(double omega_c, double pm, double tau_e, double kp, bool kp_at_bound = false) {
+  json modes = json::object();
+  for (const char* m : {"x", "y", "psi"}) {
+    const std::string mode = m;
+    const double k = mode == "x" ? kp : mode == "y" ? 2 * kp : 3 * kp;
+    const std::string ku = mode == "psi" ? "deg/deg" : "deg/m";
+    const json precision = {{"K_p", mc_param(k, ku, kp_at_bound)},
+                            {"T_L", mc_param(0.5, "s")},
+                            {"tau", mc_param(0.75, "s")},
+                            {"omega_nm", mc_param(8.0, "rad/s")},
+                            {"zeta_nm", mc_param(0.4, "1")}};
+    json slow = precision;
+    for (auto& [name, p] : slow.items()) p["value"] = 99.0;
+    const json hp = {{"re", 1.4}, {"im", 0.05}, {"magnitude", 1.4}, {"phase_deg", -2.0}, {"radius", 0.1}};
+    modes[mode] = {
+        {"points",
+         {{{"k", 1}, {"f_hz", 1.0 / 60}, {"omega", 2 * M_PI / 60}, {"channel", "target"}, {"H_p", hp},
+           {"coherence", 0.9}, {"H_ol", hp}},
+          {{"k", 16}, {"f_hz", 16.0 / 60}, {"omega", 32 * M_PI / 60}, {"channel", "disturbance"}, {"H_p", hp},
+           {"coherence", 0.8}, {"H_ol", nullptr}}}},
+        {"remnant", {{{"f_hz", 2.0 / 60}, {"power", 0.48}}}},
+        {"linear_share", 0.8},
+        {"crossover",
+         {{"found", true}, {"omega_c", omega_c}, {"omega_c_se", 0.02}, {"phase_margin_deg", pm}, {"phase_margin_se", 3.0}}},
+        {"models",
+         {{{"model", "precision"}, {"domain", "frequency"}, {"ok", true}, {"message", ""}, {"params", precision},
+           {"vaf_percent", 97.1}, {"cost", 12.0}, {"bic", 30.0}, {"curve", nullptr}},
+          {{"model", "precision"}, {"domain", "time"}, {"ok", true}, {"message", ""}, {"params", slow},
+           {"vaf_percent", 88.0}, {"cost", 1200.0}, {"bic", -300.0}, {"curve", nullptr}},
+          {{"model", "crossover"}, {"domain", "frequency"}, {"ok", true}, {"message", ""},
+           {"params", {{"omega_c", mc_param(omega_c, "rad/s")}, {"tau_e", mc_param(tau_e, "s")}}},
+           {"vaf_percent", 91.0}, {"cost", 20.0}, {"bic", 40.0}, {"curve", nullptr}}}},
+        {"warnings", json::array()},
+        {"units", {{"H_p", ku}, {"H_ol", "1"}, {"remnant", "deg^2"}, {"omega", "rad/s"}}}};
+  }
+  return {{"forcing",
+           {{"measurement_time", 60.0}, {"base_hz", 1.0 / 60}, {"start", 20}, {"periods", 4},
+            {"target", {{"x", {1, 4}}, {"y", {2, 5}}, {"psi", {3, 6}}}},
+            {"disturbance", {{"x", {16}}, {"y", {17}}, {"psi", {18}}}}}},
+          {"confidence", 0.95},
+          {"modes", modes},
+          {"warnings", json::array()},
+          {"elapsed_s", 0.05},
+          {"method", "multisine FRF"}};
+}
+
+// a frequency job's result (Table 1 rows too) that carries a manual_control block (or null)
+json with_mc(json mc) {
+  json r = result("frequency_complex", 1.0, 0.1, 0.2);
+  r["manual_control"] = std::move(mc);
+  return r;
+}
+
+const json& mc_row(const json& rows, const std::string& camera, const std::string& mode) {
+  for (const auto& r : rows)
+    if (r["camera"] == camera && r["mode"] == mode) return r;
+  static const json none;
+  ADD_FAILURE() << "no manual_control row " << camera << "/" << mode;
+  return none;
+}
+
+TEST(ExperimentReport, NoForcingNoManualControlRows) {
+  const json rep = report({"external", "inboard"}, {"P1", "P2"}, runs());
+  for (const auto& p : rep["participants"]) EXPECT_EQ(p["manual_control"], json::array());
+  EXPECT_EQ(rep["overall"]["manual_control"], json::array());
+  EXPECT_EQ(report_csv(rep).find("manual_control"), std::string::npos);
+}
+
+TEST(ExperimentReport, ManualControlMeansPerParticipantAndOverall) {
+  std::vector<ReportRun> rs;
+  // P1 external: two runs with forcing (the second's K_p on a search bound), an older job of the
+  // first run superseded by its newer one, a run whose analysis failed (null), an aborted run
+  json old_mc = mc_block(9.0, 9.0, 9.0, 9.0);
+  json second = mc_block(0.40, 41.0, 1.1, 1.6, true);
+  second["modes"]["y"]["crossover"]["found"] = false;  // y: |H_ol| never crossed 1
+  second["modes"]["psi"]["models"][2]["ok"] = false;   // psi: the crossover fit failed
+  rs.push_back({"P1", "external", 0, "r1", "completed",
+                 {done(1, "time", result("time", 1.0, 0.1, 0.2)), done(2, "frequency", with_mc(old_mc)),
+                  done(3, "frequency", with_mc(mc_block(0.36, 45.0, 0.9, 1.4)))}});
+  rs.push_back({"P1", "external", 1, "r2", "completed", {done(4, "frequency", with_mc(second))}});
+  rs.push_back({"P1", "external", 2, "r3", "completed", {done(5, "frequency", with_mc(nullptr))}});
+  rs.push_back({"P1", "external", 3, "r4", "aborted", {done(6, "frequency", with_mc(mc_block(50, 50, 50, 50)))}});
+  // P1 inboard: a run without forcing; P2 external: one run
+  rs.push_back({"P1", "inboard", 4, "r5", "completed", {done(7, "frequency", result("frequency_complex", 1.0, 0.1, 0.2))}});
+  rs.push_back({"P2", "external", 0, "r6", "completed", {done(8, "frequency", with_mc(mc_block(0.30, 50.0, 0.7, 1.0)))}});
+  const json rep = report({"external", "inboard"}, {"P1", "P2"}, rs);
+
+  const json& p1 = rep["participants"][0]["manual_control"];
+  ASSERT_EQ(p1.size(), 3u);  // external x, y, psi; no inboard rows (no forcing there)
+  const json& x = mc_row(p1, "external", "x");
+  EXPECT_EQ(x["runs"], 2);  // r3's analysis failed, r4 aborted
+  EXPECT_EQ(x["domain"], "frequency");
+  EXPECT_NEAR(x["omega_c"].get<double>(), 0.38, 1e-12);
+  // two runs: the t interval of their mean, 0.38 -/+ 12.7062 * 0.02 * sqrt(2) / sqrt(2)
+  EXPECT_NEAR(x["omega_c_ci95"][0].get<double>(), 0.38 - 12.7062 * 0.02, 1e-9);
+  EXPECT_NEAR(x["phase_margin_deg"].get<double>(), 43.0, 1e-12);
+  EXPECT_NEAR(x["tau_e"].get<double>(), 1.0, 1e-12);
+  // K_p: the run on a bound is left out; one value of two runs has no interval (as in Table 1)
+  EXPECT_DOUBLE_EQ(x["K_p"].get<double>(), 1.4);
+  EXPECT_TRUE(x["K_p_ci95"].is_null());
+  EXPECT_EQ(x["excluded"]["K_p"], 1);
+  EXPECT_EQ(x["excluded"]["omega_c"], 0);
+  EXPECT_EQ(x["excluded_reasons"], json::array({"at_bound"}));
+  // the frequency-domain precision model, not the time-domain one (99)
+  EXPECT_DOUBLE_EQ(x["T_L"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(x["tau"].get<double>(), 0.75);
+  EXPECT_DOUBLE_EQ(x["omega_nm"].get<double>(), 8.0);
+  EXPECT_EQ(x["units"]["omega_c"], "rad/s");
+  EXPECT_EQ(x["units"]["phase_margin_deg"], "deg");
+  EXPECT_EQ(x["units"]["K_p"], "deg/m");
+  EXPECT_EQ(x["units"]["tau_e"], "s");
+  // y: no crossover in the second run -> omega_c and phase margin of the first alone
+  const json& y = mc_row(p1, "external", "y");
+  EXPECT_DOUBLE_EQ(y["omega_c"].get<double>(), 0.36);
+  EXPECT_TRUE(y["omega_c_ci95"].is_null());  // one value of two runs: no interval
+  EXPECT_EQ(y["excluded"]["omega_c"], 1);
+  EXPECT_EQ(y["excluded"]["phase_margin_deg"], 1);
+  EXPECT_NEAR(y["tau_e"].get<double>(), 1.0, 1e-12);
+  EXPECT_DOUBLE_EQ(y["K_p"].get<double>(), 2.8);
+  EXPECT_EQ(y["excluded_reasons"], json::array({"at_bound", "no_crossover"}));
+  // psi: the crossover fit failed in the second run
+  const json& psi = mc_row(p1, "external", "psi");
+  EXPECT_DOUBLE_EQ(psi["tau_e"].get<double>(), 0.9);
+  EXPECT_EQ(psi["excluded"]["tau_e"], 1);
+  EXPECT_EQ(psi["units"]["K_p"], "deg/deg");
+
+  // P2's one run: each model parameter with its fit's own interval; the crossover has an se only
+  const json& p2x = mc_row(rep["participants"][1]["manual_control"], "external", "x");
+  EXPECT_EQ(p2x["runs"], 1);
+  EXPECT_NEAR(p2x["K_p_ci95"][0].get<double>(), 0.9, 1e-12);
+  EXPECT_NEAR(p2x["K_p_ci95"][1].get<double>(), 1.1, 1e-12);
+  EXPECT_NEAR(p2x["tau_e_ci95"][1].get<double>(), 0.77, 1e-12);
+  EXPECT_TRUE(p2x["omega_c_ci95"].is_null());
+  EXPECT_EQ(p2x["excluded_reasons"], json::array());
+
+  // over participants: P1 0.38, P2 0.30 -> 0.34, sd sqrt(0.0032)
+  const json& o = rep["overall"]["manual_control"];
+  ASSERT_EQ(o.size(), 3u);
+  const json& ox = mc_row(o, "external", "x");
+  EXPECT_NEAR(ox["omega_c"].get<double>(), 0.34, 1e-12);
+  EXPECT_NEAR(ox["omega_c_sd"].get<double>(), std::sqrt(0.0032), 1e-12);
+  EXPECT_NEAR(ox["K_p"].get<double>(), 1.2, 1e-12);
+  EXPECT_EQ(ox["participants"], 2);
+  EXPECT_EQ(ox["runs"], 3);
+  EXPECT_EQ(ox["excluded"]["K_p"], 1);
+
+  // the CSV carries the rows (7 quantities each) beside Tables 1-3
+  const std::string csv = report_csv(rep);
+  EXPECT_NE(csv.find("\nmanual_control,P1,external,frequency,x,K_p,1.4,,,,deg/m,2,1\n"), std::string::npos)
+      << csv;
+  const std::string overall_line = "\nmanual_control,overall,external,frequency,x,omega_c,";
+  const std::size_t overall_at = csv.find(overall_line);
+  ASSERT_NE(overall_at, std::string::npos);
+  EXPECT_NEAR(std::stod(csv.substr(overall_at + overall_line.size())), 0.34, 1e-12);  // its shortest exact form
+  std::size_t mc_lines = 0;
+  for (std::size_t at = csv.find("\nmanual_control,"); at != std::string::npos; at = csv.find("\nmanual_control,", at + 1))
+    ++mc_lines;
+  EXPECT_EQ(mc_lines, 7u * (3u + 3u + 3u));  // P1, P2, overall: 3 modes each
+}
+
+}  // namespace
+}  // namespace rovlab::app

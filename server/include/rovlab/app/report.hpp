@@ -27,8 +27,10 @@ struct ReportRun {
 };
 
 // The experiment's report (docs/EXPERIMENTS.md): {"participants": [{"code", "table1",
-// "table2", "table3", "jobs", "runs_completed"}], "overall": {"table1", "table2", "table3"},
-// "pending_jobs", "failed_jobs"}. `cameras` gives the cameras (and their order) the tables have
+// "table2", "table3", "manual_control", "jobs", "runs_completed"}], "overall": {"table1",
+// "table2", "table3", "manual_control"}, "pending_jobs", "failed_jobs"}. "manual_control" has a
+// row per camera and mode only where some run's identification result carries a
+// manual_control object (multisine forcing, issue 14): empty for an experiment without. `cameras` gives the cameras (and their order) the tables have
 // rows for; `participants` the codes (and their order). Per participant, a row is the mean over
 // that participant's completed runs with a done job of the row's domain; over participants, the
 // mean of the participants' values with their sample standard deviation ("*_sd") and a
@@ -36,8 +38,9 @@ struct ReportRun {
 nlohmann::json report(const std::vector<std::string>& cameras, const std::vector<std::string>& participants,
                       const std::vector<ReportRun>& runs);
 
-// the report as CSV, one value a line: table, participant ("overall" for the overall rows),
-// camera, domain, mode, quantity, value, sd, ci95_lo, ci95_hi, unit, runs, participants
+// the report as CSV, one value a line: table (table1..3, manual_control), participant
+// ("overall" for the overall rows), camera, domain, mode, quantity, value, sd, ci95_lo,
+// ci95_hi, unit, runs, participants
 std::string report_csv(const nlohmann::json& report);
 
 // the two-sided 95% quantile of Student's t with df degrees of freedom (df >= 1)
