@@ -129,3 +129,61 @@ test('a failed manual-control analysis says so with the warnings; no forcing, no
   assert.deepEqual(page.errors, []);
   await page.close();
 });
+
+// The experiment report's manual-control table: the real server's report of a real experiment
+// (no run has forcing yet, so its manual_control arrays are empty), with the rows of
+// tests/web/fixtures/report.manual_control.json put in on the way to the page (the response is
+// still checked against api/openapi.yaml's Report by the harness).
+test('the experiment report shows the manual-control rows beside Tables 1-3, and none without', async () => {
+  const { json: call, ADMIN_KEY: key } = await import('./harness.mjs');
+  const preset = (await call(`${env.server.url}/api/scenarios/paper_marks_inboard`, { key })).body;
+  const created = await call(`${env.server.url}/api/experiments`, { method: 'POST', key, body: {
+    name: 'e2e manual control', instructions: 'Track the target.', trials: [{ scenario: { ...preset, name: 'e2e_mc', camera: 'external', duration: 6 } }] } });
+  assert.equal(created.status, 201, JSON.stringify(created.body));
+  const id = created.body.id;
+  assert.equal((await call(`${env.server.url}/api/experiments/${id}/participants`, { method: 'POST', key, body: { code: 'P01' } })).status, 201);
+  const real = (await call(`${env.server.url}/api/experiments/${id}/report`, { key })).body;
+  assert.deepEqual(real.participants[0].manual_control, [], 'no forcing, no rows');
+  assert.deepEqual(real.overall.manual_control, []);
+
+  const rows = JSON.parse(readFileSync(join(FIXTURES, 'report.manual_control.json'), 'utf8'));
+  for (const viewport of [{ width: 1280, height: 800 }, { width: 390, height: 844 }]) {
+    const page = await openPage(env.browser.context, 'about:blank');
+    await page.setViewportSize(viewport);
+    // without rows first: no table
+    await page.goto(`${env.server.url}/experiment-report.html?id=${encodeURIComponent(id)}`);
+    await page.locator('#content').waitFor({ state: 'visible', timeout: 10000 });
+    assert.equal(await page.locator('[data-table="manual-control"]').count(), 0);
+    const wider = () => page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+    const before = await wider();
+    await page.route(`**/api/experiments/${id}/report`, async (route) => {
+      const res = await route.fetch();
+      const body = await res.json();
+      body.participants[0].manual_control = rows.participant;
+      body.overall.manual_control = rows.overall;
+      await route.fulfill({ response: res, json: body });
+    });
+    await page.reload();
+    const overall = page.locator('#overall-body [data-table="manual-control"]');
+    await overall.waitFor({ timeout: 10000 });
+    const mine = page.locator('#participants-body [data-participant="P01"] [data-table="manual-control"]');
+    assert.equal(await mine.locator('tbody tr').count(), 3);
+    for (const r of rows.participant) {
+      const tr = mine.locator(`tr[data-mode="${r.mode}"]`);
+      for (const k of ['omega_c', 'phase_margin_deg', 'tau_e', 'K_p', 'T_L', 'tau', 'omega_nm']) {
+        const td = tr.locator(`td[data-col="${k}"]`);
+        assert.equal(await td.locator('.gain').textContent(), sig(r[k]), `${r.mode} ${k}`);
+        if (r[`${k}_ci95`]) assert.match(await td.textContent(), new RegExp(`\\[${sig(r[`${k}_ci95`][0], 3)}, ${sig(r[`${k}_ci95`][1], 3)}\\]`));
+        assert.equal(await td.getAttribute('data-excluded'), String(r.excluded[k]));
+      }
+    }
+    assert.match(await mine.locator('tr[data-mode="y"] td[data-col="T_L"]').textContent(), /1 run left out \(at_bound\)/);
+    assert.match(await overall.locator('thead').textContent(), /ω_c \[rad\/s\].*K_p \[deg\/m, deg\/deg\]/s);
+    await shot(page, `report-manual-control-${viewport.width}x${viewport.height}`, { fullPage: true });
+    // the table scrolls in its own box: the page is no wider than without it
+    const after = await wider();
+    assert.ok(after <= Math.max(0, before), `the page is ${after} px wider than ${viewport.width} (${before} without the table)`);
+    assert.deepEqual(page.errors, [], 'no uncaught errors, and the report still fits api/openapi.yaml');
+    await page.close();
+  }
+});

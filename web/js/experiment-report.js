@@ -4,7 +4,10 @@
 // the run on the identified and the non-identified interval), Table 3 (MSE over the run per mode).
 // Rows come from the server as objects; nothing is averaged here. A Table 1 gain the run's
 // identification flagged (row.withheld, row.withheld_reasons) is marked with the flags' codes. While identification jobs are
-// pending the page says how many and reloads the report by itself.
+// pending the page says how many and reloads the report by itself. For runs flown with multisine
+// forcing the report also has `manual_control` rows (per camera and mode: the crossover ω_c and
+// φ_m, the crossover model's τ_e, the precision model's K_p, T_L, τ, ω_nm); the table is shown
+// only when there are such rows.
 import { api, download, describeError } from './api.js';
 import { Messages, $, h, fmt, fmtTime, serverBadge, params, adminKeyBox, authActions, sig, intervalText } from './ui.js';
 
@@ -81,6 +84,42 @@ function table3(rows) {
       })))));
 }
 
+// the manual-control quantities in the server's row (units in row.units)
+const MC_COLS = [
+  ['omega_c', 'ω_c'], ['phase_margin_deg', 'φ_m'], ['tau_e', 'τ_e'],
+  ['K_p', 'K_p'], ['T_L', 'T_L'], ['tau', 'τ'], ['omega_nm', 'ω_nm'],
+];
+
+// a manual-control value: the mean, its sd and interval, and how many runs it leaves out (no
+// crossover found, a failed fit, a parameter at a search bound: the codes in excluded_reasons)
+function mcCell(row, k) {
+  const ci = intervalText(row[`${k}_ci95`]);
+  const sd = row[`${k}_sd`];
+  const out = Number(row.excluded?.[k]) || 0;
+  const why = Array.isArray(row.excluded_reasons) ? row.excluded_reasons.join(', ') : '';
+  return h('td', { class: 'num', dataset: { col: k, excluded: String(out) } },
+    h('span', { class: 'gain' }, sig(row[k])),
+    Number.isFinite(sd) ? h('span', { class: 'ci' }, `± ${sig(sd, 3)}`) : null,
+    ci ? h('span', { class: 'ci' }, ci) : null,
+    out ? h('span', { class: 'flag', title: `not in the mean: ${why}` }, `⚠ ${out} run${out === 1 ? '' : 's'} left out${why ? ` (${why})` : ''}`) : null);
+}
+
+function manualControlTable(rows) {
+  const unitOf = (k) => {
+    const us = [...new Set(rows.map((r) => r.units?.[k]).filter(Boolean))];
+    return us.length ? ` [${us.join(', ')}]` : '';
+  };
+  // the title above the scrolling box (a caption would be as wide as the table on a phone)
+  const title = h('p', { class: 'table-title' }, 'Manual control (runs with multisine forcing) — crossover frequency ω_c and phase margin φ_m as measured, the crossover model’s τ_e, the frequency-domain precision model’s K_p, T_L, τ, ω_nm');
+  return h('div', {}, title, h('div', { class: 'table-scroll' }, h('table', { class: 'ident-table', dataset: { table: 'manual-control' }, 'aria-label': title.textContent },
+    h('thead', {}, h('tr', {}, ['camera', 'mode'].map((c) => h('th', { scope: 'col' }, c)),
+      ...MC_COLS.map(([k, label]) => h('th', { scope: 'col', class: 'num' }, `${label}${unitOf(k)}`)),
+      h('th', { scope: 'col', class: 'num' }, 'runs (participants)'))),
+    h('tbody', {}, [...rows].sort(byOrder).map((r) => h('tr', { dataset: { camera: r.camera, mode: r.mode } },
+      h('td', {}, r.camera), h('th', { scope: 'row' }, MODE_LABEL[r.mode] || r.mode),
+      ...MC_COLS.map(([k]) => mcCell(r, k)), runsCell(r)))))));
+}
+
 // rows over no run (a camera or domain nobody has an identified run of yet) are left out
 function tables(t, empty) {
   const parts = [];
@@ -89,6 +128,8 @@ function tables(t, empty) {
   if (t1.length) parts.push(table1(t1));
   if (t2.length) parts.push(table2(t2));
   if (t3.length) parts.push(table3(t3));
+  const mc = some(t?.manual_control);
+  if (mc.length) parts.push(manualControlTable(mc));
   return parts.length ? parts : [h('p', { class: 'hint' }, empty)];
 }
 
