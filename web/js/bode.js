@@ -50,6 +50,8 @@ const VIEWS = {
   H_p: { button: 'Operator H_p', title: 'operator H_p' },
   H_ol: { button: 'Open loop H_ol', title: 'open loop H_ol' },
 };
+// the phase margin's mark: not a model colour, so it is not read as part of a curve
+const PM_COLOR = '#ffd75e';
 const unitText = (u) => (u === '1' || u === '' ? '–' : u);
 
 // |H| ± r and the phase ± asin(r/|H|) of one FRF value, or null when the server gave no number
@@ -197,13 +199,13 @@ function bodePanel(el, { kind, title, yLabel, points, curves, marks, height }) {
         omegaDrawn = true;
         if (kind === 'phase' && marks.minus180 && isNum(marks.phaseMargin)) {
           const y0 = Y(-180), y1 = Y(-180 + marks.phaseMargin);
-          g.strokeStyle = '#62d98b'; g.fillStyle = '#62d98b'; g.lineWidth = 3 * dpr;
+          g.strokeStyle = PM_COLOR; g.fillStyle = PM_COLOR; g.lineWidth = 3 * dpr;
           line(x, y0, x, y1);
           const dir = y1 < y0 ? 1 : -1;  // arrow head at −180° + φ_m
           g.beginPath(); g.moveTo(x, y1); g.lineTo(x - 5 * dpr, y1 + dir * 8 * dpr); g.lineTo(x + 5 * dpr, y1 + dir * 8 * dpr); g.closePath(); g.fill();
           const pm = `φ_m = ${sig(marks.phaseMargin, 3)}${isNum(marks.phaseMarginSe) ? ` ± ${sig(marks.phaseMarginSe, 2)}` : ''}°`;
           const pw = g.measureText(pm).width;
-          labels.push(() => boxText(pm, labelX(x, pw, 9 * dpr), Math.min(y0, y1) - 6 * dpr, '#62d98b'));
+          labels.push(() => boxText(pm, labelX(x, pw, 9 * dpr), Math.min(y0, y1) - 6 * dpr, PM_COLOR));
         }
       }
     }
@@ -284,7 +286,7 @@ function legendOf(points, curves, marks) {
   }
   for (const c of curves) items.push(item(swatch(c.style.color), `${c.style.name}${isNum(c.model.vaf_percent) ? ` (VAF ${fmt(c.model.vaf_percent, 1)} %)` : ''}`, { model: `${c.model.model}/${c.model.domain}` }));
   if (isNum(marks.omegaC)) items.push(item(swatch('#ffffff', true), 'crossover frequency ω_c'));
-  if (marks.minus180 && isNum(marks.phaseMargin)) items.push(item(swatch('#62d98b'), 'phase margin φ_m (from −180° at ω_c)'));
+  if (marks.minus180 && isNum(marks.phaseMargin)) items.push(item(swatch(PM_COLOR), 'phase margin φ_m (from −180° at ω_c)'));
   return h('div', { class: 'mc-legend hint' }, items);
 }
 
