@@ -1,4 +1,5 @@
-// Missions: the intended path of marks (§3), the band-limited random path (§3.1), open loop.
+// Missions: the intended path of marks (§3), the band-limited random path (§3.1), the multisine
+// forcing, open loop.
 #include "rovlab/core/mission.hpp"
 
 #include <algorithm>
@@ -230,6 +231,329 @@ Vec3 random_path_rms_rate(const RandomPathParams& p) {
   for (int k : ks) inv_f2 += 1.0 / std::pow(double(k) * p.grid_hz, 2);
   // a component of amplitude c/f moves at 2 pi c: sum 0.5 (c/f_k)^2 = A^2 fixes c
   return p.amplitude * (2 * kPi * std::sqrt(double(ks.size())) / std::sqrt(inv_f2));
+}
+
+// ---- multisine ----------------------------------------------------------------------------------
+
+namespace {
+
+// a time is a whole number of steps (within a tolerance for decimal inputs such as 0.1)
+bool whole_multiple(double t, double step) {
+  const double n = t / step;
+  return std::abs(n - std::round(n)) < 1e-6 * std::max(1.0, n);
+}
+
+// N distinct integers in [1, k_max], as close to log-uniform as distinct integers allow: the low
+// end, where log spacing is finer than 1, takes consecutive k
+std::vector<int> log_spaced(int n, int k_max) {
+  std::vector<int> ks;
+  int prev = 0;
+  for (int i = 0; i < n; ++i) {
+    const double r = n == 1 ? 0.0 : double(i) / double(n - 1);
+    const int ideal = int(std::lround(std::exp(r * std::log(double(k_max)))));
+    ks.push_back(std::clamp(ideal, prev + 1, k_max - (n - 1 - i)));
+    prev = ks.back();
+  }
+  return ks;
+}
+
+// one period of a channel on the design grid: sin and cos of each component at every grid time
+struct PhaseDesign {
+  std::vector<double> amp;
+  std::vector<std::vector<double>> sn, cs;  // [component][sample]
+  std::size_t n = 0;
+
+  PhaseDesign(const std::vector<SineComponent>& c, double T_m, double dt) {
+    n = static_cast<std::size_t>(std::lround(T_m / dt));
+    for (const auto& sc : c) {
+      amp.push_back(sc.amplitude);
+      std::vector<double> s(n), co(n);
+      for (std::size_t j = 0; j < n; ++j) {
+        const double w = 2 * kPi * double(sc.k) * double(j) / double(n);
+        s[j] = std::sin(w);
+        co[j] = std::cos(w);
+      }
+      sn.push_back(std::move(s));
+      cs.push_back(std::move(co));
+    }
+  }
+  void signal(const std::vector<double>& phase, std::vector<double>& x) const {
+    x.assign(n, 0.0);
+    for (std::size_t i = 0; i < amp.size(); ++i) {
+      const double a = amp[i] * std::cos(phase[i]), b = amp[i] * std::sin(phase[i]);
+      for (std::size_t j = 0; j < n; ++j) x[j] += a * sn[i][j] + b * cs[i][j];
+    }
+  }
+  // peak over the analytic rms sqrt(sum a^2 / 2) (exact on the grid for k < n / 2)
+  double crest(const std::vector<double>& phase, std::vector<double>& x) const {
+    signal(phase, x);
+    double peak = 0, power = 0;
+    for (double v : x) peak = std::max(peak, std::abs(v));
+    for (double a : amp) power += 0.5 * a * a;
+    return power > 0 ? peak / std::sqrt(power) : 0.0;
+  }
+};
+
+// low-crest-factor phases, evaluated on the dt grid over one period: Schroeder's phases (for the
+// amplitudes given) and four seeded random starts, each improved by the clipping algorithm (clip
+// the peaks, keep the phases of the clipped signal's components; Van der Ouderaa et al. 1988);
+// from the best, Guillaume's L_p descent (p = 4 ... 128, 1991), then a seeded random search.
+// Whatever the iterations do, the best set seen is kept, so the result is never worse than
+// Schroeder's. About 1.4-1.5 for 10 low-pass components, 1.65 flat (random phases: 2.3-2.7).
+void design_phases(std::vector<SineComponent>& c, double T_m, double dt, Rng& rng) {
+  const std::size_t m = c.size();
+  if (m == 0) return;
+  const PhaseDesign d(c, T_m, dt);
+  std::vector<double> x;
+  double total = 0;
+  for (const auto& sc : c) total += sc.amplitude * sc.amplitude;
+  std::vector<double> schroeder(m);
+  for (std::size_t i = 0; i < m; ++i) {
+    // phi_i = -2 pi sum_{l < i} (i - l) p_l, p_l the power share of component l
+    double acc = 0;
+    for (std::size_t l = 0; l < i; ++l) acc += double(i - l) * c[l].amplitude * c[l].amplitude / total;
+    schroeder[i] = -2 * kPi * acc;
+  }
+  // iterations bounded by the work (components x samples) so a 3600 s period with 30 components
+  // still designs in about a second; the usual designs (60 s, 10 components) get the full count
+  const double work = double(m) * double(d.n);
+  const int iterations = std::clamp(int(1e7 / work), 10, 100);
+  std::vector<double> best = schroeder;
+  double best_cf = d.crest(best, x);
+  // Schroeder's start, then seeded random ones: the clipping algorithm finds a local optimum of
+  // each, the best is kept
+  for (int start = 0; start < 5; ++start) {
+    std::vector<double> ph = schroeder;
+    if (start > 0)
+      for (auto& v : ph) v = 2 * kPi * rng.uniform();
+    for (int it = 0; it < iterations; ++it) {
+      const double cf = d.crest(ph, x);
+      if (cf < best_cf) {
+        best_cf = cf;
+        best = ph;
+      }
+      double peak = 0;
+      for (double v : x) peak = std::max(peak, std::abs(v));
+      const double clip = 0.9 * peak;  // clip the top 10 % of the peaks
+      for (double& v : x) v = std::clamp(v, -clip, clip);
+      for (std::size_t i = 0; i < m; ++i) {
+        double s = 0, co = 0;
+        for (std::size_t j = 0; j < d.n; ++j) {
+          s += x[j] * d.sn[i][j];
+          co += x[j] * d.cs[i][j];
+        }
+        // a sin(w t + phi) = a cos(phi) sin(w t) + a sin(phi) cos(w t)
+        ph[i] = std::atan2(co, s);
+      }
+    }
+  }
+  // Guillaume et al. (1991): minimise the L_p norm of the signal for growing p (L_inf is the
+  // peak), by gradient descent with an adaptive step; dJ/dphi_i = sum_j x_j^(p-1) a_i cos(w_i t_j + phi_i)
+  {
+    std::vector<double> ph = best, trial(m), grad(m), weight(d.n);
+    auto lp = [&](const std::vector<double>& phase, double pw) {
+      d.signal(phase, x);
+      double peak = 0;
+      for (double v : x) peak = std::max(peak, std::abs(v));
+      double sum = 0;
+      for (double v : x) sum += std::pow(std::abs(v) / peak, pw);
+      return peak * std::pow(sum / double(d.n), 1.0 / pw);
+    };
+    double step = 0.1;
+    for (double pw : {4.0, 8.0, 16.0, 32.0, 64.0, 128.0}) {
+      double J = lp(ph, pw);
+      for (int it = 0; it < iterations / 2; ++it) {
+        // the gradient at ph (x holds its signal), normalised
+        double peak = 0;
+        for (double v : x) peak = std::max(peak, std::abs(v));
+        for (std::size_t j = 0; j < d.n; ++j) {
+          const double u = x[j] / peak;
+          weight[j] = std::copysign(std::pow(std::abs(u), pw - 1), u);
+        }
+        double norm = 0;
+        for (std::size_t i = 0; i < m; ++i) {
+          const double a = d.amp[i] * std::cos(ph[i]), b = d.amp[i] * std::sin(ph[i]);
+          double g = 0;
+          // d/dphi of a sin(w t + phi) = a cos(w t + phi) = a cos(phi) cos(w t) - a sin(phi) sin(w t)
+          for (std::size_t j = 0; j < d.n; ++j) g += weight[j] * (a * d.cs[i][j] - b * d.sn[i][j]);
+          grad[i] = g;
+          norm += g * g;
+        }
+        norm = std::sqrt(norm);
+        if (norm == 0) break;
+        for (std::size_t i = 0; i < m; ++i) trial[i] = ph[i] - step * grad[i] / norm;
+        const double Jt = lp(trial, pw);
+        if (Jt < J) {
+          ph = trial;
+          J = Jt;
+          step *= 1.3;
+          const double cf = d.crest(ph, x);
+          if (cf < best_cf) {
+            best_cf = cf;
+            best = ph;
+          }
+          d.signal(ph, x);
+        } else {
+          step *= 0.5;
+          d.signal(ph, x);
+        }
+      }
+    }
+  }
+  // random search: nudge one phase at a time, by less and less, keep what lowers the crest factor
+  const int nudges = 4 * iterations;
+  for (int it = 0; it < nudges; ++it) {
+    std::vector<double> ph = best;
+    const auto i = static_cast<std::size_t>(rng.next_u64() % m);
+    ph[i] += (1.0 - 0.9 * double(it) / nudges) * (rng.uniform() - 0.5);
+    const double cf = d.crest(ph, x);
+    if (cf < best_cf) {
+      best_cf = cf;
+      best = std::move(ph);
+    }
+  }
+  for (std::size_t i = 0; i < m; ++i) c[i].phase = wrap_angle(best[i]);
+}
+
+double lowpass_amplitude(const MultisineParams& p, double f) {
+  if (p.profile == "flat") return 1.0;
+  const double T1 = 1.0 / (2 * kPi * p.corner_hz), T2 = T1 * std::sqrt(p.floor);
+  const double w = 2 * kPi * f;
+  return (1 + w * w * T2 * T2) / (1 + w * w * T1 * T1);
+}
+
+}  // namespace
+
+double MultisineForcing::fade(double t) const {
+  const double T = std::min(p.run_in, kMultisineMaxFade);
+  if (t >= T) return 1.0;
+  if (t <= 0) return 0.0;
+  return 0.5 * (1 - std::cos(kPi * t / T));
+}
+
+MultisineForcing design_multisine(const MultisineParams& p) {
+  require(std::isfinite(p.dt) && p.dt > 0 && p.dt <= 1, "/mission/dt", "must be between 0 and 1 s");
+  require(std::isfinite(p.measurement_time) && p.measurement_time >= 1 && p.measurement_time <= 3600,
+          "/mission/measurement_time", "must be a period between 1 and 3600 s");
+  require(whole_multiple(p.measurement_time, p.dt), "/mission/measurement_time",
+          "must be a whole number of sampling steps dt = " + std::to_string(p.dt) + " s");
+  require(p.periods >= 2 && p.periods <= 1000, "/mission/periods", "must be an integer from 2 to 1000");
+  require(std::isfinite(p.run_in) && p.run_in >= 0, "/mission/run_in", "must be a non-negative time [s]");
+  require(whole_multiple(p.run_in, p.dt), "/mission/run_in",
+          "must be a whole number of sampling steps dt = " + std::to_string(p.dt) + " s");
+  require(p.run_in + double(p.periods) * p.measurement_time <= 7200, "/mission/periods",
+          "make run_in + periods * measurement_time longer than 7200 s");
+  require(std::isfinite(p.band_hz) && p.band_hz > 0, "/mission/band_hz", "must be a positive frequency [Hz]");
+  require(p.band_hz < 0.5 / p.dt, "/mission/band_hz",
+          "must be below the Nyquist frequency of dt, " + std::to_string(0.5 / p.dt) + " Hz");
+  require(p.components >= 1 && p.components <= kMultisineMaxComponents, "/mission/components",
+          "must be an integer from 1 to 30");
+  require(p.profile == "flat" || p.profile == "lowpass", "/mission/profile", "must be \"flat\" or \"lowpass\"");
+  require(std::isfinite(p.corner_hz) && p.corner_hz > 0, "/mission/corner_hz", "must be a positive frequency [Hz]");
+  require(std::isfinite(p.floor) && p.floor > 0 && p.floor <= 1, "/mission/floor", "must lie in (0, 1]");
+  require(std::isfinite(p.depth), "/mission/depth", "must be a finite depth [m]");
+  static const char* const kTargetField[3] = {"/mission/target/x", "/mission/target/y", "/mission/target/psi_deg"};
+  static const char* const kDistField[3] = {"/mission/disturbance/x", "/mission/disturbance/y",
+                                            "/mission/disturbance/psi"};
+  int channels = 0;
+  for (int m = 0; m < 3; ++m) {
+    require(std::isfinite(p.target(m)) && p.target(m) >= 0, kTargetField[m], "must be a non-negative rms");
+    require(std::isfinite(p.disturbance(m)) && p.disturbance(m) >= 0, kDistField[m], "must be a non-negative rms");
+    channels += (p.target(m) > 0) + (p.disturbance(m) > 0);
+  }
+  require(channels > 0, "/mission/target", "and the disturbance are all zero: the mission would force nothing");
+
+  // the integer multiples of 1/T_m at or below the band, one set per channel, none shared
+  const int k_max = int(std::floor(p.band_hz * p.measurement_time + 1e-9));
+  const int needed = channels * p.components;
+  require(needed <= k_max, "/mission/components",
+          "asks for " + std::to_string(needed) + " distinct frequencies (" + std::to_string(p.components) + " for each of " +
+              std::to_string(channels) + " forced channels) but only " + std::to_string(k_max) +
+              " multiples of 1/measurement_time lie at or below band_hz: raise band_hz or measurement_time");
+  const std::vector<int> ks = log_spaced(needed, k_max);
+
+  MultisineForcing f;
+  f.p = p;
+  std::vector<SineComponent>* chan[6];
+  double rms[6];
+  int c = 0;
+  for (int m = 0; m < 3; ++m) {
+    if (p.target(m) > 0) {
+      chan[c] = &f.target[m];
+      rms[c++] = p.target(m);
+    }
+    if (p.disturbance(m) > 0) {
+      chan[c] = &f.disturbance[m];
+      rms[c++] = p.disturbance(m);
+    }
+  }
+  // allot the log-spaced k's round-robin, reversing the order every round (0 1 2 2 1 0 0 1 ...),
+  // so every channel spans the whole band and none always takes the lowest k of a round
+  for (int i = 0; i < needed; ++i) {
+    const int round = i / channels, pos = i % channels;
+    const int ch = round % 2 == 0 ? pos : channels - 1 - pos;
+    chan[ch]->push_back({ks[std::size_t(i)], lowpass_amplitude(p, ks[std::size_t(i)] / p.measurement_time), 0.0});
+  }
+  Rng rng(p.seed);
+  for (int i = 0; i < channels; ++i) {
+    auto& comps = *chan[i];
+    double power = 0;
+    for (const auto& sc : comps) power += 0.5 * sc.amplitude * sc.amplitude;
+    const double scale = rms[i] / std::sqrt(power);  // to the asked rms
+    for (auto& sc : comps) sc.amplitude *= scale;
+    design_phases(comps, p.measurement_time, p.dt, rng);
+  }
+  return f;
+}
+
+double multisine_value(const std::vector<SineComponent>& c, const MultisineForcing& f, double t) {
+  const double w0 = 2 * kPi / f.p.measurement_time, tau = t - f.p.run_in;
+  double v = 0;
+  for (const auto& sc : c) v += sc.amplitude * std::sin(w0 * sc.k * tau + sc.phase);
+  return v;
+}
+
+double multisine_rate(const std::vector<SineComponent>& c, const MultisineForcing& f, double t) {
+  const double w0 = 2 * kPi / f.p.measurement_time, tau = t - f.p.run_in;
+  double v = 0;
+  for (const auto& sc : c) v += sc.amplitude * w0 * sc.k * std::cos(w0 * sc.k * tau + sc.phase);
+  return v;
+}
+
+IntendedPath build_multisine_path(const MultisineForcing& f) {
+  const double dt = f.p.dt;
+  const double T_fade = std::min(f.p.run_in, kMultisineMaxFade);
+  const auto n = static_cast<std::size_t>(std::lround(f.duration() / dt)) + 1;
+  std::vector<PathPoint> samples(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = double(i) * dt;
+    const double w = f.fade(t);
+    // d/dt of the raised cosine 0.5 (1 - cos(pi t / T))
+    const double w_dot = t > 0 && t < T_fade ? 0.5 * kPi / T_fade * std::sin(kPi * t / T_fade) : 0.0;
+    for (int m = 0; m < 3; ++m) {
+      if (f.target[m].empty()) continue;
+      const double v = multisine_value(f.target[m], f, t);
+      samples[i].pose(m) = w * v;
+      samples[i].rate(m) = w_dot * v + w * multisine_rate(f.target[m], f, t);
+    }
+  }
+  return IntendedPath(dt, std::move(samples), f.p.depth);
+}
+
+Vec3 multisine_disturbance(const MultisineForcing& f, double t) {
+  const double w = f.fade(t);
+  Vec3 out = Vec3::Zero();
+  if (w == 0.0) return out;
+  for (int m = 0; m < 3; ++m)
+    if (!f.disturbance[m].empty()) out(m) = w * multisine_value(f.disturbance[m], f, t);
+  return out;
+}
+
+double crest_factor(const std::vector<SineComponent>& c, double T_m, double dt) {
+  if (c.empty()) return 0.0;
+  std::vector<double> phase, x;
+  for (const auto& sc : c) phase.push_back(sc.phase);
+  return PhaseDesign(c, T_m, dt).crest(phase, x);
 }
 
 Vec6 open_loop_tau(const std::vector<OpenLoopStep>& schedule, double t) {
