@@ -58,6 +58,23 @@ void validate_scenario(const Scenario& s) {
     require(s.path != nullptr && !s.path->samples().empty(), "/mission", "has no intended path");
     require(std::isfinite(s.reach_radius) && s.reach_radius > 0, "/mission/reach_radius", "must be positive [m]");
   }
+  if (s.mission == MissionKind::kMultisine) {
+    require(s.multisine != nullptr, "/mission", "has no multisine forcing (design_multisine)");
+    const MultisineParams& mp = s.multisine->p;
+    const double h = s.controller.h;
+    // the disturbance is sampled once per control period and the analysis takes whole periods
+    // of ticks: the period and the window's start must fall on ticks, the band below h's Nyquist
+    auto on_ticks = [h](double t) { return std::abs(t / h - std::round(t / h)) < 1e-6 * std::max(1.0, t / h); };
+    require(on_ticks(mp.measurement_time), "/mission/measurement_time",
+            "must be a whole number of control periods h = " + std::to_string(h) + " s");
+    require(on_ticks(mp.run_in), "/mission/run_in",
+            "must be a whole number of control periods h = " + std::to_string(h) + " s");
+    require(mp.band_hz < 0.5 / h, "/mission/band_hz",
+            "must be below the Nyquist frequency of the control period, " + std::to_string(0.5 / h) + " Hz");
+    require(s.duration >= s.multisine->duration() - 1e-9, "/duration",
+            "must cover the multisine's run-in and measured periods, run_in + periods * measurement_time = " +
+                std::to_string(s.multisine->duration()) + " s");
+  }
   validate_operator(s.model_operator);
   require(s.disturbances.current.constant_ned.allFinite(), "/disturbances/current/constant_ned",
           "must be three finite numbers [m/s]");
@@ -111,6 +128,19 @@ void Simulation::reset(Operator* op) {
 
 void Simulation::replay_disturbances(std::vector<DisturbanceSample> recorded) {
   disturbances_ = Disturbances(std::move(recorded));
+  replaying_ = true;
+}
+
+Vec6 Simulation::forcing_body(double t) const {
+  // earth-frame (F_x, F_y) into the body by the yaw (the autopilot holds the vehicle level), the
+  // yaw moment as it is
+  const Vec3 f = multisine_disturbance(*s_.multisine, t);
+  const double c = std::cos(eta_(kYaw)), sn = std::sin(eta_(kYaw));
+  Vec6 tau = Vec6::Zero();
+  tau(kX) = c * f(0) + sn * f(1);
+  tau(kY) = -sn * f(0) + c * f(1);
+  tau(kYaw) = f(2);
+  return tau;
 }
 
 void Simulation::plant_rk4(const Vec6& tau_total, const Vec3& v_c, double dt) {
@@ -241,7 +271,8 @@ bool Simulation::step() {
   check_state(t);
   // sensing: what the delayed video will show, and this tick's perturbations
   history_.push(eta_, kinematics_J(eta_) * nu_);
-  const DisturbanceSample& dist = disturbances_.at_tick(tick_);
+  DisturbanceSample dist = disturbances_.at_tick(tick_);
+  if (s_.mission == MissionKind::kMultisine && !replaying_) dist.tau_c += forcing_body(t);
 
   Sample smp;
   smp.t = t;

@@ -177,5 +177,102 @@ TEST(Simulation, ModelOperatorTracksBothCamerasStablyOnAllPresets) {
   }
 }
 
+// the paper's inboard scenario with a multisine mission of disturbance forcing only (a still
+// target at the origin) and no other disturbance, so the forcing is all tau_c carries
+Scenario multisine_disturbance_only(const Vec3& rms) {
+  Scenario s = test::preset_patched("paper_random_inboard", {{"disturbances",
+                                                              {{"current", {{"constant_ned", {0, 0, 0}}, {"sigma", 0.0}}},
+                                                               {"cable", {{"constant_body", {0, 0, 0, 0, 0, 0}}, {"sigma", 0.0}}}}}});
+  s.mission = MissionKind::kMultisine;
+  MultisineParams& mp = s.multisine_mission;
+  mp.measurement_time = 30.0;
+  mp.periods = 2;
+  mp.run_in = 10.0;
+  mp.components = 5;  // 15 distinct k of the 15 multiples of 1/30 Hz up to 0.5 Hz
+  mp.target = Vec3::Zero();
+  mp.disturbance = rms;
+  mp.dt = s.controller.h;
+  s.multisine = std::make_shared<const MultisineForcing>(design_multisine(mp));
+  s.path = std::make_shared<const IntendedPath>(build_multisine_path(*s.multisine));
+  s.duration = s.multisine->duration();
+  s.eta0.reset();
+  return s;
+}
+
+TEST(Simulation, MultisineDisturbanceIsAppliedInTheBodyFrameAndRecordedInTauC) {
+  const Scenario s = multisine_disturbance_only(Vec3(30.0, 30.0, 3.0));
+  ModelOperator op(s.model_operator, s.controller.h);
+  Simulation sim(s, &op);
+  const Summary sum = sim.run();
+  ASSERT_FALSE(sum.failed) << sum.error;
+  double worst_excursion = 0;
+  for (const Sample& smp : sim.record()) {
+    // the target stays at the origin; the vehicle is pushed off it
+    EXPECT_EQ(smp.eta_hr, Vec3::Zero());
+    worst_excursion = std::max(worst_excursion, std::hypot(smp.eta(kX), smp.eta(kY)));
+    // tau_c is the earth-frame forcing rotated into the body by the yaw of the tick
+    const Vec3 f = multisine_disturbance(*s.multisine, smp.t);
+    const double c = std::cos(smp.eta(kYaw)), sn = std::sin(smp.eta(kYaw));
+    ASSERT_NEAR(smp.tau_c(kX), c * f(0) + sn * f(1), 1e-9) << "t " << smp.t;
+    ASSERT_NEAR(smp.tau_c(kY), -sn * f(0) + c * f(1), 1e-9) << "t " << smp.t;
+    ASSERT_EQ(smp.tau_c(kZ), 0.0);
+    ASSERT_NEAR(smp.tau_c(kYaw), f(2), 1e-12) << "t " << smp.t;
+  }
+  EXPECT_GT(worst_excursion, 0.1);  // [m]: visibly pushed
+  EXPECT_GT(sum.mse(2), 0.1);      // and turned [deg^2]
+  // without the forcing (a still random target of zero amplitude: no mission forcing) it stays put
+  Scenario still = s;
+  still.mission = MissionKind::kRandom;
+  ModelOperator op2(still.model_operator, still.controller.h);
+  Simulation calm(still, &op2);
+  calm.run();
+  for (const Sample& smp : calm.record()) ASSERT_LT(std::hypot(smp.eta(kX), smp.eta(kY)), 1e-6) << smp.t;
+}
+
+TEST(Simulation, ReplayedMultisineDisturbancesAreNotAddedTwice) {
+  const Scenario s = multisine_disturbance_only(Vec3(30.0, 20.0, 3.0));
+  ModelOperator op(s.model_operator, s.controller.h);
+  Simulation first(s, &op);
+  first.run();
+  std::vector<DisturbanceSample> recorded;
+  for (const Sample& smp : first.record()) recorded.push_back({smp.v_c, smp.tau_c});
+  ModelOperator op2(s.model_operator, s.controller.h);
+  Simulation replay(s, &op2);
+  replay.replay_disturbances(recorded);
+  replay.run();
+  ASSERT_EQ(first.record().size(), replay.record().size());
+  for (std::size_t i = 0; i < first.record().size(); ++i)
+    ASSERT_TRUE(same(first.record()[i], replay.record()[i])) << "tick " << i;
+  // a reset keeps replaying
+  ModelOperator op3(s.model_operator, s.controller.h);
+  replay.reset(&op3);
+  replay.run();
+  EXPECT_TRUE(same(first.record().back(), replay.record().back()));
+}
+
+TEST(Simulation, MultisineDurationMustCoverTheMeasuredPeriods) {
+  Scenario s = multisine_disturbance_only(Vec3(10.0, 0.0, 0.0));
+  s.duration = s.multisine->duration() - 1.0;
+  try {
+    validate_scenario(s);
+    ADD_FAILURE() << "a duration shorter than the forcing was accepted";
+  } catch (const ModelError& e) {
+    EXPECT_EQ(e.field(), "/duration");
+  }
+  s.duration = s.multisine->duration() + 5.0;  // longer is fine
+  EXPECT_NO_THROW(validate_scenario(s));
+  MultisineParams mp = s.multisine->p;
+  mp.measurement_time = 30.05;  // a whole number of dt = 0.05 s, not of h = 0.1 s
+  mp.dt = 0.05;
+  s.multisine = std::make_shared<const MultisineForcing>(design_multisine(mp));
+  s.duration = s.multisine->duration();
+  try {
+    validate_scenario(s);
+    ADD_FAILURE() << "a period off the control ticks was accepted";
+  } catch (const ModelError& e) {
+    EXPECT_EQ(e.field(), "/mission/measurement_time");
+  }
+}
+
 }  // namespace
 }  // namespace rovlab

@@ -18,7 +18,7 @@
 
 namespace rovlab {
 
-enum class MissionKind { kMarks, kRandom, kOpenLoop };
+enum class MissionKind { kMarks, kRandom, kOpenLoop, kMultisine };
 
 struct Scenario {
   std::string name;
@@ -29,9 +29,13 @@ struct Scenario {
   Camera camera = Camera::kInboard;
   double video_delay = 0.5;                     // T_d [s]
   MissionKind mission = MissionKind::kMarks;
-  std::shared_ptr<const IntendedPath> path;     // eta_h,r (marks and random missions)
+  std::shared_ptr<const IntendedPath> path;     // eta_h,r (marks, random and multisine missions)
   MarksMissionParams marks_mission;             // what the marks path was built from
   RandomPathParams random_mission;              // what the random path was built from
+  MultisineParams multisine_mission;            // what the multisine forcing was designed from
+  // the multisine mission's forcing (design_multisine(multisine_mission)): its target is `path`,
+  // its disturbance is added to the tick's tau_c
+  std::shared_ptr<const MultisineForcing> multisine;
   std::vector<Mark> marks;                      // the marks shown and counted (marks mission)
   double reach_radius = 0.5;                    // [m]
   std::vector<OpenLoopStep> open_loop;          // schedule (open-loop mission)
@@ -64,7 +68,7 @@ struct Sample {
   std::array<double, Allocation::kMaxThrusters> f{};  // thruster forces [N]
   unsigned saturated = 0;         // bit i: thruster i saturated
   Vec3 v_c = Vec3::Zero();        // sea current, NED [m/s]
-  Vec6 tau_c = Vec6::Zero();      // cable tug, body [N, N m]
+  Vec6 tau_c = Vec6::Zero();      // cable tug plus a multisine mission's disturbance forcing, body [N, N m]
   int marks_reached = 0;          // marks reached so far
 };
 
@@ -91,7 +95,9 @@ class Simulation {
  public:
   // op may be null for an open-loop mission; the scenario is validated; pre-allocates the record
   Simulation(const Scenario& s, Operator* op);
-  // replay recorded disturbances instead of generating them (identification)
+  // replay recorded disturbances instead of generating them (identification). The recorded
+  // tau_c already carries a multisine mission's disturbance forcing, so a replaying simulation
+  // does not add it again.
   void replay_disturbances(std::vector<DisturbanceSample> recorded);
   // back to t = 0 as the constructor left it, driven by op from now on (null: open loop): the
   // initial state, the inner controller's observer, an empty record (its capacity kept) and the
@@ -131,11 +137,13 @@ class Simulation {
   void integrate(const Vec6& tau_total, const Vec3& v_c, double t);  // truth plant, RK4 sub-steps
   void advance_reference(const Vec6& eta_r_dot);    // the reference generator, with anti-windup
   void plant_rk4(const Vec6& tau_total, const Vec3& v_c, double dt);
+  Vec6 forcing_body(double t) const;                // the multisine disturbance in the body frame
 
   Scenario s_;
   Operator* op_;
   InnerController controller_;
   Disturbances disturbances_;
+  bool replaying_ = false;  // disturbances replayed: the multisine forcing is in them already
   StateHistory history_;
   std::int64_t tick_ = 0, total_ticks_ = 0;
   Vec6 eta_, nu_;
