@@ -97,7 +97,7 @@ paths:
                         name: {type: string}
                         description: {type: string}
                         camera: {type: string, enum: [inboard, external]}
-                        mission: {type: string, enum: [marks, random, open_loop]}
+                        mission: {type: string, enum: [marks, random, multisine, open_loop]}
                         duration: {type: number}
   /api/scenarios/{name}:
     get:

@@ -23,6 +23,10 @@ set(ROVLAB_SCENARIO_PRESETS
   ${CMAKE_CURRENT_SOURCE_DIR}/presets/scenarios/paper_marks_external.json
   ${CMAKE_CURRENT_SOURCE_DIR}/presets/scenarios/paper_random_inboard.json
   ${CMAKE_CURRENT_SOURCE_DIR}/presets/scenarios/paper_random_external.json
+  ${CMAKE_CURRENT_SOURCE_DIR}/presets/scenarios/multisine_target_inboard.json
+  ${CMAKE_CURRENT_SOURCE_DIR}/presets/scenarios/multisine_target_external.json
+  ${CMAKE_CURRENT_SOURCE_DIR}/presets/scenarios/multisine_disturbance_inboard.json
+  ${CMAKE_CURRENT_SOURCE_DIR}/presets/scenarios/multisine_disturbance_external.json
   ${CMAKE_CURRENT_SOURCE_DIR}/presets/scenarios/open_loop_surge.json)
 rovlab_embed(vehicles_cpp rovlab::io embedded_vehicles ${ROVLAB_VEHICLE_PRESETS})
 rovlab_embed(scenarios_cpp rovlab::io embedded_scenarios ${ROVLAB_SCENARIO_PRESETS})

@@ -124,9 +124,10 @@ int cmd_simulate(const Args& args, std::ostream& out, std::ostream& err) {
       out << j.dump(1) << "\n";
     } else {
       const char* cam = scenario.camera == Camera::kInboard ? "inboard" : "external";
-      const char* mission = scenario.mission == MissionKind::kMarks    ? "marks"
-                            : scenario.mission == MissionKind::kRandom ? "random path"
-                                                                       : "open loop";
+      const char* mission = scenario.mission == MissionKind::kMarks       ? "marks"
+                            : scenario.mission == MissionKind::kRandom    ? "random path"
+                            : scenario.mission == MissionKind::kMultisine ? "multisine"
+                                                                          : "open loop";
       out << std::fixed;
       out << "scenario       " << scenario.name << " (" << cam << " camera, " << mission << ", vehicle "
           << scenario.vehicle->params().name << ")\n";

@@ -273,7 +273,10 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
   else if (v.is_object()) s.vehicle = build_vehicle(parse_vehicle_at(v, "/vehicle"), "/vehicle");
   else throw DocumentError("/vehicle", "must be a preset name or a vehicle document, not " + type_name(v));
 
-  s.duration = o.number("duration", 0, true);
+  // required, except for a multisine mission, where it defaults to the run-in and the measured
+  // periods (set below, once the mission is read)
+  const json* duration = o.get("duration");
+  if (duration) s.duration = Obj::as_number(*duration, "/duration");
   const std::string camera = o.string("camera", "inboard");
   if (camera == "inboard") s.camera = Camera::kInboard;
   else if (camera == "external") s.camera = Camera::kExternal;
@@ -384,6 +387,7 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
     } else if (type == "random") {
       s.mission = MissionKind::kRandom;
       auto& rp = s.random_mission;
+      if (!duration) throw DocumentError("/duration", "is required");
       rp.duration = s.duration;
       rp.band_hz = m.number("band_hz", rp.band_hz);
       rp.low_hz = m.number("low_hz", rp.low_hz);
@@ -404,6 +408,49 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
       } catch (const ModelError& e) {
         throw DocumentError(e.field(), model_reason(e));
       }
+    } else if (type == "multisine") {
+      s.mission = MissionKind::kMultisine;
+      auto& mp = s.multisine_mission;
+      auto integer = [&m](const std::string& key, int fallback) {
+        const double n = m.number(key, fallback);
+        if (n != std::floor(n)) throw DocumentError(m.field(key), "must be an integer");
+        return int(std::clamp(n, -1.0, 1e6));
+      };
+      mp.measurement_time = m.number("measurement_time", mp.measurement_time);
+      mp.periods = integer("periods", mp.periods);
+      mp.run_in = m.number("run_in", mp.run_in);
+      mp.band_hz = m.number("band_hz", mp.band_hz);
+      mp.components = integer("components", mp.components);
+      mp.profile = m.string("profile", mp.profile);
+      mp.corner_hz = m.number("corner_hz", mp.corner_hz);
+      mp.floor = m.number("floor", mp.floor);
+      if (const json* t = m.get("target")) {
+        Obj to(*t, "/mission/target");
+        mp.target = Vec3(to.number("x", 0.0), to.number("y", 0.0), to.number("psi_deg", 0.0) * kDeg);
+        to.finish();
+      }
+      if (const json* d = m.get("disturbance")) {
+        Obj dd(*d, "/mission/disturbance");
+        mp.disturbance = Vec3(dd.number("x", 0.0), dd.number("y", 0.0), dd.number("psi", 0.0));
+        dd.finish();
+      }
+      // the design scenario_to_json writes (frequencies, crest factors): output only, so a stored
+      // scenario parses again; it is rebuilt from the parameters above, never read
+      if (const json* out = m.get("forcing"); out && !out->is_object())
+        throw DocumentError("/mission/forcing", "must be an object (it is output only, and ignored)");
+      mp.depth = m.number("depth", mp.depth);
+      mp.seed = m.seed("seed", mp.seed);
+      // the path is sampled at the control period, so the window and the ticks line up
+      mp.dt = s.controller.h;
+      s.reach_radius = m.number("reach_radius", s.reach_radius);
+      m.finish();
+      try {
+        s.multisine = std::make_shared<const MultisineForcing>(design_multisine(mp));
+        s.path = std::make_shared<const IntendedPath>(build_multisine_path(*s.multisine));
+      } catch (const ModelError& e) {
+        throw DocumentError(e.field(), model_reason(e));
+      }
+      if (!duration) s.duration = s.multisine->duration();
     } else if (type == "open_loop") {
       s.mission = MissionKind::kOpenLoop;
       const json& sched = m.need("schedule");
@@ -426,9 +473,10 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
         s.eta0 = eta;
       }
     } else {
-      throw DocumentError("/mission/type", "must be \"marks\", \"random\" or \"open_loop\"");
+      throw DocumentError("/mission/type", "must be \"marks\", \"random\", \"multisine\" or \"open_loop\"");
     }
   }
+  if (!duration && s.mission != MissionKind::kMultisine) throw DocumentError("/duration", "is required");
   o.finish();
 
   // the physics checks of the core, mapped onto the document
@@ -438,6 +486,29 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
     throw DocumentError(e.field(), model_reason(e));
   }
   return s;
+}
+
+json multisine_forcing_json(const MultisineForcing& f) {
+  static const char* const kMode[3] = {"x", "y", "psi"};
+  json target = json::object(), dist = json::object(), crest = json::object();
+  json crest_target = json::object(), crest_dist = json::object();
+  for (int m = 0; m < 3; ++m) {
+    json kt = json::array(), kd = json::array();
+    for (const auto& c : f.target[m]) kt.push_back(c.k);
+    for (const auto& c : f.disturbance[m]) kd.push_back(c.k);
+    target[kMode[m]] = std::move(kt);
+    dist[kMode[m]] = std::move(kd);
+    crest_target[kMode[m]] = f.target[m].empty() ? json(nullptr) : json(crest_factor(f.target[m], f.p.measurement_time, f.p.dt));
+    crest_dist[kMode[m]] =
+        f.disturbance[m].empty() ? json(nullptr) : json(crest_factor(f.disturbance[m], f.p.measurement_time, f.p.dt));
+  }
+  return {{"base_hz", f.base_hz()},
+          {"start", f.start()},
+          {"periods", f.p.periods},
+          {"duration", f.duration()},
+          {"target", std::move(target)},
+          {"disturbance", std::move(dist)},
+          {"crest_factor", {{"target", std::move(crest_target)}, {"disturbance", std::move(crest_dist)}}}};
 }
 
 json scenario_to_json(const Scenario& s) {
@@ -495,6 +566,23 @@ json scenario_to_json(const Scenario& s) {
                       {"drift_psi_deg", rp.drift(2) / kDeg},
                       {"depth", rp.depth},        {"seed", rp.seed},
                       {"reach_radius", s.reach_radius}};
+  } else if (s.mission == MissionKind::kMultisine) {
+    const auto& mp = s.multisine_mission;
+    doc["mission"] = {{"type", "multisine"},
+                      {"measurement_time", mp.measurement_time},
+                      {"periods", mp.periods},
+                      {"run_in", mp.run_in},
+                      {"band_hz", mp.band_hz},
+                      {"components", mp.components},
+                      {"profile", mp.profile},
+                      {"corner_hz", mp.corner_hz},
+                      {"floor", mp.floor},
+                      {"target", {{"x", mp.target(0)}, {"y", mp.target(1)}, {"psi_deg", mp.target(2) / kDeg}}},
+                      {"disturbance", {{"x", mp.disturbance(0)}, {"y", mp.disturbance(1)}, {"psi", mp.disturbance(2)}}},
+                      {"depth", mp.depth},
+                      {"seed", mp.seed},
+                      {"reach_radius", s.reach_radius}};
+    if (s.multisine) doc["mission"]["forcing"] = multisine_forcing_json(*s.multisine);
   } else {
     json sched = json::array();
     for (const auto& st : s.open_loop) sched.push_back({{"t", st.t}, {"tau", vec_json(st.tau)}});

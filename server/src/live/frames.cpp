@@ -154,9 +154,10 @@ nlohmann::json scenario_view(const Scenario& s, double frame_rate) {
     for (std::size_t i = 0; i < pts.size(); i += step) path.push_back(point(pts[i]));
     if ((pts.size() - 1) % step != 0) path.push_back(point(pts.back()));
   }
-  const char* mission = s.mission == MissionKind::kMarks    ? "marks"
-                        : s.mission == MissionKind::kRandom ? "random"
-                                                            : "open_loop";
+  const char* mission = s.mission == MissionKind::kMarks       ? "marks"
+                        : s.mission == MissionKind::kRandom    ? "random"
+                        : s.mission == MissionKind::kMultisine ? "multisine"
+                                                               : "open_loop";
   return {{"name", s.name},
           {"camera", s.camera == Camera::kInboard ? "inboard" : "external"},
           {"mission", mission},
@@ -213,13 +214,14 @@ std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtr
     marks_total = int(s.marks.size());
     for (int i = 0; i < marks_total; ++i)
       mark(i, s.marks[std::size_t(i)].x, s.marks[std::size_t(i)].y, i < x.marks_reached);
-  } else if (s.mission == MissionKind::kRandom && s.path) {
-    // a random mission has one moving target: the intended pose eta_h,r(t)
+  } else if ((s.mission == MissionKind::kRandom || s.mission == MissionKind::kMultisine) && s.path) {
+    // a random or multisine mission has one moving target: the intended pose eta_h,r(t)
     const PathPoint p = s.path->at(f.t);
     mark(0, p.pose[0], p.pose[1], false);
   }
   // the reference the identification assumes the person tracks: eta_h,r(t_sim) and its rate
-  // (NED); on a path of marks the pacer moving at the cruise speed, on a random path the target
+  // (NED); on a path of marks the pacer moving at the cruise speed, on a random or multisine path
+  // the target
   out += "],\"target\":";
   if (s.path) {
     const PathPoint p = s.path->at(f.t);

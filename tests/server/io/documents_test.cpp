@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include "rovlab/io/json_parse.hpp"
 
 namespace rovlab {
@@ -58,6 +60,77 @@ TEST(Documents, RefusesUnknownMissingAndMistypedFields) {
   d = preset_doc();
   d["mission"]["type"] = "spiral";
   EXPECT_EQ(refused_at(d), "/mission/type");
+}
+
+TEST(Documents, MultisineScenarioParsesDefaultsItsDurationAndRoundTripsWithItsDesign) {
+  json d = preset_doc("multisine_disturbance_inboard");
+  d.erase("duration");  // defaults to run_in + periods * measurement_time
+  const Scenario s = io::parse_scenario(d);
+  ASSERT_EQ(s.mission, MissionKind::kMultisine);
+  ASSERT_NE(s.multisine, nullptr);
+  EXPECT_EQ(s.duration, 20.0 + 4 * 60.0);
+  EXPECT_EQ(s.multisine_mission.disturbance, Vec3(25.0, 25.0, 2.5));
+  EXPECT_EQ(s.multisine_mission.target, Vec3::Zero());
+  EXPECT_EQ(s.multisine_mission.dt, s.controller.h);  // the path on the control ticks
+  EXPECT_EQ(s.multisine_mission.components, 8);
+  EXPECT_EQ(s.multisine_mission.seed, 3u);
+  // the stored document carries the design: the k of every channel, as design_multisine gives
+  const json out = io::scenario_to_json(s);
+  const json& f = out["mission"]["forcing"];
+  EXPECT_DOUBLE_EQ(f["base_hz"].get<double>(), 1.0 / 60.0);
+  EXPECT_EQ(f["start"], 20.0);
+  EXPECT_EQ(f["periods"], 4);
+  const MultisineForcing again = design_multisine(s.multisine_mission);
+  const char* modes[3] = {"x", "y", "psi"};
+  for (int m = 0; m < 3; ++m) {
+    ASSERT_EQ(f["disturbance"][modes[m]].size(), again.disturbance[m].size());
+    for (std::size_t i = 0; i < again.disturbance[m].size(); ++i)
+      EXPECT_EQ(f["disturbance"][modes[m]][i], again.disturbance[m][i].k);
+    EXPECT_TRUE(f["target"][modes[m]].empty());
+    EXPECT_TRUE(f["crest_factor"]["target"][modes[m]].is_null());
+    EXPECT_GT(f["crest_factor"]["disturbance"][modes[m]].get<double>(), 1.0);
+  }
+  // and it parses again (the output block ignored) to the same scenario
+  const Scenario back = io::parse_scenario(out);
+  EXPECT_EQ(io::scenario_to_json(back), out);
+  EXPECT_EQ(back.duration, s.duration);
+  for (int m = 0; m < 3; ++m)
+    for (std::size_t i = 0; i < s.multisine->disturbance[m].size(); ++i) {
+      EXPECT_EQ(back.multisine->disturbance[m][i].k, s.multisine->disturbance[m][i].k);
+      EXPECT_EQ(back.multisine->disturbance[m][i].phase, s.multisine->disturbance[m][i].phase);
+    }
+  // the target preset forces the target: its path moves, on its own k
+  const Scenario t = io::parse_scenario(preset_doc("multisine_target_external"));
+  EXPECT_EQ(t.multisine_mission.target, Vec3(0.5, 0.5, 5 * kDeg));
+  EXPECT_GT(t.path->at(100.0).pose.head<2>().norm(), 0.0);
+  EXPECT_EQ(t.path->at(100.0).pose, build_multisine_path(*t.multisine).at(100.0).pose);
+}
+
+TEST(Documents, RefusesBadMultisineMissionsAtTheirField) {
+  auto refused = [](const std::function<void(json&)>& edit) {
+    json d = preset_doc("multisine_target_inboard");
+    edit(d);
+    return refused_at(d);
+  };
+  EXPECT_EQ(refused([](json& d) { d["duration"] = 200.0; }), "/duration");  // shorter than 260 s
+  EXPECT_EQ(refused([](json& d) { d["mission"]["target"]["z"] = 1.0; }), "/mission/target/z");
+  EXPECT_EQ(refused([](json& d) { d["mission"]["disturbance"]["psi_deg"] = 1.0; }), "/mission/disturbance/psi_deg");
+  EXPECT_EQ(refused([](json& d) { d["mission"]["target"]["x"] = -1.0; }), "/mission/target/x");
+  EXPECT_EQ(refused([](json& d) { d["mission"]["target"]["psi_deg"] = "five"; }), "/mission/target/psi_deg");
+  EXPECT_EQ(refused([](json& d) { d["mission"]["profile"] = "pink"; }), "/mission/profile");
+  EXPECT_EQ(refused([](json& d) { d["mission"]["periods"] = 2.5; }), "/mission/periods");
+  EXPECT_EQ(refused([](json& d) { d["mission"]["periods"] = 1; }), "/mission/periods");
+  EXPECT_EQ(refused([](json& d) { d["mission"]["components"] = 11; }), "/mission/components");  // 33 > 30 k
+  EXPECT_EQ(refused([](json& d) { d["mission"]["measurement_time"] = 60.05; }), "/mission/measurement_time");
+  EXPECT_EQ(refused([](json& d) { d["mission"]["run_in"] = 20.05; }), "/mission/run_in");
+  EXPECT_EQ(refused([](json& d) { d["mission"]["band_hz"] = 6.0; }), "/mission/band_hz");  // past 1/(2h)
+  EXPECT_EQ(refused([](json& d) { d["mission"]["forcing"] = 3; }), "/mission/forcing");
+  EXPECT_EQ(refused([](json& d) { d["mission"]["phases"] = json::array(); }), "/mission/phases");
+  EXPECT_EQ(refused([](json& d) { d["mission"]["target"] = json::object(); }), "/mission/target");  // forces nothing
+  // the other missions still need their duration
+  json d = preset_doc("paper_random_inboard");
+  d.erase("duration");
+  EXPECT_EQ(refused_at(d), "/duration");
 }
 
 TEST(Documents, RefusesNonFiniteNumbers) {

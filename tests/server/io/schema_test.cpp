@@ -263,7 +263,8 @@ TEST(Schemas, FramesAndHelloValidateWithTheTrackedTarget) {
   const Validator v;
   const json frame_schema = load("ws/frame.schema.json");
   const json hello_schema = load("ws/hello.schema.json");
-  for (const char* name : {"paper_marks_inboard", "paper_random_external", "open_loop_surge"}) {
+  for (const char* name : {"paper_marks_inboard", "paper_random_external", "open_loop_surge", "multisine_target_inboard",
+                           "multisine_disturbance_external"}) {
     const Scenario s = io::parse_scenario(io::Catalog::builtin().scenario_document(name));
     live::FramePose f;
     f.k = 95;
@@ -275,6 +276,16 @@ TEST(Schemas, FramesAndHelloValidateWithTheTrackedTarget) {
     const json frame = json::parse(live::frame_message(s, f, x));
     EXPECT_EQ(v.check(frame_schema, frame), "") << name;
     EXPECT_EQ(frame["target"].is_null(), s.mission == MissionKind::kOpenLoop) << name;
+    if (s.mission == MissionKind::kMultisine) {
+      // the target is the multisine path at t_sim, as for the random path; and its one mark
+      const PathPoint p = s.path->at(f.t);
+      EXPECT_NEAR(frame["target"]["x"].get<double>(), p.pose(0), 1e-4) << name;
+      EXPECT_NEAR(frame["target"]["y"].get<double>(), p.pose(1), 1e-4) << name;
+      EXPECT_NEAR(frame["target"]["vx"].get<double>(), p.rate(0), 1e-4) << name;
+      ASSERT_EQ(frame["marks"].size(), 1u) << name;
+      EXPECT_EQ(frame["marks"][0]["x"], frame["target"]["x"]) << name;
+      EXPECT_EQ(live::scenario_view(s, 30.0)["mission"], "multisine") << name;
+    }
     const json hello = {{"type", "hello"}, {"v", 1}, {"session", "s"}, {"state", "ready"},
                         {"scenario", live::scenario_view(s, 30.0)}};
     EXPECT_EQ(v.check(hello_schema, hello), "") << name;

@@ -60,6 +60,12 @@ class Catalog {
 Scenario parse_scenario(const nlohmann::json& doc, const Catalog& catalog = Catalog::builtin());
 
 // the scenario back as a document (for storing with a run): inline vehicle, resolved fields
+// (a multisine mission's also carries its design, output only: "forcing", see below)
 nlohmann::json scenario_to_json(const Scenario& s);
+
+// a multisine design as the scenario document's read-only "forcing" block: base_hz [Hz], start
+// (of the measurement window) [s], periods, duration [s], the k of each channel per mode
+// (frequency k * base_hz) and each channel's crest factor (null where the channel is not forced)
+nlohmann::json multisine_forcing_json(const MultisineForcing& f);
 
 }  // namespace rovlab::io
