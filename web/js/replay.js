@@ -6,6 +6,7 @@ import { FrameBuffer } from './frames.js';
 import { webglAvailable, EXTERNAL_MODEL_SCALE } from './scene.js';
 import { CameraView } from './view.js';
 import { $, fmt } from './ui.js';
+import { hasMovingTarget } from './tracking.js';
 
 const MAX_PATH_POINTS = 1000;
 
@@ -29,7 +30,7 @@ export function framesFromSamples(s, view) {
   const frames = [];
   for (let i = 0; i < s.t.length; i++) {
     const reached = s.marks_reached ? s.marks_reached[i] : 0;
-    const marks = view.mission === 'random' && s.x_hr
+    const marks = hasMovingTarget(view.mission) && s.x_hr
       ? [{ i: 0, x: s.x_hr[i], y: s.y_hr[i], reached: false }]
       : view.marks.map((m, j) => ({ i: j, x: m.x, y: m.y, reached: j < reached }));
     frames.push({

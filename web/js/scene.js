@@ -9,6 +9,7 @@
 // body frame (x fwd, y stbd, z down) into three's camera frame (-Z fwd, +X right, +Y up), so the
 // camera's world rotation is C R_nb C^T.
 import * as THREE from '../vendor/three/three.module.js';  // a relative path: this module also runs in a worker, where import maps do not apply
+import { hasMovingTarget } from './tracking.js';
 
 // a 2D canvas for textures, on the page or in a worker
 function canvas2d(w, hgt) {
@@ -305,7 +306,7 @@ export class RovScene {
 
     // the reference the identification assumes the person tracks (frames' `target`, the
     // intended point eta_h,r(t_sim) with its heading): on a path of marks the pacer moving
-    // along the path at the cruise speed, on a random path the target. Drawn in magenta, unlike
+    // along the path at the cruise speed, on a random path or a multisine mission the target. Drawn in magenta, unlike
     // any mark: a ring with a heading arrow at the working depth, a pole down to the seabed
     // (visible from afar in the inboard view) and the arrow's shadow on the seabed.
     this.mission = scenario.mission || (this.marks.length ? 'marks' : 'random');
@@ -408,7 +409,7 @@ export class RovScene {
       this.plumb.scale.set(1, pos.y - this.seabedY, 1);
       if (this.reference) {
         // the frame's target; a server before `target` sent the random mission's one mark
-        const m = state.target || (this.mission === 'random' ? (state.marks || [])[0] : null);
+        const m = state.target || (hasMovingTarget(this.mission) ? (state.marks || [])[0] : null);
         this.reference.visible = this.referenceShadow.visible = !!m;
         if (m) {
           const psi = Number.isFinite(m.psi_deg) ? m.psi_deg : 0;

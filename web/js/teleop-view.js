@@ -56,7 +56,7 @@ export function TeleopView(root) {
       <button type="button" id="fullscreen">Full screen (F)</button>
       <span class="hint" id="view-hint">The view is what the camera saw one video delay ago; it is interpolated between frames, never predicted.</span>
     </div>
-    <p class="hint" id="track-hint"><span class="ref-colour">What to follow:</span> <span id="track-text">the magenta pacer (path of marks) or target (random path), with its heading.</span></p>
+    <p class="hint" id="track-hint"><span class="ref-colour">What to follow:</span> <span id="track-text">the magenta pacer (path of marks) or target (random path, multisine), with its heading.</span></p>
 ${slot(root, 'after-view')}      </section>
 
   <aside id="controls" aria-label="${attr(root, 'controlsLabel', 'Session controls')}">

@@ -1,7 +1,7 @@
 // What a participant is asked to track, and when a trial can be identified. The identification
 // (core/IDENTIFICATION.md) models an operator who tracks the intended point eta_h,r(t) — the
 // frames' `target` (api/PROTOCOL.md): on a path of marks the pacer moving along the path at the
-// cruise speed, on a random path the moving target — with its heading. The views draw it in
+// cruise speed, on a random path or a multisine mission the moving target — with its heading. The views draw it in
 // magenta (scene.js); these texts say so to the participant, the same words on the teleop page,
 // in the experiment runner and in the default instructions of a new experiment.
 
@@ -15,8 +15,16 @@ export const VALIDATION_S = 25;
 // the shortest trial that gives the paper's identification: the window plus that interval
 export const MIN_TRIAL_S = IDENT_WINDOW_S + VALIDATION_S;
 
+// the missions whose reference is one moving target (the frames' one mark), not a pacer on a path
+export function hasMovingTarget(mission) {
+  return mission === 'random' || mission === 'multisine';
+}
+
 // one sentence per mission: what to follow
 export function trackingInstruction(mission) {
+  if (mission === 'multisine') {
+    return 'Keep the vehicle on the magenta target: match its position and point the vehicle the way its arrow points. The target may move, and the vehicle may be pushed off it: bring it back.';
+  }
   if (mission === 'random') {
     return 'Keep the vehicle on the magenta target: it wanders slowly; match its position and point the vehicle the way its arrow points.';
   }
@@ -65,7 +73,7 @@ export function referenceText(frame, mission) {
   const ahead = Math.cos(psi) * dx + Math.sin(psi) * dy;
   const right = -Math.sin(psi) * dx + Math.cos(psi) * dy;
   const dpsi = (((t.psi_deg - p.psi_deg) % 360) + 540) % 360 - 180;
-  const name = mission === 'random' ? 'TARGET' : 'PACER';
+  const name = hasMovingTarget(mission) ? 'TARGET' : 'PACER';
   const m = (v, pos, neg) => `${Math.abs(v).toFixed(1)} m ${v >= 0 ? pos : neg}`;
   return `${name} ${m(ahead, 'ahead', 'behind')}, ${m(right, 'right', 'left')}, heading ${Math.abs(dpsi).toFixed(0)}° ${dpsi >= 0 ? 'right' : 'left'}`;
 }
