@@ -120,7 +120,8 @@ TEST(Documents, RefusesBadMultisineMissionsAtTheirField) {
   EXPECT_EQ(refused([](json& d) { d["mission"]["profile"] = "pink"; }), "/mission/profile");
   EXPECT_EQ(refused([](json& d) { d["mission"]["periods"] = 2.5; }), "/mission/periods");
   EXPECT_EQ(refused([](json& d) { d["mission"]["periods"] = 1; }), "/mission/periods");
-  EXPECT_EQ(refused([](json& d) { d["mission"]["components"] = 11; }), "/mission/components");  // 33 > 30 k
+  // three channels of 25 need 75 k; the preset's band 1.2 Hz of a 60 s period holds 72
+  EXPECT_EQ(refused([](json& d) { d["mission"]["components"] = 25; }), "/mission/components");
   EXPECT_EQ(refused([](json& d) { d["mission"]["measurement_time"] = 60.05; }), "/mission/measurement_time");
   EXPECT_EQ(refused([](json& d) { d["mission"]["run_in"] = 20.05; }), "/mission/run_in");
   EXPECT_EQ(refused([](json& d) { d["mission"]["band_hz"] = 6.0; }), "/mission/band_hz");  // past 1/(2h)
