@@ -24,5 +24,6 @@ target_sources(rovlab_core PRIVATE
   src/ident/frequency_domain.cpp
   src/ident/identify.cpp
   src/ident/manual_control.cpp
+  src/ident/forcing.cpp
 )
 target_link_libraries(rovlab_core PRIVATE NLopt::nlopt)

@@ -18,7 +18,6 @@
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -584,7 +583,6 @@ const FittedModel* find_model(const ModeAnalysis& m, const std::string& model, c
 ManualControlResult analyse_manual_control(const PreparedRun& run, const ForcingSpec& forcing,
                                            const ManualControlOptions& o) {
   // wall time is reported only; nothing computed depends on it
-  const auto t_start = std::chrono::steady_clock::now();
   using K = IdentError::Kind;
   const double h = run.h;
   if (!(o.confidence > 0 && o.confidence < 1)) throw IdentError(K::kBadOption, "confidence must lie in (0, 1)");
@@ -742,7 +740,6 @@ ManualControlResult analyse_manual_control(const PreparedRun& run, const Forcing
     }
     out.modes.push_back(std::move(ma));
   }
-  out.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return out;
 }
 

@@ -28,6 +28,7 @@
 #pragma once
 
 #include <complex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -125,7 +126,7 @@ struct ManualControlResult {
   ForcingSpec forcing;
   std::vector<ModeAnalysis> modes;  // the analysed modes, in order x, y, psi
   std::vector<std::string> warnings;
-  double elapsed_s = 0;
+  double elapsed_s = 0;  // wall time of the analysis, set by the caller (core keeps no clocks) [s]
 };
 
 // the precision model's H_p at omega [rad/s] for parameter values p (names as in FittedParam);
@@ -139,6 +140,10 @@ std::complex<double> crossover_model(double omega_c, double tau_e, double omega)
 const FittedParam& param(const FittedModel& m, const std::string& name);
 // a mode's fitted model by model and domain (null when not fitted)
 const FittedModel* find_model(const ModeAnalysis& m, const std::string& model, const std::string& domain);
+
+// the forcing functions of a scenario: a multisine mission's excited k per mode and channel and
+// its measurement window (run-in, periods); nullopt for a mission without forcing functions
+std::optional<ForcingSpec> forcing_of(const Scenario& s);
 
 // Throws IdentError (kWindow: the measurement window lies outside the run; kBadOption: no forcing
 // frequency in the requested modes, a frequency past Nyquist, fewer than 2 periods, a
