@@ -4,6 +4,7 @@
 // by the job, batch and fault tests.
 #pragma once
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <stdexcept>
@@ -18,20 +19,25 @@
 
 namespace rovlab::test {
 
-// paper_marks_inboard shortened to `duration` s, run and stored as `completed`; returns id
-inline std::string seed_completed_run(const std::filesystem::path& dir, const std::string& id, double duration) {
+// `preset` (paper_marks_inboard) run for `duration` s, and stored as `completed`; returns id.
+// With stop_at > 0 only the samples before it are stored (a session stopped early).
+inline std::string seed_completed_run(const std::filesystem::path& dir, const std::string& id, double duration,
+                                      const std::string& preset = "paper_marks_inboard", double stop_at = -1) {
   const io::Catalog& cat = io::Catalog::builtin();
-  nlohmann::json doc = cat.scenario_document("paper_marks_inboard");
+  nlohmann::json doc = cat.scenario_document(preset);
   doc["duration"] = duration;
   const Scenario sc = io::parse_scenario(doc, cat);
   ModelOperator op(sc.model_operator, sc.controller.h);
   Simulation sim(sc, &op);
   const Summary sum = sim.run();
   storage::Storage st(database_target(dir));
-  st.start_run({id, sc.name, "inboard", "model", std::nullopt, io::scenario_to_json(sc).dump(), now_ms()});
+  st.start_run({id, sc.name, sc.camera == Camera::kInboard ? "inboard" : "external", "model", std::nullopt, io::scenario_to_json(sc).dump(), now_ms()});
   storage::RunAppend a;
   a.id = id;
   a.samples = sim.record();
+  if (stop_at > 0)
+    a.samples.erase(std::find_if(a.samples.begin(), a.samples.end(), [&](const Sample& x) { return x.t >= stop_at; }),
+                    a.samples.end());
   a.summary_json = io::summary_to_json(sum).dump();
   a.duration = duration;
   st.finish_run(std::move(a), {"completed", now_ms(), std::nullopt, "{}"});

@@ -1,4 +1,5 @@
 // `rovlab identify`: the operator's PID-like parameters from a recorded run (§3).
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
@@ -7,6 +8,7 @@
 
 #include "command.hpp"
 #include "rovlab/core/ident/identify.hpp"
+#include "rovlab/core/ident/manual_control.hpp"
 #include "rovlab/cli/commands.hpp"
 #include "rovlab/io/documents.hpp"
 #include "rovlab/io/ident_json.hpp"
@@ -27,8 +29,13 @@ constexpr const char* kHelp =
     "whole result (parameters, intervals, metrics, trajectories, spectra) as JSON.\n"
     "\n"
     "options:\n"
-    "  --method time|frequency|both   time domain: output error (default); frequency domain: complex\n"
-    "                         and magnitude-only spectrum fits over the band\n"
+    "  --method time|frequency|both|frf   time domain: output error (default); frequency domain:\n"
+    "                         complex and magnitude-only spectrum fits over the band; frf: only the\n"
+    "                         manual-control analysis of a run with forcing functions (a multisine\n"
+    "                         mission): the describing function H_p and open loop H_ol at the excited\n"
+    "                         frequencies, coherence, remnant, crossover frequency and phase margin,\n"
+    "                         the crossover and precision models. A multisine run gets this analysis\n"
+    "                         with every method.\n"
     "  --window SECONDS       identification window from --window-start (default 250, the paper's)\n"
     "  --window-start SECONDS (default 0)\n"
     "  --modes x,y,psi        modes to identify (default all three)\n"
@@ -128,6 +135,54 @@ void print_pid(std::ostream& out, const char* title, const PidParams& p, unsigne
   if (with_g) out << "  feed-forward share g " << p.feedforward_gain << "\n";
 }
 
+void write_out(const std::string& out_path, const nlohmann::json& doc) {
+  std::ofstream f(out_path, std::ios::binary);
+  if (!f) throw IdentError(IdentError::Kind::kBadOption, "--out: cannot write '" + out_path + "'");
+  f << doc.dump() << "\n";
+  if (!f) throw IdentError(IdentError::Kind::kBadOption, "--out: writing '" + out_path + "' failed");
+}
+
+void print_manual_control(std::ostream& out, const ManualControlResult& mc) {
+  static const char* names[3] = {"x", "y", "psi"};
+  const ForcingSpec& f = mc.forcing;
+  out << "\nmanual control (forcing functions: T_m = " << std::fixed << std::setprecision(2) << f.measurement_time
+      << " s, " << f.periods << " periods from " << f.start << " s; 95% regions)\n";
+  for (const auto& m : mc.modes) {
+    const char* unit = m.mode == 2 ? "deg/deg" : "deg/m";
+    out << "  mode " << names[m.mode] << ": linear share of the deflection " << std::setprecision(2)
+        << m.linear_share;
+    if (m.crossover_found)
+      out << "; crossover " << std::setprecision(3) << m.omega_c << " +/- " << m.omega_c_se << " rad/s, phase margin "
+          << std::setprecision(1) << m.phase_margin << " +/- " << m.phase_margin_se << " deg";
+    else
+      out << "; no crossover in the target band";
+    out << "\n     f [Hz]  channel       |H_p| [" << unit << "]  phase [deg]  radius   coherence      |H_ol|  phase [deg]\n";
+    for (const auto& p : m.points) {
+      out << "   " << std::setw(8) << std::setprecision(4) << p.f_hz << "  " << std::left << std::setw(12)
+          << (p.target ? "target" : "disturbance") << std::right << std::setw(12) << std::setprecision(4)
+          << std::abs(p.H_p) << std::setw(13) << std::setprecision(1) << std::arg(p.H_p) / kDeg << std::setw(9)
+          << std::setprecision(4) << p.H_p_radius << std::setw(12) << std::setprecision(3) << p.coherence;
+      if (p.has_open_loop)
+        out << std::setw(12) << std::setprecision(4) << std::abs(p.H_ol) << std::setw(13) << std::setprecision(1)
+            << std::arg(p.H_ol) / kDeg;
+      out << "\n";
+    }
+    for (const auto& fm : m.models) {
+      out << "     " << fm.model << " model (" << fm.domain << " domain): ";
+      if (!fm.ok) {
+        out << "not fitted: " << fm.message << "\n";
+        continue;
+      }
+      for (const auto& q : fm.params)
+        out << q.name << " " << std::setprecision(4) << q.value << " [" << q.lo << ", " << q.hi << "]"
+            << (q.at_bound ? " AT BOUND" : "") << "; ";
+      out << "VAF " << std::setprecision(1) << fm.vaf << " %, BIC " << fm.bic << "\n";
+    }
+    for (const auto& w : m.warnings) out << "     warning: " << w << "\n";
+  }
+  for (const auto& w : mc.warnings) out << "  warning: " << w << "\n";
+}
+
 }  // namespace
 
 int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
@@ -139,13 +194,15 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     bool estimate_g = false;
     std::optional<bool> delays;
     std::optional<Structure> structure;
+    bool frf_only = false;
     const bool go_on = walk_options(args, out, kHelp, [&](const std::string& a, auto value) {
       if (a == "--method") {
         const std::string v = value();
         if (v == "time") o.method = Method::kTime;
         else if (v == "frequency") o.method = Method::kFrequency;
         else if (v == "both") o.method = Method::kBoth;
-        else throw IdentError(IdentError::Kind::kBadOption, "--method must be time, frequency or both");
+        else if (v == "frf") frf_only = true;
+        else throw IdentError(IdentError::Kind::kBadOption, "--method must be time, frequency, both or frf");
       } else if (a == "--window") {
         o.window = parse_number(a, value());
       } else if (a == "--window-start") {
@@ -203,8 +260,10 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     // the run, and how it was made: from its scenario (JSON), else from the options (CSV)
     io::RunData data = io::run_from_text(read_file(path));
     RunSetup setup;
+    std::optional<ForcingSpec> forcing;
     if (data.scenario.is_object()) {
       auto sc = std::make_shared<const Scenario>(io::parse_scenario(data.scenario));
+      forcing = forcing_of(*sc);
       setup = setup_from_scenario(sc);
       o.base = pid_from_operator(sc->model_operator, sc->video_delay);
       if (camera && *camera != setup.camera)
@@ -229,7 +288,29 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     o.person = person;
     o.estimate_delays = delays.value_or(person);
     o.structure = structure.value_or(person && o.plant == Plant::kLinear ? Structure::kAuto : Structure::kPid);
+    if (frf_only && !forcing)
+      throw IdentError(IdentError::Kind::kBadOption,
+                       "--method frf needs a run with forcing functions (a JSON run of a multisine mission)");
     const PreparedRun run = prepare_run(std::move(data.samples), std::move(setup));
+    std::optional<ManualControlResult> mc;
+    if (forcing) {
+      ManualControlOptions mo;
+      mo.modes = o.modes;
+      const auto t0 = std::chrono::steady_clock::now();
+      mc = analyse_manual_control(run, *forcing, mo);
+      mc->elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+    if (frf_only) {
+      out << "run            " << path << " (" << (run.setup.camera == Camera::kInboard ? "inboard" : "external")
+          << " camera, " << std::fixed << std::setprecision(1) << run.duration() << " s, h = " << run.h << " s)\n";
+      print_manual_control(out, *mc);
+      if (!out_path.empty()) {
+        nlohmann::json doc = {{"request", {{"method", "frf"}, {"modes", modes_text(o.modes)}}},
+                              {"manual_control", io::manual_control_to_json(*mc)}};
+        write_out(out_path, doc);
+      }
+      return 0;
+    }
     const IdentificationResult r = identify(run, o);
 
     // the table
@@ -280,6 +361,7 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
       }
     }
     print_fit_table(out, r);
+    if (mc) print_manual_control(out, *mc);
     for (const auto& w : r.warnings) out << "warning: " << w << "\n";
     if (r.flags.empty()) out << "\nflags: none\n";
     for (const auto& f : r.flags) {
@@ -291,10 +373,9 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     }
 
     if (!out_path.empty()) {
-      std::ofstream f(out_path, std::ios::binary);
-      if (!f) throw IdentError(IdentError::Kind::kBadOption, "--out: cannot write '" + out_path + "'");
-      f << io::identification_to_json(r).dump() << "\n";
-      if (!f) throw IdentError(IdentError::Kind::kBadOption, "--out: writing '" + out_path + "' failed");
+      nlohmann::json doc = io::identification_to_json(r);
+      if (mc) doc["manual_control"] = io::manual_control_to_json(*mc);
+      write_out(out_path, doc);
     }
     if (!r.converged) {
       err << "rovlab identify: an optimisation did not converge; the parameters shown are its best point\n";

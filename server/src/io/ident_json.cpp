@@ -249,3 +249,134 @@ nlohmann::json identification_headline(const nlohmann::json& doc) {
 }
 
 }  // namespace rovlab::io
+
+namespace rovlab::io {
+namespace {
+
+// a complex value as the Bode plot reads it: magnitude and phase [deg], plus its parts
+json complex_point(std::complex<double> z, double phase_deg, double radius) {
+  return {{"re", num(z.real())}, {"im", num(z.imag())}, {"magnitude", num(std::abs(z))},
+          {"phase_deg", num(phase_deg)}, {"radius", num(radius)}};
+}
+
+// phases [deg] unwrapped along the sequence (each within 180 deg of the one before), the first
+// in (-180, 180]: an operator's lead at the lowest frequency reads as a lead
+std::vector<double> unwrapped_phases(const std::vector<std::complex<double>>& zs) {
+  std::vector<double> out;
+  out.reserve(zs.size());
+  for (const auto& z : zs) {
+    double p = std::arg(z) / kDeg;
+    if (!out.empty()) {
+      while (p - out.back() > 180.0) p -= 360.0;
+      while (p - out.back() < -180.0) p += 360.0;
+    }
+    out.push_back(p);
+  }
+  return out;
+}
+
+const ident::FittedParam* param_named(const ident::FittedModel& m, const std::string& name) {
+  for (const auto& p : m.params)
+    if (p.name == name) return &p;
+  return nullptr;
+}
+
+std::string param_unit(const std::string& name, int mode) {
+  if (name == "K_p") return mode == 2 ? "deg/deg" : "deg/m";
+  if (name == "omega_nm" || name == "omega_c") return "rad/s";
+  if (name == "zeta_nm") return "1";
+  return "s";
+}
+
+// the model's curve over [f_lo, f_hi], 48 log-spaced points: H_p (precision) or H_ol (crossover)
+json model_curve(const ident::FittedModel& m, double f_lo, double f_hi) {
+  if (!m.ok || !(f_lo > 0) || !(f_hi > f_lo)) return nullptr;
+  auto value = [&](const char* name, double fallback) {
+    const ident::FittedParam* p = param_named(m, name);
+    return p ? p->value : fallback;
+  };
+  constexpr int kPoints = 48;
+  std::vector<double> f(kPoints);
+  std::vector<std::complex<double>> h(kPoints);
+  for (int i = 0; i < kPoints; ++i) {
+    f[i] = f_lo * std::pow(f_hi / f_lo, double(i) / (kPoints - 1));
+    const double w = 2 * kPi * f[i];
+    if (m.model == "crossover")
+      h[i] = value("omega_c", 0) * std::exp(std::complex<double>(0, -w * value("tau_e", 0))) / std::complex<double>(0, w);
+    else
+      h[i] = ident::precision_model(value("K_p", 0), value("T_L", 0), value("T_I", 0), value("tau", 0),
+                                    value("omega_nm", 0), value("zeta_nm", 0), w);
+  }
+  const std::vector<double> ph = unwrapped_phases(h);
+  json mag = json::array(), phase = json::array();
+  for (int i = 0; i < kPoints; ++i) mag.push_back(num(std::abs(h[i]))), phase.push_back(num(ph[i]));
+  return {{"of", m.model == "crossover" ? "H_ol" : "H_p"}, {"f_hz", f}, {"magnitude", mag}, {"phase_deg", phase}};
+}
+
+}  // namespace
+
+json manual_control_to_json(const ident::ManualControlResult& r, double confidence) {
+  static const char* names[3] = {"x", "y", "psi"};
+  json forcing = {{"measurement_time", num(r.forcing.measurement_time)},
+                  {"base_hz", num(r.forcing.measurement_time > 0 ? 1.0 / r.forcing.measurement_time : 0.0)},
+                  {"start", num(r.forcing.start)},
+                  {"periods", r.forcing.periods},
+                  {"target", json::object()},
+                  {"disturbance", json::object()}};
+  for (int i = 0; i < 3; ++i) {
+    forcing["target"][names[i]] = r.forcing.target_k[i];
+    forcing["disturbance"][names[i]] = r.forcing.disturbance_k[i];
+  }
+  json modes = json::object();
+  for (const auto& m : r.modes) {
+    const bool rot = m.mode == 2;
+    std::vector<std::complex<double>> hp, hol;
+    for (const auto& p : m.points) {
+      hp.push_back(p.H_p);
+      if (p.has_open_loop) hol.push_back(p.H_ol);
+    }
+    const std::vector<double> hp_phase = unwrapped_phases(hp), hol_phase = unwrapped_phases(hol);
+    json points = json::array();
+    double f_lo = 0, f_hi = 0;
+    for (std::size_t i = 0, j = 0; i < m.points.size(); ++i) {
+      const auto& p = m.points[i];
+      if (f_lo == 0 || p.f_hz < f_lo) f_lo = p.f_hz;
+      f_hi = std::max(f_hi, p.f_hz);
+      points.push_back({{"k", p.k}, {"f_hz", num(p.f_hz)}, {"omega", num(p.omega)},
+                        {"channel", p.target ? "target" : "disturbance"},
+                        {"H_p", complex_point(p.H_p, hp_phase[i], p.H_p_radius)},
+                        {"coherence", num(p.coherence)},
+                        {"H_ol", p.has_open_loop ? complex_point(p.H_ol, hol_phase[j++], p.H_ol_radius) : json(nullptr)}});
+    }
+    json remnant = json::array();
+    for (const auto& q : m.remnant) remnant.push_back({{"f_hz", num(q.f_hz)}, {"power", num(q.power)}});
+    json models = json::array();
+    for (const auto& fm : m.models) {
+      json params = json::object();
+      for (const auto& q : fm.params)
+        params[q.name] = {{"value", num(q.value)}, {"se", num(q.se)}, {"ci", {num(q.lo), num(q.hi)}},
+                          {"at_bound", q.at_bound}, {"unit", param_unit(q.name, m.mode)}};
+      models.push_back({{"model", fm.model}, {"domain", fm.domain}, {"ok", fm.ok}, {"message", fm.message},
+                        {"params", params}, {"vaf_percent", num(fm.vaf)}, {"cost", num(fm.cost)},
+                        {"bic", num(fm.bic)}, {"curve", model_curve(fm, f_lo, f_hi * 1.5)}});
+    }
+    modes[names[m.mode]] = {
+        {"points", points},
+        {"remnant", remnant},
+        {"linear_share", num(m.linear_share)},
+        {"crossover", m.crossover_found ? json{{"found", true}, {"omega_c", num(m.omega_c)}, {"omega_c_se", num(m.omega_c_se)},
+                                               {"phase_margin_deg", num(m.phase_margin)},
+                                               {"phase_margin_se", num(m.phase_margin_se)}}
+                                        : json{{"found", false}}},
+        {"models", models},
+        {"warnings", m.warnings},
+        {"units", {{"H_p", rot ? "deg/deg" : "deg/m"}, {"H_ol", "1"}, {"remnant", "deg^2"}, {"omega", "rad/s"}}}};
+  }
+  return {{"forcing", forcing}, {"confidence", confidence}, {"modes", modes}, {"warnings", r.warnings},
+          {"elapsed_s", num(r.elapsed_s)},
+          {"method", "Fourier coefficients of the error and the deflection averaged over the measured periods "
+                     "(van Paassen & Mulder); crossover model (McRuer & Jex 1967) fitted to H_ol, precision "
+                     "model to H_p and, in the time domain, to the deflection"}};
+}
+
+}  // namespace rovlab::io

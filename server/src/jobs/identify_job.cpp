@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rovlab/core/ident/identify.hpp"
+#include "rovlab/core/ident/manual_control.hpp"
 #include "rovlab/io/documents.hpp"
 #include "rovlab/io/ident_json.hpp"
 #include "rovlab/jobs/jobs.hpp"
@@ -161,8 +162,25 @@ std::optional<IdentifyOutcome> run_identify_job(storage::StorageReader& reader, 
     return std::nullopt;
   }
   const ident::IdentificationResult& r = *identified;
+  if (!progress(0.9)) return std::nullopt;
+  json doc = io::identification_to_json(r);
+  // a run with forcing functions (a multisine mission) gets the manual-control analysis too: the
+  // describing function, crossover and the field's operator models beside the paper's PID. Its
+  // failure (a window outside a shortened run, say) is reported, not the job's.
+  if (const auto forcing = ident::forcing_of(*sc)) {
+    ident::ManualControlOptions mo;
+    mo.modes = p.o.modes;
+    try {
+      const auto t0 = std::chrono::steady_clock::now();
+      ident::ManualControlResult mc = ident::analyse_manual_control(prepared, *forcing, mo);
+      mc.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      doc["manual_control"] = io::manual_control_to_json(mc);
+    } catch (const ident::IdentError& e) {
+      doc["manual_control"] = nullptr;
+      doc["warnings"].push_back(std::string("manual-control analysis not made: ") + e.what());
+    }
+  }
   if (!progress(0.95)) return std::nullopt;
-  const json doc = io::identification_to_json(r);
   return IdentifyOutcome{doc.dump(), io::identification_headline(doc).dump()};
 }
 

@@ -43,6 +43,42 @@ TEST(CliIdentify, HelpNamesEveryOption) {
   EXPECT_EQ(run(cmd_reproduce, {"--help"}).code, 0);
 }
 
+TEST(CliIdentify, AMultisineRunGetsTheManualControlAnalysisAndFrfAloneNeedsForcing) {
+  // issue 14: the preset's gain-only model operator (K_P 10 deg/m on x, Gamma 0.033 (m/s)/deg)
+  // crosses over at K_P Gamma = 0.33 rad/s, with the delay T_d + T_dh = 0.7 s
+  const auto in = temp_path("multisine.json"), out = temp_path("multisine_frf.json");
+  ASSERT_EQ(run(cmd_simulate, {"multisine_target_external", "--out", in.string()}).code, 0);
+  Result r = run(cmd_identify, {in.string(), "--method", "frf", "--out", out.string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("manual control (forcing functions: T_m = 60.00 s, 4 periods from 20.00 s"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("crossover model (frequency domain): omega_c"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("time domain (output error"), std::string::npos) << r.out;  // frf alone
+  auto j = nlohmann::json::parse(slurp(out));
+  EXPECT_EQ(j["request"]["method"], "frf");
+  const auto& x = j["manual_control"]["modes"]["x"];
+  EXPECT_EQ(x["points"].size(), 10u);
+  EXPECT_NEAR(x["crossover"]["omega_c"].get<double>(), 10 * 0.033, 0.03);
+  for (const auto& m : x["models"])
+    if (m["model"] == "precision" && m["domain"] == "frequency") {
+      EXPECT_NEAR(m["params"]["K_p"]["value"].get<double>(), 10.0, 0.2);
+      EXPECT_NEAR(m["params"]["tau"]["value"].get<double>(), 0.7, 0.07);
+    }
+  // every method of a multisine run carries the analysis beside the PID
+  r = run(cmd_identify, {in.string(), "--method", "time", "--out", out.string()});
+  ASSERT_LE(r.code, 1) << r.err;
+  j = nlohmann::json::parse(slurp(out));
+  EXPECT_TRUE(j.contains("time_domain"));
+  EXPECT_EQ(j["manual_control"]["modes"]["psi"]["points"].size(), 10u);
+  // a run without forcing functions: frf refused with a message; other methods carry no block
+  r = run(cmd_identify, {run_file("json").string(), "--method", "frf"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--method frf needs a run with forcing functions"), std::string::npos) << r.err;
+  r = run(cmd_identify, {run_file("json").string(), "--method", "time", "--out", out.string()});
+  ASSERT_LE(r.code, 1) << r.err;
+  EXPECT_FALSE(nlohmann::json::parse(slurp(out)).contains("manual_control"));
+}
+
 TEST(CliIdentify, APersonsRunHasItsDelayFittedInBothDomainsAndOnlyItsModesShown) {
   // the marks run relabelled as a person's: the delays are fitted (not the model operator's),
   // the structures compared, psi (not requested) shown nowhere as fitted, the flags listed

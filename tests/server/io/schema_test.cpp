@@ -257,6 +257,40 @@ TEST(Schemas, TheIdentificationSchemaRefusesWhatTheResultNeverHolds) {
   for (const auto& d : bad) EXPECT_NE(v.check(v.identification(), d), "") << d.dump().substr(0, 200);
 }
 
+// a multisine run's manual-control block (issue 14) validates, and the schema holds its shape
+TEST(Schemas, TheManualControlBlockOfAMultisineRunValidates) {
+  const Validator v;
+  const auto syn = test::synthetic("multisine_target_inboard", json::object(), 0.3);
+  const auto forcing = ident::forcing_of(*syn.scenario);
+  ASSERT_TRUE(forcing.has_value());
+  ident::IdentifyOptions o;
+  o.window = 250.0;
+  o.base = syn.truth;
+  json doc = io::identification_to_json(ident::identify(syn.run, o), false);
+  doc["manual_control"] = io::manual_control_to_json(ident::analyse_manual_control(syn.run, *forcing));
+  const json& x = doc["manual_control"]["modes"]["x"];
+  ASSERT_EQ(x["points"].size(), forcing->target_k[0].size());
+  EXPECT_TRUE(x["crossover"]["found"].get<bool>());
+  ASSERT_EQ(x["models"].size(), 3u);  // crossover, precision (frequency), precision (time)
+  for (const json& m : x["models"]) EXPECT_TRUE(m["curve"].is_object()) << m.dump().substr(0, 200);
+  EXPECT_EQ(v.check(v.identification(), doc), "");
+  doc["manual_control"] = nullptr;  // an analysis that could not be made
+  EXPECT_EQ(v.check(v.identification(), doc), "");
+  const std::vector<json> bad = edited(doc, {
+      [](json& d) { d["manual_control"] = json::object(); },
+  });
+  for (const auto& d : bad) EXPECT_NE(v.check(v.identification(), d), "") << d.dump().substr(0, 200);
+  json full = doc;
+  full["manual_control"] = io::manual_control_to_json(ident::analyse_manual_control(syn.run, *forcing));
+  const std::vector<json> bad_full = edited(full, {
+      [](json& d) { d["manual_control"]["modes"]["x"]["points"][0]["channel"] = "noise"; },
+      [](json& d) { d["manual_control"]["modes"]["x"]["points"][0]["H_p"].erase("radius"); },
+      [](json& d) { d["manual_control"]["modes"]["x"]["models"][0]["model"] = "pid"; },
+      [](json& d) { d["manual_control"]["modes"]["z"] = d["manual_control"]["modes"]["x"]; },
+  });
+  for (const auto& d : bad_full) EXPECT_NE(v.check(v.identification(), d), "") << d.dump().substr(0, 200);
+}
+
 // the WebSocket messages the server writes by hand: every frame, with its `target`, and the
 // hello's scenario view (path points [x, y, psi_deg]) validate against api/ws/*.schema.json
 TEST(Schemas, FramesAndHelloValidateWithTheTrackedTarget) {

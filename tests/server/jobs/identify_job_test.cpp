@@ -66,5 +66,38 @@ TEST(IdentifyJob, TheFitAsksAsItGoesAndACancelEndsItMidWay) {
   EXPECT_EQ(calls, 3);
 }
 
+storage::JobRecord time_job(const std::string& run_id) {
+  storage::JobRecord job = slow_job(run_id);
+  job.options_json = R"({"method":"time"})";
+  return job;
+}
+
+// issue 14: a multisine run's job carries the manual-control analysis beside the PID; a run
+// without forcing functions none; a run too short for the measurement window says why
+TEST(IdentifyJob, AMultisineRunsResultCarriesTheManualControlAnalysis) {
+  TempDir dir;
+  const std::string forced = test::seed_completed_run(dir.path(), "forced", 260.0, "multisine_target_external");
+  const std::string marks = test::seed_completed_run(dir.path(), "marks", 120.0);
+  const std::string short_run = test::seed_completed_run(dir.path(), "short", 260.0, "multisine_target_external", 150.0);
+  storage::StorageReader reader(test::database_target(dir.path()));
+  auto result = [&](const std::string& id) {
+    const auto done = run_identify_job(reader, time_job(id), [](double) { return true; });
+    EXPECT_TRUE(done.has_value());
+    return nlohmann::json::parse(done->result_json);
+  };
+  const nlohmann::json r = result(forced);
+  ASSERT_TRUE(r["manual_control"].is_object()) << r.dump().substr(0, 300);
+  for (const char* m : {"x", "y", "psi"}) EXPECT_EQ(r["manual_control"]["modes"][m]["points"].size(), 10u) << m;
+  EXPECT_GT(r["manual_control"]["elapsed_s"].get<double>(), 0.0);
+  EXPECT_TRUE(r.contains("time_domain"));
+  EXPECT_FALSE(result(marks).contains("manual_control"));
+  const nlohmann::json s = result(short_run);
+  ASSERT_TRUE(s.contains("manual_control"));
+  EXPECT_TRUE(s["manual_control"].is_null());
+  bool said = false;
+  for (const auto& w : s["warnings"]) said = said || w.get<std::string>().find("manual-control analysis not made") == 0;
+  EXPECT_TRUE(said) << s["warnings"].dump();
+}
+
 }  // namespace
 }  // namespace rovlab::jobs
