@@ -118,6 +118,19 @@ if(ROVLAB_BUILD_TESTS)
                    --parallel 2 --check --max-kp-error 0.6 --max-delay-error 0.5 --min-share 0 --min-coverage 0.4
                    --require-flags)
   set_tests_properties(person_validation_fast PROPERTIES LABELS integration TIMEOUT 300)
+  # issue 14: the manual-control analysis on scripted people (compensatory, no integral action: a
+  # simplified precision model each) driving the multisine target-tracking preset through the real
+  # server; scripts/mc-validation runs more of them. What holds with a margin: crossover and phase
+  # margin within 5 %, three in four precision-model parameters within 10 %; the FRF points fall
+  # inside their circles at 50-60 %, not 90 % (the live chain adds ~0.02 s that the scripted
+  # person's law does not contain, core/IDENTIFICATION.md), so that bar is 0.3 here
+  add_executable(mc_validation ident/mc_validation.cpp ident/synthetic_person.cpp)
+  target_link_libraries(mc_validation PRIVATE rovlab_test_client rovlab_options)
+  add_dependencies(mc_validation rovlab)
+  add_test(NAME mc_validation_fast
+           COMMAND mc_validation --people 2 --time-scale 10 --seed 3 --parallel 2 --check --min-param-share 0.75
+                   --min-frf-coverage 0.3)
+  set_tests_properties(mc_validation_fast PROPERTIES LABELS integration TIMEOUT 300)
   set(ROVLAB_TEST_LABEL unit)
   # issue 7: hardening (message parsing, security, faults)
   rovlab_test(live_messages_test server/live/live_messages_test.cpp rovlab_live)

@@ -229,11 +229,18 @@ double PersonModel::clamped_share() const { return steps_ > 0 ? double(clamped_)
 // ---- the scenario and the session ---------------------------------------------------------------
 
 json person_scenario(unsigned short port, const PersonSpec& p) {
-  const std::string preset = "paper_" + p.mission + "_" + p.camera;
+  // a multisine run is the target-tracking task of the manual-control analysis (issue 14): its
+  // length is the preset's (run-in plus whole periods of the forcing), its forcing seeded
+  const bool multisine = p.mission == "multisine";
+  const std::string preset = multisine ? "multisine_target_" + p.camera : "paper_" + p.mission + "_" + p.camera;
   const auto r = http(port, "GET", "/api/scenarios/" + preset);
   if (r.status != 200) throw std::runtime_error("GET /api/scenarios/" + preset + ": " + std::to_string(r.status));
   json doc = r.body_json();
   doc["name"] = "synthetic_" + p.name;
+  if (multisine) {
+    doc["mission"]["seed"] = p.path_seed;
+    return doc;
+  }
   doc["duration"] = p.duration;
   if (p.mission == "random") {
     doc["mission"]["seed"] = p.path_seed;
