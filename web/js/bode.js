@@ -44,6 +44,9 @@ const MODEL_STYLE = {
   'precision/time': { color: '#c39bff', name: 'precision model, time domain' },
   'crossover/frequency': { color: '#62d98b', name: 'crossover model, frequency domain' },
   'crossover/time': { color: '#b5e86b', name: 'crossover model, time domain' },
+  // the paper's PID identified on the same run, drawn against the FRF it was not fitted to
+  'pid/time': { color: '#ff9f43', name: 'PID of the time-domain fit (not fitted to the FRF)' },
+  'pid/frequency': { color: '#f368e0', name: 'PID of the spectrum fit (not fitted to the FRF)' },
 };
 const modelStyle = (m) => MODEL_STYLE[`${m.model}/${m.domain}`] || { color: '#e8eef3', name: `${m.model || 'model'} (${m.domain || '?'})` };
 const VIEWS = {

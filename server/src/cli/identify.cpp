@@ -173,6 +173,12 @@ void print_manual_control(std::ostream& out, const ManualControlResult& mc) {
         out << "not fitted: " << fm.message << "\n";
         continue;
       }
+      if (fm.model == "pid") {
+        // the PID of the same run against the FRF: its values, not a fit to the FRF
+        for (const auto& q : fm.params) out << q.name << " " << std::setprecision(4) << q.value << "; ";
+        out << "VAF of the FRF " << std::setprecision(1) << fm.vaf << " %; " << fm.message << "\n";
+        continue;
+      }
       for (const auto& q : fm.params)
         out << q.name << " " << std::setprecision(4) << q.value << " [" << q.lo << ", " << q.hi << "]"
             << (q.at_bound ? " AT BOUND" : "") << "; ";
@@ -312,6 +318,7 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
       return 0;
     }
     const IdentificationResult r = identify(run, o);
+    if (mc) add_pid_checks(*mc, r);
 
     // the table
     out << "run            " << path << " (" << (r.camera == Camera::kInboard ? "inboard" : "external") << " camera, "

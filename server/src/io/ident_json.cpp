@@ -282,7 +282,9 @@ const ident::FittedParam* param_named(const ident::FittedModel& m, const std::st
 }
 
 std::string param_unit(const std::string& name, int mode) {
-  if (name == "K_p") return mode == 2 ? "deg/deg" : "deg/m";
+  if (name == "K_p" || name == "K_P") return mode == 2 ? "deg/deg" : "deg/m";
+  if (name == "K_I") return mode == 2 ? "deg/(deg s)" : "deg/(m s)";
+  if (name == "K_D") return mode == 2 ? "deg s/deg" : "deg s/m";
   if (name == "omega_nm" || name == "omega_c") return "rad/s";
   if (name == "zeta_nm") return "1";
   return "s";
@@ -301,9 +303,18 @@ json model_curve(const ident::FittedModel& m, double f_lo, double f_hi) {
   for (int i = 0; i < kPoints; ++i) {
     f[i] = f_lo * std::pow(f_hi / f_lo, double(i) / (kPoints - 1));
     const double w = 2 * kPi * f[i];
-    if (m.model == "crossover")
-      h[i] = value("omega_c", 0) * std::exp(std::complex<double>(0, -w * value("tau_e", 0))) / std::complex<double>(0, w);
-    else
+    if (m.model == "crossover") {
+      h[i] = ident::crossover_model(value("omega_c", 0), value("tau_e", 0), w);
+    } else if (m.model == "pid") {
+      // the PID's describing function from its parameters (pid_against_frf's), lag included
+      const std::complex<double> s(0, w);
+      h[i] = (value("K_P", 0) + value("K_I", 0) / s + value("K_D", 0) * s) * std::exp(-s * value("tau", 0));
+      if (param_named(m, "T_n")) h[i] /= value("T_n", 0) * s + 1.0;
+      if (param_named(m, "omega_nm")) {
+        const double wn = value("omega_nm", 0), z = value("zeta_nm", 0);
+        h[i] *= wn * wn / (s * s + 2 * z * wn * s + wn * wn);
+      }
+    } else
       h[i] = ident::precision_model(value("K_p", 0), value("T_L", 0), value("T_I", 0), value("tau", 0),
                                     value("omega_nm", 0), value("zeta_nm", 0), w);
   }

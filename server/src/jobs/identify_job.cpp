@@ -173,6 +173,7 @@ std::optional<IdentifyOutcome> run_identify_job(storage::StorageReader& reader, 
     try {
       const auto t0 = std::chrono::steady_clock::now();
       ident::ManualControlResult mc = ident::analyse_manual_control(prepared, *forcing, mo);
+      ident::add_pid_checks(mc, r);
       mc.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       doc["manual_control"] = io::manual_control_to_json(mc);
     } catch (const ident::IdentError& e) {

@@ -70,6 +70,18 @@ TEST(CliIdentify, AMultisineRunGetsTheManualControlAnalysisAndFrfAloneNeedsForci
   j = nlohmann::json::parse(slurp(out));
   EXPECT_TRUE(j.contains("time_domain"));
   EXPECT_EQ(j["manual_control"]["modes"]["psi"]["points"].size(), 10u);
+  // the cross-check: the time-domain PID's describing function against the FRF (a gain of 10
+  // with the 0.7 s delay: the FRF's own shape)
+  int pid_models = 0;
+  for (const auto& m : j["manual_control"]["modes"]["x"]["models"])
+    if (m["model"] == "pid") {
+      ++pid_models;
+      EXPECT_EQ(m["domain"], "time");
+      EXPECT_NEAR(m["params"]["K_P"]["value"].get<double>(), 10.0, 0.2);
+      EXPECT_GT(m["vaf_percent"].get<double>(), 99.0);
+      EXPECT_EQ(m["curve"]["of"], "H_p");
+    }
+  EXPECT_EQ(pid_models, 1);
   // a run without forcing functions: frf refused with a message; other methods carry no block
   r = run(cmd_identify, {run_file("json").string(), "--method", "frf"});
   EXPECT_EQ(r.code, 2);

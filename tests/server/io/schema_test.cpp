@@ -266,12 +266,15 @@ TEST(Schemas, TheManualControlBlockOfAMultisineRunValidates) {
   ident::IdentifyOptions o;
   o.window = 250.0;
   o.base = syn.truth;
-  json doc = io::identification_to_json(ident::identify(syn.run, o), false);
-  doc["manual_control"] = io::manual_control_to_json(ident::analyse_manual_control(syn.run, *forcing));
+  const ident::IdentificationResult r = ident::identify(syn.run, o);
+  json doc = io::identification_to_json(r, false);
+  ident::ManualControlResult mc = ident::analyse_manual_control(syn.run, *forcing);
+  ident::add_pid_checks(mc, r);
+  doc["manual_control"] = io::manual_control_to_json(mc);
   const json& x = doc["manual_control"]["modes"]["x"];
   ASSERT_EQ(x["points"].size(), forcing->target_k[0].size());
   EXPECT_TRUE(x["crossover"]["found"].get<bool>());
-  ASSERT_EQ(x["models"].size(), 3u);  // crossover, precision (frequency), precision (time)
+  ASSERT_EQ(x["models"].size(), 4u);  // crossover, precision (frequency, time), the time-domain PID
   for (const json& m : x["models"]) EXPECT_TRUE(m["curve"].is_object()) << m.dump().substr(0, 200);
   EXPECT_EQ(v.check(v.identification(), doc), "");
   doc["manual_control"] = nullptr;  // an analysis that could not be made
@@ -285,7 +288,7 @@ TEST(Schemas, TheManualControlBlockOfAMultisineRunValidates) {
   const std::vector<json> bad_full = edited(full, {
       [](json& d) { d["manual_control"]["modes"]["x"]["points"][0]["channel"] = "noise"; },
       [](json& d) { d["manual_control"]["modes"]["x"]["points"][0]["H_p"].erase("radius"); },
-      [](json& d) { d["manual_control"]["modes"]["x"]["models"][0]["model"] = "pid"; },
+      [](json& d) { d["manual_control"]["modes"]["x"]["models"][0]["model"] = "mcruer"; },
       [](json& d) { d["manual_control"]["modes"]["z"] = d["manual_control"]["modes"]["x"]; },
   });
   for (const auto& d : bad_full) EXPECT_NE(v.check(v.identification(), d), "") << d.dump().substr(0, 200);

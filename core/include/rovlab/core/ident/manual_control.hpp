@@ -141,6 +141,21 @@ const FittedParam& param(const FittedModel& m, const std::string& name);
 // a mode's fitted model by model and domain (null when not fitted)
 const FittedModel* find_model(const ModeAnalysis& m, const std::string& model, const std::string& domain);
 
+// The paper's PID against the FRF (issue 14's cross-check): the describing function of a PID
+// identified on the same run, H = (K_P + K_I / (jw) + K_D jw) e^(-jw (T_d + T_dh)) (its lag
+// too when it has one; T^ = T assumed: the error it reads is the true one delayed), at each FRF
+// point of `mode`: model "pid", domain `domain` ("time" or "frequency": the fit it came from),
+// its gains and delay as params (not fitted here: se 0), the FRF's VAF of it, and the message
+// saying at how many points it lies inside the confidence circle. Added to the mode's models by
+// the callers that have a PID result (the identification job, rovlab identify).
+FittedModel pid_against_frf(const ModeAnalysis& m, const PidParams& pid, double video_delay, const std::string& domain);
+struct IdentificationResult;
+// pid_against_frf for every analysed mode the identification fitted, for its time-domain and
+// complex-spectrum PIDs (whichever it has), appended to the modes' models
+void add_pid_checks(ManualControlResult& mc, const IdentificationResult& r);
+// the PID's describing function at omega [rad/s] for mode m (as pid_against_frf reads it)
+std::complex<double> pid_describing_function(const PidParams& pid, int mode, double video_delay, double omega);
+
 // the forcing functions of a scenario: a multisine mission's excited k per mode and channel and
 // its measurement window (run-in, periods); nullopt for a mission without forcing functions
 std::optional<ForcingSpec> forcing_of(const Scenario& s);
