@@ -9,6 +9,7 @@
 
 #include "command.hpp"
 #include "rovlab/core/ident/identify.hpp"
+#include "rovlab/core/ident/manual_control.hpp"
 #include "rovlab/cli/commands.hpp"
 #include "rovlab/io/documents.hpp"
 #include "rovlab/io/ident_json.hpp"
@@ -27,7 +28,9 @@ constexpr const char* kHelp =
     "identified, the rest not) and along the random path band-limited below 0.3 Hz (frequency\n"
     "domain, complex and magnitude-only fits, with and without the low-pass filter of §3.1). It\n"
     "identifies the operator in both domains and prints Tables 1-3 of the paper beside ours with a\n"
-    "verdict per claim, and writes the series behind Figs. 5-10 as CSV and JSON in DIR.\n"
+    "verdict per claim, and writes the series behind Figs. 5-10 as CSV and JSON in DIR. Past the\n"
+    "paper, it checks the manual-control analysis on the multisine presets: their gain-only model\n"
+    "operator is recovered by the crossover model (w_c = K_P Gamma) and the precision model.\n"
     "\n"
     "options:\n"
     "  --out DIR              where the series go (default: reproduce_out)\n"
@@ -394,6 +397,60 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
         }
     }
 
+    // issue 14, past the paper: the manual-control analysis recovers a model operator of known
+    // structure. The multisine presets' operator is a gain K_P with the delay T = T_d + T_dh and
+    // no feed-forward; the vehicle integrates the stick (H_c ~ Gamma / (jw)), so the loop is
+    // McRuer's crossover model with w_c = K_P Gamma (0.33 rad/s on x, y; 0.9 on psi) and
+    // tau_e = T plus the vehicle's small lag; the precision model reads K_p = K_P, tau = T.
+    json manual = json::object();
+    {
+      out << "\nManual control (issue 14): the multisine target-tracking presets with their gain-only model "
+             "operator\n  camera    mode  w_c model [rad/s] (K_P Gamma)  tau_e [s]  w_c measured  phase margin"
+             "  precision K_p (K_P)  tau + 2 zeta/w_nm [s] (T)\n";
+      std::ostringstream ev;
+      ev << std::fixed;
+      int held = 0, checked = 0;
+      for (const Case& c : cases) {
+        std::shared_ptr<const Scenario> sc;
+        const auto run = run_preset("multisine_target_" + c.camera, remnant, seed, sc);
+        const auto forcing = forcing_of(*sc);
+        if (!forcing) throw std::logic_error("the multisine preset has no forcing");
+        const ManualControlResult mc = analyse_manual_control(*run, *forcing);
+        manual[c.camera] = io::manual_control_to_json(mc);
+        const double T = sc->video_delay + sc->model_operator.T_dh;
+        for (const ModeAnalysis& m : mc.modes) {
+          const double K = sc->model_operator.K_P(m.mode), wc_true = K * sc->model_operator.gamma(m.mode);
+          const FittedModel* co = find_model(m, "crossover", "frequency");
+          const FittedModel* pr = find_model(m, "precision", "frequency");
+          const double wc = co && co->ok ? param(*co, "omega_c").value : NAN;
+          const double te = co && co->ok ? param(*co, "tau_e").value : NAN;
+          const double kp = pr && pr->ok ? param(*pr, "K_p").value : NAN;
+          // the delay with the neuromuscular term's low-frequency equivalent 2 zeta / w_nm: a
+          // lag-free operator's fit puts a fast w_nm above the band that takes a share of T
+          const double tau = pr && pr->ok ? param(*pr, "tau").value + 2 * param(*pr, "zeta_nm").value /
+                                                                        param(*pr, "omega_nm").value
+                                          : NAN;
+          out << "  " << std::left << std::setw(9) << c.camera << " " << std::setw(5) << kMode[m.mode] << std::right
+              << std::setprecision(3) << std::setw(8) << wc << " (" << wc_true << ")" << std::setw(16) << te
+              << std::setw(12) << m.omega_c << std::setprecision(1) << std::setw(11) << m.phase_margin << " deg"
+              << std::setprecision(3) << std::setw(12) << kp << " (" << K << ")" << std::setw(10) << tau << " (" << T
+              << ")\n";
+          checked += 3;
+          held += std::abs(wc / wc_true - 1) <= 0.1;
+          held += std::abs(kp / K - 1) <= 0.1;
+          held += std::abs(tau / T - 1) <= 0.1;
+          ev << c.camera << " " << kMode[m.mode] << ": w_c " << std::setprecision(3) << wc << " vs " << wc_true
+             << ", K_p " << kp << " vs " << K << ", tau " << tau << " vs " << T << "; ";
+        }
+      }
+      verdict("the crossover and precision models recover a model operator of known structure (issue 14)",
+              std::optional<bool>(checked > 0 && held == checked),
+              "on the multisine presets, the crossover model's w_c within 10 % of K_P Gamma and the precision "
+              "model's K_p and delay (tau + 2 zeta_nm / w_nm, the lag's low-frequency share) within 10 % of K_P and "
+              "T_d + T_dh, every mode and camera",
+              ev.str());
+    }
+
     // the series behind Figs. 5-10
     const std::filesystem::path d(dir);
     json figs;
@@ -423,7 +480,8 @@ int cmd_reproduce(const Args& args, std::ostream& out, std::ostream& err) {
     }
     json doc = {{"remnant_deg", remnant}, {"seed", seed}, {"plant", plant == Plant::kLinear ? "linear" : "nonlinear"},
                 {"lowpass_hz", lowpass}, {"table1", t1}, {"table2", t2}, {"table3", t3}, {"verdicts", verdicts},
-                {"figures", figs}, {"converged", converged}, {"verdicts_evaluable", all_evaluable}};
+                {"figures", figs}, {"manual_control", manual}, {"converged", converged},
+                {"verdicts_evaluable", all_evaluable}};
     write_text(d / "reproduce.json", doc.dump() + "\n");
     out << "\nseries written to " << dir << "/: fig5_6_{external,inboard}_{time,spectra}.csv (Figs. 5-6), "
         << "fig7_8_9_{external,inboard}.csv (Figs. 7-9), fig10_paths.csv (Fig. 10), reproduce.json (all)\n";

@@ -257,7 +257,18 @@ TEST(CliReproduce, PrintsTheTablesWithVerdictsAndWritesTheFigures) {
                         "fig7_8_9_inboard.csv", "fig10_paths.csv", "reproduce.json"})
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
   const nlohmann::json doc = nlohmann::json::parse(slurp(dir / "reproduce.json"));
-  EXPECT_EQ(doc["verdicts"].size(), 5u);
+  EXPECT_EQ(doc["verdicts"].size(), 6u);
+  // issue 14: the manual-control check on the multisine presets holds (a gain-only operator's
+  // crossover w_c = K_P Gamma, its gain and delay from the precision model)
+  bool manual_claim = false;
+  for (const auto& v : doc["verdicts"])
+    if (v["claim"].get<std::string>().find("known structure (issue 14)") != std::string::npos) {
+      manual_claim = true;
+      EXPECT_EQ(v["holds"], true) << v.dump();
+    }
+  EXPECT_TRUE(manual_claim);
+  EXPECT_EQ(doc["manual_control"]["external"]["modes"]["psi"]["points"].size(), 10u);
+  EXPECT_NE(r.out.find("Manual control (issue 14)"), std::string::npos);
   // the new models re-checked: the structure comparison is evaluated on the lag-free model
   // operator (it does not hold on the linear plant: a fitted first-order lag soaks up the vehicle
   // dynamics the linear plant leaves out; core/IDENTIFICATION.md)
