@@ -211,6 +211,7 @@ std::string pct(double v) {
 struct Tally {
   int frf_n = 0, frf_in = 0;
   int param_n = 0, param_ok = 0;
+  int domain_n[2] = {0, 0}, domain_ok[2] = {0, 0};  // the parameter checks per fit: frequency, time
   int cross_n = 0, cross_ok = 0;
 };
 
@@ -359,6 +360,9 @@ int main(int argc, char** argv) {
           const bool ok = std::abs(rel) <= opt.max_param_error;
           ++tally.param_n;
           tally.param_ok += ok;
+          const int d = domain == "time" ? 1 : 0;
+          ++tally.domain_n[d];
+          tally.domain_ok[d] += ok;
           std::cout << name << " " << fmt(got) << " (true " << fmt(value) << ", " << pct(rel) << (ok ? "" : " MISS")
                     << ")  ";
           mj[domain][name] = {{"value", got}, {"truth", value}};
@@ -398,7 +402,9 @@ int main(int argc, char** argv) {
             << tally.frf_n << " (" << fmt(100 * share(tally.frf_in, tally.frf_n), 1) << " %; bar "
             << fmt(100 * opt.min_frf_coverage, 0) << " %) " << (frf_ok ? "PASS" : "FAIL") << "\n"
             << "  precision-model K_p, T_L, tau, w_nm within " << fmt(100 * opt.max_param_error, 0) << " %: "
-            << tally.param_ok << " of " << tally.param_n << " " << (param_ok ? "PASS" : "FAIL") << "\n"
+            << tally.param_ok << " of " << tally.param_n << " " << (param_ok ? "PASS" : "FAIL") << " (fitted to the FRF "
+            << tally.domain_ok[0] << " of " << tally.domain_n[0] << ", to the deflection " << tally.domain_ok[1] << " of "
+            << tally.domain_n[1] << ")\n"
             << "  crossover w_c and phase margin within " << fmt(100 * opt.max_crossover_error, 0) << " %: "
             << tally.cross_ok << " of " << tally.cross_n << " " << (cross_ok ? "PASS" : "FAIL") << "\n";
   if (!opt.json_out.empty()) {
