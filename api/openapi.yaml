@@ -823,7 +823,7 @@ components:
         identification:
           type: object
           nullable: true
-          description: "the run's identification: job_id, status, error, model, K_P, K_I, K_D, mse_identified ([x, y, psi], of the first model)"
+          description: "the run's identification: job_id, status, error, model, K_P, K_I, K_D, mse_identified ([x, y, psi], of the first model); omega_c [rad/s] and phase_margin_deg ([x, y, psi]) of a forced run's manual-control analysis (null without one, or where a mode has no crossover)"
     IdentificationEntry:
       type: object
       required: [job_id, domain, status, progress, attempts, error, result]

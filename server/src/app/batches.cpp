@@ -420,7 +420,9 @@ json summary_rows(const std::vector<storage::BatchRow>& batch_rows) {
                                {"K_P", modes_array(field("K_P"))},
                                {"K_I", modes_array(field("K_I"))},
                                {"K_D", modes_array(field("K_D"))},
-                               {"mse_identified", modes_array(field("mse_identified"))}};
+                               {"mse_identified", modes_array(field("mse_identified"))},
+                               {"omega_c", modes_array(field("omega_c"))},
+                               {"phase_margin_deg", modes_array(field("phase_margin_deg"))}};
     }
     rows.push_back(std::move(row));
   }
@@ -459,7 +461,8 @@ std::string rows_csv(const json& rows) {
   for (const auto& p : params) out << ",sweep_" << p;  // sweep_K_P: never the identified K_P_x, ...
   out << ",job_id,status,run_id,run_status,duration,marks_reached,marks_total,mse_x_m2,mse_y_m2,mse_psi_deg2,"
          "saturation_fraction,ident_job_id,ident_status,model,K_P_x,K_P_y,K_P_psi,K_I_x,K_I_y,K_I_psi,K_D_x,"
-         "K_D_y,K_D_psi,mse_ident_x,mse_ident_y,mse_ident_psi,error\n";
+         "K_D_y,K_D_psi,mse_ident_x,mse_ident_y,mse_ident_psi,omega_c_x,omega_c_y,omega_c_psi,phase_margin_x_deg,"
+         "phase_margin_y_deg,phase_margin_psi_deg,error\n";
   const json none = nullptr;
   for (const auto& r : rows) {
     out << csv_cell(r["index"]) << "," << csv_cell(r["scenario"]) << "," << csv_cell(r["camera"]);
@@ -475,7 +478,7 @@ std::string rows_csv(const json& rows) {
     const json& id = r["identification"];
     auto ident = [&](const char* k) { return id.is_object() ? id.value(k, none) : none; };
     out << "," << csv_cell(ident("job_id")) << "," << csv_cell(ident("status")) << "," << csv_cell(ident("model"));
-    for (const char* k : {"K_P", "K_I", "K_D", "mse_identified"}) {
+    for (const char* k : {"K_P", "K_I", "K_D", "mse_identified", "omega_c", "phase_margin_deg"}) {
       const json v = ident(k);
       for (std::size_t m = 0; m < 3; ++m) out << "," << csv_cell(v.is_array() && v.size() == 3 ? v[m] : none);
     }

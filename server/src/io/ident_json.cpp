@@ -234,7 +234,25 @@ json identification_to_json(const ident::IdentificationResult& r, bool series) {
 }
 
 nlohmann::json identification_headline(const nlohmann::json& doc) {
-  json head = {{"model", nullptr}, {"K_P", nullptr}, {"K_I", nullptr}, {"K_D", nullptr}, {"mse_identified", nullptr}};
+  json head = {{"model", nullptr}, {"K_P", nullptr},           {"K_I", nullptr},
+               {"K_D", nullptr},   {"mse_identified", nullptr}, {"omega_c", nullptr},
+               {"phase_margin_deg", nullptr}};
+  // a forced run's crossover per mode (issue 14): what a batch sweep of the operator shows beside
+  // its gains (null where the mode has no crossover or the run no manual-control analysis)
+  if (doc.is_object() && doc.contains("manual_control") && doc["manual_control"].is_object() &&
+      doc["manual_control"].contains("modes") && doc["manual_control"]["modes"].is_object()) {
+    json wc = {{"x", nullptr}, {"y", nullptr}, {"psi", nullptr}}, pm = wc;
+    for (const char* m : {"x", "y", "psi"}) {
+      const json& modes = doc["manual_control"]["modes"];
+      if (!modes.contains(m) || !modes[m].is_object() || !modes[m].contains("crossover")) continue;
+      const json& c = modes[m]["crossover"];
+      if (!c.is_object() || !c.value("found", false)) continue;
+      wc[m] = c.value("omega_c", json(nullptr));
+      pm[m] = c.value("phase_margin_deg", json(nullptr));
+    }
+    head["omega_c"] = wc;
+    head["phase_margin_deg"] = pm;
+  }
   if (!doc.is_object() || !doc.contains("models") || !doc["models"].is_array() || doc["models"].empty())
     return head;
   const json& m = doc["models"][0];

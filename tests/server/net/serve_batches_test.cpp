@@ -138,6 +138,41 @@ TEST(ServeBatches, ASweepOfTwentyFourRunsCompletesStoredAndIdentified) {
   expect_error(api(p, "POST", target + "/cancel"), 409, "batch_ended", "");
 }
 
+// issue 14: a sweep of the multisine preset's gain-only operator; each row's crossover is the
+// gain times the joystick gain (w_c = K_P Gamma, Gamma 0.033 (m/s)/deg on x, y), in the summary
+// and the CSV: the check a batch user makes that the analysis recovers an operator of known form
+TEST(ServeBatches, AMultisineSweepShowsEachRunsCrossoverAtItsGainTimesGamma) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--workers", "2", "--admin-key", kKey});
+  const unsigned short p = server.port();
+  const json body = {{"scenarios", {"multisine_target_external"}},
+                     {"sweep", {{"K_P", {{6.0, 6.0, 1.2}, {12.0, 12.0, 1.2}}}}},
+                     {"identify", {{"method", "time"}}}};
+  const HttpResult r = api(p, "POST", "/api/batches", body.dump());
+  ASSERT_EQ(r.status, 201) << r.body;
+  const std::string target = "/api/batches/" + std::to_string(r.body_json()["id"].get<std::int64_t>());
+  const json b = api.poll_until(p, target, batch_over, 240s);
+  ASSERT_EQ(b["status"], "done") << b.dump().substr(0, 800);
+  const json& rows = b["summary"];
+  ASSERT_EQ(rows.size(), 2u);
+  for (const json& row : rows) {
+    const json& id = row["identification"];
+    ASSERT_EQ(id["status"], "done") << row.dump();
+    const double kp = row["parameters"]["K_P"][0].get<double>();
+    ASSERT_TRUE(id["omega_c"][0].is_number()) << id.dump();
+    EXPECT_NEAR(id["omega_c"][0].get<double>(), kp * 0.033, 0.05 * kp * 0.033) << id.dump();
+    EXPECT_NEAR(id["omega_c"][2].get<double>(), 1.2 * 0.75, 0.05 * 0.9) << id.dump();
+    EXPECT_GT(id["phase_margin_deg"][0].get<double>(), 0.0);
+  }
+  // the stiffer operator crosses over higher with less phase margin
+  EXPECT_GT(rows[1]["identification"]["omega_c"][0].get<double>(), rows[0]["identification"]["omega_c"][0].get<double>());
+  EXPECT_LT(rows[1]["identification"]["phase_margin_deg"][0].get<double>(),
+            rows[0]["identification"]["phase_margin_deg"][0].get<double>());
+  const HttpResult csv = api(p, "GET", target + "/results?format=csv");
+  ASSERT_EQ(csv.status, 200);
+  EXPECT_NE(csv.body.find(",omega_c_x,omega_c_y,omega_c_psi,phase_margin_x_deg,"), std::string::npos) << csv.body;
+}
+
 TEST(ServeBatches, CancelStopsABatchMidWay) {
   TempDir dir;
   ServerProcess server(dir.path(), {"--workers", "1", "--admin-key", kKey});

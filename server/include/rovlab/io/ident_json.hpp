@@ -24,7 +24,8 @@ nlohmann::json identification_to_json(const ident::IdentificationResult& r, bool
 nlohmann::json manual_control_to_json(const ident::ManualControlResult& r, double confidence = 0.95);
 
 // A result's headline, what a listing shows of it (the batch summary table): its first model's
-// label, gains and identified MSE, {"model", "K_P", "K_I", "K_D", "mse_identified"}, each null
+// label, gains and identified MSE, {"model", "K_P", "K_I", "K_D", "mse_identified"}, and a forced
+// run's crossover {"omega_c", "phase_margin_deg"} per mode (issue 14), each null
 // where the document has none. It reads a document of identification_to_json's shape (a stored
 // result, series or not), so it serves results of earlier versions alike.
 nlohmann::json identification_headline(const nlohmann::json& doc);
