@@ -234,11 +234,10 @@ json identification_to_json(const ident::IdentificationResult& r, bool series) {
 }
 
 nlohmann::json identification_headline(const nlohmann::json& doc) {
-  json head = {{"model", nullptr}, {"K_P", nullptr},           {"K_I", nullptr},
-               {"K_D", nullptr},   {"mse_identified", nullptr}, {"omega_c", nullptr},
-               {"phase_margin_deg", nullptr}};
+  json head = {{"model", nullptr}, {"K_P", nullptr}, {"K_I", nullptr}, {"K_D", nullptr}, {"mse_identified", nullptr}};
   // a forced run's crossover per mode (issue 14): what a batch sweep of the operator shows beside
-  // its gains (null where the mode has no crossover or the run no manual-control analysis)
+  // its gains (null where the mode has no crossover); absent without a manual-control analysis,
+  // so the headlines stored before it (migration 0007 wrote them) keep their shape
   if (doc.is_object() && doc.contains("manual_control") && doc["manual_control"].is_object() &&
       doc["manual_control"].contains("modes") && doc["manual_control"]["modes"].is_object()) {
     json wc = {{"x", nullptr}, {"y", nullptr}, {"psi", nullptr}}, pm = wc;

@@ -199,8 +199,7 @@ TEST(Headline, TheFirstModelsLabelGainsAndIdentifiedMseFromAResultOfEitherForm) 
   EXPECT_EQ(head["K_I"], m["pid"]["K_I"]);
   EXPECT_EQ(head["K_D"], m["pid"]["K_D"]);
   EXPECT_EQ(head["mse_identified"], m["metrics"]["mse_identified"]);
-  EXPECT_EQ(head.size(), 7u);
-  EXPECT_TRUE(head["omega_c"].is_null());  // no manual-control analysis: no crossover
+  EXPECT_EQ(head.size(), 5u);  // no manual-control analysis: no crossover fields
   EXPECT_TRUE(head["K_P"]["x"].is_number());
   // the summary form (no series) has the same headline
   EXPECT_EQ(io::identification_headline(io::identification_to_json(both_domains(), false)), head);
@@ -208,7 +207,7 @@ TEST(Headline, TheFirstModelsLabelGainsAndIdentifiedMseFromAResultOfEitherForm) 
   for (const json& none : {json::object(), json::parse(R"({"models":[]})"), json::parse(R"({"models":[3]})"),
                            json::array(), json(nullptr)}) {
     const json h = io::identification_headline(none);
-    ASSERT_EQ(h.size(), 7u) << none.dump();
+    ASSERT_EQ(h.size(), 5u) << none.dump();
     for (const auto& [k, v] : h.items()) EXPECT_TRUE(v.is_null()) << k << " of " << none.dump();
   }
 }
@@ -280,6 +279,7 @@ TEST(Schemas, TheManualControlBlockOfAMultisineRunValidates) {
   EXPECT_EQ(v.check(v.identification(), doc), "");
   // the headline carries the crossover per mode
   const json head = io::identification_headline(doc);
+  EXPECT_EQ(head.size(), 7u);
   EXPECT_EQ(head["omega_c"]["x"], x["crossover"]["omega_c"]);
   EXPECT_EQ(head["phase_margin_deg"]["psi"], doc["manual_control"]["modes"]["psi"]["crossover"]["phase_margin_deg"]);
   doc["manual_control"] = nullptr;  // an analysis that could not be made

@@ -25,7 +25,8 @@ nlohmann::json manual_control_to_json(const ident::ManualControlResult& r, doubl
 
 // A result's headline, what a listing shows of it (the batch summary table): its first model's
 // label, gains and identified MSE, {"model", "K_P", "K_I", "K_D", "mse_identified"}, and a forced
-// run's crossover {"omega_c", "phase_margin_deg"} per mode (issue 14), each null
+// run's crossover {"omega_c", "phase_margin_deg"} per mode (issue 14; only when the document has a
+// manual_control block), each null
 // where the document has none. It reads a document of identification_to_json's shape (a stored
 // result, series or not), so it serves results of earlier versions alike.
 nlohmann::json identification_headline(const nlohmann::json& doc);
