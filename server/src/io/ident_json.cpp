@@ -363,7 +363,32 @@ json manual_control_to_json(const ident::ManualControlResult& r, double confiden
       hp.push_back(p.H_p);
       if (p.has_open_loop) hol.push_back(p.H_ol);
     }
-    const std::vector<double> hp_phase = unwrapped_phases(hp), hol_phase = unwrapped_phases(hol);
+    // the phases' branches: a point's wrapped phase alone cannot say how many turns of delay lie
+    // behind it (0.7 s of delay turns the phase by 160 deg between the top two bins), so H_p's
+    // is taken nearest to the fitted precision model's continuous phase where there is one (else
+    // unwrapped along frequency), and H_ol's is H_p's plus the controlled element's,
+    // arg(H_ol / H_p) read in (-270, 90] (an integrator with a lag: about -90 to -135 deg)
+    std::vector<double> hp_phase = unwrapped_phases(hp), hol_phase;
+    if (const ident::FittedModel* pm = ident::find_model(m, "precision", "frequency"); pm && pm->ok) {
+      auto value = [&](const char* name) {
+        const ident::FittedParam* q = param_named(*pm, name);
+        return q ? q->value : 0.0;
+      };
+      for (std::size_t i = 0; i < m.points.size(); ++i) {
+        const double w = m.points[i].omega, wn = value("omega_nm"), z = value("zeta_nm");
+        double guide = std::atan(w * value("T_L")) - std::atan(w * value("T_I")) - w * value("tau");
+        if (wn > 0) guide += std::atan2(-2 * z * wn * w, wn * wn - w * w);
+        double ph = std::arg(m.points[i].H_p) / kDeg;
+        ph += 360.0 * std::round((guide / kDeg - ph) / 360.0);
+        hp_phase[i] = ph;
+      }
+    }
+    for (std::size_t i = 0; i < m.points.size(); ++i) {
+      if (!m.points[i].has_open_loop) continue;
+      double c = std::arg(m.points[i].H_ol / m.points[i].H_p) / kDeg;
+      if (c > 90.0) c -= 360.0;
+      hol_phase.push_back(hp_phase[i] + c);
+    }
     json points = json::array();
     double f_lo = 0, f_hi = 0;
     for (std::size_t i = 0, j = 0; i < m.points.size(); ++i) {
