@@ -104,6 +104,27 @@ function align(xsList, ysList) {
   return [xs, ...ys];
 }
 
+// a log axis' range around [lo, hi]: padded by 6 % of its span in decades, at least `minDecades`
+// wide (centred on the values, so a flat |H_p| sits mid-plot, not on an edge), its ends on whole
+// mantissas (0.6, 3, 20: uPlot's log ticks step from the range's minimum)
+function logRange(lo, hi, minDecades = 0.6) {
+  let a = Math.log10(lo), b = Math.log10(hi);
+  const pad = Math.max(0.06 * (b - a), (minDecades - (b - a)) / 2, 0);
+  a -= pad; b += pad;
+  const floorM = (e) => { const d = Math.floor(e); return Math.floor(10 ** (e - d) + 1e-9) * 10 ** d; };
+  const ceilM = (e) => { const d = Math.floor(e); return Math.ceil(10 ** (e - d) - 1e-9) * 10 ** d; };
+  return [Number(floorM(a).toPrecision(2)), Number(ceilM(b).toPrecision(2))];
+}
+
+// a log axis' tick labels: 3 significant digits, powers of ten for very small or large values
+// (uPlot's default prints 1e-8 as "0")
+const logTicks = (u, splits) => splits.map((v) => {
+  if (!isNum(v)) return '';
+  const a = Math.abs(v);
+  if (a !== 0 && (a < 1e-3 || a >= 1e5)) return v.toExponential(0).replace('e+', 'e');
+  return String(Number(v.toPrecision(3)));
+});
+
 function extent(values) {
   let lo = Infinity, hi = -Infinity;
   for (const v of values) if (isNum(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
@@ -140,8 +161,8 @@ function bodePanel(el, { kind, title, yLabel, points, curves, marks, height }) {
   if (isNum(marks.omegaC) && marks.omegaC > 0) xs.push(marks.omegaC);
   const xr = extent(xs), yr = extent(ys);
   if (!xr || !yr) { el.replaceChildren(h('p', { class: 'hint' }, `${title}: no values to plot.`)); return null; }
-  const xRange = uPlot.rangeLog(xr[0], xr[1], 10, false);
-  const yRange = logY ? uPlot.rangeLog(yr[0], yr[1], 10, false) : (() => {
+  const xRange = logRange(xr[0], xr[1], 1);
+  const yRange = logY ? logRange(yr[0], yr[1]) : (() => {
     const pad = Math.max(10, (yr[1] - yr[0]) * 0.06);
     return [Math.floor((yr[0] - pad) / 10) * 10, Math.ceil((yr[1] + pad) / 10) * 10];
   })();
@@ -241,7 +262,8 @@ function bodePanel(el, { kind, title, yLabel, points, curves, marks, height }) {
   const opts = {
     title, width: width(), height,
     scales: { x: { time: false, distr: 3, range: () => xRange }, y: logY ? { distr: 3, range: () => yRange } : { range: () => yRange } },
-    axes: [{ ...AXIS, label: OMEGA_LABEL, labelSize: 22 }, { ...AXIS, label: yLabel, labelSize: 30, size: 60 }],
+    axes: [{ ...AXIS, label: OMEGA_LABEL, labelSize: 22, values: logTicks },
+      { ...AXIS, label: yLabel, labelSize: 30, size: 60, ...(logY ? { values: logTicks } : {}) }],
     legend: { show: false },
     cursor: { show: false },
     series: [{},
@@ -261,15 +283,19 @@ function bodePanel(el, { kind, title, yLabel, points, curves, marks, height }) {
 function remnantPlot(el, mode, unit) {
   const rem = (Array.isArray(mode.remnant) ? mode.remnant : []).filter((r) => isNum(r?.f_hz) && r.f_hz > 0 && isNum(r.power) && r.power > 0);
   if (!rem.length) { el.replaceChildren(h('p', { class: 'hint' }, 'No remnant spectrum in the result.')); return null; }
-  const height = 150;
+  const height = 200;
   const width = () => Math.max(240, el.clientWidth - 8);
+  const omega = rem.map((r) => TWO_PI * r.f_hz), power = rem.map((r) => r.power);
+  const xr = extent(omega), yr = extent(power);
+  const xRange = logRange(xr[0], xr[1], 1), yRange = logRange(yr[0], yr[1], 1);
   const plot = new uPlot({
     title: 'Remnant spectrum', width: width(), height,
-    scales: { x: { time: false, distr: 3 }, y: { distr: 3 } },
-    axes: [{ ...AXIS, label: OMEGA_LABEL, labelSize: 22 }, { ...AXIS, label: `power [${unit.replace('^2', '²')}]`, labelSize: 30, size: 60 }],
+    scales: { x: { time: false, distr: 3, range: () => xRange }, y: { distr: 3, range: () => yRange } },
+    axes: [{ ...AXIS, label: OMEGA_LABEL, labelSize: 22, values: logTicks },
+      { ...AXIS, label: `power [${unit.replace('^2', '²')}]`, labelSize: 30, size: 60, values: logTicks }],
     legend: { show: false },
     series: [{}, { stroke: '#a9b8c6', width: 1.4, points: { show: true, size: 4, fill: '#a9b8c6' } }],
-  }, [rem.map((r) => TWO_PI * r.f_hz), rem.map((r) => r.power)], el);
+  }, [omega, power], el);
   el.dataset.points = String(rem.length);
   el.setAttribute('role', 'img');
   el.setAttribute('aria-label', `Remnant spectrum: ${rem.length} values of power [${unit}] over ω`);
@@ -388,8 +414,8 @@ export function manualControlSection(result) {
         : { confidence: conf, unity: view === 'H_ol', minus180: view === 'H_ol' };
       const what = `${m.label}: ${VIEWS[view].title}`;
       live = [
-        bodePanel(mag, { kind: 'mag', title: `${what}${dimensionless} — magnitude`, yLabel: `|${view}| [${unit}]`, points, curves, marks, height: 220 }),
-        bodePanel(phase, { kind: 'phase', title: `${what} — phase`, yLabel: `∠${view} [deg]`, points, curves, marks, height: 220 }),
+        bodePanel(mag, { kind: 'mag', title: `${what}${dimensionless} — magnitude`, yLabel: `|${view}| [${unit}]`, points, curves, marks, height: 250 }),
+        bodePanel(phase, { kind: 'phase', title: `${what} — phase`, yLabel: `∠${view} [deg]`, points, curves, marks, height: 250 }),
       ];
       legend.replaceChildren(legendOf(points, curves, marks));
       for (const b of buttons) b.setAttribute('aria-pressed', String(b.dataset.view === view));
