@@ -1,6 +1,8 @@
-// The run page's manual-control section (issue 14) rendered from a fixture: a server produces
-// `manual_control` only once the multisine mission and the analysis are merged, so this test
-// renders the identification module (web/js/identification.js + bode.js, served by the real
+// The run page's manual-control section (issue 14) rendered from a fixture. The real server's
+// multisine run is in manual-control-real.test.mjs (run.html, its points, ω_c, K_p, widths);
+// this file keeps what a real model-operator run never shows: disturbance-forcing points, points
+// without H_ol, a parameter at a search bound flagged, mode warnings, a failed analysis, and the
+// experiment report's rows. It renders the identification module (web/js/identification.js + bode.js, served by the real
 // server) into a page shell with the sample document (tests/web/fixtures/, the shape the server
 // emits) and checks that the page draws the server's numbers: the Bode plots with every FRF
 // point, the ω_c line in the open-loop view, the remnant, the tables. Screenshots at 1280×800 and
