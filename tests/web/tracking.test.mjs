@@ -40,8 +40,8 @@ async function drive(scenario, camera, shotName) {
   const frames = recordFrames(page);
   await createFromForm(page, scenario);
   // the page says what to follow, for this mission
-  const mission = scenario.includes('random') ? 'random' : 'marks';
-  assert.match(await page.locator('#track-text').textContent(), mission === 'random' ? /magenta target/ : /magenta pacer/);
+  const target = scenario.includes('random') || scenario.includes('multisine');
+  assert.match(await page.locator('#track-text').textContent(), target ? /magenta target/ : /magenta pacer/);
   await startRun(page);
   // the pacer moves away from the vehicle at rest: after a few seconds it is ahead in the view
   await until(async () => (await reference(page))?.k > 150, { timeout: 20000, label: 'frame 150 shown' });
@@ -98,6 +98,15 @@ test('the tracked reference is drawn in both views and follows the frames', asyn
   assertFollowsFrames(random.frames, random.checks, 'random, external');
   assert.ok(magentaPixels(random.png) > 50, `the target is visible in the external view (${magentaPixels(random.png)} magenta pixels)`);
   assert.match(random.hudRef, /^TARGET /);
+});
+
+// the multisine mission's target (issue 14) is the random path's mechanism: one moving mark
+test('the multisine target is drawn in the participant\'s view and follows the frames', async () => {
+  const ms = await drive('multisine_target_external', 'external', 'tracking-multisine-external');
+  const moved = assertFollowsFrames(ms.frames, ms.checks, 'multisine, external');
+  assert.ok(moved > 0.01, `the multisine target moves: ${moved} m in 1.5 s`);
+  assert.ok(magentaPixels(ms.png) > 50, `the target is visible in the external view (${magentaPixels(ms.png)} magenta pixels)`);
+  assert.match(ms.hudRef, /^TARGET /, `the HUD names the target: ${ms.hudRef}`);
 });
 
 test('a held key deflects proportionally, by the documented law, and returns when released', async () => {
