@@ -342,7 +342,10 @@ function modeTable(mode, key, confidence) {
         h('span', { class: 'ci' }, m.ok
           ? `VAF ${fmt(m.vaf_percent, 1)} % · BIC ${sig(m.bic, 4)} · cost ${sig(m.cost, 4)}${m.curve ? ` · curve of ${m.curve.of}` : ''}`
           : `fit failed: ${m.message || 'no reason given'}`),
-        m.ok && m.message ? h('span', { class: 'flag' }, `⚠ ${m.message}`) : null));
+        // the server's note on the fit: a warning when it did not converge or its intervals are
+        // too narrow, else plain (how it converged, the PID's points inside the circles)
+        m.ok && m.message ? (/not converged|too narrow/.test(m.message)
+          ? h('span', { class: 'flag' }, `⚠ ${m.message}`) : h('span', { class: 'note' }, m.message)) : null));
     // the value with its se and interval under it (as Table 1 above), so two columns fit a phone
     const params = Object.entries(m.params && typeof m.params === 'object' ? m.params : {}).map(([name, p]) =>
       h('tr', { dataset: { model: `${m.model}/${m.domain}`, param: name, atBound: String(Boolean(p?.at_bound)) } },
