@@ -29,13 +29,13 @@ constexpr const char* kHelp =
     "whole result (parameters, intervals, metrics, trajectories, spectra) as JSON.\n"
     "\n"
     "options:\n"
-    "  --method time|frequency|both|frf   time domain: output error (default); frequency domain:\n"
+    "  --method time|frequency|both|frf|mcruer   time domain: output error (default); frequency domain:\n"
     "                         complex and magnitude-only spectrum fits over the band; frf: only the\n"
     "                         manual-control analysis of a run with forcing functions (a multisine\n"
     "                         mission): the describing function H_p and open loop H_ol at the excited\n"
     "                         frequencies, coherence, remnant, crossover frequency and phase margin,\n"
-    "                         the crossover and precision models. A multisine run gets this analysis\n"
-    "                         with every method.\n"
+    "                         the crossover and precision models (mcruer: the same). A multisine run\n"
+    "                         gets this analysis with every method.\n"
     "  --window SECONDS       identification window from --window-start (default 250, the paper's)\n"
     "  --window-start SECONDS (default 0)\n"
     "  --modes x,y,psi        modes to identify (default all three)\n"
@@ -207,8 +207,8 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
         if (v == "time") o.method = Method::kTime;
         else if (v == "frequency") o.method = Method::kFrequency;
         else if (v == "both") o.method = Method::kBoth;
-        else if (v == "frf") frf_only = true;
-        else throw IdentError(IdentError::Kind::kBadOption, "--method must be time, frequency, both or frf");
+        else if (v == "frf" || v == "mcruer") frf_only = true;  // the FRF and McRuer's models
+        else throw IdentError(IdentError::Kind::kBadOption, "--method must be time, frequency, both or frf (mcruer)");
       } else if (a == "--window") {
         o.window = parse_number(a, value());
       } else if (a == "--window-start") {
