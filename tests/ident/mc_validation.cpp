@@ -34,13 +34,15 @@
 
 #include "../server/test_client.hpp"
 #include "synthetic_person.hpp"
+#include "validation_util.hpp"
 
 namespace {
 
 using nlohmann::json;
 using rovlab::synth::PersonSpec;
 using rovlab::synth::RunOutcome;
-using rovlab::test::http;
+using rovlab::synth::fmt;
+using rovlab::synth::pct;
 using cplx = std::complex<double>;
 
 constexpr const char* kAdminKey = "mc-validation-admin-key-0123456789abc";
@@ -112,10 +114,7 @@ Options parse(int argc, char** argv) {
 }
 
 json api(unsigned short port, const std::string& method, const std::string& target) {
-  const auto r = http(port, method, target, {}, {{"Authorization", std::string("Bearer ") + kAdminKey}},
-                      std::chrono::seconds(60));
-  if (r.status != 200) throw std::runtime_error(method + " " + target + ": " + std::to_string(r.status) + " " + r.body);
-  return r.body_json();
+  return rovlab::synth::admin_call(port, kAdminKey, method, target);
 }
 
 // compensatory people with no integral action: a simplified precision model each. The ranges are
@@ -192,20 +191,6 @@ bool crossing(const std::vector<std::pair<double, cplx>>& pts, double& wc, doubl
     }
   }
   return false;
-}
-
-std::string fmt(double v, int prec = 3) {
-  if (!std::isfinite(v)) return "-";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", prec, v);
-  return b;
-}
-
-std::string pct(double v) {
-  if (!std::isfinite(v)) return "-";
-  char b[64];
-  std::snprintf(b, sizeof b, "%+.1f%%", 100 * v);
-  return b;
 }
 
 struct Tally {
@@ -363,7 +348,7 @@ int main(int argc, char** argv) {
           const int d = domain == "time" ? 1 : 0;
           ++tally.domain_n[d];
           tally.domain_ok[d] += ok;
-          std::cout << name << " " << fmt(got) << " (true " << fmt(value) << ", " << pct(rel) << (ok ? "" : " MISS")
+          std::cout << name << " " << fmt(got) << " (true " << fmt(value) << ", " << pct(rel, 1) << (ok ? "" : " MISS")
                     << ")  ";
           mj[domain][name] = {{"value", got}, {"truth", value}};
         }
@@ -378,8 +363,8 @@ int main(int argc, char** argv) {
           const double wc = cr["omega_c"].get<double>(), pm = cr["phase_margin_deg"].get<double>();
           const double ewc = (wc - wc_t) / wc_t, epm = (pm - pm_t) / pm_t;
           tally.cross_ok += (std::abs(ewc) <= opt.max_crossover_error) + (std::abs(epm) <= opt.max_crossover_error);
-          std::cout << "\n      crossover " << fmt(wc) << " rad/s (true " << fmt(wc_t) << ", " << pct(ewc) << "), phase margin "
-                    << fmt(pm, 1) << " deg (true " << fmt(pm_t, 1) << ", " << pct(epm) << ")";
+          std::cout << "\n      crossover " << fmt(wc) << " rad/s (true " << fmt(wc_t) << ", " << pct(ewc, 1) << "), phase margin "
+                    << fmt(pm, 1) << " deg (true " << fmt(pm_t, 1) << ", " << pct(epm, 1) << ")";
           mj["crossover"] = {{"omega_c", wc}, {"omega_c_true", wc_t}, {"phase_margin_deg", pm}, {"phase_margin_true", pm_t}};
         } else {
           std::cout << "\n      crossover NOT FOUND (true " << fmt(wc_t) << " rad/s)";

@@ -33,6 +33,7 @@
 
 #include "../server/test_client.hpp"
 #include "synthetic_person.hpp"
+#include "validation_util.hpp"
 
 namespace {
 
@@ -40,7 +41,8 @@ using nlohmann::json;
 using rovlab::synth::Heading;
 using rovlab::synth::PersonSpec;
 using rovlab::synth::RunOutcome;
-using rovlab::test::http;
+using rovlab::synth::fmt;
+using rovlab::synth::pct;
 
 constexpr const char* kAdminKey = "person-validation-admin-key-0123456789";
 const char* const kModes[3] = {"x", "y", "psi"};
@@ -119,9 +121,7 @@ Options parse(int argc, char** argv) {
 }
 
 json api(unsigned short port, const std::string& method, const std::string& target) {
-  const auto r = http(port, method, target, {}, {{"Authorization", std::string("Bearer ") + kAdminKey}}, std::chrono::seconds(60));
-  if (r.status != 200) throw std::runtime_error(method + " " + target + ": " + std::to_string(r.status) + " " + r.body);
-  return r.body_json();
+  return rovlab::synth::admin_call(port, kAdminKey, method, target);
 }
 
 // every string under a key that names flags or warnings, anywhere in the document, with its path
@@ -306,20 +306,6 @@ std::array<bool, 3> excited(const PersonResult& r) {
                         comparable && r.spec.heading == Heading::kTracked && r.run.heading_visible &&
                             (r.spec.mission == "random" ? r.run.used_target : true)};
   return e;
-}
-
-std::string fmt(double v, int prec = 3) {
-  if (!std::isfinite(v)) return "-";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", prec, v);
-  return b;
-}
-
-std::string pct(double v) {
-  if (!std::isfinite(v)) return "-";
-  char b[64];
-  std::snprintf(b, sizeof b, "%+.0f%%", 100 * v);
-  return b;
 }
 
 struct Tally {
