@@ -268,7 +268,12 @@ RunOutcome run_person(unsigned short port, const std::string& admin_key, const P
                               {{"Authorization", "Bearer " + admin_key}});
     if (created.status != 201) throw std::runtime_error("POST /api/sessions: " + std::to_string(created.status) + " " + created.body);
     const json session = created.body_json();
-    test::WsClient ws(port, session["ws_url"].get<std::string>());
+    // TCP_NODELAY as a browser's WebSocket: a scripted person without it saw its inputs reach the
+    // server 0.0175 s (simulated, median, time scale 10) after it sent them: about half a frame
+    // interval, since the ACK rides on the next frame
+    test::WsClient::Options wo;
+    wo.no_delay = true;
+    test::WsClient ws(port, session["ws_url"].get<std::string>(), wo);
     if (ws.upgrade_status() != 101) throw std::runtime_error("upgrade refused: " + std::to_string(ws.upgrade_status()));
     const auto hello = ws.next_of_type("hello", std::chrono::seconds(10));
     if (!hello) throw std::runtime_error("no hello");

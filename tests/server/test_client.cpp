@@ -336,6 +336,7 @@ WsClient::WsClient(unsigned short port, const std::string& target, const Options
   sock.open(tcp::v4());
   if (opt.receive_buffer > 0) sock.set_option(asio::socket_base::receive_buffer_size(opt.receive_buffer));
   sock.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+  if (opt.no_delay) sock.set_option(tcp::no_delay(true));
   m.ws.set_option(websocket::stream_base::decorator([origin = opt.origin](websocket::request_type& req) {
     if (!origin.empty()) req.set(beast::http::field::origin, origin);
   }));

@@ -120,6 +120,10 @@ class WsClient {
   struct Options {
     std::string origin;        // Origin header (none if empty)
     int receive_buffer = 0;    // SO_RCVBUF before connecting (0: the kernel's)
+    // TCP_NODELAY, as browsers set it on a WebSocket: without it Nagle's algorithm holds a small
+    // message while an earlier one is unacknowledged, i.e. until the server's next frame carries
+    // the ACK (on average half a frame interval of simulated time at any time scale)
+    bool no_delay = false;
   };
   WsClient(unsigned short port, const std::string& target);
   WsClient(unsigned short port, const std::string& target, const Options& opt);
