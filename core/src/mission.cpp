@@ -520,23 +520,30 @@ double multisine_rate(const std::vector<SineComponent>& c, const MultisineForcin
   return v;
 }
 
+PathPoint multisine_target(const MultisineForcing& f, double t) {
+  PathPoint out;
+  // past the end (beyond rounding): held there, still
+  const double end = f.duration();
+  const bool past = t > end + 1e-9;
+  const double tt = past ? end : std::max(t, 0.0);
+  const double T_fade = std::min(f.p.run_in, kMultisineMaxFade);
+  const double w = f.fade(tt);
+  // d/dt of the raised cosine 0.5 (1 - cos(pi t / T))
+  const double w_dot = tt > 0 && tt < T_fade ? 0.5 * kPi / T_fade * std::sin(kPi * tt / T_fade) : 0.0;
+  for (int m = 0; m < 3; ++m) {
+    if (f.target[m].empty()) continue;
+    const double v = multisine_value(f.target[m], f, tt);
+    out.pose(m) = w * v;
+    out.rate(m) = past ? 0.0 : w_dot * v + w * multisine_rate(f.target[m], f, tt);
+  }
+  return out;
+}
+
 IntendedPath build_multisine_path(const MultisineForcing& f) {
   const double dt = f.p.dt;
-  const double T_fade = std::min(f.p.run_in, kMultisineMaxFade);
   const auto n = static_cast<std::size_t>(std::lround(f.duration() / dt)) + 1;
   std::vector<PathPoint> samples(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const double t = double(i) * dt;
-    const double w = f.fade(t);
-    // d/dt of the raised cosine 0.5 (1 - cos(pi t / T))
-    const double w_dot = t > 0 && t < T_fade ? 0.5 * kPi / T_fade * std::sin(kPi * t / T_fade) : 0.0;
-    for (int m = 0; m < 3; ++m) {
-      if (f.target[m].empty()) continue;
-      const double v = multisine_value(f.target[m], f, t);
-      samples[i].pose(m) = w * v;
-      samples[i].rate(m) = w_dot * v + w * multisine_rate(f.target[m], f, t);
-    }
-  }
+  for (std::size_t i = 0; i < n; ++i) samples[i] = multisine_target(f, double(i) * dt);
   return IntendedPath(dt, std::move(samples), f.p.depth);
 }
 

@@ -32,6 +32,13 @@ void field(std::string& out, const char* k, double v, int precision) {
 
 double deg(double rad) { return wrap_angle(rad) / kDeg; }
 
+// the target a frame shows at its t: a multisine's own value (the path between the ticks' samples
+// is their chord, which the person would see as a low-passed target: -4.6 % at 1.2 Hz), else the
+// path's
+PathPoint target_at(const Scenario& s, double t) {
+  return s.multisine ? multisine_target(*s.multisine, t) : s.path->at(t);
+}
+
 }  // namespace
 
 namespace detail {
@@ -216,7 +223,7 @@ std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtr
       mark(i, s.marks[std::size_t(i)].x, s.marks[std::size_t(i)].y, i < x.marks_reached);
   } else if ((s.mission == MissionKind::kRandom || s.mission == MissionKind::kMultisine) && s.path) {
     // a random or multisine mission has one moving target: the intended pose eta_h,r(t)
-    const PathPoint p = s.path->at(f.t);
+    const PathPoint p = target_at(s, f.t);
     mark(0, p.pose[0], p.pose[1], false);
   }
   // the reference the identification assumes the person tracks: eta_h,r(t_sim) and its rate
@@ -224,7 +231,7 @@ std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtr
   // the target
   out += "],\"target\":";
   if (s.path) {
-    const PathPoint p = s.path->at(f.t);
+    const PathPoint p = target_at(s, f.t);
     out += '{';
     field(out, "x", p.pose[0], 4);
     field(out, "y", p.pose[1], 4);

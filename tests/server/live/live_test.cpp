@@ -210,6 +210,34 @@ TEST(FrameMessage, CarriesTheTrackedReferenceAtItsTSim) {
   EXPECT_NEAR(t["r_dps"].get<double>(), 0.0, 1e-9);
 }
 
+// a multisine's target between the ticks is the sum of sines itself: the path is sampled at h
+// and its chord there shows the person a target 4.6 % smaller at 1.2 Hz (and 0.4 % at 0.5 Hz)
+TEST(FrameMessage, AMultisineTargetBetweenTheTicksIsTheSumOfSines) {
+  const Scenario s = io::parse_scenario(io::Catalog::builtin().scenario_document("multisine_target_external"));
+  ASSERT_NE(s.multisine, nullptr);
+  const MultisineForcing& fm = *s.multisine;
+  double worst_chord = 0;
+  for (std::int64_t k = 0; k <= std::int64_t(std::llround(s.duration * 30)); k += 7) {
+    live::FramePose f;
+    f.k = k;
+    f.t = double(k) / 30.0;
+    const nlohmann::json t = nlohmann::json::parse(live::frame_message(s, f, {}))["target"];
+    const double w = fm.fade(f.t), tf = std::min(fm.p.run_in, kMultisineMaxFade);
+    const double w_dot = f.t > 0 && f.t < tf ? 0.5 * kPi / tf * std::sin(kPi * f.t / tf) : 0.0;
+    const double x = w * multisine_value(fm.target[0], fm, f.t);
+    const double vx = w_dot * multisine_value(fm.target[0], fm, f.t) + w * multisine_rate(fm.target[0], fm, f.t);
+    EXPECT_NEAR(t["x"].get<double>(), x, 0.6e-4) << "k " << k;
+    EXPECT_NEAR(t["vx"].get<double>(), vx, 0.6e-4) << "k " << k;
+    EXPECT_NEAR(t["psi_deg"].get<double>() * kDeg, w * multisine_value(fm.target[2], fm, f.t), 1e-4) << "k " << k;
+    worst_chord = std::max(worst_chord, std::abs(s.path->at(f.t).pose[0] - x));
+    // at the ticks the frames and the record (the path's samples) agree
+    if (k % 3 == 0) {
+      EXPECT_NEAR(t["x"].get<double>(), s.path->at(f.t).pose[0], 0.6e-4) << "k " << k;
+    }
+  }
+  EXPECT_GT(worst_chord, 1e-3);  // the chord is far from the target: the test can tell them apart
+}
+
 TEST(ScenarioView, HasWhatHelloPromises) {
   const Scenario s = io::parse_scenario(io::Catalog::builtin().scenario_document("paper_marks_external"));
   const nlohmann::json v = live::scenario_view(s, 30.0);

@@ -142,6 +142,10 @@ MultisineForcing design_multisine(const MultisineParams& p);
 // the target per mode (pose and its analytic rate), sampled at dt over [0, duration()]; modes
 // without target forcing stay 0
 IntendedPath build_multisine_path(const MultisineForcing& f);
+// the target itself at any t (what build_multisine_path samples): between the path's samples
+// at dt the path is their chord, which at 1.2 Hz and dt = 0.1 s is 4.6 % smaller on average
+// (sinc^2(w dt / 2)); the frames show this one. Held at the end past duration(), the rate 0.
+PathPoint multisine_target(const MultisineForcing& f, double t);
 // the disturbance at t: earth-frame force x, y [N] and yaw moment [N m] (faded in like the target;
 // periodic past the end)
 Vec3 multisine_disturbance(const MultisineForcing& f, double t);
