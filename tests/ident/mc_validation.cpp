@@ -155,14 +155,20 @@ struct Truth {
 };
 
 // the scripted person's own describing function (what the FRF points are compared with): its
-// error rate is a central difference over +/- kDiff, so its lead is T_L j sin(w d) / d, and its
-// law runs on substeps of kSubstep holding u over each (half a substep of delay); the rest is
-// the precision model (synthetic_person.cpp)
+// error rate is a central difference over +/- kDiff, so its lead is T_L j sin(w d) / d; its law
+// runs on substeps, evaluated at each one's midpoint and held over it (no delay to second order;
+// evaluated at the end it led by half a substep), and each tick holds the value for its own instant
+// (synthetic_person.cpp, kSendPeriod). It reads the error between frames (kFrameRate) by linear
+// interpolation: a triangle of width 2 / kFrameRate, whose transform sinc^2(w / (2 kFrameRate))
+// is the gain on average over where the instants fall between frames (0.995 at 7.5 rad/s). The
+// rest is the precision model. Left out: the neuromuscular lag's semi-implicit Euler steps of
+// 2.5 ms (+0.5 deg, +0.1 % at 7.5 rad/s and w_nm 7).
 cplx person_describing_function(const Truth& t, double w) {
-  constexpr double kDiff = 0.05, kSubstep = 0.01;
+  constexpr double kDiff = 0.05, kFrameRate = 30.0;
   const cplx s(0, w);
   const cplx lead = 1.0 + t.T_L * cplx(0, std::sin(w * kDiff) / kDiff);
-  return t.K_p * lead * std::exp(-(t.tau + 0.5 * kSubstep) * s) * (t.omega_nm * t.omega_nm) /
+  const double x = w / (2 * kFrameRate), interp = x > 0 ? std::pow(std::sin(x) / x, 2) : 1.0;
+  return interp * t.K_p * lead * std::exp(-t.tau * s) * (t.omega_nm * t.omega_nm) /
          (s * s + 2 * t.zeta_nm * t.omega_nm * s + t.omega_nm * t.omega_nm);
 }
 

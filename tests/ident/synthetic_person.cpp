@@ -22,6 +22,13 @@ constexpr double kSubstep = 0.01;     // the person's own integration step [s]
 constexpr double kDiff = 0.05;        // half-width of the person's central difference [s]
 constexpr double kKeep = 4.0;         // frames kept [s of simulated time]
 constexpr double kSendRate = 60.0;    // inputs per simulated second (>= 30 Hz, as a browser)
+// Inputs go at (j + 1/2) / kSendRate on the session clock, each the deflection at (j + 1) /
+// kSendRate. A tick at n h (h a whole number of send periods: 6 at h = 0.1 s) then holds the
+// value for its own instant, sent half a period (0.83 ms of wall time at time scale 10) before
+// it. Sends at sim_now evaluated at sim_now + half a period, with the schedule re-started at
+// sim_now after a late wake, put the held value anywhere within +/- 1/120 s of the tick
+// (measured: 0.002 s late on average at time scale 10).
+constexpr double kSendPeriod = 1.0 / kSendRate;
 constexpr double kRmsWindow = 10.0;   // time constant of the running RMS of u [s]
 
 double wrap_deg(double a) {
@@ -157,7 +164,9 @@ std::array<double, 3> PersonModel::deflection(double t) {
   while (last_t_ < t - 1e-9) {
     const double dt = std::min(kSubstep, t - last_t_);
     last_t_ += dt;
-    const double t_s = last_t_ - p_.tau - T_d_;
+    // the law at the substep's midpoint, held over it: no delay to second order in dt (at its
+    // end it led by dt / 2, a lead the truth in mc_validation.cpp read as half a substep of lag)
+    const double t_s = last_t_ - 0.5 * dt - p_.tau - T_d_;
     const Seen s = at(t_s);
     const auto e = error(s);
     const auto ep = error(at(t_s + kDiff)), em = error(at(t_s - kDiff));
@@ -284,7 +293,7 @@ RunOutcome run_person(unsigned short port, const std::string& admin_key, const P
     ws.send(json({{"type", "start"}}));
     double t_start = -1;
     const double t0_wall = now_ms();
-    double next_send = 0;
+    double next_send = 0.5 * kSendPeriod;
     std::int64_t seq = 0;
     bool ended = false, running = true;
     const double wall_limit_ms = 1000.0 * (p.duration / time_scale + 60.0);
@@ -316,8 +325,11 @@ RunOutcome run_person(unsigned short port, const std::string& admin_key, const P
         // the session clock: t_sim = (wall - t_start) k
         const double sim_now = (now_ms() - t_start) * time_scale / 1000.0;
         if (sim_now >= next_send) {
-          // evaluated half a send period ahead, so the value the next tick holds is centred on it
-          const double t_eval = sim_now + 0.5 / kSendRate;
+          // a send late by a whole period or more skips the missed ones: the grid is kept
+          while (next_send + kSendPeriod <= sim_now) next_send += kSendPeriod;
+          // the value for the instant half a period past its scheduled send, which is a tick's
+          // instant n h: the tick there holds it (see kSendPeriod)
+          const double t_eval = next_send + 0.5 * kSendPeriod;
           std::array<double, 3> d{};
           if (person.ready(t_eval)) d = person.deflection(t_eval);
           ws.send(json({{"type", "input"},
@@ -325,7 +337,7 @@ RunOutcome run_person(unsigned short port, const std::string& admin_key, const P
                         {"t_client", now_ms()},
                         {"axes", {d[0] / delta_max, d[1] / delta_max, d[2] / delta_max}}}));
           ++o.inputs_sent;
-          next_send = std::max(next_send + 1.0 / kSendRate, sim_now);
+          next_send += kSendPeriod;
         }
       }
       std::this_thread::sleep_for(std::chrono::microseconds(300));
