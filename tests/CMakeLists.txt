@@ -120,16 +120,14 @@ if(ROVLAB_BUILD_TESTS)
   set_tests_properties(person_validation_fast PROPERTIES LABELS integration TIMEOUT 300)
   # issue 14: the manual-control analysis on scripted people (compensatory, no integral action: a
   # simplified precision model each) driving the multisine target-tracking preset through the real
-  # server; scripts/mc-validation runs more of them. What holds with a margin: crossover and phase
-  # margin within 5 %, three in four precision-model parameters within 10 %; the FRF points fall
-  # inside their circles at 50-60 %, not 90 % (the live chain adds ~0.02 s that the scripted
-  # person's law does not contain, core/IDENTIFICATION.md), so that bar is 0.3 here
+  # server; scripts/mc-validation runs more of them. The FRF inside its circles (the issue's 90 %;
+  # 97 % measured on these two people, 95 % on six) and the crossover and phase margin within 5 %
+  # hold; of the precision-model parameters within 10 % (both fits) 81 % do, so that bar is 0.7
   add_executable(mc_validation ident/mc_validation.cpp ident/synthetic_person.cpp)
   target_link_libraries(mc_validation PRIVATE rovlab_test_client rovlab_options)
   add_dependencies(mc_validation rovlab)
   add_test(NAME mc_validation_fast
-           COMMAND mc_validation --people 2 --time-scale 10 --seed 3 --parallel 2 --check --min-param-share 0.75
-                   --min-frf-coverage 0.3)
+           COMMAND mc_validation --people 2 --time-scale 10 --seed 3 --parallel 2 --check --min-param-share 0.7)
   set_tests_properties(mc_validation_fast PROPERTIES LABELS integration TIMEOUT 300)
   set(ROVLAB_TEST_LABEL unit)
   # issue 7: hardening (message parsing, security, faults)

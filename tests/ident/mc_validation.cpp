@@ -161,8 +161,8 @@ struct Truth {
 // (synthetic_person.cpp, kSendPeriod). It reads the error between frames (kFrameRate) by linear
 // interpolation: a triangle of width 2 / kFrameRate, whose transform sinc^2(w / (2 kFrameRate))
 // is the gain on average over where the instants fall between frames (0.995 at 7.5 rad/s). The
-// rest is the precision model. Left out: the neuromuscular lag's semi-implicit Euler steps of
-// 2.5 ms (+0.5 deg, +0.1 % at 7.5 rad/s and w_nm 7).
+// rest is the precision model (the person integrates its neuromuscular lag exactly over each
+// substep).
 cplx person_describing_function(const Truth& t, double w) {
   constexpr double kDiff = 0.05, kFrameRate = 30.0;
   const cplx s(0, w);

@@ -202,12 +202,24 @@ std::array<double, 3> PersonModel::deflection(double t) {
       if (p_.nm_order == 1) {
         nm_y_[m] = a_nm * nm_y_[m] + (1 - a_nm) * u[m];
       } else if (p_.nm_order == 2) {
-        const double w = p_.omega_nm;
-        for (double tt = 0; tt < dt - 1e-12; tt += 0.0025) {
-          const double d = std::min(0.0025, dt - tt);
-          nm_v_[m] += d * (w * w * (u[m] - nm_y_[m]) - 2 * p_.zeta_nm * w * nm_v_[m]);
-          nm_y_[m] += d * nm_v_[m];
+        // exact for u held over the substep: x = [y - u, v] obeys x' = A x with
+        // A = [[0, 1], [-w^2, -2 zeta w]], so x(dt) = e^(A dt) x(0), the exponential by its Taylor
+        // series (|A| dt <= 2 zeta w dt + w^2 dt ~ 0.3 at the family's bounds: 12 terms reach
+        // 1e-15). Semi-implicit Euler steps of 2.5 ms had turned the lag's phase by +0.5 deg at
+        // 7.5 rad/s, more than the FRF's circles at a small remnant
+        const double w = p_.omega_nm, z = p_.zeta_nm;
+        const double a[2][2] = {{0.0, dt}, {-w * w * dt, -2 * z * w * dt}};
+        double ea[2][2] = {{1, 0}, {0, 1}}, term[2][2] = {{1, 0}, {0, 1}};
+        for (int k = 1; k <= 12; ++k) {
+          double next[2][2];
+          for (int i = 0; i < 2; ++i)
+            for (int j = 0; j < 2; ++j) next[i][j] = (term[i][0] * a[0][j] + term[i][1] * a[1][j]) / k;
+          for (int i = 0; i < 2; ++i)
+            for (int j = 0; j < 2; ++j) term[i][j] = next[i][j], ea[i][j] += next[i][j];
         }
+        const double x0 = nm_y_[m] - u[m], x1 = nm_v_[m];
+        nm_y_[m] = u[m] + ea[0][0] * x0 + ea[0][1] * x1;
+        nm_v_[m] = ea[1][0] * x0 + ea[1][1] * x1;
       } else {
         nm_y_[m] = u[m];
       }
