@@ -319,8 +319,10 @@ TEST(Schemas, FramesAndHelloValidateWithTheTrackedTarget) {
     EXPECT_EQ(v.check(frame_schema, frame), "") << name;
     EXPECT_EQ(frame["target"].is_null(), s.mission == MissionKind::kOpenLoop) << name;
     if (s.mission == MissionKind::kMultisine) {
-      // the target is the multisine path at t_sim, as for the random path; and its one mark
-      const PathPoint p = s.path->at(f.t);
+      // the target is the sum of sines itself at t_sim (not the chord between the path's samples);
+      // and its one mark
+      ASSERT_NE(s.multisine, nullptr);
+      const PathPoint p = multisine_target(*s.multisine, f.t);
       EXPECT_NEAR(frame["target"]["x"].get<double>(), p.pose(0), 1e-4) << name;
       EXPECT_NEAR(frame["target"]["y"].get<double>(), p.pose(1), 1e-4) << name;
       EXPECT_NEAR(frame["target"]["vx"].get<double>(), p.rate(0), 1e-4) << name;
