@@ -201,18 +201,31 @@ TEST(Security, RequestHeaderBodyAndMessageSizesAreLimited) {
   EXPECT_EQ(get_raw(port, "/api/runs?x=" + std::string(20000, 'c')).rfind("HTTP/1.1 400", 0), 0u);
   // WebSocket: a message over the limit is answered message_too_large and closed 1009; far over,
   // closed 1009 by the WebSocket layer without reading it whole
+  //
+  // Far over, Beast 1.74 fails the read, sends the 1009 close frame and tears the connection
+  // down. Its teardown (websocket/impl/teardown.hpp) leaves its drain loop after the first
+  // successful read_some: the loop tests the coroutine's `bytes_transferred`, which is always 0
+  // there, not the read's result. The socket is then closed with the rest of the 64 KB unread,
+  // the kernel answers with a reset, and a reset can destroy the close frame in the client's
+  // receive queue. The client then sees the connection end without a code (0). That happened
+  // once under load in a fresh check (session 14). So an attempt that ends in a reset is made
+  // again, up to three times; any close code it does read must be 1009.
   for (const std::size_t size : {std::size_t(1500), std::size_t(64 * 1024)}) {
-    const json c = create_session(port, "paper_marks_inboard");
-    WsClient ws(port, c["ws_url"].get<std::string>());
-    ASSERT_EQ(ws.upgrade_status(), 101);
-    ASSERT_TRUE(ws.next_of_type("hello").has_value());
-    ws.send_text(R"({"type":"ping","t_client":1,"pad":")" + std::string(size, 'p') + "\"}");
-    if (size < 2048) {
-      const auto e = ws.next_of_type("error");
-      ASSERT_TRUE(e.has_value());
-      EXPECT_EQ((*e)["code"], "message_too_large");
+    int code = 0;
+    for (int attempt = 0; attempt < (size < 2048 ? 1 : 3) && code == 0; ++attempt) {
+      const json c = create_session(port, "paper_marks_inboard");
+      WsClient ws(port, c["ws_url"].get<std::string>());
+      ASSERT_EQ(ws.upgrade_status(), 101);
+      ASSERT_TRUE(ws.next_of_type("hello").has_value());
+      ws.send_text(R"({"type":"ping","t_client":1,"pad":")" + std::string(size, 'p') + "\"}");
+      if (size < 2048) {
+        const auto e = ws.next_of_type("error");
+        ASSERT_TRUE(e.has_value());
+        EXPECT_EQ((*e)["code"], "message_too_large");
+      }
+      code = ws.wait_closed(5s);
     }
-    EXPECT_EQ(ws.wait_closed(5s), 1009) << size;
+    EXPECT_EQ(code, 1009) << size;
   }
   expect_serving(port);
 }
