@@ -299,12 +299,20 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
                        "--method frf needs a run with forcing functions (a JSON run of a multisine mission)");
     const PreparedRun run = prepare_run(std::move(data.samples), std::move(setup));
     std::optional<ManualControlResult> mc;
+    std::string mc_not_made;  // why a forced run's analysis was not made (the PID goes on)
     if (forcing) {
       ManualControlOptions mo;
       mo.modes = o.modes;
       const auto t0 = std::chrono::steady_clock::now();
-      mc = analyse_manual_control(run, *forcing, mo);
-      mc->elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      try {
+        mc = analyse_manual_control(run, *forcing, mo);
+        mc->elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      } catch (const IdentError& e) {
+        // --method frf has nothing else to do: the error is its answer; with a PID to fit (a
+        // run stopped before its measurement window ended, say) it is a warning, as in the job
+        if (frf_only) throw;
+        mc_not_made = std::string("manual-control analysis not made: ") + e.what();
+      }
     }
     if (frf_only) {
       out << "run            " << path << " (" << (run.setup.camera == Camera::kInboard ? "inboard" : "external")
@@ -369,6 +377,7 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     }
     print_fit_table(out, r);
     if (mc) print_manual_control(out, *mc);
+    if (!mc_not_made.empty()) out << "warning: " << mc_not_made << "\n";
     for (const auto& w : r.warnings) out << "warning: " << w << "\n";
     if (r.flags.empty()) out << "\nflags: none\n";
     for (const auto& f : r.flags) {
@@ -382,6 +391,10 @@ int cmd_identify(const Args& args, std::ostream& out, std::ostream& err) {
     if (!out_path.empty()) {
       nlohmann::json doc = io::identification_to_json(r);
       if (mc) doc["manual_control"] = io::manual_control_to_json(*mc);
+      if (!mc_not_made.empty()) {
+        doc["manual_control"] = nullptr;
+        doc["warnings"].push_back(mc_not_made);
+      }
       write_out(out_path, doc);
     }
     if (!r.converged) {

@@ -82,6 +82,25 @@ TEST(CliIdentify, AMultisineRunGetsTheManualControlAnalysisAndFrfAloneNeedsForci
       EXPECT_EQ(m["curve"]["of"], "H_p");
     }
   EXPECT_EQ(pid_models, 1);
+  // a forced run stopped before its window ends: the PID is fitted, the analysis said not made
+  // (as the job does); --method frf answers with the error
+  {
+    auto cut = nlohmann::json::parse(slurp(in));
+    const auto cut_in = temp_path("multisine_cut.json");
+    std::ofstream(cut_in) << [&] {
+      // the run's samples as the CSV-like arrays of the document: keep the first 150 s
+      nlohmann::json d = cut;
+      for (auto& [k, v] : d["samples"].items())
+        if (v.is_array() && v.size() > 1500) v.erase(v.begin() + 1500, v.end());
+      return d.dump();
+    }();
+    r = run(cmd_identify, {cut_in.string(), "--method", "time", "--window", "140", "--out", out.string()});
+    ASSERT_LE(r.code, 1) << r.err;
+    EXPECT_NE(r.out.find("warning: manual-control analysis not made"), std::string::npos) << r.out;
+    j = nlohmann::json::parse(slurp(out));
+    EXPECT_TRUE(j["manual_control"].is_null());
+    EXPECT_EQ(run(cmd_identify, {cut_in.string(), "--method", "frf"}).code, 2);
+  }
   // a run without forcing functions: frf refused with a message; other methods carry no block
   r = run(cmd_identify, {run_file("json").string(), "--method", "frf"});
   EXPECT_EQ(r.code, 2);
