@@ -10,11 +10,13 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
-import { join } from 'node:path';
+import { dirname, join } from 'node:path';
+import { fileURLToPath } from 'node:url';
 import { serverAndBrowser, openPage, shot, until } from './harness.mjs';
 
 const env = serverAndBrowser();
-const FIXTURES = join(import.meta.dirname, 'fixtures');
+// import.meta.dirname is node >= 20.11; Debian 12 has node 18
+const FIXTURES = join(dirname(fileURLToPath(import.meta.url)), 'fixtures');
 const SAMPLE = JSON.parse(readFileSync(join(FIXTURES, 'manual_control.sample.json'), 'utf8'));
 const SHELL = readFileSync(join(FIXTURES, 'render.html'), 'utf8');
 const MODES = ['x', 'y', 'psi'];
