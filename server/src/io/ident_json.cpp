@@ -323,14 +323,14 @@ json model_curve(const ident::FittedModel& m, double f_lo, double f_hi) {
     if (m.model == "crossover") {
       h[i] = ident::crossover_model(value("omega_c", 0), value("tau_e", 0), w);
     } else if (m.model == "pid") {
-      // the PID's describing function from its parameters (pid_against_frf's), lag included
-      const std::complex<double> s(0, w);
-      h[i] = (value("K_P", 0) + value("K_I", 0) / s + value("K_D", 0) * s) * std::exp(-s * value("tau", 0));
-      if (param_named(m, "T_n")) h[i] /= value("T_n", 0) * s + 1.0;
-      if (param_named(m, "omega_nm")) {
-        const double wn = value("omega_nm", 0), z = value("zeta_nm", 0);
-        h[i] *= wn * wn / (s * s + 2 * z * wn * s + wn * wn);
-      }
+      // the PID back from pid_against_frf's parameters (mode 0 holds this mode's gains; tau is
+      // T_d + T_dh whole), through core's own describing function
+      ident::PidParams pid;
+      pid.K_P(0) = value("K_P", 0), pid.K_I(0) = value("K_I", 0), pid.K_D(0) = value("K_D", 0);
+      pid.T_dh = value("tau", 0);
+      if (param_named(m, "T_n")) pid.lag = 1, pid.T_n = value("T_n", 0);
+      if (param_named(m, "omega_nm")) pid.lag = 2, pid.omega_nm = value("omega_nm", 0), pid.zeta_nm = value("zeta_nm", 0);
+      h[i] = ident::pid_describing_function(pid, 0, 0.0, w);
     } else
       h[i] = ident::precision_model(value("K_p", 0), value("T_L", 0), value("T_I", 0), value("tau", 0),
                                     value("omega_nm", 0), value("zeta_nm", 0), w);

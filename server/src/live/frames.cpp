@@ -216,6 +216,8 @@ std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtr
     field(out, "range", rel.norm(), 4);
     out += '}';
   };
+  // the target at the frame's instant, once: a multisine's is a sum of sines per mode
+  const PathPoint target = s.path ? target_at(s, f.t) : PathPoint{};
   int marks_total = 0;
   if (s.mission == MissionKind::kMarks) {
     marks_total = int(s.marks.size());
@@ -223,15 +225,14 @@ std::string frame_message(const Scenario& s, const FramePose& f, const FrameExtr
       mark(i, s.marks[std::size_t(i)].x, s.marks[std::size_t(i)].y, i < x.marks_reached);
   } else if ((s.mission == MissionKind::kRandom || s.mission == MissionKind::kMultisine) && s.path) {
     // a random or multisine mission has one moving target: the intended pose eta_h,r(t)
-    const PathPoint p = target_at(s, f.t);
-    mark(0, p.pose[0], p.pose[1], false);
+    mark(0, target.pose[0], target.pose[1], false);
   }
   // the reference the identification assumes the person tracks: eta_h,r(t_sim) and its rate
   // (NED); on a path of marks the pacer moving at the cruise speed, on a random or multisine path
   // the target
   out += "],\"target\":";
   if (s.path) {
-    const PathPoint p = target_at(s, f.t);
+    const PathPoint& p = target;
     out += '{';
     field(out, "x", p.pose[0], 4);
     field(out, "y", p.pose[1], 4);
