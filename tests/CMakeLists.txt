@@ -117,7 +117,10 @@ if(ROVLAB_BUILD_TESTS)
            COMMAND person_validation --people 4 --subset external-held --time-scale 20 --duration 120 --seed 5
                    --parallel 2 --check --max-kp-error 0.6 --max-delay-error 0.5 --min-share 0 --min-coverage 0.4
                    --require-flags)
-  set_tests_properties(person_validation_fast PROPERTIES LABELS integration TIMEOUT 300)
+  # label validation, not integration: their bars hold the scripted person to its timing in simulated
+  # time, so at 10-20x real time a server slowed ~3x by ASan adds tens of ms of jitter per input
+  # (the FRF left its circles in 13 of 60 cases there); scripts/test runs them in the -Werror build
+  set_tests_properties(person_validation_fast PROPERTIES LABELS validation TIMEOUT 300)
   # issue 14: the manual-control analysis on scripted people (compensatory, no integral action: a
   # simplified precision model each) driving the multisine target-tracking preset through the real
   # server; scripts/mc-validation runs more of them. The FRF inside its circles (the issue's 90 %;
@@ -128,7 +131,7 @@ if(ROVLAB_BUILD_TESTS)
   add_dependencies(mc_validation rovlab)
   add_test(NAME mc_validation_fast
            COMMAND mc_validation --people 2 --time-scale 10 --seed 3 --parallel 2 --check --min-param-share 0.7)
-  set_tests_properties(mc_validation_fast PROPERTIES LABELS integration TIMEOUT 300)
+  set_tests_properties(mc_validation_fast PROPERTIES LABELS validation TIMEOUT 300)
   set(ROVLAB_TEST_LABEL unit)
   # issue 7: hardening (message parsing, security, faults)
   rovlab_test(live_messages_test server/live/live_messages_test.cpp rovlab_live)
