@@ -19,6 +19,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(NLopt REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(SQLite3 REQUIRED)
+# zlib (Debian's zlib1g-dev): gzip of the static files and the deflate of an experiment's export
+find_package(ZLIB REQUIRED)
 # libpq (Debian's libpq-dev) for the PostgreSQL backend, by its pkg-config file: CMake's
 # FindPostgreSQL also wants the server's headers, which libpq-dev does not ship
 find_package(PkgConfig REQUIRED)
