@@ -317,6 +317,8 @@ struct Tally {
   // (half-width <= bar), with how many of those are within it
   double kp_expected = 0, delay_expected = 0;
   int kp_precise = 0, kp_precise_ok = 0, delay_precise = 0, delay_precise_ok = 0;
+  // each counted result's standard error and bar, to project what a longer window would allow
+  std::vector<std::pair<double, double>> kp_se_bar, delay_se_bar;
 };
 
 // P(|N(0, se^2)| <= bar) for an estimate with 95 % interval [lo, hi]; 0 without one
@@ -325,6 +327,36 @@ double within_probability(double lo, double hi, double bar) {
   if (!std::isfinite(se)) return 0.0;
   if (se <= 0) return 1.0;
   return std::erf(bar / (se * std::sqrt(2.0)));
+}
+
+// What a longer identification window would allow, projected from the results' own standard
+// errors (each times sqrt(W0 / W): the same path statistics, more of them) -- the expected counts
+// within the bars, and the probability that every counted K_P and delay is within (the issue's
+// bar), for windows of 400 s (the paper's whole run), 1000 s and 2000 s
+std::string projection(const Tally& t, double w0) {
+  std::ostringstream o;
+  o << "    the same with a longer window (each standard error x sqrt(" << fmt(w0, 0)
+    << " s / W)): expected K_P, delay within; P(all of them within)\n     ";
+  std::vector<double> windows{w0};
+  for (const double w : {400.0, 1000.0, 2000.0})
+    if (w > w0) windows.push_back(w);
+  for (const double w : windows) {
+    const double f = std::sqrt(w0 / w);
+    double kp = 0, dl = 0, all = 1;
+    for (const auto& [se, bar] : t.kp_se_bar) {
+      const double p = se > 0 ? std::erf(bar / (se * f * std::sqrt(2.0))) : 1.0;
+      kp += p;
+      all *= p;
+    }
+    for (const auto& [se, bar] : t.delay_se_bar) {
+      const double p = se > 0 ? std::erf(bar / (se * f * std::sqrt(2.0))) : 1.0;
+      dl += p;
+      all *= p;
+    }
+    o << " " << fmt(w, 0) << " s: " << fmt(kp, 1) << ", " << fmt(dl, 1) << "; " << fmt(all, 4) << ";";
+  }
+  o << "\n";
+  return o.str();
 }
 
 }  // namespace
@@ -483,6 +515,7 @@ int main(int argc, char** argv) {
               t.cov_ok += covers;
               const double bar = opt.max_kp_error * s.K_P[m];
               t.kp_expected += within_probability(e.lo, e.hi, bar);
+              t.kp_se_bar.emplace_back((e.hi - e.lo) / (2 * 1.96), bar);
               if ((e.hi - e.lo) / 2 <= bar) {
                 ++t.kp_precise;
                 t.kp_precise_ok += std::abs(rel) <= opt.max_kp_error;
@@ -508,6 +541,7 @@ int main(int argc, char** argv) {
             const double dh = T_true - j.T_d;
             t.cov_ok += j.T_dh.lo <= dh && dh <= j.T_dh.hi;
             t.delay_expected += within_probability(j.T_dh.lo, j.T_dh.hi, opt.max_delay_error);
+            t.delay_se_bar.emplace_back((j.T_dh.hi - j.T_dh.lo) / (2 * 1.96), opt.max_delay_error);
             if ((j.T_dh.hi - j.T_dh.lo) / 2 <= opt.max_delay_error) {
               ++t.delay_precise;
               t.delay_precise_ok += std::abs(T_id - T_true) <= opt.max_delay_error;
@@ -516,6 +550,14 @@ int main(int argc, char** argv) {
         }
         jj["K_P"] = {j.K_P[0].value, j.K_P[1].value, j.K_P[2].value};
         jj["K_D"] = {j.K_D[0].value, j.K_D[1].value, j.K_D[2].value};
+        // the intervals (null where the result has none) and the truths they are scored against,
+        // so that what the data allow can be recomputed from the JSON (e.g. for a longer window)
+        auto ci = [](const Estimate& e) { return std::isfinite(e.lo) ? json{e.lo, e.hi} : json(nullptr); };
+        jj["K_P_ci95"] = {ci(j.K_P[0]), ci(j.K_P[1]), ci(j.K_P[2])};
+        jj["T_dh_ci95"] = j.delay_fitted ? ci(j.T_dh) : json(nullptr);
+        jj["T_true"] = T_true;
+        jj["T_d"] = j.T_d;
+        jj["counted"] = {ex[0], ex[1], ex[2]};
         jj["T"] = T_id;
         jj["delay_fitted"] = j.delay_fitted;
       }
@@ -560,6 +602,7 @@ int main(int argc, char** argv) {
               << "    what the intervals allow: an unbiased estimate with each result's own standard error would\n"
               << "      put K_P within the bar " << fmt(t.kp_expected, 1) << " of " << t.kp_n << " times and the delay "
               << fmt(t.delay_expected, 1) << " of " << t.delay_n << " on average\n"
+              << projection(t, std::min(250.0, opt.duration))
               << "    results whose interval claims the bar (half-width within it): K_P " << t.kp_precise_ok << " of "
               << t.kp_precise << " within it, delay " << t.delay_precise_ok << " of " << t.delay_precise << "\n"
               << "    95% intervals covering the truth (K_P, K_D, T_dh): " << t.cov_ok << " of " << t.cov_n << " ("
