@@ -3,7 +3,7 @@
 //   person_validation [--people N] [--time-scale K] [--seed S] [--duration D] [--parallel P]
 //                     [--no-unidentifiable] [--json OUT]
 //                     [--check] [--max-kp-error R] [--max-delay-error S] [--min-coverage C]
-//                     [--require-flags] [--remnant-scale S] [--no-lag]
+//                     [--require-flags] [--remnant-scale S] [--no-lag] [--noise-seed N]
 //
 // Starts the real `rovlab serve` (127.0.0.1, port 0, a temporary data folder, one job worker,
 // an admin key), drives a family of scripted people through it over WebSockets on a session
@@ -66,6 +66,9 @@ struct Options {
   // diagnostics: what the identification's misses come from (core/IDENTIFICATION.md, "Known gaps")
   double remnant_scale = 1.0;  // --remnant-scale S: every person's remnant share times S (0: none)
   bool no_lag = false;         // --no-lag: people without a neuromuscular lag
+  // --noise-seed N: the same people with another remnant realisation (0: the family's own), to
+  // tell a bias from the spread of one realisation
+  std::uint64_t noise_seed = 0;
 };
 
 [[noreturn]] void usage(const std::string& why) {
@@ -74,7 +77,7 @@ struct Options {
             << "                         [--no-unidentifiable] [--json OUT] [--check] [--max-kp-error R]\n"
             << "                         [--max-delay-error S] [--min-coverage C] [--require-flags]\n"
             << "                         [--min-share F] [--subset external-held] [--keep-db FILE]\n"
-            << "                         [--remnant-scale S] [--no-lag]\n";
+            << "                         [--remnant-scale S] [--no-lag] [--noise-seed N]\n";
   std::exit(2);
 }
 
@@ -102,6 +105,7 @@ Options parse(int argc, char** argv) {
       else if (text.count(a)) *text.at(a) = val();
       else if (flag.count(a)) *flag.at(a) = true;
       else if (a == "--seed") o.seed = std::stoull(val());
+      else if (a == "--noise-seed") o.noise_seed = std::stoull(val());
       else if (a == "--no-unidentifiable") o.unidentifiable = false;
       else if (a == "--help" || a == "-h") usage("the synthetic-person validation of the identification");
       else usage("unknown option " + a);
@@ -379,6 +383,7 @@ int main(int argc, char** argv) {
   for (PersonSpec& p : family) {
     p.remnant_share *= opt.remnant_scale;
     if (opt.no_lag) p.nm_order = 0;
+    if (opt.noise_seed) p.seed = p.seed * 1000003 + opt.noise_seed;
   }
   rovlab::test::TempDir dir;
   std::unique_ptr<rovlab::test::ServerProcess> server;
