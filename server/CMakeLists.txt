@@ -41,7 +41,8 @@ set(ROVLAB_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/0007_job_headline.sql
   ${PROJECT_SOURCE_DIR}/migrations/0008_job_leases.sql
   ${PROJECT_SOURCE_DIR}/migrations/0009_instances.sql
-  ${PROJECT_SOURCE_DIR}/migrations/0010_job_wakeups.sql)
+  ${PROJECT_SOURCE_DIR}/migrations/0010_job_wakeups.sql
+  ${PROJECT_SOURCE_DIR}/migrations/0011_studies.sql)
 rovlab_embed(migrations_cpp rovlab::io embedded_migrations ${ROVLAB_MIGRATIONS})
 # their PostgreSQL twins, one for one (same numbers, same meaning)
 set(ROVLAB_PG_MIGRATIONS
@@ -54,7 +55,8 @@ set(ROVLAB_PG_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/pg/0007_job_headline.sql
   ${PROJECT_SOURCE_DIR}/migrations/pg/0008_job_leases.sql
   ${PROJECT_SOURCE_DIR}/migrations/pg/0009_instances.sql
-  ${PROJECT_SOURCE_DIR}/migrations/pg/0010_job_wakeups.sql)
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0010_job_wakeups.sql
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0011_studies.sql)
 rovlab_embed(pg_migrations_cpp rovlab::io embedded_pg_migrations ${ROVLAB_PG_MIGRATIONS})
 # the API documents the server serves
 set(ROVLAB_API_DOCS
