@@ -135,6 +135,7 @@ rovlab_layer(rovlab_app
     src/app/batches.cpp
     src/app/job_options.cpp
     src/app/trials.cpp
+    src/app/study.cpp
     src/app/report.cpp
     src/app/runs.cpp
   LINKS rovlab_live rovlab_jobs)
