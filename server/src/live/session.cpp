@@ -47,7 +47,7 @@ LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scena
       token_(std::move(token)),
       scenario_(std::move(scenario)),
       participant_(std::move(participant)),
-      link_{std::move(trial.experiment_id), trial.trial_index, token_},
+      link_{std::move(trial.experiment_id), trial.trial_index, token_, trial.practice},
       time_scale_(time_scale),
       view_(scenario_view(scenario_, svc.config.frame_rate)),
       created_at_(unix_ms()),
@@ -515,7 +515,8 @@ void LiveSession::store() {
     e.status = result_.status;
     e.ended_at = unix_ms();
     e.error = result_.status == "failed" ? end_error_ : std::nullopt;
-    if (svc_.jobs_on_end) e.jobs = svc_.jobs_on_end(kOperatorKind, e.status);
+    // a practice trial's run is not identified (issue 15: practice runs are not in the report)
+    if (svc_.jobs_on_end && !link_.practice) e.jobs = svc_.jobs_on_end(kOperatorKind, e.status);
     final_end_ = std::move(e);
     result_.run_id = id_;
   }

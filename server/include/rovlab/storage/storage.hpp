@@ -347,6 +347,9 @@ struct RunLink {
   std::optional<std::int64_t> trial_index;
   // the live session's token: it may read this run afterwards (none for model runs)
   std::optional<std::string> session_token;
+  // a practice trial of an online study (issue 15): its run gets no automatic identification
+  // jobs at its end. Not stored: the experiment's protocol says which trials are practice.
+  bool practice = false;
 };
 
 // what a checkpoint or the end adds to a run: the samples and inputs since the previous one
