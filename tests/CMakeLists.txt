@@ -105,6 +105,10 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(serve_experiments_test server/net/serve_experiments_test.cpp rovlab_test_client)
   rovlab_postgres_variant(serve_experiments_test)
   add_dependencies(serve_experiments_test rovlab)
+  # issue 15: online studies (the public link, pre-checks, consent, order, questionnaires, TLX)
+  rovlab_test(serve_study_test server/net/serve_study_test.cpp rovlab_test_client rovlab_app)
+  rovlab_postgres_variant(serve_study_test)
+  add_dependencies(serve_study_test rovlab)
   # issue 12: synthetic people driving the real server, their runs identified by the automatic
   # jobs (scripts/person-validation runs the whole family; ctest a fast subset with the bars the
   # present identification meets, see core/IDENTIFICATION.md "Validation with synthetic people").

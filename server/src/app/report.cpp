@@ -539,6 +539,88 @@ json report(const std::vector<std::string>& cameras, const std::vector<std::stri
           {"failed_jobs", failed}};
 }
 
+void add_tlx(json& report, const std::vector<std::string>& cameras, const std::vector<std::string>& participants,
+             const std::vector<TlxAnswer>& answers) {
+  static const char* kScales[] = {"mental", "physical", "temporal", "performance", "effort", "frustration"};
+  auto mean = [](const std::vector<double>& v) -> json {
+    if (v.empty()) return nullptr;
+    double s = 0;
+    for (double x : v) s += x;
+    return s / double(v.size());
+  };
+  // per participant and camera: the means of their answers
+  struct Cell {
+    json raw, weighted;
+    std::map<std::string, json> scales;
+    std::int64_t n = 0;
+  };
+  std::map<std::pair<std::string, std::string>, Cell> cells;
+  for (const auto& who : participants)
+    for (const auto& camera : cameras) {
+      std::vector<double> raw, weighted;
+      std::map<std::string, std::vector<double>> scales;
+      std::int64_t n = 0;
+      for (const auto& a : answers) {
+        if (a.participant != who || a.camera != camera) continue;
+        ++n;
+        if (a.raw) raw.push_back(*a.raw);
+        if (a.weighted) weighted.push_back(*a.weighted);
+        for (const auto& kv : a.subscales) scales[kv.first].push_back(kv.second);
+      }
+      Cell c;
+      c.raw = mean(raw);
+      c.weighted = mean(weighted);
+      for (const char* sc : kScales) c.scales[sc] = mean(scales[sc]);
+      c.n = n;
+      cells[{who, camera}] = std::move(c);
+    }
+  json& parts = report["participants"];
+  for (auto& p : parts) {
+    const std::string who = p.value("code", "");
+    json rows = json::array();
+    for (const auto& camera : cameras) {
+      const Cell& c = cells[{who, camera}];
+      json sub = json::object();
+      for (const char* sc : kScales) sub[sc] = c.scales.at(sc);
+      rows.push_back({{"camera", camera}, {"raw_tlx", c.raw}, {"weighted_tlx", c.weighted}, {"subscales", sub},
+                      {"answers", c.n}});
+    }
+    p["tlx"] = std::move(rows);
+  }
+  json overall = json::array();
+  for (const auto& camera : cameras) {
+    std::vector<double> raw, weighted;
+    std::map<std::string, std::vector<double>> scales;
+    std::int64_t n = 0, people = 0;
+    for (const auto& who : participants) {
+      const Cell& c = cells[{who, camera}];
+      if (c.n == 0) continue;
+      ++people;
+      n += c.n;
+      if (c.raw.is_number()) raw.push_back(c.raw.get<double>());
+      if (c.weighted.is_number()) weighted.push_back(c.weighted.get<double>());
+      for (const char* sc : kScales)
+        if (c.scales.at(sc).is_number()) scales[sc].push_back(c.scales.at(sc).get<double>());
+    }
+    json row = {{"camera", camera}};
+    const Stat r = summarise(raw), w = summarise(weighted);
+    row["raw_tlx"] = mean_or_null(r);
+    row["raw_tlx_sd"] = sd_or_null(r);
+    row["raw_tlx_ci95"] = ci_or_null(r);
+    row["weighted_tlx"] = mean_or_null(w);
+    row["weighted_tlx_sd"] = sd_or_null(w);
+    row["weighted_tlx_ci95"] = ci_or_null(w);
+    json sub = json::object();
+    for (const char* sc : kScales) sub[sc] = mean_or_null(summarise(scales[sc]));
+    row["subscales"] = std::move(sub);
+    row["participants"] = people;
+    row["answers"] = n;
+    overall.push_back(std::move(row));
+  }
+  report["overall"]["tlx"] = overall;
+  report["tlx"] = std::move(overall);
+}
+
 namespace {
 
 // a CSV field: numbers in their shortest form that reads back exactly, text quoted when it needs it
@@ -587,6 +669,19 @@ void csv_rows(std::string& out, const std::string& who, const json& tables, bool
     csv_line(out, {"table3", who, r["camera"], r["domain"], r["mode"], "mse", r.value("mse", none),
                    overall ? r.value("mse_sd", none) : none, ci_end(ci, 0), ci_end(ci, 1), r["unit"], r["runs"],
                    overall ? r.value("participants", none) : json(1)});
+  }
+  for (const auto& r : tables.value("tlx", json::array())) {
+    for (const char* q : {"raw_tlx", "weighted_tlx"}) {
+      const std::string k = q;
+      const json ci = overall ? r.value(k + "_ci95", none) : none;
+      csv_line(out, {"tlx", who, r["camera"], "", "", k, r.value(k, none), overall ? r.value(k + "_sd", none) : none,
+                     ci_end(ci, 0), ci_end(ci, 1), "", r.value("answers", none),
+                     overall ? r.value("participants", none) : json(1)});
+    }
+    const json subscales = r.value("subscales", json::object());  // (items() of a temporary would dangle)
+    for (const auto& sc : subscales.items())
+      csv_line(out, {"tlx", who, r["camera"], "", "", sc.key(), sc.value(), none, none, none, "",
+                     r.value("answers", none), overall ? r.value("participants", none) : json(1)});
   }
   for (const auto& r : tables.value("manual_control", json::array()))
     for (const McQuantity& q : kMcQuantities) {

@@ -294,7 +294,7 @@ json parse_study(const json& study, const std::vector<bool>& practice) {
       throw bad("order is \"fixed\", \"random\" or \"latin_square\"", at + "/order");
     out["order"] = o;
   }
-  if (study.contains("enrolment")) {
+  if (study.contains("enrolment") && !study["enrolment"].is_null()) {
     const std::string ea = at + "/enrolment";
     const json& e = object_at(study["enrolment"], ea);
     only_fields(e, {"open", "quota", "id_param", "extra_params"}, ea);

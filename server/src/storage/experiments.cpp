@@ -49,8 +49,10 @@ constexpr const char* kCandidates = "SELECT " ROVLAB_PARTICIPANT_COLUMNS " WHERE
 constexpr const char* kSetState = "UPDATE participants SET state = ?2 WHERE id = ?1 AND state <> 'withdrawn'";
 constexpr const char* kSetPrechecks =
     "UPDATE participants SET prechecks_json = ?2, state = ?3 WHERE id = ?1 AND state <> 'withdrawn'";
+// a second consent keeps the first (the participant's row's key is the record's)
 constexpr const char* kInsertConsent =
-    "INSERT INTO consent_records (participant_id, at, version, text_sha256) VALUES (?1, ?2, ?3, ?4)";
+    "INSERT INTO consent_records (participant_id, at, version, text_sha256) VALUES (?1, ?2, ?3, ?4)"
+    " ON CONFLICT (participant_id) DO NOTHING";
 constexpr const char* kInsertAnswer =
     "INSERT INTO questionnaire_answers (participant_id, questionnaire, trial_index, answers_json, scores_json, at)"
     " VALUES (?1, ?2, ?3, ?4, ?5, ?6)";
@@ -317,17 +319,8 @@ void ExperimentStore::set_prechecks(std::int64_t participant_id, const nlohmann:
 
 bool ExperimentStore::add_consent(std::int64_t participant_id, const ConsentRecord& c) {
   std::lock_guard lock(mutex_);
-  Stmt& s = db_->statement("insert_consent", sql::kInsertConsent);
-  s.bind_all(participant_id, c.at, c.version, c.text_sha256);
-  try {
-    s.run();
-  } catch (const Error& e) {
-    const bool taken = e.unique_violation();
-    s.release();
-    if (taken) return false;
-    throw;
-  }
-  return true;
+  db_->statement("insert_consent", sql::kInsertConsent).bind_all(participant_id, c.at, c.version, c.text_sha256).run();
+  return db_->changes() == 1;
 }
 
 std::optional<std::int64_t> ExperimentStore::add_answer(std::int64_t participant_id, const AnswerRecord& a) {
@@ -343,9 +336,9 @@ std::optional<std::int64_t> ExperimentStore::add_answer(std::int64_t participant
   std::int64_t id = 0;
   try {
     Released rs(s);
-    if (s.step() && pg) id = s.int64(0);
-    while (s.step()) {
-    }
+    // once: a second step of a finished SQLite statement would run it again
+    const bool row = s.step();
+    if (row && pg) id = s.int64(0);
   } catch (const Error& e) {
     if (e.unique_violation()) return std::nullopt;
     throw;

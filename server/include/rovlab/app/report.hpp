@@ -4,7 +4,9 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -42,6 +44,21 @@ nlohmann::json report(const std::vector<std::string>& cameras, const std::vector
 // ("overall" for the overall rows), camera, domain, mode, quantity, value, sd, ci95_lo,
 // ci95_hi, unit, runs, participants
 std::string report_csv(const nlohmann::json& report);
+
+// one NASA-TLX answered after a (non-practice) trial, joined to that trial's camera
+struct TlxAnswer {
+  std::string participant, camera;
+  std::optional<double> raw, weighted;
+  std::map<std::string, double> subscales;  // mental, physical, ... as answered (0..100)
+};
+// adds the NASA-TLX rows to a report: per participant ("tlx" of each participants[] entry: per
+// camera the mean over their answers of raw_tlx, weighted_tlx and each subscale, with `answers`)
+// and overall ("tlx" of overall, and the report's top-level "tlx": per camera the mean of the
+// participants' values, raw_tlx_sd, raw_tlx_ci95 (Student-t; null with fewer than two), the
+// same for weighted_tlx, subscales {mental: mean, ...}, participants, answers). Rows exist for
+// every camera; a camera nobody answered for has nulls.
+void add_tlx(nlohmann::json& report, const std::vector<std::string>& cameras,
+             const std::vector<std::string>& participants, const std::vector<TlxAnswer>& answers);
 
 // the two-sided 95% quantile of Student's t with df degrees of freedom (df >= 1)
 double t975(int df);
