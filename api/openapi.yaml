@@ -400,6 +400,11 @@ paths:
                 name: {type: string, minLength: 1, maxLength: 200}
                 instructions: {type: string, maxLength: 20000, description: "shown to the participant before the first trial"}
                 consent: {type: string, maxLength: 20000, default: "", description: "the consent text the participant's page asks to accept"}
+                consent_version: {type: string, minLength: 1, maxLength: 64, default: "1", description: "the consent text's version, recorded with each participant's consent"}
+                study:
+                  allOf:
+                    - {$ref: "#/components/schemas/StudyRequest"}
+                  nullable: true
                 break_seconds: {type: number, minimum: 0, maximum: 600, default: 30, description: "the pause offered between trials [s]"}
                 trials:
                   type: array
@@ -417,6 +422,7 @@ paths:
                       camera: {type: string, enum: [inboard, external], description: "overrides the scenario's"}
                       label: {type: string, maxLength: 100}
                       duration: {type: number, minimum: 0, exclusiveMinimum: true, maximum: 3600, description: "overrides the scenario's [s]"}
+                      practice: {type: boolean, default: false, description: "a practice trial: first in every order, its run not identified and not in the report"}
             example:
               name: cameras
               instructions: Follow the marks as closely as you can.
@@ -492,6 +498,10 @@ paths:
                   access_code: {type: string, description: "256 bits from the kernel's CSPRNG, hex: the participant's credential (Bearer)"}
                   link: {type: string, example: "/experiment.html?access=<access_code>"}
                   created_at: {type: number}
+                  source: {type: string, enum: [personal]}
+                  order: {type: array, items: {type: integer}, description: "protocol indices in this participant's order (the study's rule)"}
+                  order_seed: {type: integer, nullable: true}
+                  latin_row: {type: integer, nullable: true}
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
@@ -511,13 +521,7 @@ paths:
                 properties:
                   participants:
                     type: array
-                    items:
-                      type: object
-                      required: [code, created_at, trials]
-                      properties:
-                        code: {type: string}
-                        created_at: {type: number}
-                        trials: {type: array, items: {$ref: "#/components/schemas/TrialStatus"}}
+                    items: {$ref: "#/components/schemas/ParticipantSummary"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -534,17 +538,140 @@ paths:
           content:
             application/json:
               schema:
-                type: object
-                required: [code, access_code, link, created_at, trials]
-                properties:
-                  code: {type: string}
-                  access_code: {type: string}
-                  link: {type: string}
-                  created_at: {type: number}
-                  trials: {type: array, items: {$ref: "#/components/schemas/TrialStatus"}}
+                allOf:
+                  - {$ref: "#/components/schemas/ParticipantSummary"}
+                  - type: object
+                    properties:
+                      access_code: {type: string, description: "absent for a withdrawn participant"}
+                      link: {type: string}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
+  /api/experiments/{id}/study:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    patch:
+      security: [{adminKey: []}]
+      summary: Open or close a study's public enrolment, or change its quota
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              properties:
+                open: {type: boolean}
+                quota: {type: integer, minimum: 1, maximum: 100000, nullable: true, description: "null: no quota"}
+            example: {open: false}
+      responses:
+        "200": {description: the experiment, content: {application/json: {schema: {$ref: "#/components/schemas/Experiment"}}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "conflict: the experiment has no enrolment", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+  /api/experiments/{id}/monitor:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    get:
+      security: [{adminKey: []}]
+      summary: "The study's progress now: participants by state, and per trial started, completed, invalid, aborted and dropped out"
+      responses:
+        "200":
+          description: >-
+            dropped_out counts the participants not completed, not running, whose last started
+            trial is this one and who did nothing for 10 minutes
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [counts, trials, participants, at]
+                properties:
+                  counts:
+                    type: object
+                    properties:
+                      enrolled: {type: integer}
+                      screened_out: {type: integer}
+                      consented: {type: integer}
+                      in_progress: {type: integer}
+                      completed: {type: integer}
+                      withdrawn: {type: integer}
+                  trials:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        index: {type: integer}
+                        label: {type: string}
+                        practice: {type: boolean}
+                        started: {type: integer}
+                        completed: {type: integer}
+                        invalid: {type: integer}
+                        aborted: {type: integer}
+                        dropped_out: {type: integer}
+                  participants:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        code: {type: string}
+                        source: {type: string, enum: [personal, public]}
+                        state: {$ref: "#/components/schemas/ParticipantState"}
+                        position: {type: integer, nullable: true, description: "the place of their next trial in their order"}
+                        last_activity: {type: number, nullable: true, description: "[Unix ms]"}
+                  at: {type: number}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/studies/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    get:
+      security: []
+      summary: "A study's public face for its landing page (no credential)"
+      responses:
+        "200":
+          description: the study
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id, name, open, full, id_param, extra_params, prechecks, consent_version]
+                properties:
+                  id: {type: string}
+                  name: {type: string}
+                  open: {type: boolean}
+                  full: {type: boolean, description: "its quota of public participants is reached"}
+                  id_param: {type: string}
+                  extra_params: {type: array, items: {type: string}}
+                  prechecks: {$ref: "#/components/schemas/Prechecks"}
+                  consent_version: {type: string}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/studies/{id}/enrol:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    post:
+      security: []
+      summary: "Enrol by the public link: the platform's id makes the participant (the same id again rejoins)"
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [params]
+              additionalProperties: false
+              properties:
+                params: {type: object, additionalProperties: {type: string}, description: "the URL's parameters: the id_param (1..128 of [A-Za-z0-9_.-]) and the extra_params (strings of at most 256 bytes) are kept, others ignored"}
+            example: {params: {PROLIFIC_PID: 5f0a1b, STUDY_ID: st1, SESSION_ID: se1}}
+      responses:
+        "201": {description: a new participant, content: {application/json: {schema: {$ref: "#/components/schemas/Enrolment"}}}}
+        "200": {description: "the same participant again (rejoined: true, the same access code)", content: {application/json: {schema: {$ref: "#/components/schemas/Enrolment"}}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "403": {description: "forbidden: this id withdrew and may not take part again", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "enrolment_closed or quota_full (new ids only)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
   /api/experiments/{id}/report:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
@@ -577,9 +704,18 @@ paths:
             application/json:
               schema:
                 type: object
-                required: [code, experiment, trials, next]
+                required: [code, experiment, trials, next, state, order, questionnaires, pending_questionnaire]
                 properties:
                   code: {type: string}
+                  source: {type: string, enum: [personal, public]}
+                  external_id: {type: string, nullable: true}
+                  params: {type: object, additionalProperties: {type: string}}
+                  state: {$ref: "#/components/schemas/ParticipantState"}
+                  order: {type: array, items: {type: integer}}
+                  order_seed: {type: integer, nullable: true}
+                  latin_row: {type: integer, nullable: true}
+                  consent: {$ref: "#/components/schemas/Consent"}
+                  prechecks: {type: object, nullable: true, description: "what the page posted, with the server's judgement (passed, reasons)"}
                   experiment:
                     type: object
                     required: [id, name, instructions, consent, break_seconds]
@@ -588,14 +724,44 @@ paths:
                       name: {type: string}
                       instructions: {type: string}
                       consent: {type: string}
+                      consent_version: {type: string}
+                      consent_sha256: {type: string, description: "hex SHA-256 of the consent text (UTF-8)"}
                       break_seconds: {type: number}
+                      study: {$ref: "#/components/schemas/Study"}
                   trials:
                     type: array
                     items:
                       allOf:
                         - {$ref: "#/components/schemas/Trial"}
                         - {$ref: "#/components/schemas/TrialStatus"}
-                  next: {type: integer, nullable: true}
+                  next: {type: integer, nullable: true, description: "the first trial in order not valid-completed"}
+                  questionnaires:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        id: {type: string}
+                        when: {$ref: "#/components/schemas/QuestionnaireWhen"}
+                        trial_index: {type: integer, nullable: true}
+                        answered: {type: boolean}
+                  pending_questionnaire:
+                    type: object
+                    nullable: true
+                    description: "the questionnaire due now, with its items"
+                    properties:
+                      id: {type: string}
+                      when: {$ref: "#/components/schemas/QuestionnaireWhen"}
+                      trial_index: {type: integer, nullable: true}
+                      kind: {type: string, enum: [nasa_tlx, demographics, custom]}
+                      title: {type: string, nullable: true}
+                      items: {type: array, items: {$ref: "#/components/schemas/Item"}}
+                  comprehension_passed: {type: boolean, nullable: true}
+                  completion:
+                    type: object
+                    nullable: true
+                    properties:
+                      url: {type: string, nullable: true}
+                      code: {type: string, nullable: true}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
   /api/participant/trials/{index}/session:
@@ -605,17 +771,140 @@ paths:
       security: [{accessCode: []}]
       summary: A live session of the participant's next trial (its run records the participant, experiment and trial)
       description: >-
-        Only the `next` trial: an aborted, interrupted or failed trial stays next and may be run
-        again; any other index is 409 trial_out_of_order, a trial being run in another session 409
-        trial_running. The body is empty (or {}). Driving the session is as for POST /api/sessions.
+        Only the `next` trial: an aborted, interrupted, failed or invalid trial stays next and may
+        be run again; any other index is 409 trial_out_of_order, a trial being run in another
+        session 409 trial_running. With a study, 409 consent_required, questionnaire_pending or
+        comprehension_required (before the first real trial). A practice trial's run gets no
+        identification jobs. The body is empty (or {}). Driving the session is as for POST /api/sessions.
       responses:
         "201": {description: "as POST /api/sessions: id, token, ws_url, state, scenario", content: {application/json: {schema: {$ref: "#/paths/~1api~1sessions/post/responses/201/content/application~1json/schema"}}}}
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
-        "409": {description: "trial_out_of_order or trial_running", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+        "409": {description: "trial_out_of_order, trial_running, consent_required, questionnaire_pending or comprehension_required", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
         "503": {$ref: "#/components/responses/Unavailable"}
+  /api/participant/ping:
+    get:
+      security: [{accessCode: []}]
+      summary: "The server's clock: a tiny answer for the pre-checks' round trip"
+      responses:
+        "200": {description: the time, content: {application/json: {schema: {type: object, required: [t], properties: {t: {type: number, description: "[Unix ms]"}}}}}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+  /api/participant/prechecks:
+    post:
+      security: [{accessCode: []}]
+      summary: "What the page measured before consent; the server judges it against the study's thresholds"
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [checks]
+              additionalProperties: false
+              properties:
+                passed: {type: boolean, description: "the page's own judgement (recorded; the server's decides)"}
+                checks:
+                  type: object
+                  description: "each {ok, value}: webgl.value bool, fps.value number, screen.value {w, h}, input.value [gamepad|keyboard|pointer], rtt_ms.value number (median of 5 pings)"
+                  additionalProperties: {type: object}
+                user_agent: {type: string, maxLength: 1000}
+      responses:
+        "200":
+          description: "passed, or screened_out with the screened-out redirect and code"
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [state, passed, reasons, redirect, code]
+                properties:
+                  state: {$ref: "#/components/schemas/ParticipantState"}
+                  passed: {type: boolean}
+                  reasons: {type: array, items: {type: string, enum: [webgl, fps, screen, input, rtt, webgl_missing, fps_missing, screen_missing, input_missing, rtt_missing]}}
+                  redirect: {type: string, nullable: true}
+                  code: {type: string, nullable: true}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "409": {description: "conflict: a trial has started already", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+  /api/participant/consent:
+    post:
+      security: [{accessCode: []}]
+      summary: "The participant's consent, recorded with the time and the consent text's version and hash"
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [version, text_sha256]
+              additionalProperties: false
+              properties:
+                version: {type: string}
+                text_sha256: {type: string, description: "hex SHA-256 of the consent text as UTF-8"}
+      responses:
+        "201": {description: the consent record, content: {application/json: {schema: {$ref: "#/components/schemas/Consent"}}}}
+        "200": {description: "the record given before (a reload does not ask again)", content: {application/json: {schema: {$ref: "#/components/schemas/Consent"}}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "409": {description: "consent_changed: the version or the hash is not the experiment's (field /version or /text_sha256): reload", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+  /api/participant/comprehension:
+    post:
+      security: [{accessCode: []}]
+      summary: "An answer to the comprehension question (every attempt recorded)"
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {type: object, required: [answer], additionalProperties: false, properties: {answer: {type: integer, minimum: 0}}}
+      responses:
+        "200": {description: whether it was right and how many attempts so far, content: {application/json: {schema: {type: object, required: [correct, attempts], properties: {correct: {type: boolean}, attempts: {type: integer}}}}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "consent_required", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+  /api/participant/questionnaires/{qid}:
+    parameters:
+      - {name: qid, in: path, required: true, schema: {type: string}}
+    post:
+      security: [{accessCode: []}]
+      summary: "A questionnaire answered (once per questionnaire and trial)"
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [answers]
+              additionalProperties: false
+              properties:
+                trial_index: {type: integer, nullable: true, description: "the trial it follows (after_each_trial, after_trial); null for before_trials and after_trials"}
+                answers: {type: object, description: "{item id: value}: likert an integer 1..points, slider a number on its grid, choice one of its strings, text a string, pairs an array of the chosen ids"}
+            example: {trial_index: 1, answers: {mental: 40, physical: 20, temporal: 50, performance: 30, effort: 55, frustration: 10}}
+      responses:
+        "201":
+          description: the answer and its scores
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id, questionnaire, trial_index, answers, scores, at]
+                properties:
+                  id: {type: integer}
+                  questionnaire: {type: string}
+                  trial_index: {type: integer, nullable: true}
+                  answers: {type: object}
+                  scores: {type: object, description: "NASA-TLX: raw_tlx (the mean of the six) and, with weights, weighted_tlx (sum of w_i r_i / 15); {} otherwise", properties: {raw_tlx: {type: number}, weighted_tlx: {type: number}}}
+                  at: {type: number}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "already_answered, questionnaire_not_due (field /trial_index) or consent_required", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
   /api/batches:
     description: >-
       Batches run a sweep of model-operator runs at full speed on the job workers: every
@@ -895,8 +1184,11 @@ components:
       required: [index, status, run_id]
       properties:
         index: {type: integer}
-        status: {type: string, enum: [pending, running, completed, aborted, interrupted, failed]}
+        status: {type: string, enum: [pending, running, completed, invalid, aborted, interrupted, failed], description: "invalid: completed, but below the study's validity criteria (invalid_reason); it stays next"}
         run_id: {type: string, nullable: true, description: "the run the status is of (the completed one, else the latest)"}
+        practice: {type: boolean}
+        position: {type: integer, description: "its place in the participant's order"}
+        invalid_reason: {type: string, nullable: true, enum: [too_short, inactive, null]}
     Experiment:
       type: object
       required: [id, name, instructions, consent, break_seconds, created_at, trials, participants]
@@ -909,6 +1201,125 @@ components:
         created_at: {type: number}
         trials: {type: array, items: {$ref: "#/components/schemas/Trial"}}
         participants: {type: integer, description: how many have joined}
+        consent_version: {type: string}
+        study: {$ref: "#/components/schemas/Study"}
+        public_link: {type: string, nullable: true, description: "/experiment.html?study=<id> when the study has enrolment"}
+    ParticipantState: {type: string, enum: [enrolled, screened_out, consented, in_progress, completed, withdrawn]}
+    Consent:
+      type: object
+      nullable: true
+      properties:
+        at: {type: number, description: "[Unix ms]"}
+        version: {type: string}
+        text_sha256: {type: string}
+    ParticipantSummary:
+      type: object
+      required: [code, created_at]
+      properties:
+        code: {type: string}
+        created_at: {type: number}
+        source: {type: string, enum: [personal, public]}
+        external_id: {type: string, nullable: true}
+        params: {type: object, additionalProperties: {type: string}}
+        state: {$ref: "#/components/schemas/ParticipantState"}
+        withdrawn_at: {type: number, nullable: true}
+        order: {type: array, items: {type: integer}}
+        order_seed: {type: integer, nullable: true}
+        latin_row: {type: integer, nullable: true}
+        consent: {$ref: "#/components/schemas/Consent"}
+        prechecks: {type: object, nullable: true}
+        next: {type: integer, nullable: true}
+        trials: {type: array, items: {$ref: "#/components/schemas/TrialStatus"}}
+    Enrolment:
+      type: object
+      required: [code, access_code, link, rejoined]
+      properties:
+        code: {type: string, example: S0001}
+        access_code: {type: string}
+        link: {type: string, example: "/experiment.html?access=<access_code>"}
+        rejoined: {type: boolean}
+        state: {$ref: "#/components/schemas/ParticipantState"}
+    Prechecks:
+      type: object
+      properties:
+        webgl: {type: boolean, default: true}
+        min_fps: {type: number, minimum: 1, maximum: 240, nullable: true}
+        min_width: {type: integer, minimum: 1, maximum: 10000, nullable: true}
+        min_height: {type: integer, minimum: 1, maximum: 10000, nullable: true}
+        input: {type: string, enum: [any, gamepad, keyboard, pointer], default: any}
+        max_rtt_ms: {type: number, minimum: 1, maximum: 60000, nullable: true}
+    QuestionnaireWhen:
+      oneOf:
+        - {type: string, enum: [before_trials, after_each_trial, after_trials]}
+        - {type: object, required: [after_trial], properties: {after_trial: {type: integer, minimum: 0}}}
+    Item:
+      type: object
+      required: [id, type, label]
+      properties:
+        id: {type: string, pattern: "^[A-Za-z0-9_-]{1,32}$"}
+        type: {type: string, enum: [likert, slider, choice, text, pairs], description: "pairs: only the NASA-TLX weights (built in)"}
+        label: {type: string}
+        description: {type: string}
+        optional: {type: boolean, default: false}
+        points: {type: integer, minimum: 2, maximum: 11, description: "likert (default 7)"}
+        left: {type: string}
+        right: {type: string}
+        min: {type: number, description: "slider (default 0)"}
+        max: {type: number, description: "slider (default 100)"}
+        step: {type: number, description: "slider (default 1)"}
+        choices: {type: array, items: {type: string}, description: "choice: 2..50"}
+        max_length: {type: integer, description: "text (default 2000)"}
+        pairs: {type: array, items: {type: array, items: {type: string}}, description: "pairs: the 15 pairs [a, b] of the TLX subscales"}
+    Questionnaire:
+      type: object
+      required: [id, kind, when]
+      properties:
+        id: {type: string, pattern: "^[A-Za-z0-9_-]{1,32}$"}
+        kind: {type: string, enum: [nasa_tlx, demographics, custom]}
+        when: {$ref: "#/components/schemas/QuestionnaireWhen"}
+        title: {type: string, nullable: true}
+        weights: {type: boolean, description: "nasa_tlx: also the 15 pairwise comparisons"}
+        items: {type: array, items: {$ref: "#/components/schemas/Item"}, description: "custom: 1..50 (built in for nasa_tlx and demographics)"}
+    StudyRequest:
+      type: object
+      additionalProperties: false
+      description: "an online study (docs/EXPERIMENTS.md, Online studies); every field optional (null: unset)"
+      properties:
+        order: {type: string, enum: [fixed, random, latin_square], default: fixed}
+        enrolment:
+          type: object
+          nullable: true
+          additionalProperties: false
+          description: "absent or null: no public link"
+          properties:
+            open: {type: boolean, default: true}
+            quota: {type: integer, minimum: 1, maximum: 100000, nullable: true}
+            id_param: {type: string, default: PROLIFIC_PID}
+            extra_params: {type: array, items: {type: string}, default: [STUDY_ID, SESSION_ID]}
+        completion_url: {type: string, nullable: true, description: "http(s)"}
+        completion_code: {type: string, nullable: true, maxLength: 64}
+        screened_out_url: {type: string, nullable: true, description: "http(s)"}
+        screened_out_code: {type: string, nullable: true, maxLength: 64}
+        prechecks: {$ref: "#/components/schemas/Prechecks"}
+        comprehension:
+          type: object
+          nullable: true
+          description: "question, choices (2..10) and answer (the right choice's index; required when creating, never shown to participants)"
+          properties:
+            question: {type: string}
+            choices: {type: array, minItems: 2, maxItems: 10, items: {type: string}}
+            answer: {type: integer, minimum: 0}
+        validity:
+          type: object
+          additionalProperties: false
+          properties:
+            min_seconds: {type: number, nullable: true, description: "of simulated time [s]"}
+            min_input_activity: {type: number, nullable: true, minimum: 0, maximum: 1, description: "the share of applied inputs with some |axis| > 0.02"}
+        questionnaires: {type: array, maxItems: 20, items: {$ref: "#/components/schemas/Questionnaire"}}
+    Study:
+      description: "the normalised study block (defaults filled in, built-in items expanded; to a participant without the comprehension answer)"
+      allOf:
+        - {$ref: "#/components/schemas/StudyRequest"}
     Report:
       type: object
       required: [experiment, participants, overall, pending_jobs, failed_jobs]
