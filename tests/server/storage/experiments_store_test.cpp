@@ -187,5 +187,171 @@ TEST(ExperimentStore, ADatabaseFromBeforeExperimentsKeepsItsRunsAsFreeRuns) {
   EXPECT_EQ(total, 0);
 }
 
+// online studies (0011): enrolment by external id, consent once, answers once per questionnaire
+// and trial, comprehension attempts, validity judged once, the study block replaced
+TEST(ExperimentStore, StudyRecordsRoundTrip) {
+  TempDb tmp;
+  Storage st(tmp.path());  // migrates
+  ExperimentStore store(tmp.path());
+  ExperimentRecord e = experiment("e1", 1000);
+  e.consent_version = "v7";
+  e.study = {{"order", "latin_square"}, {"enrolment", {{"open", true}, {"quota", 2}}}};
+  store.create(e);
+  const auto back = store.get("e1");
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->consent_version, "v7");
+  EXPECT_EQ(back->study["order"], "latin_square");
+  store.create(experiment("plain", 1001));
+  EXPECT_TRUE(store.get("plain")->study.is_null());  // no study: null, as before 0011
+  EXPECT_EQ(store.get("plain")->consent_version, "1");
+
+  std::vector<std::int64_t> assigned;
+  auto assign = [&assigned](ParticipantRecord& p, std::int64_t n) {
+    assigned.push_back(n);
+    p.order = {1, 0};
+    p.latin_row = n % 2;
+  };
+  auto enrol = [&](const std::string& ext, bool open, std::optional<std::int64_t> quota, ParticipantRecord& p) {
+    p = ParticipantRecord("e1", "", std::string(64, ext[0]), 5);
+    p.external_id = ext;
+    p.params = {{"STUDY_ID", "s1"}};
+    return store.enrol(p, open, quota, assign);
+  };
+  ParticipantRecord a, again, b, c;
+  ASSERT_EQ(store.add_participant(ParticipantRecord("e1", "P01", std::string(64, 'p'), 1)), AddParticipant::kAdded);
+  EXPECT_EQ(enrol("a-1", true, 2, a), Enrol::kAdded);
+  EXPECT_EQ(a.code, "S0001");
+  EXPECT_EQ(a.source, "public");
+  EXPECT_EQ(a.order, (std::vector<int>{1, 0}));
+  EXPECT_EQ(a.latin_row, 1);  // P01 came first
+  EXPECT_EQ(a.params["STUDY_ID"], "s1");
+  EXPECT_GT(a.id, 0);
+  EXPECT_EQ(enrol("a-1", true, 2, again), Enrol::kRejoined);
+  EXPECT_EQ(again.access_code, std::string(64, 'a'));  // the first one's code, not the new one
+  EXPECT_EQ(again.id, a.id);
+  EXPECT_EQ(enrol("b-2", false, 2, b), Enrol::kClosed);
+  EXPECT_EQ(enrol("b-2", true, 2, b), Enrol::kAdded);
+  EXPECT_EQ(b.code, "S0002");
+  EXPECT_EQ(enrol("c-3", true, 2, c), Enrol::kFull);
+  EXPECT_EQ(enrol("a-1", false, 1, again), Enrol::kRejoined);  // a known id always rejoins
+  EXPECT_EQ(assigned, (std::vector<std::int64_t>{1, 2}));
+  store.set_state(b.id, "withdrawn");
+  EXPECT_EQ(enrol("b-2", true, std::nullopt, c), Enrol::kWithdrawn);
+  store.set_state(b.id, "enrolled");  // a withdrawn participant stays withdrawn
+  EXPECT_EQ(store.participant("e1", "S0002")->state, "withdrawn");
+
+  // consent: once
+  EXPECT_TRUE(store.add_consent(a.id, {10, "v7", "abc"}));
+  EXPECT_FALSE(store.add_consent(a.id, {20, "v7", "def"}));
+  const auto pa = store.participant("e1", "S0001");
+  ASSERT_TRUE(pa->consent.has_value());
+  EXPECT_EQ(pa->consent->at, 10);
+  EXPECT_EQ(pa->consent->text_sha256, "abc");
+  EXPECT_FALSE(store.participant("e1", "P01")->consent.has_value());
+  store.set_prechecks(a.id, {{"passed", true}}, "consented");
+  EXPECT_EQ(store.participant("e1", "S0001")->prechecks["passed"], true);
+  EXPECT_EQ(store.participant("e1", "S0001")->state, "consented");
+
+  // answers: once per questionnaire and trial (null counts as one trial)
+  AnswerRecord ans;
+  ans.questionnaire = "demo";
+  ans.answers = {{"age", "18-24"}};
+  ans.at = 30;
+  const auto first = store.add_answer(a.id, ans);
+  ASSERT_TRUE(first.has_value());
+  EXPECT_FALSE(store.add_answer(a.id, ans).has_value());
+  ans.questionnaire = "tlx";
+  ans.scores = {{"raw_tlx", 40.0}};
+  for (std::int64_t t : {1, 2}) {
+    ans.trial_index = t;
+    const auto id = store.add_answer(a.id, ans);
+    ASSERT_TRUE(id.has_value());
+    EXPECT_GT(*id, *first);
+  }
+  EXPECT_FALSE(store.add_answer(a.id, ans).has_value());
+  ans.trial_index.reset();
+  EXPECT_TRUE(store.add_answer(b.id, ans).has_value());  // another participant's
+  const auto mine = store.answers(a.id);
+  ASSERT_EQ(mine.size(), 3u);
+  EXPECT_EQ(mine[0].questionnaire, "demo");
+  EXPECT_FALSE(mine[0].trial_index.has_value());
+  EXPECT_EQ(mine[2].trial_index, 2);
+  EXPECT_EQ(mine[2].scores["raw_tlx"], 40.0);
+  EXPECT_EQ(mine[2].participant, "S0001");
+  EXPECT_EQ(store.experiment_answers("e1").size(), 4u);
+
+  // comprehension
+  EXPECT_FALSE(store.comprehension_passed(a.id).has_value());
+  EXPECT_EQ(store.add_comprehension(a.id, 2, false, 40), 1);
+  EXPECT_EQ(store.comprehension_passed(a.id), false);
+  EXPECT_EQ(store.add_comprehension(a.id, 0, true, 41), 2);
+  EXPECT_EQ(store.comprehension_passed(a.id), true);
+
+  // validity of a run of the experiment: judged once
+  RunStart r;
+  r.id = "run-1";
+  r.scenario_name = "s";
+  r.camera = "inboard";
+  r.operator_kind = "human";
+  r.participant = "S0001";
+  r.scenario_json = "{}";
+  r.created_at = 50;
+  RunLink link;
+  link.experiment_id = "e1";
+  link.trial_index = 1;
+  st.start_run(r, link);
+  ASSERT_TRUE(st.flush(std::chrono::seconds(10)));
+  store.set_validity({"run-1", false, std::string("too_short"), 1.5, 0.4});
+  store.set_validity({"run-1", true, std::nullopt, 9, 9});  // ignored
+  const auto v = store.validity("e1");
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_FALSE(v[0].valid);
+  EXPECT_EQ(v[0].reason, "too_short");
+  EXPECT_EQ(v[0].sim_seconds, 1.5);
+  EXPECT_TRUE(store.validity("plain").empty());
+
+  // the study block replaced (PATCH .../study)
+  json s = back->study;
+  s["enrolment"]["open"] = false;
+  store.set_study("e1", s);
+  EXPECT_EQ(store.get("e1")->study["enrolment"]["open"], false);
+}
+
+TEST(ExperimentStore, AnExperimentFromBeforeStudiesReadsWithTheDefaults) {
+  ROVLAB_SQLITE_ONLY();
+  const auto all = io::embedded_migrations();
+  std::size_t before = all.size();
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (std::string_view(all[i].name).ends_with("_studies.sql")) before = i;
+  ASSERT_LT(before, all.size()) << "no *_studies.sql migration";
+  TempDb tmp;
+  {
+    SqliteDb db(tmp.path());
+    ASSERT_EQ(migrate(db, all.subspan(0, before)), int(before));
+    db.exec("INSERT INTO experiments (id, name, instructions, consent, break_seconds, trials_json, created_at)"
+            " VALUES ('old', 'n', 'i', 'c', 30, '[{\"index\":0,\"label\":\"\",\"scenario_name\":\"s\","
+            "\"camera\":\"inboard\",\"duration\":20,\"scenario\":{}}]', 1);"
+            "INSERT INTO participants (experiment_id, code, selector, access_code, created_at)"
+            " VALUES ('old', 'P01', 'aaaaaaaaaaaaaaaa', 'aaaaaaaaaaaaaaaaaaaa', 2);",
+            "an old experiment");
+  }
+  Storage st(tmp.path());
+  EXPECT_EQ(st.version(), int(all.size()));
+  ExperimentStore store(tmp.path());
+  const auto e = store.get("old");
+  ASSERT_TRUE(e.has_value());
+  EXPECT_EQ(e->consent_version, "1");
+  EXPECT_TRUE(e->study.is_null());
+  EXPECT_FALSE(e->trials[0].practice);
+  const auto p = store.participant("old", "P01");
+  ASSERT_TRUE(p.has_value());
+  EXPECT_EQ(p->source, "personal");
+  EXPECT_EQ(p->state, "enrolled");
+  EXPECT_TRUE(p->order.empty());
+  EXPECT_FALSE(p->external_id.has_value());
+  EXPECT_FALSE(p->consent.has_value());
+  EXPECT_TRUE(p->prechecks.is_null());
+}
+
 }  // namespace
 }  // namespace rovlab::storage
