@@ -1246,7 +1246,7 @@ components:
         min_fps: {type: number, minimum: 1, maximum: 240, nullable: true}
         min_width: {type: integer, minimum: 1, maximum: 10000, nullable: true}
         min_height: {type: integer, minimum: 1, maximum: 10000, nullable: true}
-        input: {type: string, enum: [any, gamepad, keyboard, pointer], default: any}
+        input: {type: string, nullable: true, enum: [any, gamepad, keyboard, pointer, null], default: any, description: "the input device that must be present; null (no prechecks block at all): not checked"}
         max_rtt_ms: {type: number, minimum: 1, maximum: 60000, nullable: true}
     QuestionnaireWhen:
       oneOf:
@@ -1338,6 +1338,7 @@ components:
               table2: {type: array, items: {$ref: "#/components/schemas/Table2Row"}}
               table3: {type: array, items: {$ref: "#/components/schemas/Table3Row"}}
               manual_control: {type: array, items: {$ref: "#/components/schemas/ManualControlRow"}, description: "per camera and mode, only where a run's identification carries manual_control (multisine forcing); empty for an experiment without"}
+              tlx: {type: array, items: {$ref: "#/components/schemas/TlxRow"}, description: "per camera: the mean of their after-each-trial NASA-TLX answers"}
         overall:
           type: object
           description: "the same rows over participants: the mean of their values, with *_sd (sample standard deviation) and *_ci95 (Student-t 95% interval of the mean), null with fewer than two, and participants"
@@ -1346,8 +1347,25 @@ components:
             table2: {type: array, items: {$ref: "#/components/schemas/Table2Row"}}
             table3: {type: array, items: {$ref: "#/components/schemas/Table3Row"}}
             manual_control: {type: array, items: {$ref: "#/components/schemas/ManualControlRow"}}
+            tlx: {type: array, items: {$ref: "#/components/schemas/TlxRow"}}
+        tlx: {type: array, items: {$ref: "#/components/schemas/TlxRow"}, description: "the overall NASA-TLX rows again (as overall.tlx)"}
         pending_jobs: {type: integer, description: identification jobs still queued or running}
         failed_jobs: {type: integer}
+    TlxRow:
+      type: object
+      description: "NASA-TLX per camera from the after_each_trial answers (practice trials left out); overall: the mean over participants with *_sd and *_ci95 (null with fewer than two)"
+      required: [camera, raw_tlx, weighted_tlx, subscales, answers]
+      properties:
+        camera: {type: string, enum: [inboard, external]}
+        raw_tlx: {type: number, nullable: true}
+        raw_tlx_sd: {type: number, nullable: true}
+        raw_tlx_ci95: {type: array, nullable: true, items: {type: number}}
+        weighted_tlx: {type: number, nullable: true}
+        weighted_tlx_sd: {type: number, nullable: true}
+        weighted_tlx_ci95: {type: array, nullable: true, items: {type: number}}
+        subscales: {type: object, additionalProperties: {type: number, nullable: true}, description: "mental, physical, temporal, performance, effort, frustration: their means"}
+        participants: {type: integer}
+        answers: {type: integer}
     Table1Row:
       type: object
       description: "identified PID gains (paper Table 1); per participant the mean over their runs"

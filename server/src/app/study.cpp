@@ -273,7 +273,7 @@ json default_study() {
             {"min_fps", nullptr},
             {"min_width", nullptr},
             {"min_height", nullptr},
-            {"input", "any"},
+            {"input", nullptr},  // absent block: WebGL only; a prechecks block defaults it to "any"
             {"max_rtt_ms", nullptr}}},
           {"comprehension", nullptr},
           {"validity", {{"min_seconds", nullptr}, {"min_input_activity", nullptr}}},
@@ -334,6 +334,7 @@ json parse_study(const json& study, const std::vector<bool>& practice) {
     const json& p = object_at(study["prechecks"], pa);
     only_fields(p, {"webgl", "min_fps", "min_width", "min_height", "input", "max_rtt_ms"}, pa);
     json& pc = out["prechecks"];
+    pc["input"] = "any";
     if (p.contains("webgl")) pc["webgl"] = bool_at(p["webgl"], pa + "/webgl");
     if (p.contains("min_fps") && !p["min_fps"].is_null()) pc["min_fps"] = number_at(p["min_fps"], pa + "/min_fps", 1, 240);
     if (p.contains("min_width") && !p["min_width"].is_null())
@@ -560,8 +561,8 @@ std::vector<std::string> judge_prechecks(const json& th, const json& checks) {
              (need_h && !((*v)["h"].get<double>() >= th["min_height"].get<double>())))
       out.push_back("screen");
   }
-  {
-    const std::string need = th.value("input", "any");
+  if (th.contains("input") && th["input"].is_string()) {
+    const std::string need = th["input"].get<std::string>();
     const json* v = value("input");
     if (!v || !v->is_array()) {
       out.push_back("input_missing");

@@ -160,7 +160,8 @@ TEST(StudyDocument, DefaultsAndErrorsNameTheField) {
   EXPECT_EQ(d["order"], "fixed");
   EXPECT_TRUE(d["enrolment"].is_null());
   EXPECT_EQ(d["prechecks"]["webgl"], true);
-  EXPECT_EQ(d["prechecks"]["input"], "any");
+  EXPECT_TRUE(d["prechecks"]["input"].is_null());  // no prechecks block: WebGL only
+  EXPECT_EQ(parse_study({{"prechecks", {{"min_fps", 20}}}}, {false})["prechecks"]["input"], "any");
   const json e = parse_study({{"enrolment", json::object()}}, {false});
   EXPECT_EQ(e["enrolment"]["open"], true);
   EXPECT_EQ(e["enrolment"]["id_param"], "PROLIFIC_PID");
@@ -237,9 +238,14 @@ TEST(StudyPrechecks, TheServerJudgesTheMeasuredValues) {
   nogl["webgl"]["value"] = false;
   EXPECT_EQ(judge_prechecks(th, nogl), (std::vector<std::string>{"webgl"}));
   EXPECT_EQ(judge_prechecks(th, json::object()).size(), 5u);  // nothing measured: everything missing
-  // the default thresholds: WebGL and some input device
+  // the default thresholds (no prechecks block): WebGL only
   const json d = default_study()["prechecks"];
-  EXPECT_TRUE(judge_prechecks(d, {{"webgl", {{"value", true}}}, {"input", {{"value", {"pointer"}}}}}).empty());
+  EXPECT_TRUE(judge_prechecks(d, {{"webgl", {{"value", true}}}}).empty());
+  EXPECT_EQ(judge_prechecks(d, {{"webgl", {{"value", false}}}}), (std::vector<std::string>{"webgl"}));
+  // a block without "input" still wants some input device
+  const json any = parse_study({{"prechecks", {{"webgl", false}}}}, {false})["prechecks"];
+  EXPECT_EQ(judge_prechecks(any, {{"input", {{"value", json::array()}}}}), (std::vector<std::string>{"input"}));
+  EXPECT_TRUE(judge_prechecks(any, {{"input", {{"value", {"pointer"}}}}}).empty());
 }
 
 TEST(StudyValidity, TooShortThenInactive) {

@@ -455,5 +455,58 @@ TEST(ServeStudy, PublicLinkPrechecksConsentPracticeCounterbalancedTrialsAndTlx) 
   EXPECT_NE(csv.find("\ntlx,S0001,external,,,mental,20.0,"), std::string::npos);
 }
 
+TEST(ServeStudy, AnInactiveTrialIsInvalidAndRepeated) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--workers", "0", "--admin-key", kKey});
+  const unsigned short p = server.port();
+  const double duration = 2.0;
+  json doc = {{"name", "activity"},
+              {"instructions", "Steer."},
+              {"trials", {{{"scenario", "paper_marks_inboard"}, {"duration", duration}}}},
+              {"study", {{"validity", {{"min_input_activity", 0.5}}}}}};
+  const HttpResult made = admin(p, "POST", "/api/experiments", doc.dump());
+  ASSERT_EQ(made.status, 201) << made.body;
+  const std::string id = made.body_json()["id"];
+  const HttpResult added = admin(p, "POST", "/api/experiments/" + id + "/participants", R"({"code":"P01"})");
+  ASSERT_EQ(added.status, 201) << added.body;
+  const std::string access = added.body_json()["access_code"];
+  // no consent text: no consent needed; the stick is held still the whole trial
+  const HttpResult r = call(p, "POST", "/api/participant/trials/0/session", access);
+  ASSERT_EQ(r.status, 201) << r.body;
+  {
+    LiveDriver d(p, r.body_json());
+    d.begin();
+    const auto t0 = std::chrono::steady_clock::now();
+    for (std::int64_t seq = 0; !d.end && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(8); ++seq) {
+      std::this_thread::sleep_for(33ms);
+      d.drain();
+      if (!d.ended && d.ws.is_open())
+        d.ws.send({{"type", "input"}, {"seq", seq}, {"t_client", now_ms()}, {"axes", {0.0, 0.01, 0.0}}});
+    }
+    ASSERT_TRUE(d.wait_end(10s));
+    EXPECT_EQ((*d.end)["status"], "completed");
+  }
+  json v = view(p, access);
+  EXPECT_EQ(v["trials"][0]["status"], "invalid") << v.dump();
+  EXPECT_EQ(v["trials"][0]["invalid_reason"], "inactive");
+  EXPECT_EQ(v["next"], 0);
+  EXPECT_EQ(v["state"], "in_progress");
+  const json mon = admin(p, "GET", "/api/experiments/" + id + "/monitor").body_json();
+  EXPECT_EQ(mon["trials"][0]["invalid"], 1);
+  EXPECT_EQ(mon["counts"]["in_progress"], 1);
+  // the report has no completed run of it yet
+  EXPECT_EQ(admin(p, "GET", "/api/experiments/" + id + "/report").body_json()["participants"][0]["runs_completed"], 0);
+  // repeated with the stick moving: valid, and done
+  const json end = run_trial(p, access, 0, duration);
+  ASSERT_TRUE(end.is_object());
+  v = view(p, access);
+  EXPECT_EQ(v["trials"][0]["status"], "completed");
+  EXPECT_TRUE(v["trials"][0]["invalid_reason"].is_null());
+  EXPECT_TRUE(v["next"].is_null());
+  EXPECT_EQ(v["state"], "completed");
+  EXPECT_TRUE(v["completion"]["url"].is_null());  // the study sets none
+  EXPECT_EQ(admin(p, "GET", "/api/experiments/" + id + "/report").body_json()["participants"][0]["runs_completed"], 1);
+}
+
 }  // namespace
 }  // namespace rovlab::test

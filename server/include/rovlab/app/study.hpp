@@ -35,7 +35,7 @@ inline constexpr std::size_t kMaxExternalId = 128;
 // which protocol trials are practice trials. The normalised block: {"order", "enrolment" (null or
 // {"open","quota","id_param","extra_params"}), "completion_url", "completion_code",
 // "screened_out_url", "screened_out_code" (null when unset), "prechecks" {"webgl","min_fps",
-// "min_width","min_height","input","max_rtt_ms"}, "comprehension" (null or {"question",
+// "min_width","min_height","input" (null without a prechecks block: not checked),"max_rtt_ms"}, "comprehension" (null or {"question",
 // "choices","answer"}), "validity" {"min_seconds","min_input_activity"}, "questionnaires" [{"id",
 // "kind","when","weights" (nasa_tlx),"items"}]}.
 nlohmann::json parse_study(const nlohmann::json& study, const std::vector<bool>& practice);
