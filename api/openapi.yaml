@@ -1139,7 +1139,9 @@ components:
                      invalid_option, unknown_run, run_not_ended, job_ended, jobs_unavailable,
                      duplicate_participant, trial_out_of_order, trial_running, experiments_unavailable,
                      invalid_batch, batch_too_large, batch_ended, too_many_connections, server_busy,
-                     storage_full, storage_unavailable, storage_corrupt, run_damaged]
+                     storage_full, storage_unavailable, storage_corrupt, run_damaged,
+                     enrolment_closed, quota_full, consent_required, consent_changed, comprehension_required,
+                     questionnaire_pending, questionnaire_not_due, already_answered]
             message: {type: string}
             field: {type: string, description: "JSON pointer into the body, or the query parameter"}
     Session:
