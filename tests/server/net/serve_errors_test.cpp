@@ -131,6 +131,14 @@ TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
   ASSERT_EQ(pa.status, 201) << pa.body;
   const std::vector<std::pair<std::string, std::string>> participant = {
       {"Authorization", "Bearer " + pa.body_json()["access_code"].get<std::string>()}};
+  // an online study with a public link, for /api/studies/{id} (issue 15)
+  const HttpResult st = http(port, "POST", "/api/experiments",
+                             json({{"name", "s"}, {"instructions", "i"}, {"trials", {{{"scenario", "paper_marks_inboard"}}}},
+                                   {"study", {{"enrolment", json::object()}}}})
+                                 .dump(),
+                             kAdmin);
+  ASSERT_EQ(st.status, 201) << st.body;
+  const std::string study = st.body_json()["id"];
 
   // a batch to name (issue 5): one short run, not identified
   const HttpResult batch = http(port, "POST", "/api/batches",
@@ -161,6 +169,7 @@ TEST(ServeErrors, EveryRouteOfTheOpenApiDocumentAnswers) {
     p = std::regex_replace(p, std::regex(R"(\{message\})"), "frame");
     p = std::regex_replace(p, std::regex(R"(/jobs/\{id\})"), "/jobs/1");  // the run's identification job
     p = std::regex_replace(p, std::regex(R"(/experiments/\{id\})"), "/experiments/" + experiment);
+    p = std::regex_replace(p, std::regex(R"(/studies/\{id\})"), "/studies/" + study);
     p = std::regex_replace(p, std::regex(R"(/participants/\{code\})"), "/participants/P01");
     p = std::regex_replace(p, std::regex(R"(/trials/\{index\})"), "/trials/0");
     p = std::regex_replace(p, std::regex(R"(/batches/\{id\})"), "/batches/" + batch.body_json()["id"].dump());
