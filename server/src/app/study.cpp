@@ -668,6 +668,31 @@ std::optional<Occasion> pending_occasion(const std::vector<Occasion>& all, const
   return std::nullopt;
 }
 
+// ---- the monitor ----------------------------------------------------------------------------
+
+std::vector<MonitorTrial> monitor_trials(std::size_t n_trials, const std::vector<MonitorPerson>& people, double now,
+                                         double idle_ms) {
+  std::vector<MonitorTrial> out(n_trials);
+  for (const auto& m : people) {
+    for (int t : m.started)
+      if (t >= 0 && std::size_t(t) < n_trials) ++out[std::size_t(t)].started;
+    for (const auto& st : m.states) {
+      if (st.index < 0 || std::size_t(st.index) >= n_trials) continue;
+      MonitorTrial& mt = out[std::size_t(st.index)];
+      if (st.status == "completed") ++mt.completed;
+      else if (st.status == "invalid") ++mt.invalid;
+      else if (st.status == "aborted" || st.status == "interrupted" || st.status == "failed") ++mt.aborted;
+    }
+    if (!m.last_started || *m.last_started < 0 || std::size_t(*m.last_started) >= n_trials) continue;
+    const std::size_t t = std::size_t(*m.last_started);
+    const bool running = t < m.states.size() && m.states[t].status == "running";
+    if (m.state != "completed" && m.state != "withdrawn" && m.state != "screened_out" && !running &&
+        now - m.last_activity > idle_ms)
+      ++out[t].dropped_out;
+  }
+  return out;
+}
+
 // ---- SHA-256 (FIPS 180-4) -------------------------------------------------------------------
 
 std::string sha256_hex(std::string_view bytes) {

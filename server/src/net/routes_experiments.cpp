@@ -536,13 +536,9 @@ json monitor_json(const RouterContext& ctx, const storage::ExperimentRecord& e) 
   const auto all = ctx.experiments->trial_runs(e.id);
   const auto validity = validity_of(ctx, e, all);
   const double now = live::unix_ms();
-  constexpr double kDropOutMs = 10 * 60 * 1000.0;
   json counts = {{"enrolled", 0}, {"screened_out", 0}, {"consented", 0}, {"in_progress", 0}, {"completed", 0},
                  {"withdrawn", 0}};
-  struct PerTrial {
-    std::int64_t started = 0, completed = 0, invalid = 0, aborted = 0, dropped_out = 0;
-  };
-  std::vector<PerTrial> per(e.trials.size());
+  std::vector<app::MonitorPerson> monitored;
   json list = json::array();
   for (const auto& p : people) {
     if (p.state == "withdrawn") {
@@ -553,35 +549,29 @@ json monitor_json(const RouterContext& ctx, const storage::ExperimentRecord& e) 
     }
     const Progress g = progress_of(ctx, e, p, &all, &validity);
     if (counts.contains(g.state)) counts[g.state] = counts[g.state].get<std::int64_t>() + 1;
-    std::optional<int> last_started;
+    app::MonitorPerson m;
+    m.state = g.state;
+    m.states = g.states;
+    m.last_activity = g.last_activity;
     double last_started_at = -1;
-    for (const auto& r : all)
-      if (r.participant == p.code && r.created_at >= last_started_at) {
+    for (const auto& r : all) {
+      if (r.participant != p.code) continue;
+      m.started.insert(int(r.trial_index));
+      if (r.created_at >= last_started_at) {
         last_started_at = r.created_at;
-        last_started = int(r.trial_index);
+        m.last_started = int(r.trial_index);
       }
-    std::set<int> started;
-    for (const auto& r : all)
-      if (r.participant == p.code && r.trial_index >= 0 && std::size_t(r.trial_index) < per.size())
-        started.insert(int(r.trial_index));
-    for (int t : started) ++per[std::size_t(t)].started;
-    for (const auto& st : g.states) {
-      PerTrial& pt = per[std::size_t(st.index)];
-      if (st.status == "completed") ++pt.completed;
-      else if (st.status == "invalid") ++pt.invalid;
-      else if (st.status == "aborted" || st.status == "interrupted" || st.status == "failed") ++pt.aborted;
     }
-    if (last_started && g.state != "completed" && now - g.last_activity > kDropOutMs &&
-        std::size_t(*last_started) < per.size() && g.states[std::size_t(*last_started)].status != "running")
-      ++per[std::size_t(*last_started)].dropped_out;
+    monitored.push_back(std::move(m));
     json position = nullptr;
     if (g.next) position = int(std::find(g.order.begin(), g.order.end(), *g.next) - g.order.begin());
     list.push_back({{"code", p.code}, {"source", p.source}, {"state", g.state}, {"position", position},
                     {"last_activity", g.last_activity}});
   }
+  const auto per = app::monitor_trials(e.trials.size(), monitored, now);
   json trials = json::array();
   for (const auto& t : e.trials) {
-    const PerTrial& pt = per[std::size_t(t.index)];
+    const app::MonitorTrial& pt = per[std::size_t(t.index)];
     trials.push_back({{"index", t.index}, {"label", t.label}, {"practice", t.practice}, {"started", pt.started},
                       {"completed", pt.completed}, {"invalid", pt.invalid}, {"aborted", pt.aborted},
                       {"dropped_out", pt.dropped_out}});

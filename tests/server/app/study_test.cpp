@@ -299,6 +299,47 @@ TEST(StudyFlow, QuestionnairesAreDueAlongTheOrder) {
   EXPECT_FALSE(pending_occasion(all, order, st, answered).has_value());
 }
 
+TEST(StudyMonitor, DropOutIsTheLastStartedTrialOfSomeoneIdleForTenMinutes) {
+  auto states = [](std::vector<std::string> st) {
+    std::vector<TrialState> out;
+    for (std::size_t i = 0; i < st.size(); ++i) {
+      TrialState t;
+      t.index = int(i);
+      t.status = st[i];
+      out.push_back(t);
+    }
+    return out;
+  };
+  const double t0 = 1e12, minute = 60e3;
+  std::vector<MonitorPerson> people;
+  // left during trial 1 (aborted) 11 minutes ago: dropped out on trial 1
+  people.push_back({"in_progress", states({"completed", "aborted", "pending"}), {0, 1}, 1, t0});
+  // finished trial 0 four minutes ago: not yet
+  people.push_back({"in_progress", states({"completed", "pending", "pending"}), {0}, 0, t0 + 7 * minute});
+  // still running trial 2 (a long one): not dropped out
+  people.push_back({"in_progress", states({"completed", "completed", "running"}), {0, 1, 2}, 2, t0});
+  // done: never dropped out
+  people.push_back({"completed", states({"completed", "completed", "completed"}), {0, 1, 2}, 2, t0});
+  // an invalid trial 2, then gone
+  people.push_back({"in_progress", states({"completed", "completed", "invalid"}), {0, 1, 2}, 2, t0});
+  // screened out, nothing started
+  people.push_back({"screened_out", states({"pending", "pending", "pending"}), {}, std::nullopt, t0});
+  const auto m = monitor_trials(3, people, t0 + 11 * minute);
+  ASSERT_EQ(m.size(), 3u);
+  EXPECT_EQ(m[0].started, 5);
+  EXPECT_EQ(m[0].completed, 5);
+  EXPECT_EQ(m[1].started, 4);
+  EXPECT_EQ(m[1].completed, 3);
+  EXPECT_EQ(m[1].aborted, 1);
+  EXPECT_EQ(m[1].dropped_out, 1);
+  EXPECT_EQ(m[0].dropped_out, 0);
+  EXPECT_EQ(m[2].started, 3);
+  EXPECT_EQ(m[2].invalid, 1);
+  EXPECT_EQ(m[2].dropped_out, 1);  // the invalid one; not the runner, not the completed
+  EXPECT_EQ(monitor_trials(3, people, t0 + 9 * minute)[1].dropped_out, 0);  // 9 minutes: not yet
+  EXPECT_EQ(monitor_trials(3, people, t0 + 20 * minute)[0].dropped_out, 1);  // now the second too
+}
+
 TEST(StudySha256, KnownVectors) {
   EXPECT_EQ(sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
   EXPECT_EQ(sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");

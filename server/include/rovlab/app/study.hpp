@@ -120,6 +120,25 @@ std::optional<Occasion> pending_occasion(const std::vector<Occasion>& all, const
 // every trial) valid-completed
 bool occasion_due(const Occasion& o, const std::vector<int>& order, const std::vector<TrialState>& states);
 
+// ---- the monitor ----------------------------------------------------------------------------
+// one participant as the monitor counts them
+struct MonitorPerson {
+  std::string state;                  // their state (completed, in_progress, ...)
+  std::vector<TrialState> states;     // their trials, judged
+  std::set<int> started;              // the trials they have a run of
+  std::optional<int> last_started;    // the trial of their latest run
+  double last_activity = 0;           // [Unix ms]
+};
+struct MonitorTrial {
+  std::int64_t started = 0, completed = 0, invalid = 0, aborted = 0, dropped_out = 0;
+};
+// per protocol trial: how many started it, have it completed, invalid, aborted (or interrupted,
+// failed), and dropped out on it: not completed, not running it now, their latest run this
+// trial's and nothing done for idle_ms before now
+inline constexpr double kDropOutMs = 10 * 60 * 1000.0;
+std::vector<MonitorTrial> monitor_trials(std::size_t n_trials, const std::vector<MonitorPerson>& people, double now,
+                                         double idle_ms = kDropOutMs);
+
 // SHA-256 of the bytes, lower-case hex
 std::string sha256_hex(std::string_view bytes);
 
