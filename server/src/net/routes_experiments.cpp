@@ -497,7 +497,17 @@ json build_report(const RouterContext& ctx, const storage::ExperimentRecord& e) 
       tlx.push_back(std::move(t));
     }
   }
-  app::add_tlx(rep, cameras, codes, tlx);
+  bool has_tlx = false;
+  if (has_study(e))
+    for (const auto& q : e.study["questionnaires"])
+      has_tlx = has_tlx || (q["kind"] == "nasa_tlx" && q["when"] == "after_each_trial");
+  if (has_tlx) {
+    app::add_tlx(rep, cameras, codes, tlx);
+  } else {  // no NASA-TLX after the trials: no rows (and none in the CSV)
+    rep["tlx"] = json::array();
+    rep["overall"]["tlx"] = json::array();
+    for (auto& part : rep["participants"]) part["tlx"] = json::array();
+  }
   rep["experiment"] = experiment_json(e);
   return rep;
 }

@@ -505,7 +505,10 @@ TEST(ServeStudy, AnInactiveTrialIsInvalidAndRepeated) {
   EXPECT_TRUE(v["next"].is_null());
   EXPECT_EQ(v["state"], "completed");
   EXPECT_TRUE(v["completion"]["url"].is_null());  // the study sets none
-  EXPECT_EQ(admin(p, "GET", "/api/experiments/" + id + "/report").body_json()["participants"][0]["runs_completed"], 1);
+  const json rep = admin(p, "GET", "/api/experiments/" + id + "/report").body_json();
+  EXPECT_EQ(rep["participants"][0]["runs_completed"], 1);
+  EXPECT_EQ(rep["tlx"], json::array());  // no NASA-TLX in this study: no rows
+  EXPECT_EQ(admin(p, "GET", "/api/experiments/" + id + "/report?format=csv").body.find("\ntlx,"), std::string::npos);
 }
 
 }  // namespace
