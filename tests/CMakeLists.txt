@@ -93,6 +93,7 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_postgres_variant(experiments_store_test)
   rovlab_test(experiments_report_test server/app/experiments_report_test.cpp rovlab_app)
   rovlab_test(trials_test server/app/trials_test.cpp rovlab_app)
+  rovlab_test(study_test server/app/study_test.cpp rovlab_app)
   rovlab_test(batches_test server/app/batches_test.cpp rovlab_app)
   rovlab_test(access_test server/app/access_test.cpp rovlab_app)
   rovlab_test(job_options_test server/app/job_options_test.cpp rovlab_app)
@@ -104,6 +105,10 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(serve_experiments_test server/net/serve_experiments_test.cpp rovlab_test_client)
   rovlab_postgres_variant(serve_experiments_test)
   add_dependencies(serve_experiments_test rovlab)
+  # issue 15: online studies (the public link, pre-checks, consent, order, questionnaires, TLX)
+  rovlab_test(serve_study_test server/net/serve_study_test.cpp rovlab_test_client rovlab_app)
+  rovlab_postgres_variant(serve_study_test)
+  add_dependencies(serve_study_test rovlab)
   # issue 12: synthetic people driving the real server, their runs identified by the automatic
   # jobs (scripts/person-validation runs the whole family; ctest a fast subset with the bars the
   # present identification meets, see core/IDENTIFICATION.md "Validation with synthetic people").
