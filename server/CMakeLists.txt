@@ -42,7 +42,8 @@ set(ROVLAB_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/0008_job_leases.sql
   ${PROJECT_SOURCE_DIR}/migrations/0009_instances.sql
   ${PROJECT_SOURCE_DIR}/migrations/0010_job_wakeups.sql
-  ${PROJECT_SOURCE_DIR}/migrations/0011_studies.sql)
+  ${PROJECT_SOURCE_DIR}/migrations/0011_studies.sql
+  ${PROJECT_SOURCE_DIR}/migrations/0012_audit.sql)
 rovlab_embed(migrations_cpp rovlab::io embedded_migrations ${ROVLAB_MIGRATIONS})
 # their PostgreSQL twins, one for one (same numbers, same meaning)
 set(ROVLAB_PG_MIGRATIONS
@@ -56,7 +57,8 @@ set(ROVLAB_PG_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/pg/0008_job_leases.sql
   ${PROJECT_SOURCE_DIR}/migrations/pg/0009_instances.sql
   ${PROJECT_SOURCE_DIR}/migrations/pg/0010_job_wakeups.sql
-  ${PROJECT_SOURCE_DIR}/migrations/pg/0011_studies.sql)
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0011_studies.sql
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0012_audit.sql)
 rovlab_embed(pg_migrations_cpp rovlab::io embedded_pg_migrations ${ROVLAB_PG_MIGRATIONS})
 # the API documents the server serves
 set(ROVLAB_API_DOCS
@@ -106,6 +108,8 @@ rovlab_layer(rovlab_storage
     src/storage/storage.cpp
     src/storage/jobs.cpp
     src/storage/experiments.cpp
+    src/storage/deletion.cpp
+    src/storage/export.cpp
     src/storage/pg.cpp
   LINKS rovlab_io SQLite::SQLite3 PkgConfig::LIBPQ Threads::Threads)
 
