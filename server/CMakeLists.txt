@@ -141,7 +141,11 @@ rovlab_layer(rovlab_app
     src/app/trials.cpp
     src/app/report.cpp
     src/app/runs.cpp
+    src/app/zip.cpp
+    src/app/export.cpp
   LINKS rovlab_live rovlab_jobs)
+# the export zip deflates with zlib (app/zip.cpp)
+target_link_libraries(rovlab_app PRIVATE ZLIB::ZLIB)
 
 # ---- net: listener, HTTP and WebSocket sessions, thin routes, static files --------------------
 rovlab_layer(rovlab_net
