@@ -156,6 +156,7 @@ rovlab_layer(rovlab_net
     src/net/routes_jobs.cpp
     src/net/routes_batches.cpp
     src/net/routes_experiments.cpp
+    src/net/routes_data.cpp
     src/net/listener.cpp
     src/net/http_session.cpp
     src/net/websocket_session.cpp

@@ -17,6 +17,7 @@
 #include "rovlab/io/run_io.hpp"
 #include "auth.hpp"
 #include "route_util.hpp"
+#include "routes_data.hpp"
 #include "routes_experiments.hpp"
 
 namespace rovlab::net {
@@ -485,6 +486,10 @@ void Router::handle(HttpRequest req, Reply reply) {
   // /api/jobs... (routes_jobs.cpp)
   if (route_jobs(ctx_, req, t, seg, reply)) return;
   if (route_batches(ctx_, req, t, seg, reply)) return;  // /api/batches... (routes_batches.cpp)
+
+  // withdrawal, the DELETEs, the audit log, the export (routes_data.cpp): before the experiment
+  // and run routes, which keep their GETs
+  if (route_data(ctx_, req, t, seg, reply)) return;
 
   // /api/experiments..., /api/participant... (routes_experiments.cpp)
   if (route_experiments(ctx_, req, t, seg, reply)) return;

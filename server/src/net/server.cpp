@@ -14,6 +14,7 @@
 
 #include "listener.hpp"
 #include "rovlab/app/job_options.hpp"
+#include "rovlab/storage/data_rights.hpp"
 #include "rovlab/storage/experiments.hpp"
 #include "rovlab/jobs/jobs.hpp"
 #include "rovlab/net/server.hpp"
@@ -34,6 +35,7 @@ struct Server::Impl {
   std::unique_ptr<storage::JobStore> jobstore;
   std::unique_ptr<jobs::WorkerPool> workers;
   std::unique_ptr<storage::ExperimentStore> experiments;
+  std::unique_ptr<storage::DataStore> data;
   asio::thread_pool blocking;
   live::Registry registry;
   live::Services services;
@@ -76,9 +78,10 @@ struct Server::Impl {
     pool.lease = cfg.job_lease;
     workers = std::make_unique<jobs::WorkerPool>(*jobstore, storage->path(), pool, storage.get());
     experiments = std::make_unique<storage::ExperimentStore>(storage->path());
+    data = std::make_unique<storage::DataStore>(storage->path());
     router = std::make_unique<Router>(RouterContext{services, *readers, blocking, cfg.web_root, cfg.version,
                                                     jobstore.get(), [w = workers.get()] { w->wake(); },
-                                                    cfg.admin_key, experiments.get()});
+                                                    cfg.admin_key, experiments.get(), data.get()});
     state = std::make_unique<ServerState>(cfg, registry, *router);
     state->max_connections = cfg.max_connections > 0 ? cfg.max_connections : default_max_connections(cfg);
     const auto address = asio::ip::make_address(cfg.host);

@@ -200,6 +200,9 @@ class LiveSession : public std::enable_shared_from_this<LiveSession>, private Se
   const Scenario& scenario() const { return scenario_; }
   const nlohmann::json& view() const { return view_; }
   double created_at() const { return created_at_; }
+  // the participant's code and the experiment trial the run records (none for free runs)
+  const std::optional<std::string>& participant() const { return participant_; }
+  const storage::RunLink& link() const { return link_; }
   // snapshots, safe from any thread
   State state() const { return state_.load(); }
   double t_sim() const { return t_sim_.load(); }

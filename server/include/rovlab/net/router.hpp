@@ -25,6 +25,7 @@ std::span<const io::EmbeddedFile> embedded_ws_schemas();
 namespace rovlab::storage {
 class JobStore;         // rovlab/storage/jobs.hpp
 class ExperimentStore;  // rovlab/storage/experiments.hpp
+class DataStore;        // rovlab/storage/data_rights.hpp
 }  // namespace rovlab::storage
 
 namespace rovlab::net {
@@ -57,6 +58,7 @@ struct RouterContext {
   std::function<void()> wake_workers;  // tells the workers a job was queued
   std::string admin_key;               // Authorization: Bearer <key> for /api/jobs (empty: open)
   storage::ExperimentStore* experiments = nullptr;  // experiments, participants (/api/experiments...)
+  storage::DataStore* data = nullptr;  // withdrawal, deletion, the audit log (routes_data.cpp)
 };
 
 class Router {
