@@ -104,6 +104,10 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(serve_experiments_test server/net/serve_experiments_test.cpp rovlab_test_client)
   rovlab_postgres_variant(serve_experiments_test)
   add_dependencies(serve_experiments_test rovlab)
+  # issue 15: withdrawal, deletion, the audit log and the export zip (read back by Python's zipfile)
+  rovlab_test(serve_data_test server/net/serve_data_test.cpp rovlab_test_client rovlab_storage)
+  rovlab_postgres_variant(serve_data_test)
+  add_dependencies(serve_data_test rovlab)
   # issue 12: synthetic people driving the real server, their runs identified by the automatic
   # jobs (scripts/person-validation runs the whole family; ctest a fast subset with the bars the
   # present identification meets, see core/IDENTIFICATION.md "Validation with synthetic people").

@@ -262,6 +262,7 @@ HttpResult http(unsigned short port, const std::string& method, const std::strin
   result.body = std::move(res.body());
   result.content_type = std::string(res[http_::field::content_type]);
   result.allow = std::string(res[http_::field::allow]);
+  result.disposition = std::string(res[http_::field::content_disposition]);
   return result;
 }
 

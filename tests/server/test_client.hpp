@@ -104,6 +104,7 @@ struct HttpResult {
   std::string body;
   std::string content_type;
   std::string allow;  // the Allow header (a 405 names the resource's methods)
+  std::string disposition;  // the Content-Disposition header (a download names its file)
   json body_json() const { return json::parse(body, nullptr, false); }
 };
 
