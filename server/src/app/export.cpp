@@ -469,7 +469,7 @@ std::optional<ExportArchive> export_experiment(storage::ExportReader& reader, co
   // samples, one run at a time (never the whole file uncompressed); a vehicle with fewer
   // thrusters than the most of any run gets empty cells for the rest
   {
-    thrusters = std::max(thrusters, 1);
+    if (runs.empty()) thrusters = 8;  // no run yet: the default vehicle's (BlueROV2 Heavy) columns
     const File f = samples_file(thrusters);
     zip.begin(f.name);
     zip.write(header(f));
