@@ -243,6 +243,23 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      security: [{adminKey: []}]
+      summary: "Delete a run: its samples, inputs, identification jobs and validity, audited (docs/EXPERIMENTS.md, Data rights and export)"
+      description: >-
+        One transaction with its audit entry (GET /api/audit). A run still running (its live
+        session holds it) is 409 run_live. The body is empty (or {}).
+      parameters:
+        - {name: id, in: path, required: true, schema: {type: string}}
+      responses:
+        "200":
+          description: "what was removed, and the audit entry written in the same transaction"
+          content: {application/json: {schema: {$ref: "#/components/schemas/Deletion"}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "run_live: a run it would remove is still running (nothing was removed)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
   /api/runs/{id}/samples.csv:
     get:
       security: [{adminKey: []}, {accessCode: []}, {sessionToken: []}]
@@ -462,6 +479,22 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      security: [{adminKey: []}]
+      summary: "Delete an experiment: its participants and everything of theirs, every run of its trials, audited"
+      description: >-
+        One transaction with its audit entry. A live run of the experiment is 409 run_live; a
+        session opened but not started is aborted first. Free runs are never touched. The body
+        is empty (or {}).
+      responses:
+        "200":
+          description: "what was removed, and the audit entry written in the same transaction"
+          content: {application/json: {schema: {$ref: "#/components/schemas/Deletion"}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "run_live: a run it would remove is still running (nothing was removed)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
   /api/experiments/{id}/participants:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
@@ -545,6 +578,23 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      security: [{adminKey: []}]
+      summary: "Delete a participant: their runs (samples, inputs, jobs, validity), consent, answers, comprehension attempts and their row, audited"
+      description: >-
+        One transaction with its audit entry; never another participant's rows, never a free run
+        that carries the same code. A live run of theirs is 409 run_live; a session of theirs
+        opened but not started is aborted first. Unlike a withdrawal no tombstone is kept: a
+        public participant's external id may enrol again. The body is empty (or {}).
+      responses:
+        "200":
+          description: "what was removed, and the audit entry written in the same transaction"
+          content: {application/json: {schema: {$ref: "#/components/schemas/Deletion"}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "run_live: a run it would remove is still running (nothing was removed)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
   /api/experiments/{id}/report:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
@@ -616,6 +666,77 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {description: "trial_out_of_order or trial_running", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
         "503": {$ref: "#/components/responses/Unavailable"}
+  /api/participant/withdraw:
+    post:
+      security: [{accessCode: []}]
+      summary: "The participant withdraws: everything of theirs is deleted and their access code stops working"
+      description: >-
+        Their live sessions on this server are aborted first; then in one transaction their
+        runs (samples, inputs, jobs, validity), consent record, questionnaire answers and
+        comprehension attempts are deleted, their row kept as a tombstone (state withdrawn,
+        withdrawn_at; code and external id, so the id cannot enrol again) with a fresh access
+        code nobody holds and params/prechecks cleared, and the audit entry (by participant)
+        written. The body is empty (or {}). Afterwards the old code is 403 forbidden everywhere.
+      requestBody:
+        required: false
+        content: {application/json: {schema: {type: object, additionalProperties: false}}}
+      responses:
+        "200":
+          description: withdrawn
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [withdrawn, deleted]
+                properties:
+                  withdrawn: {type: boolean, enum: [true]}
+                  deleted: {$ref: "#/components/schemas/DeletedCounts"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "409": {description: "run_live: a run of theirs is being recorded by another server sharing the database; try again", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+  /api/audit:
+    get:
+      security: [{adminKey: []}]
+      summary: "The audit log of withdrawals and deletions, newest first (never the deleted data)"
+      parameters:
+        - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 1000, default: 100}}
+        - {name: offset, in: query, schema: {type: integer, minimum: 0, default: 0}}
+      responses:
+        "200":
+          description: the entries and their total count
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [entries, total, limit, offset]
+                properties:
+                  entries: {type: array, items: {$ref: "#/components/schemas/AuditEntry"}}
+                  total: {type: integer}
+                  limit: {type: integer}
+                  offset: {type: integer}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+  /api/experiments/{id}/export:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    get:
+      security: [{adminKey: []}]
+      summary: "Everything of the experiment as tidy CSV files in one zip, with a data dictionary (docs/EXPERIMENTS.md, Data rights and export)"
+      description: >-
+        Content-Disposition attachment; filename="<name>-<id>.zip". Deflated members:
+        participants.csv, trials.csv, runs.csv, samples.csv, inputs.csv, identification.csv,
+        questionnaires.csv, consent.csv, prechecks.csv, comprehension.csv, data_dictionary.csv
+        (file, column, type, unit, description for every column of every file). Read from one
+        snapshot of the database. Withdrawn participants are not in it.
+      responses:
+        "200": {description: the zip, content: {application/zip: {schema: {type: string, format: binary}}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {description: "export_too_large: the zip would need ZIP64 (a file past 4 GiB)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
   /api/batches:
     description: >-
       Batches run a sweep of model-operator runs at full speed on the job workers: every
@@ -850,9 +971,41 @@ components:
                      invalid_option, unknown_run, run_not_ended, job_ended, jobs_unavailable,
                      duplicate_participant, trial_out_of_order, trial_running, experiments_unavailable,
                      invalid_batch, batch_too_large, batch_ended, too_many_connections, server_busy,
-                     storage_full, storage_unavailable, storage_corrupt, run_damaged]
+                     storage_full, storage_unavailable, storage_corrupt, run_damaged,
+                     run_live, export_too_large]
             message: {type: string}
             field: {type: string, description: "JSON pointer into the body, or the query parameter"}
+    DeletedCounts:
+      type: object
+      description: "rows removed, by kind (samples: ticks; each present for the kinds its action removes)"
+      properties:
+        runs: {type: integer}
+        samples: {type: integer}
+        inputs: {type: integer}
+        jobs: {type: integer}
+        answers: {type: integer}
+        consent: {type: integer}
+        comprehension: {type: integer}
+        participants: {type: integer}
+        experiments: {type: integer}
+    AuditEntry:
+      type: object
+      required: [id, at, action, by, experiment_id, participant, run_ids, counts]
+      properties:
+        id: {type: integer}
+        at: {type: number, description: "Unix ms"}
+        action: {type: string, enum: [withdraw, delete_participant, delete_run, delete_experiment]}
+        by: {type: string, enum: [participant, admin]}
+        experiment_id: {type: string, nullable: true}
+        participant: {type: string, nullable: true, description: "the participant's code (never their external id)"}
+        run_ids: {type: array, items: {type: string}}
+        counts: {$ref: "#/components/schemas/DeletedCounts"}
+    Deletion:
+      type: object
+      required: [deleted, audit]
+      properties:
+        deleted: {$ref: "#/components/schemas/DeletedCounts"}
+        audit: {$ref: "#/components/schemas/AuditEntry"}
     Session:
       type: object
       required: [id, state, scenario_name, camera, t_sim, duration, created_at]
