@@ -97,6 +97,8 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(access_test server/app/access_test.cpp rovlab_app)
   rovlab_test(job_options_test server/app/job_options_test.cpp rovlab_app)
   rovlab_test(runs_test server/app/runs_test.cpp rovlab_app)
+  # issue 15: the export's zip writer, read back by Python's zipfile and unzip
+  rovlab_test(zip_test server/app/zip_test.cpp rovlab_app)
   # a running identification job asks its hook as it goes: a cancel or a time limit ends it mid-way
   rovlab_test(identify_job_test server/jobs/identify_job_test.cpp rovlab_jobs rovlab_io rovlab_test_client)
   rovlab_postgres_variant(identify_job_test)

@@ -231,12 +231,17 @@ TEST(ServeData, DeletingOneParticipantLeavesTheOtherWholeAndTheExportHoldsExactl
   TempDir dir;
   ServerProcess server(dir.path(), {"--workers", "1", "--admin-key", kKey});
   const unsigned short p = server.port();
-  const std::string id = create_experiment(p, two_trials(3));
+  // 12 s trials: long enough for the automatic identification to give results (as in
+  // serve_experiments_test), which the export's identification.csv then holds
+  const std::string id = create_experiment(p, two_trials(12));
   ASSERT_FALSE(id.empty());
   std::map<std::string, std::string> access = {{"P01", add_participant(p, id, "P01")},
                                                {"P02", add_participant(p, id, "P02")}};
-  auto runs = one_trial_each(p, access, 3);
+  auto runs = one_trial_each(p, access, 12);
   ASSERT_EQ(runs.size(), 2u);
+  const json rep = poll_until(p, kKey, "/api/experiments/" + id + "/report",
+                              [](const json& r) { return r["pending_jobs"] == 0; }, 120s);
+  ASSERT_EQ(rep["pending_jobs"], 0);
   const std::string free = free_run(p, "P01");  // the same code, no experiment: not P01's trial
   ASSERT_FALSE(free.empty());
   Database db(dir.path());
@@ -279,6 +284,15 @@ TEST(ServeData, DeletingOneParticipantLeavesTheOtherWholeAndTheExportHoldsExactl
     EXPECT_EQ(column(s, "prechecks.csv", "user_agent")[0], "UA, of P01");  // quoted, read back whole
     EXPECT_EQ(column(s, "comprehension.csv", "correct"), (std::vector<std::string>{"true", "true"}));
     EXPECT_EQ(s["tables"]["samples.csv"]["header"][0], "run_id");
+    // the identification results, long: both runs, both domains, the gains and the fit metrics
+    EXPECT_EQ(distinct(column(s, "identification.csv", "run_id")), (std::set<std::string>{runs["P01"], runs["P02"]}));
+    EXPECT_EQ(distinct(column(s, "identification.csv", "domain")), (std::set<std::string>{"time", "frequency"}));
+    const auto params = distinct(column(s, "identification.csv", "parameter"));
+    for (const char* q : {"K_P", "K_I", "K_D", "mse_identified", "mse_run"}) EXPECT_TRUE(params.count(q)) << q;
+    // (a mode the fit did not determine has no value and no row: never an empty value)
+    for (const auto& m : distinct(column(s, "identification.csv", "mode")))
+      EXPECT_TRUE(m.empty() || m == "x" || m == "y" || m == "psi") << m;
+    for (const auto& v : column(s, "identification.csv", "value")) EXPECT_FALSE(v.empty());
   }
 
   // the experimenter deletes P01
