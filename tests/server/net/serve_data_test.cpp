@@ -452,6 +452,96 @@ TEST(ServeData, AWithdrawnParticipantsDataAreGoneAndTheirCodeStopsWorking) {
   EXPECT_EQ(distinct(column(s, "questionnaires.csv", "participant")), (std::set<std::string>{"P02"}));
 }
 
+// the same through the study endpoints themselves (docs/EXPERIMENTS.md "Online studies"): two
+// people arrive by the public link, pass the pre-checks, consent, run the trial and answer the
+// NASA-TLX; one withdraws, cannot enrol again with the same platform id, and the export holds
+// exactly the other
+TEST(ServeData, APublicParticipantWithdrawsAndTheirPlatformIdCannotEnrolAgain) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--workers", "0", "--admin-key", kKey});
+  const unsigned short p = server.port();
+  json doc = two_trials(3);
+  doc["trials"].erase(1);
+  doc["study"] = {{"enrolment", json::object()},
+                  {"questionnaires", {{{"id", "tlx"}, {"kind", "nasa_tlx"}, {"when", "after_each_trial"}}}}};
+  const std::string id = create_experiment(p, doc);
+  ASSERT_FALSE(id.empty());
+  const std::string enrol = "/api/studies/" + id + "/enrol";
+  auto join = [&](const std::string& pid) {
+    return http(p, "POST", enrol, json({{"params", {{"PROLIFIC_PID", pid}, {"STUDY_ID", "st1"}, {"SESSION_ID", "se_" + pid}}}}).dump());
+  };
+  const json checks = {{"passed", true},
+                       {"checks",
+                        {{"webgl", {{"ok", true}, {"value", true}}},
+                         {"fps", {{"ok", true}, {"value", 60}}},
+                         {"screen", {{"ok", true}, {"value", {{"w", 1280}, {"h", 800}}}}},
+                         {"input", {{"ok", true}, {"value", {"keyboard"}}}},
+                         {"rtt_ms", {{"ok", true}, {"value", 12}}}}},
+                       {"user_agent", "test browser"}};
+  std::map<std::string, std::string> access;  // platform id -> access code
+  std::map<std::string, std::string> codes;   // platform id -> participant code
+  for (const std::string pid : {"5f00aaa", "5f00bbb"}) {
+    const HttpResult r = join(pid);
+    ASSERT_EQ(r.status, 201) << r.body;
+    access[pid] = r.body_json()["access_code"];
+    codes[pid] = r.body_json()["code"];
+    const std::string& a = access[pid];
+    ASSERT_EQ(call(p, "POST", "/api/participant/prechecks", a, checks.dump()).status, 200);
+    const json v = call(p, "GET", "/api/participant", a).body_json();
+    const HttpResult c = call(p, "POST", "/api/participant/consent", a,
+                              json({{"version", v["experiment"]["consent_version"]},
+                                    {"text_sha256", v["experiment"]["consent_sha256"]}}).dump());
+    ASSERT_EQ(c.status, 201) << c.body;
+  }
+  std::map<std::string, std::string> by_code;
+  for (const auto& [pid, a] : access) by_code[pid] = a;
+  const auto runs = one_trial_each(p, by_code, 3);  // keyed by platform id here
+  ASSERT_EQ(runs.size(), 2u);
+  for (const auto& [pid, a] : access) {
+    const HttpResult q = call(p, "POST", "/api/participant/questionnaires/tlx", a,
+                              json({{"trial_index", 0},
+                                    {"answers", {{"mental", 50}, {"physical", 10}, {"temporal", 20}, {"performance", 30},
+                                                 {"effort", 40}, {"frustration", 5}}}}).dump());
+    ASSERT_EQ(q.status, 201) << q.body;
+  }
+  Database db(dir.path());
+  const auto a_before = db.holdings(id, codes["5f00aaa"]);
+  const auto b_before = db.holdings(id, codes["5f00bbb"]);
+  EXPECT_EQ(a_before.at("consent"), 1);
+  EXPECT_EQ(a_before.at("answers"), 1);
+  EXPECT_EQ(a_before.at("runs"), 1);
+
+  const HttpResult w = call(p, "POST", "/api/participant/withdraw", access["5f00aaa"]);
+  ASSERT_EQ(w.status, 200) << w.body;
+  for (const auto& [kind, n] : db.holdings(id, codes["5f00aaa"])) EXPECT_EQ(n, 0) << kind;
+  EXPECT_EQ(db.holdings(id, codes["5f00bbb"]), b_before);
+  expect_error(call(p, "GET", "/api/participant", access["5f00aaa"]), 403, "forbidden");
+  // the same platform id cannot come back; the other rejoins as before
+  expect_error(join("5f00aaa"), 403, "forbidden");
+  const HttpResult again = join("5f00bbb");
+  EXPECT_EQ(again.status, 200) << again.body;
+  EXPECT_EQ(again.body_json()["rejoined"], true);
+  // the experimenter's list shows the withdrawn one without data
+  const HttpResult list = admin(p, "GET", "/api/experiments/" + id + "/participants");
+  EXPECT_EQ(list.body.find("5f00aaa"), std::string::npos) << list.body;
+
+  const json s = read_export(dir.path(), admin(p, "GET", "/api/experiments/" + id + "/export"));
+  expect_sound_zip(s);
+  EXPECT_EQ(column(s, "participants.csv", "participant"), (std::vector<std::string>{codes["5f00bbb"]}));
+  EXPECT_EQ(column(s, "participants.csv", "external_id"), (std::vector<std::string>{"5f00bbb"}));
+  EXPECT_EQ(column(s, "participants.csv", "source"), (std::vector<std::string>{"public"}));
+  EXPECT_EQ(column(s, "participants.csv", "param_STUDY_ID"), (std::vector<std::string>{"st1"}));
+  EXPECT_EQ(column(s, "runs.csv", "run_id"), (std::vector<std::string>{runs.at("5f00bbb")}));
+  EXPECT_EQ(column(s, "consent.csv", "participant"), (std::vector<std::string>{codes["5f00bbb"]}));
+  const auto items = column(s, "questionnaires.csv", "item");
+  EXPECT_EQ(items.size(), 7u);  // the six subscales and raw_tlx
+  EXPECT_NE(std::find(items.begin(), items.end(), "raw_tlx"), items.end());
+  EXPECT_EQ(distinct(column(s, "questionnaires.csv", "participant")), (std::set<std::string>{codes["5f00bbb"]}));
+  EXPECT_EQ(distinct(column(s, "prechecks.csv", "participant")), (std::set<std::string>{codes["5f00bbb"]}));
+  EXPECT_EQ(column(s, "prechecks.csv", "check").size(), 5u);
+  EXPECT_EQ(column(s, "trials.csv", "status"), (std::vector<std::string>{"completed"}));
+}
+
 TEST(ServeData, ADeletionThatFailsMidwayChangesNothing) {
   TempDir dir;
   ServerProcess server(dir.path(), {"--workers", "0", "--admin-key", kKey});
