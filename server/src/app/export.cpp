@@ -406,9 +406,13 @@ std::optional<ExportArchive> export_experiment(storage::ExportReader& reader, co
     for (const auto& p : people) {
       std::vector<storage::TrialRun> mine;
       for (const auto& r : runs)
-        if (r.header.participant == p.code && r.header.trial_index)
-          mine.push_back({p.code, *r.header.trial_index, r.header.id, r.header.status, r.header.camera,
-                          r.header.created_at});
+        if (r.header.participant == p.code && r.header.trial_index) {
+          // a completed run judged invalid does not settle its trial (it stays next, to be
+          // repeated): its status is invalid, as the participant's page shows it
+          const bool invalid = r.header.status == "completed" && r.valid && *r.valid == 0;
+          mine.push_back({p.code, *r.header.trial_index, r.header.id, invalid ? "invalid" : r.header.status,
+                          r.header.camera, r.header.created_at});
+        }
       const auto states = trial_states(n_trials, mine);
       const json order = parsed(p.order_json);
       for (std::size_t i = 0; i < n_trials; ++i) {
@@ -427,7 +431,6 @@ std::optional<ExportArchive> export_experiment(storage::ExportReader& reader, co
           if (r->valid) {
             valid = *r->valid != 0;
             reason = opt(r->invalid_reason);
-            if (status == "completed" && *r->valid == 0) status = "invalid";
           }
         }
         body += csv_line({p.code, i, position, t.value("label", ""), t.value("practice", false),

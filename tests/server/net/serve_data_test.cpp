@@ -542,6 +542,33 @@ TEST(ServeData, APublicParticipantWithdrawsAndTheirPlatformIdCannotEnrolAgain) {
   EXPECT_EQ(column(s, "trials.csv", "status"), (std::vector<std::string>{"completed"}));
 }
 
+// a run the study's validity criteria find too short is invalid in the export even when nobody
+// looked at the participant since (the export judges the runs not judged yet)
+TEST(ServeData, TheExportJudgesTheValidityOfRunsNotJudgedYet) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--workers", "0", "--admin-key", kKey});
+  const unsigned short p = server.port();
+  json doc = two_trials(3);
+  doc["consent"] = "";
+  doc["study"] = {{"validity", {{"min_seconds", 10}}}};
+  const std::string id = create_experiment(p, doc);
+  const std::map<std::string, std::string> access = {{"P01", add_participant(p, id, "P01")}};
+  const auto runs = one_trial_each(p, access, 3);
+  ASSERT_EQ(runs.size(), 1u);
+  Database db(dir.path());
+  EXPECT_EQ(db.count("SELECT count(*) FROM trial_validity"), 0);  // not judged yet
+  const json s = read_export(dir.path(), admin(p, "GET", "/api/experiments/" + id + "/export"));
+  expect_sound_zip(s);
+  EXPECT_EQ(column(s, "trials.csv", "status"), (std::vector<std::string>{"invalid", "pending"}));
+  EXPECT_EQ(column(s, "trials.csv", "valid"), (std::vector<std::string>{"false", ""}));
+  EXPECT_EQ(column(s, "trials.csv", "invalid_reason"), (std::vector<std::string>{"too_short", ""}));
+  EXPECT_EQ(column(s, "runs.csv", "valid"), (std::vector<std::string>{"false"}));
+  EXPECT_EQ(db.count("SELECT count(*) FROM trial_validity"), 1);  // judged once, and kept
+  // as the participant's page says
+  const json v = call(p, "GET", "/api/participant", access.at("P01")).body_json();
+  EXPECT_EQ(v["trials"][0]["status"], "invalid");
+}
+
 TEST(ServeData, ADeletionThatFailsMidwayChangesNothing) {
   TempDir dir;
   ServerProcess server(dir.path(), {"--workers", "0", "--admin-key", kKey});
