@@ -587,7 +587,9 @@ paths:
         One transaction with its audit entry; never another participant's rows, never a free run
         that carries the same code. A live run of theirs is 409 run_live; a session of theirs
         opened but not started is aborted first. Unlike a withdrawal no tombstone is kept: a
-        public participant's external id may enrol again. The body is empty (or {}).
+        public participant's external id may enrol again. A participant who withdrew is 409
+        conflict: their data are gone, and their tombstone (which keeps their id from enrolling
+        again) stays. The body is empty (or {}).
       responses:
         "200":
           description: "what was removed, and the audit entry written in the same transaction"

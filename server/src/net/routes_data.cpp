@@ -91,6 +91,11 @@ HttpResponse delete_participant(const RouterContext& ctx, const std::string& id,
     case storage::DeleteStatus::kNotFound:
       throw HttpError(404, "not_found", "no participant '" + code + "' in experiment '" + id + "'");
     case storage::DeleteStatus::kRunLive: throw run_live(out.live_run, "delete the participant");
+    case storage::DeleteStatus::kWithdrawn:
+      throw HttpError(409, "conflict",
+                      "participant '" + code +
+                          "' withdrew: their data are deleted already, and their row stays so that their platform id "
+                          "cannot enrol again (deleting the experiment removes it)");
     case storage::DeleteStatus::kDone: break;
   }
   return json_response(200, json({{"deleted", counts_of(out.entry)}, {"audit", audit_json(out.entry)}}).dump());
@@ -106,6 +111,7 @@ HttpResponse delete_experiment(const RouterContext& ctx, const std::string& id) 
   abort_and_wait(ready, std::chrono::seconds(10));
   const auto out = ctx.data->delete_experiment(id, live::unix_ms());
   switch (out.status) {
+    case storage::DeleteStatus::kWithdrawn:  // (not an outcome of this deletion)
     case storage::DeleteStatus::kNotFound: throw HttpError(404, "not_found", "no experiment '" + id + "'");
     case storage::DeleteStatus::kRunLive: throw run_live(out.live_run, "delete the experiment");
     case storage::DeleteStatus::kDone: break;
@@ -119,6 +125,7 @@ HttpResponse delete_run(const RouterContext& ctx, const std::string& run_id) {
     throw run_live(run_id, "delete it");
   const auto out = ctx.data->delete_run(run_id, live::unix_ms());
   switch (out.status) {
+    case storage::DeleteStatus::kWithdrawn:  // (not an outcome of this deletion)
     case storage::DeleteStatus::kNotFound: throw HttpError(404, "not_found", "no run '" + run_id + "'");
     case storage::DeleteStatus::kRunLive: throw run_live(out.live_run, "delete it");
     case storage::DeleteStatus::kDone: break;
@@ -139,6 +146,7 @@ HttpResponse withdraw(const RouterContext& ctx, const std::string& credential) {
   const auto out = ctx.data->withdraw(p->experiment_id, p->code, live::make_token(), live::unix_ms());
   switch (out.status) {
     case storage::DeleteStatus::kNotFound:
+    case storage::DeleteStatus::kWithdrawn:
       throw HttpError(403, "forbidden", "this participant has withdrawn already");
     case storage::DeleteStatus::kRunLive:
       // a run of theirs another server is recording (several servers on one database)

@@ -163,6 +163,10 @@ DeleteOutcome DataStore::delete_participant(const std::string& experiment_id, co
   DeleteOutcome out;
   const auto p = participant_row(*db_, experiment_id, code);
   if (!p) return out;
+  if (p->state == "withdrawn") {
+    out.status = DeleteStatus::kWithdrawn;
+    return out;
+  }
   AuditEntry e{0, now_ms, "delete_participant", "admin", experiment_id, code, {},
                zero_counts({"runs", "samples", "inputs", "jobs", "answers", "consent", "comprehension", "participants"})};
   out = remove_participant_data(*db_, experiment_id, code, p->id, e);

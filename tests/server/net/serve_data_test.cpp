@@ -428,6 +428,9 @@ TEST(ServeData, AWithdrawnParticipantsDataAreGoneAndTheirCodeStopsWorking) {
   EXPECT_THROW(db.exec("INSERT INTO participants (experiment_id, code, selector, access_code, created_at, source,"
                        " external_id) VALUES ('" + id + "', 'S0009', 'x', 'x', 0, 'public', 'EXT_P01')"),
                storage::Error);
+  // the tombstone is not the experimenter's to remove (it keeps the id from enrolling again)
+  expect_error(admin(p, "DELETE", "/api/experiments/" + id + "/participants/P01"), 409, "conflict");
+  EXPECT_EQ(db.text("SELECT state FROM participants WHERE id = " + r_id), "withdrawn");
   // P02 whole
   EXPECT_EQ(db.holdings(id, "P02"), p02);
   EXPECT_EQ(call(p, "GET", "/api/participant", access["P02"]).status, 200);

@@ -41,6 +41,7 @@ enum class DeleteStatus {
   kDone,      // removed and audited
   kNotFound,  // no such participant, run or experiment (nothing changed)
   kRunLive,   // a run it would remove is still running (nothing changed): live_run names it
+  kWithdrawn, // the participant withdrew: their data are gone, their tombstone stays (nothing changed)
 };
 
 struct DeleteOutcome {
@@ -62,6 +63,9 @@ class DataStore {
   DeleteOutcome withdraw(const std::string& experiment_id, const std::string& code,
                          const std::string& fresh_access_code, double now_ms);
   // the experimenter's: everything of the participant, their row included. Audited by 'admin'.
+  // A participant who withdrew is kWithdrawn: their tombstone is what keeps their platform id
+  // from enrolling again, so it is not the experimenter's to remove (deleting the experiment
+  // removes it with everything else).
   DeleteOutcome delete_participant(const std::string& experiment_id, const std::string& code, double now_ms);
   // one run with its samples, inputs, jobs and validity
   DeleteOutcome delete_run(const std::string& run_id, double now_ms);
