@@ -160,7 +160,8 @@ TEST(StudyDocument, DefaultsAndErrorsNameTheField) {
   EXPECT_EQ(d["order"], "fixed");
   EXPECT_TRUE(d["enrolment"].is_null());
   EXPECT_EQ(d["prechecks"]["webgl"], true);
-  EXPECT_EQ(d["prechecks"]["input"], "any");
+  EXPECT_TRUE(d["prechecks"]["input"].is_null());  // no prechecks block: WebGL only
+  EXPECT_EQ(parse_study({{"prechecks", {{"min_fps", 20}}}}, {false})["prechecks"]["input"], "any");
   const json e = parse_study({{"enrolment", json::object()}}, {false});
   EXPECT_EQ(e["enrolment"]["open"], true);
   EXPECT_EQ(e["enrolment"]["id_param"], "PROLIFIC_PID");
@@ -237,9 +238,14 @@ TEST(StudyPrechecks, TheServerJudgesTheMeasuredValues) {
   nogl["webgl"]["value"] = false;
   EXPECT_EQ(judge_prechecks(th, nogl), (std::vector<std::string>{"webgl"}));
   EXPECT_EQ(judge_prechecks(th, json::object()).size(), 5u);  // nothing measured: everything missing
-  // the default thresholds: WebGL and some input device
+  // the default thresholds (no prechecks block): WebGL only
   const json d = default_study()["prechecks"];
-  EXPECT_TRUE(judge_prechecks(d, {{"webgl", {{"value", true}}}, {"input", {{"value", {"pointer"}}}}}).empty());
+  EXPECT_TRUE(judge_prechecks(d, {{"webgl", {{"value", true}}}}).empty());
+  EXPECT_EQ(judge_prechecks(d, {{"webgl", {{"value", false}}}}), (std::vector<std::string>{"webgl"}));
+  // a block without "input" still wants some input device
+  const json any = parse_study({{"prechecks", {{"webgl", false}}}}, {false})["prechecks"];
+  EXPECT_EQ(judge_prechecks(any, {{"input", {{"value", json::array()}}}}), (std::vector<std::string>{"input"}));
+  EXPECT_TRUE(judge_prechecks(any, {{"input", {{"value", {"pointer"}}}}}).empty());
 }
 
 TEST(StudyValidity, TooShortThenInactive) {
@@ -291,6 +297,47 @@ TEST(StudyFlow, QuestionnairesAreDueAlongTheOrder) {
   EXPECT_EQ(pending_occasion(all, order, st, answered)->id, "end");
   answered.insert({"end", -1});
   EXPECT_FALSE(pending_occasion(all, order, st, answered).has_value());
+}
+
+TEST(StudyMonitor, DropOutIsTheLastStartedTrialOfSomeoneIdleForTenMinutes) {
+  auto states = [](std::vector<std::string> st) {
+    std::vector<TrialState> out;
+    for (std::size_t i = 0; i < st.size(); ++i) {
+      TrialState t;
+      t.index = int(i);
+      t.status = st[i];
+      out.push_back(t);
+    }
+    return out;
+  };
+  const double t0 = 1e12, minute = 60e3;
+  std::vector<MonitorPerson> people;
+  // left during trial 1 (aborted) 11 minutes ago: dropped out on trial 1
+  people.push_back({"in_progress", states({"completed", "aborted", "pending"}), {0, 1}, 1, t0});
+  // finished trial 0 four minutes ago: not yet
+  people.push_back({"in_progress", states({"completed", "pending", "pending"}), {0}, 0, t0 + 7 * minute});
+  // still running trial 2 (a long one): not dropped out
+  people.push_back({"in_progress", states({"completed", "completed", "running"}), {0, 1, 2}, 2, t0});
+  // done: never dropped out
+  people.push_back({"completed", states({"completed", "completed", "completed"}), {0, 1, 2}, 2, t0});
+  // an invalid trial 2, then gone
+  people.push_back({"in_progress", states({"completed", "completed", "invalid"}), {0, 1, 2}, 2, t0});
+  // screened out, nothing started
+  people.push_back({"screened_out", states({"pending", "pending", "pending"}), {}, std::nullopt, t0});
+  const auto m = monitor_trials(3, people, t0 + 11 * minute);
+  ASSERT_EQ(m.size(), 3u);
+  EXPECT_EQ(m[0].started, 5);
+  EXPECT_EQ(m[0].completed, 5);
+  EXPECT_EQ(m[1].started, 4);
+  EXPECT_EQ(m[1].completed, 3);
+  EXPECT_EQ(m[1].aborted, 1);
+  EXPECT_EQ(m[1].dropped_out, 1);
+  EXPECT_EQ(m[0].dropped_out, 0);
+  EXPECT_EQ(m[2].started, 3);
+  EXPECT_EQ(m[2].invalid, 1);
+  EXPECT_EQ(m[2].dropped_out, 1);  // the invalid one; not the runner, not the completed
+  EXPECT_EQ(monitor_trials(3, people, t0 + 9 * minute)[1].dropped_out, 0);  // 9 minutes: not yet
+  EXPECT_EQ(monitor_trials(3, people, t0 + 20 * minute)[0].dropped_out, 1);  // now the second too
 }
 
 TEST(StudySha256, KnownVectors) {

@@ -35,7 +35,7 @@ inline constexpr std::size_t kMaxExternalId = 128;
 // which protocol trials are practice trials. The normalised block: {"order", "enrolment" (null or
 // {"open","quota","id_param","extra_params"}), "completion_url", "completion_code",
 // "screened_out_url", "screened_out_code" (null when unset), "prechecks" {"webgl","min_fps",
-// "min_width","min_height","input","max_rtt_ms"}, "comprehension" (null or {"question",
+// "min_width","min_height","input" (null without a prechecks block: not checked),"max_rtt_ms"}, "comprehension" (null or {"question",
 // "choices","answer"}), "validity" {"min_seconds","min_input_activity"}, "questionnaires" [{"id",
 // "kind","when","weights" (nasa_tlx),"items"}]}.
 nlohmann::json parse_study(const nlohmann::json& study, const std::vector<bool>& practice);
@@ -119,6 +119,25 @@ std::optional<Occasion> pending_occasion(const std::vector<Occasion>& all, const
 // whether a questionnaire (id, trial_index) may be answered now: its trial (or, for after_trials,
 // every trial) valid-completed
 bool occasion_due(const Occasion& o, const std::vector<int>& order, const std::vector<TrialState>& states);
+
+// ---- the monitor ----------------------------------------------------------------------------
+// one participant as the monitor counts them
+struct MonitorPerson {
+  std::string state;                  // their state (completed, in_progress, ...)
+  std::vector<TrialState> states;     // their trials, judged
+  std::set<int> started;              // the trials they have a run of
+  std::optional<int> last_started;    // the trial of their latest run
+  double last_activity = 0;           // [Unix ms]
+};
+struct MonitorTrial {
+  std::int64_t started = 0, completed = 0, invalid = 0, aborted = 0, dropped_out = 0;
+};
+// per protocol trial: how many started it, have it completed, invalid, aborted (or interrupted,
+// failed), and dropped out on it: not completed, not running it now, their latest run this
+// trial's and nothing done for idle_ms before now
+inline constexpr double kDropOutMs = 10 * 60 * 1000.0;
+std::vector<MonitorTrial> monitor_trials(std::size_t n_trials, const std::vector<MonitorPerson>& people, double now,
+                                         double idle_ms = kDropOutMs);
 
 // SHA-256 of the bytes, lower-case hex
 std::string sha256_hex(std::string_view bytes);
