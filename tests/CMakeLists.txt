@@ -98,6 +98,8 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(access_test server/app/access_test.cpp rovlab_app)
   rovlab_test(job_options_test server/app/job_options_test.cpp rovlab_app)
   rovlab_test(runs_test server/app/runs_test.cpp rovlab_app)
+  # issue 15: the export's zip writer, read back by Python's zipfile and unzip
+  rovlab_test(zip_test server/app/zip_test.cpp rovlab_app)
   # a running identification job asks its hook as it goes: a cancel or a time limit ends it mid-way
   rovlab_test(identify_job_test server/jobs/identify_job_test.cpp rovlab_jobs rovlab_io rovlab_test_client)
   rovlab_postgres_variant(identify_job_test)
@@ -109,6 +111,10 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(serve_study_test server/net/serve_study_test.cpp rovlab_test_client rovlab_app)
   rovlab_postgres_variant(serve_study_test)
   add_dependencies(serve_study_test rovlab)
+  # issue 15: withdrawal, deletion, the audit log and the export zip (read back by Python's zipfile)
+  rovlab_test(serve_data_test server/net/serve_data_test.cpp rovlab_test_client rovlab_storage)
+  rovlab_postgres_variant(serve_data_test)
+  add_dependencies(serve_data_test rovlab)
   # issue 12: synthetic people driving the real server, their runs identified by the automatic
   # jobs (scripts/person-validation runs the whole family; ctest a fast subset with the bars the
   # present identification meets, see core/IDENTIFICATION.md "Validation with synthetic people").
