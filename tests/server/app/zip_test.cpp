@@ -1,6 +1,6 @@
 // The export's ZIP writer (server/src/app/zip.cpp) read back by independent readers: Python's
-// zipfile (every member's CRC, its bytes compared by SHA-256) and Info-ZIP's unzip -t when it is
-// installed. Members that fill many 64 KiB deflate buffers (incompressible bytes), one written in
+// zipfile (every member's CRC, its bytes compared by SHA-256) and Info-ZIP's unzip -t (scripts/
+// bootstrap installs both). Members that fill many 64 KiB deflate buffers (incompressible bytes), one written in
 // many small pieces, an empty one, a UTF-8 name; and the layout of the records themselves.
 #include <gtest/gtest.h>
 
@@ -101,7 +101,7 @@ TEST(Zip, PythonsZipfileAndUnzipReadWhatItWrites) {
        << "\"empty.csv\": [8, 0, \"" << sha("") << "\", [2025, 12, 24, 10, 40, 0]], "
        << "\"donn\\u00e9es.csv\": [8, 8, \"" << sha("a,b\n1,2\n") << "\", [2025, 12, 24, 10, 40, 0]]}\n";
   EXPECT_EQ(got, want.str());
-  if (std::system("command -v unzip >/dev/null 2>&1") == 0) run("unzip -tq " + file.string());
+  run("unzip -tq " + file.string());  // scripts/bootstrap installs unzip: its absence fails, not skips
   fs::remove_all(dir);
 }
 

@@ -169,11 +169,10 @@ json read_export(const std::filesystem::path& dir, const HttpResult& r) {
   const std::string cmd = "python3 " + std::string(ROVLAB_SOURCE_DIR) + "/tests/server/net/check_export.py " +
                           zip.string() + " > " + summary.string();
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
-  // and Info-ZIP's unzip, a second independent reader, tests every member's CRC
-  if (std::system("command -v unzip >/dev/null 2>&1") == 0) {
-    const std::string t = "unzip -tq " + zip.string() + " >/dev/null";
-    EXPECT_EQ(std::system(t.c_str()), 0) << t;
-  }
+  // and Info-ZIP's unzip, a second independent reader, tests every member's CRC (scripts/bootstrap
+  // installs it: a missing reader fails the test rather than skipping the check)
+  const std::string t = "unzip -tq " + zip.string() + " >/dev/null";
+  EXPECT_EQ(std::system(t.c_str()), 0) << t << " (unzip is installed by scripts/bootstrap)";
   std::ifstream in(summary);
   std::stringstream ss;
   ss << in.rdbuf();
