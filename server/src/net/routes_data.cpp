@@ -15,6 +15,7 @@
 #include "rovlab/storage/data_rights.hpp"
 #include "route_util.hpp"
 #include "routes_data.hpp"
+#include "routes_experiments.hpp"
 
 namespace rovlab::net {
 
@@ -158,38 +159,8 @@ HttpResponse withdraw(const RouterContext& ctx, const std::string& credential) {
   return json_response(200, json({{"withdrawn", true}, {"deleted", counts_of(out.entry)}}).dump());
 }
 
-// The completed trial runs not judged yet against the study's validity criteria are judged now
-// and kept (0011's trial_validity is computed once, when a trial's status is first needed: the
-// same rule as routes_experiments.cpp's validity_of, which its pages trigger), so the export's
-// valid / invalid columns never depend on whether someone looked at the participant first.
-void judge_unjudged(const RouterContext& ctx, const std::string& id) {
-  const auto e = ctx.experiments->get(id);
-  if (!e || !e->study.is_object() || !e->study.contains("validity")) return;
-  const json& criteria = e->study["validity"];
-  if (!criteria.value("min_seconds", json(nullptr)).is_number() &&
-      !criteria.value("min_input_activity", json(nullptr)).is_number())
-    return;
-  std::set<std::string> judged;
-  for (const auto& v : ctx.experiments->validity(id)) judged.insert(v.run_id);
-  for (const auto& r : ctx.experiments->trial_runs(id)) {
-    if (r.status != "completed" || judged.count(r.run_id)) continue;
-    double seconds = 0;
-    std::vector<std::array<double, 3>> axes;
-    std::vector<bool> applied;
-    ctx.readers.with([&r, &seconds, &axes, &applied](storage::StorageReader& reader) {
-      if (const auto h = reader.get_header(r.run_id)) seconds = h->duration;
-      for (const auto& in : reader.inputs(r.run_id)) {
-        axes.push_back(in.axes);
-        applied.push_back(in.tick.has_value());
-      }
-    });
-    const app::Validity v = app::judge_validity(criteria, seconds, app::input_activity(axes, applied));
-    ctx.experiments->set_validity({r.run_id, v.valid, v.reason, v.sim_seconds, v.input_activity});
-  }
-}
-
 HttpResponse export_zip(const RouterContext& ctx, const std::string& id) {
-  judge_unjudged(ctx, id);
+  if (const auto e = ctx.experiments->get(id)) judge_trial_validity(ctx, *e);
   storage::ExportReader reader(ctx.services.storage.path());
   std::optional<app::ExportArchive> a;
   try {

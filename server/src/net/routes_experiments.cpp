@@ -1132,4 +1132,8 @@ bool route_experiments(const RouterContext& ctx, HttpRequest& req, const Target&
   }
 }
 
+void judge_trial_validity(const RouterContext& ctx, const storage::ExperimentRecord& e) {
+  validity_of(ctx, e, ctx.experiments->trial_runs(e.id));
+}
+
 }  // namespace rovlab::net

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "rovlab/net/router.hpp"
+#include "rovlab/storage/experiments.hpp"
 
 namespace rovlab::net {
 
@@ -24,6 +25,11 @@ bool route_experiments(const RouterContext& ctx, HttpRequest& req, const Target&
 HttpResponse open_session(live::Services& svc, const nlohmann::json& scenario_doc, const std::string& field,
                           std::optional<std::string> participant, storage::RunLink link = {},
                           double time_scale = 1.0);
+
+// judges the experiment's completed trial runs not yet judged against its study's validity
+// criteria, and keeps the verdicts (0011's trial_validity; the pages do it when they first need
+// a trial's status, the export before it reads, so its columns never depend on who looked first)
+void judge_trial_validity(const RouterContext& ctx, const storage::ExperimentRecord& e);
 
 // the largest session clock speed-up POST /api/sessions accepts ("time_scale") [-]
 inline constexpr double kMaxTimeScale = 20.0;
