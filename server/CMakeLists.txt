@@ -153,6 +153,8 @@ rovlab_layer(rovlab_net
     ${api_docs_cpp}
     ${ws_schemas_cpp}
   LINKS rovlab_app)
+# gzip of static files (static_files.cpp)
+target_link_libraries(rovlab_net PRIVATE ZLIB::ZLIB)
 
 # ---- cli: the commands (simulate, identify, reproduce, serve) and the executable -------------
 rovlab_layer(rovlab_cli

@@ -139,6 +139,8 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(live_frames_fast_test server/live/live_frames_fast_test.cpp rovlab_live)
   # issue 13: the session lifecycle as a state machine, driven by the test's clock and fake peer
   rovlab_test(session_state_test server/live/session_state_test.cpp rovlab_live)
+  # static files: ETag, revalidation, caching rules, gzip once per file version (issue 15)
+  rovlab_test(static_files_test server/net/static_files_test.cpp rovlab_net ZLIB::ZLIB)
   set(ROVLAB_TEST_LABEL integration)
   rovlab_test(security_test server/net/security_test.cpp rovlab_test_client rovlab_live)
   add_dependencies(security_test rovlab)

@@ -137,6 +137,8 @@ void http_session::on_read(beast::error_code ec, std::size_t) {
   r.target = std::string(req.target());
   r.body = std::move(req.body());
   r.authorization = std::string(req[http::field::authorization]);
+  r.if_none_match = std::string(req[http::field::if_none_match]);
+  r.accept_encoding = std::string(req[http::field::accept_encoding]);
   const bool keep_alive = req.keep_alive();
   // the router may answer later, from another thread: back onto this connection's strand
   state_.router.handle(std::move(r), [self = shared_from_this(), keep_alive](HttpResponse resp) {

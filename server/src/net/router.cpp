@@ -239,13 +239,16 @@ void Router::handle(HttpRequest req, Reply reply) {
           require_method(req, {"GET"});
           const auto file = resolve_static(ctx_.web_root, req.target);
           if (!file) throw HttpError(404, "not_found", "no such file: " + t.path);
-          std::ifstream in(*file, std::ios::binary);
-          std::ostringstream ss;
-          ss << in.rdbuf();
-          if (!in) throw HttpError(404, "not_found", "no such file: " + t.path);
+          // read, hashed and gzipped once per file version (path, mtime, size), then from memory
+          static StaticCache cache;
+          const auto entry = cache.get(*file);
+          if (!entry) throw HttpError(404, "not_found", "no such file: " + t.path);
+          StaticAnswer a = static_answer(*entry, t.path, req.if_none_match, req.accept_encoding);
           HttpResponse r;
-          r.content_type = std::string(mime_type(*file));
-          r.body = ss.str();
+          r.status = a.status;
+          r.content_type = std::move(a.content_type);
+          r.body = std::move(a.body);
+          r.headers = std::move(a.headers);  // Cache-Control replaces the server's no-store
           return r;
         },
         reply);

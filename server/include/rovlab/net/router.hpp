@@ -34,6 +34,8 @@ struct HttpRequest {
   std::string target;         // path and query, as sent
   std::string body;
   std::string authorization;  // the Authorization header, if any
+  std::string if_none_match;    // for static files: revalidation by ETag
+  std::string accept_encoding;  // for static files: gzip
 };
 
 struct HttpResponse {
