@@ -12,7 +12,7 @@ export ROVLAB_BIN=${ROVLAB_BIN:-build/server/rovlab}
 command -v node >/dev/null || { echo "tests/web: node is not installed" >&2; exit 1; }
 [ -x "${ROVLAB_CHROMIUM:-/usr/bin/chromium}" ] || { echo "tests/web: no Chromium at ${ROVLAB_CHROMIUM:-/usr/bin/chromium}" >&2; exit 1; }
 if [ ! -d web/node_modules/playwright-core ] || [ ! -d web/node_modules/three ] || [ ! -d web/node_modules/uplot ] \
-  || [ ! -d web/node_modules/@apidevtools/swagger-parser ] || [ ! -d web/node_modules/ajv-draft-04 ] || [ ! -d web/node_modules/ajv-formats ]; then
+  || [ ! -d web/node_modules/esbuild ] || [ ! -d web/node_modules/@apidevtools/swagger-parser ] || [ ! -d web/node_modules/ajv-draft-04 ] || [ ! -d web/node_modules/ajv-formats ]; then
   (cd web && PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --no-audit --no-fund)
 fi
 (cd web && node scripts/vendor.mjs)

@@ -8,7 +8,7 @@
 // Z = south, so a NED vector (x, y, z) is (y, -z, -x). The same change of basis C turns the
 // body frame (x fwd, y stbd, z down) into three's camera frame (-Z fwd, +X right, +Y up), so the
 // camera's world rotation is C R_nb C^T.
-import * as THREE from '../vendor/three/three.module.js';  // a relative path: this module also runs in a worker, where import maps do not apply
+import * as THREE from '../vendor/three-0.187.0/three.module.min.js';  // a relative path: this module also runs in a worker, where import maps do not apply
 import { hasMovingTarget } from './tracking.js';
 
 // a 2D canvas for textures, on the page or in a worker
