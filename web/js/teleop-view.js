@@ -24,7 +24,7 @@ export function TeleopView(root) {
   root.innerHTML = `
 <div class="teleop">
   <section aria-label="Camera view">
-    <div class="viewport" id="viewport">
+    <div class="viewport" id="viewport" tabindex="-1">
       <canvas id="view" aria-label="Delayed camera view of the vehicle" role="img"></canvas>
       <div class="hud" id="hud" aria-hidden="true" hidden>
         <div class="tl">

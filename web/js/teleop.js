@@ -59,6 +59,17 @@ function setConn(text, tone) {
   el.conn.dataset.tone = tone || '';
 }
 
+// the session this tab was driving when it was left (reload, close, navigation): the server ends
+// a running session whose client leaves, so the page that comes back says that, not that the
+// server may have restarted
+const LEFT_KEY = 'rovlab.teleop.leftRunning';
+function leftWhileRunning(id) {
+  try { return sessionStorage.getItem(LEFT_KEY) === id; } catch { return false; }
+}
+function forgetLeft() {
+  try { sessionStorage.removeItem(LEFT_KEY); } catch { /* storage unavailable */ }
+}
+
 function setState(state) {
   S.state = state;
   const live = S.live && S.live.open;
@@ -209,6 +220,11 @@ function onHello(m) {
   S.hello = m;
   showJoinedScenario();
   S.reconnectAttempt = 0;
+  // a page that joins a running session (after a reload within the server's reconnect grace)
+  // goes on above the inputs the server already has
+  if (Number.isInteger(m.last_seq) && m.last_seq > S.seq) S.seq = m.last_seq;
+  const backAfterLeaving = first && !OPTS.embedded && m.state === 'running' && leftWhileRunning(S.id);
+  forgetLeft();  // the session outlived the page that was left
   msgs.clear('conn');
   showSessionInfo();
   if (first) buildScene(m.scenario);
@@ -220,6 +236,11 @@ function onHello(m) {
   S.live.ping();
   S.pingTimer = setInterval(() => S.live && S.live.ping(), PING_EVERY_MS);
   if (m.state === 'ready') msgs.show('conn', { tone: 'ok', title: 'Connected', text: 'Press Start when you are ready. The clock starts then.' });
+  if (backAfterLeaving) {
+    msgs.show('conn', { tone: 'warn', title: 'Back in the run: it went on while the page was reloading',
+      text: 'This page was reloaded (or left) while the run was running. The server kept the run for a few seconds, so it continues; while the page was away the vehicle received zero input. Leaving for longer ends the run.' });
+    el.canvas.closest('.viewport').focus({ preventScroll: true });
+  }
   // in the experiment runner the page moved on to this trial: Start is what comes next
   if (OPTS.embedded && m.state === 'ready') el.start.focus();
 }
@@ -279,6 +300,8 @@ function onEnd(m) {
 }
 
 function onServerError(m) {
+  // our own Stop (or the run's end) crossing a last message in flight: nothing went wrong
+  if (m.code === 'session_ended' && (S.ended || S.state === 'stopping' || S.state === 'ended')) return;
   const texts = {
     input_rate_exceeded: 'The browser sent joystick samples faster than the server accepts. Close other tabs of this page.',
     session_ended: 'This session has already ended.',
@@ -327,6 +350,11 @@ async function checkRefused(e) {
 }
 
 function gone(title, text) {
+  if (!OPTS.embedded && S.id && leftWhileRunning(S.id)) {
+    title = 'The run was ended when this page was left';
+    text = `Session ${S.id} was running when the page was reloaded or closed; the server ends a run whose page goes away and stores what was driven as an aborted run. Start a new session to drive again.`;
+    forgetLeft();
+  }
   stopTimers();
   setState('gone');
   msgs.show('conn', { tone: 'bad', title, text, actions: newSessionActions({ runsLink: true }) });
@@ -455,7 +483,9 @@ function renderFrame() {
 
 // frame k reached the screen at t (Unix ms): acknowledge it once, in order
 function acknowledge(k, t) {
-  if (k <= S.lastAcked || !S.live || !S.live.open) return;
+  // after the end the buffer's last frames are still shown: the ended session takes no acks
+  // (it would answer each with a session_ended error)
+  if (S.ended || k <= S.lastAcked || !S.live || !S.live.open) return;
   if (S.live.send({ type: 'frame_ack', k, t_client: Math.round(t) })) S.lastAcked = k;
   const f = S.frames.byK(k);
   if (f) ownDelay(f, t);
@@ -548,7 +578,9 @@ export function startTeleop(opts = {}) {
   OPTS = opts;
   if (el.form) el.form.addEventListener('submit', (e) => { e.preventDefault(); createSession(); });
   if (el.scenario) el.scenario.addEventListener('change', describeScenario);
-  el.start.addEventListener('click', () => { if (S.live?.send({ type: 'start' })) { msgs.clear('conn'); el.stop.focus(); } });
+  // after Start the focus goes to the view: Start becomes disabled (its focus would be lost to the
+  // page) and a key meant for driving must not press Stop
+  el.start.addEventListener('click', () => { if (S.live?.send({ type: 'start' })) { msgs.clear('conn'); $('#viewport').focus({ preventScroll: true }); } });
   el.stop.addEventListener('click', () => { if (S.live?.send({ type: 'stop' })) setState('stopping'); });
   if (el.again) el.again.addEventListener('click', reset);
   el.source.addEventListener('change', () => input.setPreference(el.source.value));
@@ -565,6 +597,9 @@ export function startTeleop(opts = {}) {
   input.addEventListener('change', updatePadMessage);
   input.attach();
   window.addEventListener('beforeunload', (e) => { if (S.state === 'running') { e.preventDefault(); e.returnValue = ''; } });
+  window.addEventListener('pagehide', () => {
+    try { if (S.state === 'running' && S.id) sessionStorage.setItem(LEFT_KEY, S.id); } catch { /* storage unavailable */ }
+  });
 
   serverBadge($('#server-state'));
   setInterval(() => serverBadge($('#server-state')), 15000);
