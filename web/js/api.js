@@ -24,7 +24,11 @@ export const credentials = {
   get current() { return pageToken || this.admin || ''; },
 };
 
+// a call that must carry no credential at all (the public study link)
+const NO_TOKEN = Symbol('no token');
+
 function authHeaders(token) {
+  if (token === NO_TOKEN) return {};
   const t = token || credentials.current;
   return t ? { Authorization: `Bearer ${t}` } : {};
 }
@@ -107,9 +111,26 @@ export const api = {
   participants: (id, o) => request('GET', `/api/experiments/${encodeURIComponent(id)}/participants`, o),
   report: (id, o) => request('GET', `/api/experiments/${encodeURIComponent(id)}/report`, o),
   reportUrl: (id, format) => `/api/experiments/${encodeURIComponent(id)}/report${format ? `?format=${format}` : ''}`,
+  // online studies (issue 15), the experimenter's side (admin key)
+  patchStudy: (id, body, o) => request('PATCH', `/api/experiments/${encodeURIComponent(id)}/study`, { ...o, body }),
+  monitor: (id, o) => request('GET', `/api/experiments/${encodeURIComponent(id)}/monitor`, o),
+  deleteParticipant: (id, code, o) => request('DELETE', `/api/experiments/${encodeURIComponent(id)}/participants/${encodeURIComponent(code)}`, o),
+  deleteRun: (id, o) => request('DELETE', `/api/runs/${encodeURIComponent(id)}`, o),
+  deleteExperiment: (id, o) => request('DELETE', `/api/experiments/${encodeURIComponent(id)}`, o),
+  exportUrl: (id) => `/api/experiments/${encodeURIComponent(id)}/export`,
+  audit: (params, o) => request('GET', `/api/audit${query(params)}`, o),
+  // the public link: the study's face and enrolment (no credential)
+  study: (id, o) => request('GET', `/api/studies/${encodeURIComponent(id)}`, { ...o, token: NO_TOKEN }),
+  enrol: (id, params, o) => request('POST', `/api/studies/${encodeURIComponent(id)}/enrol`, { ...o, token: NO_TOKEN, body: { params } }),
   // a participant (the access code as the token)
   participant: (o) => request('GET', '/api/participant', o),
   trialSession: (index, o) => request('POST', `/api/participant/trials/${encodeURIComponent(index)}/session`, { ...o, body: {} }),
+  ping: (o) => request('GET', '/api/participant/ping', o),
+  prechecks: (body, o) => request('POST', '/api/participant/prechecks', { ...o, body }),
+  consent: (body, o) => request('POST', '/api/participant/consent', { ...o, body }),
+  comprehension: (answer, o) => request('POST', '/api/participant/comprehension', { ...o, body: { answer } }),
+  answer: (qid, body, o) => request('POST', `/api/participant/questionnaires/${encodeURIComponent(qid)}`, { ...o, body }),
+  withdraw: (o) => request('POST', '/api/participant/withdraw', { ...o, body: {} }),
 };
 
 // A sentence for the person in front of the screen, for an ApiError (or any error).
