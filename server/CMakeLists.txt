@@ -42,7 +42,8 @@ set(ROVLAB_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/0008_job_leases.sql
   ${PROJECT_SOURCE_DIR}/migrations/0009_instances.sql
   ${PROJECT_SOURCE_DIR}/migrations/0010_job_wakeups.sql
-  ${PROJECT_SOURCE_DIR}/migrations/0011_studies.sql)
+  ${PROJECT_SOURCE_DIR}/migrations/0011_studies.sql
+  ${PROJECT_SOURCE_DIR}/migrations/0012_audit.sql)
 rovlab_embed(migrations_cpp rovlab::io embedded_migrations ${ROVLAB_MIGRATIONS})
 # their PostgreSQL twins, one for one (same numbers, same meaning)
 set(ROVLAB_PG_MIGRATIONS
@@ -56,7 +57,8 @@ set(ROVLAB_PG_MIGRATIONS
   ${PROJECT_SOURCE_DIR}/migrations/pg/0008_job_leases.sql
   ${PROJECT_SOURCE_DIR}/migrations/pg/0009_instances.sql
   ${PROJECT_SOURCE_DIR}/migrations/pg/0010_job_wakeups.sql
-  ${PROJECT_SOURCE_DIR}/migrations/pg/0011_studies.sql)
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0011_studies.sql
+  ${PROJECT_SOURCE_DIR}/migrations/pg/0012_audit.sql)
 rovlab_embed(pg_migrations_cpp rovlab::io embedded_pg_migrations ${ROVLAB_PG_MIGRATIONS})
 # the API documents the server serves
 set(ROVLAB_API_DOCS
@@ -106,6 +108,8 @@ rovlab_layer(rovlab_storage
     src/storage/storage.cpp
     src/storage/jobs.cpp
     src/storage/experiments.cpp
+    src/storage/deletion.cpp
+    src/storage/export.cpp
     src/storage/pg.cpp
   LINKS rovlab_io SQLite::SQLite3 PkgConfig::LIBPQ Threads::Threads)
 
@@ -138,7 +142,11 @@ rovlab_layer(rovlab_app
     src/app/study.cpp
     src/app/report.cpp
     src/app/runs.cpp
+    src/app/zip.cpp
+    src/app/export.cpp
   LINKS rovlab_live rovlab_jobs)
+# the export zip deflates with zlib (app/zip.cpp)
+target_link_libraries(rovlab_app PRIVATE ZLIB::ZLIB)
 
 # ---- net: listener, HTTP and WebSocket sessions, thin routes, static files --------------------
 rovlab_layer(rovlab_net
@@ -149,6 +157,7 @@ rovlab_layer(rovlab_net
     src/net/routes_jobs.cpp
     src/net/routes_batches.cpp
     src/net/routes_experiments.cpp
+    src/net/routes_data.cpp
     src/net/listener.cpp
     src/net/http_session.cpp
     src/net/websocket_session.cpp
