@@ -189,6 +189,12 @@ test('layouts at 390×844 and 1280×800: landing page, teleop HUD, runs table, e
     w = await pageWidth(page);
     await shot(page, `layout-${L.name}-experiments`, { fullPage: true });
     assert.ok(w.scroll <= w.inner, `${L.name}: the experiments page is ${w.scroll} px wide in a ${w.inner} px viewport`);
+
+    await page.goto(`${env.server.url}/experiment.html`);
+    await sleep(300);
+    w = await pageWidth(page);
+    await shot(page, `layout-${L.name}-experiment-join`);
+    assert.ok(w.scroll <= w.inner, `${L.name}: the participant's page is ${w.scroll} px wide in a ${w.inner} px viewport`);
     assert.deepEqual(page.errors, []);
     await page.close();
   }

@@ -352,7 +352,7 @@ async function checkRefused(e) {
 function gone(title, text) {
   if (!OPTS.embedded && S.id && leftWhileRunning(S.id)) {
     title = 'The run was ended when this page was left';
-    text = `Session ${S.id} was running when the page was reloaded or closed; the server ends a run whose page goes away and stores what was driven as an aborted run. Start a new session to drive again.`;
+    text = `Session ${S.id} was running when the page was reloaded or closed; the server ends a run whose page stays away for more than a few seconds (its reconnect grace) and stores what was driven as an aborted run. Start a new session to drive again.`;
     forgetLeft();
   }
   stopTimers();
