@@ -61,6 +61,7 @@ async function answerTlx(page, steps) {
     for (let k = 0; k < steps[i]; k++) await page.keyboard.press(steps[i] > 0 ? 'ArrowRight' : 'ArrowLeft');
     if (steps[i] === 0) await page.keyboard.press('Enter');
   }
+  await shot(page, 'study-tlx', { fullPage: true });
   await page.click('#exp-form button[type="submit"]');
 }
 
@@ -144,11 +145,25 @@ function unzip(buf) {
   }
   return files;
 }
-const csvRows = (text) => {
-  const [head, ...rows] = text.trim().split(/\r?\n/);
-  const cols = head.split(',');
-  return rows.filter(Boolean).map((r) => Object.fromEntries(r.split(',').map((v, i) => [cols[i], v.replace(/^"|"$/g, '')])));
-};
+// RFC 4180 rows as objects by the header's names
+function csvRows(text) {
+  const rows = [];
+  let row = [], field = '', q = false;
+  for (let i = 0; i < text.length; i++) {
+    const c = text[i];
+    if (q) {
+      if (c === '"' && text[i + 1] === '"') { field += '"'; i++; } else if (c === '"') q = false; else field += c;
+    } else if (c === '"') q = true;
+    else if (c === ',') { row.push(field); field = ''; }
+    else if (c === '\n' || c === '\r') {
+      if (c === '\r' && text[i + 1] === '\n') i++;
+      row.push(field); rows.push(row); row = []; field = '';
+    } else field += c;
+  }
+  if (field !== '' || row.length) { row.push(field); rows.push(row); }
+  const [head, ...body] = rows;
+  return body.filter((r) => r.length > 1 || r[0] !== '').map((r) => Object.fromEntries(r.map((v, i) => [head[i], v])));
+}
 
 test('a Prolific-style online study end to end', { timeout: 600000 }, async () => {
   const created = await json(`${env.server.url}/api/experiments`, { method: 'POST', key: ADMIN_KEY, body: protocol(env.server.url) });
@@ -178,7 +193,8 @@ test('a Prolific-style online study end to end', { timeout: 600000 }, async () =
   const A = await takePart('pidAAA111', { tlxSteps: [[2, 1, 0, 3, 4, 1], [5, 2, 1, 0, 2, 3]] });
   const B = await takePart('pidBBB222', { tlxSteps: [[1, 1, 1, 1, 1, 1], [0, 3, 2, 1, 4, 5]] });
   assert.notDeepEqual(A.titles, B.titles, `counterbalanced: ${A.titles} vs ${B.titles}`);
-  assert.deepEqual([...A.titles].sort(), [...B.titles].sort(), 'the same two trials');
+  const labels = (ts) => ts.map((x) => x.replace(/^Trial \d of 2 — /, '')).sort();
+  assert.deepEqual(labels(A.titles), labels(B.titles), 'the same two trials');
 
   let ps = await participants();
   const pa = ps.find((p) => p.external_id === 'pidAAA111');
@@ -277,7 +293,7 @@ test('a Prolific-style online study end to end', { timeout: 600000 }, async () =
   for (const f of ['participants.csv', 'trials.csv', 'runs.csv', 'samples.csv', 'inputs.csv', 'questionnaires.csv', 'consent.csv', 'prechecks.csv', 'data_dictionary.csv']) assert.ok(f in files, `${f} in the export`);
   const runIdsA = (await runsOf(pa.code)).map((r) => r.id).sort();
   const runs = csvRows(files['runs.csv']);
-  assert.deepEqual(runs.map((r) => r.run_id || r.id).sort(), runIdsA, 'runs: exactly those of the participant who stayed');
+  assert.deepEqual(runs.map((r) => r.run_id).sort(), runIdsA, 'runs: exactly those of the participant who stayed');
   const q = csvRows(files['questionnaires.csv']);
   assert.ok(q.length >= 12, 'two TLX of six items');
   assert.ok(q.every((r) => r.participant === pa.code), 'answers of the participant who stayed only');

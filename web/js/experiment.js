@@ -262,7 +262,8 @@ function proceed(afterATrial) {
 
 // ---- questionnaires ----
 function showQuestionnaire(pending, afterATrial) {
-  const q = (study().questionnaires || []).find((x) => x.id === pending.id);
+  // the pending entry carries its items; else the study's questionnaire of that id
+  const q = pending.items ? pending : (study().questionnaires || []).find((x) => x.id === pending.id);
   if (!q) {
     msgs.show('form', { tone: 'bad', title: 'A questionnaire is missing', text: `The server asks for “${pending.id}”, which this experiment does not describe. Tell the researchers.` });
     return;
