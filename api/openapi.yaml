@@ -243,6 +243,23 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      security: [{adminKey: []}]
+      summary: "Delete a run: its samples, inputs, identification jobs and validity, audited (docs/EXPERIMENTS.md, Data rights and export)"
+      description: >-
+        One transaction with its audit entry (GET /api/audit). A run still running (its live
+        session holds it) is 409 run_live. The body is empty (or {}).
+      parameters:
+        - {name: id, in: path, required: true, schema: {type: string}}
+      responses:
+        "200":
+          description: "what was removed, and the audit entry written in the same transaction"
+          content: {application/json: {schema: {$ref: "#/components/schemas/Deletion"}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "run_live: a run it would remove is still running (nothing was removed)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
   /api/runs/{id}/samples.csv:
     get:
       security: [{adminKey: []}, {accessCode: []}, {sessionToken: []}]
@@ -468,6 +485,22 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      security: [{adminKey: []}]
+      summary: "Delete an experiment: its participants and everything of theirs, every run of its trials, audited"
+      description: >-
+        One transaction with its audit entry. A live run of the experiment is 409 run_live; a
+        session opened but not started is aborted first. Free runs are never touched. The body
+        is empty (or {}).
+      responses:
+        "200":
+          description: "what was removed, and the audit entry written in the same transaction"
+          content: {application/json: {schema: {$ref: "#/components/schemas/Deletion"}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "run_live: a run it would remove is still running (nothing was removed)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
   /api/experiments/{id}/participants:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
@@ -547,6 +580,25 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      security: [{adminKey: []}]
+      summary: "Delete a participant: their runs (samples, inputs, jobs, validity), consent, answers, comprehension attempts and their row, audited"
+      description: >-
+        One transaction with its audit entry; never another participant's rows, never a free run
+        that carries the same code. A live run of theirs is 409 run_live; a session of theirs
+        opened but not started is aborted first. Unlike a withdrawal no tombstone is kept: a
+        public participant's external id may enrol again. A participant who withdrew is 409
+        conflict: their data are gone, and their tombstone (which keeps their id from enrolling
+        again) stays. The body is empty (or {}).
+      responses:
+        "200":
+          description: "what was removed, and the audit entry written in the same transaction"
+          content: {application/json: {schema: {$ref: "#/components/schemas/Deletion"}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "run_live: a run it would remove is still running (nothing was removed)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
   /api/experiments/{id}/study:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
@@ -905,6 +957,77 @@ paths:
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {description: "already_answered, questionnaire_not_due (field /trial_index) or consent_required", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+  /api/participant/withdraw:
+    post:
+      security: [{accessCode: []}]
+      summary: "The participant withdraws: everything of theirs is deleted and their access code stops working"
+      description: >-
+        Their live sessions on this server are aborted first; then in one transaction their
+        runs (samples, inputs, jobs, validity), consent record, questionnaire answers and
+        comprehension attempts are deleted, their row kept as a tombstone (state withdrawn,
+        withdrawn_at; code and external id, so the id cannot enrol again) with a fresh access
+        code nobody holds and params/prechecks cleared, and the audit entry (by participant)
+        written. The body is empty (or {}). Afterwards the old code is 403 forbidden everywhere.
+      requestBody:
+        required: false
+        content: {application/json: {schema: {type: object, additionalProperties: false}}}
+      responses:
+        "200":
+          description: withdrawn
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [withdrawn, deleted]
+                properties:
+                  withdrawn: {type: boolean, enum: [true]}
+                  deleted: {$ref: "#/components/schemas/DeletedCounts"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "409": {description: "run_live: a run of theirs is being recorded by another server sharing the database; try again", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+  /api/audit:
+    get:
+      security: [{adminKey: []}]
+      summary: "The audit log of withdrawals and deletions, newest first (never the deleted data)"
+      parameters:
+        - {name: limit, in: query, schema: {type: integer, minimum: 1, maximum: 1000, default: 100}}
+        - {name: offset, in: query, schema: {type: integer, minimum: 0, default: 0}}
+      responses:
+        "200":
+          description: the entries and their total count
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [entries, total, limit, offset]
+                properties:
+                  entries: {type: array, items: {$ref: "#/components/schemas/AuditEntry"}}
+                  total: {type: integer}
+                  limit: {type: integer}
+                  offset: {type: integer}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+  /api/experiments/{id}/export:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    get:
+      security: [{adminKey: []}]
+      summary: "Everything of the experiment as tidy CSV files in one zip, with a data dictionary (docs/EXPERIMENTS.md, Data rights and export)"
+      description: >-
+        Content-Disposition attachment; filename="<name>-<id>.zip". Deflated members:
+        participants.csv, trials.csv, runs.csv, samples.csv, inputs.csv, identification.csv,
+        questionnaires.csv, consent.csv, prechecks.csv, comprehension.csv, data_dictionary.csv
+        (file, column, type, unit, description for every column of every file). Read from one
+        snapshot of the database. Withdrawn participants are not in it.
+      responses:
+        "200": {description: the zip, content: {application/zip: {schema: {type: string, format: binary}}}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {description: "export_too_large: the zip would need ZIP64 (a file past 4 GiB)", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
   /api/batches:
     description: >-
       Batches run a sweep of model-operator runs at full speed on the job workers: every
@@ -1139,9 +1262,42 @@ components:
                      invalid_option, unknown_run, run_not_ended, job_ended, jobs_unavailable,
                      duplicate_participant, trial_out_of_order, trial_running, experiments_unavailable,
                      invalid_batch, batch_too_large, batch_ended, too_many_connections, server_busy,
-                     storage_full, storage_unavailable, storage_corrupt, run_damaged]
+                     storage_full, storage_unavailable, storage_corrupt, run_damaged,
+                     enrolment_closed, quota_full, consent_required, consent_changed, comprehension_required,
+                     questionnaire_pending, questionnaire_not_due, already_answered, run_live, export_too_large]
             message: {type: string}
             field: {type: string, description: "JSON pointer into the body, or the query parameter"}
+    DeletedCounts:
+      type: object
+      description: "rows removed, by kind (samples: ticks; each present for the kinds its action removes)"
+      properties:
+        runs: {type: integer}
+        samples: {type: integer}
+        inputs: {type: integer}
+        jobs: {type: integer}
+        answers: {type: integer}
+        consent: {type: integer}
+        comprehension: {type: integer}
+        participants: {type: integer}
+        experiments: {type: integer}
+    AuditEntry:
+      type: object
+      required: [id, at, action, by, experiment_id, participant, run_ids, counts]
+      properties:
+        id: {type: integer}
+        at: {type: number, description: "Unix ms"}
+        action: {type: string, enum: [withdraw, delete_participant, delete_run, delete_experiment]}
+        by: {type: string, enum: [participant, admin]}
+        experiment_id: {type: string, nullable: true}
+        participant: {type: string, nullable: true, description: "the participant's code (never their external id)"}
+        run_ids: {type: array, items: {type: string}}
+        counts: {$ref: "#/components/schemas/DeletedCounts"}
+    Deletion:
+      type: object
+      required: [deleted, audit]
+      properties:
+        deleted: {$ref: "#/components/schemas/DeletedCounts"}
+        audit: {$ref: "#/components/schemas/AuditEntry"}
     Session:
       type: object
       required: [id, state, scenario_name, camera, t_sim, duration, created_at]
@@ -1246,7 +1402,7 @@ components:
         min_fps: {type: number, minimum: 1, maximum: 240, nullable: true}
         min_width: {type: integer, minimum: 1, maximum: 10000, nullable: true}
         min_height: {type: integer, minimum: 1, maximum: 10000, nullable: true}
-        input: {type: string, enum: [any, gamepad, keyboard, pointer], default: any}
+        input: {type: string, nullable: true, enum: [any, gamepad, keyboard, pointer, null], default: any, description: "the input device that must be present; null (no prechecks block at all): not checked"}
         max_rtt_ms: {type: number, minimum: 1, maximum: 60000, nullable: true}
     QuestionnaireWhen:
       oneOf:
@@ -1338,6 +1494,7 @@ components:
               table2: {type: array, items: {$ref: "#/components/schemas/Table2Row"}}
               table3: {type: array, items: {$ref: "#/components/schemas/Table3Row"}}
               manual_control: {type: array, items: {$ref: "#/components/schemas/ManualControlRow"}, description: "per camera and mode, only where a run's identification carries manual_control (multisine forcing); empty for an experiment without"}
+              tlx: {type: array, items: {$ref: "#/components/schemas/TlxRow"}, description: "per camera: the mean of their after-each-trial NASA-TLX answers"}
         overall:
           type: object
           description: "the same rows over participants: the mean of their values, with *_sd (sample standard deviation) and *_ci95 (Student-t 95% interval of the mean), null with fewer than two, and participants"
@@ -1346,8 +1503,25 @@ components:
             table2: {type: array, items: {$ref: "#/components/schemas/Table2Row"}}
             table3: {type: array, items: {$ref: "#/components/schemas/Table3Row"}}
             manual_control: {type: array, items: {$ref: "#/components/schemas/ManualControlRow"}}
+            tlx: {type: array, items: {$ref: "#/components/schemas/TlxRow"}}
+        tlx: {type: array, items: {$ref: "#/components/schemas/TlxRow"}, description: "the overall NASA-TLX rows again (as overall.tlx)"}
         pending_jobs: {type: integer, description: identification jobs still queued or running}
         failed_jobs: {type: integer}
+    TlxRow:
+      type: object
+      description: "NASA-TLX per camera from the after_each_trial answers (practice trials left out); overall: the mean over participants with *_sd and *_ci95 (null with fewer than two)"
+      required: [camera, raw_tlx, weighted_tlx, subscales, answers]
+      properties:
+        camera: {type: string, enum: [inboard, external]}
+        raw_tlx: {type: number, nullable: true}
+        raw_tlx_sd: {type: number, nullable: true}
+        raw_tlx_ci95: {type: array, nullable: true, items: {type: number}}
+        weighted_tlx: {type: number, nullable: true}
+        weighted_tlx_sd: {type: number, nullable: true}
+        weighted_tlx_ci95: {type: array, nullable: true, items: {type: number}}
+        subscales: {type: object, additionalProperties: {type: number, nullable: true}, description: "mental, physical, temporal, performance, effort, frustration: their means"}
+        participants: {type: integer}
+        answers: {type: integer}
     Table1Row:
       type: object
       description: "identified PID gains (paper Table 1); per participant the mean over their runs"

@@ -231,12 +231,17 @@ TEST(ServeData, DeletingOneParticipantLeavesTheOtherWholeAndTheExportHoldsExactl
   TempDir dir;
   ServerProcess server(dir.path(), {"--workers", "1", "--admin-key", kKey});
   const unsigned short p = server.port();
-  const std::string id = create_experiment(p, two_trials(3));
+  // 12 s trials: long enough for the automatic identification to give results (as in
+  // serve_experiments_test), which the export's identification.csv then holds
+  const std::string id = create_experiment(p, two_trials(12));
   ASSERT_FALSE(id.empty());
   std::map<std::string, std::string> access = {{"P01", add_participant(p, id, "P01")},
                                                {"P02", add_participant(p, id, "P02")}};
-  auto runs = one_trial_each(p, access, 3);
+  auto runs = one_trial_each(p, access, 12);
   ASSERT_EQ(runs.size(), 2u);
+  const json rep = poll_until(p, kKey, "/api/experiments/" + id + "/report",
+                              [](const json& r) { return r["pending_jobs"] == 0; }, 120s);
+  ASSERT_EQ(rep["pending_jobs"], 0);
   const std::string free = free_run(p, "P01");  // the same code, no experiment: not P01's trial
   ASSERT_FALSE(free.empty());
   Database db(dir.path());
@@ -279,6 +284,15 @@ TEST(ServeData, DeletingOneParticipantLeavesTheOtherWholeAndTheExportHoldsExactl
     EXPECT_EQ(column(s, "prechecks.csv", "user_agent")[0], "UA, of P01");  // quoted, read back whole
     EXPECT_EQ(column(s, "comprehension.csv", "correct"), (std::vector<std::string>{"true", "true"}));
     EXPECT_EQ(s["tables"]["samples.csv"]["header"][0], "run_id");
+    // the identification results, long: both runs, both domains, the gains and the fit metrics
+    EXPECT_EQ(distinct(column(s, "identification.csv", "run_id")), (std::set<std::string>{runs["P01"], runs["P02"]}));
+    EXPECT_EQ(distinct(column(s, "identification.csv", "domain")), (std::set<std::string>{"time", "frequency"}));
+    const auto params = distinct(column(s, "identification.csv", "parameter"));
+    for (const char* q : {"K_P", "K_I", "K_D", "mse_identified", "mse_run"}) EXPECT_TRUE(params.count(q)) << q;
+    // (a mode the fit did not determine has no value and no row: never an empty value)
+    for (const auto& m : distinct(column(s, "identification.csv", "mode")))
+      EXPECT_TRUE(m.empty() || m == "x" || m == "y" || m == "psi") << m;
+    for (const auto& v : column(s, "identification.csv", "value")) EXPECT_FALSE(v.empty());
   }
 
   // the experimenter deletes P01
@@ -414,6 +428,9 @@ TEST(ServeData, AWithdrawnParticipantsDataAreGoneAndTheirCodeStopsWorking) {
   EXPECT_THROW(db.exec("INSERT INTO participants (experiment_id, code, selector, access_code, created_at, source,"
                        " external_id) VALUES ('" + id + "', 'S0009', 'x', 'x', 0, 'public', 'EXT_P01')"),
                storage::Error);
+  // the tombstone is not the experimenter's to remove (it keeps the id from enrolling again)
+  expect_error(admin(p, "DELETE", "/api/experiments/" + id + "/participants/P01"), 409, "conflict");
+  EXPECT_EQ(db.text("SELECT state FROM participants WHERE id = " + r_id), "withdrawn");
   // P02 whole
   EXPECT_EQ(db.holdings(id, "P02"), p02);
   EXPECT_EQ(call(p, "GET", "/api/participant", access["P02"]).status, 200);
@@ -436,6 +453,123 @@ TEST(ServeData, AWithdrawnParticipantsDataAreGoneAndTheirCodeStopsWorking) {
   EXPECT_EQ(column(s, "participants.csv", "participant"), (std::vector<std::string>{"P02"}));
   EXPECT_EQ(distinct(column(s, "samples.csv", "run_id")), (std::set<std::string>{runs["P02"]}));
   EXPECT_EQ(distinct(column(s, "questionnaires.csv", "participant")), (std::set<std::string>{"P02"}));
+}
+
+// the same through the study endpoints themselves (docs/EXPERIMENTS.md "Online studies"): two
+// people arrive by the public link, pass the pre-checks, consent, run the trial and answer the
+// NASA-TLX; one withdraws, cannot enrol again with the same platform id, and the export holds
+// exactly the other
+TEST(ServeData, APublicParticipantWithdrawsAndTheirPlatformIdCannotEnrolAgain) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--workers", "0", "--admin-key", kKey});
+  const unsigned short p = server.port();
+  json doc = two_trials(3);
+  doc["trials"].erase(1);
+  doc["study"] = {{"enrolment", json::object()},
+                  {"questionnaires", {{{"id", "tlx"}, {"kind", "nasa_tlx"}, {"when", "after_each_trial"}}}}};
+  const std::string id = create_experiment(p, doc);
+  ASSERT_FALSE(id.empty());
+  const std::string enrol = "/api/studies/" + id + "/enrol";
+  auto join = [&](const std::string& pid) {
+    return http(p, "POST", enrol, json({{"params", {{"PROLIFIC_PID", pid}, {"STUDY_ID", "st1"}, {"SESSION_ID", "se_" + pid}}}}).dump());
+  };
+  const json checks = {{"passed", true},
+                       {"checks",
+                        {{"webgl", {{"ok", true}, {"value", true}}},
+                         {"fps", {{"ok", true}, {"value", 60}}},
+                         {"screen", {{"ok", true}, {"value", {{"w", 1280}, {"h", 800}}}}},
+                         {"input", {{"ok", true}, {"value", {"keyboard"}}}},
+                         {"rtt_ms", {{"ok", true}, {"value", 12}}}}},
+                       {"user_agent", "test browser"}};
+  std::map<std::string, std::string> access;  // platform id -> access code
+  std::map<std::string, std::string> codes;   // platform id -> participant code
+  for (const std::string pid : {"5f00aaa", "5f00bbb"}) {
+    const HttpResult r = join(pid);
+    ASSERT_EQ(r.status, 201) << r.body;
+    access[pid] = r.body_json()["access_code"];
+    codes[pid] = r.body_json()["code"];
+    const std::string& a = access[pid];
+    ASSERT_EQ(call(p, "POST", "/api/participant/prechecks", a, checks.dump()).status, 200);
+    const json v = call(p, "GET", "/api/participant", a).body_json();
+    const HttpResult c = call(p, "POST", "/api/participant/consent", a,
+                              json({{"version", v["experiment"]["consent_version"]},
+                                    {"text_sha256", v["experiment"]["consent_sha256"]}}).dump());
+    ASSERT_EQ(c.status, 201) << c.body;
+  }
+  std::map<std::string, std::string> by_code;
+  for (const auto& [pid, a] : access) by_code[pid] = a;
+  const auto runs = one_trial_each(p, by_code, 3);  // keyed by platform id here
+  ASSERT_EQ(runs.size(), 2u);
+  for (const auto& [pid, a] : access) {
+    const HttpResult q = call(p, "POST", "/api/participant/questionnaires/tlx", a,
+                              json({{"trial_index", 0},
+                                    {"answers", {{"mental", 50}, {"physical", 10}, {"temporal", 20}, {"performance", 30},
+                                                 {"effort", 40}, {"frustration", 5}}}}).dump());
+    ASSERT_EQ(q.status, 201) << q.body;
+  }
+  Database db(dir.path());
+  const auto a_before = db.holdings(id, codes["5f00aaa"]);
+  const auto b_before = db.holdings(id, codes["5f00bbb"]);
+  EXPECT_EQ(a_before.at("consent"), 1);
+  EXPECT_EQ(a_before.at("answers"), 1);
+  EXPECT_EQ(a_before.at("runs"), 1);
+
+  const HttpResult w = call(p, "POST", "/api/participant/withdraw", access["5f00aaa"]);
+  ASSERT_EQ(w.status, 200) << w.body;
+  for (const auto& [kind, n] : db.holdings(id, codes["5f00aaa"])) EXPECT_EQ(n, 0) << kind;
+  EXPECT_EQ(db.holdings(id, codes["5f00bbb"]), b_before);
+  expect_error(call(p, "GET", "/api/participant", access["5f00aaa"]), 403, "forbidden");
+  // the same platform id cannot come back; the other rejoins as before
+  expect_error(join("5f00aaa"), 403, "forbidden");
+  const HttpResult again = join("5f00bbb");
+  EXPECT_EQ(again.status, 200) << again.body;
+  EXPECT_EQ(again.body_json()["rejoined"], true);
+  // the experimenter's list shows the withdrawn one without data
+  const HttpResult list = admin(p, "GET", "/api/experiments/" + id + "/participants");
+  EXPECT_EQ(list.body.find("5f00aaa"), std::string::npos) << list.body;
+
+  const json s = read_export(dir.path(), admin(p, "GET", "/api/experiments/" + id + "/export"));
+  expect_sound_zip(s);
+  EXPECT_EQ(column(s, "participants.csv", "participant"), (std::vector<std::string>{codes["5f00bbb"]}));
+  EXPECT_EQ(column(s, "participants.csv", "external_id"), (std::vector<std::string>{"5f00bbb"}));
+  EXPECT_EQ(column(s, "participants.csv", "source"), (std::vector<std::string>{"public"}));
+  EXPECT_EQ(column(s, "participants.csv", "param_STUDY_ID"), (std::vector<std::string>{"st1"}));
+  EXPECT_EQ(column(s, "runs.csv", "run_id"), (std::vector<std::string>{runs.at("5f00bbb")}));
+  EXPECT_EQ(column(s, "consent.csv", "participant"), (std::vector<std::string>{codes["5f00bbb"]}));
+  const auto items = column(s, "questionnaires.csv", "item");
+  EXPECT_EQ(items.size(), 7u);  // the six subscales and raw_tlx
+  EXPECT_NE(std::find(items.begin(), items.end(), "raw_tlx"), items.end());
+  EXPECT_EQ(distinct(column(s, "questionnaires.csv", "participant")), (std::set<std::string>{codes["5f00bbb"]}));
+  EXPECT_EQ(distinct(column(s, "prechecks.csv", "participant")), (std::set<std::string>{codes["5f00bbb"]}));
+  EXPECT_EQ(column(s, "prechecks.csv", "check").size(), 5u);
+  EXPECT_EQ(column(s, "trials.csv", "status"), (std::vector<std::string>{"completed"}));
+}
+
+// a run the study's validity criteria find too short is invalid in the export even when nobody
+// looked at the participant since (the export judges the runs not judged yet)
+TEST(ServeData, TheExportJudgesTheValidityOfRunsNotJudgedYet) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--workers", "0", "--admin-key", kKey});
+  const unsigned short p = server.port();
+  json doc = two_trials(3);
+  doc["consent"] = "";
+  doc["study"] = {{"validity", {{"min_seconds", 10}}}};
+  const std::string id = create_experiment(p, doc);
+  const std::map<std::string, std::string> access = {{"P01", add_participant(p, id, "P01")}};
+  const auto runs = one_trial_each(p, access, 3);
+  ASSERT_EQ(runs.size(), 1u);
+  Database db(dir.path());
+  EXPECT_EQ(db.count("SELECT count(*) FROM trial_validity"), 0);  // not judged yet
+  const json s = read_export(dir.path(), admin(p, "GET", "/api/experiments/" + id + "/export"));
+  expect_sound_zip(s);
+  EXPECT_EQ(column(s, "trials.csv", "status"), (std::vector<std::string>{"invalid", "pending"}));
+  EXPECT_EQ(column(s, "trials.csv", "valid"), (std::vector<std::string>{"false", ""}));
+  EXPECT_EQ(column(s, "trials.csv", "invalid_reason"), (std::vector<std::string>{"too_short", ""}));
+  EXPECT_EQ(column(s, "runs.csv", "valid"), (std::vector<std::string>{"false"}));
+  EXPECT_EQ(db.count("SELECT count(*) FROM trial_validity"), 1);  // judged once, and kept
+  // as the participant's page says
+  const json v = call(p, "GET", "/api/participant", access.at("P01")).body_json();
+  EXPECT_EQ(v["trials"][0]["status"], "invalid");
 }
 
 TEST(ServeData, ADeletionThatFailsMidwayChangesNothing) {
