@@ -70,7 +70,7 @@ async function openExperiment(id) {
   $('#participants-table tbody').replaceChildren(...ps.participants.map((p) => h('tr', { dataset: { participant: p.code, state: p.state || '' } },
     h('td', { class: 'mono' }, p.code, p.external_id ? h('div', { class: 'hint' }, p.external_id) : null), h('td', {}, fmtTime(p.created_at)),
     h('td', {}, p.state || '—', p.source === 'public' ? h('div', { class: 'hint' }, 'public link') : null),
-    h('td', {}, h('span', { class: 'trial-chips' }, p.trials.map((t) => (t.run_id
+    h('td', {}, h('span', { class: 'trial-chips' }, (p.trials || []).map((t) => (t.run_id
       ? h('a', { class: `chip status-${t.status}`, href: `run.html?id=${encodeURIComponent(t.run_id)}`, title: `trial ${t.index + 1}: ${t.status}` }, `${t.index + 1}: ${t.status}`)
       : h('span', { class: `chip status-${t.status}`, title: `trial ${t.index + 1}: ${t.status}` }, `${t.index + 1}: ${t.status}`))))),
     h('td', {}, p.state === 'withdrawn' ? '' : h('button', { type: 'button', class: 'small', 'aria-label': `Show the link of ${p.code} again`, onclick: () => linkAgain(p.code) }, 'Show link')),
