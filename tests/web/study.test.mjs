@@ -301,3 +301,104 @@ test('a Prolific-style online study end to end', { timeout: 600000 }, async () =
   assert.deepEqual(consent.map((r) => r.participant), [pa.code]);
   assert.ok(!files['samples.csv'].includes(pb.code) && !files['inputs.csv'].includes(pb.code));
 });
+
+// a personal link to a study with demographics before the trials, a comprehension question and a
+// minimum trial length: the form engine's choice and likert items, a wrong then a right answer,
+// and a trial too short to count, said why and offered again
+test('demographics, comprehension retried, an invalid trial repeated (personal link)', { timeout: 300000 }, async () => {
+  const body = {
+    name: 'Quality', instructions: 'Follow the pacer with its heading.', break_seconds: 0,
+    trials: [{ scenario: 'paper_marks_inboard', label: 'short', duration: 6 }],
+    study: {
+      questionnaires: [{ id: 'demographics', kind: 'demographics', when: 'before_trials' }],
+      comprehension: { question: 'What do you follow?', choices: ['the marks', 'the magenta pacer', 'nothing'], answer: 1 },
+      validity: { min_seconds: 30 },
+    },
+  };
+  const x = await json(`${env.server.url}/api/experiments`, { method: 'POST', key: ADMIN_KEY, body });
+  assert.equal(x.status, 201, JSON.stringify(x.body));
+  const p = await json(`${env.server.url}/api/experiments/${x.body.id}/participants`, { method: 'POST', key: ADMIN_KEY, body: { code: 'P01' } });
+  assert.equal(p.status, 201);
+  const b = await launchBrowser();
+  const page = await openPage(b.context, `${env.server.url}${p.body.link}`);
+  try {
+    // a personal link without thresholds: no pre-checks, straight to the instructions
+    await page.locator('#exp-intro').waitFor({ state: 'visible', timeout: 15000 });
+    await page.click('#begin');
+    await page.locator('#exp-form form[data-questionnaire="demographics"]').waitFor({ timeout: 10000 });
+    // a missing answer is named, then every item answered
+    await page.click('#exp-form button[type="submit"]');
+    assert.match(await page.locator('#exp-form [role="alert"]').textContent(), /Please answer “Age”/);
+    await page.check('#exp-form [data-item="age"] input[value="25-34"]');
+    await page.check('#exp-form [data-item="gender"] input[value="prefer not to say"]');
+    await page.check('#exp-form [data-item="handedness"] input[value="right"]');
+    await page.check('#exp-form [data-item="gaming"] input[value="3"]');
+    await page.check('#exp-form [data-item="rov_experience"] input[value="none"]');
+    await shot(page, 'study-demographics', { fullPage: true });
+    await page.click('#exp-form button[type="submit"]');
+
+    // comprehension: wrong, then right
+    await page.locator('#exp-comprehension').waitFor({ state: 'visible', timeout: 10000 });
+    assert.match(await page.locator('#comp-question').textContent(), /What do you follow/);
+    await page.check('#comp-choices input[value="0"]');
+    await page.click('#comp-submit');
+    await until(async () => /Not quite/.test(await page.locator('#comp-result').textContent()), { label: 'the wrong answer said' });
+    await page.check('#comp-choices input[value="1"]');
+    await page.click('#comp-submit');
+
+    // the 6 s trial is shorter than the 30 s the study needs: invalid, repeated
+    await page.locator('#exp-trial').waitFor({ state: 'visible', timeout: 15000 });
+    await driveWithKeyboard(page, { endedWhen: '#exp-messages [data-key="trial"]', stepMs: 600 });
+    const msg = await page.locator('#exp-messages [data-key="trial"]').textContent();
+    assert.match(msg, /This trial does not count/);
+    assert.match(msg, /shorter than the 30 s/);
+    await shot(page, 'study-invalid-trial');
+    assert.equal(await page.locator('#exp-messages [data-key="trial"] button', { hasText: 'Repeat this trial' }).count(), 1);
+
+    const q = await json(`${env.server.url}/api/experiments/${x.body.id}/participants/P01`, { key: ADMIN_KEY });
+    const t = q.body.trials[0];
+    assert.equal(t.status, 'invalid');
+    assert.equal(t.invalid_reason, 'too_short');
+    assert.deepEqual(page.errors, []);
+  } finally {
+    await b.close();
+  }
+});
+
+// the experimenter's form: the study block goes into the protocol; a refused field is named and
+// focused
+test("the experimenter's form: the online-study block", { timeout: 120000 }, async () => {
+  const page = await openPage(env.browser.context, `${env.server.url}/experiments.html`);
+  await until(() => page.locator('#trial-rows tbody tr').count(), { label: 'the trial rows' });
+  await page.fill('#x-name', 'Form study');
+  await page.locator('#trial-rows tbody tr').first().locator('[name=practice]').check();
+  await page.click('#study-form summary');
+  await page.check('#s-on');
+  await page.selectOption('#s-order', 'latin_square');
+  await page.fill('#s-quota', '40');
+  await page.fill('#s-completion-url', 'ftp://example.org/done');  // not http(s)
+  await page.fill('#s-min-width', '1000');
+  await page.check('#s-tlx');
+  await page.click('#create');
+  await until(async () => /not created/.test(await page.locator('#messages').textContent()), { label: 'the refusal' });
+  assert.match(await page.locator('#messages').textContent(), /\/study\/completion_url/);
+  assert.equal(await page.evaluate(() => document.activeElement?.id), 's-completion-url', 'the refused field has the focus');
+  await page.fill('#s-completion-url', 'https://example.org/done?cc=X');
+  await page.click('#create');
+  await page.locator('#study-box').waitFor({ state: 'visible', timeout: 10000 });
+  const id = new URL(page.url()).searchParams.get('id');
+  const x = (await json(`${env.server.url}/api/experiments/${id}`, { key: ADMIN_KEY })).body;
+  assert.equal(x.study.order, 'latin_square');
+  assert.equal(x.study.enrolment.quota, 40);
+  assert.equal(x.study.completion_url, 'https://example.org/done?cc=X');
+  assert.equal(x.study.prechecks.min_width, 1000);
+  assert.deepEqual(x.study.questionnaires.map((q) => q.kind), ['nasa_tlx']);
+  assert.equal(x.trials[0].practice, true);
+  // closing the enrolment
+  await page.click('#study-toggle');
+  await until(async () => /Enrolment is closed/.test(await page.locator('#public-link').textContent()), { label: 'closed' });
+  assert.equal((await json(`${env.server.url}/api/studies/${id}`)).body.open, false);
+  await shot(page, 'study-form-created', { fullPage: true });
+  assert.deepEqual(page.errors, []);
+  await page.close();
+});

@@ -96,6 +96,13 @@ export function questionnaireForm(q, { title, intro, submitLabel = 'Continue', o
       b.querySelector('input, textarea, select')?.focus();
     }
   }
+  // answering the item an error named clears the error
+  const clearMark = (e) => {
+    if (e.type === 'keydown' && !(e.key === 'Enter' || e.key === ' ' || e.key.startsWith('Arrow'))) return;
+    const b = e.target.closest?.('.q-item');
+    if (b && b.getAttribute('aria-invalid') === 'true') { b.removeAttribute('aria-invalid'); error.hidden = true; }
+  };
+  for (const ev of ['input', 'change', 'keydown']) form.addEventListener(ev, clearMark);
   form.addEventListener('submit', (e) => {
     e.preventDefault();
     const answers = {};
