@@ -228,7 +228,7 @@ test('a Prolific-style online study end to end', { timeout: 600000 }, async () =
     await page.setViewportSize({ width: 390, height: 844 });
     await page.goto(link('pidCCC333'));
     await page.locator('#exp-screened').waitFor({ state: 'visible', timeout: 20000 });
-    assert.match(await page.locator('#screened-why').textContent(), /window is 390 × 844 px; the study needs at least 800/);
+    assert.match(await page.locator('#screened-why').textContent(), /window is 390 × 844 px; the study needs it at least 800 px wide/);
     assert.match(await page.locator('#screened-code').textContent(), /SCR33N/);
     await shot(page, 'study-screened-out');
     await page.waitForURL(/\/index\.html\?screened=1$/, { timeout: 15000 });
@@ -352,6 +352,7 @@ test('demographics, comprehension retried, an invalid trial repeated (personal l
     const msg = await page.locator('#exp-messages [data-key="trial"]').textContent();
     assert.match(msg, /This trial does not count/);
     assert.match(msg, /shorter than the 30 s/);
+    assert.match(msg, /Trial 1 of 1 — short was stored/);
     await shot(page, 'study-invalid-trial');
     assert.equal(await page.locator('#exp-messages [data-key="trial"] button', { hasText: 'Repeat this trial' }).count(), 1);
 

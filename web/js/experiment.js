@@ -40,7 +40,7 @@ const byIndex = (i) => P.trials.find((t) => t.index === i);
 function trialName(t) {
   if (t.practice) return `Practice trial${t.label ? ` — ${t.label}` : ''}`;
   const r = real();
-  return `Trial ${r.indexOf(t) + 1} of ${r.length}${t.label ? ` — ${t.label}` : ''}`;
+  return `Trial ${r.findIndex((x) => x.index === t.index) + 1} of ${r.length}${t.label ? ` — ${t.label}` : ''}`;
 }
 const completed = () => real().filter((t) => t.status === 'completed').length;
 
@@ -161,7 +161,11 @@ async function showChecks() {
       actions: [{ label: 'Try again', primary: true, onClick: () => { msgs.clear('checks'); showChecks(); } }] });
     return;
   }
-  if (r.state === 'screened_out') return showScreened({ failures: result.failures, checks: result.checks, redirect: r.redirect, code: r.code });
+  // the server's verdict is the one that counts (its reasons: fps, screen, …, or <check>_missing)
+  if (r.state === 'screened_out') {
+    const reasons = Array.isArray(r.reasons) && r.reasons.length ? r.reasons.map((x) => String(x).replace(/_missing$/, '')) : result.failures;
+    return showScreened({ failures: [...new Set(reasons)], checks: result.checks, redirect: r.redirect, code: r.code });
+  }
   try { await refresh(); } catch { return; }
   showIntro();
 }

@@ -36,6 +36,14 @@ export async function measureRtt(ping, n = RTT_PINGS) {
   return Math.round(ts[Math.floor(ts.length / 2)] * 10) / 10;
 }
 
+// "at least 800 px wide", "at least 600 px high", "at least 800 × 600 px"
+export function sizeNeeded(t) {
+  if (t.min_width && t.min_height) return `at least ${t.min_width} × ${t.min_height} px`;
+  if (t.min_width) return `at least ${t.min_width} px wide`;
+  if (t.min_height) return `at least ${t.min_height} px high`;
+  return '';
+}
+
 const INPUT_NAMES = { gamepad: 'a gamepad', keyboard: 'a keyboard', pointer: 'a mouse, touchpad or touch screen' };
 
 // whether the devices seen satisfy the study's `input` ("any" | "gamepad" | "keyboard" | "pointer")
@@ -87,7 +95,7 @@ export function runPrechecks(t, { list, ping, inputArea, giveUp }) {
     const w = window.innerWidth, hgt = window.innerHeight;
     const screenOk = (!t.min_width || w >= t.min_width) && (!t.min_height || hgt >= t.min_height);
     checks.screen = { ok: screenOk, value: { w, h: hgt } };
-    set('screen', screenOk, `${w} × ${hgt} px`, t.min_width || t.min_height ? `at least ${t.min_width || 0} × ${t.min_height || 0} px` : '');
+    set('screen', screenOk, `${w} × ${hgt} px`, sizeNeeded(t));
     if (!screenOk) failures.push('screen');
 
     // the input device: whatever the participant uses now
@@ -160,7 +168,7 @@ export function failureText(code, checks, t) {
   switch (code) {
     case 'webgl': return 'This browser cannot draw 3-D graphics (WebGL is off or not supported). Another browser or computer may work.';
     case 'fps': return `The screen is redrawn ${checks.fps?.value ?? '?'} times per second; the study needs at least ${t.min_fps}.`;
-    case 'screen': return `The browser window is ${checks.screen?.value?.w} × ${checks.screen?.value?.h} px; the study needs at least ${t.min_width || 0} × ${t.min_height || 0} px.`;
+    case 'screen': return `The browser window is ${checks.screen?.value?.w} × ${checks.screen?.value?.h} px; the study needs it ${sizeNeeded(t)}.`;
     case 'input': return `The study needs ${INPUT_NAMES[t.input] || 'an input device'}, and none was shown.`;
     case 'rtt': return `The connection to the server is too slow (${checks.rtt_ms?.value ?? '—'} ms round trip; the study allows ${t.max_rtt_ms} ms).`;
     default: return code;
