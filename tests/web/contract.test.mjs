@@ -67,6 +67,56 @@ test('every /api/ operation answers as api/openapi.yaml says, on success and on 
   await post('/api/participant/trials/3/session', {}, { key: p.body.access_code });
   await post('/api/participant/trials/0/session', {}, { key: p.body.access_code });
 
+  // an online study (issue 15): the public face, enrolment, the participant's steps, the
+  // monitor, enrolment closed, deletion and withdrawal, the audit log and the export
+  const st = await post('/api/experiments', {
+    name: 'study sweep', instructions: 'follow the pacer', consent: 'I agree.', consent_version: 'v1',
+    trials: [{ scenario: 'paper_marks_inboard', duration: 5 }],
+    study: {
+      enrolment: { quota: 5 }, completion_code: 'DONE',
+      comprehension: { question: 'What do you follow?', choices: ['marks', 'pacer'], answer: 1 },
+      questionnaires: [{ id: 'demo', kind: 'demographics', when: 'before_trials' }],
+    },
+  }, { key });
+  assert.equal(st.status, 201, JSON.stringify(st.body));
+  await post('/api/experiments', { name: 'bad study', instructions: 'x', trials: [{ scenario: 'paper_marks_inboard' }], study: { order: 'sideways' } }, { key });
+  const sid = st.body.id;
+  await get(`/api/studies/${sid}`);
+  await get(`/api/studies/${e.body.id}`);  // no enrolment: 404
+  const en = await post(`/api/studies/${sid}/enrol`, { params: { PROLIFIC_PID: 'sweepA' } });
+  assert.equal(en.status, 201);
+  await post(`/api/studies/${sid}/enrol`, { params: { PROLIFIC_PID: 'sweepA' } });  // rejoin: 200
+  await post(`/api/studies/${sid}/enrol`, { params: { PROLIFIC_PID: 'not valid!' } });  // 400
+  const pk = { key: en.body.access_code };
+  await get('/api/participant/ping', pk);
+  await get('/api/participant/ping');  // 401
+  await post('/api/participant/prechecks', { passed: true, checks: { webgl: { ok: true, value: true }, input: { ok: true, value: ['keyboard'] } }, user_agent: 'sweep' }, pk);
+  await post('/api/participant/prechecks', { passed: 'yes' }, pk);  // 400
+  await post('/api/participant/consent', { version: 'v0', text_sha256: '0'.repeat(64) }, pk);  // 409 consent_changed
+  const { createHash } = await import('node:crypto');
+  await post('/api/participant/consent', { version: 'v1', text_sha256: createHash('sha256').update('I agree.').digest('hex') }, pk);
+  await post('/api/participant/comprehension', { answer: 0 }, pk);
+  await post('/api/participant/comprehension', { answer: 'one' }, pk);  // 400
+  await post('/api/participant/questionnaires/demo', { trial_index: null, answers: { age: 'nine' } }, pk);  // 400 /answers/age
+  await post('/api/participant/questionnaires/demo', { trial_index: null, answers: { age: '25-34', gender: 'prefer not to say', handedness: 'right', gaming: 2, rov_experience: 'none' } }, pk);
+  await post('/api/participant/questionnaires/demo', { trial_index: null, answers: { age: '25-34', gender: 'prefer not to say', handedness: 'right', gaming: 2, rov_experience: 'none' } }, pk);  // 409
+  await get(`/api/experiments/${sid}/monitor`, { key });
+  await get('/api/experiments/999999/monitor', { key });
+  await json(u(`/api/experiments/${sid}/study`), { method: 'PATCH', key, body: { open: false } });
+  await json(u(`/api/experiments/${sid}/study`), { method: 'PATCH', key, body: { quota: -3 } });  // 400
+  await post(`/api/studies/${sid}/enrol`, { params: { PROLIFIC_PID: 'sweepB' } });  // 409 enrolment_closed
+  await get(`/api/experiments/${sid}/export`, { key });
+  await get('/api/experiments/999999/export', { key });
+  await json(u(`/api/experiments/${e.body.id}/participants/P01`), { method: 'DELETE', key });
+  await json(u(`/api/experiments/${e.body.id}/participants/P99`), { method: 'DELETE', key });  // 404
+  await json(u('/api/runs/nope'), { method: 'DELETE', key });  // 404
+  await post('/api/participant/withdraw', {}, pk);
+  await post('/api/participant/withdraw', {}, pk);  // the code no longer works: 403
+  await get('/api/audit', { key });
+  await get('/api/audit?limit=-1', { key });
+  await json(u(`/api/experiments/${sid}`), { method: 'DELETE', key });
+  await json(u(`/api/experiments/${sid}`), { method: 'DELETE', key });  // 404 now
+
   // batches
   await get('/api/batches', { key });
   await post('/api/batches', {}, { key });
