@@ -16,7 +16,6 @@ import { Messages, $, h, fmtDuration, fmtTime, serverBadge, params } from './ui.
 import { startTeleop, joinSession, resetTeleop } from './teleop.js';
 import { questionnaireForm } from './questionnaire.js';
 import { runPrechecks, failureText } from './prechecks.js';
-import { sha256Hex } from './sha256.js';
 
 const msgs = new Messages($('#exp-messages'));
 const PHASES = ['study', 'join', 'checks', 'screened', 'intro', 'form', 'comprehension', 'trial', 'break', 'done', 'withdrawn'];
@@ -234,8 +233,9 @@ async function begin() {
   if (hasConsentText() && P.consent === null) {
     $('#begin').disabled = true;
     try {
-      const text = P.experiment.consent;
-      await api.consent({ version: P.experiment.consent_version || '1', text_sha256: await sha256Hex(text) });
+      // the version and hash the server sent with the text shown: if the text changed since
+      // (another version or hash now), the server answers consent_changed and the page shows it
+      await api.consent({ version: P.experiment.consent_version || '1', text_sha256: P.experiment.consent_sha256 });
     } catch (e) {
       $('#begin').disabled = false;
       if (e instanceof ApiError && e.code === 'consent_changed') {
