@@ -16,6 +16,14 @@
 
 namespace rovlab::test {
 
+// a call with `who` as the bearer credential (an admin key, an access code, a session token), or
+// none when it is empty
+inline HttpResult call(unsigned short port, const std::string& method, const std::string& target,
+                       const std::string& who, const std::string& body = {}) {
+  if (who.empty()) return http(port, method, target, body);
+  return http(port, method, target, body, {{"Authorization", "Bearer " + who}});
+}
+
 // the error document of an HTTP answer: status, code, a message, and (when given) the field
 inline void expect_error(const HttpResult& r, int status, const std::string& code, const std::string& field = {}) {
   EXPECT_EQ(r.status, status) << r.body;

@@ -29,11 +29,6 @@ namespace {
 
 const std::string kKey = "test-admin-key-data-rights-0123";
 
-HttpResult call(unsigned short port, const std::string& method, const std::string& target, const std::string& who,
-                const std::string& body = {}) {
-  if (who.empty()) return http(port, method, target, body);
-  return http(port, method, target, body, {{"Authorization", "Bearer " + who}});
-}
 HttpResult admin(unsigned short port, const std::string& method, const std::string& target,
                  const std::string& body = {}) {
   return call(port, method, target, kKey, body);
