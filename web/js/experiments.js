@@ -89,7 +89,8 @@ function showStudy(x) {
     const idParam = enrol?.id_param || 'PROLIFIC_PID';
     const extra = enrol?.extra_params || [];
     const base = new URL(x.public_link || `experiment.html?study=${encodeURIComponent(x.id)}`, location.href);
-    // the placeholders Prolific fills in; another platform: replace them by its own
+    // in Prolific's placeholder syntax ({{%NAME%}}), which Prolific replaces by each participant's
+    // values; an experimenter on another platform edits the copied link to that platform's syntax
     let link = `${base.toString()}&${idParam}={{%${idParam}%}}`;
     for (const e of extra) link += `&${e}={{%${e}%}}`;
     const input = h('input', { type: 'text', readonly: true, value: link, class: 'mono', id: 'public-link-text', 'aria-label': 'The public link of the study' });

@@ -131,10 +131,12 @@ export function runPrechecks(t, { list, ping, inputArea, giveUp }) {
       };
     }
 
-    let autoDone = 0;
+    // the two measurements that end by themselves (frame rate, round trip); the input check
+    // ends when the participant shows a device
+    let measured = 0;
     const maybeDone = () => {
       if (failures.length) return finish();
-      if (autoDone === 2 && checks.input?.ok) finish();
+      if (measured === 2 && checks.input?.ok) finish();
       return undefined;
     };
     if (failures.length) { maybeDone(); return; }
@@ -144,7 +146,7 @@ export function runPrechecks(t, { list, ping, inputArea, giveUp }) {
       checks.fps = { ok, value: fps };
       set('fps', ok, `${fps} frames per second`, t.min_fps ? `${t.min_fps}` : '');
       if (!ok) failures.push('fps');
-      autoDone++;
+      measured++;
       maybeDone();
     });
     measureRtt(ping).then((rtt) => {
@@ -152,7 +154,7 @@ export function runPrechecks(t, { list, ping, inputArea, giveUp }) {
       checks.rtt_ms = { ok, value: rtt };
       set('rtt_ms', ok, `${rtt} ms round trip`, t.max_rtt_ms ? `at most ${t.max_rtt_ms} ms` : '');
       if (!ok) failures.push('rtt');
-      autoDone++;
+      measured++;
       maybeDone();
     }, () => {
       checks.rtt_ms = { ok: false, value: null };
