@@ -51,7 +51,7 @@ LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scena
       time_scale_(time_scale),
       view_(scenario_view(scenario_, svc.config.frame_rate)),
       created_at_(unix_ms()),
-      strand_(net::make_strand(svc.ioc)),
+      strand_(net::make_strand(svc.io.next())),
       timer_(strand_),
       operator_(scenario_.model_operator.delta_max),
       sampler_(svc.config.frame_rate, Vec6::Zero()),

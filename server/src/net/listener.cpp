@@ -52,8 +52,8 @@ void refuse_connection(int fd, const std::string& code, const std::string& messa
   ::close(fd);
 }
 
-listener::listener(asio::io_context& ioc, tcp::endpoint endpoint, ServerState& state)
-    : ioc_(ioc), acceptor_(asio::make_strand(ioc)), backoff_(acceptor_.get_executor()), state_(state) {
+listener::listener(live::IoPool& io, tcp::endpoint endpoint, ServerState& state)
+    : io_(io), acceptor_(asio::make_strand(io.main())), backoff_(acceptor_.get_executor()), state_(state) {
   // each step throws system_error with its own message: the caller prints it
   acceptor_.open(endpoint.protocol());
   acceptor_.set_option(asio::socket_base::reuse_address(true));
@@ -82,8 +82,8 @@ void listener::stop() {
 
 void listener::do_accept() {
   if (!acceptor_.is_open()) return;
-  // the new connection gets its own strand
-  acceptor_.async_accept(asio::make_strand(ioc_),
+  // the new connection gets its own strand, on the I/O threads' contexts in turn
+  acceptor_.async_accept(asio::make_strand(io_.next()),
                          boost::beast::bind_front_handler(&listener::on_accept, shared_from_this()));
 }
 

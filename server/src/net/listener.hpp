@@ -13,6 +13,7 @@
 #include <memory>
 #include <string>
 
+#include "rovlab/live/io_pool.hpp"
 #include "server_state.hpp"
 
 namespace rovlab::net {
@@ -35,7 +36,8 @@ class RateLimitedLog {
 class listener : public std::enable_shared_from_this<listener> {
  public:
   // binds and listens; throws boost::system::system_error naming what failed
-  listener(boost::asio::io_context& ioc, boost::asio::ip::tcp::endpoint endpoint, ServerState& state);
+  // the acceptor on io.main(); each connection accepted onto a strand of io.next()
+  listener(live::IoPool& io, boost::asio::ip::tcp::endpoint endpoint, ServerState& state);
   ~listener();
   void run();
   void stop();  // stops accepting (posted)
@@ -50,7 +52,7 @@ class listener : public std::enable_shared_from_this<listener> {
   // next pending connection accepted and answered 503 server_busy, and the reserve taken again
   void shed_with_reserve();
 
-  boost::asio::io_context& ioc_;
+  live::IoPool& io_;
   boost::asio::ip::tcp::acceptor acceptor_;
   boost::asio::steady_timer backoff_;
   ServerState& state_;

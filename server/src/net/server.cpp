@@ -1,4 +1,4 @@
-// The Server: io_context and its threads, storage, the blocking pool, the listener, signals, and
+// The Server: the I/O threads' io_contexts (live::IoPool: one each), storage, the blocking pool, the listener, signals, and
 // the graceful shutdown by cancellation (boostorg/beast#1795; server-flex-awaitable): stop
 // accepting, store every live run as interrupted and close its WebSocket with service_restart
 // (1012), close the idle HTTP connections, and let the io_context run out of work, with a deadline.
@@ -29,7 +29,8 @@ std::string database_target(const ServerConfig& cfg) {
 
 struct Server::Impl {
   ServerConfig cfg;
-  asio::io_context ioc;
+  live::IoPool io;
+  asio::io_context& ioc;  // io.main(): the listener, the signals, the shutdown's timers, the heartbeat
   std::unique_ptr<storage::Storage> storage;
   std::unique_ptr<storage::StorageReaders> readers;
   std::unique_ptr<storage::JobStore> jobstore;
@@ -52,12 +53,13 @@ struct Server::Impl {
 
   explicit Impl(ServerConfig c)
       : cfg(std::move(c)),
-        ioc(std::max(1, cfg.io_threads)),
+        io(std::max(1, cfg.io_threads)),
+        ioc(io.main()),
         storage(make_storage(cfg)),
         readers(std::make_unique<storage::StorageReaders>(storage->path())),
         blocking(std::size_t(std::max(1, cfg.blocking_threads))),
         registry(cfg.live.limits.max_sessions),
-        services{ioc, *storage, registry, cfg.live, app::jobs_on_end},
+        services{io, *storage, registry, cfg.live, app::jobs_on_end},
         signals(ioc, SIGINT, SIGTERM),
         deadline(ioc),
         grace(ioc),
@@ -85,7 +87,7 @@ struct Server::Impl {
     state = std::make_unique<ServerState>(cfg, registry, *router);
     state->max_connections = cfg.max_connections > 0 ? cfg.max_connections : default_max_connections(cfg);
     const auto address = asio::ip::make_address(cfg.host);
-    lst = std::make_shared<listener>(ioc, asio::ip::tcp::endpoint(address, cfg.port), *state);
+    lst = std::make_shared<listener>(io, asio::ip::tcp::endpoint(address, cfg.port), *state);
   }
 
   static std::unique_ptr<storage::Storage> make_storage(const ServerConfig& cfg) {
@@ -113,7 +115,7 @@ struct Server::Impl {
         // a second signal: stop now
         std::cerr << "rovlab: second signal (" << sig << "): stopping at once" << std::endl;
         forced = true;
-        ioc.stop();
+        io.stop();
         return;
       }
       std::cerr << "rovlab: signal " << sig << ": shutting down" << std::endl;
@@ -133,7 +135,7 @@ struct Server::Impl {
       std::cerr << "rovlab: shutdown deadline passed with " << registry.size()
                 << " sessions unsaved; stopping" << std::endl;
       forced = true;
-      ioc.stop();
+      io.stop();
     });
     const auto sessions = registry.all();
     pending_sessions = int(sessions.size());
@@ -155,6 +157,7 @@ struct Server::Impl {
       state->connections.close_all(true);
       signals.cancel();
       deadline.cancel();
+      io.release();  // the other I/O threads' contexts end with their work, as the first does
     });
   }
 };
@@ -202,24 +205,15 @@ int Server::run() {
   m.wait_signal();
   m.heartbeat();
   m.lst->run();
-  std::vector<std::thread> threads;
   // the I/O threads (they tick the live sessions) above everything else on the machine when asked:
   // SCHED_RR needs CAP_SYS_NICE; without it they stay normal threads (said once)
-  auto io_priority = [&m](bool say) {
+  m.io.run([&m](bool say) {
     if (m.cfg.io_priority <= 0) return;
     sched_param p{};
     p.sched_priority = m.cfg.io_priority;
     if (sched_setscheduler(0, SCHED_RR, &p) != 0 && say)
       std::cerr << "rovlab: --io-priority: SCHED_RR refused (needs CAP_SYS_NICE); I/O threads stay normal" << std::endl;
-  };
-  for (int i = 1; i < std::max(1, m.cfg.io_threads); ++i)
-    threads.emplace_back([&m, io_priority] {
-      io_priority(false);
-      m.ioc.run();
-    });
-  io_priority(true);
-  m.ioc.run();
-  for (auto& t : threads) t.join();
+  });
   m.blocking.join();
   m.workers->stop();  // the jobs in hand end (a job cut short by a crash is queued again at start)
   // the writer drains what is queued (the interrupted runs) before the process ends

@@ -26,6 +26,7 @@
 
 #include "rovlab/core/simulation.hpp"
 #include "rovlab/live/clock.hpp"
+#include "rovlab/live/io_pool.hpp"
 #include "rovlab/live/messages.hpp"
 #include "rovlab/live/session_state.hpp"
 #include "rovlab/storage/storage.hpp"
@@ -158,7 +159,7 @@ class Registry;
 
 // what sessions share; outlives every session
 struct Services {
-  boost::asio::io_context& ioc;
+  IoPool& io;  // a new session takes the next context (IoPool::next)
   storage::Storage& storage;
   Registry& registry;
   LiveConfig config;
