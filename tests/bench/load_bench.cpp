@@ -4,11 +4,16 @@
 //
 //   load_bench [--sessions N] [--seconds S] [--warmup S] [--io-threads N] [--server PATH]
 //              [--workers N] [--worker-sched idle|nice] [--busy-jobs M]
-//              [--io-priority N] [--client-priority N]
+//              [--io-priority N] [--client-priority N] [--client raw|beast]
 //
 // --io-priority N runs the server's I/O threads SCHED_RR at N (rovlab serve --io-priority);
 // --client-priority N runs this client SCHED_RR at N, so that on a machine shared with other
 // work the client's own wake-ups do not dominate what it measures (both need CAP_SYS_NICE).
+//
+// --client raw (the default) drives every session from one thread on raw sockets and one epoll set
+// (raw_ws.hpp: RFC 6455 framing by hand), so that the client costs a fraction of the server it
+// measures on the same two cores; --client beast drives them with Beast's asynchronous client
+// (ws_session.hpp), as the bench did before. Both send and measure the same things.
 //
 // With --workers N (issue 5) the server also runs N job workers, kept busy for the whole
 // measurement by M slow identifications (both domains, nonlinear plant, delays estimated) of a
@@ -24,6 +29,7 @@
 #include <poll.h>
 #include <sched.h>
 #include <signal.h>
+#include <sys/epoll.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -51,6 +57,7 @@
 
 #include "../server/test_client.hpp"
 #include "../server/ws_session.hpp"
+#include "raw_ws.hpp"
 
 namespace {
 
@@ -201,6 +208,154 @@ class Session : public rovlab::test::AsyncWsSession<Session> {
   bool stopping_ = false;
 };
 
+// ---- the same client on raw sockets (--client raw, the default) -------------------------------
+
+// what a session's client ends with, whichever client ran it
+struct Outcome {
+  std::int64_t sent = 0;
+  bool ended = false;
+  std::string run_id;
+};
+
+struct RawSession {
+  rovlab::bench::RawWs ws;
+  std::string id, url;
+  Outcome out;
+  double t_start = 0, last_k = -1;
+  bool writable_watched = false;
+};
+
+// the Beast session's behaviour (start, inputs at 30 Hz from a phase of the session's own, an ack
+// per frame, stop, the end) for every session on one thread and one epoll set; the CPU of the
+// server and of this client over [warm, until) into cpu (server, client) [s]
+void run_raw(unsigned short port, pid_t server_pid, std::vector<RawSession>& all, double T_d, double warmup,
+             double seconds, Stats& st, std::array<double, 2>& cpu) {
+  const int ep = ::epoll_create1(EPOLL_CLOEXEC);
+  auto watch = [ep](RawSession& s, std::uint32_t i) {
+    epoll_event ev{};
+    ev.events = EPOLLIN | (s.ws.wants_write() ? std::uint32_t(EPOLLOUT) : 0u);
+    ev.data.u32 = i;
+    ::epoll_ctl(ep, EPOLL_CTL_MOD, s.ws.fd(), &ev);
+    s.writable_watched = s.ws.wants_write();
+  };
+  auto failure = [&st](RawSession& s, const std::string& what) {
+    ++st.errors;
+    if (st.errors < 5) std::cerr << "session " << s.id << ": " << what << "\n";
+    s.ws.close_fd();
+  };
+  for (std::uint32_t i = 0; i < all.size(); ++i) {
+    RawSession& s = all[i];
+    std::string error;
+    if (!s.ws.open(port, s.url, error)) {
+      failure(s, error);
+      continue;
+    }
+    s.ws.send_text(R"({"type":"start"})");
+    s.writable_watched = s.ws.wants_write();
+    epoll_event ev{};
+    ev.events = EPOLLIN | (s.ws.wants_write() ? std::uint32_t(EPOLLOUT) : 0u);
+    ev.data.u32 = i;
+    ::epoll_ctl(ep, EPOLL_CTL_ADD, s.ws.fd(), &ev);
+  }
+  bool measuring = false;
+  auto on_message = [&st, T_d, &measuring](RawSession& s, std::string_view msg) {
+    const double recv = now_ms();
+    if (msg.starts_with(R"({"type":"frame")")) {
+      const double k = field(msg, "\"k\":"), t_sim = field(msg, "\"t_sim\":"), t_server = field(msg, "\"t_server\":");
+      ++st.frames;
+      if (s.last_k >= 0 && k != s.last_k + 1) st.gaps += std::int64_t(k - s.last_k - 1);
+      s.last_k = k;
+      const double due = s.t_start + t_sim * 1000.0 + T_d * 1000.0;
+      if (measuring && s.t_start > 0) {
+        st.late_send.push_back(float(t_server - due));
+        st.late_recv.push_back(float(recv - due));
+      }
+      s.ws.send_text(rovlab::test::frame_ack_message(static_cast<long long>(k), recv));
+      return;
+    }
+    const json j = json::parse(msg, nullptr, false);
+    const std::string type = j.value("type", "");
+    if (type == "status" && j.contains("t_start")) {
+      if (s.t_start > 0 && j["t_start"].get<double>() != s.t_start) ++st.resyncs;
+      s.t_start = j["t_start"].get<double>();
+    } else if (type == "end") {
+      s.out.ended = true;
+      s.out.run_id = j.value("run_id", "");
+    } else if (type == "error") {
+      ++st.errors;
+      if (st.errors < 5) std::cerr << "session " << s.id << ": " << msg << "\n";
+    }
+  };
+  std::array<epoll_event, 512> evs{};
+  // one pass: wait up to `until` for sockets, then serve them
+  auto poll_once = [&](Clock::time_point until) {
+    const auto now = Clock::now();
+    const int timeout = until <= now ? 0
+                                     : int(std::min<std::int64_t>(
+                                           100, std::chrono::ceil<std::chrono::milliseconds>(until - now).count()));
+    const int n = ::epoll_wait(ep, evs.data(), int(evs.size()), timeout);
+    for (int e = 0; e < n; ++e) {
+      RawSession& s = all[evs[std::size_t(e)].data.u32];
+      if (!s.ws.is_open()) continue;
+      if ((evs[std::size_t(e)].events & EPOLLOUT) && !s.ws.flush()) {
+        if (!s.out.ended) failure(s, "write failed");
+        s.ws.close_fd();
+        continue;
+      }
+      if (evs[std::size_t(e)].events & (EPOLLIN | EPOLLERR | EPOLLHUP)) {
+        if (!s.ws.read([&](std::string_view m) { on_message(s, m); })) {
+          if (!s.out.ended) failure(s, "connection closed before the end");
+          s.ws.close_fd();
+          continue;
+        }
+      }
+      if (s.ws.wants_write() != s.writable_watched) watch(s, evs[std::size_t(e)].data.u32);
+    }
+  };
+  const auto t0 = Clock::now();
+  const auto warm = t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(warmup));
+  const auto until = warm + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  // session r's c-th input at t0 + (c + r / N) / 30 s: every session's phase of its own
+  const std::size_t N = all.size();
+  std::size_t r = 0;
+  std::int64_t c = 0;
+  auto due = [&] { return t0 + std::chrono::microseconds(33333 * c + std::int64_t(33333 * r / N)); };
+  double srv0 = 0, cli0 = 0;
+  for (;;) {
+    const auto now = Clock::now();
+    if (!measuring && now >= warm) {
+      measuring = true;
+      srv0 = process_cpu(server_pid);
+      cli0 = self_cpu();
+    }
+    if (now >= until) break;
+    while (N > 0 && due() <= now) {
+      RawSession& s = all[r];
+      if (s.ws.is_open() && !s.out.ended) {
+        s.ws.send_text(rovlab::test::input_message(s.out.sent++));
+        if (s.ws.wants_write() != s.writable_watched) watch(s, std::uint32_t(r));
+      }
+      if (++r == N) {
+        r = 0;
+        ++c;
+      }
+    }
+    poll_once(std::min({due(), until, measuring ? until : warm}));
+  }
+  cpu = {process_cpu(server_pid) - srv0, self_cpu() - cli0};
+  measuring = false;
+  for (std::uint32_t i = 0; i < N; ++i)
+    if (all[i].ws.is_open()) {
+      all[i].ws.send_text(R"({"type":"stop"})");
+      if (all[i].ws.wants_write() != all[i].writable_watched) watch(all[i], i);
+    }
+  const auto end_deadline = Clock::now() + 30s;
+  while (Clock::now() < end_deadline &&
+         std::any_of(all.begin(), all.end(), [](const RawSession& s) { return s.ws.is_open() && !s.out.ended; }))
+    poll_once(Clock::now() + 100ms);
+  ::close(ep);
+}
+
 // the machine's own wake-up jitter: a thread sleeping to a 3 ms schedule for `seconds`; what no
 // server on this machine can do better than [ms] (p50, p99, max)
 std::array<double, 3> wake_jitter(double seconds) {
@@ -265,7 +420,7 @@ int jobs_with_status(unsigned short port, const std::string& s) {
 
 int main(int argc, char** argv) {
   int sessions = 100, io_threads = 2, workers = 0, busy_jobs = 400, io_priority = 0, client_priority = 0;
-  std::string sched = "idle";
+  std::string sched = "idle", client = "raw";
   double seconds = 20, warmup = 3;
   std::string exe = std::string(ROVLAB_BINARY_DIR) + "/server/rovlab";
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -280,10 +435,11 @@ int main(int argc, char** argv) {
     else if (a == "--io-priority") io_priority = std::clamp(std::stoi(v), 0, 99);
     else if (a == "--client-priority") client_priority = std::clamp(std::stoi(v), 0, 99);
     else if (a == "--worker-sched" && (v == "idle" || v == "nice")) sched = v;
+    else if (a == "--client" && (v == "raw" || v == "beast")) client = v;
     else {
       std::cerr << "usage: load_bench [--sessions N] [--seconds S] [--warmup S] [--io-threads N] [--server PATH]\n"
                    "                  [--workers N] [--worker-sched idle|nice] [--busy-jobs M]\n"
-                   "                  [--io-priority N] [--client-priority N]\n";
+                   "                  [--io-priority N] [--client-priority N] [--client raw|beast]\n";
       return 2;
     }
   }
@@ -324,49 +480,61 @@ int main(int argc, char** argv) {
   scenario["duration"] = seconds + warmup + 30;
   const double T_d = scenario.value("video_delay", 0.5);
   const std::string body = json({{"scenario", scenario}}).dump();
-  asio::io_context ioc;
   Stats st;
-  std::vector<std::shared_ptr<Session>> all;
+  std::vector<Outcome> outcomes;
+  std::array<double, 2> cpu{0, 0};  // server, this client, over the measured window [s]
+  std::vector<std::pair<std::string, std::string>> opened;  // id, ws_url
   for (int i = 0; i < sessions; ++i) {
     const json c = api(server.port(), "POST", "/api/sessions", status, body);
     if (status != 201) {
       std::cerr << "POST /api/sessions #" << i << ": " << status << " " << c.dump() << "\n";
       break;
     }
-    all.push_back(std::make_shared<Session>(ioc, server.port(), c["id"], c["ws_url"], T_d, st));
+    opened.emplace_back(c["id"], c["ws_url"]);
   }
-  int open = 0;
-  for (auto& s : all) s->connect([&open] { ++open; });
-  while (open < int(all.size()) && ioc.run_one_for(10s) > 0) {
-  }
-  const auto t0 = Clock::now();
-  const auto warm = t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(warmup));
-  const auto until = warm + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
-  for (std::size_t i = 0; i < all.size(); ++i)
-    all[i]->stream(t0 + std::chrono::microseconds(33333 * i / all.size()), warm, until);
+  if (client == "raw") {
+    std::vector<RawSession> all(opened.size());
+    for (std::size_t i = 0; i < opened.size(); ++i) std::tie(all[i].id, all[i].url) = opened[i];
+    run_raw(server.port(), server.pid(), all, T_d, warmup, seconds, st, cpu);
+    for (const RawSession& s : all) outcomes.push_back(s.out);
+  } else {
+    asio::io_context ioc;
+    std::vector<std::shared_ptr<Session>> all;
+    for (const auto& [id, url] : opened) all.push_back(std::make_shared<Session>(ioc, server.port(), id, url, T_d, st));
+    int open = 0;
+    for (auto& s : all) s->connect([&open] { ++open; });
+    while (open < int(all.size()) && ioc.run_one_for(10s) > 0) {
+    }
+    const auto t0 = Clock::now();
+    const auto warm = t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(warmup));
+    const auto until = warm + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+    for (std::size_t i = 0; i < all.size(); ++i)
+      all[i]->stream(t0 + std::chrono::microseconds(33333 * i / all.size()), warm, until);
 
-  // measure CPU over the window after the warm-up
-  ioc.run_until(warm);
-  const double srv0 = process_cpu(server.pid()), cli0 = self_cpu();
-  ioc.run_until(until);
-  const double srv1 = process_cpu(server.pid()), cli1 = self_cpu();
-  for (auto& s : all) s->stop();
-  const auto end_deadline = Clock::now() + 30s;
-  while (Clock::now() < end_deadline &&
-         std::any_of(all.begin(), all.end(), [](const auto& s) { return !s->ended; }))
-    ioc.run_one_for(100ms);
+    // measure CPU over the window after the warm-up
+    ioc.run_until(warm);
+    const double srv0 = process_cpu(server.pid()), cli0 = self_cpu();
+    ioc.run_until(until);
+    cpu = {process_cpu(server.pid()) - srv0, self_cpu() - cli0};
+    for (auto& s : all) s->stop();
+    const auto end_deadline = Clock::now() + 30s;
+    while (Clock::now() < end_deadline &&
+           std::any_of(all.begin(), all.end(), [](const auto& s) { return !s->ended; }))
+      ioc.run_one_for(100ms);
+    for (const auto& s : all) outcomes.push_back({s->sent, s->ended, s->run_id});
+  }
 
   const int jobs_running = workers > 0 ? jobs_with_status(server.port(), "running") : 0;
   const int jobs_done = workers > 0 ? jobs_with_status(server.port(), "done") : 0;
   // every input sent must be stored
   std::int64_t sent = 0, stored = 0, not_ended = 0;
-  for (auto& s : all) {
-    sent += s->sent;
-    if (!s->ended) {
+  for (const Outcome& o : outcomes) {
+    sent += o.sent;
+    if (!o.ended) {
       ++not_ended;
       continue;
     }
-    const json in = api(server.port(), "GET", "/api/runs/" + s->run_id + "/inputs", status);
+    const json in = api(server.port(), "GET", "/api/runs/" + o.run_id + "/inputs", status);
     stored += std::int64_t(in.value("inputs", json::array()).size());
   }
   server.stop(30s);
@@ -379,7 +547,7 @@ int main(int argc, char** argv) {
     std::printf("jobs at the end             %d running, %d identifications done (of %d queued)\n", jobs_running,
                 jobs_done - 1, busy_jobs);  // less the batch's simulate job
   }
-  std::printf("sessions connected          %zu of %d\n", all.size(), sessions);
+  std::printf("sessions connected          %zu of %d (client: %s)\n", outcomes.size(), sessions, client.c_str());
   std::printf("frames received             %lld (%lld missing in sequence), %lld re-syncs, %lld errors\n",
               static_cast<long long>(st.frames), static_cast<long long>(st.gaps), static_cast<long long>(st.resyncs),
               static_cast<long long>(st.errors));
@@ -390,8 +558,8 @@ int main(int argc, char** argv) {
   std::printf("inputs sent / stored / lost %lld / %lld / %lld%s\n", static_cast<long long>(sent),
               static_cast<long long>(stored), static_cast<long long>(sent - stored),
               not_ended ? "  (sessions without end: counted lost)" : "");
-  std::printf("CPU, server                 %.0f %% of one core\n", 100.0 * (srv1 - srv0) / seconds);
-  std::printf("CPU, this client            %.0f %% of one core\n", 100.0 * (cli1 - cli0) / seconds);
+  std::printf("CPU, server                 %.0f %% of one core\n", 100.0 * cpu[0] / seconds);
+  std::printf("CPU, this client            %.0f %% of one core\n", 100.0 * cpu[1] / seconds);
   const bool ok = st.gaps == 0 && sent == stored && quantile(st.late_recv, 0.99) <= 5.0 && not_ended == 0;
   std::printf("goal (p99 <= 5 ms at the client, no lost input, no dropped frame): %s\n", ok ? "met" : "NOT met");
   return 0;
