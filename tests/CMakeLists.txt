@@ -40,6 +40,7 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(documents_test server/io/documents_test.cpp rovlab_io)
   rovlab_test(run_io_test server/io/run_io_test.cpp rovlab_io)
   rovlab_test(cli_simulate_test server/cli/cli_simulate_test.cpp rovlab_cli)
+  rovlab_test(cli_serve_test server/cli/cli_serve_test.cpp rovlab_cli)
   rovlab_test(schema_test server/io/schema_test.cpp rovlab_io)
   # identification tests (issue 3) go here
   rovlab_test(ident_run_test core/ident_run_test.cpp rovlab_core rovlab_io)

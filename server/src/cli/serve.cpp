@@ -94,6 +94,10 @@ constexpr const char* kHelp =
     "  --frame-rate HZ          frames per second sent to the client (default 30) [ROVLAB_FRAME_RATE]\n"
     "  --checkpoint-interval S  simulated seconds between checkpoints of a live run (default 5)\n"
     "                           [ROVLAB_CHECKPOINT_INTERVAL]\n"
+    "  --timer-grid S           a session's ticks and frames are due on a shared grid of S seconds\n"
+    "                           of session time, so that sessions due together wake their I/O\n"
+    "                           thread once; each is up to S late; 0: exact (default 0.001)\n"
+    "                           [ROVLAB_TIMER_GRID]\n"
     "  --reconnect-grace S      a running session whose WebSocket drops (or stalls) waits S seconds\n"
     "                           for its client to reconnect (same URL and token), the stick at zero\n"
     "                           and the gap recorded in the run, then ends as aborted; 0: at once\n"
@@ -219,6 +223,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
       else if (name == "--max-connections") cfg.max_connections = std::size_t(integer(name, v, 1, 1000000));
       else if (name == "--frame-rate") cfg.live.frame_rate = number(name, v, 1, 240);
       else if (name == "--checkpoint-interval") cfg.live.checkpoint_interval = number(name, v, 0.1, 3600);
+      else if (name == "--timer-grid") cfg.live.timer_grid = number(name, v, 0, 0.01);
       else if (name == "--shutdown-timeout") cfg.shutdown_timeout = number(name, v, 0.1, 3600);
       else if (name == "--reconnect-grace") lim.reconnect_grace = number(name, v, 0, 3600);
       else if (name == "--stall-timeout") lim.stall_timeout = number(name, v, 0.1, 3600);
@@ -255,6 +260,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         {"ROVLAB_MAX_CONNECTIONS", "--max-connections"},
         {"ROVLAB_FRAME_RATE", "--frame-rate"},
         {"ROVLAB_CHECKPOINT_INTERVAL", "--checkpoint-interval"},
+        {"ROVLAB_TIMER_GRID", "--timer-grid"},
         {"ROVLAB_SHUTDOWN_TIMEOUT", "--shutdown-timeout"},
         {"ROVLAB_RECONNECT_GRACE", "--reconnect-grace"},
         {"ROVLAB_STALL_TIMEOUT", "--stall-timeout"},

@@ -65,6 +65,7 @@ LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scena
   sampler_ = FrameSampler(svc.config.frame_rate, sim_->eta());
   // the schedule runs on the scaled clock: h simulated seconds are h / k wall seconds
   h_ns_ = std::llround(scenario_.controller.h * 1e9 / time_scale_);
+  grid_ns_ = std::llround(std::max(0.0, svc.config.timer_grid) * 1e9 / time_scale_);
 }
 
 LiveSession::~LiveSession() = default;
@@ -287,6 +288,12 @@ void LiveSession::arm() {
   }
   if (!pending_.empty()) next = std::min(next, pending_.front().send_at);
   if (next == Clock::time_point::max()) return;
+  if (grid_ns_ > 1) {
+    // up to the next step of the grid every session shares (LiveConfig::timer_grid)
+    const std::int64_t t = std::chrono::duration_cast<std::chrono::nanoseconds>(next.time_since_epoch()).count();
+    const std::int64_t up = t >= 0 ? (t + grid_ns_ - 1) / grid_ns_ * grid_ns_ : t;
+    next = Clock::time_point(std::chrono::duration_cast<Clock::duration>(std::chrono::nanoseconds(up)));
+  }
   timer_.expires_at(next);
   timer_.async_wait([self = shared_from_this()](const boost::system::error_code& ec) {
     if (ec) return;  // re-armed or cancelled

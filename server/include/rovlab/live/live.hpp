@@ -124,6 +124,13 @@ struct Limits {
 struct LiveConfig {
   double frame_rate = 30;           // frames per second of simulated time
   double checkpoint_interval = 5;   // [s] of simulated time between checkpoints
+  // [s] of session time: a session's timer (its next tick, frame or timeout) is rounded up to the
+  // next multiple of this on the steady clock, so that the deadlines of many sessions due within
+  // one step fire in one wake-up of their I/O thread instead of one each (issue 17: at 300
+  // sessions a third of the server's CPU was waking for single deadlines). A tick or frame is
+  // then up to this late (half of it on average); 0: every deadline exact. Scaled like the rest of
+  // a session's schedule: at time_scale k the step on the wall clock is timer_grid / k.
+  double timer_grid = 0.001;
   Limits limits;
   // several servers on one database (docs/SCALING.md): this server's name, the prefix of its
   // session (and run) ids, "NAME-<16 hex>", so that a reverse proxy can route
@@ -304,6 +311,7 @@ class LiveSession : public std::enable_shared_from_this<LiveSession>, private Se
   Clock::time_point t0_;            // the schedule: tick n at t0 + n h
   double t_start_ms_ = 0;           // t0 on the wall clock [Unix ms]
   std::int64_t h_ns_ = 0;           // the control period on the wall clock, h / time_scale [ns]
+  std::int64_t grid_ns_ = 0;        // LiveConfig::timer_grid on the wall clock [ns]; 0: none
   std::int64_t n_ = 0;              // next tick
   std::int64_t resyncs_ = 0;
   double resync_ms_ = 0;            // wall time skipped by re-syncs [ms]
