@@ -8,7 +8,8 @@
 // live on one context for their whole life (the connection's socket is moved onto the session's
 // strand), so their timers, reads, writes and posts stay on one thread; a post from outside (the
 // blocking pool, the storage writer, a REST request on another context) wakes only that thread.
-// New sessions and connections are spread over the contexts in turn.
+// A new session goes to the context with the fewest sessions (IoPool::Lease); a new HTTP
+// connection to the next context in turn (a WebSocket's then moves to its session's).
 #pragma once
 
 #include <atomic>
@@ -24,7 +25,10 @@ class IoPool {
  public:
   explicit IoPool(int threads) {
     const int n = threads < 1 ? 1 : threads;
-    for (int i = 0; i < n; ++i) contexts_.push_back(std::make_unique<boost::asio::io_context>(1));
+    for (int i = 0; i < n; ++i) {
+      contexts_.push_back(std::make_unique<boost::asio::io_context>(1));
+      sessions_.push_back(std::make_unique<std::atomic<int>>(0));
+    }
     // every context but the first is kept running until release(): with no session or connection
     // yet it has no work, and its thread would end at once. The first runs dry by itself, as the
     // one shared context did (the server's shutdown ends by letting it).
@@ -35,10 +39,31 @@ class IoPool {
 
   // the server's own work (the listener, signals, timers of the shutdown, the heartbeat)
   boost::asio::io_context& main() { return *contexts_.front(); }
-  // a new session's or connection's context, in turn
+  // a new connection's context, in turn
   boost::asio::io_context& next() {
     return *contexts_[next_.fetch_add(1, std::memory_order_relaxed) % contexts_.size()];
   }
+  // a session's hold on the context with the fewest sessions when it was made; the count goes
+  // down when the lease ends (with the session). Not in turn with the connections: a client
+  // that makes each session over a connection of its own (POST, then the WebSocket) would have
+  // put every session on the same context.
+  class Lease {
+   public:
+    explicit Lease(IoPool& pool) : pool_(pool) {
+      for (std::size_t j = 1; j < pool.contexts_.size(); ++j)
+        if (pool.sessions_[j]->load(std::memory_order_relaxed) < pool.sessions_[i_]->load(std::memory_order_relaxed))
+          i_ = j;
+      pool.sessions_[i_]->fetch_add(1, std::memory_order_relaxed);
+    }
+    ~Lease() { pool_.sessions_[i_]->fetch_sub(1, std::memory_order_relaxed); }
+    Lease(const Lease&) = delete;
+    Lease& operator=(const Lease&) = delete;
+    boost::asio::io_context& context() const { return *pool_.contexts_[i_]; }
+
+   private:
+    IoPool& pool_;
+    std::size_t i_ = 0;
+  };
   std::size_t size() const { return contexts_.size(); }
 
   // runs every context, the first on this thread and the others on threads of their own (each
@@ -67,6 +92,7 @@ class IoPool {
 
  private:
   std::vector<std::unique_ptr<boost::asio::io_context>> contexts_;
+  std::vector<std::unique_ptr<std::atomic<int>>> sessions_;  // live sessions per context (Lease)
   std::vector<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> guards_;
   std::atomic<std::size_t> next_{0};
 };

@@ -166,7 +166,7 @@ class Registry;
 
 // what sessions share; outlives every session
 struct Services {
-  IoPool& io;  // a new session takes the next context (IoPool::next)
+  IoPool& io;  // a new session takes the context with the fewest sessions (IoPool::Lease)
   storage::Storage& storage;
   Registry& registry;
   LiveConfig config;
@@ -286,6 +286,7 @@ class LiveSession : public std::enable_shared_from_this<LiveSession>, private Se
   const double time_scale_;  // simulated seconds per wall second (1: real time)
   const nlohmann::json view_;
   const double created_at_;
+  const IoPool::Lease io_;  // the I/O thread's context this session (and its connection) runs on
   boost::asio::strand<boost::asio::io_context::executor_type> strand_;
   boost::asio::steady_timer timer_;
 
