@@ -147,6 +147,7 @@ if(ROVLAB_BUILD_TESTS)
   set(ROVLAB_TEST_LABEL unit)
   # issue 7: hardening (message parsing, security, faults)
   rovlab_test(live_messages_test server/live/live_messages_test.cpp rovlab_live)
+  rovlab_test(io_pool_test server/live/io_pool_test.cpp rovlab_live)
   rovlab_test(live_messages_fast_test server/live/live_messages_fast_test.cpp rovlab_live)
   rovlab_test(live_frames_fast_test server/live/live_frames_fast_test.cpp rovlab_live)
   # issue 13: the session lifecycle as a state machine, driven by the test's clock and fake peer

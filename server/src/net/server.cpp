@@ -1,7 +1,8 @@
-// The Server: the I/O threads' io_contexts (live::IoPool: one each), storage, the blocking pool, the listener, signals, and
-// the graceful shutdown by cancellation (boostorg/beast#1795; server-flex-awaitable): stop
-// accepting, store every live run as interrupted and close its WebSocket with service_restart
-// (1012), close the idle HTTP connections, and let the io_context run out of work, with a deadline.
+// The Server: the I/O threads' io_contexts (live::IoPool: one each), storage, the blocking pool,
+// the listener, signals, and the graceful shutdown by cancellation (boostorg/beast#1795;
+// server-flex-awaitable): stop accepting, store every live run as interrupted and close its
+// WebSocket with service_restart (1012), close the idle HTTP connections, and let the
+// io_contexts run out of work, with a deadline.
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>

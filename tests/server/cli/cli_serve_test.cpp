@@ -16,7 +16,8 @@ using test::run;
 TEST(CliServe, HelpNamesTheTimerGridAndTheIoThreads) {
   const Result r = run(cmd_serve, {"--help"});
   EXPECT_EQ(r.code, 0);
-  for (const char* o : {"--timer-grid", "ROVLAB_TIMER_GRID", "--io-threads"}) EXPECT_NE(r.out.find(o), std::string::npos) << o;
+  for (const char* o : {"--timer-grid", "ROVLAB_TIMER_GRID", "--io-threads"})
+    EXPECT_NE(r.out.find(o), std::string::npos) << o;
 }
 
 TEST(CliServe, ATimerGridOutsideZeroToTenMillisecondsIsRefusedNamingTheFlag) {

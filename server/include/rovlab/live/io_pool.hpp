@@ -64,7 +64,6 @@ class IoPool {
     IoPool& pool_;
     std::size_t i_ = 0;
   };
-  std::size_t size() const { return contexts_.size(); }
 
   // runs every context, the first on this thread and the others on threads of their own (each
   // first calling on_thread, e.g. to set its scheduling), until every one has run out of work or
