@@ -50,6 +50,7 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <thread>
 #include <string>
@@ -122,14 +123,60 @@ struct Stats {
   std::int64_t frames = 0, gaps = 0, resyncs = 0, errors = 0;
 };
 
-class Session : public rovlab::test::AsyncWsSession<Session> {
- public:
-  Session(asio::io_context& ioc, unsigned short port, std::string id, std::string url, double T_d, Stats& st)
-      : AsyncWsSession(ioc, port, std::move(url)), timer_(ioc), id_(std::move(id)), T_d_(T_d), st_(st) {}
-
+// what a session's client ends with, whichever client ran it
+struct Outcome {
   std::int64_t sent = 0;
   bool ended = false;
   std::string run_id;
+};
+
+// one session's view of the server's messages, the same under either client
+struct ClientState {
+  std::string id;
+  Outcome out;
+  double t_start = 0, last_k = -1;
+};
+
+// a server message: the statistics, the schedule's t_start, the end; for a frame, the k to
+// acknowledge (received at *recv_ms); lateness is counted only while `measuring`
+std::optional<long long> on_server_message(ClientState& c, std::string_view msg, bool measuring, double T_d,
+                                           Stats& st, double& recv_ms) {
+  recv_ms = now_ms();
+  if (msg.starts_with(R"({"type":"frame")")) {
+    const double k = field(msg, "\"k\":"), t_sim = field(msg, "\"t_sim\":"), t_server = field(msg, "\"t_server\":");
+    ++st.frames;
+    if (c.last_k >= 0 && k != c.last_k + 1) st.gaps += std::int64_t(k - c.last_k - 1);
+    c.last_k = k;
+    const double due = c.t_start + t_sim * 1000.0 + T_d * 1000.0;
+    if (measuring && c.t_start > 0) {
+      st.late_send.push_back(float(t_server - due));
+      st.late_recv.push_back(float(recv_ms - due));
+    }
+    return static_cast<long long>(k);
+  }
+  const json j = json::parse(msg, nullptr, false);
+  const std::string type = j.value("type", "");
+  if (type == "status" && j.contains("t_start")) {
+    if (c.t_start > 0 && j["t_start"].get<double>() != c.t_start) ++st.resyncs;
+    c.t_start = j["t_start"].get<double>();
+  } else if (type == "end") {
+    c.out.ended = true;
+    c.out.run_id = j.value("run_id", "");
+  } else if (type == "error") {
+    ++st.errors;
+    if (st.errors < 5) std::cerr << "session " << c.id << ": " << msg << "\n";
+  }
+  return std::nullopt;
+}
+
+class Session : public rovlab::test::AsyncWsSession<Session> {
+ public:
+  Session(asio::io_context& ioc, unsigned short port, std::string id, std::string url, double T_d, Stats& st)
+      : AsyncWsSession(ioc, port, std::move(url)), timer_(ioc), T_d_(T_d), st_(st) {
+    c.id = std::move(id);
+  }
+
+  ClientState c;
 
   // opens the session (TCP_NODELAY: frames are timed) and starts it; on_open once it is
   void connect(std::function<void()> on_open) {
@@ -158,71 +205,38 @@ class Session : public rovlab::test::AsyncWsSession<Session> {
   void arm() {
     timer_.expires_at(next_);
     timer_.async_wait([self = shared_from_this()](error_code ec) {
-      if (ec || self->stopping_ || self->ended) return;
-      self->write(rovlab::test::input_message(self->sent++));
+      if (ec || self->stopping_ || self->c.out.ended) return;
+      self->write(rovlab::test::input_message(self->c.out.sent++));
       self->next_ += std::chrono::microseconds(33333);
       if (self->next_ < self->until_) self->arm();
     });
   }
   void on_message(const std::string& msg) {
-    const double recv = now_ms();
-    if (msg.starts_with(R"({"type":"frame")")) {
-      const double k = field(msg, "\"k\":"), t_sim = field(msg, "\"t_sim\":"), t_server = field(msg, "\"t_server\":");
-      ++st_.frames;
-      if (last_k_ >= 0 && k != last_k_ + 1) st_.gaps += std::int64_t(k - last_k_ - 1);
-      last_k_ = k;
-      const double due = t_start_ + t_sim * 1000.0 + T_d_ * 1000.0;
-      if (Clock::now() >= warm_ && t_start_ > 0) {
-        st_.late_send.push_back(float(t_server - due));
-        st_.late_recv.push_back(float(recv - due));
-      }
-      write(rovlab::test::frame_ack_message(static_cast<long long>(k), recv));
-      return;
-    }
-    const json j = json::parse(msg, nullptr, false);
-    const std::string type = j.value("type", "");
-    if (type == "status" && j.contains("t_start")) {
-      if (t_start_ > 0 && j["t_start"].get<double>() != t_start_) ++st_.resyncs;
-      t_start_ = j["t_start"].get<double>();
-    } else if (type == "end") {
-      ended = true;
-      finish();
-      run_id = j.value("run_id", "");
-    } else if (type == "error") {
-      ++st_.errors;
-      if (st_.errors < 5) std::cerr << "session " << id_ << ": " << msg << "\n";
-    }
+    double recv = 0;
+    if (const auto k = on_server_message(c, msg, Clock::now() >= warm_, T_d_, st_, recv))
+      write(rovlab::test::frame_ack_message(*k, recv));
+    if (c.out.ended) finish();
   }
   void on_failure(const char* what, const error_code& ec) {
     ++st_.errors;
-    if (st_.errors < 5) std::cerr << "session " << id_ << ": " << what << ": " << ec.message() << "\n";
+    if (st_.errors < 5) std::cerr << "session " << c.id << ": " << what << ": " << ec.message() << "\n";
   }
 
   asio::steady_timer timer_;
-  std::string id_;
   double T_d_;
   Stats& st_;
   std::function<void()> on_open_;
   Clock::time_point warm_, until_, next_;
-  double t_start_ = 0, last_k_ = -1;
   bool stopping_ = false;
 };
 
 // ---- the same client on raw sockets (--client raw, the default) -------------------------------
 
-// what a session's client ends with, whichever client ran it
-struct Outcome {
-  std::int64_t sent = 0;
-  bool ended = false;
-  std::string run_id;
-};
-
 struct RawSession {
   rovlab::bench::RawWs ws;
-  std::string id, url;
-  Outcome out;
-  double t_start = 0, last_k = -1;
-  bool writable_watched = false;
+  std::string url;
+  ClientState c;
+  bool writable_watched = false;  // EPOLLOUT in its interest set
 };
 
 // the Beast session's behaviour (start, inputs at 30 Hz from a phase of the session's own, an ack
@@ -231,16 +245,17 @@ struct RawSession {
 void run_raw(unsigned short port, pid_t server_pid, std::vector<RawSession>& all, double T_d, double warmup,
              double seconds, Stats& st, std::array<double, 2>& cpu) {
   const int ep = ::epoll_create1(EPOLL_CLOEXEC);
-  auto watch = [ep](RawSession& s, std::uint32_t i) {
+  // readable always; writable while bytes wait for the socket
+  auto watch = [ep](RawSession& s, std::uint32_t i, int op = EPOLL_CTL_MOD) {
     epoll_event ev{};
     ev.events = EPOLLIN | (s.ws.wants_write() ? std::uint32_t(EPOLLOUT) : 0u);
     ev.data.u32 = i;
-    ::epoll_ctl(ep, EPOLL_CTL_MOD, s.ws.fd(), &ev);
+    ::epoll_ctl(ep, op, s.ws.fd(), &ev);
     s.writable_watched = s.ws.wants_write();
   };
   auto failure = [&st](RawSession& s, const std::string& what) {
     ++st.errors;
-    if (st.errors < 5) std::cerr << "session " << s.id << ": " << what << "\n";
+    if (st.errors < 5) std::cerr << "session " << s.c.id << ": " << what << "\n";
     s.ws.close_fd();
   };
   for (std::uint32_t i = 0; i < all.size(); ++i) {
@@ -251,40 +266,13 @@ void run_raw(unsigned short port, pid_t server_pid, std::vector<RawSession>& all
       continue;
     }
     s.ws.send_text(R"({"type":"start"})");
-    s.writable_watched = s.ws.wants_write();
-    epoll_event ev{};
-    ev.events = EPOLLIN | (s.ws.wants_write() ? std::uint32_t(EPOLLOUT) : 0u);
-    ev.data.u32 = i;
-    ::epoll_ctl(ep, EPOLL_CTL_ADD, s.ws.fd(), &ev);
+    watch(s, i, EPOLL_CTL_ADD);
   }
   bool measuring = false;
   auto on_message = [&st, T_d, &measuring](RawSession& s, std::string_view msg) {
-    const double recv = now_ms();
-    if (msg.starts_with(R"({"type":"frame")")) {
-      const double k = field(msg, "\"k\":"), t_sim = field(msg, "\"t_sim\":"), t_server = field(msg, "\"t_server\":");
-      ++st.frames;
-      if (s.last_k >= 0 && k != s.last_k + 1) st.gaps += std::int64_t(k - s.last_k - 1);
-      s.last_k = k;
-      const double due = s.t_start + t_sim * 1000.0 + T_d * 1000.0;
-      if (measuring && s.t_start > 0) {
-        st.late_send.push_back(float(t_server - due));
-        st.late_recv.push_back(float(recv - due));
-      }
-      s.ws.send_text(rovlab::test::frame_ack_message(static_cast<long long>(k), recv));
-      return;
-    }
-    const json j = json::parse(msg, nullptr, false);
-    const std::string type = j.value("type", "");
-    if (type == "status" && j.contains("t_start")) {
-      if (s.t_start > 0 && j["t_start"].get<double>() != s.t_start) ++st.resyncs;
-      s.t_start = j["t_start"].get<double>();
-    } else if (type == "end") {
-      s.out.ended = true;
-      s.out.run_id = j.value("run_id", "");
-    } else if (type == "error") {
-      ++st.errors;
-      if (st.errors < 5) std::cerr << "session " << s.id << ": " << msg << "\n";
-    }
+    double recv = 0;
+    if (const auto k = on_server_message(s.c, msg, measuring, T_d, st, recv))
+      s.ws.send_text(rovlab::test::frame_ack_message(*k, recv));
   };
   std::array<epoll_event, 512> evs{};
   // one pass: wait up to `until` for sockets, then serve them
@@ -298,13 +286,13 @@ void run_raw(unsigned short port, pid_t server_pid, std::vector<RawSession>& all
       RawSession& s = all[evs[std::size_t(e)].data.u32];
       if (!s.ws.is_open()) continue;
       if ((evs[std::size_t(e)].events & EPOLLOUT) && !s.ws.flush()) {
-        if (!s.out.ended) failure(s, "write failed");
+        if (!s.c.out.ended) failure(s, "write failed");
         s.ws.close_fd();
         continue;
       }
       if (evs[std::size_t(e)].events & (EPOLLIN | EPOLLERR | EPOLLHUP)) {
         if (!s.ws.read([&](std::string_view m) { on_message(s, m); })) {
-          if (!s.out.ended) failure(s, "connection closed before the end");
+          if (!s.c.out.ended) failure(s, "connection closed before the end");
           s.ws.close_fd();
           continue;
         }
@@ -331,8 +319,8 @@ void run_raw(unsigned short port, pid_t server_pid, std::vector<RawSession>& all
     if (now >= until) break;
     while (N > 0 && due() <= now) {
       RawSession& s = all[r];
-      if (s.ws.is_open() && !s.out.ended) {
-        s.ws.send_text(rovlab::test::input_message(s.out.sent++));
+      if (s.ws.is_open() && !s.c.out.ended) {
+        s.ws.send_text(rovlab::test::input_message(s.c.out.sent++));
         if (s.ws.wants_write() != s.writable_watched) watch(s, std::uint32_t(r));
       }
       if (++r == N) {
@@ -351,7 +339,7 @@ void run_raw(unsigned short port, pid_t server_pid, std::vector<RawSession>& all
     }
   const auto end_deadline = Clock::now() + 30s;
   while (Clock::now() < end_deadline &&
-         std::any_of(all.begin(), all.end(), [](const RawSession& s) { return s.ws.is_open() && !s.out.ended; }))
+         std::any_of(all.begin(), all.end(), [](const RawSession& s) { return s.ws.is_open() && !s.c.out.ended; }))
     poll_once(Clock::now() + 100ms);
   ::close(ep);
 }
@@ -494,9 +482,9 @@ int main(int argc, char** argv) {
   }
   if (client == "raw") {
     std::vector<RawSession> all(opened.size());
-    for (std::size_t i = 0; i < opened.size(); ++i) std::tie(all[i].id, all[i].url) = opened[i];
+    for (std::size_t i = 0; i < opened.size(); ++i) std::tie(all[i].c.id, all[i].url) = opened[i];
     run_raw(server.port(), server.pid(), all, T_d, warmup, seconds, st, cpu);
-    for (const RawSession& s : all) outcomes.push_back(s.out);
+    for (const RawSession& s : all) outcomes.push_back(s.c.out);
   } else {
     asio::io_context ioc;
     std::vector<std::shared_ptr<Session>> all;
@@ -519,9 +507,9 @@ int main(int argc, char** argv) {
     for (auto& s : all) s->stop();
     const auto end_deadline = Clock::now() + 30s;
     while (Clock::now() < end_deadline &&
-           std::any_of(all.begin(), all.end(), [](const auto& s) { return !s->ended; }))
+           std::any_of(all.begin(), all.end(), [](const auto& s) { return !s->c.out.ended; }))
       ioc.run_one_for(100ms);
-    for (const auto& s : all) outcomes.push_back({s->sent, s->ended, s->run_id});
+    for (const auto& s : all) outcomes.push_back(s->c.out);
   }
 
   const int jobs_running = workers > 0 ? jobs_with_status(server.port(), "running") : 0;

@@ -291,9 +291,10 @@ void LiveSession::arm() {
   if (next == Clock::time_point::max()) return;
   if (grid_ns_ > 1) {
     // up to the next step of the grid every session shares (LiveConfig::timer_grid)
+    // (the steady clock counts from boot: never negative)
     const std::int64_t t = std::chrono::duration_cast<std::chrono::nanoseconds>(next.time_since_epoch()).count();
-    const std::int64_t up = t >= 0 ? (t + grid_ns_ - 1) / grid_ns_ * grid_ns_ : t;
-    next = Clock::time_point(std::chrono::duration_cast<Clock::duration>(std::chrono::nanoseconds(up)));
+    next = Clock::time_point(std::chrono::duration_cast<Clock::duration>(
+        std::chrono::nanoseconds((t + grid_ns_ - 1) / grid_ns_ * grid_ns_)));
   }
   timer_.expires_at(next);
   timer_.async_wait([self = shared_from_this()](const boost::system::error_code& ec) {
