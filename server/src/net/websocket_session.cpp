@@ -45,12 +45,12 @@ void websocket_session::run(beast::http::request<beast::http::string_body> req) 
   // frames are dropped, instead of into seconds of stale video in the kernel
   if (state_.config.socket_send_buffer > 0) {
     beast::error_code ec;
-    beast::get_lowest_layer(ws_).socket().set_option(
+    beast::get_lowest_layer(ws_).set_option(
         asio::socket_base::send_buffer_size(state_.config.socket_send_buffer), ec);
   }
   {
     beast::error_code ec;  // (a socket that onto() could not move is closed: the accept fails)
-    beast::get_lowest_layer(ws_).socket().set_option(asio::ip::tcp::no_delay(true), ec);
+    beast::get_lowest_layer(ws_).set_option(asio::ip::tcp::no_delay(true), ec);
   }
   // Beast's suggested server timeouts, its idle timeout kept here instead (watch_idle): Beast
   // re-arms its timer at the start of every read, a cancelled wait and a new one per message
@@ -119,7 +119,7 @@ void websocket_session::gone() {
   beast::error_code ec;
   write_timer_.cancel();
   idle_timer_.cancel();
-  beast::get_lowest_layer(ws_).socket().close(ec);
+  beast::get_lowest_layer(ws_).close(ec);
   if (accepted_) session_->detach(this);
 }
 

@@ -11,6 +11,7 @@
 #include <memory>
 #include <optional>
 
+#include "rovlab/net/read_wait_socket.hpp"
 #include "server_state.hpp"
 
 namespace rovlab::net {
@@ -50,7 +51,9 @@ class websocket_session : public live::Peer,
   void watch_idle(std::chrono::steady_clock::time_point at);
   std::chrono::steady_clock::duration first_write_check() const;
 
-  boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
+  // over the socket itself, not a beast::tcp_stream: its timeouts are unused here, and its
+  // shared state and timer checks cost per read and write
+  boost::beast::websocket::stream<ReadWaitSocket> ws_;
   boost::beast::flat_buffer buffer_;
   ServerState& state_;
   std::shared_ptr<live::LiveSession> session_;
