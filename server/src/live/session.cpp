@@ -52,8 +52,8 @@ LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scena
       view_(scenario_view(scenario_, svc.config.frame_rate)),
       created_at_(unix_ms()),
       io_(svc.io),
-      strand_(net::make_strand(io_.context())),
-      timer_(strand_),
+      exec_(io_.context().get_executor()),
+      timer_(exec_),
       operator_(scenario_.model_operator.delta_max),
       sampler_(svc.config.frame_rate, Vec6::Zero()),
       machine_({svc.config.limits.idle_timeout, svc.config.limits.reconnect_grace,
@@ -74,7 +74,7 @@ LiveSession::~LiveSession() = default;
 // ---- entry points (posted onto the strand) -------------------------------------------------
 
 void LiveSession::open() {
-  net::post(strand_, [self = shared_from_this()] {
+  net::post(exec_, [self = shared_from_this()] {
     self->machine_.open(Clock::now());
     self->arm();
   });
@@ -89,7 +89,7 @@ bool LiveSession::reserve_peer() {
 void LiveSession::release_peer() { peer_reserved_.store(false); }
 
 void LiveSession::attach(std::shared_ptr<Peer> peer) {
-  net::post(strand_, [self = shared_from_this(), peer = std::move(peer)]() mutable {
+  net::post(exec_, [self = shared_from_this(), peer = std::move(peer)]() mutable {
     if (!self->machine_.attach(Clock::now(), self->sim_->time())) {
       peer->send(std::make_shared<const std::string>(
                      error_message("session_ended", "the session has ended")),
@@ -112,7 +112,7 @@ void LiveSession::attach(std::shared_ptr<Peer> peer) {
 }
 
 void LiveSession::detach(const Peer* peer) {
-  net::post(strand_, [self = shared_from_this(), peer] {
+  net::post(exec_, [self = shared_from_this(), peer] {
     if (self->peer_.get() != peer) return;
     self->peer_.reset();
     self->machine_.detach(Clock::now(), self->sim_->time());
@@ -133,18 +133,18 @@ void LiveSession::close(std::uint16_t code, const char* reason) {
 }
 
 void LiveSession::gaps(std::function<void(std::vector<Gap>)> cb) {
-  net::post(strand_, [self = shared_from_this(), cb = std::move(cb)] { cb(self->machine_.gaps()); });
+  net::post(exec_, [self = shared_from_this(), cb = std::move(cb)] { cb(self->machine_.gaps()); });
 }
 
 void LiveSession::receive(std::string text, bool binary) {
-  // the connection reads on this strand: a call, not a post (LiveSession::strand)
-  net::dispatch(strand_, [self = shared_from_this(), text = std::move(text), binary] {
+  // the connection reads on this strand: a call, not a post (LiveSession::executor)
+  net::dispatch(exec_, [self = shared_from_this(), text = std::move(text), binary] {
     self->on_message(text, binary);
   });
 }
 
 void LiveSession::abort(EndCallback cb) {
-  net::post(strand_, [self = shared_from_this(), cb = std::move(cb)]() mutable {
+  net::post(exec_, [self = shared_from_this(), cb = std::move(cb)]() mutable {
     if (self->machine_.phase() == Phase::kEnded) return cb(self->result_);
     self->end_callbacks_.push_back(std::move(cb));
     self->machine_.abort();
@@ -152,7 +152,7 @@ void LiveSession::abort(EndCallback cb) {
 }
 
 void LiveSession::interrupt(EndCallback cb) {
-  net::post(strand_, [self = shared_from_this(), cb = std::move(cb)]() mutable {
+  net::post(exec_, [self = shared_from_this(), cb = std::move(cb)]() mutable {
     if (self->machine_.phase() == Phase::kEnded) return cb(self->result_);
     self->end_callbacks_.push_back(std::move(cb));
     if (self->machine_.interrupt()) {
@@ -423,7 +423,7 @@ void LiveSession::checkpoint() {
   const std::size_t upto = samples_stored_ + a.samples.size();
   const std::size_t n_inputs = a.inputs.size();
   svc_.storage.append_run(std::move(a), [self = shared_from_this(), upto, n_inputs](bool ok) {
-    net::post(self->strand_, [self, ok, upto, n_inputs] { self->on_checkpoint(ok, upto, n_inputs); });
+    net::post(self->exec_, [self, ok, upto, n_inputs] { self->on_checkpoint(ok, upto, n_inputs); });
   });
 }
 
@@ -532,7 +532,7 @@ void LiveSession::store() {
   final_end_->live_json = live_json();
   ++final_attempts_;
   svc_.storage.finish_run(*final_append_, *final_end_, [self = shared_from_this()](bool ok) {
-    net::post(self->strand_, [self, ok] { self->on_final_write(ok); });
+    net::post(self->exec_, [self, ok] { self->on_final_write(ok); });
   });
 }
 
@@ -540,7 +540,7 @@ void LiveSession::on_final_write(bool ok) {
   if (ok) return on_stored(true);
   if (final_attempts_ < kCheckpointAttempts) {
     // the same write again, after a short delay (the strand is free meanwhile)
-    auto t = std::make_shared<net::steady_timer>(strand_);
+    auto t = std::make_shared<net::steady_timer>(exec_);
     t->expires_after(seconds_ns(kCheckpointRetryDelay * double(1 << (final_attempts_ - 1))));
     t->async_wait([self = shared_from_this(), t](const boost::system::error_code&) { self->store(); });
     return;
@@ -567,7 +567,7 @@ void LiveSession::on_final_write(bool ok) {
       std::cerr << "rovlab: session " << self->id_ << ": the run could not even be marked " << status
                 << "; it stays running in the database until the next start-up turns it interrupted"
                 << std::endl;
-    net::post(self->strand_, [self] { self->on_stored(false); });
+    net::post(self->exec_, [self] { self->on_stored(false); });
   });
 }
 

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/post.hpp>
 #include <boost/beast/websocket/rfc6455.hpp>
 #include <chrono>
 #include <nlohmann/json.hpp>

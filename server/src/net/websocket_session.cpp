@@ -23,7 +23,7 @@ asio::ip::tcp::socket onto(asio::ip::tcp::socket&& socket, const live::LiveSessi
   if (ec) return std::move(socket);
   const auto fd = socket.release(ec);
   if (ec) return std::move(socket);
-  asio::ip::tcp::socket moved(session.strand());
+  asio::ip::tcp::socket moved(session.executor());
   moved.assign(protocol, fd, ec);
   if (ec) ::close(fd);  // moved stays closed: the accept fails and the connection ends
   return moved;

@@ -10,7 +10,6 @@
 #include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
-#include <boost/asio/strand.hpp>
 #include <chrono>
 #include <cstdint>
 #include <deque>
@@ -202,9 +201,12 @@ class LiveSession : public std::enable_shared_from_this<LiveSession>, private Se
   // immutable after construction: safe from any thread
   const std::string& id() const { return id_; }
   const std::string& token() const { return token_; }
-  // the session's strand: its connection runs on it too (net::websocket_session), so that a
-  // message to or from the client is a call, not a post onto another strand
-  const boost::asio::strand<boost::asio::io_context::executor_type>& strand() const { return strand_; }
+  // The session's executor, its "strand": its context's own. A context runs on exactly one
+  // thread (IoPool), so whatever is posted to it runs in order and never at the same time, as
+  // on a strand, without a strand's queue, lock and invoker per handler. Its connection runs on
+  // it too (net::websocket_session), so that a message to or from the client is a call, not a
+  // post. (The word strand below means this executor.)
+  const boost::asio::io_context::executor_type& executor() const { return exec_; }
   const Scenario& scenario() const { return scenario_; }
   const nlohmann::json& view() const { return view_; }
   double created_at() const { return created_at_; }
@@ -287,7 +289,7 @@ class LiveSession : public std::enable_shared_from_this<LiveSession>, private Se
   const nlohmann::json view_;
   const double created_at_;
   const IoPool::Lease io_;  // the I/O thread's context this session (and its connection) runs on
-  boost::asio::strand<boost::asio::io_context::executor_type> strand_;
+  boost::asio::io_context::executor_type exec_;  // io_.context()'s: see executor()
   boost::asio::steady_timer timer_;
 
   std::atomic<State> state_{State::kReady};
