@@ -149,7 +149,7 @@ if(ROVLAB_BUILD_TESTS)
   rovlab_test(live_messages_test server/live/live_messages_test.cpp rovlab_live)
   rovlab_test(io_pool_test server/live/io_pool_test.cpp rovlab_live)
   # reads that tell the reactor a socket is drained, none ever missed (issue 17)
-  rovlab_test(read_wait_socket_test server/net/read_wait_socket_test.cpp rovlab_net)
+  rovlab_test(drain_mark_socket_test server/net/drain_mark_socket_test.cpp rovlab_net)
   rovlab_test(live_messages_fast_test server/live/live_messages_fast_test.cpp rovlab_live)
   rovlab_test(live_frames_fast_test server/live/live_frames_fast_test.cpp rovlab_live)
   # issue 13: the session lifecycle as a state machine, driven by the test's clock and fake peer

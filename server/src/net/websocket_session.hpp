@@ -11,7 +11,7 @@
 #include <memory>
 #include <optional>
 
-#include "rovlab/net/read_wait_socket.hpp"
+#include "rovlab/net/drain_mark_socket.hpp"
 #include "server_state.hpp"
 
 namespace rovlab::net {
@@ -53,7 +53,7 @@ class websocket_session : public live::Peer,
 
   // over the socket itself, not a beast::tcp_stream: its timeouts are unused here, and its
   // shared state and timer checks cost per read and write
-  boost::beast::websocket::stream<ReadWaitSocket> ws_;
+  boost::beast::websocket::stream<DrainMarkSocket> ws_;
   boost::beast::flat_buffer buffer_;
   ServerState& state_;
   std::shared_ptr<live::LiveSession> session_;

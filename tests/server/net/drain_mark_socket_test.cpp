@@ -1,10 +1,10 @@
-// ReadWaitSocket (issue 17): a read shorter than its buffer tells Asio's reactor that the socket
+// DrainMarkSocket (issue 17): a read shorter than its buffer tells Asio's reactor that the socket
 // is drained, so the next read is queued for readiness without a speculative recvmsg. These
 // tests check that no data is ever missed that way, whatever the order of the peer's writes and
 // the reads (data that arrives before the next read starts, while it waits, a read that fills
 // its buffer, the end of the stream, a read cancelled by a close), over real loopback sockets,
 // and that a WebSocket over it carries every message of a burst.
-#include "rovlab/net/read_wait_socket.hpp"
+#include "rovlab/net/drain_mark_socket.hpp"
 
 #include <gtest/gtest.h>
 
@@ -29,11 +29,11 @@ namespace asio = boost::asio;
 using tcp = asio::ip::tcp;
 using boost::system::error_code;
 
-// a connected pair on 127.0.0.1: the server's end as a ReadWaitSocket, the peer's a plain socket
+// a connected pair on 127.0.0.1: the server's end as a DrainMarkSocket, the peer's a plain socket
 struct Pair {
   asio::io_context io{1};
   tcp::socket peer{io};
-  std::optional<ReadWaitSocket> sock;
+  std::optional<DrainMarkSocket> sock;
   Pair() {
     tcp::acceptor acc(io, tcp::endpoint(asio::ip::address_v4::loopback(), 0));
     peer.connect(acc.local_endpoint());
@@ -42,14 +42,14 @@ struct Pair {
   void write(const std::string& s) { asio::write(peer, asio::buffer(s)); }
 };
 
-TEST(ReadWaitSocket, TheReadsMarkADrainedSocketWithTheAsioTheyWereWrittenFor) {
+TEST(DrainMarkSocket, TheReadsMarkADrainedSocketWithTheAsioTheyWereWrittenFor) {
   // Debian 12's Boost 1.74 is Asio 1.18: the marking is on, so the tests below exercise it
   EXPECT_TRUE(kReadsMarkDrained) << "Asio " << BOOST_ASIO_VERSION << ": reads are plain, the syscall saving is off";
 }
 
 // the peer writes after a short read and before the next read is started: the reactor was told
 // the socket was drained, and the event of the new data must still reach the next read
-TEST(ReadWaitSocket, DataArrivingBeforeTheNextReadStartsIsRead) {
+TEST(DrainMarkSocket, DataArrivingBeforeTheNextReadStartsIsRead) {
   Pair p;
   std::array<char, 64> buf{};
   std::string got;
@@ -73,7 +73,7 @@ TEST(ReadWaitSocket, DataArrivingBeforeTheNextReadStartsIsRead) {
 }
 
 // the next read queued first, the data after: it waits for readiness and reads it
-TEST(ReadWaitSocket, AReadQueuedOnADrainedSocketCompletesWhenDataComes) {
+TEST(DrainMarkSocket, AReadQueuedOnADrainedSocketCompletesWhenDataComes) {
   Pair p;
   std::array<char, 64> buf{};
   std::string got;
@@ -96,7 +96,7 @@ TEST(ReadWaitSocket, AReadQueuedOnADrainedSocketCompletesWhenDataComes) {
 }
 
 // a read that fills its buffer did not drain the socket: the rest is read at once, in pieces
-TEST(ReadWaitSocket, AReadThatFillsItsBufferLeavesTheRestForTheNext) {
+TEST(DrainMarkSocket, AReadThatFillsItsBufferLeavesTheRestForTheNext) {
   Pair p;
   std::string sent;
   for (int i = 0; i < 1000; ++i) sent += char('a' + i % 26);
@@ -114,29 +114,8 @@ TEST(ReadWaitSocket, AReadThatFillsItsBufferLeavesTheRestForTheNext) {
   EXPECT_EQ(got, sent);
 }
 
-// after a short read the peer closes: the next read ends with eof, it does not wait forever
-TEST(ReadWaitSocket, TheEndOfTheStreamAfterAShortReadIsSeen) {
-  Pair p;
-  std::array<char, 64> buf{};
-  error_code last;
-  int reads = 0;
-  std::function<void(error_code, std::size_t)> on_read = [&](error_code ec, std::size_t) {
-    ++reads;
-    last = ec;
-    if (ec) return;
-    p.peer.close();
-    p.sock->async_read_some(asio::buffer(buf), on_read);
-  };
-  p.write("bye");
-  p.sock->async_read_some(asio::buffer(buf), on_read);
-  p.io.run_for(std::chrono::seconds(5));
-  EXPECT_EQ(reads, 2);
-  EXPECT_EQ(last, asio::error::eof);
-}
-
-// a read queued on a drained socket ends when the socket is closed (a connection dropped)
-TEST(ReadWaitSocket, AQueuedReadEndsWhenTheSocketIsClosed) {
-  Pair p;
+// one short read, then `then` and the next read: how that read ends (it must end, not wait)
+error_code end_after_a_short_read(Pair& p, const std::function<void()>& then) {
   std::array<char, 64> buf{};
   error_code last;
   int reads = 0;
@@ -145,18 +124,31 @@ TEST(ReadWaitSocket, AQueuedReadEndsWhenTheSocketIsClosed) {
     last = ec;
     if (ec) return;
     p.sock->async_read_some(asio::buffer(buf), on_read);
-    asio::post(p.io, [&] { p.sock->close(); });
+    then();
   };
   p.write("x");
   p.sock->async_read_some(asio::buffer(buf), on_read);
   p.io.run_for(std::chrono::seconds(5));
   EXPECT_EQ(reads, 2);
-  EXPECT_EQ(last, asio::error::operation_aborted);
+  return last;
+}
+
+// after a short read the peer closes: the next read ends with eof, it does not wait forever
+TEST(DrainMarkSocket, TheEndOfTheStreamAfterAShortReadIsSeen) {
+  Pair p;
+  EXPECT_EQ(end_after_a_short_read(p, [&] { p.peer.close(); }), asio::error::eof);
+}
+
+// a read queued on a drained socket ends when the socket is closed (a connection dropped)
+TEST(DrainMarkSocket, AQueuedReadEndsWhenTheSocketIsClosed) {
+  Pair p;
+  EXPECT_EQ(end_after_a_short_read(p, [&] { asio::post(p.io, [&] { p.sock->close(); }); }),
+            asio::error::operation_aborted);
 }
 
 // a WebSocket over it (as a live session's): a client on its own thread that sends bursts of
 // small messages and pauses gets every one echoed, in order
-TEST(ReadWaitSocket, AWebSocketOverItCarriesEveryMessageOfBurstsAndPauses) {
+TEST(DrainMarkSocket, AWebSocketOverItCarriesEveryMessageOfBurstsAndPauses) {
   namespace websocket = boost::beast::websocket;
   asio::io_context io{1};
   tcp::acceptor acc(io, tcp::endpoint(asio::ip::address_v4::loopback(), 0));
@@ -181,7 +173,7 @@ TEST(ReadWaitSocket, AWebSocketOverItCarriesEveryMessageOfBurstsAndPauses) {
     error_code ec;
     ws.close(websocket::close_code::normal, ec);
   });
-  websocket::stream<ReadWaitSocket> ws(acc.accept());
+  websocket::stream<DrainMarkSocket> ws(acc.accept());
   ws.accept();
   boost::beast::flat_buffer buf;
   int echoed = 0;

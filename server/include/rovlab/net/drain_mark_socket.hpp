@@ -45,10 +45,10 @@ inline constexpr bool kReadsMarkDrained = true;
 inline constexpr bool kReadsMarkDrained = false;
 #endif
 
-class ReadWaitSocket : public boost::asio::ip::tcp::socket {
+class DrainMarkSocket : public boost::asio::ip::tcp::socket {
  public:
   using base = boost::asio::ip::tcp::socket;
-  explicit ReadWaitSocket(base&& s) : base(std::move(s)) {}
+  explicit DrainMarkSocket(base&& s) : base(std::move(s)) {}
 
   // the lowest layer, for beast::get_lowest_layer
   base& next_layer() { return *this; }
@@ -63,12 +63,12 @@ class ReadWaitSocket : public boost::asio::ip::tcp::socket {
 };
 
 // Beast's teardown of a WebSocket over it is the TCP socket's
-inline void teardown(boost::beast::role_type role, ReadWaitSocket& s, boost::system::error_code& ec) {
-  boost::beast::websocket::teardown(role, static_cast<ReadWaitSocket::base&>(s), ec);
+inline void teardown(boost::beast::role_type role, DrainMarkSocket& s, boost::system::error_code& ec) {
+  boost::beast::websocket::teardown(role, static_cast<DrainMarkSocket::base&>(s), ec);
 }
 template <class Handler>
-void async_teardown(boost::beast::role_type role, ReadWaitSocket& s, Handler&& handler) {
-  boost::beast::websocket::async_teardown(role, static_cast<ReadWaitSocket::base&>(s),
+void async_teardown(boost::beast::role_type role, DrainMarkSocket& s, Handler&& handler) {
+  boost::beast::websocket::async_teardown(role, static_cast<DrainMarkSocket::base&>(s),
                                           std::forward<Handler>(handler));
 }
 
