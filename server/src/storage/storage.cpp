@@ -87,6 +87,18 @@ constexpr const char* kGetInputs =
 
 namespace {
 
+// kInsertInput for `rows` rows: ?1 the run, row r's columns ?(2 + 8 r) ... ?(9 + 8 r)
+constexpr std::size_t kManyInputs = 32;
+std::string insert_inputs_sql(std::size_t rows) {
+  std::string out = "INSERT INTO run_inputs (run_id, seq, t_client, t_server, t_sim, surge, sway, yaw, tick) VALUES ";
+  for (std::size_t r = 0; r < rows; ++r) {
+    out += r ? ", (?1" : "(?1";
+    for (std::size_t k = 0; k < 8; ++k) out += ", ?" + std::to_string(2 + 8 * r + k);
+    out += ")";
+  }
+  return out;
+}
+
 void write_append(Db& db, const RunAppend& a) {
   if (!a.samples.empty()) {
     const std::string blob = encode_samples(a.samples);
@@ -95,11 +107,22 @@ void write_append(Db& db, const RunAppend& a) {
         .bind_blob(5, blob.data(), blob.size())
         .run();
   }
-  for (const InputRecord& in : a.inputs) {
-    db.statement("insert_input", sql::kInsertInput)
-        .bind_all(a.id, in.seq, in.t_client, in.t_server, in.t_sim, in.axes[0], in.axes[1], in.axes[2], in.tick)
-        .run();
-  }
+  // the inputs kManyInputs to a statement, the rest one by one: a row a statement cost a step
+  // each (and on PostgreSQL a round trip each), 150 of them per live checkpoint
+  std::size_t i = 0;
+  auto insert = [&](Stmt& s, std::size_t rows) {
+    s.bind(1, a.id);
+    for (std::size_t r = 0; r < rows; ++r, ++i) {
+      const InputRecord& in = a.inputs[i];
+      const int b = 2 + 8 * int(r);  // as kInsertInput's ?2 ... ?9, for row r
+      s.bind(b, in.seq).bind(b + 1, in.t_client).bind(b + 2, in.t_server).bind(b + 3, in.t_sim);
+      s.bind(b + 4, in.axes[0]).bind(b + 5, in.axes[1]).bind(b + 6, in.axes[2]).bind(b + 7, in.tick);
+    }
+    s.run();
+  };
+  static const std::string many = insert_inputs_sql(kManyInputs);
+  while (a.inputs.size() - i >= kManyInputs) insert(db.statement("insert_inputs_many", many.c_str()), kManyInputs);
+  while (i < a.inputs.size()) insert(db.statement("insert_input", sql::kInsertInput), 1);
   db.statement("update_progress", sql::kUpdateProgress)
       .bind_all(a.id, a.summary_json, a.duration)
       .run();
