@@ -107,8 +107,9 @@ void write_append(Db& db, const RunAppend& a) {
         .bind_blob(5, blob.data(), blob.size())
         .run();
   }
-  // the inputs kManyInputs to a statement, the rest one by one: a row a statement cost a step
-  // each (and on PostgreSQL a round trip each), 150 of them per live checkpoint
+  // the inputs kManyInputs rows to a statement, the rest one by one: a statement per row cost a
+  // step each (on PostgreSQL a round trip each), and a live checkpoint has about 150 rows.
+  // StorageTest's chunks of 150, 150 and 5 inputs read back exactly through both statements.
   std::size_t i = 0;
   auto insert = [&](Stmt& s, std::size_t rows) {
     s.bind(1, a.id);
