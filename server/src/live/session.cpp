@@ -540,7 +540,7 @@ void LiveSession::on_final_write(bool ok) {
   if (ok) return on_stored(true);
   if (final_attempts_ < kCheckpointAttempts) {
     // the same write again, after a short delay (the strand is free meanwhile)
-    auto t = std::make_shared<net::steady_timer>(exec_);
+    auto t = std::make_shared<SteadyTimer>(exec_);
     t->expires_after(seconds_ns(kCheckpointRetryDelay * double(1 << (final_attempts_ - 1))));
     t->async_wait([self = shared_from_this(), t](const boost::system::error_code&) { self->store(); });
     return;

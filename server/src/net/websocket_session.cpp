@@ -13,19 +13,19 @@ namespace asio = boost::asio;
 
 namespace {
 
-// the accepted socket moved onto the session's strand, so that the connection and its session
-// share one strand: their messages to each other are calls, not posts (with two I/O threads
-// each post could wake the other). If the socket cannot be moved it stays where it is and the
-// calls between the two are posts, as they were.
-asio::ip::tcp::socket onto(asio::ip::tcp::socket&& socket, const live::LiveSession& session) {
+// the accepted socket moved onto the session's context, so that the connection and its session
+// run on one thread: their messages to each other are calls, not posts (with two I/O threads
+// each post could wake the other). A socket that cannot be moved (its peer already gone) is
+// closed, and the one returned stays closed: the accept fails and the connection ends.
+DrainMarkSocket::base onto(asio::ip::tcp::socket&& socket, const live::LiveSession& session) {
+  DrainMarkSocket::base moved(session.executor());
   beast::error_code ec;
   const auto protocol = socket.local_endpoint(ec).protocol();
-  if (ec) return std::move(socket);
+  if (ec) return moved;  // (socket closes as it goes)
   const auto fd = socket.release(ec);
-  if (ec) return std::move(socket);
-  asio::ip::tcp::socket moved(session.executor());
+  if (ec) return moved;
   moved.assign(protocol, fd, ec);
-  if (ec) ::close(fd);  // moved stays closed: the accept fails and the connection ends
+  if (ec) ::close(fd);
   return moved;
 }
 

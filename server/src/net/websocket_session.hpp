@@ -3,7 +3,6 @@
 // drops the oldest frames when the client does not keep up, never the other messages.
 #pragma once
 
-#include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
@@ -58,8 +57,8 @@ class websocket_session : public live::Peer,
   ServerState& state_;
   std::shared_ptr<live::LiveSession> session_;
   std::shared_ptr<ConnectionSlot> slot_;
-  boost::asio::steady_timer write_timer_;  // a write stalled this long closes the connection
-  boost::asio::steady_timer idle_timer_;   // nothing read this long: a ping, then the close
+  live::SteadyTimer write_timer_;  // a write stalled this long closes the connection
+  live::SteadyTimer idle_timer_;   // nothing read this long: a ping, then the close
   std::chrono::steady_clock::duration idle_half_{};
   bool idle_pings_ = false, idle_pinged_ = false;
   std::chrono::steady_clock::time_point write_started_, last_read_;

@@ -37,7 +37,7 @@ struct Pair {
   Pair() {
     tcp::acceptor acc(io, tcp::endpoint(asio::ip::address_v4::loopback(), 0));
     peer.connect(acc.local_endpoint());
-    sock.emplace(acc.accept());
+    sock.emplace(acc.accept(io));
   }
   void write(const std::string& s) { asio::write(peer, asio::buffer(s)); }
 };
@@ -173,7 +173,7 @@ TEST(DrainMarkSocket, AWebSocketOverItCarriesEveryMessageOfBurstsAndPauses) {
     error_code ec;
     ws.close(websocket::close_code::normal, ec);
   });
-  websocket::stream<DrainMarkSocket> ws(acc.accept());
+  websocket::stream<DrainMarkSocket> ws(acc.accept(io));
   ws.accept();
   boost::beast::flat_buffer buf;
   int echoed = 0;

@@ -14,12 +14,22 @@
 
 #include <atomic>
 #include <boost/asio/executor_work_guard.hpp>
+#include <boost/asio/basic_waitable_timer.hpp>
 #include <boost/asio/io_context.hpp>
+#include <chrono>
 #include <memory>
 #include <thread>
 #include <vector>
 
 namespace rovlab::live {
+
+// A context's own executor type, for what runs on one context for life (a session, its timers, its
+// connection's socket and timers): with it Asio's and Beast's operations copy and compare a
+// pointer, where a type-erased any_io_executor copies, prefers and destroys a wrapped executor
+// for each operation (4.5 % of the server's samples at 1,000 sessions, issue 17).
+using Executor = boost::asio::io_context::executor_type;
+using SteadyTimer = boost::asio::basic_waitable_timer<std::chrono::steady_clock,
+                                                      boost::asio::wait_traits<std::chrono::steady_clock>, Executor>;
 
 class IoPool {
  public:

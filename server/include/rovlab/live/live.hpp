@@ -9,7 +9,6 @@
 #include <array>
 #include <atomic>
 #include <boost/asio/io_context.hpp>
-#include <boost/asio/steady_timer.hpp>
 #include <chrono>
 #include <cstdint>
 #include <deque>
@@ -206,7 +205,7 @@ class LiveSession : public std::enable_shared_from_this<LiveSession>, private Se
   // on a strand, without a strand's queue, lock and invoker per handler. Its connection runs on
   // it too (net::websocket_session), so that a message to or from the client is a call, not a
   // post. (The word strand below means this executor.)
-  const boost::asio::io_context::executor_type& executor() const { return exec_; }
+  const Executor& executor() const { return exec_; }
   const Scenario& scenario() const { return scenario_; }
   const nlohmann::json& view() const { return view_; }
   double created_at() const { return created_at_; }
@@ -289,8 +288,8 @@ class LiveSession : public std::enable_shared_from_this<LiveSession>, private Se
   const nlohmann::json view_;
   const double created_at_;
   const IoPool::Lease io_;  // the I/O thread's context this session (and its connection) runs on
-  boost::asio::io_context::executor_type exec_;  // io_.context()'s: see executor()
-  boost::asio::steady_timer timer_;
+  Executor exec_;  // io_.context()'s: see executor()
+  SteadyTimer timer_;
 
   std::atomic<State> state_{State::kReady};
   std::atomic<double> t_sim_{0.0};

@@ -24,6 +24,7 @@
 #pragma once
 
 #include <boost/asio/buffer.hpp>
+#include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/version.hpp>
 #include <boost/beast/websocket/teardown.hpp>
@@ -45,9 +46,13 @@ inline constexpr bool kReadsMarkDrained = true;
 inline constexpr bool kReadsMarkDrained = false;
 #endif
 
-class DrainMarkSocket : public boost::asio::ip::tcp::socket {
+// on its io_context's own executor type, not tcp::socket's type-erased any_io_executor: Beast's
+// operations over it then copy a pointer where they would copy, prefer and destroy a wrapped
+// executor for each read and write
+class DrainMarkSocket
+    : public boost::asio::basic_stream_socket<boost::asio::ip::tcp, boost::asio::io_context::executor_type> {
  public:
-  using base = boost::asio::ip::tcp::socket;
+  using base = boost::asio::basic_stream_socket<boost::asio::ip::tcp, boost::asio::io_context::executor_type>;
   explicit DrainMarkSocket(base&& s) : base(std::move(s)) {}
 
   // the lowest layer, for beast::get_lowest_layer
