@@ -46,6 +46,10 @@ constexpr const char* kHelp =
     "                           e.g. https://lab.example/a): the start of the ws_url of its sessions;\n"
     "                           default: a path on the host the client used [ROVLAB_PUBLIC_URL]\n"
     "  --io-threads N           threads for I/O and session ticking (default: cores) [ROVLAB_IO_THREADS]\n"
+    "  --pack-sessions N        live sessions an I/O thread takes before the next one is used (they\n"
+    "                           share its wake-ups: less CPU per session, a little more lateness);\n"
+    "                           past N on every thread, the one with the fewest; 0: always the one\n"
+    "                           with the fewest (default 300) [ROVLAB_PACK_SESSIONS]\n"
     "  --workers N              job worker threads (identifications, batch simulations), below the\n"
     "                           I/O threads (see --worker-sched); 0 runs no jobs (default 1)\n"
     "                           [ROVLAB_WORKERS]\n"
@@ -191,6 +195,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
           throw UsageError("--public-url is http[s]://HOST[:PORT][/PATH] or ws[s]://..., not '" + v + "'");
         cfg.live.public_url = u;
       } else if (name == "--io-threads") cfg.io_threads = int(integer(name, v, 1, 256));
+      else if (name == "--pack-sessions") cfg.pack_sessions = int(integer(name, v, 0, 1000000));
       else if (name == "--workers") cfg.workers = int(integer(name, v, 0, 256));
       else if (name == "--job-lease") cfg.job_lease = number(name, v, 0.3, 3600);
       else if (name == "--io-priority") cfg.io_priority = int(integer(name, v, 0, 99));
@@ -241,6 +246,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         {"ROVLAB_INSTANCE", "--instance"},
         {"ROVLAB_PUBLIC_URL", "--public-url"},
         {"ROVLAB_IO_THREADS", "--io-threads"},
+        {"ROVLAB_PACK_SESSIONS", "--pack-sessions"},
         {"ROVLAB_WORKERS", "--workers"},
         {"ROVLAB_WORKER_SCHED", "--worker-sched"},
         {"ROVLAB_JOB_LEASE", "--job-lease"},

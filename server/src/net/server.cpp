@@ -54,7 +54,7 @@ struct Server::Impl {
 
   explicit Impl(ServerConfig c)
       : cfg(std::move(c)),
-        io(std::max(1, cfg.io_threads)),
+        io(std::max(1, cfg.io_threads), cfg.pack_sessions),
         ioc(io.main()),
         storage(make_storage(cfg)),
         readers(std::make_unique<storage::StorageReaders>(storage->path())),

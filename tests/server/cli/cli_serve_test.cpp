@@ -13,10 +13,10 @@ namespace {
 using test::Result;
 using test::run;
 
-TEST(CliServe, HelpNamesTheTimerGridAndTheIoThreads) {
+TEST(CliServe, HelpNamesTheTimerGridTheIoThreadsAndThePacking) {
   const Result r = run(cmd_serve, {"--help"});
   EXPECT_EQ(r.code, 0);
-  for (const char* o : {"--timer-grid", "ROVLAB_TIMER_GRID", "--io-threads"})
+  for (const char* o : {"--timer-grid", "ROVLAB_TIMER_GRID", "--io-threads", "--pack-sessions", "ROVLAB_PACK_SESSIONS"})
     EXPECT_NE(r.out.find(o), std::string::npos) << o;
 }
 
@@ -32,6 +32,15 @@ TEST(CliServe, ATimerGridOutsideZeroToTenMillisecondsIsRefusedNamingTheFlag) {
   ::unsetenv("ROVLAB_TIMER_GRID");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("ROVLAB_TIMER_GRID: --timer-grid must be a number"), std::string::npos) << r.err;
+}
+
+TEST(CliServe, APackThatIsNotACountIsRefusedNamingTheFlag) {
+  for (const char* v : {"-1", "1.5", "abc", ""}) {
+    const Result r = run(cmd_serve, {"--pack-sessions", v, "--port", "0"});
+    EXPECT_EQ(r.code, 2) << v;
+    EXPECT_NE(r.err.find("--pack-sessions"), std::string::npos) << v << ": " << r.err;
+    EXPECT_EQ(r.err.find("unknown option"), std::string::npos) << v << ": " << r.err;
+  }
 }
 
 }  // namespace

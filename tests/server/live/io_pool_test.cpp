@@ -1,6 +1,6 @@
-// Tests of live::IoPool (server/include/rovlab/live/io_pool.hpp): sessions spread over the I/O
-// threads' contexts by the number each holds, whatever the connections do; every context runs
-// on a thread of its own until released.
+// Tests of live::IoPool (server/include/rovlab/live/io_pool.hpp): sessions placed on the I/O
+// threads' contexts by the number each holds (packed up to a limit, then the fewest), whatever the
+// connections do; every context runs on a thread of its own until released.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -38,6 +38,48 @@ TEST(IoPool, ASessionGoesToTheContextWithTheFewestSessionsWhateverTheConnections
   EXPECT_EQ(&b.context(), of[0]);
   IoPool::Lease c(pool);  // 3 and 3 again: the first with the fewest, in order
   EXPECT_EQ(&c.context(), of[0]);
+}
+
+// packing (the server's --pack-sessions): the first context with room, in order, then the fewest
+TEST(IoPool, SessionsFillAContextUpToThePackBeforeTheNextThenGoToTheFewest) {
+  IoPool pool(3, 2);
+  std::vector<std::unique_ptr<IoPool::Lease>> leases;
+  std::vector<boost::asio::io_context*> of;
+  auto lease = [&] {
+    (void)pool.next();  // the connections' turns do not matter
+    leases.push_back(std::make_unique<IoPool::Lease>(pool));
+    of.push_back(&leases.back()->context());
+  };
+  for (int i = 0; i < 6; ++i) lease();
+  // two each, context by context
+  EXPECT_EQ(of[1], of[0]);
+  EXPECT_EQ(of[3], of[2]);
+  EXPECT_EQ(of[5], of[4]);
+  EXPECT_EQ(std::set<boost::asio::io_context*>(of.begin(), of.end()).size(), 3u);
+  EXPECT_EQ(of[0], &pool.main());  // the first context is the first filled
+  // every context full: the one with the fewest, the first of them in order
+  for (int i = 0; i < 3; ++i) lease();
+  EXPECT_EQ(of[6], of[0]);
+  EXPECT_EQ(of[7], of[2]);
+  EXPECT_EQ(of[8], of[4]);
+  // room again on the second context (its two sessions end): the next session goes there, though
+  // the first has room for none and the third none either
+  leases[2].reset();
+  leases[3].reset();
+  lease();
+  EXPECT_EQ(of[9], of[2]);
+  // and once the first has room, it comes first again
+  leases[0].reset();
+  leases[1].reset();
+  leases[6].reset();
+  lease();
+  EXPECT_EQ(of[10], of[0]);
+}
+
+TEST(IoPool, APackOfZeroAlwaysTakesTheFewest) {
+  IoPool pool(2, 0);
+  IoPool::Lease a(pool), b(pool);
+  EXPECT_NE(&a.context(), &b.context());
 }
 
 TEST(IoPool, EveryContextRunsOnAThreadOfItsOwnUntilReleased) {

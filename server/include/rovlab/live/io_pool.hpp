@@ -8,8 +8,12 @@
 // live on one context for their whole life (the connection's socket is moved onto the session's
 // strand), so their timers, reads, writes and posts stay on one thread; a post from outside (the
 // blocking pool, the storage writer, a REST request on another context) wakes only that thread.
-// A new session goes to the context with the fewest sessions (IoPool::Lease); a new HTTP
-// connection to the next context in turn (a WebSocket's then moves to its session's).
+// A new session goes to the first context holding fewer than `pack` sessions, else to the one
+// with the fewest (IoPool::Lease); a new HTTP connection to the next context in turn (a
+// WebSocket's then moves to its session's). Packing: sessions on one thread share its wake-ups
+// (their deadlines on the timer grid, the messages that arrive while it is awake), so up to a few
+// hundred cost less on one thread than spread over two: at 100 and 300 sessions on the 2-core VM
+// 16 % and 36 % of a core spread, 11 % and 28 % on one (docs/PERFORMANCE.md, issue 17).
 #pragma once
 
 #include <atomic>
@@ -33,7 +37,8 @@ using SteadyTimer = boost::asio::basic_waitable_timer<std::chrono::steady_clock,
 
 class IoPool {
  public:
-  explicit IoPool(int threads) {
+  // pack: sessions a context takes before the next one is used (0: always the one with the fewest)
+  explicit IoPool(int threads, int pack = 0) : pack_(pack < 0 ? 0 : pack) {
     const int n = threads < 1 ? 1 : threads;
     for (int i = 0; i < n; ++i) {
       contexts_.push_back(std::make_unique<boost::asio::io_context>(1));
@@ -53,16 +58,27 @@ class IoPool {
   boost::asio::io_context& next() {
     return *contexts_[next_.fetch_add(1, std::memory_order_relaxed) % contexts_.size()];
   }
-  // a session's hold on the context with the fewest sessions when it was made; the count goes
-  // down when the lease ends (with the session). Not in turn with the connections: a client
-  // that makes each session over a connection of its own (POST, then the WebSocket) would have
-  // put every session on the same context.
+  // a session's hold on a context: the first holding fewer than pack sessions when it was made,
+  // else the one with the fewest; the count goes down when the lease ends (with the session). Not
+  // in turn with the connections: a client that makes each session over a connection of its own
+  // (POST, then the WebSocket) would have put every session on the same context. (Two sessions
+  // made at once may both see room for one: a context then holds one more than pack.)
   class Lease {
    public:
     explicit Lease(IoPool& pool) : pool_(pool) {
-      for (std::size_t j = 1; j < pool.contexts_.size(); ++j)
-        if (pool.sessions_[j]->load(std::memory_order_relaxed) < pool.sessions_[i_]->load(std::memory_order_relaxed))
+      auto count = [&pool](std::size_t j) { return pool.sessions_[j]->load(std::memory_order_relaxed); };
+      const std::size_t n = pool.contexts_.size();
+      i_ = n;
+      for (std::size_t j = 0; j < n && pool.pack_ > 0; ++j)
+        if (count(j) < pool.pack_) {
           i_ = j;
+          break;
+        }
+      if (i_ == n) {
+        i_ = 0;
+        for (std::size_t j = 1; j < n; ++j)
+          if (count(j) < count(i_)) i_ = j;
+      }
       pool.sessions_[i_]->fetch_add(1, std::memory_order_relaxed);
     }
     ~Lease() { pool_.sessions_[i_]->fetch_sub(1, std::memory_order_relaxed); }
@@ -100,6 +116,7 @@ class IoPool {
   }
 
  private:
+  int pack_ = 0;
   std::vector<std::unique_ptr<boost::asio::io_context>> contexts_;
   std::vector<std::unique_ptr<std::atomic<int>>> sessions_;  // live sessions per context (Lease)
   std::vector<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> guards_;

@@ -164,7 +164,7 @@ class Registry;
 
 // what sessions share; outlives every session
 struct Services {
-  IoPool& io;  // a new session takes the context with the fewest sessions (IoPool::Lease)
+  IoPool& io;  // a new session takes a context by IoPool::Lease (packed, then the fewest)
   storage::Storage& storage;
   Registry& registry;
   LiveConfig config;
