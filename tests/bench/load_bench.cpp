@@ -546,7 +546,9 @@ int main(int argc, char** argv) {
   std::printf("inputs sent / stored / lost %lld / %lld / %lld%s\n", static_cast<long long>(sent),
               static_cast<long long>(stored), static_cast<long long>(sent - stored),
               not_ended ? "  (sessions without end: counted lost)" : "");
-  std::printf("CPU, server                 %.0f %% of one core\n", 100.0 * cpu[0] / seconds);
+  // per session and second of session: the server's CPU [ms] over the sessions that connected
+  std::printf("CPU, server                 %.0f %% of one core, %.2f ms per session-second (goal <= 1)\n",
+              100.0 * cpu[0] / seconds, outcomes.empty() ? NAN : 1000.0 * cpu[0] / seconds / double(outcomes.size()));
   std::printf("CPU, this client            %.0f %% of one core\n", 100.0 * cpu[1] / seconds);
   const bool ok = st.gaps == 0 && sent == stored && quantile(st.late_recv, 0.99) <= 5.0 && not_ended == 0;
   std::printf("goal (p99 <= 5 ms at the client, no lost input, no dropped frame): %s\n", ok ? "met" : "NOT met");
