@@ -21,9 +21,11 @@ DrainMarkSocket::base onto(asio::ip::tcp::socket&& socket, const live::LiveSessi
   DrainMarkSocket::base moved(session.executor());
   beast::error_code ec;
   const auto protocol = socket.local_endpoint(ec).protocol();
-  if (ec) return moved;  // (socket closes as it goes)
-  const auto fd = socket.release(ec);
-  if (ec) return moved;
+  const auto fd = ec ? -1 : socket.release(ec);
+  if (ec) {
+    socket.close(ec);
+    return moved;
+  }
   moved.assign(protocol, fd, ec);
   if (ec) ::close(fd);
   return moved;

@@ -6,7 +6,7 @@
 // condition variable, and both threads took the scheduler's one mutex: on the 2-core machine a
 // fifth of the server's CPU was context switches. Here a session and its WebSocket connection
 // live on one context for their whole life (the connection's socket is moved onto the session's
-// strand), so their timers, reads, writes and posts stay on one thread; a post from outside (the
+// context), so their timers, reads, writes and posts stay on one thread; a post from outside (the
 // blocking pool, the storage writer, a REST request on another context) wakes only that thread.
 // A new session goes to the first context holding fewer than `pack` sessions, else to the one
 // with the fewest (IoPool::Lease); a new HTTP connection to the next context in turn (a
@@ -17,8 +17,8 @@
 #pragma once
 
 #include <atomic>
-#include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/basic_waitable_timer.hpp>
+#include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
 #include <chrono>
 #include <memory>
@@ -30,7 +30,7 @@ namespace rovlab::live {
 // A context's own executor type, for what runs on one context for life (a session, its timers, its
 // connection's socket and timers): with it Asio's and Beast's operations copy and compare a
 // pointer, where a type-erased any_io_executor copies, prefers and destroys a wrapped executor
-// for each operation (4.5 % of the server's samples at 1,000 sessions, issue 17).
+// for each operation (1.9 % of the server's samples at 1,000 sessions, issue 17).
 using Executor = boost::asio::io_context::executor_type;
 using SteadyTimer = boost::asio::basic_waitable_timer<std::chrono::steady_clock,
                                                       boost::asio::wait_traits<std::chrono::steady_clock>, Executor>;
