@@ -25,9 +25,6 @@ constexpr const char* kInsertLinkedRun =
     " VALUES (?1, 'running', ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)";
 constexpr const char* kInsertChunk =
     "INSERT INTO run_samples (run_id, chunk, first_tick, count, data) VALUES (?1, ?2, ?3, ?4, ?5)";
-constexpr const char* kInsertInput =
-    "INSERT INTO run_inputs (run_id, seq, t_client, t_server, t_sim, surge, sway, yaw, tick)"
-    " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)";
 constexpr const char* kUpdateProgress =
     "UPDATE runs SET summary_json = ?2, duration = ?3 WHERE id = ?1";
 constexpr const char* kRunStatus = "SELECT status FROM runs WHERE id = ?1";
@@ -87,7 +84,7 @@ constexpr const char* kGetInputs =
 
 namespace {
 
-// kInsertInput for `rows` rows: ?1 the run, row r's columns ?(2 + 8 r) ... ?(9 + 8 r)
+// the INSERT of `rows` inputs of one run: ?1 the run, row r's columns ?(2 + 8 r) ... ?(9 + 8 r)
 constexpr std::size_t kManyInputs = 32;
 std::string insert_inputs_sql(std::size_t rows) {
   std::string out = "INSERT INTO run_inputs (run_id, seq, t_client, t_server, t_sim, surge, sway, yaw, tick) VALUES ";
@@ -115,15 +112,15 @@ void write_append(Db& db, const RunAppend& a) {
     s.bind(1, a.id);
     for (std::size_t r = 0; r < rows; ++r, ++i) {
       const InputRecord& in = a.inputs[i];
-      const int b = 2 + 8 * int(r);  // as kInsertInput's ?2 ... ?9, for row r
+      const int b = 2 + 8 * int(r);  // row r's ?(2 + 8 r) ... ?(9 + 8 r)
       s.bind(b, in.seq).bind(b + 1, in.t_client).bind(b + 2, in.t_server).bind(b + 3, in.t_sim);
       s.bind(b + 4, in.axes[0]).bind(b + 5, in.axes[1]).bind(b + 6, in.axes[2]).bind(b + 7, in.tick);
     }
     s.run();
   };
-  static const std::string many = insert_inputs_sql(kManyInputs);
+  static const std::string many = insert_inputs_sql(kManyInputs), one = insert_inputs_sql(1);
   while (a.inputs.size() - i >= kManyInputs) insert(db.statement("insert_inputs_many", many.c_str()), kManyInputs);
-  while (i < a.inputs.size()) insert(db.statement("insert_input", sql::kInsertInput), 1);
+  while (i < a.inputs.size()) insert(db.statement("insert_input", one.c_str()), 1);
   db.statement("update_progress", sql::kUpdateProgress)
       .bind_all(a.id, a.summary_json, a.duration)
       .run();
