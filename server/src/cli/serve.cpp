@@ -102,6 +102,11 @@ constexpr const char* kHelp =
     "                           of session time, so that sessions due together wake their I/O\n"
     "                           thread once; each is up to S late; 0: exact (default 0.001)\n"
     "                           [ROVLAB_TIMER_GRID]\n"
+    "  --phase-slot S           the frame period is cut into slots of about S seconds of session\n"
+    "                           time that all sessions share, and a run starts when its frames fall\n"
+    "                           on one, so that an I/O thread sends its sessions' frames in a few\n"
+    "                           bursts a period; a run starts up to S after its start message;\n"
+    "                           0: at once (default 0.004) [ROVLAB_PHASE_SLOT]\n"
     "  --reconnect-grace S      a running session whose WebSocket drops (or stalls) waits S seconds\n"
     "                           for its client to reconnect (same URL and token), the stick at zero\n"
     "                           and the gap recorded in the run, then ends as aborted; 0: at once\n"
@@ -229,6 +234,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
       else if (name == "--frame-rate") cfg.live.frame_rate = number(name, v, 1, 240);
       else if (name == "--checkpoint-interval") cfg.live.checkpoint_interval = number(name, v, 0.1, 3600);
       else if (name == "--timer-grid") cfg.live.timer_grid = number(name, v, 0, 0.01);
+      else if (name == "--phase-slot") cfg.live.phase_slot = number(name, v, 0, 0.1);
       else if (name == "--shutdown-timeout") cfg.shutdown_timeout = number(name, v, 0.1, 3600);
       else if (name == "--reconnect-grace") lim.reconnect_grace = number(name, v, 0, 3600);
       else if (name == "--stall-timeout") lim.stall_timeout = number(name, v, 0.1, 3600);
@@ -267,6 +273,7 @@ int cmd_serve(const Args& args, std::ostream& out, std::ostream& err) {
         {"ROVLAB_FRAME_RATE", "--frame-rate"},
         {"ROVLAB_CHECKPOINT_INTERVAL", "--checkpoint-interval"},
         {"ROVLAB_TIMER_GRID", "--timer-grid"},
+        {"ROVLAB_PHASE_SLOT", "--phase-slot"},
         {"ROVLAB_SHUTDOWN_TIMEOUT", "--shutdown-timeout"},
         {"ROVLAB_RECONNECT_GRACE", "--reconnect-grace"},
         {"ROVLAB_STALL_TIMEOUT", "--stall-timeout"},

@@ -67,6 +67,11 @@ LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scena
   // the schedule runs on the scaled clock: h simulated seconds are h / k wall seconds
   h_ns_ = std::llround(scenario_.controller.h * 1e9 / time_scale_);
   grid_ns_ = std::llround(std::max(0.0, svc.config.timer_grid) * 1e9 / time_scale_);
+  const double rate = svc.config.frame_rate;
+  if (svc.config.phase_slot > 0 && rate > 0) {
+    const double slots = std::max(1.0, std::round(1.0 / (rate * svc.config.phase_slot)));
+    slot_ns_ = 1e9 / (rate * time_scale_) / slots;
+  }
 }
 
 LiveSession::~LiveSession() = default;
@@ -261,8 +266,9 @@ void LiveSession::on_frame_ack(const FrameAckMessage& m) {
 
 void LiveSession::start() {
   state_.store(State::kRunning);  // the machine is running already
-  t0_ = Clock::now();
-  t_start_ms_ = unix_ms();
+  const auto now = Clock::now();
+  t0_ = on_lattice(now);
+  t_start_ms_ = unix_ms() + std::chrono::duration<double, std::milli>(t0_ - now).count();
   n_ = 0;
   next_checkpoint_ = svc_.config.checkpoint_interval;
   run_started_ = true;
@@ -278,6 +284,20 @@ void LiveSession::start() {
   svc_.storage.start_run(std::move(r), link_);
   send_status();
   arm();
+}
+
+Clock::time_point LiveSession::on_lattice(Clock::time_point t) const {
+  if (slot_ns_ <= 0) return t;
+  // frame k is due at t0 + (k / frame_rate + video_delay) / time_scale: on the lattice (every
+  // point of which is a whole number of slots from every other) when t0 + video_delay /
+  // time_scale is. The lattice sits half a slot off the multiples of a slot, which keeps its
+  // points off the steps of the timer grid: a deadline on a step, give or take the nanosecond of
+  // rounding, would split a slot's sessions over two wake-ups. (The steady clock counts from boot:
+  // never negative, and in a double to a fraction of a nanosecond for years.)
+  const double ns = double(std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count()) +
+                    scenario_.video_delay / time_scale_ * 1e9 - slot_ns_ / 2;
+  const double past = std::fmod(ns, slot_ns_);
+  return past > 0 ? t + std::chrono::nanoseconds(std::llround(std::ceil(slot_ns_ - past))) : t;
 }
 
 void LiveSession::arm() {
@@ -314,9 +334,11 @@ void LiveSession::on_timer() {
     if (late > std::chrono::nanoseconds(kResyncPeriods * h_ns_)) {
       // a stall (the machine, not the client): move the schedule instead of bursting through
       // the missed ticks; the client learns the new t_start from a status message
-      t0_ += late;
-      t_start_ms_ += std::chrono::duration<double, std::milli>(late).count();
-      resync_ms_ += std::chrono::duration<double, std::milli>(late).count();
+      // (to the lattice's next point at or after it: the run keeps its frames on the lattice)
+      const auto moved = on_lattice(t0_ + late) - t0_;
+      t0_ += moved;
+      t_start_ms_ += std::chrono::duration<double, std::milli>(moved).count();
+      resync_ms_ += std::chrono::duration<double, std::milli>(moved).count();
       ++resyncs_;
       send_status();
     }

@@ -13,10 +13,11 @@ namespace {
 using test::Result;
 using test::run;
 
-TEST(CliServe, HelpNamesTheTimerGridTheIoThreadsAndThePacking) {
+TEST(CliServe, HelpNamesTheTimerGridThePhaseSlotTheIoThreadsAndThePacking) {
   const Result r = run(cmd_serve, {"--help"});
   EXPECT_EQ(r.code, 0);
-  for (const char* o : {"--timer-grid", "ROVLAB_TIMER_GRID", "--io-threads", "--pack-sessions", "ROVLAB_PACK_SESSIONS"})
+  for (const char* o : {"--timer-grid", "ROVLAB_TIMER_GRID", "--phase-slot", "ROVLAB_PHASE_SLOT", "--io-threads",
+                        "--pack-sessions", "ROVLAB_PACK_SESSIONS"})
     EXPECT_NE(r.out.find(o), std::string::npos) << o;
 }
 
@@ -32,6 +33,19 @@ TEST(CliServe, ATimerGridOutsideZeroToTenMillisecondsIsRefusedNamingTheFlag) {
   ::unsetenv("ROVLAB_TIMER_GRID");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("ROVLAB_TIMER_GRID: --timer-grid must be a number"), std::string::npos) << r.err;
+}
+
+TEST(CliServe, APhaseSlotOutsideZeroToATenthOfASecondIsRefusedNamingTheFlag) {
+  for (const char* v : {"0.2", "-0.001", "abc", ""}) {
+    const Result r = run(cmd_serve, {"--phase-slot", v, "--port", "0"});
+    EXPECT_EQ(r.code, 2) << v;
+    EXPECT_NE(r.err.find("--phase-slot must be a number in [0"), std::string::npos) << v << ": " << r.err;
+  }
+  ::setenv("ROVLAB_PHASE_SLOT", "1", 1);
+  const Result r = run(cmd_serve, {"--port", "0"});
+  ::unsetenv("ROVLAB_PHASE_SLOT");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("ROVLAB_PHASE_SLOT: --phase-slot must be a number"), std::string::npos) << r.err;
 }
 
 TEST(CliServe, APackThatIsNotACountIsRefusedNamingTheFlag) {

@@ -233,6 +233,58 @@ TEST(ServeLive, TwoSessionsRunToTheEndWithDelayedFramesAndEveryInputStored) {
   EXPECT_EQ(server.stop(), 0);
 }
 
+// --phase-slot: every run starts when its frames fall on a lattice all sessions share, so frames
+// of sessions on one I/O thread go out together. The frame period (33.3 ms at 30 Hz) in
+// round(33.3 / 4) = 8 slots of 4.17 ms: the first frame of every run is due a whole number of
+// slots from every other's, whatever the instant of its start message and its video delay.
+TEST(ServeLive, RunsStartSoThatTheirFramesShareTheSlotsOfOnePhaseLattice) {
+  TempDir dir;
+  ServerProcess server(dir.path(), {"--admin-key", kKey, "--phase-slot", "0.004"});
+  const double slot_ms = 1000.0 / 30.0 / 8.0;
+  const std::vector<double> video_delays = {0.5, 0.2371, 0.5, 0.0123, 0.3};
+  std::vector<std::unique_ptr<LiveDriver>> drivers;
+  std::vector<double> sent_ms, first_due_ms;
+  for (std::size_t i = 0; i < video_delays.size(); ++i) {
+    json scenario = short_scenario(server.port(), "paper_marks_external", 3.0);
+    scenario["video_delay"] = video_delays[i];
+    drivers.push_back(std::make_unique<LiveDriver>(server.port(), create_session(server.port(), scenario)));
+    // the start messages at instants with no relation to the lattice
+    std::this_thread::sleep_for(std::chrono::microseconds(1700 + 2900 * i));
+    sent_ms.push_back(now_ms());
+    drivers.back()->begin();
+    ASSERT_FALSE(HasFatalFailure());
+    drivers.back()->sync();
+    LiveDriver& d = *drivers.back();
+    ASSERT_NE(d.t_start, 0.0) << "no status with t_start before the pong";
+    // not before the start message (0.5 ms: the wall clock's stamps are rounded, the two ends'
+    // clocks the same machine's)
+    EXPECT_GE(d.t_start, sent_ms.back() - 0.5) << "session " << i;
+    first_due_ms.push_back(d.t_start + 1000.0 * video_delays[i]);
+  }
+  for (std::size_t i = 0; i < first_due_ms.size(); ++i)
+    for (std::size_t j = i + 1; j < first_due_ms.size(); ++j) {
+      const double d = (first_due_ms[j] - first_due_ms[i]) / slot_ms;
+      // 0.05 of a slot (0.2 ms): t_start is the steady clock's instant stamped on the wall clock
+      // a few microseconds after it was read; by chance a pair would land this close 10 % of the
+      // time, all ten pairs never
+      EXPECT_NEAR(d, std::round(d), 0.05) << "sessions " << i << " and " << j << ": first frames "
+                                          << first_due_ms[j] - first_due_ms[i] << " ms apart";
+    }
+  // and the frames are sent on that schedule, never before it
+  LiveDriver& a = *drivers.front();
+  const auto deadline = std::chrono::steady_clock::now() + 3s;
+  while (a.frames.size() < 10 && std::chrono::steady_clock::now() < deadline) {
+    a.send_input();
+    std::this_thread::sleep_for(20ms);
+    a.drain();
+  }
+  ASSERT_GE(a.frames.size(), 10u);
+  for (const json& f : a.frames)
+    EXPECT_GE(f["t_server"].get<double>(), a.t_start + 1000.0 * (f["t_sim"].get<double>() + video_delays[0]) - 0.1)
+        << "frame " << f["k"] << " early";
+  EXPECT_EQ(server.stop(), 0);
+}
+
 TEST(ServeLive, StopEndsTheRunEarlyAsCompleted) {
   TempDir dir;
   ServerProcess server(dir.path(), {"--admin-key", kKey});

@@ -129,6 +129,13 @@ struct LiveConfig {
   // then up to this late (half of it on average); 0: every deadline exact. Scaled like the rest of
   // a session's schedule: at time_scale k the step on the wall clock is timer_grid / k.
   double timer_grid = 0.001;
+  // [s] of session time: the frame period is cut into round(1 / (frame_rate phase_slot)) slots
+  // (at least one) of a lattice all sessions share, and a run starts at the first instant at or
+  // after its start message from which its frames fall on the lattice; so the sessions of an I/O
+  // thread send their frames, and read their acks, in a few bursts a period instead of at
+  // scattered instants (issue 17: 100 sessions 1.0 -> 0.8 ms of CPU per session-second). A run
+  // then starts up to one slot after the start message (its t_start says when); 0: at once.
+  double phase_slot = 0.004;
   Limits limits;
   // several servers on one database (docs/SCALING.md): this server's name, the prefix of its
   // session (and run) ids, "NAME-<16 hex>", so that a reverse proxy can route
@@ -261,6 +268,9 @@ class LiveSession : public std::enable_shared_from_this<LiveSession>, private Se
   void on_input(const InputMessage& m);
   void on_frame_ack(const FrameAckMessage& m);
   void start();
+  // the first instant at or after t from which a run started then has its frames on the lattice
+  // of LiveConfig::phase_slot (t itself when there is none)
+  Clock::time_point on_lattice(Clock::time_point t) const;
   void arm();
   void on_timer();
   void tick();
@@ -314,6 +324,7 @@ class LiveSession : public std::enable_shared_from_this<LiveSession>, private Se
   double t_start_ms_ = 0;           // t0 on the wall clock [Unix ms]
   std::int64_t h_ns_ = 0;           // the control period on the wall clock, h / time_scale [ns]
   std::int64_t grid_ns_ = 0;        // LiveConfig::timer_grid on the wall clock [ns]; 0: none
+  double slot_ns_ = 0;              // a slot of LiveConfig::phase_slot's lattice on the wall clock [ns]; 0: none
   std::int64_t n_ = 0;              // next tick
   std::int64_t resyncs_ = 0;
   double resync_ms_ = 0;            // wall time skipped by re-syncs [ms]
