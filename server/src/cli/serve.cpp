@@ -49,7 +49,7 @@ constexpr const char* kHelp =
     "  --pack-sessions N        live sessions an I/O thread takes before the next one is used (they\n"
     "                           share its wake-ups: less CPU per session, a little more lateness);\n"
     "                           past N on every thread, the one with the fewest; 0: always the one\n"
-    "                           with the fewest (default 300) [ROVLAB_PACK_SESSIONS]\n"
+    "                           with the fewest (default 500) [ROVLAB_PACK_SESSIONS]\n"
     "  --workers N              job worker threads (identifications, batch simulations), below the\n"
     "                           I/O threads (see --worker-sched); 0 runs no jobs (default 1)\n"
     "                           [ROVLAB_WORKERS]\n"

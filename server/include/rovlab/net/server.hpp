@@ -21,7 +21,7 @@ struct ServerConfig {
   // sqlite:data_dir/rovlab.db
   std::string database;
   int io_threads = 2;                          // threads running the I/O and the sessions
-  int pack_sessions = 300;                     // live sessions a thread takes before the next (live::IoPool)
+  int pack_sessions = 500;                     // live sessions a thread takes before the next (live::IoPool)
   int blocking_threads = 2;                    // database reads and scenario building
   int workers = 1;                             // job worker threads (identification); 0: none
   bool worker_sched_idle = true;               // workers SCHED_IDLE (else only niced)
