@@ -293,7 +293,8 @@ Clock::time_point LiveSession::on_lattice(Clock::time_point t) const {
   // time_scale is. The lattice sits half a slot off the multiples of a slot, which keeps its
   // points off the steps of the timer grid: a deadline on a step, give or take the nanosecond of
   // rounding, would split a slot's sessions over two wake-ups. (The steady clock counts from boot:
-  // never negative, and in a double to a fraction of a nanosecond for years.)
+  // never negative; a double holds it to the nanosecond for 104 days of uptime and to 8 ns after
+  // two years, far inside the timer grid's step.)
   const double ns = double(std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count()) +
                     scenario_.video_delay / time_scale_ * 1e9 - slot_ns_ / 2;
   const double past = std::fmod(ns, slot_ns_);

@@ -133,8 +133,9 @@ struct LiveConfig {
   // (at least one) of a lattice all sessions share, and a run starts at the first instant at or
   // after its start message from which its frames fall on the lattice; so the sessions of an I/O
   // thread send their frames, and read their acks, in a few bursts a period instead of at
-  // scattered instants (issue 17: 100 sessions 1.0 -> 0.8 ms of CPU per session-second). A run
-  // then starts up to one slot after the start message (its t_start says when); 0: at once.
+  // scattered instants (issue 17: 100 sessions 1.04-1.11 -> 0.83-0.95 ms of CPU per
+  // session-second). A run then starts up to one slot after the start message (its t_start says
+  // when); 0: at once.
   double phase_slot = 0.004;
   Limits limits;
   // several servers on one database (docs/SCALING.md): this server's name, the prefix of its
