@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <initializer_list>
 #include <string>
 
 #include "cli_test_util.hpp"
@@ -21,31 +22,28 @@ TEST(CliServe, HelpNamesTheTimerGridThePhaseSlotTheIoThreadsAndThePacking) {
     EXPECT_NE(r.out.find(o), std::string::npos) << o;
 }
 
-TEST(CliServe, ATimerGridOutsideZeroToTenMillisecondsIsRefusedNamingTheFlag) {
-  for (const char* v : {"0.02", "-0.001", "1", "abc", ""}) {
-    const Result r = run(cmd_serve, {"--timer-grid", v, "--port", "0"});
-    EXPECT_EQ(r.code, 2) << v;
-    // (not "unknown option": the flag exists and its range is [0, 0.01])
-    EXPECT_NE(r.err.find("--timer-grid must be a number in [0"), std::string::npos) << v << ": " << r.err;
+// each of `bad` given to `flag`, and `bad_env` in its variable `env`: exit 2 and "FLAG must be a
+// number in [0..." (not "unknown option": the flag exists and says its range), the variable named
+void expect_refused_with_its_range(const char* flag, const char* env, std::initializer_list<const char*> bad,
+                                   const char* bad_env) {
+  for (const char* v : bad) {
+    const Result r = run(cmd_serve, {flag, v, "--port", "0"});
+    EXPECT_EQ(r.code, 2) << flag << " " << v;
+    EXPECT_NE(r.err.find(std::string(flag) + " must be a number in [0"), std::string::npos) << v << ": " << r.err;
   }
-  ::setenv("ROVLAB_TIMER_GRID", "0.5", 1);
+  ::setenv(env, bad_env, 1);
   const Result r = run(cmd_serve, {"--port", "0"});
-  ::unsetenv("ROVLAB_TIMER_GRID");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("ROVLAB_TIMER_GRID: --timer-grid must be a number"), std::string::npos) << r.err;
+  ::unsetenv(env);
+  EXPECT_EQ(r.code, 2) << env;
+  EXPECT_NE(r.err.find(std::string(env) + ": " + flag + " must be a number"), std::string::npos) << r.err;
+}
+
+TEST(CliServe, ATimerGridOutsideZeroToTenMillisecondsIsRefusedNamingTheFlag) {
+  expect_refused_with_its_range("--timer-grid", "ROVLAB_TIMER_GRID", {"0.02", "-0.001", "1", "abc", ""}, "0.5");
 }
 
 TEST(CliServe, APhaseSlotOutsideZeroToATenthOfASecondIsRefusedNamingTheFlag) {
-  for (const char* v : {"0.2", "-0.001", "abc", ""}) {
-    const Result r = run(cmd_serve, {"--phase-slot", v, "--port", "0"});
-    EXPECT_EQ(r.code, 2) << v;
-    EXPECT_NE(r.err.find("--phase-slot must be a number in [0"), std::string::npos) << v << ": " << r.err;
-  }
-  ::setenv("ROVLAB_PHASE_SLOT", "1", 1);
-  const Result r = run(cmd_serve, {"--port", "0"});
-  ::unsetenv("ROVLAB_PHASE_SLOT");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("ROVLAB_PHASE_SLOT: --phase-slot must be a number"), std::string::npos) << r.err;
+  expect_refused_with_its_range("--phase-slot", "ROVLAB_PHASE_SLOT", {"0.2", "-0.001", "abc", ""}, "1");
 }
 
 TEST(CliServe, APackThatIsNotACountIsRefusedNamingTheFlag) {
