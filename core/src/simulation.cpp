@@ -1,6 +1,7 @@
 // The nested-loop simulation; see simulation.hpp.
 #include "rovlab/core/simulation.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -119,6 +120,7 @@ void Simulation::reset(Operator* op) {
   failed_ = false;
   error_.clear();
   record_.clear();
+  record_offset_ = 0;
   substeps_.clear();
   sum_sq_error_.setZero();
   saturated_time_ = 0;
@@ -316,6 +318,19 @@ void Simulation::fail(const std::string& reason) {
   error_ = reason;
 }
 
+void Simulation::forget_record_before(std::int64_t tick) {
+  const std::int64_t n = std::clamp<std::int64_t>(tick - record_offset_, 0, std::int64_t(record_.size()));
+  record_.erase(record_.begin(), record_.begin() + std::ptrdiff_t(n));
+  record_offset_ += n;
+}
+
+void Simulation::set_record_capacity(std::size_t samples) {
+  std::vector<Sample> kept;
+  kept.reserve(std::max(samples, record_.size()));
+  kept.insert(kept.end(), record_.begin(), record_.end());
+  record_.swap(kept);
+}
+
 Summary Simulation::run() {
   try {
     while (step()) {
@@ -329,7 +344,7 @@ Summary Simulation::run() {
 Summary Simulation::summary() const {
   Summary s;
   const double h = s_.controller.h;
-  s.ticks = std::int64_t(record_.size());
+  s.ticks = record_offset_ + std::int64_t(record_.size());
   s.duration = double(s.ticks) * h;
   s.marks_total = int(s_.marks.size());
   s.marks_reached = next_mark_;

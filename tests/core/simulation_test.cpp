@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "test_util.hpp"
@@ -63,6 +64,61 @@ TEST(Simulation, AResetSimulationStepsAsANewOne) {
   EXPECT_EQ(sa.clamped_sqrt, sb.clamped_sqrt);
 }
 
+
+TEST(Simulation, ForgettingStoredSamplesKeepsTheRestTheRunAndItsSummary) {
+  // a live session forgets what it has stored: the samples it keeps, the ones that follow and the
+  // summary of the whole run are those of a simulation that forgot nothing
+  Scenario s = test::preset_patched("paper_marks_inboard", {{"duration", 60.0},
+                                                            {"disturbances", {{"seed", 3}}},
+                                                            {"operator", {{"remnant_std", 0.5}}}});
+  ModelOperator op1(s.model_operator, s.controller.h), op2(s.model_operator, s.controller.h);
+  Simulation whole(s, &op1), live(s, &op2);
+  live.set_record_capacity(60);  // room for a checkpoint and the ticks of one in flight
+  EXPECT_EQ(live.record().capacity(), 60u);
+  whole.run();
+  const Summary sw = whole.summary();
+  std::int64_t forgotten = 0;
+  std::size_t most_held = 0;
+  while (live.step()) {
+    most_held = std::max(most_held, live.record().size());
+    if (live.tick() % 50 == 0) {
+      // a checkpoint of all but the last 3 ticks (a write in flight while the run goes on)
+      forgotten = live.tick() - 3;
+      live.forget_record_before(forgotten);
+      ASSERT_EQ(live.record_offset(), forgotten);
+      ASSERT_EQ(live.record().size(), 3u);
+      for (std::size_t i = 0; i < live.record().size(); ++i)
+        ASSERT_TRUE(same(live.record()[i], whole.record()[std::size_t(forgotten) + i])) << "tick " << forgotten + std::int64_t(i);
+      live.forget_record_before(forgotten - 10);  // behind the offset: nothing changes
+      ASSERT_EQ(live.record_offset(), forgotten);
+      ASSERT_EQ(live.record().size(), 3u);
+    }
+  }
+  EXPECT_LE(most_held, 53u);
+  EXPECT_EQ(live.record().capacity(), 60u);  // the samples went, the room stayed: no reallocation
+  // a capacity below what is held keeps every sample
+  const std::vector<Sample> held = live.record();
+  live.set_record_capacity(1);
+  ASSERT_EQ(live.record().size(), held.size());
+  for (std::size_t i = 0; i < held.size(); ++i) ASSERT_TRUE(same(live.record()[i], held[i]));
+  ASSERT_EQ(live.record_offset() + std::int64_t(live.record().size()), std::int64_t(whole.record().size()));
+  for (std::size_t i = 0; i < live.record().size(); ++i)
+    ASSERT_TRUE(same(live.record()[i], whole.record()[std::size_t(live.record_offset()) + i]));
+  const Summary sl = live.summary();
+  EXPECT_EQ(sl.ticks, sw.ticks);
+  EXPECT_EQ(sl.duration, sw.duration);
+  EXPECT_EQ(sl.mse, sw.mse);
+  EXPECT_EQ(sl.marks_reached, sw.marks_reached);
+  EXPECT_EQ(sl.saturation_time, sw.saturation_time);
+  // past the end: everything goes, the summary stays
+  live.forget_record_before(live.tick() + 100);
+  EXPECT_TRUE(live.record().empty());
+  EXPECT_EQ(live.record_offset(), live.tick());
+  EXPECT_EQ(live.summary().ticks, sw.ticks);
+  // a reset starts the record again at tick 0
+  live.reset(&op2);
+  EXPECT_EQ(live.record_offset(), 0);
+}
 TEST(Simulation, TheReferenceNeverLeadsTheVehicleByMoreThanItsAntiWindupBound) {
   // the path of marks leads the vehicle by about a centimetre and 1 deg while it tracks; bounds
   // of 5 mm and 0.3 deg bind, and the integrated reference stays within them at every tick

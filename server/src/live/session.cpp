@@ -61,8 +61,12 @@ LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scena
                *this, Clock::now()),
       input_limit_(svc.config.limits.input_rate, svc.config.limits.input_rate),
       message_limit_(2 * svc.config.limits.input_rate, 2 * svc.config.limits.input_rate) {
-  // validates the scenario (throws ModelError) and pre-allocates the record
+  // validates the scenario (throws ModelError)
   sim_ = std::make_unique<Simulation>(scenario_, &operator_);
+  // the session lets each stored checkpoint go (on_checkpoint): room for two checkpoints'
+  // samples, not the whole run's, whose pages would stay resident (and, in 2 MB pages, more)
+  const double per_checkpoint = svc.config.checkpoint_interval / scenario_.controller.h;
+  sim_->set_record_capacity(std::size_t(std::min(2.0 * per_checkpoint + 16, double(sim_->total_ticks() + 1))));
   sampler_ = FrameSampler(svc.config.frame_rate, sim_->eta());
   // the schedule runs on the scaled clock: h simulated seconds are h / k wall seconds
   h_ns_ = std::llround(scenario_.controller.h * 1e9 / time_scale_);
@@ -431,8 +435,11 @@ storage::RunAppend LiveSession::make_append() const {
   a.id = id_;
   a.chunk = chunk_;
   a.first_tick = std::int64_t(samples_stored_);
+  // the simulation holds the samples from tick record_offset() on: those not stored yet, and
+  // those of a checkpoint in flight
   const auto& rec = sim_->record();
-  a.samples.assign(rec.begin() + std::ptrdiff_t(samples_stored_), rec.end());
+  const auto from = std::int64_t(samples_stored_) - sim_->record_offset();
+  a.samples.assign(rec.begin() + std::ptrdiff_t(from), rec.end());
   a.inputs = inputs_;
   // Simulation keeps the summary's sums as it steps: O(1) here, not a scan of the record
   a.summary_json = io::summary_to_json(sim_->summary()).dump();
@@ -455,6 +462,8 @@ void LiveSession::on_checkpoint(bool ok, std::size_t upto, std::size_t n_inputs)
     case SessionMachine::Checkpoint::kStored:
       // now, and only now, these count as stored
       samples_stored_ = upto;
+      // stored: the session no longer holds them, so a long run's memory stays one checkpoint's
+      sim_->forget_record_before(std::int64_t(upto));
       ++chunk_;
       inputs_.erase(inputs_.begin(), inputs_.begin() + std::ptrdiff_t(std::min(n_inputs, inputs_.size())));
       break;

@@ -381,6 +381,11 @@ TEST(ServeLive, RestartKeepsRunsAndShutdownStoresLiveOnesAsInterrupted) {
   const json live = http(again.port(), "GET", "/api/runs/" + live_id, {}, kAdmin).body_json();
   EXPECT_EQ(live["status"], "interrupted");
   EXPECT_GT(live["samples"]["t"].size(), 5u);
+  // checkpoints every 0.5 s and the final write: every tick once, in order (the session lets
+  // each stored chunk go, and the next one starts where it ended)
+  for (const json* run : {&done, &live})
+    for (std::size_t k = 0; k < (*run)["samples"]["t"].size(); ++k)
+      ASSERT_NEAR((*run)["samples"]["t"][k].get<double>(), 0.1 * double(k), 1e-9) << (*run)["id"] << " sample " << k;
   EXPECT_EQ(live["inputs"].size(), live_inputs);
   EXPECT_EQ(http(again.port(), "GET", "/api/runs", {}, kAdmin).body_json()["total"], 2);
 }

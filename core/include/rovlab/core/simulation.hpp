@@ -117,7 +117,18 @@ class Simulation {
   std::int64_t total_ticks() const { return total_ticks_; }
   bool finished() const { return tick_ >= total_ticks_ || failed_; }
   const Scenario& scenario() const { return s_; }
+  // the samples still held: record()[i] is tick record_offset() + i. A batch run holds them all
+  // (offset 0); a live session lets the stored ones go (forget_record_before)
   const std::vector<Sample>& record() const { return record_; }
+  std::int64_t record_offset() const { return record_offset_; }
+  // drops the samples of the ticks before `tick` (already stored elsewhere) from the record, so
+  // that a long live run holds only what it has not stored yet; its capacity is kept, and the
+  // summary still covers the whole run
+  void forget_record_before(std::int64_t tick);
+  // the record's capacity becomes `samples` (at least the samples it holds; it still grows past
+  // them if it must): a simulation that forgets what it stored needs room for a checkpoint or
+  // two, not the whole run the constructor reserves
+  void set_record_capacity(std::size_t samples);
   const std::vector<SubState>& last_substeps() const { return substeps_; }
   const Vec6& eta() const { return eta_; }
   const Vec6& nu() const { return nu_; }
@@ -152,6 +163,7 @@ class Simulation {
   bool failed_ = false;
   std::string error_;
   std::vector<Sample> record_;
+  std::int64_t record_offset_ = 0;  // the ticks forgotten from the front of record_
   std::vector<SubState> substeps_;
   // the summary's sums over record_, kept as each sample is recorded, so summary() is O(1) in
   // the run's length (a live session asks for it at every checkpoint)
