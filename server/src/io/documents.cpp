@@ -3,7 +3,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <mutex>
 #include <set>
+#include <unordered_map>
 
 #include "rovlab/core/kinematics.hpp"
 #include "rovlab/io/embedded.hpp"
@@ -258,6 +261,57 @@ void read_gauss_markov(Obj& o, GaussMarkovParams& p) {
   p.sigma = o.number("sigma", p.sigma);
   p.time_constant = o.number("time_constant", p.time_constant);
 }
+
+// The scenarios parsed from one mission share its intended path (and a multisine's design):
+// built once, read only, and kept while a parsed scenario holds it. A study's participants run
+// the same trials, and a batch runs one scenario many times, so a server with 1,000 live sessions
+// holds a few paths instead of 1,000 (a marks path of the paper's presets is 0.35 MB; a random
+// path's grows with the run's duration), and the frames of its sessions read one table.
+// `key` is everything the build reads: the mission object as given and the scenario's fields
+// the builder takes (duration, control period). Equal keys build equal objects (the builders are
+// deterministic); a key that differs only in spelling ("1" and "1.0") builds its own.
+template <class T>
+struct Built {
+  std::mutex mutex;
+  std::unordered_map<std::string, std::weak_ptr<const T>> by_key;
+  std::size_t prune_at = 64;
+};
+
+template <class T>
+Built<T>& built() {
+  static Built<T> one;  // one per kind of object, for the process
+  return one;
+}
+
+template <class T, class Build>
+std::shared_ptr<const T> shared_build(const std::string& key, Build build) {
+  Built<T>& b = built<T>();
+  {
+    const std::lock_guard<std::mutex> lock(b.mutex);
+    if (auto it = b.by_key.find(key); it != b.by_key.end())
+      if (auto held = it->second.lock()) return held;
+  }
+  // outside the lock: a multisine design's phase search takes a while, and a failure (ModelError)
+  // leaves nothing behind
+  auto made = std::make_shared<const T>(build());
+  const std::lock_guard<std::mutex> lock(b.mutex);
+  if (b.by_key.size() >= b.prune_at) {  // the expired go, at amortised O(1) per insertion
+    for (auto it = b.by_key.begin(); it != b.by_key.end();) it = it->second.expired() ? b.by_key.erase(it) : std::next(it);
+    b.prune_at = 2 * b.by_key.size() + 64;
+  }
+  auto& slot = b.by_key[key];
+  if (auto held = slot.lock()) return held;  // another thread built it meanwhile
+  slot = made;
+  return made;
+}
+
+std::string build_key(const char* kind, const json& mission, double a = 0, double b = 0) {
+  std::string key = kind;
+  key += '|';
+  for (const double v : {a, b}) key.append(reinterpret_cast<const char*>(&v), sizeof v);
+  key += mission.dump();
+  return key;
+}
 }  // namespace
 
 Scenario parse_scenario(const json& doc, const Catalog& catalog) {
@@ -361,7 +415,8 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
 
   // the mission
   {
-    Obj m(o.need("mission"), "/mission");
+    const json& mission = o.need("mission");
+    Obj m(mission, "/mission");
     const std::string type = m.string("type", "", true);
     if (type == "marks") {
       s.mission = MissionKind::kMarks;
@@ -378,7 +433,7 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
       mp.depth = m.number("depth", mp.depth);
       m.finish();
       try {
-        s.path = std::make_shared<const IntendedPath>(build_marks_path(mp));
+        s.path = shared_build<IntendedPath>(build_key("marks", mission), [&mp] { return build_marks_path(mp); });
       } catch (const ModelError& e) {
         throw DocumentError(e.field(), model_reason(e));
       }
@@ -404,7 +459,8 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
       s.reach_radius = m.number("reach_radius", s.reach_radius);
       m.finish();
       try {
-        s.path = std::make_shared<const IntendedPath>(build_random_path(rp));
+        s.path = shared_build<IntendedPath>(build_key("random", mission, rp.duration),
+                                            [&rp] { return build_random_path(rp); });
       } catch (const ModelError& e) {
         throw DocumentError(e.field(), model_reason(e));
       }
@@ -445,8 +501,9 @@ Scenario parse_scenario(const json& doc, const Catalog& catalog) {
       s.reach_radius = m.number("reach_radius", s.reach_radius);
       m.finish();
       try {
-        s.multisine = std::make_shared<const MultisineForcing>(design_multisine(mp));
-        s.path = std::make_shared<const IntendedPath>(build_multisine_path(*s.multisine));
+        const std::string key = build_key("multisine", mission, mp.dt);
+        s.multisine = shared_build<MultisineForcing>(key, [&mp] { return design_multisine(mp); });
+        s.path = shared_build<IntendedPath>(key, [&s] { return build_multisine_path(*s.multisine); });
       } catch (const ModelError& e) {
         throw DocumentError(e.field(), model_reason(e));
       }

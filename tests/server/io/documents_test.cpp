@@ -62,6 +62,62 @@ TEST(Documents, RefusesUnknownMissingAndMistypedFields) {
   EXPECT_EQ(refused_at(d), "/mission/type");
 }
 
+bool same_path(const IntendedPath& a, const IntendedPath& b) {
+  if (a.dt() != b.dt() || a.samples().size() != b.samples().size()) return false;
+  for (std::size_t i = 0; i < a.samples().size(); ++i)
+    if (a.samples()[i].pose != b.samples()[i].pose || a.samples()[i].rate != b.samples()[i].rate) return false;
+  return true;
+}
+
+TEST(Documents, ScenariosOfOneMissionShareItsPathAndADifferentMissionGetsItsOwn) {
+  // marks: the two cameras fly the same mission, so they share its path, which is the one the
+  // builder makes; the cache holds no reference of its own (the path goes with its last scenario)
+  {
+    const Scenario a = io::parse_scenario(preset_doc("paper_marks_inboard"));
+    EXPECT_EQ(a.path.use_count(), 1);
+    const Scenario b = io::parse_scenario(preset_doc("paper_marks_external"));
+    EXPECT_EQ(a.path.get(), b.path.get());
+    EXPECT_EQ(a.path.use_count(), 2);
+    EXPECT_TRUE(same_path(*a.path, build_marks_path(a.marks_mission)));
+    json d = preset_doc("paper_marks_inboard");
+    d["mission"]["cruise_speed"] = 0.25;
+    const Scenario slower = io::parse_scenario(d);
+    EXPECT_NE(slower.path.get(), a.path.get());
+    EXPECT_TRUE(same_path(*slower.path, build_marks_path(slower.marks_mission)));
+    EXPECT_FALSE(same_path(*slower.path, *a.path));
+  }
+  // random: the duration (outside the mission object) and the seed are part of the path
+  {
+    const Scenario a = io::parse_scenario(preset_doc("paper_random_inboard"));
+    const Scenario b = io::parse_scenario(preset_doc("paper_random_inboard"));
+    EXPECT_EQ(a.path.get(), b.path.get());
+    json d = preset_doc("paper_random_inboard");
+    d["duration"] = 200.0;
+    const Scenario shorter = io::parse_scenario(d);
+    EXPECT_NE(shorter.path.get(), a.path.get());
+    EXPECT_TRUE(same_path(*shorter.path, build_random_path(shorter.random_mission)));
+    d = preset_doc("paper_random_inboard");
+    d["mission"]["seed"] = 4;
+    const Scenario other = io::parse_scenario(d);
+    EXPECT_NE(other.path.get(), a.path.get());
+    EXPECT_FALSE(same_path(*other.path, *a.path));
+  }
+  // multisine: the design and its path, and the control period the path is sampled at
+  {
+    const Scenario a = io::parse_scenario(preset_doc("multisine_target_inboard"));
+    const Scenario b = io::parse_scenario(preset_doc("multisine_target_external"));
+    EXPECT_EQ(a.multisine.get(), b.multisine.get());
+    EXPECT_EQ(a.path.get(), b.path.get());
+    json d = preset_doc("multisine_target_inboard");
+    d["controller"]["h"] = 0.05;
+    const Scenario finer = io::parse_scenario(d);
+    EXPECT_NE(finer.multisine.get(), a.multisine.get());
+    EXPECT_NE(finer.path.get(), a.path.get());
+    EXPECT_EQ(finer.path->dt(), 0.05);
+    EXPECT_TRUE(same_path(*finer.path, build_multisine_path(*finer.multisine)));
+  }
+}
+
 TEST(Documents, MultisineScenarioParsesDefaultsItsDurationAndRoundTripsWithItsDesign) {
   json d = preset_doc("multisine_disturbance_inboard");
   d.erase("duration");  // defaults to run_in + periods * measurement_time
