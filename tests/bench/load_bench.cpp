@@ -95,6 +95,32 @@ double self_cpu() {
   return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
+// resident memory of a process [MiB]
+double process_rss_mib(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;  // the kB figure
+  return NAN;
+}
+
+// what the measured window [warm, until) cost: CPU of the server and of this client [s], and the
+// server's resident memory at its start and at its end [MiB]
+struct Window {
+  double server_cpu = 0, client_cpu = 0;
+  double server_rss0 = NAN, server_rss1 = NAN;
+  void begin(pid_t server) {
+    server_cpu = process_cpu(server);
+    client_cpu = self_cpu();
+    server_rss0 = process_rss_mib(server);
+  }
+  void end(pid_t server) {
+    server_cpu = process_cpu(server) - server_cpu;
+    client_cpu = self_cpu() - client_cpu;
+    server_rss1 = process_rss_mib(server);
+  }
+};
+
 // ---- HTTP (setup and checks, synchronous) ------------------------------------------------------
 
 // a request with the admin key; the body's JSON (discarded if it is none) and the status
@@ -241,9 +267,9 @@ struct RawSession {
 
 // the Beast session's behaviour (start, inputs at 30 Hz from a phase of the session's own, an ack
 // per frame, stop, the end) for every session on one thread and one epoll set; the CPU of the
-// server and of this client over [warm, until) into cpu (server, client) [s]
+// server and of this client over [warm, until) into window
 void run_raw(unsigned short port, pid_t server_pid, std::vector<RawSession>& all, double T_d, double warmup,
-             double seconds, Stats& st, std::array<double, 2>& cpu) {
+             double seconds, Stats& st, Window& window) {
   const int ep = ::epoll_create1(EPOLL_CLOEXEC);
   // readable always; writable while bytes wait for the socket
   auto watch = [ep](RawSession& s, std::uint32_t i, int op = EPOLL_CTL_MOD) {
@@ -308,13 +334,11 @@ void run_raw(unsigned short port, pid_t server_pid, std::vector<RawSession>& all
   std::size_t r = 0;
   std::int64_t c = 0;
   auto due = [&] { return t0 + std::chrono::microseconds(33333 * c + std::int64_t(33333 * r / N)); };
-  double srv0 = 0, cli0 = 0;
   for (;;) {
     const auto now = Clock::now();
     if (!measuring && now >= warm) {
       measuring = true;
-      srv0 = process_cpu(server_pid);
-      cli0 = self_cpu();
+      window.begin(server_pid);
     }
     if (now >= until) break;
     while (N > 0 && due() <= now) {
@@ -330,7 +354,7 @@ void run_raw(unsigned short port, pid_t server_pid, std::vector<RawSession>& all
     }
     poll_once(std::min({due(), until, measuring ? until : warm}));
   }
-  cpu = {process_cpu(server_pid) - srv0, self_cpu() - cli0};
+  window.end(server_pid);
   measuring = false;
   for (std::uint32_t i = 0; i < N; ++i)
     if (all[i].ws.is_open()) {
@@ -470,7 +494,7 @@ int main(int argc, char** argv) {
   const std::string body = json({{"scenario", scenario}}).dump();
   Stats st;
   std::vector<Outcome> outcomes;
-  std::array<double, 2> cpu{0, 0};  // server, this client, over the measured window [s]
+  Window window;  // the server and this client over the measured window
   std::vector<std::pair<std::string, std::string>> opened;  // id, ws_url
   for (int i = 0; i < sessions; ++i) {
     const json c = api(server.port(), "POST", "/api/sessions", status, body);
@@ -483,7 +507,7 @@ int main(int argc, char** argv) {
   if (client == "raw") {
     std::vector<RawSession> all(opened.size());
     for (std::size_t i = 0; i < opened.size(); ++i) std::tie(all[i].c.id, all[i].url) = opened[i];
-    run_raw(server.port(), server.pid(), all, T_d, warmup, seconds, st, cpu);
+    run_raw(server.port(), server.pid(), all, T_d, warmup, seconds, st, window);
     for (const RawSession& s : all) outcomes.push_back(s.c.out);
   } else {
     asio::io_context ioc;
@@ -501,9 +525,9 @@ int main(int argc, char** argv) {
 
     // measure CPU over the window after the warm-up
     ioc.run_until(warm);
-    const double srv0 = process_cpu(server.pid()), cli0 = self_cpu();
+    window.begin(server.pid());
     ioc.run_until(until);
-    cpu = {process_cpu(server.pid()) - srv0, self_cpu() - cli0};
+    window.end(server.pid());
     for (auto& s : all) s->stop();
     const auto end_deadline = Clock::now() + 30s;
     while (Clock::now() < end_deadline &&
@@ -548,8 +572,13 @@ int main(int argc, char** argv) {
               not_ended ? "  (sessions without end: counted lost)" : "");
   // per session and second of session: the server's CPU [ms] over the sessions that connected
   std::printf("CPU, server                 %.0f %% of one core, %.2f ms per session-second (goal <= 1)\n",
-              100.0 * cpu[0] / seconds, outcomes.empty() ? NAN : 1000.0 * cpu[0] / seconds / double(outcomes.size()));
-  std::printf("CPU, this client            %.0f %% of one core\n", 100.0 * cpu[1] / seconds);
+              100.0 * window.server_cpu / seconds,
+              outcomes.empty() ? NAN : 1000.0 * window.server_cpu / seconds / double(outcomes.size()));
+  std::printf("CPU, this client            %.0f %% of one core\n", 100.0 * window.client_cpu / seconds);
+  // what a session adds to the server's memory as its run goes on (its record, buffers)
+  std::printf("memory, server              %.0f MiB resident, %+.0f MiB over the window (%+.2f KiB per session-second)\n",
+              window.server_rss1, window.server_rss1 - window.server_rss0,
+              outcomes.empty() ? NAN : 1024.0 * (window.server_rss1 - window.server_rss0) / seconds / double(outcomes.size()));
   const bool ok = st.gaps == 0 && sent == stored && quantile(st.late_recv, 0.99) <= 5.0 && not_ended == 0;
   std::printf("goal (p99 <= 5 ms at the client, no lost input, no dropped frame): %s\n", ok ? "met" : "NOT met");
   return 0;
