@@ -64,7 +64,6 @@ TEST(Simulation, AResetSimulationStepsAsANewOne) {
   EXPECT_EQ(sa.clamped_sqrt, sb.clamped_sqrt);
 }
 
-
 TEST(Simulation, ForgettingStoredSamplesKeepsTheRestTheRunAndItsSummary) {
   // a live session forgets what it has stored: the samples it keeps, the ones that follow and the
   // summary of the whole run are those of a simulation that forgot nothing
@@ -119,6 +118,7 @@ TEST(Simulation, ForgettingStoredSamplesKeepsTheRestTheRunAndItsSummary) {
   live.reset(&op2);
   EXPECT_EQ(live.record_offset(), 0);
 }
+
 TEST(Simulation, TheReferenceNeverLeadsTheVehicleByMoreThanItsAntiWindupBound) {
   // the path of marks leads the vehicle by about a centimetre and 1 deg while it tracks; bounds
   // of 5 mm and 0.3 deg bind, and the integrated reference stays within them at every tick

@@ -64,7 +64,7 @@ LiveSession::LiveSession(Services& svc, std::string id, std::string token, Scena
   // validates the scenario (throws ModelError)
   sim_ = std::make_unique<Simulation>(scenario_, &operator_);
   // the session lets each stored checkpoint go (on_checkpoint): room for two checkpoints'
-  // samples, not the whole run's, whose pages would stay resident (and, in 2 MB pages, more)
+  // samples, not for the whole run's, which would be written page by page and stay resident
   const double per_checkpoint = svc.config.checkpoint_interval / scenario_.controller.h;
   sim_->set_record_capacity(std::size_t(std::min(2.0 * per_checkpoint + 16, double(sim_->total_ticks() + 1))));
   sampler_ = FrameSampler(svc.config.frame_rate, sim_->eta());
