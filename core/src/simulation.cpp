@@ -120,7 +120,6 @@ void Simulation::reset(Operator* op) {
   failed_ = false;
   error_.clear();
   record_.clear();
-  record_offset_ = 0;
   substeps_.clear();
   sum_sq_error_.setZero();
   saturated_time_ = 0;
@@ -319,9 +318,8 @@ void Simulation::fail(const std::string& reason) {
 }
 
 void Simulation::forget_record_before(std::int64_t tick) {
-  const std::int64_t n = std::clamp<std::int64_t>(tick - record_offset_, 0, std::int64_t(record_.size()));
+  const std::int64_t n = std::clamp<std::int64_t>(tick - record_offset(), 0, std::int64_t(record_.size()));
   record_.erase(record_.begin(), record_.begin() + std::ptrdiff_t(n));
-  record_offset_ += n;
 }
 
 void Simulation::set_record_capacity(std::size_t samples) {
@@ -344,7 +342,7 @@ Summary Simulation::run() {
 Summary Simulation::summary() const {
   Summary s;
   const double h = s_.controller.h;
-  s.ticks = record_offset_ + std::int64_t(record_.size());
+  s.ticks = tick_;  // the samples recorded, held or forgotten
   s.duration = double(s.ticks) * h;
   s.marks_total = int(s_.marks.size());
   s.marks_reached = next_mark_;

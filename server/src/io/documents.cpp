@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -271,44 +272,35 @@ void read_gauss_markov(Obj& o, GaussMarkovParams& p) {
 // the builder takes (duration, control period). Equal keys build equal objects (the builders are
 // deterministic); a key that differs only in spelling ("1" and "1.0") builds its own.
 template <class T>
-struct Built {
-  std::mutex mutex;
-  std::unordered_map<std::string, std::weak_ptr<const T>> by_key;
-  std::size_t prune_at = 64;
-};
-
-template <class T>
-Built<T>& built() {
-  static Built<T> one;  // one per kind of object, for the process
-  return one;
-}
-
-template <class T, class Build>
-std::shared_ptr<const T> shared_build(const std::string& key, Build build) {
-  Built<T>& b = built<T>();
+std::shared_ptr<const T> shared_build(const std::string& key, const std::function<T()>& build) {
+  // one table per kind of object, for the process
+  static std::mutex mutex;
+  static std::unordered_map<std::string, std::weak_ptr<const T>> by_key;
+  static std::size_t prune_at = 64;
   {
-    const std::lock_guard<std::mutex> lock(b.mutex);
-    if (auto it = b.by_key.find(key); it != b.by_key.end())
+    const std::lock_guard<std::mutex> lock(mutex);
+    if (auto it = by_key.find(key); it != by_key.end())
       if (auto held = it->second.lock()) return held;
   }
   // outside the lock: a multisine design's phase search takes a while, and a failure (ModelError)
   // leaves nothing behind
   auto made = std::make_shared<const T>(build());
-  const std::lock_guard<std::mutex> lock(b.mutex);
-  if (b.by_key.size() >= b.prune_at) {  // the expired go, at amortised O(1) per insertion
-    for (auto it = b.by_key.begin(); it != b.by_key.end();) it = it->second.expired() ? b.by_key.erase(it) : std::next(it);
-    b.prune_at = 2 * b.by_key.size() + 64;
+  const std::lock_guard<std::mutex> lock(mutex);
+  if (by_key.size() >= prune_at) {  // the expired go, at amortised O(1) per insertion
+    for (auto it = by_key.begin(); it != by_key.end();) it = it->second.expired() ? by_key.erase(it) : std::next(it);
+    prune_at = 2 * by_key.size() + 64;
   }
-  auto& slot = b.by_key[key];
+  auto& slot = by_key[key];
   if (auto held = slot.lock()) return held;  // another thread built it meanwhile
   slot = made;
   return made;
 }
 
-std::string build_key(const char* kind, const json& mission, double a = 0, double b = 0) {
+// the mission object and the one scenario field the builder also reads (0 for none)
+std::string build_key(const char* kind, const json& mission, double field = 0) {
   std::string key = kind;
   key += '|';
-  for (const double v : {a, b}) key.append(reinterpret_cast<const char*>(&v), sizeof v);
+  key.append(reinterpret_cast<const char*>(&field), sizeof field);
   key += mission.dump();
   return key;
 }

@@ -120,7 +120,8 @@ class Simulation {
   // the samples still held: record()[i] is tick record_offset() + i. A batch run holds them all
   // (offset 0); a live session lets the stored ones go (forget_record_before)
   const std::vector<Sample>& record() const { return record_; }
-  std::int64_t record_offset() const { return record_offset_; }
+  // every tick records one sample, so the ticks forgotten are those not held
+  std::int64_t record_offset() const { return tick_ - std::int64_t(record_.size()); }
   // drops the samples of the ticks before `tick` (already stored elsewhere) from the record, so
   // that a long live run holds only what it has not stored yet; its capacity is kept, and the
   // summary still covers the whole run
@@ -163,7 +164,6 @@ class Simulation {
   bool failed_ = false;
   std::string error_;
   std::vector<Sample> record_;
-  std::int64_t record_offset_ = 0;  // the ticks forgotten from the front of record_
   std::vector<SubState> substeps_;
   // the summary's sums over record_, kept as each sample is recorded, so summary() is O(1) in
   // the run's length (a live session asks for it at every checkpoint)
